@@ -55,8 +55,10 @@ __all__ = [
     "AeroOptions",
     "AeroSolution",
     "SectionLoads",
+    "SeparationEdges",
     "UVLM",
     "WakeState",
+    "wake_segments",
 ]
 
 #: Load models: ``"thesis"`` — eq. 2.37–2.38 with the sheet strength averaged from the two
@@ -305,8 +307,18 @@ class AeroSolution:
 
 
 @dataclass(frozen=True)
-class _Edges:
-    """Separation polyline: vertex indices into the ring grid and the owning rings."""
+class SeparationEdges:
+    """Separation polyline (trailing edge, and tips when they shed) of the ring grid.
+
+    Attributes
+    ----------
+    vertex_j, vertex_i : ndarray, shape (n_edge + 1,)
+        Spanwise and chordwise indices of the polyline's vertices in the ring-vertex grid.
+    owner : ndarray, shape (n_edge,)
+        Flat index ``j * n_chord + i`` of the bound ring that sheds into each edge segment.
+    kind : ndarray, shape (n_edge,)
+        0 tip, 1 trailing edge, 2 root (isolated wing).
+    """
 
     vertex_j: np.ndarray  # (n_edge + 1,)
     vertex_i: np.ndarray
@@ -314,7 +326,7 @@ class _Edges:
     kind: np.ndarray  # (n_edge,) 0 tip, 1 trailing edge, 2 root
 
 
-def _separation_edges(planform: Planform, tip_shedding: bool) -> _Edges:
+def _separation_edges(planform: Planform, tip_shedding: bool) -> SeparationEdges:
     ns, nc = planform.n_span, planform.n_chord
     vj, vi, owner, kind = [], [], [], []
     if tip_shedding:
@@ -336,7 +348,7 @@ def _separation_edges(planform: Planform, tip_shedding: bool) -> _Edges:
     else:
         vj.append(0)
         vi.append(nc)
-    return _Edges(np.array(vj), np.array(vi), np.array(owner), np.array(kind))
+    return SeparationEdges(np.array(vj), np.array(vi), np.array(owner), np.array(kind))
 
 
 def _bound_segments(rings: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -370,7 +382,7 @@ def _bound_segments(rings: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return (np.concatenate([span_s, chord_s]), np.concatenate([span_e, chord_e]), inc)
 
 
-def _wake_segments(
+def wake_segments(
     points: np.ndarray,
     circulation: np.ndarray,
     tail: bool,
@@ -484,7 +496,7 @@ class UVLM:
         self.freestream_direction = self.freestream_m_s / self.speed_m_s
         self.lift_direction = np.array([-math.sin(self.alpha_rad), 0.0, math.cos(self.alpha_rad)])
         self.far_length_m = _FAR_WAKE_FACTOR * (planform.semispan_m + planform.root_chord_m)
-        self._edges = _separation_edges(planform, self.options.tip_shedding)
+        self.separation_edges = _separation_edges(planform, self.options.tip_shedding)
         travel = self.speed_m_s * self.dt_s
         self.max_wake_rows = max(
             1,
@@ -551,7 +563,7 @@ class UVLM:
     def initial_state(self) -> WakeState:
         """Impulsive start (2.6.7): no wake, zero bound circulation, t = 0."""
         pf = self.planform
-        n_e = self._edges.owner.size
+        n_e = self.separation_edges.owner.size
         return _frozen(
             WakeState(
                 t_s=0.0,
@@ -564,7 +576,8 @@ class UVLM:
         )
 
     # ------------------------------------------------------------------ helpers
-    def _core(self):
+    def core_options(self) -> dict:
+        """Keyword arguments of the Biot-Savart kernels: vortex core model and radius, symmetry."""
         o = self.options
         return dict(
             core_model=o.core_model,
@@ -572,8 +585,9 @@ class UVLM:
             symmetric=self.planform.symmetric,
         )
 
-    def _edge_points(self, geom: BoundGeometry) -> np.ndarray:
-        e = self._edges
+    def separation_edge_points(self, geom: BoundGeometry) -> np.ndarray:
+        """Vertices of the separation polyline on ``geom``, shape (n_edge + 1, 3) [m]."""
+        e = self.separation_edges
         return geom.ring_vertices_m[e.vertex_j, e.vertex_i]
 
     def _gust_velocity(self, points: np.ndarray, t_s: float) -> np.ndarray:
@@ -585,7 +599,14 @@ class UVLM:
             out[..., 2] = w.reshape(points.shape[:-1])
         return out
 
-    def _influence_lu(self, geom: BoundGeometry, name: str, wake_points=None):
+    def influence_lu(self, geom: BoundGeometry, name: str, wake_points=None):
+        """LU factors of the bound rings' normal-influence matrix on ``geom`` (cached by name).
+
+        ``A[i, j]`` is the normal velocity at control point i induced by unit circulation of
+        ring j [1/m]; ``wake_points`` (steady solve only, shape (2, n_edge + 1, 3)) adds the
+        first wake ring of each separation edge to its owner's column. Returns
+        ``scipy.linalg.lu_factor`` output; raises CaseError for a degenerate lattice.
+        """
         key = geom.key() + (b"" if wake_points is None else wake_points.tobytes())
         cached = self._lu_cache.get(name)
         if cached is not None and cached[0] == key:
@@ -593,16 +614,16 @@ class UVLM:
         starts, ends, inc = self._segments(geom)
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
-        un = normal_influence(cps, nrm, SegmentSoup(starts, ends), **self._core())
+        un = normal_influence(cps, nrm, SegmentSoup(starts, ends), **self.core_options())
         a = un @ inc
         if wake_points is not None:  # steady: unit wake rings attached to the edge owners
-            n_e = self._edges.owner.size
+            n_e = self.separation_edges.owner.size
             w0, w1 = wake_points[0], wake_points[1]
             s = np.concatenate([w0[1:], w0[:-1], w1[:-1], w1[1:]])
             e = np.concatenate([w0[:-1], w1[:-1], w1[1:], w0[1:]])
-            uw = normal_influence(cps, nrm, SegmentSoup(s, e), **self._core())
+            uw = normal_influence(cps, nrm, SegmentSoup(s, e), **self.core_options())
             uw = uw.reshape(cps.shape[0], 4, n_e).sum(axis=1)
-            np.add.at(a.T, self._edges.owner, uw.T)
+            np.add.at(a.T, self.separation_edges.owner, uw.T)
         lu = scipy.linalg.lu_factor(a, check_finite=False)
         if not np.all(np.isfinite(lu[0])):
             raise CaseError(
@@ -620,7 +641,8 @@ class UVLM:
         ends = np.concatenate([r[1:, :, :].reshape(-1, 3), r[:, 1:, :].reshape(-1, 3)])
         return starts, ends, self._incidence
 
-    def _bound_soup(self, geom: BoundGeometry, g: np.ndarray) -> SegmentSoup:
+    def bound_segment_soup(self, geom: BoundGeometry, g: np.ndarray) -> SegmentSoup:
+        """Bound filaments on ``geom`` with net circulations for the ring values ``g``."""
         starts, ends, inc = self._segments(geom)
         return SegmentSoup(starts, ends, inc @ g.ravel())
 
@@ -644,9 +666,9 @@ class UVLM:
         if not math.isfinite(t_s):
             raise CaseError(f"t_s={t_s!r} must be finite")
         geom = build_bound_geometry(self.planform, kin, t_s)
-        edge = self._edge_points(geom)
+        edge = self.separation_edge_points(geom)
         wake_pts = np.concatenate([edge[None], state.points_m], axis=0)
-        wake_soup = _wake_segments(
+        wake_soup = wake_segments(
             wake_pts, state.circulation, state.tail, self.freestream_direction, self.far_length_m
         )
         return self._solve_with_wake(
@@ -680,9 +702,9 @@ class UVLM:
         if kin.body_motion is not None:
             kin = dataclasses.replace(kin, body_motion=None)
         geom = build_bound_geometry(self.planform, kin, 0.0)
-        edge = self._edge_points(geom)
+        edge = self.separation_edge_points(geom)
         wake_pts = np.stack([edge, edge + self.far_length_m * self.freestream_direction])
-        lu = self._influence_lu(geom, "steady", wake_pts)
+        lu = self.influence_lu(geom, "steady", wake_pts)
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
         onset = (
@@ -693,11 +715,11 @@ class UVLM:
         rhs = -np.einsum("ij,ij->i", onset, nrm)
         g = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
         g = g.reshape(self.planform.n_span, self.planform.n_chord)
-        wake_circ = g.ravel()[self._edges.owner][None, :]
-        wake_soup = _wake_segments(
+        wake_circ = g.ravel()[self.separation_edges.owner][None, :]
+        wake_soup = wake_segments(
             wake_pts, wake_circ, False, self.freestream_direction, self.far_length_m
         )
-        loads = self._loads(geom, g, g, wake_soup, wake_circ, 0.0, steady=True)
+        loads = self.loads(geom, g, g, wake_soup, wake_circ, 0.0, steady=True)
         return _frozen(
             AeroSolution(
                 t_s=0.0,
@@ -712,10 +734,10 @@ class UVLM:
         )
 
     def _solve_with_wake(self, geom, wake_pts, wake_soup, wake_circ, tail, g_prev, t_s, steady):
-        lu = self._influence_lu(geom, "unsteady")
+        lu = self.influence_lu(geom, "unsteady")
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
-        v_wake = induced_velocity(cps, wake_soup, **self._core())
+        v_wake = induced_velocity(cps, wake_soup, **self.core_options())
         onset = (
             self.freestream_m_s
             + self._gust_velocity(cps, t_s)
@@ -725,7 +747,7 @@ class UVLM:
         rhs = -np.einsum("ij,ij->i", onset, nrm)
         g = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
         g = g.reshape(self.planform.n_span, self.planform.n_chord)
-        loads = self._loads(geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady)
+        loads = self.loads(geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady)
         return _frozen(
             AeroSolution(
                 t_s=float(t_s),
@@ -741,22 +763,38 @@ class UVLM:
 
     # ------------------------------------------------------------------ loads
     def _first_row_circulation(self, wake_circ: np.ndarray) -> np.ndarray:
-        n_e = self._edges.owner.size
+        n_e = self.separation_edges.owner.size
         return wake_circ[0] if wake_circ.shape[0] > 0 else np.zeros(n_e)
 
-    def _loads(self, geom, g, g_prev, wake_soup, wake_circ, t_s, steady) -> SectionLoads:
+    def loads(self, geom, g, g_prev, wake_soup, wake_circ, t_s, steady) -> SectionLoads:
+        """Section loads from the bound circulation (thesis eqs. 2.36-2.40).
+
+        Parameters
+        ----------
+        geom : BoundGeometry
+        g, g_prev : ndarray, shape (n_span, n_chord)
+            Bound ring circulation at this and the previous step [m^2/s].
+        wake_soup : SegmentSoup
+            Wake segments with their circulations (see :func:`wake_segments`).
+        wake_circ : ndarray, shape (n_rows, n_edge)
+            Wake ring circulations, youngest row first [m^2/s].
+        t_s : float
+            Time (for the gust field) [s].
+        steady : bool
+            Drop the dGamma/dt term.
+        """
         pf = self.planform
         ns, nc = pf.n_span, pf.n_chord
         rho = self.air_density_kg_m3
-        core = self._core()
-        bound_soup = self._bound_soup(geom, g)
+        core = self.core_options()
+        bound_soup = self.bound_segment_soup(geom, g)
         soup = SegmentSoup.concatenate([bound_soup, wake_soup])
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals
         areas = geom.ring_areas_m2
         dgdt = np.zeros_like(g) if steady else (g - g_prev) / self.dt_s
         gw0 = self._first_row_circulation(wake_circ)
-        e = self._edges
+        e = self.separation_edges
         # wake first-row circulation seen by each free edge of each ring
         te_w = np.zeros(ns)
         tip_w = np.zeros(nc)
@@ -805,7 +843,7 @@ class UVLM:
             forces = forces + unsteady_forces
             dp = dp + unsteady
             points = filaments + (unsteady_forces,)
-        return self._integrate(geom, forces, dp, points)
+        return self.integrate_loads(geom, forces, dp, points)
 
     def _filament_forces(self, geom, g, soup, t_s):
         """Kutta–Joukowski force on every bound filament (quasi-steady part of the load)."""
@@ -828,7 +866,7 @@ class UVLM:
         c_vel = 0.5 * (rv[:, :-1] + rv[:, 1:])
         mids = np.concatenate([0.5 * (s_a + s_b).reshape(-1, 3), 0.5 * (c_a + c_b).reshape(-1, 3)])
         vel = np.concatenate([s_vel.reshape(-1, 3), c_vel.reshape(-1, 3)])
-        v_ind = induced_velocity(mids, soup, **self._core())
+        v_ind = induced_velocity(mids, soup, **self.core_options())
         onset = self.freestream_m_s + self._gust_velocity(mids, t_s) + v_ind - vel
         lvec = np.concatenate([(s_b - s_a).reshape(-1, 3), (c_b - c_a).reshape(-1, 3)])
         gam = np.concatenate([gs.ravel(), gc.ravel()])
@@ -840,7 +878,14 @@ class UVLM:
         dp = np.einsum("ijk,ijk->ij", forces, geom.normals) / geom.ring_areas_m2
         return forces, dp, (0.5 * (s_a + s_b), f_span, 0.5 * (c_a + c_b), f_chord)
 
-    def _integrate(self, geom, forces, dp, points) -> SectionLoads:
+    def integrate_loads(self, geom, forces, dp, points) -> SectionLoads:
+        """Strip loads, moments about the elastic axis and hinge, and coefficients.
+
+        ``forces`` (n_span, n_chord, 3) [N] and ``dp`` (n_span, n_chord) [Pa] per ring;
+        ``points`` is either the (n_span, n_chord, 3) points of application [m] or the
+        filament tuple ``(span mid-points, span forces, chord mid-points, chord forces,
+        unsteady ring forces)`` of the filament load model.
+        """
         pf = self.planform
         width = pf.strip_widths_m
         axis = geom.span_axis
@@ -927,17 +972,17 @@ class UVLM:
         if self.options.free_wake:
             n_free = min(pts.shape[0], self.free_wake_rows + 1)
             free = pts[:n_free].reshape(-1, 3)
-            wake_soup = _wake_segments(
+            wake_soup = wake_segments(
                 pts, state.circulation, state.tail, self.freestream_direction, self.far_length_m
             )
             soup = SegmentSoup.concatenate(
-                [self._bound_soup(solution.geometry, solution.bound_circulation), wake_soup]
+                [self.bound_segment_soup(solution.geometry, solution.bound_circulation), wake_soup]
             )
-            v_ind = induced_velocity(free, soup, **self._core())
+            v_ind = induced_velocity(free, soup, **self.core_options())
             vel[:n_free] += v_ind.reshape(n_free, -1, 3)
             vel += self._gust_velocity(pts, t)
         new_pts = pts + vel * self.dt_s
-        shed = solution.bound_circulation.ravel()[self._edges.owner]
+        shed = solution.bound_circulation.ravel()[self.separation_edges.owner]
         new_circ = np.concatenate([shed[None, :], state.circulation], axis=0)
         tail = state.tail
         if new_circ.shape[0] > self.max_wake_rows:

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from aeroservo import signals
 from aeroservo.controllers import Actuator, SensorReadings, VelocityFeedback
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
 from aeroservo.errors import CaseError, DivergenceError, SolverError
@@ -369,14 +370,13 @@ def _dataset(
             "Hamming corrector passes",
         ),
     }
-    for key, unit in (
-        ("bending_velocity_m_s", "m/s"),
-        ("twist_rate_rad_s", "rad/s"),
-        ("bending_acceleration_m_s2", "m/s^2"),
-        ("twist_acceleration_rad_s2", "rad/s^2"),
-    ):
+    for key in (*signals.VELOCITY_SENSORS, *signals.ACCELERATION_SENSORS):
         if key in sens:
-            channels[f"sensor_{key}"] = (sens[key], unit, f"{key} at {system.sensor_station_m:g} m")
+            channels[key] = (
+                sens[key],
+                signals.UNITS[key],
+                f"{signals.DESCRIPTIONS[key]} ({system.sensor_station_m:g} m)",
+            )
     controller = settings.controller
     attrs = {
         "speed_m_s": system.speed_m_s,

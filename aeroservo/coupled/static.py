@@ -114,13 +114,17 @@ def _finish(system, q, aero, converged, iterations, corrections, method) -> Stat
     )
 
 
-def _fd_steps(system) -> np.ndarray:
-    """Central-difference step of each coordinate, scaled to a tip motion of _FD_TIP_STEP."""
+def coordinate_fd_steps(system, tip_step: float = _FD_TIP_STEP) -> np.ndarray:
+    """Central-difference step of each generalised coordinate, shape (n_q,) [m or rad].
+
+    Scaled so that each coordinate moves the tip by ``tip_step`` of the semi-span in
+    bending, or ``tip_step`` rad in twist.
+    """
     tip_b = np.abs(system.tip.bending[0])
     tip_t = np.abs(system.tip.torsion[0])
     span = system.case.geometry.semispan_m
-    steps_b = _FD_TIP_STEP * span / np.maximum(tip_b, 1e-3)
-    steps_t = _FD_TIP_STEP / np.maximum(tip_t, 1e-3)
+    steps_b = tip_step * span / np.maximum(tip_b, 1e-3)
+    steps_t = tip_step / np.maximum(tip_t, 1e-3)
     return np.concatenate([steps_b, steps_t])
 
 
@@ -128,7 +132,7 @@ def aeroelastic_stiffness(system, q: np.ndarray) -> np.ndarray:
     """d(f_int - Q_aero - Q_g)/dq at q by central differences, shape (n_q, n_q) [N/m, N]."""
     n = q.size
     jac = np.empty((n, n))
-    steps = _fd_steps(system)
+    steps = coordinate_fd_steps(system)
     for j in range(n):
         dq = np.zeros(n)
         dq[j] = steps[j]
@@ -191,7 +195,7 @@ def solve_static(
         ratios: list[float] = []
         for k in range(1, max_iterations + 1):
             curvature = model.internal_force(q) - stiffness @ q
-            rhs = system.generalised_aero_force(q, aero) + system._gravity - curvature
+            rhs = system.generalised_aero_force(q, aero) + system.gravity_force - curvature
             q_new = np.linalg.solve(stiffness, rhs)
             change = float(np.linalg.norm(q_new - q))
             corrections.append(change)

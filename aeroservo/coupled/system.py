@@ -105,7 +105,7 @@ class AeroelasticSystem:
         self.sensor = self._shapes_at(np.array([self.sensor_station_m]))
         self.tip = self._shapes_at(np.array([case.geometry.semispan_m]))
         self._mass_lu = np.linalg.inv(self.model.mass_matrix)
-        self._gravity = self.model.gravity_force()
+        self.gravity_force = self.model.gravity_force()  # (n_q,) [N or N m]
         self._damping = self.model.damping_matrix
         self._quad_y = np.asarray(self.model.quadrature_y_m, dtype=float)
         self._quad_w = np.asarray(self.model.quadrature_weight_m, dtype=float)
@@ -155,7 +155,7 @@ class AeroelasticSystem:
         """Generalised accelerations from the equation of motion (n_q,)."""
         force = (
             self.generalised_aero_force(q, solution)
-            + self._gravity
+            + self.gravity_force
             - self.model.internal_force(q)
             - self._damping @ qdot
         )
@@ -164,7 +164,9 @@ class AeroelasticSystem:
     def static_residual(self, q: np.ndarray, solution) -> np.ndarray:
         """Q_aero + Q_g - f_int(q) for a steady solution (zero at equilibrium)."""
         return (
-            self.generalised_aero_force(q, solution) + self._gravity - self.model.internal_force(q)
+            self.generalised_aero_force(q, solution)
+            + self.gravity_force
+            - self.model.internal_force(q)
         )
 
     # ------------------------------------------------------------------ outputs
@@ -210,6 +212,18 @@ class AeroelasticSystem:
             accel = self._quad_bending @ qb - self._quad_cg * (self._quad_torsion @ qt)
         inertia = float(np.sum(y * w * self._quad_mass * (self._g + accel)))
         return aero - inertia
+
+    def root_moment_inertia_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """Root bending moment of the sections' inertia per unit generalised acceleration.
+
+        Returns ``(per_bending, per_torsion)``, shapes (n_bending,) and (n_torsion,) [N m per
+        m/s^2 or per rad/s^2]: the inertia part of :meth:`root_bending_moment_N_m` is
+        ``-(per_bending @ qddot_b + per_torsion @ qddot_t)`` (plus the weight).
+        """
+        y, w, m = self._quad_y, self._quad_w, self._quad_mass
+        per_bending = (y * w * m) @ self._quad_bending
+        per_torsion = -(y * w * m * self._quad_cg) @ self._quad_torsion
+        return per_bending, per_torsion
 
     def total_lift_N(self, solution) -> float:
         loads = solution.loads

@@ -12,7 +12,8 @@ States (deviations from the operating point)
     circulations of the previous step ``bound_j{j}_i{i}`` (for dG/dt [m^2/s]); the aileron
     deflection of the previous step ``beta_prev_rad``.
 Inputs
-    ``beta_rad`` (aileron, trailing edge down), ``gust_m_s`` (uniform vertical gust). The
+    ``aileron_deflection_rad`` (trailing edge down), ``gust_velocity_m_s`` (uniform
+    vertical gust); names from :mod:`aeroservo.signals`. The
     aileron rate is the backward difference ``(beta_k - beta_{k-1}) / dt``, exactly as the
     march forms it with an ideal actuator.
 Outputs
@@ -55,6 +56,7 @@ import scipy.optimize
 import scipy.sparse
 import scipy.sparse.linalg
 
+from aeroservo import signals
 from aeroservo.aero.biot_savart import normal_influence
 from aeroservo.errors import CaseError
 
@@ -67,7 +69,7 @@ __all__ = [
     "linearize",
 ]
 
-INPUT_NAMES = ("beta_rad", "gust_m_s")
+INPUT_NAMES = (signals.AILERON_DEFLECTION, signals.GUST_VELOCITY)
 OUTPUT_NAMES = (
     "bending_velocity_m_s",
     "twist_rate_rad_s",
@@ -439,17 +441,17 @@ def _phi(system, q, loads) -> np.ndarray:
 
 def _wake_incidence(uvlm, n_rows: int, n_edge: int, points: np.ndarray):
     """Segments of the frozen wake grid and their circulation per unit ring circulation."""
-    from aeroservo.aero.uvlm import _wake_segments
+    from aeroservo.aero.uvlm import wake_segments
 
     n_w = n_rows * n_edge
-    base = _wake_segments(
+    base = wake_segments(
         points, np.zeros((n_rows, n_edge)), True, uvlm.freestream_direction, uvlm.far_length_m
     )
     inc = np.zeros((base.n_segments, n_w))
     for j in range(n_w):
         c = np.zeros(n_w)
         c[j] = 1.0
-        soup = _wake_segments(
+        soup = wake_segments(
             points,
             c.reshape(n_rows, n_edge),
             True,
@@ -496,7 +498,7 @@ def _force_weights(system, uvlm, geom, q) -> np.ndarray:
 
     def phi_of(f_span, f_chord):
         forces = f_span + 0.5 * (f_chord[:-1] + f_chord[1:])
-        loads = uvlm._integrate(geom, forces, dp, (s_mid, f_span, c_mid, f_chord, zero_span))
+        loads = uvlm.integrate_loads(geom, forces, dp, (s_mid, f_span, c_mid, f_chord, zero_span))
         return _phi(system, q, loads)
 
     phi0 = phi_of(zero_span, zero_chord)
@@ -649,7 +651,7 @@ def linearize(
 def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> LinearModel:
     import scipy.linalg as sla
 
-    from aeroservo.coupled.static import _fd_steps
+    from aeroservo.coupled.static import coordinate_fd_steps
 
     uvlm = system.uvlm
     pf = uvlm.planform
@@ -658,7 +660,7 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
     n_q = system.n_q
     dt = system.dt_s
     rho = uvlm.air_density_kg_m3
-    owner = uvlm._edges.owner
+    owner = uvlm.separation_edges.owner
     n_e = owner.size
 
     # the developed wake is full but not yet truncated; from the next step on the march's
@@ -670,7 +672,7 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
     n_w = lay.n_wake
     zeros_q = np.zeros(n_q)
     kin0 = system.kinematics(q_s, zeros_q)
-    core = uvlm._core()
+    core = uvlm.core_options()
 
     # --- reference geometry, influence of the frozen wake on the bound lattice
     sol_free = uvlm.solve(
@@ -685,7 +687,7 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
     wake_soup0, inc_w = _wake_incidence(uvlm, n_rows, n_e, wake_pts)
     cps = geom.control_points_m.reshape(-1, 3)
     nrm = geom.normals.reshape(-1, 3)
-    lu = uvlm._influence_lu(geom, "unsteady")
+    lu = uvlm.influence_lu(geom, "unsteady")
     n_w_normal = normal_influence(cps, nrm, wake_soup0, **core) @ inc_w  # (n_b, n_w)
     G_w = -sla.lu_solve(lu, n_w_normal, check_finite=False)  # dG/dGamma_w
 
@@ -715,7 +717,7 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
             gust.w_m_s = 0.0
         return sol.bound_circulation.ravel(), _phi(system, q, sol.loads)
 
-    steps = _fd_steps(system) * (fd_tip_step / 1.0e-4)
+    steps = coordinate_fd_steps(system, fd_tip_step)
     V = system.speed_m_s
     span = system.case.geometry.semispan_m
     n_phi = n_q + 2
@@ -755,7 +757,9 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
         from aeroservo.aero.lattice import build_bound_geometry
 
         def edge_of(q):
-            return uvlm._edge_points(build_bound_geometry(pf, system.kinematics(q, zeros_q)))
+            return uvlm.separation_edge_points(
+                build_bound_geometry(pf, system.kinematics(q, zeros_q))
+            )
 
         for j in range(n_q):
             h = steps[j]
@@ -777,14 +781,12 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
     # --- circulation columns of the loads at fixed geometry
     g0 = sol_ref.bound_circulation
     gprev0 = wake_ref.bound_circulation
-    from aeroservo.aero.uvlm import _wake_segments
+    from aeroservo.aero.uvlm import wake_segments
 
-    soup_ref = _wake_segments(
-        wake_pts, circ_ref, True, uvlm.freestream_direction, uvlm.far_length_m
-    )
+    soup_ref = wake_segments(wake_pts, circ_ref, True, uvlm.freestream_direction, uvlm.far_length_m)
 
     def loads_phi(g, gprev):
-        loads = uvlm._loads(geom, g, gprev, soup_ref, circ_ref, 0.0, steady=False)
+        loads = uvlm.loads(geom, g, gprev, soup_ref, circ_ref, 0.0, steady=False)
         return _phi(system, q_s, loads)
 
     scale_g = max(float(np.abs(g0).max()), V * pf.panel_chord_m * 1e-2)
@@ -905,10 +907,7 @@ def _assemble(system, q_s, static, gust, fd_tip_step, n_hist, case_toml) -> Line
     Dz[3] = sen.torsion[0] @ Dqdd[nb:]
     Cz[4, :nb] = tip.bending[0]
     Cz[5, nb:n_q] = tip.torsion[0]
-    yq, wq = system._quad_y, system._quad_w
-    mass_q = system._quad_mass
-    rb = (yq * wq * mass_q) @ system._quad_bending  # inertia moment per qdd_b
-    rt = -(yq * wq * mass_q * system._quad_cg) @ system._quad_torsion
+    rb, rt = system.root_moment_inertia_rows()
     Cz[6] = CP[n_q + 1] - (rb @ Cqdd[:nb] + rt @ Cqdd[nb:])
     Dz[6] = DP[n_q + 1] - (rb @ Dqdd[:nb] + rt @ Dqdd[nb:])
     qdyn_area = 0.5 * rho * V**2 * pf.area_m2

@@ -31,6 +31,7 @@ import control as ct
 import numpy as np
 import scipy.optimize
 
+from aeroservo import signals
 from aeroservo.errors import CaseError, SolverError
 from aeroservo.linear.tracking import EigenBranches, track_eigenvalues
 
@@ -48,12 +49,9 @@ __all__ = [
     "velocity_feedback_plant",
 ]
 
-#: Outputs the thesis's law (eq. 5.1) feeds back: bending velocity and twist rate at 0.95 L,
-#: as named by :mod:`aeroservo.linear.linearize` (and by the identified models of
-#: :mod:`aeroservo.linear.simid`, with a ``sensor_`` prefix).
-VELOCITY_SENSOR_OUTPUTS = ("bending_velocity_m_s", "twist_rate_rad_s")
-#: Aileron input names of the linear models (finite-difference, identified).
-AILERON_INPUTS = ("beta_rad", "aileron_rad")
+#: Outputs the thesis's law (eq. 5.1) feeds back: bending velocity and twist rate at 0.95 L
+#: (:mod:`aeroservo.signals`).
+VELOCITY_SENSOR_OUTPUTS = signals.VELOCITY_SENSORS
 
 #: Bisection tolerance on the gain scale, relative to the grid step that bracketed it.
 _REFINE_RTOL = 1e-9
@@ -292,13 +290,14 @@ def velocity_feedback_plant(
     Parameters
     ----------
     sys : control.StateSpace
-        A model with an aileron input (one of :data:`AILERON_INPUTS`, [rad]) and the outputs
+        A model with an aileron input (``aileron_deflection_rad``, or ``aileron_command_rad``
+        when it already holds the actuator [rad]) and the outputs
         :data:`VELOCITY_SENSOR_OUTPUTS` ([m/s], [rad/s]; optionally prefixed ``sensor_``).
     actuator_time_constant_s : float
         First-order actuator lag between the command and the aileron [s]; 0: ideal (the
         command is the deflection). A discrete model gets the exact zero-order-hold lag
         ``beta_{k+1} = a beta_k + (1 - a) u_k``, ``a = exp(-dt/tau)``, as one more state
-        ``actuator_beta_rad`` (a command computed at step k acts from step k on, so as
+        ``actuator_deflection_rad`` (a command computed at step k acts from step k on, so as
         tau -> 0 it becomes a one-sample delay, as in a sampled controller; the march
         integrates the lag implicitly and has no such delay); a continuous model gets
         ``beta' = (u - beta)/tau``.
@@ -306,7 +305,7 @@ def velocity_feedback_plant(
     Returns
     -------
     control.StateSpace
-        One input (aileron command [rad]), two outputs (bending velocity [m/s], twist rate
+        One input (``aileron_command_rad`` [rad]), two outputs (bending velocity [m/s], twist rate
         [rad/s]).
     """
     tau = float(actuator_time_constant_s)
@@ -315,22 +314,19 @@ def velocity_feedback_plant(
     if not isinstance(sys, ct.StateSpace):
         raise CaseError(f"sys is a {type(sys).__name__}; a control.StateSpace is required")
     inputs, outputs = list(sys.input_labels), list(sys.output_labels)
-    aileron = next((name for name in AILERON_INPUTS if name in inputs), None)
+    # the deflection of a wing model, or the command of a plant that already holds an actuator
+    choices = (signals.AILERON_DEFLECTION, signals.AILERON_COMMAND)
+    aileron = next((name for name in choices if name in inputs), None)
     if aileron is None:
+        raise CaseError(f"model inputs {inputs} hold no aileron input; need one of {list(choices)}")
+    missing = [name for name in VELOCITY_SENSOR_OUTPUTS if name not in outputs]
+    if missing:
         raise CaseError(
-            f"model inputs {inputs} hold no aileron input; need one of {list(AILERON_INPUTS)}"
+            f"model outputs {outputs} lack {missing} (the law feeds back "
+            f"{list(VELOCITY_SENSOR_OUTPUTS)} at 0.95 L)"
         )
-    chosen = []
-    for name in VELOCITY_SENSOR_OUTPUTS:
-        found = next((o for o in (name, f"sensor_{name}") if o in outputs), None)
-        if found is None:
-            raise CaseError(
-                f"model outputs {outputs} lack {name!r} (the law feeds back "
-                f"{list(VELOCITY_SENSOR_OUTPUTS)} at 0.95 L)"
-            )
-        chosen.append(found)
     i = inputs.index(aileron)
-    rows = [outputs.index(o) for o in chosen]
+    rows = [outputs.index(o) for o in VELOCITY_SENSOR_OUTPUTS]
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     A, B, C, D = A, B[:, [i]], C[rows], D[np.ix_(rows, [i])]
     states = list(sys.state_labels)
@@ -346,14 +342,14 @@ def velocity_feedback_plant(
         B = np.vstack([np.zeros((n, 1)), [[lag_b]]])
         C = np.hstack([C, D])
         D = np.zeros((len(rows), 1))
-        states.append("actuator_beta_rad")
+        states.append(signals.ACTUATOR_DEFLECTION)
     return ct.ss(
         A,
         B,
         C,
         D,
         sys.dt,
-        inputs=["beta_rad"],
+        inputs=[signals.AILERON_COMMAND],
         outputs=list(VELOCITY_SENSOR_OUTPUTS),
         states=states,
         name=f"{sys.name}_rates",

@@ -58,6 +58,7 @@ from collections.abc import Callable
 import control as ct
 import numpy as np
 
+from aeroservo import signals
 from aeroservo.errors import CaseError
 from aeroservo.linear.identification import choose_order, era
 from aeroservo.linear.tracking import damping_ratio, discrete_to_continuous
@@ -79,8 +80,8 @@ __all__ = [
 DEFAULT_OUTPUTS = (
     "tip_bending_m",
     "tip_twist_rad",
-    "sensor_bending_velocity_m_s",
-    "sensor_twist_rate_rad_s",
+    "bending_velocity_m_s",
+    "twist_rate_rad_s",
     "CL",
     "root_bending_moment_N_m",
 )
@@ -277,7 +278,7 @@ class SimIdResult:
     ----------
     system : control.StateSpace
         Identified discrete model, ``dt`` = the march's step. Outputs as ``outputs``; one
-        input per excitation: ``aileron_rad`` is the aileron deflection (a true input, with
+        input per excitation: ``aileron_deflection_rad`` (a true input, with
         ``D``), a release column ``release_<name>`` has as ``B`` the identified state of the
         release, per unit amplitude (per rad of tip twist, per m of tip deflection), ``D = 0``.
     singular_values : ndarray, shape (n_sv,)
@@ -574,7 +575,7 @@ def identify_from_simulator(
             k0 = settings.pulse_step
             feedthrough.append(linear[k0])
             columns.append(linear[k0 + 1 : k0 + 1 + n_samples])
-            labels.append("aileron_rad")
+            labels.append(signals.AILERON_DEFLECTION)
         else:
             feedthrough.append(np.zeros(linear.shape[1]))
             columns.append(linear[_START_STEPS : _START_STEPS + n_samples])

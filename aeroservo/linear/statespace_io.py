@@ -24,6 +24,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 
+from aeroservo import signals
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -250,9 +251,9 @@ def load_statespace(path: str | os.PathLike) -> LoadedStateSpace:
         C,
         D,
         dt,
-        inputs=_labels(data, "input_labels", m, source),
-        outputs=_labels(data, "output_labels", p, source),
-        states=_labels(data, "state_labels", n, source),
+        inputs=[signals.canonical(s) for s in _labels(data, "input_labels", m, source)],
+        outputs=[signals.canonical(s) for s in _labels(data, "output_labels", p, source)],
+        states=[signals.canonical(s) for s in _labels(data, "state_labels", n, source)],
         name=str(data["name"]),
     )
     try:

@@ -9,7 +9,7 @@ import pytest
 from conftest import rectangular, uvlm
 
 from aeroservo.aero import surface_kinematics
-from aeroservo.aero.uvlm import _wake_segments
+from aeroservo.aero.uvlm import wake_segments
 
 
 def _spanwise_circulation_per_strip(model, sol):
@@ -20,8 +20,8 @@ def _spanwise_circulation_per_strip(model, sol):
     its sign along +y; the vorticity that Kelvin's theorem conserves in that strip.
     """
     pf = model.planform
-    bound = model._bound_soup(sol.geometry, sol.bound_circulation)
-    wake = _wake_segments(
+    bound = model.bound_segment_soup(sol.geometry, sol.bound_circulation)
+    wake = wake_segments(
         sol.wake_points_m,
         sol.wake_circulation,
         sol.wake_tail,
@@ -50,7 +50,7 @@ def test_kelvin_shed_circulation_balances_bound_change(free_wake):
     model = uvlm(pf, 0.05, free_wake=free_wake)
     state = model.initial_state()
     scale = 0.5 * 2.0 * math.pi * 0.05  # |G| ~ U c CL / 2
-    e = model._edges
+    e = model.separation_edges
     previous = None
     for step in range(12):
         kin = surface_kinematics(pf, vdot_m_s=-0.02 * math.sin(0.7 * step))

@@ -131,8 +131,8 @@ def test_velocity_feedback_suppresses_flutter_at_125_m_s(coarse, free_responses)
     assert np.degrees(np.max(np.abs(ds["aileron_deflection_rad"].values))) < 3.0
     # the surface follows law 5.1 on the sensor signals at 0.95 L (no limit reached)
     expected = (
-        law.g1_rad_per_m_s * ds["sensor_bending_velocity_m_s"].values
-        + law.g2_s * ds["sensor_twist_rate_rad_s"].values
+        law.g1_rad_per_m_s * ds["bending_velocity_m_s"].values
+        + law.g2_s * ds["twist_rate_rad_s"].values
     )
     np.testing.assert_allclose(ds["aileron_command_rad"].values, expected, atol=1e-12)
     np.testing.assert_allclose(ds["aileron_deflection_rad"].values, expected, atol=1e-12)

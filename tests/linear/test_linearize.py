@@ -49,11 +49,9 @@ _CHANNELS = {
     "tip_twist_rad": lambda ds, span: np.asarray(ds["tip_twist_rad"]),
     "CL": lambda ds, span: np.asarray(ds["CL"]),
     "root_bending_moment_N_m": lambda ds, span: np.asarray(ds["root_bending_moment_N_m"]),
-    "twist_rate_rad_s": lambda ds, span: np.asarray(ds["sensor_twist_rate_rad_s"]),
-    "bending_velocity_m_s": lambda ds, span: np.asarray(ds["sensor_bending_velocity_m_s"]),
-    "bending_acceleration_m_s2": lambda ds, span: np.asarray(
-        ds["sensor_bending_acceleration_m_s2"]
-    ),
+    "twist_rate_rad_s": lambda ds, span: np.asarray(ds["twist_rate_rad_s"]),
+    "bending_velocity_m_s": lambda ds, span: np.asarray(ds["bending_velocity_m_s"]),
+    "bending_acceleration_m_s2": lambda ds, span: np.asarray(ds["bending_acceleration_m_s2"]),
 }
 
 
@@ -136,7 +134,7 @@ def test_wake_block_is_an_exact_shift(model):
         expected = np.zeros_like(rows)
         expected[np.arange(ne), w0 + (r - 1) * ne + np.arange(ne)] = 1.0
         assert np.array_equal(rows, expected)  # exact 0/1 entries: Kelvin by construction
-    owner = model._reference["system"].uvlm._edges.owner
+    owner = model._reference["system"].uvlm.separation_edges.owner
     shed = A[w0 : w0 + ne]
     bound_next = A[lay.bound][owner]  # G_prev of the next step = G of this one
     np.testing.assert_allclose(shed, bound_next, rtol=0, atol=1e-12 * np.abs(bound_next).max())

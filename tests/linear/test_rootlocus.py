@@ -189,7 +189,7 @@ def _labelled_discrete_plant(dt=0.01):
         sys.C,
         rng.normal(size=(2, 1)),
         dt,
-        inputs=["beta_rad"],
+        inputs=["aileron_deflection_rad"],
         outputs=["bending_velocity_m_s", "twist_rate_rad_s"],
     )
     return sys
@@ -202,7 +202,7 @@ def test_actuator_lag_is_the_exact_discrete_first_order_lag():
     plant = _labelled_discrete_plant(dt)
     lagged = velocity_feedback_plant(plant, actuator_time_constant_s=tau)
     assert lagged.nstates == plant.nstates + 1
-    assert lagged.state_labels[-1] == "actuator_beta_rad"
+    assert lagged.state_labels[-1] == "actuator_deflection_rad"
     # the lag state after a unit command step is the zero-order-hold sample of 1 - exp(-t/tau)
     n = 40
     t = np.arange(n) * dt

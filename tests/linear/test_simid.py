@@ -188,7 +188,7 @@ def test_identified_model_reproduces_its_responses(identified):
 def test_outputs_and_inputs_are_named(identified):
     _, result = identified
     assert list(result.system.output_labels) == list(result.outputs)
-    assert "aileron_rad" in result.system.input_labels
+    assert "aileron_deflection_rad" in result.system.input_labels
     assert result.n_runs == 6
 
 

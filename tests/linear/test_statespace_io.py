@@ -19,7 +19,7 @@ def labelled_system(dt):
         rng.standard_normal((3, 4)),
         rng.standard_normal((3, 2)),
         dt,
-        inputs=["aileron_rad", "gust_m_s"],
+        inputs=["aileron_deflection_rad", "gust_velocity_m_s"],
         outputs=["tip_z_m", "tip_twist_rad", "CL"],
         states=["B1", "C1", "B1dot", "C1dot"],
         name="wing_100mps",
@@ -85,3 +85,20 @@ def test_file_is_readable_without_pickle(tmp_path):
         assert "metadata_json.npy" in archive.namelist()
     with np.load(path, allow_pickle=False) as data:
         assert json.loads(str(data["metadata_json"])) == {"a": [1, 2]}
+
+
+def test_files_with_pre_vocabulary_signal_names_load_with_the_current_names(tmp_path):
+    old = ct.ss(
+        [[0.5]],
+        [[1.0, 0.0]],
+        [[1.0], [2.0]],
+        [[0.0, 0.0], [0.0, 0.0]],
+        0.01,
+        inputs=["beta_rad", "gust_m_s"],
+        outputs=["sensor_bending_velocity_m_s", "CL"],
+        states=["actuator_beta_rad"],
+    )
+    loaded = load_statespace(save_statespace(tmp_path / "old.npz", old, {})).system
+    assert list(loaded.input_labels) == ["aileron_deflection_rad", "gust_velocity_m_s"]
+    assert list(loaded.output_labels) == ["bending_velocity_m_s", "CL"]
+    assert list(loaded.state_labels) == ["actuator_deflection_rad"]
