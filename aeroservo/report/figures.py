@@ -1,0 +1,273 @@
+"""The report's figures: one function per figure, each returning PNG bytes.
+
+Drawn with matplotlib's object API on an Agg canvas (no pyplot, no global state), so the
+functions are safe in worker processes and tests. Every axis label carries its unit.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from aeroservo.report.model import (
+    ActuatorUsage,
+    FlutterBranches,
+    GustRMS,
+    MarginsVsSpeed,
+    RootLocusData,
+    VerificationRun,
+    unit_of,
+)
+
+__all__ = [
+    "actuator_figure",
+    "flutter_figure",
+    "gust_rms_figure",
+    "margins_figure",
+    "png_size",
+    "root_locus_figure",
+    "time_history_figure",
+]
+
+WIDTH_IN = 10.0
+DPI = 100
+_PASS, _FAIL, _LIMIT = "#2e7d32", "#c62828", "#c62828"
+
+
+def _figure(height_in: float, ncols: int = 1, nrows: int = 1, **kw):
+    fig = Figure(figsize=(WIDTH_IN, height_in), dpi=DPI, layout="constrained")
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    for ax in axes.flat:
+        ax.grid(True, color="0.88", linewidth=0.6)
+        ax.set_axisbelow(True)
+    return fig, axes
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    """Width and height [px] from a PNG's header (raises ValueError if not a PNG)."""
+    if len(data) < 24 or data[:8] != b"\x89PNG\r\n\x1a\n" or data[12:16] != b"IHDR":
+        raise ValueError("not a PNG image")
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def _colours(n: int):
+    from matplotlib import colormaps
+
+    cmap = colormaps["tab10"]
+    return [cmap(i % 10) for i in range(n)]
+
+
+def flutter_figure(
+    open_loop: FlutterBranches | None, closed_loop: FlutterBranches | None = None
+) -> bytes:
+    """V-g and V-omega: damping ratio and frequency of each branch versus speed.
+
+    Open loop dashed, closed loop solid, one colour per branch label; flutter speeds marked
+    by vertical lines.
+    """
+    sweeps = [(b, ls) for b, ls in ((open_loop, "--"), (closed_loop, "-")) if b is not None]
+    if not sweeps:
+        raise ValueError("flutter_figure needs an open- or closed-loop sweep")
+    labels = list(dict.fromkeys(lab for b, _ in sweeps for lab in b.branch_labels))
+    colour = dict(zip(labels, _colours(len(labels)), strict=True))
+    fig, axes = _figure(3.6, ncols=2, sharex=True)
+    ax_g, ax_w = axes[0]
+    for branches, ls in sweeps:
+        name = branches.label or ("open loop" if ls == "--" else "closed loop")
+        for j, lab in enumerate(branches.branch_labels):
+            kw = dict(color=colour[lab], linestyle=ls, linewidth=1.2 if ls == "--" else 1.8)
+            ax_g.plot(branches.speeds_m_s, branches.damping_ratio[:, j], **kw)
+            ax_w.plot(branches.speeds_m_s, branches.frequencies_rad_s[:, j], **kw)
+        if branches.flutter_speed_m_s is not None:
+            for ax in (ax_g, ax_w):
+                ax.axvline(branches.flutter_speed_m_s, color="0.3", linestyle=ls, linewidth=0.9)
+            ax_g.annotate(
+                f"{name} flutter\n{branches.flutter_speed_m_s:.1f} m/s",
+                (branches.flutter_speed_m_s, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(3, -3),
+                textcoords="offset points",
+                va="top",
+                fontsize=8,
+            )
+    ax_g.axhline(0.0, color="black", linewidth=0.8)
+    ax_g.set_xlabel("speed V [m/s]")
+    ax_w.set_xlabel("speed V [m/s]")
+    ax_g.set_ylabel("damping ratio ζ [1]  (g = 2ζ)")
+    ax_w.set_ylabel("frequency ω [rad/s]")
+    ax_g.set_title("V–g", fontsize=10)
+    ax_w.set_title("V–ω", fontsize=10)
+    handles = [ax_w.plot([], [], color=colour[lab], linewidth=1.8)[0] for lab in labels]
+    names = list(labels)
+    for branches, ls in sweeps:
+        handles.append(ax_w.plot([], [], color="0.3", linestyle=ls)[0])
+        names.append(branches.label or ("open loop" if ls == "--" else "closed loop"))
+    fig.legend(handles, names, loc="outside right center", fontsize=8, frameon=False)
+    return _png(fig)
+
+
+def root_locus_figure(locus: RootLocusData) -> bytes:
+    """Closed-loop eigenvalues as the gain scale runs, in the s-plane (upper half).
+
+    Crosses: scale nearest 0 (open loop); dots: scale nearest 1 (the design).
+    """
+    s = locus.s_plane()
+    fig, axes = _figure(4.2)
+    ax = axes[0, 0]
+    upper = np.where(np.imag(s) >= -1e-9, s, np.nan + 0j)
+    colours = _colours(s.shape[1])
+    for j in range(s.shape[1]):
+        label = locus.branch_labels[j] if locus.branch_labels else None
+        ax.plot(upper[:, j].real, upper[:, j].imag, color=colours[j], linewidth=1.3, label=label)
+    i0 = int(np.argmin(np.abs(locus.scales)))
+    i1 = int(np.argmin(np.abs(locus.scales - 1.0)))
+    ax.plot(
+        upper[i0].real,
+        upper[i0].imag,
+        "x",
+        color="black",
+        markersize=7,
+        label=f"scale {locus.scales[i0]:g}",
+    )
+    ax.plot(
+        upper[i1].real,
+        upper[i1].imag,
+        "o",
+        color="black",
+        markersize=5,
+        label=f"scale {locus.scales[i1]:g} (design)",
+    )
+    ax.axvline(0.0, color="black", linewidth=0.9)
+    ax.set_xlabel("real part σ [1/s]")
+    ax.set_ylabel("imaginary part ω [rad/s]")
+    where = f" at {locus.speed_m_s:g} m/s" if math.isfinite(locus.speed_m_s) else ""
+    plane = f", discrete (dt = {locus.dt_s:.3g} s) mapped by ln z / dt" if locus.dt_s else ""
+    ax.set_title(f"Root locus of the designed loop{where}{plane}", fontsize=10)
+    fig.legend(loc="outside right center", fontsize=8, frameon=False)
+    return _png(fig)
+
+
+def margins_figure(margins: MarginsVsSpeed) -> bytes:
+    """Gain margin, phase margin and disk margin versus speed, requirement lines dashed."""
+    fig, axes = _figure(5.6, nrows=3, sharex=True)
+    v = margins.speeds_m_s
+    rows = [
+        (
+            margins.gain_margin_db,
+            margins.disk_gain_margin_db,
+            "gain margin [dB]",
+            margins.required_gain_margin_db,
+        ),
+        (
+            margins.phase_margin_deg,
+            margins.disk_phase_margin_deg,
+            "phase margin [deg]",
+            margins.required_phase_margin_deg,
+        ),
+        (margins.disk_margin, None, "disk margin α [1]", None),
+    ]
+    for ax, (classical, disk, ylabel, required) in zip(axes[:, 0], rows, strict=True):
+        finite = np.where(np.isfinite(classical), classical, np.nan)
+        ax.plot(v, finite, "o-", color="#1565c0", markersize=4, label="classical")
+        if disk is not None:
+            ax.plot(
+                v,
+                np.where(np.isfinite(disk), disk, np.nan),
+                "s--",
+                color="#6a1b9a",
+                markersize=3.5,
+                label="disk",
+            )
+        if required is not None:
+            ax.axhline(required, color=_LIMIT, linestyle=":", linewidth=1.2, label="required")
+        ax.set_ylabel(ylabel)
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside right center", fontsize=8, frameon=False)
+    axes[-1, 0].set_xlabel("speed V [m/s]")
+    axes[0, 0].set_title("Margins at the actuator input", fontsize=10)
+    return _png(fig)
+
+
+def time_history_figure(run: VerificationRun) -> bytes:
+    """Linear prediction (dashed) over the nonlinear march (solid), one panel per signal."""
+    names = run.signal_names
+    fig, axes = _figure(1.0 + 1.45 * len(names), nrows=len(names), sharex=True)
+    for ax, sig in zip(axes[:, 0], names, strict=True):
+        if sig in run.nonlinear:
+            ax.plot(
+                run.time_s,
+                run.nonlinear[sig],
+                color="#1565c0",
+                linewidth=1.4,
+                label="nonlinear march",
+            )
+        if sig in run.linear:
+            ax.plot(
+                run.time_s,
+                run.linear[sig],
+                color="#e65100",
+                linestyle="--",
+                linewidth=1.1,
+                label="linear model",
+            )
+        ax.set_ylabel(f"{sig}\n[{unit_of(sig, run.units)}]", fontsize=8)
+    axes[0, 0].legend(loc="upper right", fontsize=8, ncols=2)
+    axes[-1, 0].set_xlabel("time t [s]")
+    axes[0, 0].set_title(f"{run.name}: linear vs nonlinear", fontsize=10)
+    return _png(fig)
+
+
+def gust_rms_figure(gust: GustRMS) -> bytes:
+    """Closed-loop RMS as a percentage of open-loop RMS, per signal (100 % = no change)."""
+    ratio = (
+        100.0 * gust.closed_loop_rms / np.where(gust.open_loop_rms == 0, np.nan, gust.open_loop_rms)
+    )
+    fig, axes = _figure(0.9 + 0.45 * len(gust.signals))
+    ax = axes[0, 0]
+    y = np.arange(len(gust.signals))
+    colours = [_PASS if r <= 100.0 else _FAIL for r in np.nan_to_num(ratio, nan=100.0)]
+    ax.barh(y, np.nan_to_num(ratio), color=colours, height=0.6)
+    for yi, r in zip(y, ratio, strict=True):
+        ax.text(0 if not np.isfinite(r) else r, yi, f" {r:.0f} %", va="center", fontsize=8)
+    ax.axvline(100.0, color="black", linewidth=1.0)
+    ax.set_yticks(y, [f"{s} [{unit_of(s, gust.units)}]" for s in gust.signals], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, max(110.0, float(np.nanmax(ratio, initial=0.0)) * 1.15))
+    ax.set_xlabel("closed-loop RMS / open-loop RMS [%]")
+    ax.set_title(f"Gust response at {gust.speed_m_s:g} m/s: {gust.case}", fontsize=10)
+    return _png(fig)
+
+
+def actuator_figure(actuator: ActuatorUsage) -> bytes:
+    """Peak deflection and rate per run as a percentage of their limits."""
+    n = len(actuator.runs)
+    fig, axes = _figure(1.1 + 0.42 * n, ncols=2, sharey=True)
+    y = np.arange(n)
+    limits = (
+        (
+            actuator.deflection_used(),
+            f"limit {math.degrees(actuator.deflection_limit_rad):.3g} deg",
+        ),
+        (actuator.rate_used(), f"limit {math.degrees(actuator.rate_limit_rad_s):.3g} deg/s"),
+    )
+    for ax, (used, limit), what in zip(axes[0], limits, ("deflection", "rate"), strict=True):
+        pct = 100.0 * used
+        ax.barh(y, pct, color=[_PASS if p <= 100.0 else _FAIL for p in pct], height=0.6)
+        ax.axvline(100.0, color=_LIMIT, linestyle=":", linewidth=1.2)
+        ax.set_xlim(0, max(110.0, float(np.max(pct, initial=0.0)) * 1.15))
+        ax.set_xlabel(f"peak {what} [% of limit]")
+        ax.set_title(f"aileron {what} ({limit})", fontsize=10)
+    axes[0, 0].set_yticks(y, list(actuator.runs), fontsize=8)
+    axes[0, 0].invert_yaxis()
+    return _png(fig)

@@ -1,0 +1,256 @@
+"""Write a :class:`~aeroservo.report.model.Report` as one self-contained HTML file + JSON twin.
+
+The HTML is rendered by jinja2 (autoescape on, undefined names are errors) from the package
+template ``templates/report.html.j2``; figures are embedded as base64 PNG, styles inline, and a
+Content-Security-Policy forbids anything from outside, so the one file is the whole report.
+``report.json`` holds the same numbers (SI; non-finite values as ``null``).
+"""
+
+from __future__ import annotations
+
+import base64
+import dataclasses
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+from aeroservo.report import figures
+from aeroservo.report.model import Report, ReportError, unit_of
+
+__all__ = [
+    "FORMAT",
+    "FORMAT_VERSION",
+    "ReportFiles",
+    "render_html",
+    "report_to_dict",
+    "write_report",
+]
+
+FORMAT = "aeroservo-report"
+FORMAT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class ReportFiles:
+    """Paths written by :func:`write_report`."""
+
+    html: Path
+    json: Path
+
+
+# ---------------------------------------------------------------- JSON twin
+
+
+def _plain(value, where: str):
+    """JSON-compatible copy: arrays to lists, non-finite floats to None, complex to re/im."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {
+            f.name: _plain(getattr(value, f.name), f"{where}.{f.name}")
+            for f in dataclasses.fields(value)
+        }
+    if isinstance(value, np.ndarray):
+        if np.iscomplexobj(value):
+            return {"real": _plain(value.real, where), "imag": _plain(value.imag, where)}
+        return _plain(value.tolist(), where)
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, complex | np.complexfloating):
+        return {"real": _plain(value.real, where), "imag": _plain(value.imag, where)}
+    if value is None or isinstance(value, str):
+        return value
+    raise ReportError(f"{where}: {type(value).__name__} cannot be written to JSON")
+
+
+def report_to_dict(report: Report) -> dict:
+    """The report as JSON-compatible data: every field, plus ``verdict`` and ``missing``."""
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "verdict": report.verdict,
+        "missing": report.missing(),
+        **_plain(report, "report"),
+    }
+
+
+# ---------------------------------------------------------------- formatting for the page
+
+
+def _num(value, digits: int = 4) -> str:
+    if value is None:
+        return "—"
+    value = float(value)
+    if math.isnan(value):
+        return "—"
+    if math.isinf(value):
+        return "∞" if value > 0 else "−∞"
+    text = f"{value:.{digits}g}"
+    return text.replace("-", "−") if text.startswith("-") else text
+
+
+def _deg(value_rad, digits: int = 3) -> str:
+    return _num(None if value_rad is None else math.degrees(float(value_rad)), digits)
+
+
+def _flatten(spec: Mapping, prefix: str = "") -> list[tuple[str, str]]:
+    rows = []
+    for key, value in spec.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            rows.extend(_flatten(value, name + "."))
+        else:
+            rows.append((name, json.dumps(_plain(value, f"spec.{name}"), ensure_ascii=False)))
+    return rows
+
+
+def _img(png: bytes) -> dict:
+    width, height = figures.png_size(png)
+    return {
+        "src": "data:image/png;base64," + base64.b64encode(png).decode("ascii"),
+        "width": width,
+        "height": height,
+    }
+
+
+def _figures(report: Report) -> dict:
+    figs: dict = {"root_loci": [], "runs": [], "gust_rms": []}
+    if report.open_loop_flutter or report.closed_loop_flutter:
+        figs["flutter"] = _img(
+            figures.flutter_figure(report.open_loop_flutter, report.closed_loop_flutter)
+        )
+    figs["root_loci"] = [_img(figures.root_locus_figure(r)) for r in report.root_loci]
+    if report.margins is not None:
+        figs["margins"] = _img(figures.margins_figure(report.margins))
+    figs["runs"] = [_img(figures.time_history_figure(r)) for r in report.runs]
+    figs["gust_rms"] = [_img(figures.gust_rms_figure(g)) for g in report.gust_rms]
+    if report.actuator is not None:
+        figs["actuator"] = _img(figures.actuator_figure(report.actuator))
+    return figs
+
+
+def _key_numbers(report: Report) -> list[tuple[str, str]]:
+    """The headline numbers shown beside the verdict."""
+    out = []
+    ol, cl = report.open_loop_flutter, report.closed_loop_flutter
+    if ol is not None:
+        out.append(("open-loop flutter speed", _speed(ol)))
+    if cl is not None:
+        out.append(("closed-loop flutter speed", _speed(cl)))
+    if ol is not None and cl is not None and ol.flutter_speed_m_s:
+        if cl.flutter_speed_m_s is not None:
+            ratio = cl.flutter_speed_m_s / ol.flutter_speed_m_s
+            out.append(("closed / open flutter speed", _num(ratio, 3)))
+        else:
+            ratio = float(cl.speeds_m_s.max()) / ol.flutter_speed_m_s
+            out.append(("closed / open flutter speed", f"> {_num(ratio, 3)}"))
+    if report.requirements:
+        n_ok = sum(r.passed is True for r in report.requirements)
+        out.append(("requirements met", f"{n_ok} of {len(report.requirements)}"))
+    if report.margins is not None:
+        m = report.margins
+        out.append(("worst gain margin", f"{_num(np.nanmin(m.gain_margin_db), 3)} dB"))
+        out.append(("worst phase margin", f"{_num(np.nanmin(m.phase_margin_deg), 3)} deg"))
+        out.append(("worst disk margin α", _num(np.nanmin(m.disk_margin), 3)))
+    if report.runs:
+        judged = [r for r in report.runs if r.passed is not None]
+        n_ok = sum(r.passed for r in judged)
+        out.append(("verification runs passed", f"{n_ok} of {len(judged)} judged"))
+    if report.actuator is not None and len(report.actuator.runs):
+        a = report.actuator
+        out.append(
+            (
+                "peak aileron deflection / rate",
+                f"{_num(100 * a.deflection_used().max(), 3)}"
+                f" % / {_num(100 * a.rate_used().max(), 3)} % of limit",
+            )
+        )
+    return out
+
+
+def _speed(branches) -> str:
+    if branches.flutter_speed_m_s is None:
+        return f"none up to {_num(branches.speeds_m_s.max())} m/s"
+    w = branches.flutter_frequency_rad_s
+    at = f" at {_num(w)} rad/s" if w is not None else ""
+    return f"{_num(branches.flutter_speed_m_s)} m/s{at}"
+
+
+def _environment() -> jinja2.Environment:
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("aeroservo.report", "templates"),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+    env.filters["num"] = _num
+    env.filters["deg"] = _deg
+    env.globals["unit_of"] = unit_of
+    env.globals["math"] = math
+    return env
+
+
+def render_html(report: Report) -> str:
+    """The report as one self-contained HTML document (figures embedded)."""
+    if not isinstance(report, Report):
+        raise ReportError(f"render_html: expected a Report, got {type(report).__name__}")
+    template = _environment().get_template("report.html.j2")
+    return template.render(
+        r=report,
+        figs=_figures(report),
+        key_numbers=_key_numbers(report),
+        spec_rows=_flatten(report.spec) if report.spec is not None else [],
+        missing=report.missing(),
+    )
+
+
+# ---------------------------------------------------------------- atomic files
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_report(report: Report, out_dir: str | os.PathLike) -> ReportFiles:
+    """Write ``report.html`` and ``report.json`` into ``out_dir`` (created if absent).
+
+    Both are rendered completely in memory first and each file is replaced atomically, so a
+    reader never sees a half-written report.
+
+    Returns
+    -------
+    ReportFiles
+        The two paths.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"write_report out_dir: {str(out)!r} exists and is not a directory")
+    data = json.dumps(report_to_dict(report), indent=1, ensure_ascii=False, allow_nan=False)
+    page = render_html(report)
+    out.mkdir(parents=True, exist_ok=True)
+    files = ReportFiles(html=out / "report.html", json=out / "report.json")
+    _write_atomic(files.json, data + "\n")
+    _write_atomic(files.html, page)
+    return files
