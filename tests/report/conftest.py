@@ -11,11 +11,12 @@ to a pitch kick, and RMS responses to a seeded first-order (Dryden-like) gust.
 
 from __future__ import annotations
 
-import itertools
+import functools
 import math
 
 import numpy as np
 import pytest
+from scipy.optimize import linear_sum_assignment
 
 from aeroservo import signals
 from aeroservo.report import (
@@ -53,9 +54,11 @@ K_H, K_ALPHA = MASS * OMEGA_H**2, I_ALPHA * OMEGA_ALPHA**2
 MASS_MATRIX = np.array(
     [[MASS, -MASS * X_ALPHA * SEMICHORD], [-MASS * X_ALPHA * SEMICHORD, I_ALPHA]]
 )
+MASS_INV = np.linalg.inv(MASS_MATRIX)
 E_AC = (0.5 + A_EA) * SEMICHORD  # quarter chord ahead of the elastic axis [m]
 
 
+@functools.cache
 def section_matrices(speed_m_s: float):
     """x = [h, alpha, hdot, alphadot, beta]; inputs aileron command [rad], gust [m/s]."""
     v, b = speed_m_s, SEMICHORD
@@ -72,7 +75,7 @@ def section_matrices(speed_m_s: float):
     )
     flap = np.array([q * C_BETA, q * C_BETA * E_AC + 2.0 * RHO * v * v * b * b * CM_BETA])
     gust = np.array([q / v, q * E_AC / v])
-    minv = np.linalg.inv(MASS_MATRIX)
+    minv = MASS_INV
     A = np.zeros((5, 5))
     A[0:2, 2:4] = np.eye(2)
     A[2:4, 0:2] = -minv @ stiffness
@@ -96,11 +99,8 @@ def _track(eigs: list[np.ndarray]) -> np.ndarray:
     """Order each row's eigenvalues to continue the previous row (smallest total jump)."""
     out = [eigs[0]]
     for ev in eigs[1:]:
-        best = min(
-            itertools.permutations(range(ev.size)),
-            key=lambda p: np.abs(ev[list(p)] - out[-1]).sum(),
-        )
-        out.append(ev[list(best)])
+        _, order = linear_sum_assignment(np.abs(out[-1][:, None] - ev[None, :]))
+        out.append(ev[order])
     return np.array(out)
 
 
@@ -129,8 +129,9 @@ def loop_margins(speed_m_s: float, omega=OMEGA_GRID):
     if np.linalg.eigvals(closed_loop(speed_m_s)).real.max() >= 0:
         return (math.nan,) * 5
     A, B, C = section_matrices(speed_m_s)
-    eye = np.eye(5)
-    g = np.array([GAINS[0] @ C @ np.linalg.solve(1j * w * eye - A, B[:, 0]) for w in omega])
+    lam, vec = np.linalg.eig(A)  # G(jw) = K C V (jw - lam)^-1 V^-1 B, modal sum
+    left, right = GAINS[0] @ C @ vec, np.linalg.solve(vec, B[:, 0])
+    g = ((left * right)[None, :] / (1j * omega[:, None] - lam[None, :])).sum(axis=1)
     loop = -g  # negative-feedback convention: u = K y = -L u
     phase = np.unwrap(np.angle(loop))
     gms = []
@@ -151,8 +152,7 @@ def _rhs(speed_m_s: float, x: np.ndarray, gust: float, nonlinear: bool, closed: 
     command = float(GAINS[0] @ C @ x) if closed else 0.0
     dx = A @ x + B[:, 0] * command + B[:, 1] * gust
     if nonlinear:
-        minv = np.linalg.inv(MASS_MATRIX)
-        dx[2:4] -= minv @ np.array([0.0, K_ALPHA * KAPPA_ALPHA * x[1] ** 3])
+        dx[2:4] -= MASS_INV[:, 1] * (K_ALPHA * KAPPA_ALPHA * x[1] ** 3)
         dx[4] = np.clip(dx[4], -RATE_MAX, RATE_MAX)
     return dx
 

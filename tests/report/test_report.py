@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import re
@@ -173,17 +174,11 @@ def test_out_dir_that_is_a_file_is_refused(tmp_path):
         write_report(Report(), path)
 
 
-def test_each_figure_is_a_png_of_the_stated_width(section_report):
-    r = section_report
-    pngs = [
-        figures.flutter_figure(r.open_loop_flutter, r.closed_loop_flutter),
-        figures.flutter_figure(None, r.closed_loop_flutter),
-        figures.root_locus_figure(r.root_loci[0]),
-        figures.margins_figure(r.margins),
-        figures.time_history_figure(r.runs[0]),
-        figures.gust_rms_figure(r.gust_rms[0]),
-        figures.actuator_figure(r.actuator),
-    ]
+def test_each_embedded_figure_is_a_png_of_the_stated_width(written_report, section_report):
+    page = written_report.html.read_text(encoding="utf-8")
+    embedded = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    pngs = [base64.b64decode(text) for text in embedded]
+    pngs.append(figures.flutter_figure(None, section_report.closed_loop_flutter))
     for png in pngs:
         width, height = figures.png_size(png)
         assert width == figures.WIDTH_IN * figures.DPI and height > 100
