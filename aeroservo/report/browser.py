@@ -131,6 +131,7 @@ def _run(args: list[str], timeout_s: float) -> subprocess.CompletedProcess:
             "--disable-gpu",
             "--no-first-run",
             "--no-default-browser-check",
+            "--disable-dev-shm-usage",
             "--hide-scrollbars",
             f"--user-data-dir={profile}",
             *args,
