@@ -424,6 +424,24 @@ class FlutterBranches:
         _float(self, "flutter_speed_m_s")
         _float(self, "flutter_frequency_rad_s")
 
+    @classmethod
+    def from_sweep(cls, sweep, label: str = "") -> FlutterBranches:
+        """From any sweep result with the attributes of ``aeroservo.linear.FlutterResult``
+        (``speeds_m_s``, ``frequencies_rad_s``, ``damping_ratio``, ``branch_labels``,
+        ``flutter_speed_m_s``, ``flutter_frequency_rad_s``); read by name, not imported."""
+        try:
+            return cls(
+                sweep.speeds_m_s,
+                sweep.frequencies_rad_s,
+                sweep.damping_ratio,
+                tuple(sweep.branch_labels),
+                sweep.flutter_speed_m_s,
+                sweep.flutter_frequency_rad_s,
+                label,
+            )
+        except AttributeError as exc:
+            raise ReportError(f"FlutterBranches.from_sweep: not a sweep result ({exc})") from None
+
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class RootLocusData:
@@ -459,6 +477,21 @@ class RootLocusData:
             raise ReportError(
                 f"RootLocusData.branch_labels: {len(names)} names for {z.shape[1]} branches"
             )
+
+    @classmethod
+    def from_locus(cls, locus, *, speed_m_s: float = math.nan, keep=None) -> RootLocusData:
+        """From any locus with the attributes of ``aeroservo.linear.RootLocus`` (``scales``,
+        ``branches.eigenvalues``, ``branches.dt_s``); ``keep`` selects branches (indices or a
+        boolean mask over them), e.g. the aeroelastic ones of a large model."""
+        try:
+            eig = np.asarray(locus.branches.eigenvalues)
+            dt = locus.branches.dt_s or 0.0
+            scales = locus.scales
+        except AttributeError as exc:
+            raise ReportError(f"RootLocusData.from_locus: not a root locus ({exc})") from None
+        if keep is not None:
+            eig = eig[:, np.asarray(keep)]
+        return cls(scales, eig, dt_s=dt, speed_m_s=speed_m_s)
 
     def s_plane(self) -> np.ndarray:
         """The eigenvalues as continuous-time equivalents [1/s], shape (n_scales, n_branches)."""
