@@ -23,7 +23,14 @@ from aeroservo.report.browser import (
     find_chromium,
     screenshot,
 )
-from aeroservo.report.html import ReportFiles, render_html, report_to_dict, write_report
+from aeroservo.report.html import (
+    ReportFiles,
+    read_report,
+    render_html,
+    report_from_dict,
+    report_to_dict,
+    write_report,
+)
 from aeroservo.report.model import (
     ActuatorUsage,
     ControllerSummary,
@@ -59,7 +66,9 @@ __all__ = [
     "VerificationRun",
     "check_in_browser",
     "find_chromium",
+    "read_report",
     "render_html",
+    "report_from_dict",
     "report_to_dict",
     "requirement",
     "screenshot",

@@ -21,13 +21,29 @@ import jinja2
 import numpy as np
 
 from aeroservo.report import figures
-from aeroservo.report.model import Report, ReportError, unit_of
+from aeroservo.report.model import (
+    ActuatorUsage,
+    ControllerSummary,
+    FlutterBranches,
+    GustRMS,
+    MarginsVsSpeed,
+    PlantSummary,
+    Reduction,
+    Report,
+    ReportError,
+    Requirement,
+    RootLocusData,
+    VerificationRun,
+    unit_of,
+)
 
 __all__ = [
     "FORMAT",
     "FORMAT_VERSION",
     "ReportFiles",
+    "read_report",
     "render_html",
+    "report_from_dict",
     "report_to_dict",
     "write_report",
 ]
@@ -84,6 +100,73 @@ def report_to_dict(report: Report) -> dict:
         "missing": report.missing(),
         **_plain(report, "report"),
     }
+
+
+_SECTIONS = {
+    "plant": PlantSummary,
+    "controller": ControllerSummary,
+    "open_loop_flutter": FlutterBranches,
+    "closed_loop_flutter": FlutterBranches,
+    "margins": MarginsVsSpeed,
+    "actuator": ActuatorUsage,
+}
+_LISTS = {
+    (Report, "requirements"): Requirement,
+    (Report, "root_loci"): RootLocusData,
+    (Report, "runs"): VerificationRun,
+    (Report, "gust_rms"): GustRMS,
+    (PlantSummary, "reductions"): Reduction,
+}
+
+
+def _section(cls, data, where: str):
+    if not isinstance(data, Mapping):
+        raise ReportError(f"{where}: expected an object, got {type(data).__name__}")
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    if unknown:
+        raise ReportError(f"{where}: unknown keys {unknown}")
+    kwargs = {}
+    for key, value in data.items():
+        if (cls, key) in _LISTS:
+            value = tuple(
+                _section(_LISTS[cls, key], v, f"{where}.{key}[{i}]") for i, v in enumerate(value)
+            )
+        elif isinstance(value, Mapping) and set(value) == {"real", "imag"}:
+            value = np.array(value["real"], dtype=float) + 1j * np.array(value["imag"], float)
+        kwargs[key] = value
+    if cls is RootLocusData and kwargs.get("speed_m_s", 0.0) is None:
+        kwargs["speed_m_s"] = math.nan
+    try:
+        return cls(**kwargs)
+    except TypeError as exc:
+        raise ReportError(f"{where}: {exc}") from None
+
+
+def report_from_dict(data: Mapping) -> Report:
+    """Inverse of :func:`report_to_dict` (``null`` numbers come back as NaN)."""
+    if not isinstance(data, Mapping) or data.get("format") != FORMAT:
+        raise ReportError(f"report JSON: 'format' is not {FORMAT!r}")
+    if data.get("format_version") != FORMAT_VERSION:
+        raise ReportError(
+            f"report JSON: format_version {data.get('format_version')!r} is not {FORMAT_VERSION}"
+        )
+    body = {
+        k: v for k, v in data.items() if k not in ("format", "format_version", "verdict", "missing")
+    }
+    for key, cls in _SECTIONS.items():
+        if body.get(key) is not None:
+            body[key] = _section(cls, body[key], f"report.{key}")
+    return _section(Report, body, "report")
+
+
+def read_report(path: str | os.PathLike) -> Report:
+    """Load a ``report.json`` written by :func:`write_report` (to render it again)."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise ReportError(f"report JSON {str(path)!r}: cannot be read ({exc})") from None
+    return report_from_dict(data)
 
 
 # ---------------------------------------------------------------- formatting for the page

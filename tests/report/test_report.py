@@ -20,7 +20,9 @@ from aeroservo.report import (
     RootLocusData,
     VerificationRun,
     figures,
+    read_report,
     render_html,
+    report_from_dict,
     report_to_dict,
     requirement,
     write_report,
@@ -233,3 +235,19 @@ def test_built_from_the_projects_sweep_and_locus_results():
     np.testing.assert_allclose(data.eigenvalues[:, 0], locus.branches.eigenvalues[:, 0])
     with pytest.raises(ReportError, match="not a sweep result"):
         FlutterBranches.from_sweep(object())
+
+
+def test_json_reads_back_to_the_same_report(written_report):
+    data = json.loads(written_report.json.read_text())
+    again = read_report(written_report.json)
+    assert report_to_dict(again) == data
+    assert again.runs[0].nonlinear.keys() == {"plunge_m", "pitch_rad", "aileron_deflection_rad"}
+
+
+def test_json_of_another_format_is_refused():
+    with pytest.raises(ReportError, match="format"):
+        report_from_dict({"format": "aeroservo-controller", "format_version": 1})
+    with pytest.raises(ReportError, match=r"report\.margins: unknown keys \['bogus'\]"):
+        report_from_dict(
+            {"format": "aeroservo-report", "format_version": 1, "margins": {"bogus": 1}}
+        )
