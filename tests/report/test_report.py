@@ -203,36 +203,27 @@ def test_state_space_controller_tables(tmp_path):
     assert "xc2" in page and "bending_acceleration_m_s2" in page
 
 
-def test_built_from_the_projects_sweep_and_locus_results():
-    import control as ct
+def test_built_from_sweep_and_locus_results_by_attribute():
+    """Attributes as aeroservo's FlutterResult and RootLocus (its EigenBranches) name them."""
+    from types import SimpleNamespace
 
-    try:  # layout after the architecture move (issue 9): aeroelastic/ and lti/
-        from aeroservo.aeroelastic.flutter import FlutterResult
-        from aeroservo.lti.rootlocus import gain_root_locus
-    except ImportError:
-        from aeroservo.linear.flutter import FlutterResult
-        from aeroservo.linear.rootlocus import gain_root_locus
-
-    sweep = FlutterResult(
-        method="uvlm",
+    sweep = SimpleNamespace(
         speeds_m_s=np.array([80.0, 100.0]),
-        alpha_rad=np.zeros(2),
         frequencies_rad_s=np.array([[19.0, 40.0], [19.2, 39.0]]),
         damping_ratio=np.array([[0.004, 0.02], [-0.005, 0.03]]),
         branch_labels=("B1", "T1"),
         flutter_speed_m_s=92.6,
         flutter_frequency_rad_s=19.0,
-        flutter_branch=0,
-        divergence_speed_m_s=None,
     )
     b = FlutterBranches.from_sweep(sweep, "open loop")
     assert b.flutter_speed_m_s == 92.6 and b.branch_labels == ("B1", "T1")
-    dt = 0.01
-    plant = ct.ss([[0.99, 0.05], [-0.05, 0.99]], [[0.0], [1.0]], [[0.0, 1.0]], [[0.0]], dt)
-    locus = gain_root_locus(plant, [[-0.5]], np.linspace(0.0, 1.0, 5))
-    data = RootLocusData.from_locus(locus, speed_m_s=100.0, keep=[0])
-    assert data.eigenvalues.shape == (5, 1) and data.dt_s == dt
-    np.testing.assert_allclose(data.eigenvalues[:, 0], locus.branches.eigenvalues[:, 0])
+    z = np.exp(0.01 * np.array([[-1 + 19j, -1 - 19j, -5.0], [-2 + 20j, -2 - 20j, -4.0]]))
+    locus = SimpleNamespace(
+        scales=np.array([0.0, 1.0]), branches=SimpleNamespace(eigenvalues=z, dt_s=0.01)
+    )
+    data = RootLocusData.from_locus(locus, speed_m_s=100.0, keep=[0, 2])
+    assert data.eigenvalues.shape == (2, 2) and data.dt_s == 0.01
+    np.testing.assert_allclose(data.s_plane()[1], [-2 + 20j, -4.0], atol=1e-9)
     with pytest.raises(ReportError, match="not a sweep result"):
         FlutterBranches.from_sweep(object())
 
