@@ -9,6 +9,7 @@ import re
 
 import numpy as np
 import pytest
+import section_model
 
 from aeroservo.errors import AeroservoError
 from aeroservo.report import (
@@ -27,6 +28,16 @@ from aeroservo.report import (
     requirement,
     write_report,
 )
+
+
+@pytest.fixture(scope="module")
+def section_report():
+    return section_model.section_report()
+
+
+@pytest.fixture(scope="module")
+def written_report(tmp_path_factory):
+    return section_model.written_report(tmp_path_factory)
 
 
 def test_requirement_computes_pass_and_shortfall():

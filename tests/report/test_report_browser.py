@@ -9,8 +9,19 @@ import struct
 import zlib
 
 import pytest
+import section_model
 
 from aeroservo.report import BrowserError, check_in_browser, find_chromium, screenshot
+
+
+@pytest.fixture(scope="module")
+def section_report():
+    return section_model.section_report()
+
+
+@pytest.fixture(scope="module")
+def written_report(tmp_path_factory):
+    return section_model.written_report(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")

@@ -1,5 +1,7 @@
 """A physically meaningful report data set: a pitch-plunge typical section with an aileron.
 
+(Not a conftest.py: tests/aero imports its conftest by name; a second one would shadow it.)
+
 Quasi-steady strip aerodynamics (lift slope 2 pi at the quarter chord, plunge and pitch-rate
 downwash, the non-circulatory pitch damping), a first-order actuator and the thesis's kind of
 law, aileron = g_h * plunge rate + g_a * pitch rate. Everything in the report is computed here
@@ -15,7 +17,6 @@ import functools
 import math
 
 import numpy as np
-import pytest
 from scipy.optimize import linear_sum_assignment
 
 from aeroservo import signals
@@ -28,9 +29,11 @@ from aeroservo.report import (
     PlantSummary,
     Reduction,
     Report,
+    ReportFiles,
     RootLocusData,
     VerificationRun,
     requirement,
+    write_report,
 )
 
 RHO = 1.0572  # air density [kg/m^3] (the thesis's)
@@ -355,13 +358,17 @@ def build_report() -> Report:
     )
 
 
-@pytest.fixture(scope="session")
+@functools.cache
 def section_report() -> Report:
+    """The report built once per test session (both test modules share it)."""
     return build_report()
 
 
-@pytest.fixture(scope="session")
-def written_report(section_report, tmp_path_factory):
-    from aeroservo.report import write_report
+_WRITTEN: dict = {}
 
-    return write_report(section_report, tmp_path_factory.mktemp("report"))
+
+def written_report(tmp_path_factory) -> ReportFiles:
+    """The section report written once per session into a pytest temporary directory."""
+    if "files" not in _WRITTEN:
+        _WRITTEN["files"] = write_report(section_report(), tmp_path_factory.mktemp("report"))
+    return _WRITTEN["files"]
