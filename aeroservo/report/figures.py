@@ -94,12 +94,13 @@ def flutter_figure(
                 ax.axvline(branches.flutter_speed_m_s, color="0.3", linestyle=ls, linewidth=0.9)
             ax_g.annotate(
                 f"{name} flutter\n{branches.flutter_speed_m_s:.1f} m/s",
-                (branches.flutter_speed_m_s, 1.0),
+                (branches.flutter_speed_m_s, 0.0),
                 xycoords=("data", "axes fraction"),
-                xytext=(3, -3),
+                xytext=(3, 3),
                 textcoords="offset points",
-                va="top",
+                va="bottom",
                 fontsize=8,
+                bbox=dict(boxstyle="round,pad=0.2", facecolor="white", edgecolor="0.8", alpha=0.9),
             )
     ax_g.axhline(0.0, color="black", linewidth=0.8)
     ax_g.set_xlabel("speed V [m/s]")
@@ -239,7 +240,8 @@ def gust_rms_figure(gust: GustRMS) -> bytes:
     colours = [_PASS if r <= 100.0 else _FAIL for r in np.nan_to_num(ratio, nan=100.0)]
     ax.barh(y, np.nan_to_num(ratio), color=colours, height=0.6)
     for yi, r in zip(y, ratio, strict=True):
-        ax.text(0 if not np.isfinite(r) else r, yi, f" {r:.0f} %", va="center", fontsize=8)
+        text = f" {r:.0f} %" if np.isfinite(r) else " undefined (open-loop RMS 0)"
+        ax.text(r if np.isfinite(r) else 0.0, yi, text, va="center", fontsize=8)
     ax.axvline(100.0, color="black", linewidth=1.0)
     ax.set_yticks(y, [f"{s} [{unit_of(s, gust.units)}]" for s in gust.signals], fontsize=8)
     ax.invert_yaxis()

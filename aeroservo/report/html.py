@@ -54,10 +54,11 @@ FORMAT_VERSION = 1
 
 @dataclasses.dataclass(frozen=True)
 class ReportFiles:
-    """Paths written by :func:`write_report`."""
+    """Paths written by :func:`write_report` (``screenshot`` None unless asked for)."""
 
     html: Path
     json: Path
+    screenshot: Path | None = None
 
 
 # ---------------------------------------------------------------- JSON twin
@@ -244,9 +245,9 @@ def _key_numbers(report: Report) -> list[tuple[str, str]]:
         out.append(("requirements met", f"{n_ok} of {len(report.requirements)}"))
     if report.margins is not None:
         m = report.margins
-        out.append(("worst gain margin", f"{_num(np.nanmin(m.gain_margin_db), 3)} dB"))
-        out.append(("worst phase margin", f"{_num(np.nanmin(m.phase_margin_deg), 3)} deg"))
-        out.append(("worst disk margin α", _num(np.nanmin(m.disk_margin), 3)))
+        out.append(("worst gain margin", f"{_num(_worst(m.gain_margin_db), 3)} dB"))
+        out.append(("worst phase margin", f"{_num(_worst(m.phase_margin_deg), 3)} deg"))
+        out.append(("worst disk margin α", _num(_worst(m.disk_margin), 3)))
     if report.runs:
         judged = [r for r in report.runs if r.passed is not None]
         n_ok = sum(r.passed for r in judged)
@@ -261,6 +262,12 @@ def _key_numbers(report: Report) -> list[tuple[str, str]]:
             )
         )
     return out
+
+
+def _worst(values: np.ndarray) -> float | None:
+    """Smallest defined value (NaN marks an unstable closed loop; +inf counts)."""
+    defined = values[~np.isnan(values)]
+    return float(defined.min()) if defined.size else None
 
 
 def _speed(branches) -> str:
@@ -316,16 +323,20 @@ def _write_atomic(path: Path, text: str) -> None:
         raise
 
 
-def write_report(report: Report, out_dir: str | os.PathLike) -> ReportFiles:
+def write_report(
+    report: Report, out_dir: str | os.PathLike, *, screenshot: bool = False
+) -> ReportFiles:
     """Write ``report.html`` and ``report.json`` into ``out_dir`` (created if absent).
 
     Both are rendered completely in memory first and each file is replaced atomically, so a
-    reader never sees a half-written report.
+    reader never sees a half-written report. With ``screenshot=True`` headless Chromium also
+    writes ``report_screenshot.png``, the first screen (1280 x 900), beside them; a missing
+    Chromium is then a :class:`~aeroservo.report.browser.BrowserError`.
 
     Returns
     -------
     ReportFiles
-        The two paths.
+        The paths written.
     """
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
@@ -336,4 +347,8 @@ def write_report(report: Report, out_dir: str | os.PathLike) -> ReportFiles:
     files = ReportFiles(html=out / "report.html", json=out / "report.json")
     _write_atomic(files.json, data + "\n")
     _write_atomic(files.html, page)
+    if screenshot:
+        from aeroservo.report.browser import screenshot as take
+
+        files = dataclasses.replace(files, screenshot=take(files.html))
     return files

@@ -11,7 +11,14 @@ import zlib
 import pytest
 import section_model
 
-from aeroservo.report import BrowserError, check_in_browser, find_chromium, screenshot
+from aeroservo.report import (
+    BrowserError,
+    Report,
+    check_in_browser,
+    find_chromium,
+    screenshot,
+    write_report,
+)
 
 
 @pytest.fixture(scope="module")
@@ -108,10 +115,16 @@ def _png_pixels(data: bytes):
 
 def test_first_screen_screenshot_is_written_beside_the_report(chromium, written_report):
     png = screenshot(written_report.html, window_size=(1280, 900))
-    assert png.parent == written_report.html.parent
+    assert png == written_report.html.with_name("report_screenshot.png")
     data = png.read_bytes()
     (width, height, depth, colour, *_), raw = _png_pixels(data)
     assert (width, height, depth) == (1280, 900, 8)
     # Non-trivial: many distinct byte values (text, colours), not a blank page.
     assert len(data) > 20_000
     assert len(set(raw[:: max(1, len(raw) // 200_000)])) > 50
+
+
+def test_writer_takes_the_screenshot_when_asked(chromium, tmp_path):
+    files = write_report(Report(title="screenshot only"), tmp_path, screenshot=True)
+    assert files.screenshot == tmp_path / "report_screenshot.png"
+    assert files.screenshot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
