@@ -23,14 +23,6 @@ from aeroservo.report.browser import (
     find_chromium,
     screenshot,
 )
-from aeroservo.report.html import (
-    ReportFiles,
-    read_report,
-    render_html,
-    report_from_dict,
-    report_to_dict,
-    write_report,
-)
 from aeroservo.report.model import (
     ActuatorUsage,
     ControllerSummary,
@@ -46,6 +38,14 @@ from aeroservo.report.model import (
     VerificationRun,
     requirement,
     unit_of,
+)
+from aeroservo.report.writer import (
+    ReportFiles,
+    read_report,
+    render_html,
+    report_from_dict,
+    report_to_dict,
+    write_report,
 )
 
 __all__ = [

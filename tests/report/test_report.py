@@ -173,7 +173,7 @@ def test_write_is_atomic_and_leaves_no_temporaries(section_report, tmp_path, mon
     def broken(report):
         raise RuntimeError("render failed")
 
-    monkeypatch.setattr("aeroservo.report.html.render_html", broken)
+    monkeypatch.setattr("aeroservo.report.writer.render_html", broken)
     with pytest.raises(RuntimeError):
         write_report(section_report, tmp_path)
     assert files.html.read_text() == before
