@@ -35,7 +35,7 @@ def main() -> None:
     parser.add_argument("--speeds", default="40:160:5", help="start:stop:step [m/s]")
     args = parser.parse_args()
 
-    from aeroservo.linear.flutter import flutter_sweep, parse_speeds
+    from aeroservo.aeroelastic.flutter import flutter_sweep, parse_speeds
 
     speeds = parse_speeds(args.speeds)
     marks = [time.perf_counter()]

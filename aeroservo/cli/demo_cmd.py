@@ -117,12 +117,13 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
     """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.aeroelastic.pk import wing_pk
     from aeroservo.cli.modes_cmd import _print_table, modal_summary
     from aeroservo.config import load_case
     from aeroservo.controllers import VelocityFeedback
     from aeroservo.coupled import AeroelasticSystem, solve_static
-    from aeroservo.linear.flutter import flutter_sweep, plot_flutter
-    from aeroservo.linear.pk import wing_pk
+    from aeroservo.figures.flutter import plot_flutter
     from aeroservo.recording import RunRecorder
     from aeroservo.results import write_dataset_atomic
     from aeroservo.structure import build_modal_model

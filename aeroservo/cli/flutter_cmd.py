@@ -39,7 +39,8 @@ def flutter(
     as_json: JsonOpt = False,
 ) -> None:
     """Flutter speed [m/s] and frequency [rad/s], divergence speed [m/s], V-g table."""
-    from aeroservo.linear.flutter import FLUTTER_METHODS, flutter_sweep, parse_speeds, plot_flutter
+    from aeroservo.aeroelastic.flutter import FLUTTER_METHODS, flutter_sweep, parse_speeds
+    from aeroservo.figures.flutter import plot_flutter
 
     if method not in FLUTTER_METHODS:
         raise CaseError(f"--method = {method!r}: choose from {list(FLUTTER_METHODS)}")

@@ -98,7 +98,7 @@ def identify_summary(
         result = run(None)
     if out is not None:
         from aeroservo.config import case_to_toml
-        from aeroservo.linear.statespace_io import save_statespace
+        from aeroservo.lti.statespace_io import save_statespace
 
         save_statespace(
             out,

@@ -59,8 +59,8 @@ def linearize_summary(
     }
     system = model.system
     if order is not None:
-        from aeroservo.linear.reduction import balanced_truncation
-        from aeroservo.linear.tracking import damping_ratio, discrete_to_continuous
+        from aeroservo.lti.reduction import balanced_truncation
+        from aeroservo.lti.tracking import damping_ratio, discrete_to_continuous
 
         red = balanced_truncation(system, order=order)
         system = red.system
@@ -78,7 +78,7 @@ def linearize_summary(
         }
     if out is not None:
         if order is not None:
-            from aeroservo.linear.statespace_io import save_statespace
+            from aeroservo.lti.statespace_io import save_statespace
 
             save_statespace(out, system, {"linear_model": op, "reduced_order": order})
         else:

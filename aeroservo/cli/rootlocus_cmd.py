@@ -136,14 +136,14 @@ def rootlocus_summary(
     actuator_time_constant_s: float = 0.0,
 ) -> dict:
     """Gain-scale root locus at one speed; a plain dict with the keys of ``--json``."""
-    from aeroservo.linear.reduction import balanced_truncation
-    from aeroservo.linear.rootlocus import (
-        closed_loop_matrix,
-        plot_root_locus,
+    from aeroservo.aeroelastic.velocity_locus import (
         structural_mode_mask,
         velocity_feedback_locus,
         velocity_feedback_plant,
     )
+    from aeroservo.figures.rootlocus import plot_root_locus
+    from aeroservo.lti.reduction import balanced_truncation
+    from aeroservo.lti.rootlocus import closed_loop_matrix
 
     model = _model(case, speed_m_s, alpha_deg, curvature)
     panel_chord_m = case.geometry.root_chord_m / case.discretisation.n_chord
@@ -230,12 +230,9 @@ def speed_locus_summary(
     actuator_time_constant_s: float = 0.0,
 ) -> dict:
     """Closed-loop eigenvalues against speed with fixed gains (``k = 1``)."""
-    from aeroservo.linear.rootlocus import (
-        closed_loop_matrix,
-        structural_mode_mask,
-        velocity_feedback_plant,
-    )
-    from aeroservo.linear.tracking import track_eigenvalues
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask, velocity_feedback_plant
+    from aeroservo.lti.rootlocus import closed_loop_matrix
+    from aeroservo.lti.tracking import track_eigenvalues
 
     panel_chord_m = case.geometry.root_chord_m / case.discretisation.n_chord
     items, dt_list, si = [], [], []

@@ -1,34 +1,28 @@
-"""Linear analysis: strip-theory p-k flutter cross-check (more linear tools live beside it)."""
+"""The wing's linear models: finite-difference linearisation of the coupled UVLM-beam
+system about a static equilibrium (:mod:`~aeroservo.linear.linearize`) and identification
+from the nonlinear simulator's responses (:mod:`~aeroservo.linear.simid`).
 
-from aeroservo.linear.flutter import FlutterResult, flutter_sweep, march_growth_check
+Generic LTI tools are in :mod:`aeroservo.lti`; flutter, p-k and the velocity-feedback loci
+in :mod:`aeroservo.aeroelastic`.
+"""
+
 from aeroservo.linear.linearize import LinearModel, linearize
-from aeroservo.linear.pk import (
-    FlutterPoint,
-    PKResult,
-    PKSystem,
-    divergence_speed,
-    flutter_point,
-    pk_sweep,
-    typical_section_pk,
-    typical_section_system,
-    wing_pk,
-    wing_system,
+from aeroservo.linear.simid import (
+    IdentifiedMode,
+    PrescribedAileron,
+    SimIdResult,
+    SimIdSettings,
+    identify_from_responses,
+    identify_from_simulator,
 )
 
 __all__ = [
-    "FlutterResult",
+    "IdentifiedMode",
     "LinearModel",
-    "flutter_sweep",
+    "PrescribedAileron",
+    "SimIdResult",
+    "SimIdSettings",
+    "identify_from_responses",
+    "identify_from_simulator",
     "linearize",
-    "march_growth_check",
-    "FlutterPoint",
-    "PKResult",
-    "PKSystem",
-    "divergence_speed",
-    "flutter_point",
-    "pk_sweep",
-    "typical_section_pk",
-    "typical_section_system",
-    "wing_pk",
-    "wing_system",
 ]

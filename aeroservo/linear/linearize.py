@@ -307,14 +307,14 @@ class LinearModel:
     # ------------------------------------------------------------------ I/O
     def save(self, path) -> Path:
         """Write the model (``.npz``) with the operating point and case in its metadata."""
-        from aeroservo.linear.statespace_io import save_statespace
+        from aeroservo.lti.statespace_io import save_statespace
 
         return save_statespace(path, self.system, {"linear_model": self.operating_point})
 
     @classmethod
     def load(cls, path) -> LinearModel:
         """Read a model written by :meth:`save`."""
-        from aeroservo.linear.statespace_io import load_statespace
+        from aeroservo.lti.statespace_io import load_statespace
 
         loaded = load_statespace(path)
         op = loaded.metadata.get("linear_model")

@@ -20,7 +20,7 @@ discrete system ``x_{k+1} = A x_k + B u_k``, ``y_k = C x_k + D u_k``, sample tim
 march's ``dt``. The pulse response gives its Markov parameters ``Y_0 = D``,
 ``Y_k = C A^{k-1} B``; a release from the state ``x_s`` reached at step ``s`` gives
 ``y_{s+k} = C A^k x_s``, i.e. a further "input column" ``b = x_s``. All columns are stacked
-into one block Hankel matrix and realised by ERA (:func:`aeroservo.linear.identification.era`),
+into one block Hankel matrix and realised by ERA (:func:`aeroservo.lti.identification.era`),
 after scaling every output and every column to unit RMS (so that a root bending moment in
 N m and a tip twist in rad weigh alike); the scales are put back into ``B``, ``C``, ``D``.
 
@@ -31,7 +31,7 @@ The order is the number of Hankel singular values above ``sv_tol`` times the lar
 ten states and then flatten into a floor at ``2-4e-5`` (the cubic remainder of the
 differencing, wake-geometry effects and round-off); the threshold sits a factor 25-50 above
 that floor, and the dominant eigenvalues do not change (to 1e-4 in damping ratio) for orders
-between 8 and 30. The gap rule of :func:`~aeroservo.linear.identification.choose_order`
+between 8 and 30. The gap rule of :func:`~aeroservo.lti.identification.choose_order`
 picks 3 here (the flutter pair and the overdamped bending root), which biases the flutter
 mode's damping by about 1e-3; it is available as ``order_method="gap"``.
 
@@ -60,8 +60,8 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.errors import CaseError
-from aeroservo.linear.identification import choose_order, era
-from aeroservo.linear.tracking import damping_ratio, discrete_to_continuous
+from aeroservo.lti.identification import choose_order, era
+from aeroservo.lti.tracking import damping_ratio, discrete_to_continuous
 
 __all__ = [
     "DEFAULT_OUTPUTS",
@@ -161,7 +161,7 @@ class SimIdSettings:
         Model order; chosen from the Hankel singular values when None.
     order_method : {"threshold", "gap", "energy"}
         ``"threshold"``: number of singular values above ``sv_tol`` times the largest; the
-        others as :func:`aeroservo.linear.identification.choose_order`.
+        others as :func:`aeroservo.lti.identification.choose_order`.
     sv_tol : float
         Threshold of the ``"threshold"`` rule (see the module notes for the value).
     max_order : int

@@ -32,10 +32,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="coarse speed steps (10 m/s)")
     args = parser.parse_args()
+    from aeroservo.aeroelastic.flutter import flutter_sweep, march_growth_check
     from aeroservo.config import load_case
     from aeroservo.coupled.static import solve_static
     from aeroservo.coupled.system import AeroelasticSystem
-    from aeroservo.linear.flutter import flutter_sweep, march_growth_check, plot_flutter
+    from aeroservo.figures.flutter import plot_flutter
 
     OUT.mkdir(exist_ok=True)
     case = load_case("luton1991")

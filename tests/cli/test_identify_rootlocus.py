@@ -119,13 +119,10 @@ def test_closed_loop_damping_agrees_with_the_march(model, locus):
 
 
 def test_siso_python_control_locus_matches_the_matrix_locus(model):
+    from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
     from aeroservo.controllers import VelocityFeedback
-    from aeroservo.linear.reduction import balanced_truncation
-    from aeroservo.linear.rootlocus import (
-        closed_loop_matrix,
-        siso_root_locus,
-        velocity_feedback_plant,
-    )
+    from aeroservo.lti.reduction import balanced_truncation
+    from aeroservo.lti.rootlocus import closed_loop_matrix, siso_root_locus
 
     _, lin = model
     law = VelocityFeedback.from_convention(*GAINS, "thesis", speed_m_s=SPEED_M_S, panel_chord_m=0.5)

@@ -9,7 +9,7 @@ import pytest
 
 from aeroservo.cli import main
 from aeroservo.linear.linearize import LinearModel
-from aeroservo.linear.statespace_io import load_statespace
+from aeroservo.lti.statespace_io import load_statespace
 
 COARSE = ["--set", "discretisation.n_span=8", "--set", "discretisation.n_chord=3"]
 

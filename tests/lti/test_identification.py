@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.identification import (
+from aeroservo.lti.identification import (
     choose_order,
     era,
     free_response_modes,

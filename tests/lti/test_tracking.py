@@ -16,7 +16,7 @@ import scipy.optimize
 import scipy.signal
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.tracking import (
+from aeroservo.lti.tracking import (
     EigenBranches,
     bisect_speed,
     crossing,

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from aeroservo.aeroelastic.flutter import flutter_sweep, march_growth_check, parse_speeds
 from aeroservo.config import load_case, with_overrides
 from aeroservo.errors import CaseError
-from aeroservo.linear.flutter import flutter_sweep, march_growth_check, parse_speeds
 from aeroservo.linear.linearize import linearize
 
 #: Nonlinear-march damping ratios of the preset (common brief, released +0.5 deg tip twist

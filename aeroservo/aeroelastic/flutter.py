@@ -4,14 +4,14 @@ r"""Flutter and divergence boundaries from speed sweeps of the linear models.
 trimmed to a lift as thesis 5.3) and the frozen-wake model of
 :mod:`aeroservo.linear.linearize` built; its aeroelastic eigenvalues ``z`` map to
 ``s = ln(z) / dt``. The branches are followed across speeds by the continuity of the
-structural part of their eigenvectors (:func:`aeroservo.linear.tracking.track_eigenvalues`).
+structural part of their eigenvectors (:func:`aeroservo.lti.tracking.track_eigenvalues`).
 The flutter speed is the first downward zero crossing of a branch's damping ratio, refined
 by bisection (re-linearising, the branch identified by eigenvector overlap) to
 ``speed_tol_m_s``; divergence is a real eigenvalue of the static aeroelastic stiffness
 ``K_ae = K - dQ/dq`` through zero (or no equilibrium at all), bisected the same way.
 
 ``method="pk"``: the strip-theory p-k solver (Theodorsen's function) on the same modal model
-(:func:`aeroservo.linear.pk.wing_pk`), an independent quick estimate.
+(:func:`aeroservo.aeroelastic.pk.wing_pk`), an independent quick estimate.
 
 :func:`march_growth_check` is the built-in cross-check: the nonlinear march's dominant
 growth rate at two speeds that bracket the flutter speed.
@@ -33,7 +33,6 @@ __all__ = [
     "flutter_sweep",
     "march_growth_check",
     "parse_speeds",
-    "plot_flutter",
 ]
 
 FLUTTER_METHODS = ("uvlm", "pk")
@@ -306,7 +305,7 @@ def flutter_sweep(
     good = [i for i, p in enumerate(points) if p.z is not None]
     if not good:
         raise SolverError("no static equilibrium at any speed of the sweep (divergence)")
-    from aeroservo.linear.tracking import track_eigenvalues
+    from aeroservo.lti.tracking import track_eigenvalues
 
     branches = track_eigenvalues([(points[i].z, points[i].vectors) for i in good], speeds[good])
     n_b = branches.n_branches
@@ -408,7 +407,7 @@ def _static_only(case, speed, alpha_rad, trim_lift_N, curvature) -> float:
 def _pk(case, speeds, speed_tol_m_s, t0) -> FlutterResult:
     import time
 
-    from aeroservo.linear.pk import wing_pk
+    from aeroservo.aeroelastic.pk import wing_pk
     from aeroservo.structure import build_modal_model
 
     model = build_modal_model(case)
@@ -496,58 +495,3 @@ def march_growth_check(
             }
         )
     return out
-
-
-# ---------------------------------------------------------------------- plots
-def plot_flutter(results, out_dir, *, stem: str = "flutter") -> list:
-    """V-g and V-omega plots (PNG) of one or more :class:`FlutterResult` in ``out_dir``.
-
-    Returns
-    -------
-    list of pathlib.Path
-        ``{stem}_vg.png`` and ``{stem}_vomega.png``.
-    """
-    from pathlib import Path
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if isinstance(results, FlutterResult):
-        results = [results]
-    out = Path(out_dir)
-    if not out.is_dir():
-        raise CaseError(f"out_dir = {str(out)!r} is not an existing folder")
-    paths = []
-    for kind in ("vg", "vomega"):
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        for r, style in zip(results, ("-", "--", ":", "-."), strict=False):
-            values = r.damping_ratio if kind == "vg" else r.frequencies_rad_s
-            for b in range(values.shape[1]):
-                ax.plot(
-                    r.speeds_m_s,
-                    values[:, b],
-                    style,
-                    marker=".",
-                    lw=1,
-                    label=f"{r.method} {r.branch_labels[b]}" if b < 8 else None,
-                )
-            if kind == "vg" and r.flutter_speed_m_s is not None:
-                ax.axvline(r.flutter_speed_m_s, color="k", ls=style, lw=0.8)
-        ax.set_xlabel("speed [m/s]")
-        if kind == "vg":
-            ax.axhline(0.0, color="grey", lw=0.5)
-            ax.set_ylabel("damping ratio [-]")
-            ax.set_ylim(-0.1, 0.3)
-        else:
-            ax.set_ylabel("frequency [rad/s]")
-            ax.set_ylim(0, 130)
-        ax.legend(fontsize=6, ncol=2)
-        ax.grid(alpha=0.3)
-        fig.tight_layout()
-        path = out / f"{stem}_{kind}.png"
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        paths.append(path)
-    return paths

@@ -70,7 +70,7 @@ import control as ct
 import numpy as np
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.tracking import damping_ratio, discrete_to_continuous
+from aeroservo.lti.tracking import damping_ratio, discrete_to_continuous
 
 __all__ = [
     "IdentificationResult",

@@ -22,8 +22,8 @@ SPEED_M_S, ALPHA_RAD = 80.0, math.radians(2.0)
 
 @pytest.fixture(scope="module")
 def plant():
+    from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
     from aeroservo.linear.linearize import linearize
-    from aeroservo.linear.rootlocus import velocity_feedback_plant
 
     case = load_case("luton1991", OVERRIDES)
     model = linearize(case, speed_m_s=SPEED_M_S, alpha_rad=ALPHA_RAD)
@@ -40,7 +40,7 @@ def _branch(s_values, target):
 
 
 def test_reduced_model_keeps_first_bending_and_torsion_branches(plant):
-    from aeroservo.linear.reduction import balanced_truncation
+    from aeroservo.lti.reduction import balanced_truncation
 
     model, sys = plant
     dt = model.dt_s
@@ -61,7 +61,7 @@ def test_reduced_model_keeps_first_bending_and_torsion_branches(plant):
 
 
 def test_balanced_truncation_error_bound_holds_on_the_unit_circle(plant):
-    from aeroservo.linear.reduction import balanced_truncation
+    from aeroservo.lti.reduction import balanced_truncation
 
     model, sys = plant
     # The error is largest near the lightly damped poles (torsion at theta = omega dt ~ 0.12):

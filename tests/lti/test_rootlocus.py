@@ -14,10 +14,10 @@ import scipy.optimize
 import scipy.signal
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.rootlocus import (
+from aeroservo.figures.rootlocus import plot_root_locus
+from aeroservo.lti.rootlocus import (
     closed_loop_matrix,
     gain_root_locus,
-    plot_root_locus,
     siso_root_locus,
 )
 
@@ -196,7 +196,7 @@ def _labelled_discrete_plant(dt=0.01):
 
 
 def test_actuator_lag_is_the_exact_discrete_first_order_lag():
-    from aeroservo.linear.rootlocus import velocity_feedback_plant
+    from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
 
     dt, tau = 0.01, 0.03
     plant = _labelled_discrete_plant(dt)

@@ -6,8 +6,7 @@ import scipy.linalg
 from scipy.optimize import fsolve
 
 from aeroservo.aero.theory import section_load_coefficients
-from aeroservo.errors import CaseError
-from aeroservo.linear.pk import (
+from aeroservo.aeroelastic.pk import (
     divergence_speed,
     pk_sweep,
     typical_section_pk,
@@ -15,6 +14,7 @@ from aeroservo.linear.pk import (
     wing_pk,
     wing_system,
 )
+from aeroservo.errors import CaseError
 
 # Hodges & Pierce (2011) §5.5 example: a = -1/5, e = -1/10 (x_theta = e - a = 0.1), mu = 20,
 # r^2 = 6/25, sigma = 2/5; flutter at U/(b omega_theta) = 2.184, omega/omega_theta = 0.649.

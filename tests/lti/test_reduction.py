@@ -13,7 +13,7 @@ import pytest
 import scipy.linalg
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.reduction import (
+from aeroservo.lti.reduction import (
     balanced_truncation,
     hankel_singular_values,
     modal_truncation,

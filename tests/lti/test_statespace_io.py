@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from aeroservo.errors import CaseError
-from aeroservo.linear.statespace_io import FORMAT_NAME, load_statespace, save_statespace
+from aeroservo.lti.statespace_io import FORMAT_NAME, load_statespace, save_statespace
 
 
 def labelled_system(dt):

@@ -1,0 +1,57 @@
+"""Aeroelastic analyses of the wing: flutter/divergence sweeps, strip-theory p-k, and the
+root loci of the velocity feedback (thesis eq. 5.1).
+
+Built on the wing's linear models (:mod:`aeroservo.linear`), the coupled simulator
+(:mod:`aeroservo.coupled`) and the generic LTI tools (:mod:`aeroservo.lti`). Plots of these
+results are in :mod:`aeroservo.figures`.
+"""
+
+from aeroservo.aeroelastic.flutter import (
+    FLUTTER_METHODS,
+    FlutterResult,
+    flutter_sweep,
+    march_growth_check,
+    parse_speeds,
+)
+from aeroservo.aeroelastic.pk import (
+    FlutterPoint,
+    PKResult,
+    PKSystem,
+    divergence_speed,
+    flutter_point,
+    pk_sweep,
+    typical_section_pk,
+    typical_section_system,
+    wing_pk,
+    wing_system,
+)
+from aeroservo.aeroelastic.velocity_locus import (
+    VELOCITY_SENSOR_OUTPUTS,
+    aeroelastic_selector,
+    structural_mode_mask,
+    velocity_feedback_locus,
+    velocity_feedback_plant,
+)
+
+__all__ = [
+    "FLUTTER_METHODS",
+    "FlutterPoint",
+    "FlutterResult",
+    "PKResult",
+    "PKSystem",
+    "VELOCITY_SENSOR_OUTPUTS",
+    "aeroelastic_selector",
+    "divergence_speed",
+    "flutter_point",
+    "flutter_sweep",
+    "march_growth_check",
+    "parse_speeds",
+    "pk_sweep",
+    "structural_mode_mask",
+    "typical_section_pk",
+    "typical_section_system",
+    "velocity_feedback_locus",
+    "velocity_feedback_plant",
+    "wing_pk",
+    "wing_system",
+]

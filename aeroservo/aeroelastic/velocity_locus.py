@@ -1,0 +1,232 @@
+r"""Root loci of the wing's velocity feedback (thesis eq. 5.1) and the aeroelastic branch filters.
+
+The law ``beta = k (G1 vdot + G2 phidot)`` feeds the bending velocity and twist rate at
+0.95 L back to the aileron. :func:`velocity_feedback_plant` cuts that channel out of a wing
+model (with an optional first-order actuator lag), :func:`velocity_feedback_locus` closes it
+along the scale ``k`` with the generic :func:`aeroservo.lti.rootlocus.gain_root_locus`, and
+:func:`aeroelastic_selector` / :func:`structural_mode_mask` pick the structural branches
+among the wake and reduced-model roots.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+
+from aeroservo import signals
+from aeroservo.errors import CaseError
+from aeroservo.lti.rootlocus import RootLocus, gain_root_locus
+
+__all__ = [
+    "VELOCITY_SENSOR_OUTPUTS",
+    "aeroelastic_selector",
+    "structural_mode_mask",
+    "velocity_feedback_locus",
+    "velocity_feedback_plant",
+]
+
+#: Outputs the thesis's law (eq. 5.1) feeds back: bending velocity and twist rate at 0.95 L
+#: (:mod:`aeroservo.signals`).
+VELOCITY_SENSOR_OUTPUTS = signals.VELOCITY_SENSORS
+
+
+def velocity_feedback_plant(
+    sys: ct.StateSpace, actuator_time_constant_s: float = 0.0
+) -> ct.StateSpace:
+    """The aileron-to-sensor-rates channel of a wing model, for the law of thesis eq. 5.1.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A model with an aileron input (``aileron_deflection_rad``, or ``aileron_command_rad``
+        when it already holds the actuator [rad]) and the outputs
+        :data:`VELOCITY_SENSOR_OUTPUTS` ([m/s], [rad/s]; optionally prefixed ``sensor_``).
+    actuator_time_constant_s : float
+        First-order actuator lag between the command and the aileron [s]; 0: ideal (the
+        command is the deflection). A discrete model gets the exact zero-order-hold lag
+        ``beta_{k+1} = a beta_k + (1 - a) u_k``, ``a = exp(-dt/tau)``, as one more state
+        ``actuator_deflection_rad`` (a command computed at step k acts from step k on, so as
+        tau -> 0 it becomes a one-sample delay, as in a sampled controller; the march
+        integrates the lag implicitly and has no such delay); a continuous model gets
+        ``beta' = (u - beta)/tau``.
+
+    Returns
+    -------
+    control.StateSpace
+        One input (``aileron_command_rad`` [rad]), two outputs (bending velocity [m/s], twist rate
+        [rad/s]).
+    """
+    tau = float(actuator_time_constant_s)
+    if not (math.isfinite(tau) and tau >= 0.0):
+        raise CaseError(f"actuator_time_constant_s = {actuator_time_constant_s!r}: must be >= 0")
+    if not isinstance(sys, ct.StateSpace):
+        raise CaseError(f"sys is a {type(sys).__name__}; a control.StateSpace is required")
+    inputs, outputs = list(sys.input_labels), list(sys.output_labels)
+    # the deflection of a wing model, or the command of a plant that already holds an actuator
+    choices = (signals.AILERON_DEFLECTION, signals.AILERON_COMMAND)
+    aileron = next((name for name in choices if name in inputs), None)
+    if aileron is None:
+        raise CaseError(f"model inputs {inputs} hold no aileron input; need one of {list(choices)}")
+    missing = [name for name in VELOCITY_SENSOR_OUTPUTS if name not in outputs]
+    if missing:
+        raise CaseError(
+            f"model outputs {outputs} lack {missing} (the law feeds back "
+            f"{list(VELOCITY_SENSOR_OUTPUTS)} at 0.95 L)"
+        )
+    i = inputs.index(aileron)
+    rows = [outputs.index(o) for o in VELOCITY_SENSOR_OUTPUTS]
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    A, B, C, D = A, B[:, [i]], C[rows], D[np.ix_(rows, [i])]
+    states = list(sys.state_labels)
+    if tau > 0.0:
+        n = A.shape[0]
+        discrete = bool(sys.dt) and sys.dt is not True
+        if discrete:
+            a = math.exp(-float(sys.dt) / tau)
+            lag_a, lag_b = a, 1.0 - a
+        else:
+            lag_a, lag_b = -1.0 / tau, 1.0 / tau
+        A = np.block([[A, B], [np.zeros((1, n)), np.array([[lag_a]])]])
+        B = np.vstack([np.zeros((n, 1)), [[lag_b]]])
+        C = np.hstack([C, D])
+        D = np.zeros((len(rows), 1))
+        states.append(signals.ACTUATOR_DEFLECTION)
+    return ct.ss(
+        A,
+        B,
+        C,
+        D,
+        sys.dt,
+        inputs=[signals.AILERON_COMMAND],
+        outputs=list(VELOCITY_SENSOR_OUTPUTS),
+        states=states,
+        name=f"{sys.name}_rates",
+    )
+
+
+def aeroelastic_selector(max_frequency_rad_s: float, dt_s: float | None, max_damping: float = 0.6):
+    """A ``select`` mask for :func:`gain_root_locus`: the structural (aeroelastic) region.
+
+    Keeps complex roots in the upper half-plane with ``|s| <= max_frequency_rad_s`` and
+    damping ratio ``<= max_damping``, and real roots with ``|s| <= max_frequency_rad_s / 10``
+    (an overdamped bending root); wake and reduced-model roots lie outside.
+
+    Parameters
+    ----------
+    max_frequency_rad_s : float
+        Upper frequency of the region [rad/s] (e.g. 1.2 x the highest in-vacuo frequency).
+    dt_s : float or None
+        Sample time of discrete eigenvalues [s]; None for continuous ones.
+    max_damping : float
+        Largest damping ratio of a kept complex root [-].
+    """
+
+    def select(eigenvalues: np.ndarray) -> np.ndarray:
+        z = np.asarray(eigenvalues, dtype=complex)
+        if dt_s is None:
+            s = z
+        else:
+            with np.errstate(divide="ignore"):
+                s = np.log(z) / dt_s
+        mag = np.abs(s)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            zeta = -s.real / mag
+        tol = 1e-9 * np.maximum(mag, 1.0)
+        complex_root = (s.imag > tol) & (mag <= max_frequency_rad_s) & (zeta <= max_damping)
+        real_root = (np.abs(z.imag) <= 1e-12) & (mag <= max_frequency_rad_s / 10.0)
+        if dt_s is not None:
+            real_root &= z.real > 0
+        return complex_root | real_root
+
+    return select
+
+
+def structural_mode_mask(
+    eigenvalues, eigenvectors, state_labels, n_modes: int, circulation_scale: float
+) -> np.ndarray:
+    """The ``n_modes`` eigenvalues of a wing model with the largest structural share.
+
+    Parameters
+    ----------
+    eigenvalues : array_like, shape (n,), complex
+    eigenvectors : array_like, shape (n_states, n), complex
+    state_labels : sequence of str, length n_states
+        ``q_*`` states are the generalised coordinates [m, rad]; ``wake_*`` and ``bound_*``
+        are circulations [m^2/s] (the names of :mod:`aeroservo.linear.linearize`).
+    n_modes : int
+        Number of modes (a conjugate pair counts once), usually the number of coordinates.
+    circulation_scale : float
+        Circulation per unit incidence, ``pi V c`` [m^2/s]: circulations divided by it are
+        comparable with the coordinates.
+
+    Returns
+    -------
+    ndarray, shape (n,), bool
+        True for the chosen eigenvalues, upper half-plane (or real) members only.
+
+    Notes
+    -----
+    Share = ``|v_q|^2 / (|v_q|^2 + |v_circ / (pi V c)|^2)``. On the thesis wing the n_q
+    structural (aeroelastic) modes have shares 6e-3..0.9, the next (aerodynamic lag) modes
+    below 1.5e-3.
+    """
+    values = np.asarray(eigenvalues, dtype=complex)
+    vectors = np.asarray(eigenvectors, dtype=complex)
+    labels = list(state_labels)
+    if vectors.shape != (len(labels), values.size):
+        raise CaseError(
+            f"eigenvectors have shape {vectors.shape}; ({len(labels)}, {values.size}) is required"
+        )
+    q = np.array([lab.startswith("q_") for lab in labels])
+    circ = np.array([lab.startswith(("wake_", "bound_")) for lab in labels])
+    if not q.any():
+        raise CaseError("state_labels hold no q_* state; a wing model from linearize is required")
+    sq = np.sum(np.abs(vectors[q]) ** 2, axis=0)
+    sc = np.sum(np.abs(vectors[circ] / circulation_scale) ** 2, axis=0)
+    share = sq / np.maximum(sq + sc, 1e-300)
+    upper = values.imag >= -1e-12 * np.maximum(np.abs(values), 1.0)
+    candidates = np.flatnonzero(upper)
+    chosen = candidates[np.argsort(-share[candidates], kind="stable")[:n_modes]]
+    mask = np.zeros(values.size, dtype=bool)
+    mask[chosen] = True
+    return mask
+
+
+def velocity_feedback_locus(
+    sys: ct.StateSpace,
+    g1_rad_per_m_s: float,
+    g2_s: float,
+    scales,
+    *,
+    select=None,
+    min_overlap: float = 0.5,
+) -> RootLocus:
+    """Root locus of ``beta = k (G1 vdot + G2 phidot)`` (thesis eq. 5.1) over the scale ``k``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Wing model (see :func:`velocity_feedback_plant` for the signals it needs).
+    g1_rad_per_m_s : float
+        Gain on the bending velocity at 0.95 L [rad/(m/s)] (SI convention).
+    g2_s : float
+        Gain on the twist rate at 0.95 L [s].
+    scales : array_like, shape (n_scales,)
+        Values of ``k`` [-], strictly increasing.
+    select, min_overlap
+        As :func:`gain_root_locus`.
+
+    Returns
+    -------
+    RootLocus
+        With ``gain_direction = [[G1, G2]]`` on the two-output plant.
+    """
+    for name, value in (("g1_rad_per_m_s", g1_rad_per_m_s), ("g2_s", g2_s)):
+        if not math.isfinite(value):
+            raise CaseError(f"{name} = {value!r}: must be a finite number")
+    plant = velocity_feedback_plant(sys)
+    return gain_root_locus(
+        plant, [[g1_rad_per_m_s, g2_s]], scales, select=select, min_overlap=min_overlap
+    )

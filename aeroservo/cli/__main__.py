@@ -1,0 +1,7 @@
+"""``python -m aeroservo.cli``: the same as the ``aeroservo`` console script."""
+
+import sys
+
+from aeroservo.cli import main
+
+sys.exit(main())

@@ -1,0 +1,10 @@
+"""Figures: every matplotlib plot of the library's results, in one place.
+
+Analyses never import this package; it imports only their result types. matplotlib is
+imported inside each plotting function, so importing this package stays cheap.
+"""
+
+from aeroservo.figures.flutter import plot_flutter
+from aeroservo.figures.rootlocus import plot_root_locus
+
+__all__ = ["plot_flutter", "plot_root_locus"]
