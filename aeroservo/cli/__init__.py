@@ -14,6 +14,8 @@ import typer
 
 from aeroservo.errors import AeroservoError
 
+__all__ = ["app", "case_app", "main"]
+
 app = typer.Typer(
     name="aeroservo",
     help="Aeroservoelastic simulation, linear models and flutter control of a flexible wing "

@@ -9,6 +9,18 @@ from typing import Annotated, Any
 import numpy as np
 import typer
 
+__all__ = [
+    "CaseArg",
+    "GainConventionOpt",
+    "JsonOpt",
+    "NonlinearOpt",
+    "SetOpt",
+    "SpeedOpt",
+    "emit_json",
+    "load_case",
+    "parse_gains",
+]
+
 CaseArg = Annotated[
     str,
     typer.Argument(help="Case: a preset name (e.g. luton1991) or the path of a TOML case file."),

@@ -119,7 +119,7 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
 
     from aeroservo.aeroelastic.flutter import flutter_sweep
     from aeroservo.aeroelastic.pk import wing_pk
-    from aeroservo.cli.modes_cmd import _print_table, modal_summary
+    from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
     from aeroservo.config import load_case
     from aeroservo.controllers import VelocityFeedback
     from aeroservo.coupled import AeroelasticSystem, solve_static
@@ -136,7 +136,7 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
     console.rule("1. structure")
     modes = modal_summary(case)
     if not quiet:
-        _print_table(modes)
+        print_modes_table(modes)
     summary["modes_rad_s"] = modes["coupled_rad_s"]
 
     console.rule("2. static aeroelastic equilibrium, 50 m/s")

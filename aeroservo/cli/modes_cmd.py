@@ -6,7 +6,7 @@ import numpy as np
 
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
 
-__all__ = ["modes", "modal_summary"]
+__all__ = ["modal_summary", "modes", "print_modes_table"]
 
 
 def _bending_share(stiffness: np.ndarray, vectors: np.ndarray, n_bending: int) -> np.ndarray:
@@ -48,7 +48,8 @@ def modal_summary(case) -> dict:
     }
 
 
-def _print_table(summary: dict) -> None:
+def print_modes_table(summary: dict) -> None:
+    """Print the modal summary of :func:`modal_summary` as a rich table (the ``modes`` command)."""
     from rich.console import Console
     from rich.table import Table
 
@@ -92,4 +93,4 @@ def modes(case: CaseArg, overrides: SetOpt = None, json_output: JsonOpt = False)
     if json_output:
         emit_json(summary)
     else:
-        _print_table(summary)
+        print_modes_table(summary)
