@@ -1,3 +1,196 @@
-"""aeroservo: aeroservoelastic toolkit."""
+"""aeroservo: aeroservoelastic toolkit of a flexible wing (SI units).
+
+A flat, curated namespace in the manner of python-control's ``import control as ct``::
+
+    import aeroservo as asv
+
+    case = asv.load_case("luton1991", ["discretisation.n_span=8"])
+    model = asv.linearize(case, speed_m_s=100.0, alpha_rad=0.02)
+    sweep = asv.flutter_sweep(case, [80.0, 120.0, 160.0], alpha_rad=0.02)
+
+Every name is defined in a layer package (``config``, ``structure``, ``aero``, ``coupled``,
+``controllers``, ``lti``, ``linear``, ``aeroelastic``, ``figures``; docs/architecture.md) and
+re-exported here. The names are resolved lazily (PEP 562 module ``__getattr__``): ``import
+aeroservo`` imports no numerics, so the command line starts fast; the first use of a name
+imports its layer (numba, scipy, python-control; a few seconds).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
+
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+    # case files
+    "WingCase": "aeroservo.config.schema",
+    "case_to_toml": "aeroservo.config.loader",
+    "load_case": "aeroservo.config.loader",
+    # structure and aerodynamics
+    "ModalModel": "aeroservo.structure.modal",
+    "build_modal_model": "aeroservo.structure.modal",
+    "AeroOptions": "aeroservo.aero.uvlm",
+    "Planform": "aeroservo.aero.lattice",
+    "UVLM": "aeroservo.aero.uvlm",
+    # coupled system: statics and the nonlinear time march
+    "AeroelasticSystem": "aeroservo.coupled.system",
+    "StaticSolution": "aeroservo.coupled.static",
+    "solve_static": "aeroservo.coupled.static",
+    "trim_alpha": "aeroservo.coupled.static",
+    "Disturbance": "aeroservo.coupled.march",
+    "MarchResult": "aeroservo.coupled.march",
+    "MarchSettings": "aeroservo.coupled.march",
+    "simulate": "aeroservo.coupled.march",
+    # control laws
+    "Actuator": "aeroservo.controllers.laws",
+    "VelocityFeedback": "aeroservo.controllers.laws",
+    # generic LTI tools
+    "EigenBranches": "aeroservo.lti.tracking",
+    "damping_ratio": "aeroservo.lti.tracking",
+    "track_eigenvalues": "aeroservo.lti.tracking",
+    "ReductionResult": "aeroservo.lti.reduction",
+    "balanced_truncation": "aeroservo.lti.reduction",
+    "hankel_singular_values": "aeroservo.lti.reduction",
+    "modal_truncation": "aeroservo.lti.reduction",
+    "era": "aeroservo.lti.identification",
+    "okid_era": "aeroservo.lti.identification",
+    "RootLocus": "aeroservo.lti.rootlocus",
+    "closed_loop_matrix": "aeroservo.lti.rootlocus",
+    "gain_root_locus": "aeroservo.lti.rootlocus",
+    "load_statespace": "aeroservo.lti.statespace_io",
+    "save_statespace": "aeroservo.lti.statespace_io",
+    # the wing's linear models
+    "LinearModel": "aeroservo.linear.linearize",
+    "linearize": "aeroservo.linear.linearize",
+    "SimIdResult": "aeroservo.linear.simid",
+    "SimIdSettings": "aeroservo.linear.simid",
+    "identify_from_simulator": "aeroservo.linear.simid",
+    # aeroelastic analyses
+    "FlutterResult": "aeroservo.aeroelastic.flutter",
+    "flutter_sweep": "aeroservo.aeroelastic.flutter",
+    "PKResult": "aeroservo.aeroelastic.pk",
+    "pk_sweep": "aeroservo.aeroelastic.pk",
+    "wing_pk": "aeroservo.aeroelastic.pk",
+    "velocity_feedback_locus": "aeroservo.aeroelastic.velocity_locus",
+    "velocity_feedback_plant": "aeroservo.aeroelastic.velocity_locus",
+    # figures
+    "plot_flutter": "aeroservo.figures.flutter",
+    "plot_root_locus": "aeroservo.figures.rootlocus",
+    # errors
+    "AeroservoError": "aeroservo.errors",
+    "CaseError": "aeroservo.errors",
+    "DivergenceError": "aeroservo.errors",
+    "SolverError": "aeroservo.errors",
+    "ResultsFileError": "aeroservo.results.errors",
+}
+
+#: Public submodules reached as attributes (``asv.signals.AILERON_COMMAND``).
+_MODULES = ("signals",)
+
+#: Kept literal for static analysers; tests/test_architecture.py checks it matches the table.
+__all__ = [
+    "Actuator",
+    "AeroOptions",
+    "AeroelasticSystem",
+    "AeroservoError",
+    "CaseError",
+    "Disturbance",
+    "DivergenceError",
+    "EigenBranches",
+    "FlutterResult",
+    "LinearModel",
+    "MarchResult",
+    "MarchSettings",
+    "ModalModel",
+    "PKResult",
+    "Planform",
+    "ReductionResult",
+    "ResultsFileError",
+    "RootLocus",
+    "SimIdResult",
+    "SimIdSettings",
+    "SolverError",
+    "StaticSolution",
+    "UVLM",
+    "VelocityFeedback",
+    "WingCase",
+    "__version__",
+    "balanced_truncation",
+    "build_modal_model",
+    "case_to_toml",
+    "closed_loop_matrix",
+    "damping_ratio",
+    "era",
+    "flutter_sweep",
+    "gain_root_locus",
+    "hankel_singular_values",
+    "identify_from_simulator",
+    "linearize",
+    "load_case",
+    "load_statespace",
+    "modal_truncation",
+    "okid_era",
+    "pk_sweep",
+    "plot_flutter",
+    "plot_root_locus",
+    "save_statespace",
+    "signals",
+    "simulate",
+    "solve_static",
+    "track_eigenvalues",
+    "trim_alpha",
+    "velocity_feedback_locus",
+    "velocity_feedback_plant",
+    "wing_pk",
+]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    elif name in _MODULES:
+        value = importlib.import_module(f"{__name__}.{name}")
+    else:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    globals()[name] = value  # later look-ups bypass __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
+    from aeroservo import signals
+    from aeroservo.aero.lattice import Planform
+    from aeroservo.aero.uvlm import UVLM, AeroOptions
+    from aeroservo.aeroelastic.flutter import FlutterResult, flutter_sweep
+    from aeroservo.aeroelastic.pk import PKResult, pk_sweep, wing_pk
+    from aeroservo.aeroelastic.velocity_locus import (
+        velocity_feedback_locus,
+        velocity_feedback_plant,
+    )
+    from aeroservo.config.loader import case_to_toml, load_case
+    from aeroservo.config.schema import WingCase
+    from aeroservo.controllers.laws import Actuator, VelocityFeedback
+    from aeroservo.coupled.march import Disturbance, MarchResult, MarchSettings, simulate
+    from aeroservo.coupled.static import StaticSolution, solve_static, trim_alpha
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.errors import AeroservoError, CaseError, DivergenceError, SolverError
+    from aeroservo.figures.flutter import plot_flutter
+    from aeroservo.figures.rootlocus import plot_root_locus
+    from aeroservo.linear.linearize import LinearModel, linearize
+    from aeroservo.linear.simid import SimIdResult, SimIdSettings, identify_from_simulator
+    from aeroservo.lti.identification import era, okid_era
+    from aeroservo.lti.reduction import (
+        ReductionResult,
+        balanced_truncation,
+        hankel_singular_values,
+        modal_truncation,
+    )
+    from aeroservo.lti.rootlocus import RootLocus, closed_loop_matrix, gain_root_locus
+    from aeroservo.lti.statespace_io import load_statespace, save_statespace
+    from aeroservo.lti.tracking import EigenBranches, damping_ratio, track_eigenvalues
+    from aeroservo.results.errors import ResultsFileError
