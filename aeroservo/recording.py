@@ -188,7 +188,8 @@ class RunRecorder:
             self._rec.disconnect()
             self._rec = None
 
-    def _stream(self):
+    def stream(self):
+        """The open ``rerun.RecordingStream`` (for logging beyond :meth:`log_step`)."""
         if self._rec is None:
             raise CaseError("RunRecorder is not open; use it in a 'with' block or call open()")
         return self._rec
@@ -224,7 +225,7 @@ class RunRecorder:
         """
         import rerun as rr
 
-        rec = self._stream()
+        rec = self.stream()
         corners = _corner_grid("surface_corners", surface_corners)
         n_chord, n_span = corners.shape[0] - 1, corners.shape[1] - 1
         if aileron_mask is not None:
@@ -328,7 +329,7 @@ def record_dataset(path: str | os.PathLike, ds, *, spawn: bool = False) -> Path 
         rr.TimeColumn("t", duration=time_s),
     ]
     with RunRecorder(path, spawn) as recorder:
-        rec = recorder._stream()
+        rec = recorder.stream()
         series: dict[str, tuple[np.ndarray, str]] = {}
         for name, variable in ds.data_vars.items():
             units = variable.attrs.get("units", "")

@@ -94,12 +94,12 @@ def _to_json(value, where: str):
 
 
 def _versions() -> dict:
-    import aeroservo
+    from aeroservo import __version__
 
     return {
         "format": FORMAT_NAME,
         "format_version": FORMAT_VERSION,
-        "aeroservo": aeroservo.__version__,
+        "aeroservo": __version__,
         "numpy": np.__version__,
         "control": ct.__version__,
     }
