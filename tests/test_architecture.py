@@ -52,7 +52,8 @@ LAYERS: dict[str, set[str]] = {
     "workflows": {*_ANALYSES, "design"},
     "sweeps": {*_ANALYSES, "workflows"},
     "verify": {*_ANALYSES, "design", "workflows"},
-    "report": {*_ANALYSES, "design", "workflows", "verify", "sweeps", "figures"},
+    # the report renders a data model of its own: it imports no analysis
+    "report": set(_BASE),
     "aeroservo": {*_ANALYSES, "figures"},
 }
 LAYERS["cli"] = set(LAYERS) - {"cli"}
