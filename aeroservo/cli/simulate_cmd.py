@@ -90,6 +90,9 @@ def run_simulation(
     gain_convention: str = "si",
     control_on_s: float = 0.0,
     actuator_tau_s: float = 0.0,
+    actuator_omega_rad_s: float = 0.0,
+    actuator_zeta: float = 0.7,
+    controller_file: Path | None = None,
     gust: str | None = None,
     gust_amplitude_m_s: float = 2.5,
     gust_length_m: float = 10.0,
@@ -105,7 +108,8 @@ def run_simulation(
     fit_fraction: float = 0.5,
 ) -> dict:
     """Run one march and return the JSON summary (and write the requested files)."""
-    from aeroservo.controllers import Actuator, VelocityFeedback
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import Actuator, VelocityFeedback, load_controller
     from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
     from aeroservo.coupled.system import AeroelasticSystem
     from aeroservo.results import dominant_mode, write_dataset_atomic
@@ -142,7 +146,15 @@ def run_simulation(
         )
     )
     controller = None
-    if control is not None:
+    if controller_file is not None:
+        if control is not None or gains is not None:
+            raise CaseError(
+                "--controller FILE and --control/--gains are mutually exclusive; give one"
+            )
+        controller = load_controller(
+            controller_file, case=case_to_toml(case), speed_m_s=speed_m_s, dt_s=dt_s
+        )
+    elif control is not None:
         if control != "velocity":
             raise CaseError(
                 f"--control = {control!r}: the available law is 'velocity' (thesis eq. 5.1)"
@@ -161,6 +173,8 @@ def run_simulation(
         time_constant_s=actuator_tau_s,
         max_deflection_rad=case.aileron.max_deflection_rad,
         max_rate_rad_s=case.aileron.max_rate_rad_s,
+        natural_frequency_rad_s=actuator_omega_rad_s,
+        damping_ratio=actuator_zeta,
     )
     checkpoint_path = str(out) + ".ckpt" if out is not None else None
     settings = MarchSettings(
@@ -224,6 +238,10 @@ def run_simulation(
         "max_tip_bending_pct": float(np.max(np.abs(ds["tip_bending_pct"].values))),
         "max_tip_twist_deg": float(np.degrees(np.max(np.abs(twist)))),
         "max_aileron_deg": float(np.degrees(np.max(np.abs(ds["aileron_deflection_rad"].values)))),
+        "max_aileron_rate_deg_s": float(
+            np.degrees(np.max(np.abs(ds["actuator_rate_rad_s"].values)))
+        ),
+        "controller": None if controller is None else controller.kind,
         "steps": result.steps,
         "completed": result.completed,
         "stop_reason": result.stop_reason,
@@ -280,6 +298,25 @@ def simulate(
     actuator_tau_s: Annotated[
         float, typer.Option("--actuator-tau-s", help="First-order actuator lag [s]; 0 = ideal.")
     ] = 0.0,
+    actuator_omega_rad_s: Annotated[
+        float,
+        typer.Option(
+            "--actuator-omega-rad-s",
+            help="Second-order actuator natural frequency [rad/s]; 0 = none.",
+        ),
+    ] = 0.0,
+    actuator_zeta: Annotated[
+        float,
+        typer.Option("--actuator-zeta", help="Second-order actuator damping ratio [-]."),
+    ] = 0.7,
+    controller_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--controller",
+            help="Fly the controller in this JSON file (aeroservo-controller; SI gains, "
+            "sensors at 0.95 L); not with --control/--gains.",
+        ),
+    ] = None,
     gust: Annotated[
         str | None,
         typer.Option("--gust", help="random | 1-cos | dryden | von-karman | sharp-edged."),
@@ -346,6 +383,9 @@ def simulate(
         gain_convention=gain_convention,
         control_on_s=control_on_s,
         actuator_tau_s=actuator_tau_s,
+        actuator_omega_rad_s=actuator_omega_rad_s,
+        actuator_zeta=actuator_zeta,
+        controller_file=controller_file,
         gust=gust,
         gust_amplitude_m_s=gust_amplitude_m_s,
         gust_length_m=gust_length_m,

@@ -13,6 +13,11 @@ freestream speed V_c, thesis section 2.6.2), in which
     beta = G1* (vdot / V_c) + G2* (phidot L_c / V_c)      [rad]
 
 so that G1 = G1*/V_c and G2 = G2* L_c / V_c in SI (see docs/control.md).
+
+Beside it: :class:`StaticOutputFeedback` (any gain row on any sensor set, optionally
+scheduled linearly in speed) and :class:`StateSpaceController` (a dynamic compensator in
+continuous time, discretised with Tustin at the march's step, or discrete with its own
+sample time). All follow the protocol of :class:`aeroservo.controllers.base.Controller`.
 """
 
 from __future__ import annotations
@@ -20,9 +25,19 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
+from aeroservo import signals
+from aeroservo.controllers.base import Controller, _finite_matrix, check_sensors, tustin
 from aeroservo.errors import CaseError
 
-__all__ = ["GAIN_CONVENTIONS", "Actuator", "SensorReadings", "VelocityFeedback"]
+__all__ = [
+    "GAIN_CONVENTIONS",
+    "SensorReadings",
+    "StateSpaceController",
+    "StaticOutputFeedback",
+    "VelocityFeedback",
+]
 
 #: Gain conventions accepted by :meth:`VelocityFeedback.from_convention`.
 GAIN_CONVENTIONS = ("si", "thesis", "thesis-deg")
@@ -49,7 +64,7 @@ class SensorReadings:
 
 
 @dataclass(frozen=True)
-class VelocityFeedback:
+class VelocityFeedback(Controller):
     """Thesis eq. 5.1, ``beta = g1 vdot + g2 phidot``, switched on at ``on_time_s``.
 
     Parameters
@@ -65,6 +80,8 @@ class VelocityFeedback:
     g1_rad_per_m_s: float
     g2_s: float
     on_time_s: float = 0.0
+
+    kind = "velocity"
 
     def __post_init__(self):
         for name in ("g1_rad_per_m_s", "g2_s", "on_time_s"):
@@ -111,59 +128,264 @@ class VelocityFeedback:
             + self.g2_s * sensors.twist_rate_rad_s
         )
 
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        return signals.VELOCITY_SENSORS
 
-@dataclass(frozen=True)
-class Actuator:
-    """Aileron actuator: ideal or first-order lag, with deflection and rate limits.
+    def realisation(self):
+        empty = np.zeros((0, 0))
+        return (
+            empty,
+            np.zeros((0, 2)),
+            np.zeros((1, 0)),
+            np.array([[self.g1_rad_per_m_s, self.g2_s]]),
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "sensors": list(self.sensors),
+            "output": signals.AILERON_COMMAND,
+            "gains": [[self.g1_rad_per_m_s, self.g2_s]],
+            "on_time_s": self.on_time_s,
+        }
+
+    def describe(self) -> dict:
+        return {
+            "kind": self.kind,
+            "law": "thesis eq. 5.1, beta = g1 vdot + g2 phidot",
+            "g1_rad_per_m_s": self.g1_rad_per_m_s,
+            "g2_s": self.g2_s,
+            "sensors": list(self.sensors),
+            "on_time_s": self.on_time_s,
+        }
+
+
+def _finite(value, field_name: str) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise CaseError(f"{field_name} = {value!r}: must be a finite number") from None
+    if not math.isfinite(value):
+        raise CaseError(f"{field_name} = {value!r}: must be a finite number")
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class StaticOutputFeedback(Controller):
+    """``u = K y``: one gain row on any set of sensors, optionally scheduled in speed.
 
     Parameters
     ----------
-    time_constant_s : float
-        First-order lag time constant [s]; 0 means an ideal actuator (the surface follows the
-        command at once, within the limits), as in the thesis.
-    max_deflection_rad : float
-        Deflection limit, symmetric [rad].
-    max_rate_rad_s : float
-        Rate limit, symmetric [rad/s].
-
-    Notes
-    -----
-    First-order lag: ``beta_dot = clip((sat(cmd) - beta) / tau, -rate, rate)``, held at zero
-    when the surface sits on a deflection stop and is pushed further.
+    sensors : sequence of str
+        Signal names (:mod:`aeroservo.signals`), SI.
+    gains : array_like, shape (1, n_sensors) or (n_sensors,)
+        Gains [rad per sensor unit] (positive feedback: ``u = +K y``).
+    on_time_s : float
+        Time the loop closes [s].
+    schedule_speeds_m_s : array_like, shape (n_points,), optional
+        Speeds of a gain schedule [m/s], strictly increasing; with it the law flown at a
+        speed (:meth:`at_speed`) has gains linear in speed between the points, held constant
+        beyond the first and the last.
+    schedule_gains : array_like, shape (n_points, n_sensors), optional
+        Gain rows at those speeds.
     """
 
-    time_constant_s: float = 0.0
-    max_deflection_rad: float = math.radians(15.0)
-    max_rate_rad_s: float = math.radians(200.0)
+    sensors: tuple[str, ...]
+    gains: np.ndarray
+    on_time_s: float = 0.0
+    schedule_speeds_m_s: np.ndarray | None = None
+    schedule_gains: np.ndarray | None = None
+
+    kind = "static"
 
     def __post_init__(self):
-        if not (math.isfinite(self.time_constant_s) and self.time_constant_s >= 0.0):
-            raise CaseError(f"actuator.time_constant_s = {self.time_constant_s!r}: must be >= 0")
-        for name in ("max_deflection_rad", "max_rate_rad_s"):
-            value = getattr(self, name)
-            if not (value > 0.0):  # also rejects NaN
-                raise CaseError(f"actuator.{name} = {value!r}: must be > 0")
+        names = check_sensors(self.sensors)
+        object.__setattr__(self, "sensors", names)
+        m = len(names)
+        object.__setattr__(self, "gains", _finite_matrix(self.gains, "gains", (1, m)))
+        object.__setattr__(self, "on_time_s", _finite(self.on_time_s, "on_time_s"))
+        if (self.schedule_speeds_m_s is None) != (self.schedule_gains is None):
+            raise CaseError("gain_schedule needs both speeds_m_s and gains")
+        if self.schedule_speeds_m_s is not None:
+            speeds = np.array(self.schedule_speeds_m_s, dtype=float).ravel()
+            if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+                raise CaseError(
+                    f"gain_schedule.speeds_m_s = {speeds.tolist()}: must be finite speeds > 0"
+                )
+            if np.any(np.diff(speeds) <= 0):
+                raise CaseError(
+                    f"gain_schedule.speeds_m_s = {speeds.tolist()}: must increase strictly"
+                )
+            speeds.setflags(write=False)
+            table = _finite_matrix(self.schedule_gains, "gain_schedule.gains", (speeds.size, m))
+            object.__setattr__(self, "schedule_speeds_m_s", speeds)
+            object.__setattr__(self, "schedule_gains", table)
 
     @property
-    def is_ideal(self) -> bool:
-        return self.time_constant_s == 0.0
+    def scheduled(self) -> bool:
+        return self.schedule_speeds_m_s is not None
 
-    def saturate(self, command_rad: float) -> float:
-        """Clip a command to the deflection limit [rad]."""
-        return min(max(command_rad, -self.max_deflection_rad), self.max_deflection_rad)
+    def at_speed(self, speed_m_s: float) -> StaticOutputFeedback:
+        """The unscheduled law at ``speed_m_s`` [m/s] (gains linear in speed)."""
+        if not self.scheduled:
+            return self
+        speed = _finite(speed_m_s, "speed_m_s")
+        row = [
+            np.interp(speed, self.schedule_speeds_m_s, self.schedule_gains[:, j])
+            for j in range(len(self.sensors))
+        ]
+        return StaticOutputFeedback(self.sensors, [row], self.on_time_s)
 
-    def ideal_deflection(self, command_rad: float, previous_rad: float, dt_s: float) -> float:
-        """Deflection of an ideal actuator one step of ``dt_s`` after ``previous_rad`` [rad]."""
-        target = self.saturate(command_rad)
-        step = self.max_rate_rad_s * dt_s
-        return min(max(target, previous_rad - step), previous_rad + step)
+    def for_march(self, *, speed_m_s: float, dt_s: float) -> StaticOutputFeedback:
+        return self.at_speed(speed_m_s)
 
-    def rate(self, beta_rad: float, command_rad: float) -> float:
-        """Surface rate of the first-order lag [rad/s] (not for the ideal actuator)."""
-        if self.is_ideal:
-            raise ValueError("rate() is defined for a first-order actuator only")
-        rate = (self.saturate(command_rad) - beta_rad) / self.time_constant_s
-        rate = min(max(rate, -self.max_rate_rad_s), self.max_rate_rad_s)
-        at_upper = beta_rad >= self.max_deflection_rad and rate > 0.0
-        at_lower = beta_rad <= -self.max_deflection_rad and rate < 0.0
-        return 0.0 if (at_upper or at_lower) else rate
+    def realisation(self):
+        if self.scheduled:
+            raise CaseError(
+                "a gain-scheduled controller is flown at one speed: call at_speed(speed_m_s) "
+                "or for_march(speed_m_s=..., dt_s=...) first"
+            )
+        m = len(self.sensors)
+        return np.zeros((0, 0)), np.zeros((0, m)), np.zeros((1, 0)), self.gains
+
+    def to_dict(self) -> dict:
+        out = {
+            "kind": self.kind,
+            "sensors": list(self.sensors),
+            "output": signals.AILERON_COMMAND,
+            "gains": self.gains.tolist(),
+            "on_time_s": self.on_time_s,
+        }
+        if self.scheduled:
+            out["gain_schedule"] = {
+                "speeds_m_s": self.schedule_speeds_m_s.tolist(),
+                "gains": self.schedule_gains.tolist(),
+            }
+        return out
+
+    def describe(self) -> dict:
+        out = self.to_dict()
+        out.pop("output")
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class StateSpaceController(Controller):
+    """A dynamic compensator ``x' = A x + B y, u = C x + D y`` (one output, the command).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        Shapes (n, n), (n, m), (1, n), (1, m); ``m = len(sensors)``; SI (``u`` in rad).
+    sensors : sequence of str
+        Signal names the inputs are.
+    dt_s : float
+        0: continuous time (discretised with Tustin at the march's step of each speed);
+        > 0: discrete with this sample time [s], which must equal the march's step.
+    states : sequence of str, optional
+        Names of the controller states.
+    on_time_s : float
+        Time the loop closes [s].
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    sensors: tuple[str, ...]
+    dt_s: float = 0.0
+    states: tuple[str, ...] | None = None
+    on_time_s: float = 0.0
+
+    kind = "statespace"
+
+    def __post_init__(self):
+        names = check_sensors(self.sensors)
+        object.__setattr__(self, "sensors", names)
+        m = len(names)
+        A = np.array(self.A, dtype=float) if np.size(self.A) else np.zeros((0, 0))
+        n = A.shape[0] if A.ndim == 2 else -1
+        if A.ndim != 2 or A.shape[1] != n:
+            raise CaseError(f"statespace.A has shape {A.shape}; must be square (n, n)")
+        object.__setattr__(self, "A", _finite_matrix(A, "statespace.A", (n, n)))
+        object.__setattr__(self, "B", _finite_matrix(self.B, "statespace.B", (n, m)))
+        object.__setattr__(self, "C", _finite_matrix(self.C, "statespace.C", (1, n)))
+        object.__setattr__(self, "D", _finite_matrix(self.D, "statespace.D", (1, m)))
+        dt = _finite(self.dt_s, "statespace.dt_s")
+        if dt < 0:
+            raise CaseError(f"statespace.dt_s = {dt!r}: must be 0 (continuous) or > 0 [s]")
+        object.__setattr__(self, "dt_s", dt)
+        states = tuple(f"x{i}" for i in range(n)) if self.states is None else tuple(self.states)
+        if len(states) != n:
+            raise CaseError(f"statespace.states has {len(states)} names; A has {n} states")
+        object.__setattr__(self, "states", states)
+        object.__setattr__(self, "on_time_s", _finite(self.on_time_s, "on_time_s"))
+
+    @property
+    def continuous(self) -> bool:
+        return self.dt_s == 0.0
+
+    @property
+    def sample_time_s(self) -> float | None:
+        return None if self.continuous else self.dt_s
+
+    def discretise(self, dt_s: float) -> StateSpaceController:
+        """Tustin (bilinear, no prewarping) at ``dt_s`` [s] (see :func:`~.base.tustin`)."""
+        if not self.continuous:
+            self.check_sample_time(dt_s)
+            return self
+        dt = _finite(dt_s, "dt_s")
+        if dt <= 0:
+            raise CaseError(f"dt_s = {dt!r}: a sample time must be > 0 [s]")
+        Ad, Bd, Cd, Dd = tustin(self.A, self.B, self.C, self.D, dt)
+        return StateSpaceController(
+            Ad, Bd, Cd, Dd, self.sensors, dt, self.states, on_time_s=self.on_time_s
+        )
+
+    def for_march(self, *, speed_m_s: float, dt_s: float) -> StateSpaceController:
+        if not self.continuous:
+            self.check_sample_time(dt_s, speed_m_s)
+            return self
+        return self.discretise(dt_s)
+
+    def realisation(self):
+        if self.continuous:
+            raise CaseError(
+                "a continuous-time controller is flown discretised: call "
+                "for_march(speed_m_s=..., dt_s=...) or discretise(dt_s) first"
+            )
+        return self.A, self.B, self.C, self.D
+
+    def linear_model(self, dt_s: float):
+        """Discrete model at ``dt_s`` (Tustin of a continuous controller), see the base."""
+        return Controller.linear_model(self.discretise(dt_s), dt_s)
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "sensors": list(self.sensors),
+            "output": signals.AILERON_COMMAND,
+            "statespace": {
+                "A": self.A.tolist(),
+                "B": self.B.tolist(),
+                "C": self.C.tolist(),
+                "D": self.D.tolist(),
+                "dt_s": self.dt_s,
+                "states": list(self.states),
+            },
+            "on_time_s": self.on_time_s,
+        }
+
+    def describe(self) -> dict:
+        out = self.to_dict()
+        out.pop("output")
+        return out
+
+
+#: Controller classes by the file's ``kind``.
+CONTROLLER_KINDS = {
+    "velocity": VelocityFeedback,
+    "static": StaticOutputFeedback,
+    "statespace": StateSpaceController,
+}

@@ -12,12 +12,24 @@ Per accepted step i -> i+1:
 The wake therefore travels through the integrator as a value (``CarriedRhs``), and trial
 evaluations never change it. The aileron follows the control law through the actuator; with
 an ideal actuator its deflection is an algebraic function of the state and its rate is the
-backward difference over the step; with a first-order actuator the deflection is a state.
+backward difference over the step; with a first- or second-order actuator its states are
+integrated with the structure.
+
+The controller (any :class:`aeroservo.controllers.Controller`, bound to the run's speed and
+step with ``for_march``) is applied as agreed for the design plant (docs/control.md):
+every evaluation of step k reads the sensors at the trial state -- the acceleration and
+root-bending-moment sensors read the values of the last accepted step (a one-step delay) --
+plus the seeded noise of step k, and commands ``u = C_d x_c,k + D_d y``
+(``Controller.output``, pure). The controller state travels in the carried value: step
+k+1 uses ``x_c,k+1 = Controller.update(t_k, y_k, x_c,k)`` of the accepted step k, computed
+once, so trials, checkpoints and resumed runs see the same states.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import json
 import math
 import pickle
 from collections.abc import Callable
@@ -26,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.controllers import Actuator, SensorReadings, VelocityFeedback
+from aeroservo.controllers import Actuator, Controller, SensorNoise, SensorReadings
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
 from aeroservo.errors import CaseError, DivergenceError, SolverError
 
@@ -36,6 +48,7 @@ __all__ = [
     "Disturbance",
     "MarchResult",
     "MarchSettings",
+    "bind_controller",
     "choose_corrector_passes",
     "simulate",
 ]
@@ -132,8 +145,14 @@ class MarchSettings:
         disturbance — thesis 5.3 "started near the static solution"). ``"rest"``: impulsive
         start of the undeformed wing (thesis 2.6.7, Figs. 5.18-5.19).
     disturbance : Disturbance
-    controller : VelocityFeedback or None
+    controller : Controller or None
+        Any law of the controller protocol (``VelocityFeedback``, ``StaticOutputFeedback``,
+        ``StateSpaceController``; bound to the run with ``for_march(speed_m_s, dt_s)``).
+        An object with only ``command_rad(SensorReadings) -> float`` is flown as a
+        memoryless law (prescribed commands in tests).
     actuator : Actuator
+    sensor_noise : SensorNoise or None
+        Seeded white noise on the sensors the controller reads (one sample per step).
     corrector_passes : int or None
         Hamming corrector passes per step, fixed. None (default): the fewest of 2, 3 or 4
         that keep the highest structural mode inside the stability region with a 5 % margin
@@ -153,8 +172,9 @@ class MarchSettings:
     n_steps: int
     start: str = "static"
     disturbance: Disturbance = field(default_factory=Disturbance)
-    controller: VelocityFeedback | None = None
+    controller: Controller | None = None
     actuator: Actuator = field(default_factory=Actuator)
+    sensor_noise: SensorNoise | None = None
     corrector_passes: int | None = None
     corrector_tol: float = 1e-6
     max_tip_bending_frac: float = 0.5
@@ -184,9 +204,12 @@ class AeroStep:
 
     ``wake`` is the UVLM state the loads at this step were solved with, ``solution`` the
     aerodynamic solution at the accepted state, ``beta_rad`` the aileron deflection at this
-    step (ideal actuator), ``qddot`` the accelerations (for acceleration sensors).
-    ``next_wake`` — the wake shed and convected with this solution — is computed once, on
-    first use, and reused by every evaluation of the next step.
+    step, ``beta_rate_rad_s`` its rate, ``qddot`` the accelerations and ``rbm_N_m`` the root
+    bending moment (for the delayed sensors), ``controller_state`` the controller state of
+    this step, ``sensed`` the readings the controller saw and ``command_rad`` its command.
+    ``next_wake`` — the wake shed and convected with this solution — and
+    ``next_controller_state`` (``law.update`` of this step) are computed once, on first use,
+    and reused by every evaluation of the next step.
     """
 
     wake: object
@@ -195,12 +218,27 @@ class AeroStep:
     qddot: np.ndarray
     uvlm: object = field(repr=False, compare=False)
     initial_wake: object = field(default=None, repr=False, compare=False)
+    beta_rate_rad_s: float = 0.0
+    rbm_N_m: float = 0.0
+    t_s: float = 0.0
+    controller_state: np.ndarray | None = None
+    sensed: dict | None = None
+    command_rad: float = 0.0
+    law: object = field(default=None, repr=False, compare=False)
 
     @functools.cached_property
     def next_wake(self):
         if self.solution is None:
             return self.initial_wake
         return self.uvlm.advance(self.wake, self.solution)
+
+    @functools.cached_property
+    def next_controller_state(self):
+        if self.law is None:
+            return np.zeros(0)
+        if self.controller_state is None:  # the seed before the first evaluation
+            return self.law.initial_state()
+        return self.law.update(self.t_s, self.sensed, self.controller_state)
 
 
 @dataclass
@@ -213,6 +251,7 @@ class _Channels:
     qddot: list = field(default_factory=list)
     beta_cmd: list = field(default_factory=list)
     beta: list = field(default_factory=list)
+    beta_rate: list = field(default_factory=list)
     CL: list = field(default_factory=list)
     lift: list = field(default_factory=list)
     rbm: list = field(default_factory=list)
@@ -232,6 +271,58 @@ class MarchResult:
     last_history: object = field(repr=False, default=None)
 
 
+class _CommandLaw(Controller):
+    """A memoryless law given only as ``command_rad(SensorReadings)`` (prescribed commands).
+
+    It reads every sensor signal and has no linear model.
+    """
+
+    kind = "custom"
+    on_time_s = 0.0
+
+    def __init__(self, law, station_m: float):
+        self.law = law
+        self.station_m = station_m
+
+    sensors = signals.SENSOR_SIGNALS
+
+    def realisation(self):
+        raise CaseError(f"{type(self.law).__name__} has no linear model (a prescribed command)")
+
+    @property
+    def n_states(self) -> int:
+        return 0
+
+    def output(self, t_s, sensors, state) -> float:
+        values = {name: sensors[name] for name in signals.SENSOR_SIGNALS}
+        return float(
+            self.law.command_rad(SensorReadings(t_s=t_s, station_m=self.station_m, **values))
+        )
+
+    def update(self, t_s, sensors, state):
+        return state
+
+    def to_dict(self) -> dict:
+        return {"kind": self.kind, "law": type(self.law).__name__}
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "law": repr(self.law)}
+
+
+def bind_controller(controller, system) -> Controller | None:
+    """The controller as the march flies it on ``system`` (its speed and step), or None."""
+    if controller is None:
+        return None
+    if isinstance(controller, Controller):
+        return controller.for_march(speed_m_s=system.speed_m_s, dt_s=system.dt_s)
+    if callable(getattr(controller, "command_rad", None)):
+        return _CommandLaw(controller, system.sensor_station_m)
+    raise CaseError(
+        f"controller = {type(controller).__name__}: not a controller (aeroservo.controllers."
+        "Controller, or an object with command_rad(SensorReadings))"
+    )
+
+
 class _Coupled:
     """Builds the carried right-hand side for one system and settings."""
 
@@ -239,50 +330,75 @@ class _Coupled:
         self.system = system
         self.settings = settings
         self.actuator = settings.actuator
-        self.controller = settings.controller
+        self.law = bind_controller(settings.controller, system)
+        self.noise = settings.sensor_noise
         self.n_q = system.n_q
-        self.with_actuator_state = not self.actuator.is_ideal
+        self.n_actuator = self.actuator.n_states
+        self.reads_rbm = self.law is not None and signals.ROOT_BENDING_MOMENT in self.law.sensors
+        #: Values of the position sensors at the undisturbed start (the operating point of
+        #: a linear model): the controller reads deviations from them.
+        self.reference: dict[str, float] = {}
 
     def unpack(self, y: np.ndarray):
         n = self.n_q
         q, qdot = y[:n], y[n : 2 * n]
-        beta = float(y[2 * n]) if self.with_actuator_state else None
-        return q, qdot, beta
+        actuator = y[2 * n : 2 * n + self.n_actuator] if self.n_actuator else None
+        return q, qdot, actuator
 
-    def sensors(self, t: float, q, qdot, qddot) -> SensorReadings:
-        values = self.system.sensor_outputs(q, qdot, qddot)
-        return SensorReadings(t_s=t, station_m=self.system.sensor_station_m, **values)
-
-    def command(self, t: float, q, qdot, qddot) -> float:
-        if self.controller is None:
-            return 0.0
-        return float(self.controller.command_rad(self.sensors(t, q, qdot, qddot)))
+    def readings(self, t: float, q, qdot, carried: AeroStep) -> dict[str, float]:
+        """What the controller reads at a trial state of the step at ``t``."""
+        # acceleration and root-moment sensors see the last accepted step (one-step delay)
+        values = self.system.sensor_outputs(q, qdot, carried.qddot)
+        values[signals.ROOT_BENDING_MOMENT] = carried.rbm_N_m
+        for name, value in self.reference.items():
+            values[name] -= value
+        if self.noise is not None:
+            values = self.noise.apply(values, int(round(t / self.system.dt_s)))
+        return values
 
     def evaluate(self, t: float, y: np.ndarray, carried: AeroStep):
         system = self.system
-        q, qdot, beta_state = self.unpack(y)
+        q, qdot, actuator_state = self.unpack(y)
         wake = carried.next_wake
-        # acceleration sensors see the last accepted accelerations (one-step lag)
-        cmd = self.command(t, q, qdot, carried.qddot)
-        if self.with_actuator_state:
-            beta = beta_state
-            betadot = self.actuator.rate(beta, cmd)
+        x_c = sensed = None
+        cmd = 0.0
+        if self.law is not None:
+            x_c = carried.next_controller_state
+            sensed = self.readings(t, q, qdot, carried)
+            cmd = self.law.output(t, sensed, x_c)
+        parts = []
+        if self.n_actuator:
+            beta = float(actuator_state[0])
+            actuator_dot = self.actuator.state_derivative(actuator_state, cmd)
+            betadot = float(actuator_dot[0])
+            parts.append(actuator_dot)
         else:
             beta = self.actuator.ideal_deflection(cmd, carried.beta_rad, system.dt_s)
             betadot = (beta - carried.beta_rad) / system.dt_s
         kin = system.kinematics(q, qdot, beta, betadot)
         solution = system.uvlm.solve(wake, kin, t)
         qddot = system.accelerations(q, qdot, solution)
-        parts = [qdot, qddot]
-        if self.with_actuator_state:
-            parts.append(np.array([betadot]))
-        ydot = np.concatenate(parts)
-        out = AeroStep(wake=wake, solution=solution, beta_rad=beta, qddot=qddot, uvlm=system.uvlm)
+        ydot = np.concatenate([qdot, qddot, *parts])
+        rbm = system.root_bending_moment_N_m(q, qddot, solution) if self.reads_rbm else 0.0
+        out = AeroStep(
+            wake=wake,
+            solution=solution,
+            beta_rad=beta,
+            qddot=qddot,
+            uvlm=system.uvlm,
+            beta_rate_rad_s=betadot,
+            rbm_N_m=rbm,
+            t_s=t,
+            controller_state=x_c,
+            sensed=sensed,
+            command_rad=cmd,
+            law=self.law,
+        )
         return ydot, out
 
 
-def _initial_state(system, settings: MarchSettings, progress: Callable | None):
-    """Initial y and the wake to start with."""
+def _initial_state(system, settings: MarchSettings, progress: Callable | None, coupled=None):
+    """Initial y and the wake to start with (and the sensor reference on ``coupled``)."""
     from aeroservo.coupled.static import solve_static
 
     n = system.n_q
@@ -297,8 +413,16 @@ def _initial_state(system, settings: MarchSettings, progress: Callable | None):
         for k in range(n_hold):
             solution = system.uvlm.solve(wake, kin, -(n_hold - k) * system.dt_s)
             wake = system.uvlm.advance(wake, solution)
+        if coupled is not None and coupled.law is not None:
+            # the equilibrium's sensor values: the controller reads deviations from them
+            values = system.sensor_outputs(q, qdot, np.zeros(n))
+            coupled.reference = {name: values[name] for name in (signals.BENDING, signals.TWIST)}
+            if coupled.reads_rbm:
+                solution = system.uvlm.solve(wake, kin, 0.0)
+                rbm = system.root_bending_moment_N_m(q, np.zeros(n), solution)
+                coupled.reference[signals.ROOT_BENDING_MOMENT] = rbm
     q, qdot = settings.disturbance.apply(system, q, qdot)
-    y0 = np.concatenate([q, qdot] + ([np.zeros(1)] if not settings.actuator.is_ideal else []))
+    y0 = np.concatenate([q, qdot, np.zeros(settings.actuator.n_states)])
     return y0, wake
 
 
@@ -311,7 +435,8 @@ def _record(system, ch: _Channels, coupled: _Coupled, state, report) -> None:
     ch.qdot.append(qdot.copy())
     ch.qddot.append(qddot.copy())
     ch.beta.append(carried.beta_rad)
-    ch.beta_cmd.append(coupled.command(state.t, q, qdot, carried.qddot))
+    ch.beta_rate.append(carried.beta_rate_rad_s)
+    ch.beta_cmd.append(carried.command_rad)
     ch.CL.append(float(carried.solution.CL))
     ch.lift.append(system.total_lift_N(carried.solution))
     ch.rbm.append(system.root_bending_moment_N_m(q, qddot, carried.solution))
@@ -352,6 +477,12 @@ def _dataset(
             "rad",
             "aileron deflection, trailing edge down positive",
         ),
+        signals.ACTUATOR_RATE: (
+            np.array(ch.beta_rate),
+            "rad/s",
+            "aileron (surface) rate: the backward difference over the step (ideal actuator) "
+            "or the actuator state's derivative",
+        ),
         "CL": (np.array(ch.CL), "1", "lift coefficient of the modelled wing"),
         "lift_N": (np.array(ch.lift), "N", "lift of the modelled wing"),
         "root_bending_moment_N_m": (
@@ -377,7 +508,7 @@ def _dataset(
                 signals.UNITS[key],
                 f"{signals.DESCRIPTIONS[key]} ({system.sensor_station_m:g} m)",
             )
-    controller = settings.controller
+    law = bind_controller(settings.controller, system)
     attrs = {
         "speed_m_s": system.speed_m_s,
         "alpha_rad": system.alpha_rad,
@@ -385,13 +516,15 @@ def _dataset(
         "start": settings.start,
         "corrector_passes": passes,
         "curvature": system.model.curvature,
-        "control": (
-            "none"
-            if controller is None
-            else f"velocity g1={controller.g1_rad_per_m_s:g} rad/(m/s) "
-            f"g2={controller.g2_s:g} s on at {controller.on_time_s:g} s"
-        ),
+        "control": "none" if law is None else law.kind,
+        "controller": "none" if law is None else json.dumps(law.describe()),
         "actuator_time_constant_s": settings.actuator.time_constant_s,
+        "actuator": json.dumps(settings.actuator.describe()),
+        "sensor_noise": (
+            "none"
+            if settings.sensor_noise is None
+            else json.dumps(settings.sensor_noise.describe())
+        ),
         "gust": repr(system.gust.describe())
         if system.gust is not None and hasattr(system.gust, "describe")
         else "none",
@@ -432,7 +565,9 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         )
 
 
-def _save_checkpoint(path: str, system, settings, history, ch: _Channels, step: int) -> None:
+def _save_checkpoint(
+    path: str, system, settings, history, ch: _Channels, step: int, reference=None
+) -> None:
     from aeroservo.results import save_checkpoint
 
     # The history holds frozen dataclasses of arrays (states, wake); the uvlm reference in
@@ -446,36 +581,38 @@ def _save_checkpoint(path: str, system, settings, history, ch: _Channels, step: 
         "speed_m_s": system.speed_m_s,
         "alpha_rad": system.alpha_rad,
         "channels": pickle.dumps(ch, protocol=pickle.HIGHEST_PROTOCOL).hex(),
+        "sensor_reference": dict(reference or {}),
     }
     save_checkpoint(path, arrays, meta)
 
 
-def _with_uvlm(history: HammingHistory, uvlm) -> HammingHistory:
-    """The history with every carried AeroStep re-built around ``uvlm`` (None to pickle).
+def _with_uvlm(history: HammingHistory, uvlm, law=None) -> HammingHistory:
+    """The history with every carried AeroStep re-built around ``uvlm`` and the controller
+    ``law`` (None to pickle).
 
-    The cached ``next_wake`` is dropped with the rebuild; it is recomputed on first use and
-    is a pure function of the step's wake and solution, so a resumed run is bit-identical.
+    The cached ``next_wake`` and ``next_controller_state`` are dropped with the rebuild; they
+    are recomputed on first use and are pure functions of the step's values, so a resumed
+    run is bit-identical.
     """
-    import dataclasses
 
     def rebuilt(step):
         if not isinstance(step, AeroStep):
             return step
-        return AeroStep(
-            step.wake,
-            step.solution,
-            step.beta_rad,
-            step.qddot,
-            uvlm=uvlm,
-            initial_wake=step.initial_wake,
-        )
+        return dataclasses.replace(step, uvlm=uvlm, law=law)
 
     states = tuple(dataclasses.replace(s, carried=rebuilt(s.carried)) for s in history.states)
     return dataclasses.replace(history, states=states)
 
 
-def load_march_checkpoint(path: str, system):
-    """Read a march checkpoint: (history, channels, step)."""
+def _checkpoint_reference(path: str) -> dict[str, float]:
+    from aeroservo.results import load_checkpoint
+
+    _, meta = load_checkpoint(path)
+    return {str(k): float(v) for k, v in meta.get("sensor_reference", {}).items()}
+
+
+def load_march_checkpoint(path: str, system, law=None):
+    """Read a march checkpoint: (history, channels, step); ``law``: the bound controller."""
     from aeroservo.results import load_checkpoint
 
     arrays, meta = load_checkpoint(path)
@@ -494,7 +631,7 @@ def load_march_checkpoint(path: str, system):
         )
     history = pickle.loads(arrays["history_pickle"].tobytes())  # noqa: S301 - our own file format
     channels = pickle.loads(bytes.fromhex(meta["channels"]))  # noqa: S301
-    return _with_uvlm(history, system.uvlm), channels, int(meta["step"])
+    return _with_uvlm(history, system.uvlm, law), channels, int(meta["step"])
 
 
 def simulate(
@@ -541,9 +678,10 @@ def simulate(
     step = 0
     try:
         if resume and settings.checkpoint_path and os.path.exists(settings.checkpoint_path):
-            history, ch, step = load_march_checkpoint(settings.checkpoint_path, system)
+            history, ch, step = load_march_checkpoint(settings.checkpoint_path, system, coupled.law)
+            coupled.reference = _checkpoint_reference(settings.checkpoint_path)
         else:
-            y0, wake0 = _initial_state(system, settings, progress)
+            y0, wake0 = _initial_state(system, settings, progress, coupled)
             seed = AeroStep(
                 wake=None,
                 solution=None,
@@ -551,6 +689,8 @@ def simulate(
                 qddot=np.zeros(system.n_q),
                 uvlm=system.uvlm,
                 initial_wake=wake0,
+                law=coupled.law,
+                rbm_N_m=coupled.reference.get(signals.ROOT_BENDING_MOMENT, 0.0),
             )
             history = integrator.start(0.0, y0, rhs, carried=seed)
             for k, state in enumerate(history.states):
@@ -568,7 +708,9 @@ def simulate(
             _record(system, ch, coupled, state, history.report)
             _send(recorder, system, settings, step, state)
             if settings.checkpoint_every and step % settings.checkpoint_every == 0:
-                _save_checkpoint(settings.checkpoint_path, system, settings, history, ch, step)
+                _save_checkpoint(
+                    settings.checkpoint_path, system, settings, history, ch, step, coupled.reference
+                )
             if progress:
                 progress(step, settings.n_steps)
     except DivergenceError as exc:
