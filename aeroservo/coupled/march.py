@@ -413,8 +413,9 @@ def _initial_state(system, settings: MarchSettings, progress: Callable | None, c
         for k in range(n_hold):
             solution = system.uvlm.solve(wake, kin, -(n_hold - k) * system.dt_s)
             wake = system.uvlm.advance(wake, solution)
-        if coupled is not None and coupled.law is not None:
+        if coupled is not None and coupled.law is not None and coupled.law.kind != "custom":
             # the equilibrium's sensor values: the controller reads deviations from them
+            # (a command_rad-only law keeps the absolute readings it always had)
             values = system.sensor_outputs(q, qdot, np.zeros(n))
             coupled.reference = {name: values[name] for name in (signals.BENDING, signals.TWIST)}
             if coupled.reads_rbm:
