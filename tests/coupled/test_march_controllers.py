@@ -166,17 +166,28 @@ def test_interrupted_run_with_a_dynamic_controller_resumes_exactly(case, tmp_pat
 
 
 def test_sensor_noise_enters_the_command_once_per_step(case):
-    gain = 0.05
-    law = StaticOutputFeedback((signals.TWIST_RATE,), [[gain]])
+    """Noise of step k on the rate; the twist read as a deviation from the equilibrium."""
+    from aeroservo.coupled.static import solve_static
+
+    gain, twist_gain = 0.05, 0.1
+    law = StaticOutputFeedback((signals.TWIST_RATE, signals.TWIST), [[gain, twist_gain]])
     noise = SensorNoise({signals.TWIST_RATE: 2e-3}, seed=5)
+    system = _system(case)
     ds = simulate(
-        _system(case),
-        MarchSettings(n_steps=30, disturbance=KICK, controller=law, sensor_noise=noise),
+        system, MarchSettings(n_steps=30, disturbance=KICK, controller=law, sensor_noise=noise)
     ).dataset
-    steps = np.rint(ds.time.values / _system(case).dt_s).astype(int)
+    steps = np.rint(ds.time.values / system.dt_s).astype(int)
     sample = np.array([noise.sample(k)[signals.TWIST_RATE] for k in steps])
-    expected = gain * (ds.twist_rate_rad_s.values + sample)
+    zeros = np.zeros(system.n_q)
+
+    def twist(q):
+        return system.sensor_outputs(q, zeros, zeros)[signals.TWIST]
+
+    static = twist(solve_static(system).q)
+    deviation = np.array([twist(q) for q in ds.q.values]) - static
+    expected = gain * (ds.twist_rate_rad_s.values + sample) + twist_gain * deviation
     np.testing.assert_allclose(ds.aileron_command_rad.values, expected, rtol=0, atol=1e-14)
+    assert abs(twist_gain * static) > 1e-6  # absolute readings would fail by far more than atol
     assert json.loads(ds.attrs["sensor_noise"])["seed"] == 5
 
 
