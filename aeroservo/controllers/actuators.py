@@ -197,6 +197,8 @@ class Actuator:
         control.StateSpace
             Input ``aileron_command_rad``, output ``aileron_deflection_rad``, states
             :attr:`state_names`, sample time ``dt_s``; the ideal actuator is the gain 1.
+            With ``"foh"`` the states are the deflection (and rate) shifted by the direct
+            term (``beta_k = C xi_k + D u_k``), as ``scipy.signal.cont2discrete`` forms them.
         """
         if hold not in ACTUATOR_HOLDS:
             raise CaseError(f"hold = {hold!r}: choose from {list(ACTUATOR_HOLDS)}")
