@@ -42,6 +42,7 @@ from aeroservo.errors import CaseError
 __all__ = [
     "CORE_MODELS",
     "SegmentSoup",
+    "adjoint_normal_influence",
     "induced_velocity",
     "normal_influence",
     "segment_velocity_dense",
@@ -193,6 +194,31 @@ def _dense_kernel(px, py, pz, sx, sy, sz, ex, ey, ez, core_code, rc2, symmetric)
             out[i, j, 0] = ux
             out[i, j, 1] = uy
             out[i, j, 2] = uz
+    return out
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def _adjoint_kernel(px, py, pz, wts, sx, sy, sz, ex, ey, ez, core_code, rc2, symmetric):
+    """out[k, j] = sum_i wts[i, k, :] . u(P_i, segment j); parallel over segments (no races)."""
+    n_p = px.shape[0]
+    n_w = wts.shape[1]
+    n_s = sx.shape[0]
+    out = np.zeros((n_w, n_s))
+    smooth = core_code == 1
+    for j in prange(n_s):
+        for i in range(n_p):
+            ux, uy, uz = _segment(
+                px[i], py[i], pz[i], sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2
+            )
+            if symmetric:
+                wx, wy, wz = _segment(
+                    px[i], py[i], pz[i], ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2
+                )
+                ux += wx
+                uy += wy
+                uz += wz
+            for k in range(n_w):
+                out[k, j] += wts[i, k, 0] * ux + wts[i, k, 1] * uy + wts[i, k, 2] * uz
     return out
 
 
@@ -381,4 +407,63 @@ def segment_velocity_dense(
     px, py, pz = _split(points)
     return _dense_kernel(
         px, py, pz, soup.sx, soup.sy, soup.sz, soup.ex, soup.ey, soup.ez, code, rc2, bool(symmetric)
+    )
+
+
+def adjoint_normal_influence(
+    points: np.ndarray,
+    weights: np.ndarray,
+    soup: SegmentSoup,
+    core_model: str = "cutoff",
+    core_radius_m: float = 1.0e-3,
+    symmetric: bool = False,
+) -> np.ndarray:
+    """Weighted sums over points of the velocity per unit circulation of each segment.
+
+    ``out[k, j] = sum_i weights[k, i] . u(points[i], segment j)``: for one weighting this is
+    ``normal_influence(points, weights[k], soup).sum(axis=0)`` (the weights need not be unit
+    vectors), computed for many weightings in one pass over the point-segment pairs. The
+    linearisation uses it as an adjoint: with ``weights`` the derivative of a few outputs
+    with respect to the velocity at the points, ``out @ incidence`` is the derivative of
+    those outputs with respect to the ring circulations, without forming the
+    (n_points, n_segments, 3) influence tensor.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_points, 3)
+        Evaluation points [m].
+    weights : ndarray, shape (n_weights, n_points, 3)
+        Weight vectors at the points [output per m/s].
+    soup : SegmentSoup
+        Segments (their circulations are ignored).
+    core_model, core_radius_m, symmetric
+        As in :func:`induced_velocity`.
+
+    Returns
+    -------
+    ndarray, shape (n_weights, n_segments)
+        Weighted velocity sums per unit circulation [output per m^2/s].
+    """
+    code, rc2 = _core(core_model, core_radius_m)
+    px, py, pz = _split(points)
+    w = np.asarray(weights, dtype=float)
+    if w.ndim != 3 or w.shape[1] != px.shape[0] or w.shape[2] != 3:
+        raise CaseError(
+            f"weights has shape {w.shape}; expected (n_weights, {px.shape[0]}, 3) for the points"
+        )
+    wts = np.ascontiguousarray(np.transpose(w, (1, 0, 2)))
+    return _adjoint_kernel(
+        px,
+        py,
+        pz,
+        wts,
+        soup.sx,
+        soup.sy,
+        soup.sz,
+        soup.ex,
+        soup.ey,
+        soup.ez,
+        code,
+        rc2,
+        bool(symmetric),
     )

@@ -126,7 +126,7 @@ def test_central_differences_are_consistent(case, model):
 def test_wake_block_is_an_exact_shift(model):
     """Rows r >= 1 of the wake copy row r-1; row 0 receives the owners' bound circulation."""
     A = np.asarray(model.system.A)
-    lay = model._layout
+    lay = model.layout
     ne = lay.n_edge
     w0 = lay.wake.start
     for r in range(1, lay.n_rows):
@@ -134,7 +134,7 @@ def test_wake_block_is_an_exact_shift(model):
         expected = np.zeros_like(rows)
         expected[np.arange(ne), w0 + (r - 1) * ne + np.arange(ne)] = 1.0
         assert np.array_equal(rows, expected)  # exact 0/1 entries: Kelvin by construction
-    owner = model._reference["system"].uvlm.separation_edges.owner
+    owner = model.reference.system.uvlm.separation_edges.owner
     shed = A[w0 : w0 + ne]
     bound_next = A[lay.bound][owner]  # G_prev of the next step = G of this one
     np.testing.assert_allclose(shed, bound_next, rtol=0, atol=1e-12 * np.abs(bound_next).max())
@@ -147,15 +147,15 @@ def test_circulation_columns_match_a_direct_solve(model):
     circulations, so the central difference of two direct solves (+d, -d) is the exact
     derivative: model and solves must agree to round-off (1e-7 of the change).
     """
-    ref = model._reference
-    system, wake, kin = ref["system"], ref["wake"], ref["kinematics"]
+    ref = model.reference
+    system, wake, kin = ref.system, ref.wake, ref.kinematics
     uvlm = system.uvlm
     rng = np.random.default_rng(5)
-    lay = model._layout
+    lay = model.layout
     out = list(model.system.output_labels)
     C = np.asarray(model.system.C)
     q = np.array(model.operating_point["q_static"])
-    span_q = ref["solution"]
+    span_q = ref.solution
     assert span_q.CL == pytest.approx(uvlm.solve(wake, kin, 0.0).CL, rel=1e-12)
     for block in ("wake", "bound"):
         x = np.zeros(model.n_states)
