@@ -480,7 +480,7 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         1 if pf.aileron_enabled else 0,
     )
     with prof.stage("geometric_columns"):
-        geo = stages.geometric_columns(system, infl, q_s, gust, fd_tip_step)
+        geo = stages.geometric_columns(system, infl, loads, q_s, gust, fd_tip_step)
         near = stages.near_wake_columns(system, infl, loads, q_s, n_hist, fd_tip_step)
     with prof.stage("output_equation"):
         maps = step_maps(layout, geo, near, loads, infl.dG_dwake, system.dt_s)

@@ -536,13 +536,18 @@ RATE_STEP = 1.0e-3
 
 
 def geometric_columns(
-    system, infl: WakeInfluence, q_s, gust, fd_tip_step: float
+    system, infl: WakeInfluence, loads: LoadColumns, q_s, gust, fd_tip_step: float
 ) -> GeometricColumns:
-    """Structural, rate, aileron and gust columns: central differences of ``UVLM.solve``.
+    """Structural, rate, aileron and gust columns of G and phi.
 
-    Steps: ``fd_tip_step`` of tip motion in ``q`` (``coordinate_fd_steps``) and in the
-    aileron; the rates as a tip speed of ``fd_tip_step`` V (bending) or a twist rate of
-    ``fd_tip_step`` V / c; ``RATE_STEP`` V / c in the aileron rate and V in the gust.
+    The coordinate and aileron columns move the lattice: central differences of
+    ``UVLM.solve`` with steps of ``fd_tip_step`` of tip motion (``coordinate_fd_steps``) and
+    ``fd_tip_step`` rad. The rates and the gust leave the geometry at ``q_s`` and enter the
+    solve only through the onset velocity at the control points (linearly) and at the filament
+    mid-points (in the loads): their columns are exact, ``dG = A^-1 (du . n)`` and
+    ``dphi = d_bound dG + velocity_weights . du``, with ``du`` the surface (minus the gust)
+    velocity per unit rate from the lattice kinematics; one of them is checked against a
+    central difference of the full solve.
     """
     from aeroservo.coupled.static import coordinate_fd_steps
 
@@ -562,21 +567,23 @@ def geometric_columns(
     names += ["gust"]
     steps += [RATE_STEP * V]
 
-    def evaluate(j, sign):
+    def arguments(j, h):
         q, qdot = q_s.copy(), np.zeros(n_q)
         beta = betadot = w = 0.0
-        h = sign * steps[j]
-        name = names[j]
         if j < n_q:
             q[j] += h
         elif j < 2 * n_q:
             qdot[j - n_q] += h
-        elif name == "beta":
+        elif names[j] == "beta":
             beta = h
-        elif name == "betadot":
+        elif names[j] == "betadot":
             betadot = h
         else:
             w = h
+        return q, qdot, beta, betadot, w
+
+    def solve(j, h):
+        q, qdot, beta, betadot, w = arguments(j, h)
         gust.w_m_s = w
         try:
             sol = uvlm.solve(infl.wake, system.kinematics(q, qdot, beta, betadot), 0.0)
@@ -584,18 +591,55 @@ def geometric_columns(
             gust.w_m_s = 0.0
         return sol.bound_circulation.ravel(), load_functional(system, q, sol.loads)
 
-    cols_g, cols_p = [], []
-    for j, h in enumerate(steps):
-        gp, pp = evaluate(j, 1.0)
-        gm, pm = evaluate(j, -1.0)
-        cols_g.append((gp - gm) / (2 * h))
-        cols_p.append((pp - pm) / (2 * h))
-    return GeometricColumns(
-        d_bound=np.array(cols_g).T,
-        d_phi=np.array(cols_p).T,
-        variables=tuple(names),
-        steps=np.array(steps),
+    def central(j):
+        gp, pp = solve(j, steps[j])
+        gm, pm = solve(j, -steps[j])
+        return (gp - gm) / (2 * steps[j]), (pp - pm) / (2 * steps[j])
+
+    n_var = len(names)
+    d_bound = np.zeros((pf.n_span * pf.n_chord, n_var))
+    d_phi = np.zeros((loads.d_bound.shape[0], n_var))
+    rates = [j for j in range(n_var) if j >= n_q and names[j] != "beta"]
+    for j in range(n_var):
+        if j not in rates:
+            d_bound[:, j], d_phi[:, j] = central(j)
+    d_bound[:, rates], d_phi[:, rates] = _rate_columns(
+        system, infl, loads, [arguments(j, 1.0) for j in rates]
     )
+    check = rates[n_q - 1]  # the highest torsion rate
+    g_fd, p_fd = central(check)
+    tol = 1e-6 * max(float(np.abs(p_fd).max()), 1e-300)
+    if not np.abs(p_fd - d_phi[:, check]).max() <= tol:
+        raise SolverError(
+            "linearize: the rate columns differ from central differences of UVLM.solve: the "
+            "solve's use of surface velocities changed, update aeroservo.linear.stages"
+        )
+    return GeometricColumns(
+        d_bound=d_bound, d_phi=d_phi, variables=tuple(names), steps=np.array(steps)
+    )
+
+
+def _rate_columns(system, infl: WakeInfluence, loads: LoadColumns, unit_arguments):
+    """Exact columns of variables that change only the onset velocity (rates, uniform gust)."""
+    from aeroservo.aero.lattice import build_bound_geometry
+
+    uvlm = system.uvlm
+    pf = uvlm.planform
+    geom = infl.geometry
+    nrm = geom.normals.reshape(-1, 3)
+    n_cp = nrm.shape[0]
+    rhs = np.zeros((n_cp, len(unit_arguments)))
+    direct = np.zeros((loads.d_bound.shape[0], len(unit_arguments)))
+    for col, (q, qdot, beta, betadot, w) in enumerate(unit_arguments):
+        moving = build_bound_geometry(pf, system.kinematics(q, qdot, beta, betadot))
+        du_cp = -moving.surface_velocity_m_s.reshape(-1, 3)
+        du_f = -_filaments(uvlm, moving)[3]
+        du_cp[:, 2] += w  # the linearisation's gust is uniform
+        du_f[:, 2] += w
+        rhs[:, col] = -np.einsum("ij,ij->i", du_cp, nrm)
+        direct[:, col] = np.einsum("pfk,fk->p", loads.velocity_weights, du_f)
+    dG = scipy.linalg.lu_solve(infl.lu, rhs, check_finite=False)
+    return dG, loads.d_bound @ dG + direct
 
 
 # ---------------------------------------------------------------------- stage 6
