@@ -223,10 +223,17 @@ def structural_modes(A, layout: StateLayout, dt_s: float, omegas_rad_s, weights,
     solver = ShiftInvert(A, layout)
     cand_z: list[complex] = []
     cand_v: list[np.ndarray] = []
-    for omega in np.asarray(omegas_rad_s, dtype=float):
+    for j, omega in enumerate(np.asarray(omegas_rad_s, dtype=float)):
         sigma = complex(np.exp(1j * omega * dt_s))
+        # start from the in-vacuo mode (q_j = 1, qdot_j = i omega): the wanted eigenvector
+        # is close to it, which shortens the Arnoldi iteration (the converged eigenvalues
+        # are those nearest the shift whatever the start)
+        v0 = np.zeros(A.shape[0], dtype=complex)
+        v0[j % n_q] = 1.0
+        v0[n_q + j % n_q] = 1j * omega
+        v0 += 1e-3 * np.linalg.norm(v0) * _start_noise(A.shape[0])
         vals, vecs = scipy.sparse.linalg.eigs(
-            solver.operator(sigma), k=6, which="LM", tol=1e-12, ncv=24, maxiter=5000
+            solver.operator(sigma), k=6, which="LM", tol=1e-12, ncv=24, maxiter=5000, v0=v0
         )
         for nu, v in zip(vals, vecs.T, strict=True):
             cand_z.append(sigma + 1.0 / nu)
@@ -252,6 +259,12 @@ def structural_modes(A, layout: StateLayout, dt_s: float, omegas_rad_s, weights,
     order = np.argsort(np.abs(s))[:n_modes]
     vecs = v_sel[:, order]
     return z_sel[order], vecs / np.linalg.norm(vecs, axis=0), p_sel[order]
+
+
+def _start_noise(n: int) -> np.ndarray:
+    """A fixed pseudo-random vector (reproducible starts that excite every state)."""
+    rng = np.random.default_rng(12)
+    return rng.standard_normal(n) + 1j * rng.standard_normal(n)
 
 
 def state_weights(layout: StateLayout, op: dict) -> np.ndarray:

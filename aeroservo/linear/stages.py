@@ -24,6 +24,7 @@ and the aerodynamic root bending moment [N m] of a solution.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import types
 
 import numpy as np
@@ -89,12 +90,17 @@ def developed_wake(system, q):
 
 
 # ---------------------------------------------------------------------- stage 3
+@functools.lru_cache(maxsize=8)
 def wake_ring_incidence(n_rows: int, n_edge: int, tail: bool) -> scipy.sparse.csr_array:
     """Circulation of each wake segment per unit ring circulation, in ``wake_segments`` order.
 
     Row segments r = 0..n_rows (the last omitted with a tail) carry ``G[r-1] - G[r]``, column
     segments (r, k) carry ``G[r, k] - G[r, k-1]``, and the tail's segments repeat the last
     row's column segments.
+
+    The topology depends on the lattice and the wake length only (the number of rows is the
+    wake length over one panel chord of travel, the same at every speed), so it is cached:
+    a flutter sweep builds it once. Treat the result as read-only.
 
     Returns
     -------
@@ -280,6 +286,7 @@ def _filaments(uvlm, geom):
     return mids, lvec, gamma_map, vel
 
 
+@functools.lru_cache(maxsize=8)
 def _bound_ring_incidence(ns: int, nc: int) -> scipy.sparse.csr_array:
     """Bound segment circulation per unit ring circulation (``bound_segment_soup`` order)."""
     ring = np.arange(ns * nc).reshape(ns, nc)
@@ -698,31 +705,33 @@ def near_wake_columns(
     n_col = n_hist * n_q
     dv_n = np.zeros((n_cp, n_col))
     dphi_direct = np.zeros((n_phi, n_col))
+    d_edges = []
     for j in range(n_q):
-        h = steps[j]
         dq = np.zeros(n_q)
-        dq[j] = h
-        d_edge = (edge_of(q_s + dq) - edge_of(q_s - dq)) / (2 * h)
-        for r in range(n_hist):
-            soups = []
-            for sign in (1.0, -1.0):
-                pts = base_pts.copy()
-                pts[first + r] += sign * h * d_edge
-                soups.append(
-                    wake_segments(pts, circ, True, uvlm.freestream_direction, uvlm.far_length_m)
-                )
-            plus, minus = soups
-            moved = (
-                (plus.sx != minus.sx)
-                | (plus.sy != minus.sy)
-                | (plus.sz != minus.sz)
-                | (plus.ex != minus.ex)
-                | (plus.ey != minus.ey)
-                | (plus.ez != minus.ez)
-            )
+        dq[j] = steps[j]
+        d_edges.append((edge_of(q_s + dq) - edge_of(q_s - dq)) / (2 * steps[j]))
+    direction, far = uvlm.freestream_direction, uvlm.far_length_m
+    base = wake_segments(base_pts, circ, True, direction, far)
+    for r in range(n_hist):
+        # which segments end on grid row first + r, and at which of its vertices: the segment
+        # end points are gathered from the grid, so a grid of vertex numbers tells
+        marker = np.zeros_like(base_pts)
+        marker[first + r, :, 0] = 1.0 + np.arange(base_pts.shape[1])
+        tags = wake_segments(marker, circ, True, direction, 0.0)
+        at_start, at_end = tags.sx.astype(int) - 1, tags.ex.astype(int) - 1
+        moved = (at_start >= 0) | (at_end >= 0)
+        seg = _subset(base, moved)
+        s_idx, e_idx = at_start[moved], at_end[moved]
+        for j in range(n_q):
+            h = steps[j]
+            d_s = np.where(s_idx[:, None] >= 0, d_edges[j][np.maximum(s_idx, 0)], 0.0)
+            d_e = np.where(e_idx[:, None] >= 0, d_edges[j][np.maximum(e_idx, 0)], 0.0)
+            starts = np.stack([seg.sx, seg.sy, seg.sz], axis=1)
+            ends = np.stack([seg.ex, seg.ey, seg.ez], axis=1)
+            plus = SegmentSoup(starts + h * d_s, ends + h * d_e, seg.circulation)
+            minus = SegmentSoup(starts - h * d_s, ends - h * d_e, seg.circulation)
             dv = (
-                induced_velocity(pts_eval, _subset(plus, moved), **core)
-                - induced_velocity(pts_eval, _subset(minus, moved), **core)
+                induced_velocity(pts_eval, plus, **core) - induced_velocity(pts_eval, minus, **core)
             ) / (2 * h)
             col = r * n_q + j
             dv_n[:, col] = np.einsum("ij,ij->i", dv[:n_cp], nrm)
