@@ -62,13 +62,8 @@ LAYERS["cli"] = set(LAYERS) - {"cli"}
 RESULT_TYPES_ONLY = {"figures": set(_BASE) | {"results"}}
 
 #: ``(file, expression)`` reaches into a class's private members from outside the class, in
-#: the class's own module. PERF (issue 9/12, branch ``perf``) removes these with the staged
-#: ``_assemble`` and the public linearisation point of ``LinearModel``; delete the entries then.
-KNOWN_PRIVATE_REACHES = {
-    ("aeroservo/linear/linearize.py", "model._layout"),
-    ("aeroservo/linear/linearize.py", "model._reference"),
-    ("aeroservo/linear/linearize.py", "model._structural_scaling"),
-}
+#: the class's own module (none left: PERF's staged linearisation removed the last three).
+KNOWN_PRIVATE_REACHES: set[tuple[str, str]] = set()
 
 #: Scripts outside the package that still import the CLI. ``studies/root_locus/run.py`` uses
 #: ``rootlocus_summary``/``speed_locus_summary`` (library work that lives in the CLI) and
