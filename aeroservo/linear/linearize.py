@@ -10,10 +10,10 @@ States (deviations from the operating point)
     ``q`` (n_q, generalised coordinates [m, rad]) and ``qdot``; the wake ring circulations
     ``wake_r{r}_e{e}`` (n_rows x n_edge, youngest row first [m^2/s]); the bound ring
     circulations of the previous step ``bound_j{j}_i{i}`` (for dG/dt [m^2/s]); the aileron
-    deflection of the previous step ``beta_prev_rad``.
+    deflection of the previous step ``beta_prev_rad`` (absent without an aileron).
 Inputs
-    ``aileron_deflection_rad`` (trailing edge down), ``gust_velocity_m_s`` (uniform
-    vertical gust); names from :mod:`aeroservo.signals`. The
+    ``aileron_deflection_rad`` (trailing edge down; absent for a wing without an aileron),
+    ``gust_velocity_m_s`` (uniform vertical gust); names from :mod:`aeroservo.signals`. The
     aileron rate is the backward difference ``(beta_k - beta_{k-1}) / dt``, exactly as the
     march forms it with an ideal actuator.
 Outputs
@@ -26,10 +26,14 @@ Construction (see docs/linear-models.md)
     ``A(q) G = -(V + w + V_wake(q) Gamma_w - V_surf(q, qdot, beta, betadot)) . n(q)``, and
     the loads follow from ``G``, ``G_prev`` and ``Gamma_w``. With frozen wake geometry the
     circulation columns are formed exactly: ``dG/dGamma_w = -A^{-1} N_w`` from the normal
-    influence matrix of the wake rings; the loads' direct dependence on the wake (the
-    velocity it induces on the bound filaments) by an adjoint: one influence evaluation per
-    output. The structural, aileron and gust columns are central differences of the full
-    UVLM solve (the geometric nonlinearity: normals and positions move with q).
+    influence matrix of the wake rings; the loads' derivatives with respect to the bound and
+    wake circulations by one adjoint Biot-Savart pass for all outputs. The structural and
+    aileron columns are central differences of the full UVLM solve (the geometric
+    nonlinearity: normals and positions move with q); the rate and gust columns are exact
+    (they change only the onset velocity). The stages are the functions of
+    :mod:`aeroservo.linear.stages` and :mod:`aeroservo.linear.assembly`; the state matrix is
+    kept sparse (:mod:`aeroservo.linear.operator`), the dense ``control.StateSpace`` built on
+    request (:attr:`LinearModel.system`).
     The wake update ``Gamma_w <- [G(owner); shift(Gamma_w)]`` is exact.
 
     The structure over one step is the exact solution of

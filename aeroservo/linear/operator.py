@@ -87,14 +87,32 @@ class StateLayout:
         return np.arange(self.wake.start + self.n_edge, self.wake.stop)
 
 
-class ShiftInvert:
-    """Solves ``(A - sigma I) x = b`` for a sparse ``A`` whose wake rows r >= 1 are a shift.
+@dataclasses.dataclass(frozen=True)
+class _Chain:
+    """A shift register in the state: block 0 copies ``head``, block b copies block b - 1."""
 
-    The shifted rows' block of ``A - sigma I`` is block lower-bidiagonal (``-sigma`` on the
-    diagonal, the identity below it), so it is eliminated by a forward recurrence; what remains
-    is a dense Schur complement on the other states (structure, shed row, bound circulation,
-    held load, history). If the rows are not an exact shift (a model read from elsewhere) the
-    solve falls back to a sparse LU of the whole matrix (``scipy.sparse.linalg.splu``).
+    head: np.ndarray  # (m,) kept states that block 0 copies
+    states: np.ndarray  # (R * m,) the chain's states, block after block
+    m: int
+
+    @property
+    def R(self) -> int:
+        return self.states.size // self.m
+
+    def sources(self) -> np.ndarray:
+        return np.concatenate([self.head, self.states[: -self.m]])
+
+
+class ShiftInvert:
+    """Solves ``(A - sigma I) x = b`` for a sparse ``A`` whose copy rows are shift registers.
+
+    The wake rows r >= 1 copy row r - 1 and the near-wake history copies the previous
+    coordinates: each such chain's block of ``A - sigma I`` is block lower-bidiagonal
+    (``-sigma`` on the diagonal, the identity below it) and is eliminated by a forward
+    recurrence; what remains is a dense Schur complement on the other states (structure, shed
+    row, bound circulation, beta_prev, held load). If no chain is an exact shift (a model read
+    from elsewhere) the solve falls back to a sparse LU of the whole matrix
+    (``scipy.sparse.linalg.splu``).
 
     Parameters
     ----------
@@ -105,39 +123,50 @@ class ShiftInvert:
     def __init__(self, A, layout: StateLayout):
         A = scipy.sparse.csr_array(A)
         n = A.shape[0]
+        self.n, self.A = n, A
+        chains = []
         ne = layout.n_edge
-        q_idx = layout.shifted_wake()
-        self.n, self.ne, self.A = n, ne, A
-        self.n_shift_rows = layout.n_rows - 1
-        self.structured = self.n_shift_rows > 0 and self._is_shift(A, q_idx, ne)
+        if layout.n_rows > 1:
+            head = np.arange(layout.wake.start, layout.wake.start + ne)
+            chains.append(_Chain(head, layout.shifted_wake(), ne))
+        if layout.n_hist:
+            hist = np.arange(layout.q_hist.start, layout.q_hist.stop)
+            chains.append(_Chain(np.arange(layout.n_q), hist, layout.n_q))
+        self.chains = [c for c in chains if self._is_shift(A, c)]
+        self.structured = bool(self.chains)
         if not self.structured:
             return
+        q_idx = np.concatenate([c.states for c in self.chains])
         p_idx = np.setdiff1d(np.arange(n), q_idx)
-        Ap = A[p_idx]
         self.p_idx, self.q_idx = p_idx, q_idx
+        bounds = np.cumsum([0] + [c.states.size for c in self.chains])
+        self.parts = [slice(bounds[i], bounds[i + 1]) for i in range(len(self.chains))]
+        self.head_in_p = [np.searchsorted(p_idx, c.head) for c in self.chains]
+        Ap = A[p_idx]
         self.App = Ap[:, p_idx].toarray()
-        self.Apq = np.asarray(Ap[:, q_idx].toarray(), order="C")  # real: half the traffic
-        # wake row 1 copies row 0, which is among the kept states
-        self.row0_in_p = np.searchsorted(p_idx, np.arange(layout.wake.start, q_idx[0]))
+        Apq = Ap[:, q_idx].tocsr()
+        # only some kept rows read the chains (structure, shed row, bound, held load); the
+        # others are skipped in every product. Real: half the memory traffic.
+        self.apq_rows = np.flatnonzero(np.diff(Apq.indptr) > 0)
+        self.Apq = np.asarray(Apq[self.apq_rows].toarray(), order="C")
 
     @staticmethod
-    def _is_shift(A, q_idx, ne) -> bool:
-        rows = A[q_idx]
+    def _is_shift(A, chain: _Chain) -> bool:
+        rows = A[chain.states]
         rows.sum_duplicates()
         rows.eliminate_zeros()
-        if rows.nnz != q_idx.size:
+        if rows.nnz != chain.states.size:
             return False
-        cols = rows.indices
-        return bool(np.array_equal(cols, q_idx - ne) and np.all(rows.data == 1.0))
+        return bool(np.array_equal(rows.indices, chain.sources()) and np.all(rows.data == 1.0))
 
-    def _solve_shift(self, b: np.ndarray, sigma: complex) -> np.ndarray:
-        """x with ``x_{r-1} - sigma x_r = b_r`` (x_{-1} = 0), b of shape (R * ne, m)."""
-        R, ne = self.n_shift_rows, self.ne
-        b = b.reshape(R, ne, -1)
+    @staticmethod
+    def _solve_shift(b: np.ndarray, sigma: complex, chain: _Chain) -> np.ndarray:
+        """x with ``x_{r-1} - sigma x_r = b_r`` (x_{-1} = 0), b of shape (R * m, k)."""
+        R, m = chain.R, chain.m
+        b = b.reshape(R, m, -1)
         if abs(abs(sigma) - 1.0) < 1e-9:
             # |sigma| = 1: x_r = -sigma^-(r+1) sum_{k<=r} sigma^k b_k, a stable running sum
-            k = np.arange(R)
-            up = sigma**k
+            up = sigma ** np.arange(R)
             x = -np.cumsum(b * up[:, None, None], axis=0) * (1.0 / (sigma * up))[:, None, None]
         else:
             x = np.empty_like(b, dtype=complex)
@@ -145,13 +174,32 @@ class ShiftInvert:
             for r in range(R):
                 prev = (prev - b[r]) / sigma
                 x[r] = prev
-        return x.reshape(R * ne, -1)
+        return x.reshape(R * m, -1)
+
+    def _solve_chains(self, bq: np.ndarray, sigma: complex) -> np.ndarray:
+        out = np.empty(bq.shape, dtype=complex)
+        for chain, part in zip(self.chains, self.parts, strict=True):
+            out[part] = self._solve_shift(bq[part], sigma, chain)
+        return out
 
     def _apq(self, v: np.ndarray) -> np.ndarray:
-        """``A_pq @ v`` for complex v, with the real ``A_pq`` read once."""
+        """``A_pq @ v`` for complex v, shape (n_p, m), with the real ``A_pq`` read once."""
         m = v.shape[1]
-        out = self.Apq @ np.concatenate([v.real, v.imag], axis=1)
-        return out[:, :m] + 1j * out[:, m:]
+        prod = self.Apq @ np.concatenate([v.real, v.imag], axis=1)
+        out = np.zeros((self.App.shape[0], m), dtype=complex)
+        out[self.apq_rows] = prod[:, :m] + 1j * prod[:, m:]
+        return out
+
+    def _schur(self, sigma: complex) -> np.ndarray:
+        """``A_pp - sigma I - A_pq N^-1 A_qp``. A_qp feeds each chain's head into its block 0,
+        so ``N^-1 A_qp`` is ``-sigma^-(b+1) I`` on block b: a weighted sum of A_pq's column
+        blocks (no product with a (R m, m) matrix)."""
+        schur = (self.App - sigma * np.eye(self.App.shape[0])).astype(complex)
+        for chain, part, head in zip(self.chains, self.parts, self.head_in_p, strict=True):
+            weights = -(sigma ** -(np.arange(chain.R) + 1.0))
+            blocks = self.Apq[:, part].reshape(self.Apq.shape[0], chain.R, chain.m)
+            schur[np.ix_(self.apq_rows, head)] -= np.einsum("prk,r->pk", blocks, weights)
+        return schur
 
     def operator(self, sigma: complex) -> scipy.sparse.linalg.LinearOperator:
         """``(A - sigma I)^-1`` as a LinearOperator (for ARPACK's shift-invert mode)."""
@@ -164,25 +212,20 @@ class ShiftInvert:
                 matvec=lambda b: lu.solve(np.asarray(b, dtype=complex).ravel()),
                 dtype=complex,
             )
-        ne = self.ne
-        aqp = np.zeros((self.n_shift_rows * ne, ne), dtype=complex)
-        aqp[:ne] = np.eye(ne)  # wake row 1 reads row 0
-        schur = self.App - sigma * np.eye(self.App.shape[0])
-        schur = schur.astype(complex)
-        schur[:, self.row0_in_p] -= self._apq(self._solve_shift(aqp, sigma))
-        lu = scipy.linalg.lu_factor(schur, check_finite=False)
-        p_idx, q_idx, row0 = self.p_idx, self.q_idx, self.row0_in_p
+        lu = scipy.linalg.lu_factor(self._schur(sigma), check_finite=False)
+        p_idx, q_idx = self.p_idx, self.q_idx
 
         def solve(b):
             b = np.asarray(b, dtype=complex).ravel()
-            bp, bq = b[p_idx], b[q_idx]
-            ninv_bq = self._solve_shift(bq[:, None], sigma)
-            xp = scipy.linalg.lu_solve(lu, bp - self._apq(ninv_bq)[:, 0], check_finite=False)
+            bp, bq = b[p_idx], b[q_idx][:, None]
+            xp = scipy.linalg.lu_solve(
+                lu, bp - self._apq(self._solve_chains(bq, sigma))[:, 0], check_finite=False
+            )
             rhs = bq.copy()
-            rhs[:ne] -= xp[row0]
-            xq = self._solve_shift(rhs[:, None], sigma)[:, 0]
+            for chain, part, head in zip(self.chains, self.parts, self.head_in_p, strict=True):
+                rhs[part.start : part.start + chain.m, 0] -= xp[head]
             x = np.empty(n, dtype=complex)
-            x[p_idx], x[q_idx] = xp, xq
+            x[p_idx], x[q_idx] = xp, self._solve_chains(rhs, sigma)[:, 0]
             return x
 
         return scipy.sparse.linalg.LinearOperator((n, n), matvec=solve, dtype=complex)
