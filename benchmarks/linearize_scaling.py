@@ -10,7 +10,9 @@ finite-difference columns, output equation, assembly; then the eigenvalues
 (``LinearModel.eigen``).
 
 Printed: one JSON object with, per lattice, each stage's seconds and traced peak memory
-(tracemalloc: Python and numpy allocations while the stage ran), the process's peak RSS,
+(tracemalloc: Python and numpy allocations while the stage ran) and CPU seconds (the
+process's, all threads: on a loaded machine a better guide to the idle cost than the wall
+clock), the process's peak RSS,
 and per stage the growth exponent ``p`` of a least-squares fit ``seconds ~ n_states^p``
 over the lattices run; plus the machine's load (``os.getloadavg``) before and after —
 timings on a loaded machine are pessimistic.
@@ -54,11 +56,12 @@ class StageProfiler:
         if self.trace:
             tracemalloc.reset_peak()
         t0 = time.perf_counter()
+        c0 = time.process_time()
         try:
             yield
         finally:
             dt = time.perf_counter() - t0
-            entry = {"seconds": dt}
+            entry = {"seconds": dt, "cpu_s": time.process_time() - c0}
             if self.trace:
                 entry["peak_MiB"] = tracemalloc.get_traced_memory()[1] / 2**20
             self.stages[name] = entry
@@ -90,10 +93,12 @@ def run_one(lattice: str, trace_memory: bool) -> dict:
     if trace_memory:
         tracemalloc.start()
     t0 = time.perf_counter()
+    c0 = time.process_time()
     model = linearize(case, speed_m_s=SPEED_M_S, alpha_rad=alpha, profiler=prof)
     with prof.stage("eigenvalues"):
         modes = model.aeroelastic_modes()
     total = time.perf_counter() - t0
+    cpu = time.process_time() - c0
     if trace_memory:
         tracemalloc.stop()
     flutter = min(modes, key=lambda m: abs(m["frequency_rad_s"] - 19.0))
@@ -103,6 +108,7 @@ def run_one(lattice: str, trace_memory: bool) -> dict:
         "n_wake_rows": model.layout.n_rows,
         "stages": prof.stages,
         "total_s": total,
+        "total_cpu_s": cpu,
         "max_rss_MiB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
         "torsion_branch": {
             "frequency_rad_s": flutter["frequency_rad_s"],
