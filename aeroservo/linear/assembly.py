@@ -16,7 +16,7 @@ import numpy as np
 import scipy.linalg
 import scipy.sparse
 
-from aeroservo.linear.operator import StateLayout
+from aeroservo.linear.state_matrix import StateLayout
 
 __all__ = [
     "StepMaps",

@@ -32,7 +32,7 @@ Construction (see docs/linear-models.md)
     nonlinearity: normals and positions move with q); the rate and gust columns are exact
     (they change only the onset velocity). The stages are the functions of
     :mod:`aeroservo.linear.stages` and :mod:`aeroservo.linear.assembly`; the state matrix is
-    kept sparse (:mod:`aeroservo.linear.operator`), the dense ``control.StateSpace`` built on
+    kept sparse (:mod:`aeroservo.linear.state_matrix`), the dense ``control.StateSpace`` built on
     request (:attr:`LinearModel.system`).
     The wake update ``Gamma_w <- [G(owner); shift(Gamma_w)]`` is exact.
 
@@ -61,7 +61,7 @@ from aeroservo import signals
 from aeroservo.errors import CaseError
 from aeroservo.linear import stages
 from aeroservo.linear.assembly import assemble, output_equation, step_maps
-from aeroservo.linear.operator import StateLayout, state_weights, structural_modes
+from aeroservo.linear.state_matrix import StateLayout, state_weights, structural_modes
 
 __all__ = [
     "FD_TIP_STEP",
@@ -293,7 +293,7 @@ class LinearModel:
         The n_q modes of largest structural participation are found by shift-invert Arnoldi
         iterations about the in-vacuo frequencies on the sparse state matrix (the full
         spectrum also holds ~n_wake fast wake poles of no interest here;
-        :mod:`aeroservo.linear.operator`).
+        :mod:`aeroservo.linear.state_matrix`).
 
         Returns
         -------
