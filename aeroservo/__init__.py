@@ -44,7 +44,7 @@ _EXPORTS: dict[str, str] = {
     "MarchSettings": "aeroservo.coupled.march",
     "simulate": "aeroservo.coupled.march",
     # control laws
-    "Actuator": "aeroservo.controllers.laws",
+    "Actuator": "aeroservo.controllers.actuators",
     "VelocityFeedback": "aeroservo.controllers.laws",
     # generic LTI tools
     "EigenBranches": "aeroservo.lti.tracking",
@@ -174,7 +174,8 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     )
     from aeroservo.config.loader import case_to_toml, load_case
     from aeroservo.config.schema import WingCase
-    from aeroservo.controllers.laws import Actuator, VelocityFeedback
+    from aeroservo.controllers.actuators import Actuator
+    from aeroservo.controllers.laws import VelocityFeedback
     from aeroservo.coupled.march import Disturbance, MarchResult, MarchSettings, simulate
     from aeroservo.coupled.static import StaticSolution, solve_static, trim_alpha
     from aeroservo.coupled.system import AeroelasticSystem

@@ -35,7 +35,15 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.errors import CaseError
 
-__all__ = ["DELAYED_SENSORS", "Controller", "SensorNoise", "check_sensors", "tustin"]
+__all__ = [
+    "DELAYED_SENSORS",
+    "SAMPLE_TIME_RTOL",
+    "Controller",
+    "SensorNoise",
+    "check_sensors",
+    "finite_matrix",
+    "tustin",
+]
 
 #: Sensors that read the last accepted step of the march (their value at a trial state would
 #: need the loads of that very state): a one-step delay, which
@@ -110,7 +118,8 @@ def tustin(A, B, C, D, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     return Minv_A, Minv_B * dt_s, C_Minv, D + a * C @ Minv_B
 
 
-def _finite_matrix(value, field: str, shape: tuple[int, int]) -> np.ndarray:
+def finite_matrix(value, field: str, shape: tuple[int, int]) -> np.ndarray:
+    """A read-only float matrix of ``shape``, or a one-line CaseError naming ``field``."""
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.controllers.base import Controller, _finite_matrix, check_sensors, tustin
+from aeroservo.controllers.base import Controller, check_sensors, finite_matrix, tustin
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -203,7 +203,7 @@ class StaticOutputFeedback(Controller):
         names = check_sensors(self.sensors)
         object.__setattr__(self, "sensors", names)
         m = len(names)
-        object.__setattr__(self, "gains", _finite_matrix(self.gains, "gains", (1, m)))
+        object.__setattr__(self, "gains", finite_matrix(self.gains, "gains", (1, m)))
         object.__setattr__(self, "on_time_s", _finite(self.on_time_s, "on_time_s"))
         if (self.schedule_speeds_m_s is None) != (self.schedule_gains is None):
             raise CaseError("gain_schedule needs both speeds_m_s and gains")
@@ -218,7 +218,7 @@ class StaticOutputFeedback(Controller):
                     f"gain_schedule.speeds_m_s = {speeds.tolist()}: must increase strictly"
                 )
             speeds.setflags(write=False)
-            table = _finite_matrix(self.schedule_gains, "gain_schedule.gains", (speeds.size, m))
+            table = finite_matrix(self.schedule_gains, "gain_schedule.gains", (speeds.size, m))
             object.__setattr__(self, "schedule_speeds_m_s", speeds)
             object.__setattr__(self, "schedule_gains", table)
 
@@ -308,10 +308,10 @@ class StateSpaceController(Controller):
         n = A.shape[0] if A.ndim == 2 else -1
         if A.ndim != 2 or A.shape[1] != n:
             raise CaseError(f"statespace.A has shape {A.shape}; must be square (n, n)")
-        object.__setattr__(self, "A", _finite_matrix(A, "statespace.A", (n, n)))
-        object.__setattr__(self, "B", _finite_matrix(self.B, "statespace.B", (n, m)))
-        object.__setattr__(self, "C", _finite_matrix(self.C, "statespace.C", (1, n)))
-        object.__setattr__(self, "D", _finite_matrix(self.D, "statespace.D", (1, m)))
+        object.__setattr__(self, "A", finite_matrix(A, "statespace.A", (n, n)))
+        object.__setattr__(self, "B", finite_matrix(self.B, "statespace.B", (n, m)))
+        object.__setattr__(self, "C", finite_matrix(self.C, "statespace.C", (1, n)))
+        object.__setattr__(self, "D", finite_matrix(self.D, "statespace.D", (1, m)))
         dt = _finite(self.dt_s, "statespace.dt_s")
         if dt < 0:
             raise CaseError(f"statespace.dt_s = {dt!r}: must be 0 (continuous) or > 0 [s]")

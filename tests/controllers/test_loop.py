@@ -1,8 +1,9 @@
 """``close_loop``: against the root locus's closed loop and a step-by-step recursion.
 
-References: ``aeroservo.linear.rootlocus.closed_loop_matrix`` on ``velocity_feedback_plant``
-(an existing, independently tested path, tests/cli/test_identify_rootlocus.py), and a plain
-time recursion written here from the agreed timing (docs/control.md) on a small plant.
+References: ``aeroservo.lti.rootlocus.closed_loop_matrix`` on
+``aeroservo.aeroelastic.velocity_feedback_plant`` (an existing, independently tested path,
+tests/cli/test_identify_rootlocus.py), and a plain time recursion written here from the
+agreed timing (docs/control.md) on a small plant.
 """
 
 from __future__ import annotations
@@ -37,7 +38,8 @@ def wing_model():
 
 @pytest.mark.parametrize("tau_s", [0.0, 0.02])
 def test_velocity_feedback_loop_equals_the_root_locus_closed_loop(wing_model, tau_s):
-    from aeroservo.linear.rootlocus import closed_loop_matrix, velocity_feedback_plant
+    from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
+    from aeroservo.lti.rootlocus import closed_loop_matrix
 
     law = VelocityFeedback.from_convention(-0.5, 5.0, "thesis", speed_m_s=100.0, panel_chord_m=0.5)
     loop = close_loop(
