@@ -16,6 +16,7 @@ import control as ct
 import numpy as np
 
 from aeroservo import signals
+from aeroservo.controllers.actuators import Actuator
 from aeroservo.errors import CaseError
 from aeroservo.lti.rootlocus import RootLocus, gain_root_locus
 
@@ -81,18 +82,21 @@ def velocity_feedback_plant(
     A, B, C, D = A, B[:, [i]], C[rows], D[np.ix_(rows, [i])]
     states = list(sys.state_labels)
     if tau > 0.0:
+        # the actuator's own linear model (controllers.Actuator; the zero-order hold here)
         n = A.shape[0]
         discrete = bool(sys.dt) and sys.dt is not True
-        if discrete:
-            a = math.exp(-float(sys.dt) / tau)
-            lag_a, lag_b = a, 1.0 - a
-        else:
-            lag_a, lag_b = -1.0 / tau, 1.0 / tau
-        A = np.block([[A, B], [np.zeros((1, n)), np.array([[lag_a]])]])
-        B = np.vstack([np.zeros((n, 1)), [[lag_b]]])
-        C = np.hstack([C, D])
-        D = np.zeros((len(rows), 1))
-        states.append(signals.ACTUATOR_DEFLECTION)
+        actuator = Actuator(time_constant_s=tau)
+        lag = (
+            actuator.linear_model(float(sys.dt), hold="zoh")
+            if discrete
+            else actuator.continuous_model()
+        )
+        Aa, Ba, Ca, Da = (np.asarray(M, dtype=float) for M in (lag.A, lag.B, lag.C, lag.D))
+        A = np.block([[A, B @ Ca], [np.zeros((Aa.shape[0], n)), Aa]])
+        B = np.vstack([B @ Da, Ba])
+        C = np.hstack([C, D @ Ca])
+        D = D @ Da
+        states.extend(lag.state_labels)
     return ct.ss(
         A,
         B,
