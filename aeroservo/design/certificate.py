@@ -1,0 +1,294 @@
+r"""Certificate of a designed controller on one (full-order) design plant.
+
+After any synthesis the loop is closed on the **full-order** plant (the same closed-loop
+formula as the synthesis, :func:`aeroservo.design.closed_loop.closed_loop_matrices`) and
+checked with exact numbers:
+
+- every closed-loop eigenvalue (dense LAPACK), the spectral radius, ``s = ln z / dt`` and the
+  damping ratio ``zeta = -Re s / |s|``;
+- the aeroelastic modes, chosen by a caller's selector on the wing part of the eigenvectors
+  (the wake roots are not aeroelastic), their minimum damping ratio, and the flutter branch
+  (largest overlap of the structural part of the eigenvector with the open-loop flutter
+  mode);
+- classical margins with the loop broken at the actuator input, negative-feedback
+  convention ``L = -K(z) G_yu(z)``: the Nyquist plot crosses the negative real axis at
+  ``L = r < 0`` where the scaled loop ``1 + k L`` has a pole on the unit circle at
+  ``k = -1/r``. The loop is stable at ``k = 1`` (the eigenvalues say so), and the number of
+  unstable poles can change only at such ``k``, so the loop is stable exactly on
+  ``(k_low, k_high)``, the nearest critical gains below and above 1: the two-sided gain
+  margin (``k_low = 0`` for a stable open loop; ``k_low > 0`` above the flutter speed, where
+  the open loop is unstable and the Nyquist criterion needs encirclements). The phase margin
+  is ``180 deg + arg L`` at the unit-gain crossings, the smallest in magnitude;
+- disk margins (``control.disk_margins``, skew 0) on the same frequency grid up to the
+  Nyquist frequency ``pi / dt``.
+
+The frequency grid is log-spaced from ``1e-2`` rad/s to ``pi/dt``; crossings are located by
+nested grids between the bracketing grid points (four levels of 48 points).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control as ct
+import numpy as np
+
+from aeroservo.design.closed_loop import closed_loop_matrices
+
+__all__ = ["Certificate", "certify", "loop_margins"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Certificate:
+    """Exact numbers of one closed loop (see the module notes).
+
+    Attributes
+    ----------
+    speed_m_s, dt_s : float
+    stable : bool
+    spectral_radius : float
+    eigenvalues_z : ndarray, complex, all closed-loop eigenvalues
+    aeroelastic_s : ndarray, complex, the aeroelastic eigenvalues ``s`` [1/s]
+    min_damping_ratio : float
+        Of the aeroelastic modes.
+    flutter_branch_damping_ratio, flutter_branch_frequency_rad_s : float
+        NaN without a flutter reference.
+    gain_margin_low_db, gain_margin_high_db : float
+        ``20 log10 k_low`` (-inf: none) and ``20 log10 k_high`` (+inf: none).
+    phase_margin_deg : float
+    disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float
+    """
+
+    speed_m_s: float
+    dt_s: float
+    stable: bool
+    spectral_radius: float
+    eigenvalues_z: np.ndarray
+    aeroelastic_s: np.ndarray
+    min_damping_ratio: float
+    flutter_branch_damping_ratio: float
+    flutter_branch_frequency_rad_s: float
+    gain_margin_low_db: float
+    gain_margin_high_db: float
+    phase_margin_deg: float
+    disk_margin: float
+    disk_gain_margin_db: float
+    disk_phase_margin_deg: float
+
+    @property
+    def gain_margin_db(self) -> float:
+        """The smaller of the two sides, ``min(GM_high, -GM_low)`` [dB]."""
+        return float(min(self.gain_margin_high_db, -self.gain_margin_low_db))
+
+    def to_json(self) -> dict:
+        def num(x):
+            x = float(x)
+            return x if math.isfinite(x) else (None if math.isnan(x) else str(x))
+
+        return {
+            "speed_m_s": self.speed_m_s,
+            "stable": self.stable,
+            "spectral_radius": self.spectral_radius,
+            "min_damping_ratio": num(self.min_damping_ratio),
+            "flutter_branch_damping_ratio": num(self.flutter_branch_damping_ratio),
+            "flutter_branch_frequency_rad_s": num(self.flutter_branch_frequency_rad_s),
+            "gain_margin_db": num(self.gain_margin_db),
+            "gain_margin_low_db": num(self.gain_margin_low_db),
+            "gain_margin_high_db": num(self.gain_margin_high_db),
+            "phase_margin_deg": num(self.phase_margin_deg),
+            "disk_margin": num(self.disk_margin),
+            "disk_gain_margin_db": num(self.disk_gain_margin_db),
+            "disk_phase_margin_deg": num(self.disk_phase_margin_deg),
+            "aeroelastic_modes": [
+                {"frequency_rad_s": float(abs(s)), "damping_ratio": float(-s.real / abs(s))}
+                for s in self.aeroelastic_s
+                if abs(s) > 0
+            ],
+        }
+
+
+def _zeta(s):
+    mag = np.abs(s)
+    return np.where(mag > 0, -s.real / np.maximum(mag, 1e-300), 1.0)
+
+
+def frequency_grid(dt_s: float, n: int = 1500) -> np.ndarray:
+    """Log-spaced grid from 1e-2 rad/s to just below the Nyquist frequency ``pi/dt``."""
+    return np.logspace(-2.0, math.log10(math.pi / dt_s * (1 - 1e-9)), n)
+
+
+def _zoom(evaluate, key, lo: float, hi: float, levels: int = 4, n: int = 48):
+    """Refine a sign change of ``key(L(omega))`` in ``[lo, hi]`` by nested grids.
+
+    Each level evaluates ``n`` points of the current bracket (one Hessenberg reduction and
+    ``n`` O(n^2) solves in SLICOT TB05AD through python-control), so four levels shrink the
+    bracket by ``47^4 = 5e6``; returns ``L`` interpolated at the change."""
+    for _ in range(levels):
+        om = np.linspace(lo, hi, n)
+        Lz = evaluate(om)
+        k = key(Lz)
+        i = np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0)
+        if i.size == 0:
+            break
+        j = int(i[0])
+        lo, hi = om[j], om[j + 1]
+        La, Lb, ka, kb = Lz[j], Lz[j + 1], k[j], k[j + 1]
+    else:
+        f = ka / (ka - kb) if ka != kb else 0.5
+        return La + f * (Lb - La)
+    Lz = evaluate(np.array([lo, hi]))
+    k = key(Lz)
+    f = k[0] / (k[0] - k[1]) if k[0] != k[1] else 0.5
+    return Lz[0] + f * (Lz[1] - Lz[0])
+
+
+def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
+    """Two-sided gain margin and phase margin from the loop's frequency response.
+
+    Parameters
+    ----------
+    L_jw : ndarray, shape (n_omega,), complex
+        ``L(e^{j omega dt})`` of the negative-feedback loop ``1 + L``, closed loop stable.
+    omega : ndarray, shape (n_omega,)
+        Increasing frequencies [rad/s], the last one at (or next to) ``pi/dt``.
+    evaluate : callable, optional
+        ``evaluate(omega) -> L`` to refine each crossing by nested grids (a lightly damped
+        open-loop pole makes ``L`` turn fast between grid points); without it crossings
+        are interpolated on the grid.
+
+    Returns
+    -------
+    gm_low_db, gm_high_db, pm_deg : float
+    """
+    L = np.asarray(L_jw, dtype=complex)
+
+    def crossing(key, i):
+        if evaluate is None:
+            ka, kb = key(L[i : i + 2])
+            f = ka / (ka - kb) if ka != kb else 0.5
+            return L[i] + f * (L[i + 1] - L[i])
+        return _zoom(evaluate, key, omega[i], omega[i + 1])
+
+    def imag(x):
+        return np.asarray(x).imag
+
+    def unit(x):
+        return np.abs(np.asarray(x)) - 1.0
+
+    critical = []
+    im = L.imag
+    for i in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) <= 0):
+        if im[i] == im[i + 1]:
+            continue
+        r = crossing(imag, i).real
+        if r < 0:
+            critical.append(-1.0 / r)
+    for end in (L[0], L[-1]):  # omega -> 0 and Nyquist: L is real there
+        if end.real < 0 and abs(end.imag) <= 1e-6 * abs(end):
+            critical.append(-1.0 / end.real)
+    critical = np.array(critical)
+    below, above = critical[critical < 1.0], critical[critical > 1.0]
+    gm_low = 20 * math.log10(below.max()) if below.size else -math.inf
+    gm_high = 20 * math.log10(above.min()) if above.size else math.inf
+    mag = np.abs(L) - 1.0
+    pms = []
+    for i in np.flatnonzero(np.sign(mag[:-1]) * np.sign(mag[1:]) <= 0):
+        if mag[i] == mag[i + 1]:
+            continue
+        Lc = crossing(unit, i)
+        pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
+        pms.append((pm + 180.0) % 360.0 - 180.0)
+    pm = min(pms, key=abs) if pms else math.inf
+    return gm_low, gm_high, float(pm)
+
+
+def loop_at_actuator(plant, controller) -> ct.StateSpace:
+    """``L = -K(z) G_yu(z)``: the loop broken at the actuator input (negative feedback)."""
+    Ad, Bd, Cd, Dd = (np.asarray(M, dtype=float) for M in controller)
+    G = plant.sensor_plant()
+    K = ct.ss(Ad, Bd, Cd, Dd, plant.dt_s) if Ad.shape[0] else ct.ss([], [], [], Dd, plant.dt_s)
+    return -ct.series(G, K)
+
+
+def certify(
+    plant,
+    controller,
+    *,
+    select_modes=None,
+    flutter_reference=None,
+    n_frequencies: int = 1500,
+) -> Certificate:
+    """Exact eigenvalues, damping, margins and disk margins of one closed loop.
+
+    Parameters
+    ----------
+    plant : DesignPlant
+        Full-order design plant.
+    controller : tuple
+        Discrete ``(A_d, B_d, C_d, D_d)`` at this plant's step.
+    select_modes : callable, optional
+        ``select_modes(eigenvalues_z (n,), wing_vectors (n_wing, n)) -> bool mask``: the
+        aeroelastic modes. Default: every eigenvalue with ``|s| <= 0.2 pi / dt`` in the
+        upper half-plane (a generic stand-in for plants without labelled states).
+    flutter_reference : (ndarray of int, ndarray complex), optional
+        Indices of the structural states in the wing state vector and the open-loop
+        flutter mode's eigenvector on them.
+    n_frequencies : int
+        Points of the frequency grid.
+
+    Returns
+    -------
+    Certificate
+    """
+    dt = plant.dt_s
+    A_cl = closed_loop_matrices(plant.matrices(), *controller)[0]
+    need_vectors = select_modes is not None or flutter_reference is not None
+    if need_vectors:
+        z, V = np.linalg.eig(A_cl)
+    else:
+        z, V = np.linalg.eigvals(A_cl), None
+    radius = float(np.max(np.abs(z)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.log(z.astype(complex)) / dt
+    if select_modes is not None:
+        mask = np.asarray(select_modes(z, V[: plant.n_wing_states]), dtype=bool)
+    else:
+        mask = (np.abs(s) <= 0.2 * math.pi / dt) & (z.imag >= 0)
+    s_ae = s[mask]
+    zeta_min = float(np.min(_zeta(s_ae))) if s_ae.size else math.nan
+    fb_zeta = fb_freq = math.nan
+    if flutter_reference is not None:
+        idx, ref = flutter_reference
+        W = V[np.asarray(idx)][:, mask]
+        W = W / np.maximum(np.linalg.norm(W, axis=0), 1e-300)
+        r = np.asarray(ref, dtype=complex)
+        ov = np.abs(r.conj() @ W) / max(np.linalg.norm(r), 1e-300)
+        k = int(np.argmax(ov))
+        fb_zeta, fb_freq = float(_zeta(s_ae[k])), float(abs(s_ae[k]))
+    omega = frequency_grid(dt, n_frequencies)
+    L = loop_at_actuator(plant, controller)
+    L_jw = np.asarray(L.frequency_response(omega).complex).reshape(-1)
+
+    def evaluate(om):
+        return np.asarray(L.frequency_response(om).complex).reshape(-1)
+
+    gm_low, gm_high, pm = loop_margins(L_jw, omega, evaluate)
+    dm, dgm, dpm = ct.disk_margins(L, omega, skew=0.0)
+    return Certificate(
+        speed_m_s=plant.speed_m_s,
+        dt_s=dt,
+        stable=radius < 1.0,
+        spectral_radius=radius,
+        eigenvalues_z=z,
+        aeroelastic_s=s_ae,
+        min_damping_ratio=zeta_min,
+        flutter_branch_damping_ratio=fb_zeta,
+        flutter_branch_frequency_rad_s=fb_freq,
+        gain_margin_low_db=gm_low,
+        gain_margin_high_db=gm_high,
+        phase_margin_deg=pm,
+        disk_margin=float(dm),
+        disk_gain_margin_db=float(dgm),
+        disk_phase_margin_deg=float(dpm),
+    )

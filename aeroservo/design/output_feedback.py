@@ -1,0 +1,469 @@
+r"""Fixed-structure output feedback optimised over several models at once (CasADi + IPOPT).
+
+Structures (:class:`ControllerStructure`)
+    - a **static gain row** on a chosen sensor set, ``u = K y`` (the thesis's two-gain law
+      is ``K = [g1, g2]`` on ``(bending_velocity_m_s, twist_rate_rad_s)``), optionally
+      scheduled in speed, ``K(V) = K_0 + K_1 v + K_2 v^2``, ``v = (V - V_ref)/V_ref``;
+    - a **low-order dynamic compensator** ``(A_c, B_c, C_c, D_c)`` with N = 1..4 states,
+      defined in continuous time and mapped to every model's step by the Tustin map
+      *inside* the CasADi expression (:func:`aeroservo.design.closed_loop.tustin`), so one
+      compensator serves models of different time steps exactly as the march flies it.
+
+Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` in a box:
+
+.. math::
+
+    \min_{\theta, L_i} \; \frac{1}{M} \sum_i \operatorname{tr}(C_{cl,i} P_i C_{cl,i}^T)
+        + \lVert D_{cl,i} \rVert_F^2
+    \quad\text{s.t.}\quad
+    \bar A_i P_i \bar A_i^T - P_i + B_{cl,i} B_{cl,i}^T + \varepsilon I = 0,\;
+    P_i = L_i L_i^T,\; \bar A_i = A_{cl,i}(\theta) / \rho_i,\; |\theta| \le 1.
+
+- **Stability with margin.** If ``P = L L^T`` solves the equality with a positive definite
+  right-hand side, ``P`` is positive definite and ``bar A`` is Schur stable (Lyapunov's
+  theorem), i.e. every closed-loop eigenvalue has ``|z| < rho_i = exp(-sigma dt_i)``: a
+  decay rate of at least ``sigma`` [1/s] at every model. No eigenvalue of a nonsymmetric
+  matrix is needed (CasADi has none).
+- **Objective.** ``P_i`` is the controllability Gramian of the loop with ``A_cl /
+  rho_i`` (plus ``epsilon I``), so the objective is the *shifted* H2 norm squared of the
+  gust (unit intensity) to the Bryson-scaled performance (tip twist, aileron deflection,
+  aileron rate): an upper bound of the ordinary H2 norm, equal to it as ``sigma -> 0``,
+  ``epsilon -> 0``. Control effort is part of it through the scaled aileron channels.
+- **Multi-start**: seeded uniform samples of the box, kept when every model's loop meets
+  the decay rate (exact eigenvalues of the reduced loops); each start initialises
+  ``L_i = chol(P_i)`` from SciPy's Lyapunov solution. IPOPT (MUMPS) with box bounds.
+- Every start's result is re-evaluated with NumPy/SciPy (exact eigenvalues, Lyapunov
+  solve); the best feasible one is returned. :func:`evaluate_objective` is that NumPy
+  evaluation, the reference of the grid-search test.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+import scipy.linalg
+
+from aeroservo.design.closed_loop import closed_loop_matrices, tustin
+from aeroservo.errors import CaseError, SolverError
+
+__all__ = [
+    "ControllerStructure",
+    "SynthesisResult",
+    "evaluate_objective",
+    "synthesize",
+]
+
+SCHEDULES = {"none": 1, "linear": 2, "quadratic": 3}
+#: Positive-definite slack of the Lyapunov equality, relative to the largest entry of
+#: B B^T at the initial point: large enough to make the right-hand side definite, small
+#: enough (1e-6) not to move the objective beyond IPOPT's tolerance.
+_EPS_REL = 1e-6
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerStructure:
+    """A fixed controller structure and the box of its parameters.
+
+    Parameters
+    ----------
+    sensors : tuple of str
+        Sensors the controller reads (order of the gain columns).
+    gain_bounds : tuple of float
+        ``|K_j| <= gain_bounds[j]`` for the static gain (or ``D_c``), SI units of
+        aileron rad per sensor unit.
+    n_states : int
+        0: static gain; 1..4: continuous dynamic compensator.
+    schedule : str
+        ``"none" | "linear" | "quadratic"`` gain scheduling in speed (static only).
+    reference_speed_m_s : float
+        ``V_ref`` of the schedule [m/s].
+    pole_bound_rad_s : float
+        ``|A_c| <= pole_bound_rad_s`` entrywise (dynamic only) [rad/s]; ``B_c`` is bounded
+        by ``pole_bound_rad_s * gain_bounds`` and ``C_c`` by 1.
+    """
+
+    sensors: tuple
+    gain_bounds: tuple
+    n_states: int = 0
+    schedule: str = "none"
+    reference_speed_m_s: float = 100.0
+    pole_bound_rad_s: float = 200.0
+
+    def __post_init__(self):
+        if len(self.gain_bounds) != len(self.sensors):
+            raise CaseError(
+                f"gain_bounds has {len(self.gain_bounds)} entries; one per sensor "
+                f"({len(self.sensors)}) is required"
+            )
+        if any(not (math.isfinite(b) and b > 0) for b in self.gain_bounds):
+            raise CaseError(f"gain_bounds = {list(self.gain_bounds)}: each must be > 0")
+        if self.n_states not in range(0, 5):
+            raise CaseError(f"n_states = {self.n_states!r}: allowed 0 (static) .. 4")
+        if self.schedule not in SCHEDULES:
+            raise CaseError(f"schedule = {self.schedule!r}: choose from {list(SCHEDULES)}")
+        if self.schedule != "none" and self.n_states > 0:
+            raise CaseError("schedule applies to static gains only (n_states = 0)")
+
+    @property
+    def n_y(self) -> int:
+        return len(self.sensors)
+
+    @property
+    def n_params(self) -> int:
+        N, ny = self.n_states, self.n_y
+        if N == 0:
+            return SCHEDULES[self.schedule] * ny
+        return N * N + N * ny + N + ny
+
+    def basis(self, speed_m_s: float) -> np.ndarray:
+        v = (speed_m_s - self.reference_speed_m_s) / self.reference_speed_m_s
+        return np.array([1.0, v, v * v])[: SCHEDULES[self.schedule]]
+
+    def continuous(self, theta):
+        """``(A_c, B_c, C_c, D_c)`` of a dynamic structure from scaled parameters."""
+        N, ny = self.n_states, self.n_y
+        bounds = np.asarray(self.gain_bounds, dtype=float)
+        w = self.pole_bound_rad_s
+        i = 0
+
+        def take(k):
+            nonlocal i
+            out = theta[i : i + k]
+            i += k
+            return out
+
+        Ac = _reshape(take(N * N), N, N) * w
+        Bc = (
+            _reshape(take(N * ny), N, ny) * (w * bounds)[None, :]
+            if _isnp(theta)
+            else (_reshape(take(N * ny), N, ny) @ _diag(w * bounds))
+        )
+        Cc = _reshape(take(N), 1, N)
+        Dd = take(ny)
+        Dc = (
+            _reshape(Dd, 1, ny) * bounds[None, :]
+            if _isnp(theta)
+            else (_reshape(Dd, 1, ny) @ _diag(bounds))
+        )
+        return Ac, Bc, Cc, Dc
+
+    def discrete(self, theta, speed_m_s: float, dt_s: float):
+        """``(A_d, B_d, C_d, D_d)`` at a model (NumPy or CasADi ``theta``)."""
+        if self.n_states == 0:
+            phi = self.basis(speed_m_s)
+            nb, ny = phi.size, self.n_y
+            bounds = np.asarray(self.gain_bounds, dtype=float)
+            T = _reshape(theta, nb, ny)
+            if _isnp(theta):
+                K = (phi[None, :] @ T) * bounds[None, :]
+            else:
+                K = (phi[None, :] @ T) @ _diag(bounds)
+            return _zeros(theta, 0, 0), _zeros(theta, 0, ny), _zeros(theta, 1, 0), K
+        return tustin(*self.continuous(theta), dt_s)
+
+    def gains_si(self, theta) -> np.ndarray:
+        """Static gains: ``(n_basis, n_y)`` schedule coefficients in SI units."""
+        if self.n_states:
+            raise CaseError("gains_si is for static structures (n_states = 0)")
+        T = np.asarray(theta, dtype=float).reshape(SCHEDULES[self.schedule], self.n_y)
+        return T * np.asarray(self.gain_bounds)[None, :]
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def _isnp(x) -> bool:
+    return isinstance(x, np.ndarray)
+
+
+def _reshape(v, r, c):
+    if _isnp(v):
+        return np.asarray(v).reshape(r, c)
+    import casadi as ca
+
+    # casadi reshapes column-major; transpose to read row-major like NumPy
+    return ca.reshape(v, c, r).T
+
+
+def _diag(v):
+    import casadi as ca
+
+    return ca.diag(ca.DM(v))
+
+
+def _zeros(like, r, c):
+    if _isnp(like):
+        return np.zeros((r, c))
+    import casadi as ca
+
+    return ca.DM.zeros(r, c)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SynthesisResult:
+    """Outcome of :func:`synthesize`.
+
+    Attributes
+    ----------
+    structure : ControllerStructure
+    theta : ndarray, shape (n_params,)
+        Best parameters (scaled, in [-1, 1]).
+    objective : float
+        Mean shifted H2 norm squared over the models at ``theta`` (NumPy evaluation).
+    h2_norms : ndarray, shape (n_models,)
+        Ordinary H2 norms (sigma = 0) of each loop at ``theta``.
+    spectral_radii : ndarray, shape (n_models,)
+        Of each reduced loop.
+    starts : list of dict
+        Per start: ``objective`` (NaN if infeasible), ``ipopt_status``, ``seconds``.
+    seconds : float
+    """
+
+    structure: ControllerStructure
+    theta: np.ndarray
+    objective: float
+    h2_norms: np.ndarray
+    spectral_radii: np.ndarray
+    starts: list
+    seconds: float
+
+    def controller(self, speed_m_s: float, dt_s: float):
+        """The discrete controller ``(A_d, B_d, C_d, D_d)`` at a speed and step."""
+        return self.structure.discrete(self.theta, speed_m_s, dt_s)
+
+
+def _loop(plant, structure, theta):
+    ctrl = structure.discrete(theta, plant.speed_m_s, plant.dt_s)
+    return closed_loop_matrices(plant.matrices(), *ctrl)
+
+
+def evaluate_objective(plants, structure: ControllerStructure, theta, decay_rate_1_s=0.0):
+    """The synthesis objective evaluated with NumPy/SciPy (``inf`` where infeasible).
+
+    Parameters
+    ----------
+    plants : sequence of DesignPlant
+    structure : ControllerStructure
+    theta : array_like, shape (n_params,)
+        Scaled parameters.
+    decay_rate_1_s : float
+        Required decay rate ``sigma`` [1/s].
+
+    Returns
+    -------
+    float
+        Mean over models of ``tr(C P C^T) + ||D||_F^2`` with ``P`` the Gramian of
+        ``A_cl / rho`` (without the ``epsilon`` slack); ``inf`` when some model's loop has
+        ``|z| >= rho = exp(-sigma dt)``.
+    """
+    theta = np.asarray(theta, dtype=float)
+    total = 0.0
+    for plant in plants:
+        A, B, C, D = _loop(plant, structure, theta)
+        rho = math.exp(-decay_rate_1_s * plant.dt_s)
+        if np.max(np.abs(np.linalg.eigvals(A))) >= rho:
+            return math.inf
+        P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T)
+        total += float(np.trace(C @ P @ C.T) + np.sum(D * D))
+    return total / len(plants)
+
+
+def _h2_and_radius(plants, structure, theta):
+    h2, radii = [], []
+    for plant in plants:
+        A, B, C, D = _loop(plant, structure, theta)
+        r = float(np.max(np.abs(np.linalg.eigvals(A))))
+        radii.append(r)
+        if r >= 1:
+            h2.append(math.inf)
+            continue
+        P = scipy.linalg.solve_discrete_lyapunov(A, B @ B.T)
+        h2.append(math.sqrt(max(float(np.trace(C @ P @ C.T) + np.sum(D * D)), 0.0)))
+    return np.array(h2), np.array(radii)
+
+
+def _feasible(plants, structure, theta, sigma) -> bool:
+    for plant in plants:
+        A = _loop(plant, structure, theta)[0]
+        if np.max(np.abs(np.linalg.eigvals(A))) >= math.exp(-sigma * plant.dt_s):
+            return False
+    return True
+
+
+def _tril(n):
+    return np.tril_indices(n)
+
+
+def _build_nlp(plants, structure, sigma):
+    import casadi as ca
+
+    theta = ca.SX.sym("theta", structure.n_params)
+    variables = [theta]
+    constraints = []
+    objective = 0
+    sizes = []
+    eps = []
+    for plant in plants:
+        A, B, C, D = _loop(plant, structure, theta)
+        n = A.shape[0]
+        rows, cols = _tril(n)
+        l = ca.SX.sym(f"l{len(sizes)}", rows.size)
+        L = ca.SX.zeros(n, n)
+        for k, (r, c) in enumerate(zip(rows, cols, strict=True)):
+            L[int(r), int(c)] = l[k]
+        P = L @ L.T
+        rho = math.exp(-sigma * plant.dt_s)
+        Abar = A / rho
+        Bw = plant.matrices()[2]
+        e = _EPS_REL * max(float(np.max(np.abs(Bw @ Bw.T))), 1e-12)
+        R = Abar @ P @ Abar.T - P + B @ B.T + e * ca.DM.eye(n)
+        constraints.append(
+            ca.vertcat(*[R[int(r), int(c)] for r, c in zip(rows, cols, strict=True)])
+        )
+        objective = objective + ca.trace(C @ P @ C.T) + ca.sumsqr(D)
+        variables.append(l)
+        sizes.append(n)
+        eps.append(e)
+    nlp = {"x": ca.vertcat(*variables), "f": objective / len(plants), "g": ca.vertcat(*constraints)}
+    return nlp, sizes, eps
+
+
+def _initial_l(plants, structure, theta, sigma, eps):
+    out = []
+    for plant, e in zip(plants, eps, strict=True):
+        A, B, _, _ = _loop(plant, structure, theta)
+        rho = math.exp(-sigma * plant.dt_s)
+        P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T + e * np.eye(A.shape[0]))
+        P = 0.5 * (P + P.T)
+        L = np.linalg.cholesky(P + 1e-14 * np.max(np.abs(P)) * np.eye(P.shape[0]))
+        out.append(L[_tril(L.shape[0])])
+    return np.concatenate(out)
+
+
+def synthesize(
+    plants,
+    structure: ControllerStructure,
+    *,
+    decay_rate_1_s: float = 0.0,
+    n_starts: int = 5,
+    seed: int = 0,
+    initial_theta=None,
+    max_iter: int = 200,
+    max_samples: int = 2000,
+) -> SynthesisResult:
+    """Optimise a fixed structure over several design plants (see the module notes).
+
+    Parameters
+    ----------
+    plants : sequence of DesignPlant
+        Reduced design plants (any time steps; each knows its speed).
+    structure : ControllerStructure
+    decay_rate_1_s : float
+        Required decay rate of every closed-loop eigenvalue at every model [1/s], >= 0.
+    n_starts : int
+        Number of IPOPT starts (seeded samples of the box meeting the decay rate).
+    seed : int
+        Seed of the start sampling.
+    initial_theta : array_like, optional
+        Extra first start (scaled parameters), used if it meets the decay rate.
+    max_iter : int
+        IPOPT iteration limit per start.
+    max_samples : int
+        Box samples drawn at most in search of feasible starts.
+
+    Returns
+    -------
+    SynthesisResult
+    """
+    import casadi as ca
+
+    if not plants:
+        raise CaseError("plants is empty; give at least one design plant")
+    for p in plants:
+        if tuple(p.sensors) != tuple(structure.sensors):
+            raise CaseError(
+                f"plant sensors {list(p.sensors)} differ from the structure's "
+                f"{list(structure.sensors)}"
+            )
+    if not (math.isfinite(decay_rate_1_s) and decay_rate_1_s >= 0):
+        raise CaseError(f"decay_rate_1_s = {decay_rate_1_s!r}: must be >= 0 [1/s]")
+    if not (isinstance(n_starts, int) and n_starts >= 1):
+        raise CaseError(f"n_starts = {n_starts!r}: must be an integer >= 1")
+    t0 = time.perf_counter()
+    sigma = float(decay_rate_1_s)
+    rng = np.random.default_rng(seed)
+    starts_theta = []
+    if initial_theta is not None:
+        th = np.clip(np.asarray(initial_theta, dtype=float).ravel(), -1, 1)
+        if th.size != structure.n_params:
+            raise CaseError(
+                f"initial_theta has {th.size} entries; {structure.n_params} are required"
+            )
+        if _feasible(plants, structure, th, sigma):
+            starts_theta.append(th)
+    drawn = 0
+    while len(starts_theta) < n_starts and drawn < max_samples:
+        # samples at all scales of the box: uniform direction, log-uniform size
+        th = rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
+        drawn += 1
+        if _feasible(plants, structure, th, sigma):
+            starts_theta.append(th)
+    if not starts_theta:
+        raise SolverError(
+            f"no parameters in the box meet the decay rate {sigma} 1/s at every model "
+            f"({drawn} seeded samples): widen gain_bounds, lower the decay rate or drop speeds"
+        )
+    nlp, sizes, eps = _build_nlp(plants, structure, sigma)
+    solver = ca.nlpsol(
+        "synth",
+        "ipopt",
+        nlp,
+        {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": int(max_iter),
+            "ipopt.tol": 1e-8,
+        },
+    )
+    n_th = structure.n_params
+    n_l = sum(k * (k + 1) // 2 for k in sizes)
+    lbx = np.concatenate([-np.ones(n_th), -np.inf * np.ones(n_l)])
+    ubx = np.concatenate([np.ones(n_th), np.inf * np.ones(n_l)])
+    best, best_f, records = None, math.inf, []
+    for th0 in starts_theta:
+        ts = time.perf_counter()
+        x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps)])
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+        status = solver.stats().get("return_status", "")
+        th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
+        f = evaluate_objective(plants, structure, th, sigma)
+        records.append(
+            {
+                "theta0": th0.tolist(),
+                "theta": th.tolist(),
+                "objective": f if math.isfinite(f) else None,
+                "ipopt_status": status,
+                "seconds": time.perf_counter() - ts,
+            }
+        )
+        if f < best_f:
+            best, best_f = th, f
+    if best is None:
+        raise SolverError(
+            "no IPOPT start ended at parameters meeting the decay rate at every model "
+            f"(statuses: {sorted({r['ipopt_status'] for r in records})})"
+        )
+    h2, radii = _h2_and_radius(plants, structure, best)
+    return SynthesisResult(
+        structure=structure,
+        theta=best,
+        objective=best_f,
+        h2_norms=h2,
+        spectral_radii=radii,
+        starts=records,
+        seconds=time.perf_counter() - t0,
+    )

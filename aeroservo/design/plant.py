@@ -1,0 +1,297 @@
+r"""The design plant: control and disturbance inputs, measured and performance outputs.
+
+From a discrete wing model (inputs ``aileron_deflection_rad``, ``gust_velocity_m_s``; outputs
+named by :mod:`aeroservo.signals`) :func:`design_plant` builds
+
+.. math::
+
+    x_{k+1} = A x_k + B_u u_k + B_w w_k, \qquad
+    y_k = C_y x_k + D_{yu} u_k + D_{yw} w_k, \qquad
+    z_k = C_z x_k + D_{zu} u_k + D_{zw} w_k,
+
+with ``u`` the aileron command [rad], ``w`` the gust [m/s], ``y`` the sensors exactly as the
+march hands them to a controller, and ``z`` the performance outputs divided by their
+allowed maxima (Bryson's rule: each performance signal at its maximum contributes 1).
+
+What the plant adds to the wing model, so that it holds the same sample, hold and delay as
+the march (docs/development/briefs-2026-12-15.md, "how the march applies a controller"):
+
+- **Acceleration sensors are one step late**: the march gives a law the accelerations of
+  the last accepted step, so each acceleration channel gets a delay state
+  ``d_{k+1} = C_a x_k + D_a (u_k, w_k)``, ``y_a,k = d_k``.
+- **The aileron rate** is the backward difference ``(delta_k - delta_{k-1}) / dt`` (the
+  march forms it the same way), with one state holding the previous deflection.
+- **The actuator**: ideal (deflection = command), or a first-order lag
+  ``tau delta' + delta = u`` discretised exactly with a zero-order hold (one state).
+
+The scaled performance vector is ``z = [p_1/p_1max, ..., delta/delta_max, rate/rate_max]``;
+the gust channel is scaled so that the discrete white noise ``w_k`` of unit variance is a
+continuous white gust of intensity ``W`` [m^2/s] (variance ``W / dt`` per sample), which
+makes the H2 norms of models with different time steps comparable.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import control as ct
+import numpy as np
+
+from aeroservo import signals
+from aeroservo.errors import CaseError
+
+__all__ = ["DesignPlant", "design_plant"]
+
+#: Sensors a design may feed back (the march's sensor channels).
+ALLOWED_SENSORS = (
+    signals.BENDING_VELOCITY,
+    signals.TWIST_RATE,
+    signals.BENDING_ACCELERATION,
+    signals.TWIST_ACCELERATION,
+    signals.ROOT_BENDING_MOMENT,
+    signals.TIP_BENDING,
+    signals.TIP_TWIST,
+)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DesignPlant:
+    """A wing model arranged for control design (see the module notes).
+
+    Attributes
+    ----------
+    system : control.StateSpace
+        Discrete, inputs ``[aileron_command_rad, gust_velocity_m_s]`` (the gust scaled to
+        unit-variance noise), outputs ``sensors`` (physical units, as the march gives them)
+        then ``performance`` (scaled, dimensionless).
+    sensors : tuple of str
+        Measured signals (``aeroservo.signals`` names).
+    performance : tuple of str
+        Performance signals before scaling; the last two are the aileron deflection and rate.
+    performance_max : ndarray, shape (n_z,)
+        Allowed maxima of the performance signals (their units) [Bryson].
+    gust_scale : float
+        Physical gust per unit of the scaled gust input, ``sqrt(W / dt)`` [m/s].
+    speed_m_s : float
+        Speed of the model [m/s] (NaN when not known).
+    n_wing_states : int
+        States of the wing model (the first ones); the rest are actuator, rate and delay.
+    """
+
+    system: ct.StateSpace
+    sensors: tuple
+    performance: tuple
+    performance_max: np.ndarray
+    gust_scale: float
+    speed_m_s: float
+    n_wing_states: int
+
+    @property
+    def dt_s(self) -> float:
+        return float(self.system.dt)
+
+    @property
+    def n_y(self) -> int:
+        return len(self.sensors)
+
+    @property
+    def n_z(self) -> int:
+        return len(self.performance)
+
+    def matrices(self):
+        """``A, Bu, Bw, Cy, Dyu, Dyw, Cz, Dzu, Dzw`` as float arrays."""
+        A, B, C, D = (
+            np.asarray(M, dtype=float)
+            for M in (self.system.A, self.system.B, self.system.C, self.system.D)
+        )
+        ny = self.n_y
+        return (
+            A,
+            B[:, :1],
+            B[:, 1:],
+            C[:ny],
+            D[:ny, :1],
+            D[:ny, 1:],
+            C[ny:],
+            D[ny:, :1],
+            D[ny:, 1:],
+        )
+
+    def sensor_plant(self) -> ct.StateSpace:
+        """The command-to-sensors channel (1 input, ``n_y`` outputs)."""
+        A, Bu, _, Cy, Dyu, *_ = self.matrices()
+        return ct.ss(
+            A, Bu, Cy, Dyu, self.dt_s, inputs=[signals.AILERON_COMMAND], outputs=list(self.sensors)
+        )
+
+
+def _index(labels, name, what):
+    labels = list(labels)
+    if name not in labels:
+        raise CaseError(f"{what} {name!r} is not in the model's {what}s {labels}")
+    return labels.index(name)
+
+
+def design_plant(
+    sys: ct.StateSpace,
+    sensors,
+    performance_max: dict,
+    *,
+    max_deflection_rad: float,
+    max_rate_rad_s: float,
+    gust_intensity_m2_s: float = 1.0,
+    actuator_time_constant_s: float = 0.0,
+    speed_m_s: float = math.nan,
+) -> DesignPlant:
+    """Build the design plant of a discrete wing model (see the module notes).
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        Discrete wing model with inputs ``aileron_deflection_rad`` and ``gust_velocity_m_s``
+        and labelled outputs (``aeroservo.signals`` names).
+    sensors : sequence of str
+        Measured outputs, in the order the controller reads them.
+    performance_max : dict
+        ``{output name: allowed maximum}`` of the wing's performance outputs (their units,
+        e.g. ``{"tip_twist_rad": 0.0175}``); the aileron deflection and rate are appended.
+    max_deflection_rad, max_rate_rad_s : float
+        Allowed aileron deflection [rad] and rate [rad/s] (Bryson scales).
+    gust_intensity_m2_s : float
+        Intensity ``W`` of the white gust [m^2/s]: sample variance ``W / dt``.
+    actuator_time_constant_s : float
+        First-order actuator lag [s]; 0: ideal.
+    speed_m_s : float
+        Speed of the model, recorded [m/s].
+
+    Returns
+    -------
+    DesignPlant
+    """
+    if not isinstance(sys, ct.StateSpace) or not ct.isdtime(sys, strict=True):
+        raise CaseError("sys must be a discrete control.StateSpace (dt > 0)")
+    dt = float(sys.dt)
+    sensors = tuple(sensors)
+    if not sensors:
+        raise CaseError("sensors is empty; give at least one of " + str(list(ALLOWED_SENSORS)))
+    for name in sensors:
+        if name not in ALLOWED_SENSORS:
+            raise CaseError(f"sensor {name!r} is not allowed; choose from {list(ALLOWED_SENSORS)}")
+    if len(set(sensors)) != len(sensors):
+        raise CaseError(f"sensors {list(sensors)} repeat a name; give each once")
+    for name, value in (
+        ("max_deflection_rad", max_deflection_rad),
+        ("max_rate_rad_s", max_rate_rad_s),
+        ("gust_intensity_m2_s", gust_intensity_m2_s),
+    ):
+        if not (math.isfinite(value) and value > 0):
+            raise CaseError(f"{name} = {value!r}: must be a finite number > 0")
+    tau = float(actuator_time_constant_s)
+    if not (math.isfinite(tau) and tau >= 0):
+        raise CaseError(f"actuator_time_constant_s = {tau!r}: must be >= 0 [s]")
+    for name, value in performance_max.items():
+        if not (math.isfinite(value) and value > 0):
+            raise CaseError(f"performance maximum of {name!r} = {value!r}: must be > 0")
+
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    ia = _index(sys.input_labels, signals.AILERON_DEFLECTION, "input")
+    ig = _index(sys.input_labels, signals.GUST_VELOCITY, "input")
+    n = A.shape[0]
+    gust_scale = math.sqrt(gust_intensity_m2_s / dt)
+    Ba, Bg = B[:, [ia]], B[:, [ig]] * gust_scale
+
+    def rows(name):
+        i = _index(sys.output_labels, name, "output")
+        return C[[i]], D[[i], ia : ia + 1], D[[i], ig : ig + 1] * gust_scale
+
+    # ---- actuator: deflection delta_k = Cact xa_k + Dact u_k
+    if tau > 0:
+        a = math.exp(-dt / tau)
+        Aact, Bact, Cact, Dact = np.array([[a]]), np.array([[1 - a]]), np.array([[1.0]]), 0.0
+    else:
+        Aact, Bact, Cact, Dact = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), 1.0
+    na = Aact.shape[0]
+    # wing + actuator: states [x, xa]; inputs [u, w]
+    A1 = np.block([[A, Ba @ Cact], [np.zeros((na, n)), Aact]])
+    B1 = np.block([[Ba * Dact, Bg], [Bact, np.zeros((na, 1))]])
+
+    def wing_row(Cr, Dra, Drg):
+        return np.hstack([Cr, Dra @ Cact]), np.hstack([Dra * Dact, Drg])
+
+    delta_C = np.hstack([np.zeros((1, n)), Cact])
+    delta_D = np.array([[Dact, 0.0]])
+    # previous deflection state p_{k+1} = delta_k (for the backward-difference rate)
+    n1 = n + na
+    A2 = np.block([[A1, np.zeros((n1, 1))], [delta_C, np.zeros((1, 1))]])
+    B2 = np.vstack([B1, delta_D])
+    acc = [s for s in sensors if s in signals.ACCELERATION_SENSORS]
+    n2 = n1 + 1
+    # one delay state per acceleration sensor
+    Ad = np.zeros((n2 + len(acc), n2 + len(acc)))
+    Ad[:n2, :n2] = A2
+    Bd = np.zeros((n2 + len(acc), 2))
+    Bd[:n2] = B2
+    for j, name in enumerate(acc):
+        Cr, Dr = wing_row(*rows(name))
+        Ad[n2 + j, :n1] = Cr
+        Bd[n2 + j] = Dr
+    n_all = Ad.shape[0]
+
+    def pad(Cr):
+        out = np.zeros((Cr.shape[0], n_all))
+        out[:, : Cr.shape[1]] = Cr
+        return out
+
+    Cy, Dy = [], []
+    for name in sensors:
+        if name in acc:
+            row = np.zeros((1, n_all))
+            row[0, n2 + acc.index(name)] = 1.0
+            Cy.append(row)
+            Dy.append(np.zeros((1, 2)))
+        else:
+            Cr, Dr = wing_row(*rows(name))
+            Cy.append(pad(Cr))
+            Dy.append(Dr)
+    perf_names = [*performance_max, signals.AILERON_DEFLECTION, signals.ACTUATOR_RATE]
+    perf_max = np.array([*performance_max.values(), max_deflection_rad, max_rate_rad_s])
+    Cz, Dz = [], []
+    for name in performance_max:
+        Cr, Dr = wing_row(*rows(name))
+        Cz.append(pad(Cr))
+        Dz.append(Dr)
+    Cz.append(pad(delta_C))
+    Dz.append(delta_D)
+    prev = np.zeros((1, n_all))
+    prev[0, n1] = 1.0
+    Cz.append((pad(delta_C) - prev) / dt)
+    Dz.append(delta_D / dt)
+    Cz = np.vstack(Cz) / perf_max[:, None]
+    Dz = np.vstack(Dz) / perf_max[:, None]
+    states = [
+        *list(sys.state_labels),
+        *([signals.ACTUATOR_DEFLECTION] if na else []),
+        "previous_deflection_rad",
+        *[f"delayed_{s}" for s in acc],
+    ]
+    system = ct.ss(
+        Ad,
+        Bd,
+        np.vstack([*Cy, Cz]),
+        np.vstack([*Dy, Dz]),
+        dt,
+        inputs=[signals.AILERON_COMMAND, signals.GUST_VELOCITY],
+        outputs=[*sensors, *[f"{p}_scaled" for p in perf_names]],
+        states=states,
+        name="design_plant",
+    )
+    return DesignPlant(
+        system=system,
+        sensors=sensors,
+        performance=tuple(perf_names),
+        performance_max=perf_max,
+        gust_scale=gust_scale,
+        speed_m_s=float(speed_m_s),
+        n_wing_states=n,
+    )

@@ -1,0 +1,183 @@
+r"""Reduction of a design plant: discrete balanced truncation, the unstable part exact.
+
+The stable part of the design plant is balanced and truncated (SLICOT ``AB09MD`` with
+``dico='D'`` through :func:`balanced_truncation`: ordered real Schur form, stable/unstable
+split by a block-diagonalising Sylvester solve, square-root balancing of the stable part);
+the unstable and marginal part (the fluttering pair above the flutter speed) is kept
+exactly. The a-priori bound is
+
+.. math:: \lVert G - G_r \rVert_\infty \le 2 \sum_{i > r_s} \sigma_i
+
+(Hankel singular values of the stable part), and the order is the smallest whose bound is
+below ``hankel_tol * sigma_1``.
+
+Cost (measured, default mesh, 1103-state plant, 2 loaded cores): one ``AB09MD`` call about
+15 s; choosing the order from the Hankel values needs them first, so the call is made with
+a generous first order (``order_guess``) whose result carries all Hankel values, and
+repeated only when that order does not meet the bound. A cheaper modal pre-truncation was
+tried and rejected: the wake's eigenvector basis is so ill-conditioned that the rigorous
+per-mode bound ``sum ||c_i|| ||b_i|| / (1 - |lambda_i|)`` is 1e5-1e9 times the Hankel norm
+(115) -- no mode can be discarded with a bound that means anything.
+
+Every design is certified on the full-order model anyway (:mod:`aeroservo.design.certificate`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+
+import control as ct
+import numpy as np
+import slycot
+
+from aeroservo.design.plant import DesignPlant
+from aeroservo.errors import CaseError, SolverError
+
+__all__ = ["DesignReduction", "order_for_bound", "reduce_plant"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class DesignReduction:
+    """A reduced design plant and its error bound.
+
+    Attributes
+    ----------
+    plant : DesignPlant
+        The reduced plant (same signals and scales as the full one).
+    full_order, order : int
+        States of the full and of the reduced plant.
+    n_unstable : int
+        Unstable or marginal states kept exactly.
+    error_bound : float
+        ``2 sum`` of the discarded Hankel singular values: bound on ``||G - G_r||_inf``
+        over all channels (scaled plant units).
+    hankel_singular_values : ndarray
+        Of the stable part, decreasing (``sigma_1`` = Hankel norm).
+    seconds : float
+        Wall time [s].
+    """
+
+    plant: DesignPlant
+    full_order: int
+    order: int
+    n_unstable: int
+    error_bound: float
+    hankel_singular_values: np.ndarray
+    seconds: float
+
+    @property
+    def relative_error_bound(self) -> float:
+        """``error_bound / sigma_1``."""
+        hsv = self.hankel_singular_values
+        return self.error_bound / hsv[0] if hsv.size else 0.0
+
+    def to_json(self) -> dict:
+        hsv = self.hankel_singular_values
+        return {
+            "full_order": self.full_order,
+            "order": self.order,
+            "n_unstable": self.n_unstable,
+            "error_bound": self.error_bound,
+            "hankel_norm": float(hsv[0]) if hsv.size else None,
+            "relative_error_bound": self.relative_error_bound,
+            "seconds": self.seconds,
+        }
+
+
+def order_for_bound(hsv, tol: float, n_unstable: int = 0) -> int:
+    """Smallest order whose balanced-truncation bound is ``<= tol * sigma_1``.
+
+    Parameters
+    ----------
+    hsv : array_like, shape (n_s,)
+        Hankel singular values of the stable part, decreasing.
+    tol : float
+        Relative bound, > 0.
+    n_unstable : int
+        Unstable states, always kept (added to the order).
+    """
+    hsv = np.asarray(hsv, dtype=float)
+    if hsv.size == 0:
+        return int(n_unstable)
+    tail = np.append(2.0 * np.cumsum(hsv[::-1])[::-1], 0.0)  # tail[r] = 2 sum_{i>=r}
+    return int(n_unstable) + int(np.argmax(tail <= tol * hsv[0]))
+
+
+def reduce_plant(
+    plant: DesignPlant, *, hankel_tol: float = 1e-3, order_guess: int = 48
+) -> DesignReduction:
+    """Reduce a design plant (see the module notes).
+
+    Parameters
+    ----------
+    plant : DesignPlant
+    hankel_tol : float
+        Allowed bound ``2 sum sigma_discarded`` relative to ``sigma_1``, in (0, 1).
+    order_guess : int
+        Order of the first SLICOT call; kept when it meets the bound (a larger order than
+        the bound asks only lowers the error), else the call is repeated at the order the
+        Hankel values give.
+
+    Returns
+    -------
+    DesignReduction
+    """
+    if not (isinstance(hankel_tol, float) and 0.0 < hankel_tol < 1.0):
+        raise CaseError(f"hankel_tol = {hankel_tol!r}: must be a float in (0, 1)")
+    t0 = time.perf_counter()
+    sys = plant.system
+    n = sys.nstates
+    n_unstable = int(np.count_nonzero(np.abs(np.linalg.eigvals(sys.A)) >= 1.0))
+    first = min(n, max(int(order_guess), n_unstable))
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    Ar, Br, Cr, hsv = _ab09md(A, B, C, first)
+    target = order_for_bound(hsv, hankel_tol, n_unstable)
+    if target > Ar.shape[0] and Ar.shape[0] < n:
+        Ar, Br, Cr, hsv = _ab09md(A, B, C, min(target, n))
+    r_s = Ar.shape[0] - n_unstable
+    bound = 2.0 * float(np.sum(hsv[r_s:]))
+    reduced = dataclasses.replace(
+        plant,
+        system=ct.ss(
+            Ar,
+            Br,
+            Cr,
+            D,
+            sys.dt,
+            inputs=list(sys.input_labels),
+            outputs=list(sys.output_labels),
+            name="design_plant_reduced",
+        ),
+        n_wing_states=Ar.shape[0],
+    )
+    return DesignReduction(
+        plant=reduced,
+        full_order=n,
+        order=Ar.shape[0],
+        n_unstable=n_unstable,
+        error_bound=bound,
+        hankel_singular_values=np.asarray(hsv, dtype=float),
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _ab09md(A, B, C, nr: int):
+    """One SLICOT AB09MD call (discrete, balancing square-root, stability boundary |z| = 1).
+
+    Returns the reduced ``Ar, Br, Cr`` (unstable part exact) and the Hankel singular values
+    of the stable part. SLICOT lowers ``nr`` to the minimal order when it is larger.
+    """
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    args = [np.array(M, dtype=float, order="F") for M in (A, B, C)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", slycot.exceptions.SlycotResultWarning)
+        try:
+            nr_out, Ar, Br, Cr, ns, hsv = slycot.ab09md(
+                "D", "B", "N", n, m, p, *args, alpha=1.0, nr=int(nr), tol=0.0
+            )
+        except slycot.exceptions.SlycotArithmeticError as exc:
+            raise SolverError(f"SLICOT balanced truncation (AB09MD) failed: {exc}") from None
+    k = int(nr_out)
+    return Ar[:k, :k].copy(), Br[:k].copy(), Cr[:, :k].copy(), np.asarray(hsv[: int(ns)])

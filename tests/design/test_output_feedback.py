@@ -1,0 +1,119 @@
+"""Multi-model fixed-structure synthesis against a dense grid search and exact eigenvalues.
+
+References: the same objective evaluated independently with NumPy/SciPy (exact eigenvalues,
+``scipy.linalg.solve_discrete_lyapunov``) on a dense grid of the two gains; the Tustin map of
+python-control (``control.sample_system(..., "tustin")``); the stable gain range of the
+closed loop from a direct eigenvalue scan.
+"""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from aeroservo import signals
+from aeroservo.design.certificate import certify
+from aeroservo.design.closed_loop import tustin
+from aeroservo.design.output_feedback import (
+    ControllerStructure,
+    evaluate_objective,
+    synthesize,
+)
+from aeroservo.design.plant import design_plant
+
+SENSORS = (signals.BENDING_VELOCITY, signals.TWIST_RATE)
+
+
+def plants_at(toy, speeds, sensors=SENSORS):
+    return [
+        design_plant(
+            toy(v),
+            sensors,
+            {signals.TIP_TWIST: math.radians(1.0)},
+            max_deflection_rad=math.radians(15.0),
+            max_rate_rad_s=math.radians(200.0),
+            speed_m_s=v,
+        )
+        for v in speeds
+    ]
+
+
+def test_two_gain_optimum_beats_the_best_point_of_a_dense_grid(toy):
+    """Across the open-loop flutter speed (90 m/s): the IPOPT optimum is at least as good
+    as the best point of an 81 x 81 grid of the same objective, within 1 %."""
+    plants = plants_at(toy, (60.0, 90.0, 120.0))
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    sigma = 0.1
+    result = synthesize(plants, structure, decay_rate_1_s=sigma, n_starts=3, seed=1)
+    grid = np.linspace(-1.0, 1.0, 81)
+    best = min(evaluate_objective(plants, structure, [a, b], sigma) for a in grid for b in grid)
+    assert math.isfinite(best)
+    assert result.objective <= 1.01 * best
+    # the result meets the decay-rate constraint on the exact eigenvalues
+    for plant, radius in zip(plants, result.spectral_radii, strict=True):
+        assert radius < math.exp(-sigma * plant.dt_s)
+
+
+def test_tustin_inside_the_synthesis_equals_python_control():
+    rng = np.random.default_rng(3)
+    Ac = -np.diag([5.0, 40.0]) + rng.standard_normal((2, 2))
+    Bc, Cc, Dc = (
+        rng.standard_normal((2, 2)),
+        rng.standard_normal((1, 2)),
+        rng.standard_normal((1, 2)),
+    )
+    dt = 0.0025
+    ours = tustin(Ac, Bc, Cc, Dc, dt)
+    ref = ct.sample_system(ct.ss(Ac, Bc, Cc, Dc), dt, method="tustin")
+    # same realisation (python-control 0.10.2 uses these formulas): round-off only
+    for a, b in zip(ours, (ref.A, ref.B, ref.C, ref.D), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-12)
+
+
+def test_first_order_compensator_optimised_over_models_of_different_steps(toy):
+    """One continuous compensator, Tustin-discretised at each model's step inside the
+    optimisation, stabilises every model; the objective is no worse than the static law's
+    optimum (a static gain is a compensator with C_c = 0)."""
+    plants = plants_at(toy, (60.0, 120.0))
+    static = synthesize(plants, ControllerStructure(SENSORS, (0.2, 0.5)), n_starts=2, seed=0)
+    dyn_structure = ControllerStructure(SENSORS, (0.2, 0.5), n_states=1, pole_bound_rad_s=100.0)
+    # start the compensator from the static optimum (A_c = -0.5 * 100, B_c = C_c = 0)
+    theta0 = np.concatenate([[-0.5], [0.0, 0.0], [0.0], static.theta])
+    dyn = synthesize(plants, dyn_structure, n_starts=1, seed=0, initial_theta=theta0)
+    assert dyn.objective <= static.objective * (1 + 1e-6)
+    assert np.all(dyn.spectral_radii < 1.0)
+
+
+def test_gain_margin_equals_the_stable_gain_range_of_an_eigenvalue_scan(toy):
+    """Above the flutter speed the open loop is unstable: the two-sided gain margin from the
+    Nyquist crossings equals the range of gain scales k for which the eigenvalues of the
+    loop with k K stay inside the unit circle (scanned directly)."""
+    plant = plants_at(toy, (120.0,))[0]
+    K = np.array([[-0.05, 0.2]])
+    controller = (np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), K)
+    cert = certify(plant, controller)
+    assert cert.stable and cert.gain_margin_low_db > -math.inf
+    from aeroservo.design.closed_loop import closed_loop_matrices
+
+    def radius(k):
+        A = closed_loop_matrices(
+            plant.matrices(), controller[0], controller[1], controller[2], k * K
+        )[0]
+        return np.max(np.abs(np.linalg.eigvals(A)))
+
+    scales = np.logspace(-3, 4, 6001)
+    stable = np.array([radius(k) < 1 for k in scales])
+    i1 = np.searchsorted(scales, 1.0)
+    lo = i1
+    while lo > 0 and stable[lo - 1]:
+        lo -= 1
+    hi = i1
+    while hi < scales.size - 1 and stable[hi + 1]:
+        hi += 1
+    # grid spacing of the scan: 0.27 %; the Nyquist crossings are interpolated on a 0.7 %
+    # grid refined by nested grids at each crossing: agree within 2 % in gain (0.17 dB)
+    assert 20 * math.log10(scales[lo]) == pytest.approx(cert.gain_margin_low_db, abs=0.17)
+    assert 20 * math.log10(scales[hi]) == pytest.approx(cert.gain_margin_high_db, abs=0.17)
