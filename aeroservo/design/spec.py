@@ -1,0 +1,123 @@
+"""Design specifications (TOML), validated with pydantic; presets usable in place of a path.
+
+A spec states the structure, the sensors, the design speeds, the trim, the objective's
+scales and the hard requirements (docs/design.md lists every key). Errors are one line
+naming the field, the value and what is allowed (:class:`aeroservo.errors.CaseError`).
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from aeroservo import signals
+from aeroservo.errors import CaseError
+
+__all__ = ["DesignSpec", "list_spec_presets", "load_spec"]
+
+_PRESETS = Path(__file__).parent / "presets"
+STRUCTURES = ("velocity", "static-output", "fixed-order", "lqr", "lqg")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Speeds(_Strict):
+    #: explicit design speeds [m/s]; or a range as a fraction of the open-loop flutter speed
+    speeds_m_s: list[float] | None = None
+    min_m_s: float = Field(60.0, gt=0)
+    max_flutter_ratio: float = Field(1.6, gt=0)
+    count: int = Field(8, ge=1, le=15)
+
+
+class Trim(_Strict):
+    lift_N: float | None = 7819.0
+    alpha_deg: float | None = None
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.lift_N is None) == (self.alpha_deg is None):
+            raise ValueError("give exactly one of lift_N and alpha_deg")
+        return self
+
+
+class Objective(_Strict):
+    max_tip_twist_deg: float = Field(1.0, gt=0)
+    gust_intensity_m2_s: float = Field(1.0, gt=0)
+    decay_rate_1_s: float = Field(0.2, ge=0)
+    n_starts: int = Field(10, ge=1, le=100)
+    seed: int = 0
+    hankel_tol: float = Field(1e-2, gt=0, lt=1)
+
+
+class Requirements(_Strict):
+    flutter_branch_min_damping_ratio: float = 0.03
+    min_damping_ratio: float = 0.015
+    gain_margin_db: float = 6.0
+    phase_margin_deg: float = 45.0
+
+
+class DesignSpec(_Strict):
+    name: str = "design"
+    structure: Literal["velocity", "static-output", "fixed-order", "lqr", "lqg"] = "velocity"
+    order: int = Field(0, ge=0, le=4)
+    sensors: list[str] = list(signals.VELOCITY_SENSORS)
+    gain_bounds: list[float] = [0.2, 0.5]
+    schedule: Literal["none", "linear", "quadratic"] = "none"
+    speeds: Speeds = Speeds()
+    trim: Trim = Trim()
+    objective: Objective = Objective()
+    requirements: Requirements = Requirements()
+    verification_speeds_m_s: list[float] = [100.0, 125.0, 150.0]
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        allowed = (*signals.SENSOR_SIGNALS, signals.ROOT_BENDING_MOMENT)
+        for s in self.sensors:
+            if s not in allowed:
+                raise ValueError(f"sensor {s!r} is not one of {list(allowed)}")
+        if self.structure in ("velocity", "static-output", "fixed-order") and len(
+            self.gain_bounds
+        ) != len(self.sensors):
+            raise ValueError("gain_bounds needs one bound per sensor")
+        if self.structure == "velocity" and tuple(self.sensors) != signals.VELOCITY_SENSORS:
+            raise ValueError(f"structure 'velocity' feeds back {list(signals.VELOCITY_SENSORS)}")
+        if self.structure == "fixed-order" and self.order == 0:
+            raise ValueError("structure 'fixed-order' needs order 1..4")
+        return self
+
+
+def list_spec_presets() -> list[str]:
+    return sorted(p.stem for p in _PRESETS.glob("*.toml"))
+
+
+def _describe(error: ValidationError) -> str:
+    e = error.errors()[0]
+    field = ".".join(str(x) for x in e["loc"]) or "spec"
+    value = e.get("input")
+    short = repr(value) if not isinstance(value, dict) else "{...}"
+    return f"{field} = {short[:60]}: {e['msg']}"
+
+
+def load_spec(spec: str | Path) -> DesignSpec:
+    """A spec from a preset name (``velocity-multipoint``, ...) or a TOML path."""
+    text = str(spec)
+    path = _PRESETS / f"{text}.toml"
+    if not path.is_file():
+        path = Path(text)
+        if not path.is_file():
+            raise CaseError(
+                f"spec = {text!r}: neither a preset ({list_spec_presets()}) nor an existing file"
+            )
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise CaseError(f"spec {str(path)!r}: invalid TOML ({exc})") from None
+    try:
+        return DesignSpec(**data)
+    except ValidationError as exc:
+        raise CaseError(f"spec {path.name}: {_describe(exc)}") from None

@@ -1,0 +1,90 @@
+"""LQR/LQG against SciPy's Riccati and Lyapunov solvers, a long simulation and the
+separation principle."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from aeroservo import signals
+from aeroservo.design.closed_loop import closed_loop_matrices, tustin
+from aeroservo.design.lqg import inverse_tustin, lqg_design, lqr_design
+from aeroservo.design.plant import design_plant
+
+SENSORS = (signals.BENDING_ACCELERATION, signals.TWIST_ACCELERATION, signals.ROOT_BENDING_MOMENT)
+
+
+@pytest.fixture
+def plant(toy):
+    return design_plant(
+        toy(110.0),  # above the toy's flutter speed: the open loop is unstable
+        SENSORS,
+        {signals.TIP_TWIST: math.radians(1.0)},
+        max_deflection_rad=math.radians(15.0),
+        max_rate_rad_s=math.radians(200.0),
+        speed_m_s=110.0,
+    )
+
+
+def test_lqr_gain_equals_the_direct_riccati_solution(plant):
+    A, Bu, *_ = plant.matrices()
+    lqr = lqr_design(plant)
+    S = scipy.linalg.solve_discrete_are(A, Bu, lqr.Q, lqr.R, s=lqr.N)
+    K = np.linalg.solve(lqr.R + Bu.T @ S @ Bu, Bu.T @ S @ A + lqr.N.T)
+    # two Riccati solvers (SLICOT SB02OD / SciPy QZ) on a well-conditioned problem
+    np.testing.assert_allclose(lqr.K, K, rtol=1e-8, atol=1e-8 * np.abs(K).max())
+
+
+def test_lqr_cost_equals_the_lyapunov_trace_and_a_long_simulation(plant):
+    A, Bu, *_ = plant.matrices()
+    lqr = lqr_design(plant)
+    K = lqr.K
+    Acl = A - Bu @ K
+    W = lqr.Q - lqr.N @ K - K.T @ lqr.N.T + K.T @ lqr.R @ K
+    X = scipy.linalg.solve_discrete_lyapunov(Acl.T, W)
+    x0 = np.zeros(A.shape[0])
+    x0[1] = 0.01  # twist of 0.01 rad
+    # the optimal cost is x0' S x0 (Riccati) = x0' X x0 (Lyapunov of the closed loop)
+    assert x0 @ X @ x0 == pytest.approx(x0 @ lqr.S @ x0, rel=1e-8)
+    x, J = x0.copy(), 0.0
+    for _ in range(200_000):  # |z| <= 0.9996 per step: 200k steps leave e^-80 of the cost
+        u = -K @ x
+        J += x @ lqr.Q @ x + 2 * x @ lqr.N @ u + u @ lqr.R @ u
+        x = Acl @ x
+    assert J == pytest.approx(x0 @ lqr.S @ x0, rel=1e-8)
+
+
+def test_lqg_predictor_gain_equals_the_riccati_with_correlated_noise(plant):
+    A, Bu, Bw, Cy, Dyu, Dyw, *_ = plant.matrices()
+    noise = np.array([0.05, 0.2, 5.0])
+    lqg = lqg_design(plant, noise)
+    R = Dyw @ Dyw.T + np.diag(noise**2)
+    S = Bw @ Dyw.T
+    # dual (filter) Riccati: A^T, C^T with the cross term S
+    P = scipy.linalg.solve_discrete_are(A.T, Cy.T, Bw @ Bw.T, R, s=S)
+    L = (A @ P @ Cy.T + S) @ np.linalg.inv(Cy @ P @ Cy.T + R)
+    np.testing.assert_allclose(lqg.L, L, rtol=1e-8, atol=1e-8 * np.abs(L).max())
+
+
+def test_lqg_closed_loop_eigenvalues_are_regulator_and_estimator_eigenvalues(plant):
+    A, Bu, Bw, Cy, *_ = plant.matrices()
+    lqg = lqg_design(plant, [0.05, 0.2, 5.0])
+    Acl = closed_loop_matrices(plant.matrices(), *lqg.controller)[0]
+    ours = np.sort_complex(np.linalg.eigvals(Acl))
+    separation = np.sort_complex(
+        np.concatenate([np.linalg.eigvals(A - Bu @ lqg.lqr.K), np.linalg.eigvals(A - lqg.L @ Cy)])
+    )
+    # eigenvalues near |z| = 1 of a 2n-state matrix, simple: agree to ~1e-10
+    np.testing.assert_allclose(ours, separation, atol=1e-8)
+    assert np.max(np.abs(ours)) < 1.0
+
+
+def test_inverse_tustin_round_trip(plant):
+    lqg = lqg_design(plant, [0.05, 0.2, 5.0])
+    cont = inverse_tustin(*lqg.controller, plant.dt_s)
+    back = tustin(*cont, plant.dt_s)
+    for a, b in zip(back, lqg.controller, strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-9 * max(1.0, np.abs(b).max()))
