@@ -116,9 +116,10 @@ def reduce_plant(
     hankel_tol : float
         Allowed bound ``2 sum sigma_discarded`` relative to ``sigma_1``, in (0, 1).
     order_guess : int
-        Order of the first SLICOT call; kept when it meets the bound (a larger order than
-        the bound asks only lowers the error), else the call is repeated at the order the
-        Hankel values give.
+        Order of the first SLICOT call. When it exceeds the order the Hankel values give,
+        the result is truncated further (its stable block is balanced, so keeping its
+        leading states *is* the balanced truncation of that order); when it is too low, the
+        call is repeated at the right order.
 
     Returns
     -------
@@ -136,6 +137,8 @@ def reduce_plant(
     target = order_for_bound(hsv, hankel_tol, n_unstable)
     if target > Ar.shape[0] and Ar.shape[0] < n:
         Ar, Br, Cr, hsv = _ab09md(A, B, C, min(target, n))
+    elif target < Ar.shape[0]:
+        Ar, Br, Cr = _truncate_balanced(Ar, Br, Cr, n_unstable, target - n_unstable)
     r_s = Ar.shape[0] - n_unstable
     bound = 2.0 * float(np.sum(hsv[r_s:]))
     reduced = dataclasses.replace(
@@ -181,3 +184,14 @@ def _ab09md(A, B, C, nr: int):
             raise SolverError(f"SLICOT balanced truncation (AB09MD) failed: {exc}") from None
     k = int(nr_out)
     return Ar[:k, :k].copy(), Br[:k].copy(), Cr[:, :k].copy(), np.asarray(hsv[: int(ns)])
+
+
+def _truncate_balanced(Ar, Br, Cr, n_unstable: int, r_s: int):
+    """Keep the unstable block and the leading ``r_s`` states of the balanced stable block.
+
+    AB09MD returns ``Ar = diag(A_u, A_s)`` with ``A_s`` balanced (square-root method,
+    Gramians ``diag(sigma_1..sigma_nr)``), so its leading states are the balanced
+    truncation of lower order.
+    """
+    keep = np.r_[np.arange(n_unstable), n_unstable + np.arange(r_s)]
+    return Ar[np.ix_(keep, keep)].copy(), Br[keep].copy(), Cr[:, keep].copy()

@@ -1,0 +1,142 @@
+"""Design plant (march timing, Bryson scaling) and its reduction, against simulations of the
+wing model and the balanced-truncation bound on a dense frequency grid."""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from aeroservo import signals
+from aeroservo.design.plant import design_plant
+from aeroservo.design.reduce import _ab09md, order_for_bound, reduce_plant
+from aeroservo.errors import CaseError
+
+SENSORS = (signals.TWIST_RATE, signals.BENDING_ACCELERATION)
+TWIST_MAX = math.radians(1.0)
+DEFL_MAX, RATE_MAX = math.radians(15.0), math.radians(200.0)
+
+
+def make(toy, speed=80.0, **kw):
+    return design_plant(
+        toy(speed),
+        SENSORS,
+        {signals.TIP_TWIST: TWIST_MAX},
+        max_deflection_rad=DEFL_MAX,
+        max_rate_rad_s=RATE_MAX,
+        speed_m_s=speed,
+        **kw,
+    )
+
+
+def test_plant_reproduces_the_march_timing_and_bryson_scaling(toy):
+    """Simulated with the same inputs, the plant's acceleration sensor is the wing model's
+    acceleration one step late, the rate channel is the backward difference of the
+    deflection over dt, and the performance outputs are divided by their maxima."""
+    wing = toy(80.0)
+    plant = make(toy)
+    rng = np.random.default_rng(0)
+    n_steps = 400
+    u = 0.01 * rng.standard_normal(n_steps)
+    w = rng.standard_normal(n_steps)
+    T = np.arange(n_steps) * wing.dt
+    y_wing = ct.forced_response(wing, T, np.vstack([u, w])).outputs
+    y_plant = ct.forced_response(plant.system, T, np.vstack([u, w / plant.gust_scale])).outputs
+    out = list(wing.output_labels)
+    acc = y_wing[out.index(signals.BENDING_ACCELERATION)]
+    # exact linear recursions evaluated two ways: round-off only
+    np.testing.assert_allclose(y_plant[1, 1:], acc[:-1], rtol=1e-9, atol=1e-12)
+    assert y_plant[1, 0] == 0.0
+    np.testing.assert_allclose(y_plant[0], y_wing[out.index(signals.TWIST_RATE)], rtol=1e-9)
+    twist = y_wing[out.index(signals.TIP_TWIST)]
+    np.testing.assert_allclose(y_plant[2], twist / TWIST_MAX, rtol=1e-9, atol=1e-14)
+    np.testing.assert_allclose(y_plant[3], u / DEFL_MAX, rtol=1e-9, atol=1e-14)
+    rate = np.diff(np.r_[0.0, u]) / wing.dt
+    np.testing.assert_allclose(y_plant[4], rate / RATE_MAX, rtol=1e-9, atol=1e-12)
+
+
+def test_first_order_actuator_is_the_exact_zero_order_hold_lag(toy):
+    tau = 0.02
+    plant = make(toy, actuator_time_constant_s=tau)
+    n = 200
+    T = np.arange(n) * plant.dt_s
+    step = ct.forced_response(plant.system, T, np.vstack([np.ones(n), np.zeros(n)])).outputs
+    # deflection channel: 1 - exp(-k dt / tau), from the step k = 0 on (command held)
+    expected = 1.0 - np.exp(-np.arange(n) * plant.dt_s / tau)
+    np.testing.assert_allclose(step[3] * DEFL_MAX, expected, atol=1e-12)
+
+
+def test_bad_sensor_is_a_one_line_error(toy):
+    with pytest.raises(CaseError, match="sensor 'lift_N' is not allowed"):
+        design_plant(toy(80.0), ["lift_N"], {}, max_deflection_rad=0.1, max_rate_rad_s=1.0)
+
+
+def _random_plant(seed=4, n=40):
+    rng = np.random.default_rng(seed)
+    radii = rng.uniform(0.3, 0.995, n // 2)
+    angles = rng.uniform(0.01, 3.0, n // 2)
+    blocks = [
+        r * np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+        for r, a in zip(radii, angles, strict=True)
+    ]
+    blocks[0] = 1.01 * np.array(
+        [[math.cos(0.05), -math.sin(0.05)], [math.sin(0.05), math.cos(0.05)]]
+    )
+    A0 = np.zeros((n, n))
+    for i, b in enumerate(blocks):
+        A0[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = b
+    T = rng.standard_normal((n, n))
+    A = T @ A0 @ np.linalg.inv(T)
+    B = rng.standard_normal((n, 2))
+    C = rng.standard_normal((3, n))
+    return A, B, C, np.zeros((3, 2))
+
+
+def test_reduction_bound_holds_and_the_unstable_pair_is_kept_exactly():
+    """max over a dense grid of sigma_max(G - G_r) <= 2 sum discarded sigma_i; the
+    unstable pair's eigenvalues survive to round-off; the order is the smallest whose
+    bound meets the tolerance."""
+    from aeroservo.design.plant import DesignPlant
+
+    A, B, C, D = _random_plant()
+    dt = 0.01
+    sys = ct.ss(A, B, C, D, dt)
+    plant = DesignPlant(sys, ("a",), ("b", "c"), np.ones(2), 1.0, 80.0, A.shape[0])
+    red = reduce_plant(plant, hankel_tol=1e-2, order_guess=30)
+    omega = np.linspace(0.0, math.pi / dt, 20001)
+    G = sys.frequency_response(omega).complex
+    Gr = red.plant.system.frequency_response(omega).complex
+    err = max(np.linalg.norm(G[:, :, k] - Gr[:, :, k], 2) for k in range(omega.size))
+    assert err <= red.error_bound * (1 + 1e-9)
+    assert red.error_bound <= 1e-2 * red.hankel_singular_values[0]
+    unstable = np.linalg.eigvals(A)
+    unstable = unstable[np.abs(unstable) > 1]
+    kept = np.linalg.eigvals(red.plant.system.A)
+    for lam in unstable:
+        assert np.min(np.abs(kept - lam)) < 1e-10
+    assert red.order == order_for_bound(red.hankel_singular_values, 1e-2, 2)
+    # one state fewer would break the bound
+    hsv = red.hankel_singular_values
+    r_s = red.order - 2
+    assert 2 * np.sum(hsv[r_s - 1 :]) > 1e-2 * hsv[0]
+
+
+def test_truncating_the_balanced_output_equals_a_direct_call():
+    A, B, C, D = _random_plant(seed=7)
+    dt = 0.01
+    A30, B30, C30, _ = _ab09md(A, B, C, 30)
+    from aeroservo.design.reduce import _truncate_balanced
+
+    (
+        At,
+        Bt,
+        Ct,
+    ) = _truncate_balanced(A30, B30, C30, 2, 10)
+    A12, B12, C12, _ = _ab09md(A, B, C, 12)
+    omega = np.linspace(0.0, math.pi / dt, 2001)
+    G1 = ct.ss(At, Bt, Ct, D, dt).frequency_response(omega).complex
+    G2 = ct.ss(A12, B12, C12, D, dt).frequency_response(omega).complex
+    # the same balanced truncation computed twice: round-off of the balancing only
+    np.testing.assert_allclose(G1, G2, atol=1e-8 * np.abs(G2).max())
