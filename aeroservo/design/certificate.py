@@ -18,7 +18,8 @@ checked with exact numbers:
   ``(k_low, k_high)``, the nearest critical gains below and above 1: the two-sided gain
   margin (``k_low = 0`` for a stable open loop; ``k_low > 0`` above the flutter speed, where
   the open loop is unstable and the Nyquist criterion needs encirclements). The phase margin
-  is ``180 deg + arg L`` at the unit-gain crossings, the smallest in magnitude;
+  is the smallest rotation ``|180 deg + arg L|`` (wrapped to [0, 180]) that takes ``L`` to
+  -1 at any unit-gain crossing;
 - disk margins (``control.disk_margins``, skew 0) on the same frequency grid up to the
   Nyquist frequency ``pi / dt``.
 
@@ -198,8 +199,8 @@ def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
             continue
         Lc = crossing(unit, i)
         pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
-        pms.append((pm + 180.0) % 360.0 - 180.0)
-    pm = min(pms, key=abs) if pms else math.inf
+        pms.append(abs((pm + 180.0) % 360.0 - 180.0))
+    pm = min(pms) if pms else math.inf
     return gm_low, gm_high, float(pm)
 
 

@@ -293,14 +293,20 @@ def _feasible(plants, structure, theta, sigma) -> bool:
     return True
 
 
-def _tril(n):
-    return np.tril_indices(n)
+def _lower(n):
+    """Row and column indices of the lower triangle in CasADi's (column-major) order."""
+    import casadi as ca
+
+    rows, cols = ca.Sparsity.lower(n).get_triplet()
+    return np.asarray(rows), np.asarray(cols)
 
 
 def _build_nlp(plants, structure, sigma):
+    """The NLP as CasADi MX expressions (matrix-valued graph: building the derivatives of
+    the SX scalar graph took 11 s for three 17-state models, the MX graph 0.8 s)."""
     import casadi as ca
 
-    theta = ca.SX.sym("theta", structure.n_params)
+    theta = ca.MX.sym("theta", structure.n_params)
     variables = [theta]
     constraints = []
     objective = 0
@@ -309,20 +315,16 @@ def _build_nlp(plants, structure, sigma):
     for plant in plants:
         A, B, C, D = _loop(plant, structure, theta)
         n = A.shape[0]
-        rows, cols = _tril(n)
-        l = ca.SX.sym(f"l{len(sizes)}", rows.size)
-        L = ca.SX.zeros(n, n)
-        for k, (r, c) in enumerate(zip(rows, cols, strict=True)):
-            L[int(r), int(c)] = l[k]
+        sp = ca.Sparsity.lower(n)
+        l = ca.MX.sym(f"l{len(sizes)}", sp.nnz())
+        L = ca.MX(sp, l)
         P = L @ L.T
         rho = math.exp(-sigma * plant.dt_s)
         Abar = A / rho
         Bw = plant.matrices()[2]
         e = _EPS_REL * max(float(np.max(np.abs(Bw @ Bw.T))), 1e-12)
         R = Abar @ P @ Abar.T - P + B @ B.T + e * ca.DM.eye(n)
-        constraints.append(
-            ca.vertcat(*[R[int(r), int(c)] for r, c in zip(rows, cols, strict=True)])
-        )
+        constraints.append(R[sp.find()])
         objective = objective + ca.trace(C @ P @ C.T) + ca.sumsqr(D)
         variables.append(l)
         sizes.append(n)
@@ -339,7 +341,7 @@ def _initial_l(plants, structure, theta, sigma, eps):
         P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T + e * np.eye(A.shape[0]))
         P = 0.5 * (P + P.T)
         L = np.linalg.cholesky(P + 1e-14 * np.max(np.abs(P)) * np.eye(P.shape[0]))
-        out.append(L[_tril(L.shape[0])])
+        out.append(L[_lower(L.shape[0])])
     return np.concatenate(out)
 
 

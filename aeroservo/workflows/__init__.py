@@ -1,0 +1,1 @@
+"""Workflows: one layer above the analyses, chaining them for a user task."""
