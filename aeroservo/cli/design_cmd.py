@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Annotated
 
@@ -13,18 +10,6 @@ import typer
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
 
 __all__ = ["design"]
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            handle.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def design(
@@ -50,26 +35,25 @@ def design(
 
     if out is not None and not out.parent.is_dir():
         raise CaseError(f"--out = {str(out)!r}: folder {str(out.parent)!r} does not exist")
-    result = design_controller(load_case(case, overrides), spec)
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import save_controller
+
+    wing = load_case(case, overrides)
+    result = design_controller(wing, spec)
     payload = result.to_json()
-    controller = dict(result.controller)
-    controller["design"] = {
-        **controller["design"],
-        "results": {
-            k: payload[k]
-            for k in (
-                "min_damping_ratio",
-                "flutter_branch_min_damping_ratio",
-                "spectral_radius_max",
-                "gain_margin_db",
-                "phase_margin_deg",
-                "requirements",
-                "design_speeds_m_s",
-            )
-        },
-    }
+    keys = (
+        "min_damping_ratio",
+        "flutter_branch_min_damping_ratio",
+        "spectral_radius_max",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "requirements",
+        "design_speeds_m_s",
+    )
     if out is not None:
-        _write_atomic(out, json.dumps(controller, indent=1, default=str) + "\n")
+        design = {"spec": result.spec.model_dump(), "results": {k: payload[k] for k in keys}}
+        save_controller(out, result.law, case=case_to_toml(wing), design=design)
+        payload["controller_file"] = str(out)
     if as_json:
         emit_json(payload)
         return

@@ -5,3 +5,40 @@ Like python-control, it works on ``control.StateSpace`` models and never imports
 simulator (``coupled``, ``aero``) or the linearisation; ``aeroservo.workflows.design``
 builds the wing models and calls it (docs/design.md).
 """
+
+from aeroservo.design.certificate import Certificate, certify
+from aeroservo.design.closed_loop import closed_loop_matrices, tustin
+from aeroservo.design.lqg import LQGResult, LQRResult, inverse_tustin, lqg_design, lqr_design
+from aeroservo.design.output_feedback import (
+    ControllerStructure,
+    SynthesisResult,
+    evaluate_objective,
+    synthesize,
+)
+from aeroservo.design.plant import DesignPlant, design_plant
+from aeroservo.design.reduce import DesignReduction, order_for_bound, reduce_plant
+from aeroservo.design.spec import DesignSpec, list_spec_presets, load_spec
+
+__all__ = [
+    "Certificate",
+    "ControllerStructure",
+    "DesignPlant",
+    "DesignReduction",
+    "DesignSpec",
+    "LQGResult",
+    "LQRResult",
+    "SynthesisResult",
+    "certify",
+    "closed_loop_matrices",
+    "design_plant",
+    "evaluate_objective",
+    "inverse_tustin",
+    "list_spec_presets",
+    "load_spec",
+    "lqg_design",
+    "lqr_design",
+    "order_for_bound",
+    "reduce_plant",
+    "synthesize",
+    "tustin",
+]

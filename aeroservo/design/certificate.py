@@ -219,6 +219,7 @@ def certify(
     select_modes=None,
     flutter_reference=None,
     n_frequencies: int = 1500,
+    closed_loop_A=None,
 ) -> Certificate:
     """Exact eigenvalues, damping, margins and disk margins of one closed loop.
 
@@ -237,13 +238,21 @@ def certify(
         flutter mode's eigenvector on them.
     n_frequencies : int
         Points of the frequency grid.
+    closed_loop_A : ndarray, optional
+        The closed loop's state matrix from :func:`aeroservo.controllers.close_loop` (the
+        loop exactly as the march applies the controller; wing states first). Default:
+        :func:`closed_loop_matrices` of ``plant`` (the synthesis's formula; the two are
+        tested equal).
 
     Returns
     -------
     Certificate
     """
     dt = plant.dt_s
-    A_cl = closed_loop_matrices(plant.matrices(), *controller)[0]
+    if closed_loop_A is None:
+        A_cl = closed_loop_matrices(plant.matrices(), *controller)[0]
+    else:
+        A_cl = np.asarray(closed_loop_A, dtype=float)
     need_vectors = select_modes is not None or flutter_reference is not None
     if need_vectors:
         z, V = np.linalg.eig(A_cl)

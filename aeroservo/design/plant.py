@@ -16,13 +16,15 @@ allowed maxima (Bryson's rule: each performance signal at its maximum contribute
 What the plant adds to the wing model, so that it holds the same sample, hold and delay as
 the march (docs/development/briefs-2026-12-15.md, "how the march applies a controller"):
 
-- **Acceleration sensors are one step late**: the march gives a law the accelerations of
-  the last accepted step, so each acceleration channel gets a delay state
-  ``d_{k+1} = C_a x_k + D_a (u_k, w_k)``, ``y_a,k = d_k``.
+- **Delayed sensors are one step late**: the march gives a law the accelerations and the
+  root bending moment of the last accepted step
+  (:data:`aeroservo.controllers.DELAYED_SENSORS`), so each such channel gets a delay state
+  ``d_{k+1} = C_a x_k + D_a (u_k, w_k)``, ``y_a,k = d_k`` (as
+  :func:`aeroservo.controllers.close_loop`; tested equal).
 - **The aileron rate** is the backward difference ``(delta_k - delta_{k-1}) / dt`` (the
   march forms it the same way), with one state holding the previous deflection.
-- **The actuator**: ideal (deflection = command), or a first-order lag
-  ``tau delta' + delta = u`` discretised exactly with a zero-order hold (one state).
+- **The actuator**: :meth:`aeroservo.controllers.Actuator.linear_model` at the step with
+  the march's first-order hold (ideal by default: deflection = command).
 
 The scaled performance vector is ``z = [p_1/p_1max, ..., delta/delta_max, rate/rate_max]``;
 the gust channel is scaled so that the discrete white noise ``w_k`` of unit variance is a
@@ -39,6 +41,7 @@ import control as ct
 import numpy as np
 
 from aeroservo import signals
+from aeroservo.controllers import DELAYED_SENSORS, Actuator
 from aeroservo.errors import CaseError
 
 __all__ = ["DesignPlant", "design_plant"]
@@ -141,7 +144,7 @@ def design_plant(
     max_deflection_rad: float,
     max_rate_rad_s: float,
     gust_intensity_m2_s: float = 1.0,
-    actuator_time_constant_s: float = 0.0,
+    actuator: Actuator | None = None,
     speed_m_s: float = math.nan,
 ) -> DesignPlant:
     """Build the design plant of a discrete wing model (see the module notes).
@@ -160,8 +163,8 @@ def design_plant(
         Allowed aileron deflection [rad] and rate [rad/s] (Bryson scales).
     gust_intensity_m2_s : float
         Intensity ``W`` of the white gust [m^2/s]: sample variance ``W / dt``.
-    actuator_time_constant_s : float
-        First-order actuator lag [s]; 0: ideal.
+    actuator : aeroservo.controllers.Actuator, optional
+        Default: ideal. Its linear model (first-order hold, as the march) is appended.
     speed_m_s : float
         Speed of the model, recorded [m/s].
 
@@ -187,9 +190,6 @@ def design_plant(
     ):
         if not (math.isfinite(value) and value > 0):
             raise CaseError(f"{name} = {value!r}: must be a finite number > 0")
-    tau = float(actuator_time_constant_s)
-    if not (math.isfinite(tau) and tau >= 0):
-        raise CaseError(f"actuator_time_constant_s = {tau!r}: must be >= 0 [s]")
     for name, value in performance_max.items():
         if not (math.isfinite(value) and value > 0):
             raise CaseError(f"performance maximum of {name!r} = {value!r}: must be > 0")
@@ -206,11 +206,13 @@ def design_plant(
         return C[[i]], D[[i], ia : ia + 1], D[[i], ig : ig + 1] * gust_scale
 
     # ---- actuator: deflection delta_k = Cact xa_k + Dact u_k
-    if tau > 0:
-        a = math.exp(-dt / tau)
-        Aact, Bact, Cact, Dact = np.array([[a]]), np.array([[1 - a]]), np.array([[1.0]]), 0.0
-    else:
-        Aact, Bact, Cact, Dact = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), 1.0
+    act = (actuator or Actuator()).linear_model(dt, hold="foh")
+    Aact, Bact, Cact, Dact = (
+        np.atleast_2d(np.asarray(M, dtype=float)) for M in (act.A, act.B, act.C, act.D)
+    )
+    if act.nstates == 0:
+        Aact, Bact, Cact = np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0))
+    Dact = float(Dact[0, 0])
     na = Aact.shape[0]
     # wing + actuator: states [x, xa]; inputs [u, w]
     A1 = np.block([[A, Ba @ Cact], [np.zeros((na, n)), Aact]])
@@ -225,7 +227,7 @@ def design_plant(
     n1 = n + na
     A2 = np.block([[A1, np.zeros((n1, 1))], [delta_C, np.zeros((1, 1))]])
     B2 = np.vstack([B1, delta_D])
-    acc = [s for s in sensors if s in signals.ACCELERATION_SENSORS]
+    acc = [s for s in sensors if s in DELAYED_SENSORS]
     n2 = n1 + 1
     # one delay state per acceleration sensor
     Ad = np.zeros((n2 + len(acc), n2 + len(acc)))

@@ -10,13 +10,13 @@ certificate of the result on every **full-order** plant, with pass/fail per requ
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 import time
 
 import numpy as np
 
 from aeroservo import signals
+from aeroservo.controllers import Actuator, StateSpaceController, StaticOutputFeedback
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
@@ -43,7 +43,9 @@ class DesignResult:
     requirements : list of dict
         ``name``, ``required``, ``measured``, ``passed``.
     controller : dict
-        The controller file content (agreed JSON format).
+        The controller's ``to_dict()`` (the body of the agreed file format).
+    law : aeroservo.controllers.Controller
+        The designed law (``save_controller`` writes it).
     seconds : dict
         Wall times of the stages [s].
     """
@@ -57,6 +59,7 @@ class DesignResult:
     requirements: list
     controller: dict
     seconds: dict
+    law: object = None
 
     def to_json(self) -> dict:
         certs = self.certificates
@@ -179,10 +182,11 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
     -------
     DesignResult
     """
-    from aeroservo.config import case_to_toml, load_case
-    from aeroservo.linear.flutter import flutter_sweep
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.config import load_case
+    from aeroservo.controllers import close_loop
     from aeroservo.linear.linearize import linearize
-    from aeroservo.linear.rootlocus import structural_mode_mask
 
     say = progress or (lambda message: None)
     if isinstance(case, str):
@@ -210,6 +214,7 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
     speeds = _design_speeds(spec, v_f)
     mx = math.radians(case.aileron.max_deflection_deg)
     mr = math.radians(case.aileron.max_rate_deg_s)
+    actuator = Actuator(max_deflection_rad=mx, max_rate_rad_s=mr)
     perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
     models, fulls, reds, refs = [], [], [], []
     alpha_prev, v_prev = None, None
@@ -265,6 +270,7 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
     )
     times["synthesis_s"] = time.perf_counter() - t2
     say(f"synthesis objective {synthesis.objective:.4g}")
+    law = _controller(spec, structure, synthesis, speeds)
     t3 = time.perf_counter()
     certs = []
     for model, full, ref in zip(models, fulls, refs, strict=True):
@@ -274,11 +280,20 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         def select(zv, V, labels=labels, n_q=model.n_q, circ=circ):
             return structural_mode_mask(zv, V, labels, n_q, circ)
 
-        ctrl = synthesis.controller(full.speed_m_s, full.dt_s)
-        certs.append(certify(full, ctrl, select_modes=select, flutter_reference=ref))
+        flown = law.for_march(speed_m_s=full.speed_m_s, dt_s=full.dt_s)
+        loop = close_loop(model.system, law, speed_m_s=full.speed_m_s, actuator=actuator)
+        certs.append(
+            certify(
+                full,
+                flown.realisation(),
+                select_modes=select,
+                flutter_reference=ref,
+                closed_loop_A=np.asarray(loop.A),
+            )
+        )
     times["certificate_s"] = time.perf_counter() - t3
     times["total_s"] = time.perf_counter() - t0
-    controller = _controller_file(spec, structure, synthesis, speeds, case_to_toml(case), case)
+    controller = law.to_dict()
     return DesignResult(
         spec=spec,
         open_loop_flutter_speed_m_s=float(v_f),
@@ -289,39 +304,26 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         requirements=_requirements(spec, certs),
         controller=controller,
         seconds=times,
+        law=law,
     )
 
 
-def _controller_file(spec, structure, synthesis, speeds, case_toml, case) -> dict:
-    out = {
-        "format": "aeroservo-controller",
-        "format_version": 1,
-        "sensors": list(spec.sensors),
-        "output": signals.AILERON_COMMAND,
-        "on_time_s": 0.0,
-        "case": {"name": case.name, "sha256": hashlib.sha256(case_toml.encode()).hexdigest()},
-        "design": {"spec": spec.model_dump()},
-    }
+def _controller(spec, structure, synthesis, speeds):
+    """The designed law as a controller the march flies (aeroservo.controllers).
+
+    A scheduled static law is stored as its gains at the design speeds; the march flies
+    them linearly interpolated in speed (exact for ``schedule = "linear"``, a
+    piecewise-linear approximation of the quadratic within the design range)."""
     if structure.n_states == 0:
         coeffs = structure.gains_si(synthesis.theta)
-        out["kind"] = "velocity" if spec.structure == "velocity" else "static"
         if structure.schedule == "none":
-            out["gains"] = [coeffs[0].tolist()]
-        else:
-            out["gains"] = [coeffs[0].tolist()]
-            out["gain_schedule"] = {
-                "speeds_m_s": speeds.tolist(),
-                "gains": [(structure.basis(float(v)) @ coeffs).tolist() for v in speeds],
-            }
-    else:
-        Ac, Bc, Cc, Dc = structure.continuous(synthesis.theta)
-        out["kind"] = "statespace"
-        out["statespace"] = {
-            "A": Ac.tolist(),
-            "B": Bc.tolist(),
-            "C": Cc.tolist(),
-            "D": Dc.tolist(),
-            "dt_s": 0.0,
-            "states": [f"xc{i}" for i in range(Ac.shape[0])],
-        }
-    return out
+            return StaticOutputFeedback(sensors=tuple(spec.sensors), gains=coeffs[:1])
+        table = np.array([structure.basis(float(v)) @ coeffs for v in speeds])
+        return StaticOutputFeedback(
+            sensors=tuple(spec.sensors),
+            gains=table[:1],
+            schedule_speeds_m_s=np.asarray(speeds, dtype=float),
+            schedule_gains=table,
+        )
+    Ac, Bc, Cc, Dc = structure.continuous(synthesis.theta)
+    return StateSpaceController(A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0)

@@ -57,15 +57,53 @@ def test_plant_reproduces_the_march_timing_and_bryson_scaling(toy):
     np.testing.assert_allclose(y_plant[4], rate / RATE_MAX, rtol=1e-9, atol=1e-12)
 
 
-def test_first_order_actuator_is_the_exact_zero_order_hold_lag(toy):
-    tau = 0.02
-    plant = make(toy, actuator_time_constant_s=tau)
-    n = 200
-    T = np.arange(n) * plant.dt_s
-    step = ct.forced_response(plant.system, T, np.vstack([np.ones(n), np.zeros(n)])).outputs
-    # deflection channel: 1 - exp(-k dt / tau), from the step k = 0 on (command held)
-    expected = 1.0 - np.exp(-np.arange(n) * plant.dt_s / tau)
-    np.testing.assert_allclose(step[3] * DEFL_MAX, expected, atol=1e-12)
+@pytest.mark.parametrize("tau_s", [0.0, 0.02])
+def test_design_loop_equals_close_loop_of_the_controllers_package(toy, tau_s):
+    """The synthesis's closed loop (design plant + discrete controller) has the eigenvalues
+    and the gust-to-tip-twist response of aeroservo.controllers.close_loop, the loop as the
+    march applies a controller (delayed sensors, actuator with the march's hold), plus the
+    exact zero of the design plant's previous-deflection state."""
+    from aeroservo.controllers import Actuator, StateSpaceController, close_loop
+    from aeroservo.design.closed_loop import closed_loop_matrices
+
+    sensors = (signals.TWIST_RATE, signals.BENDING_ACCELERATION, signals.ROOT_BENDING_MOMENT)
+    actuator = Actuator(time_constant_s=tau_s)
+    wing = toy(100.0)
+    plant = design_plant(
+        wing,
+        sensors,
+        {signals.TIP_TWIST: TWIST_MAX},
+        max_deflection_rad=DEFL_MAX,
+        max_rate_rad_s=RATE_MAX,
+        actuator=actuator,
+        speed_m_s=100.0,
+    )
+    law = StateSpaceController(
+        A=[[-30.0]],
+        B=[[1.0, 0.01, 1e-5]],
+        C=[[2.0]],
+        D=[[0.05, -1e-3, 1e-6]],
+        sensors=sensors,
+        dt_s=0.0,
+    )
+    flown = law.for_march(speed_m_s=100.0, dt_s=wing.dt).realisation()
+    A, B, C, D = closed_loop_matrices(plant.matrices(), *flown)
+    ref = close_loop(wing, law, speed_m_s=100.0, actuator=actuator)
+    ours = np.sort_complex(np.linalg.eigvals(A))
+    theirs = np.sort_complex(np.r_[np.linalg.eigvals(ref.A), 0.0])
+    # two assemblies of the same loop: round-off of ~10-state eigenvalues
+    np.testing.assert_allclose(ours, theirs, atol=1e-10)
+    omega = np.linspace(0.1, 200.0, 50)
+    z = np.exp(1j * omega * wing.dt)
+    i_twist = list(ref.output_labels).index(signals.TIP_TWIST)
+    ours_f = [
+        (C[0] @ np.linalg.solve(zk * np.eye(A.shape[0]) - A, B[:, 0]) + D[0, 0])
+        * TWIST_MAX
+        / plant.gust_scale
+        for zk in z
+    ]
+    ref_f = ref.frequency_response(omega).complex[i_twist, 0]
+    np.testing.assert_allclose(ours_f, ref_f, rtol=1e-8, atol=1e-12)
 
 
 def test_bad_sensor_is_a_one_line_error(toy):
