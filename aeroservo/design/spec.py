@@ -73,6 +73,11 @@ class DesignSpec(_Strict):
     objective: Objective = Objective()
     requirements: Requirements = Requirements()
     verification_speeds_m_s: list[float] = [100.0, 125.0, 150.0]
+    #: LQG: sensor noise rms per sensor (sensor units) and the design speed [m/s]
+    #: (default: the design speed nearest 0.8 x the open-loop flutter speed)
+    sensor_noise_rms: list[float] | None = None
+    lqg_speed_m_s: float | None = None
+    control_weight: float = Field(1.0, gt=0)
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -86,6 +91,10 @@ class DesignSpec(_Strict):
             raise ValueError("gain_bounds needs one bound per sensor")
         if self.structure == "velocity" and tuple(self.sensors) != signals.VELOCITY_SENSORS:
             raise ValueError(f"structure 'velocity' feeds back {list(signals.VELOCITY_SENSORS)}")
+        if self.structure == "lqg" and (
+            self.sensor_noise_rms is None or len(self.sensor_noise_rms) != len(self.sensors)
+        ):
+            raise ValueError("structure 'lqg' needs sensor_noise_rms, one value per sensor")
         if self.structure == "fixed-order" and self.order == 0:
             raise ValueError("structure 'fixed-order' needs order 1..4")
         return self

@@ -90,7 +90,9 @@ class DesignResult:
             "reductions": [r.to_json() for r in self.reductions],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
-            "synthesis": {
+            "synthesis": None
+            if self.synthesis is None
+            else {
                 "objective": self.synthesis.objective,
                 "h2_norms_reduced": self.synthesis.h2_norms.tolist(),
                 "starts": self.synthesis.starts,
@@ -193,10 +195,10 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         case = load_case(case)
     if not isinstance(spec, DesignSpec):
         spec = load_spec(spec)
-    if spec.structure in ("lqr", "lqg"):
+    if spec.structure == "lqr":
         raise CaseError(
-            f"structure = {spec.structure!r}: LQR/LQG designs are not in this version; "
-            "choose velocity, static-output or fixed-order"
+            "structure = 'lqr': a full-state law cannot be flown from sensors; it is the "
+            "benchmark aeroservo.design.lqr_design (use 'lqg' for a sensor-based design)"
         )
     if not case.aileron.enabled:
         raise CaseError("aileron.enabled = false: a design needs the aileron")

@@ -1,0 +1,55 @@
+"""Design specs (presets, one-line errors) and the ``aeroservo design`` command's errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from aeroservo.cli import main
+from aeroservo.design.spec import list_spec_presets, load_spec
+from aeroservo.errors import CaseError
+
+
+def test_presets_load_and_validate():
+    assert {"velocity-multipoint", "static-two-sensor"} <= set(list_spec_presets())
+    spec = load_spec("velocity-multipoint")
+    assert spec.structure == "velocity"
+    assert spec.sensors == ["bending_velocity_m_s", "twist_rate_rad_s"]
+    assert spec.requirements.flutter_branch_min_damping_ratio == 0.03
+    assert load_spec("static-two-sensor").structure == "static-output"
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        ('structure = "hinf"\n', "structure"),
+        ('[objective]\nn_starts = 0\n', "objective.n_starts = 0"),
+        ('sensors = ["lift_N"]\ngain_bounds = [1.0]\nstructure = "static-output"\n', "lift_N"),
+        ('bogus = 1\n', "bogus"),
+        ('structure = "fixed-order"\n', "order 1..4"),
+        ('[trim]\nlift_N = 100.0\nalpha_deg = 1.0\n', "exactly one of lift_N and alpha_deg"),
+    ],
+)
+def test_bad_spec_is_one_line_naming_the_field(tmp_path, text, needle):
+    path = tmp_path / "spec.toml"
+    path.write_text(text)
+    with pytest.raises(CaseError) as info:
+        load_spec(str(path))
+    message = str(info.value)
+    assert needle in message and "\n" not in message
+
+
+def test_design_cli_bad_spec_is_one_line_and_exit_2(tmp_path, capsys):
+    path = tmp_path / "spec.toml"
+    path.write_text('[speeds]\ncount = 99\n')
+    status = main(["design", "luton1991", "--spec", str(path), "--json"])
+    out, err = capsys.readouterr()
+    assert status == 2
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "speeds.count = 99" in lines[0], err
+    assert "Traceback" not in err and out == ""
+
+
+def test_design_cli_missing_spec_is_one_line(capsys):
+    status = main(["design", "luton1991", "--spec", "no-such-spec"])
+    _, err = capsys.readouterr()
+    assert status == 2 and "neither a preset" in err and len(err.strip().splitlines()) == 1
