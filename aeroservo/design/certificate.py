@@ -119,29 +119,32 @@ def frequency_grid(dt_s: float, n: int = 1500) -> np.ndarray:
     return np.logspace(-2.0, math.log10(math.pi / dt_s * (1 - 1e-9)), n)
 
 
-def _zoom(evaluate, key, lo: float, hi: float, levels: int = 4, n: int = 48):
-    """Refine a sign change of ``key(L(omega))`` in ``[lo, hi]`` by nested grids.
-
-    Each level evaluates ``n`` points of the current bracket (one Hessenberg reduction and
-    ``n`` O(n^2) solves in SLICOT TB05AD through python-control), so four levels shrink the
-    bracket by ``47^4 = 5e6``; returns ``L`` interpolated at the change."""
+def _zoom_all(evaluate, brackets, levels: int = 4, n: int = 48):
+    """Refine sign changes of ``key(L(omega))`` in the brackets ``(key, lo, hi)`` by nested
+    grids, all brackets in one evaluation per level (one Hessenberg reduction in SLICOT
+    TB05AD through python-control per call); four levels of 48 points shrink a bracket by
+    ``47^4 = 5e6``. Returns ``L`` interpolated at each change."""
+    state = [[key, lo, hi, None] for key, lo, hi in brackets]
     for _ in range(levels):
-        om = np.linspace(lo, hi, n)
-        Lz = evaluate(om)
-        k = key(Lz)
-        i = np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0)
-        if i.size == 0:
-            break
-        j = int(i[0])
-        lo, hi = om[j], om[j + 1]
-        La, Lb, ka, kb = Lz[j], Lz[j + 1], k[j], k[j + 1]
-    else:
-        f = ka / (ka - kb) if ka != kb else 0.5
-        return La + f * (Lb - La)
-    Lz = evaluate(np.array([lo, hi]))
-    k = key(Lz)
-    f = k[0] / (k[0] - k[1]) if k[0] != k[1] else 0.5
-    return Lz[0] + f * (Lz[1] - Lz[0])
+        grids = [np.linspace(lo, hi, n) for _, lo, hi, _ in state]
+        if not grids:
+            return []
+        om = np.concatenate(grids)
+        order = np.argsort(om, kind="stable")  # python-control sorts the frequencies
+        values = np.empty(om.size, dtype=complex)
+        values[order] = evaluate(om[order])
+        for j, item in enumerate(state):
+            Lz = values[j * n : (j + 1) * n]
+            k = item[0](Lz)
+            i = np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0)
+            if i.size == 0:
+                continue
+            i0 = int(i[0])
+            ka, kb = k[i0], k[i0 + 1]
+            f = ka / (ka - kb) if ka != kb else 0.5
+            item[1], item[2] = grids[j][i0], grids[j][i0 + 1]
+            item[3] = Lz[i0] + f * (Lz[i0 + 1] - Lz[i0])
+    return [item[3] for item in state]
 
 
 def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
@@ -164,27 +167,35 @@ def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
     """
     L = np.asarray(L_jw, dtype=complex)
 
-    def crossing(key, i):
-        if evaluate is None:
-            ka, kb = key(L[i : i + 2])
-            f = ka / (ka - kb) if ka != kb else 0.5
-            return L[i] + f * (L[i + 1] - L[i])
-        return _zoom(evaluate, key, omega[i], omega[i + 1])
-
     def imag(x):
         return np.asarray(x).imag
 
     def unit(x):
         return np.abs(np.asarray(x)) - 1.0
 
-    critical = []
-    im = L.imag
-    for i in np.flatnonzero(np.sign(im[:-1]) * np.sign(im[1:]) <= 0):
-        if im[i] == im[i + 1]:
+    brackets = []
+    for key in (imag, unit):
+        k = key(L)
+        for i in np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0):
+            if k[i] != k[i + 1]:
+                brackets.append((key, int(i)))
+    if evaluate is None:
+        points = []
+        for key, i in brackets:
+            ka, kb = key(L[i : i + 2])
+            points.append(L[i] + ka / (ka - kb) * (L[i + 1] - L[i]))
+    else:
+        points = _zoom_all(evaluate, [(key, omega[i], omega[i + 1]) for key, i in brackets])
+    critical, pms = [], []
+    for (key, _), Lc in zip(brackets, points, strict=True):
+        if Lc is None:  # the sign change vanished on refinement (a grazing touch)
             continue
-        r = crossing(imag, i).real
-        if r < 0:
-            critical.append(-1.0 / r)
+        if key is imag:
+            if Lc.real < 0:
+                critical.append(-1.0 / Lc.real)
+        else:
+            pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
+            pms.append(abs((pm + 180.0) % 360.0 - 180.0))
     for end in (L[0], L[-1]):  # omega -> 0 and Nyquist: L is real there
         if end.real < 0 and abs(end.imag) <= 1e-6 * abs(end):
             critical.append(-1.0 / end.real)
@@ -192,14 +203,6 @@ def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
     below, above = critical[critical < 1.0], critical[critical > 1.0]
     gm_low = 20 * math.log10(below.max()) if below.size else -math.inf
     gm_high = 20 * math.log10(above.min()) if above.size else math.inf
-    mag = np.abs(L) - 1.0
-    pms = []
-    for i in np.flatnonzero(np.sign(mag[:-1]) * np.sign(mag[1:]) <= 0):
-        if mag[i] == mag[i + 1]:
-            continue
-        Lc = crossing(unit, i)
-        pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
-        pms.append(abs((pm + 180.0) % 360.0 - 180.0))
     pm = min(pms) if pms else math.inf
     return gm_low, gm_high, float(pm)
 

@@ -103,7 +103,10 @@ def closed_loop_matrices(plant_matrices, Ad, Bd, Cd, Dd):
     if vcat is not np.vstack:
         import casadi as ca
 
-        plant_matrices = [ca.DM(np.asarray(M, dtype=float)) for M in plant_matrices]
+        plant_matrices = [
+            M if type(M).__module__.startswith("casadi") else ca.DM(np.asarray(M, dtype=float))
+            for M in plant_matrices
+        ]
     A, Bu, Bw, Cy, Dyu, Dyw, Cz, Dzu, Dzw = plant_matrices
     N = Ad.shape[0]
     E = 1.0 / (1.0 - Dd @ Dyu)  # (1, 1)

@@ -150,17 +150,19 @@ class ControllerStructure:
         )
         return Ac, Bc, Cc, Dc
 
-    def discrete(self, theta, speed_m_s: float, dt_s: float):
-        """``(A_d, B_d, C_d, D_d)`` at a model (NumPy or CasADi ``theta``)."""
+    def discrete(self, theta, speed_m_s: float, dt_s: float, phi=None):
+        """``(A_d, B_d, C_d, D_d)`` at a model (NumPy or CasADi ``theta``; ``phi`` and
+        ``dt_s`` may be CasADi symbols, ``phi`` then replacing the speed basis)."""
         if self.n_states == 0:
-            phi = self.basis(speed_m_s)
-            nb, ny = phi.size, self.n_y
+            if phi is None:
+                phi = self.basis(speed_m_s)
+            nb, ny = phi.shape[0], self.n_y
             bounds = np.asarray(self.gain_bounds, dtype=float)
             T = _reshape(theta, nb, ny)
             if _isnp(theta):
                 K = (phi[None, :] @ T) * bounds[None, :]
             else:
-                K = (phi[None, :] @ T) @ _diag(bounds)
+                K = (phi.T @ T if not _isnp(phi) else phi[None, :] @ T) @ _diag(bounds)
             return _zeros(theta, 0, 0), _zeros(theta, 0, ny), _zeros(theta, 1, 0), K
         return tustin(*self.continuous(theta), dt_s)
 
@@ -301,42 +303,95 @@ def _lower(n):
     return np.asarray(rows), np.asarray(cols)
 
 
-def _build_nlp(plants, structure, sigma):
-    """The NLP as CasADi MX expressions (matrix-valued graph: building the derivatives of
-    the SX scalar graph took 11 s for three 17-state models, the MX graph 0.8 s)."""
+def _model_function(structure, n, n_w, n_z):
+    """One CasADi (SX) function for every model of order ``n``: the Lyapunov residual
+    (lower triangle) and the objective term from ``theta``, ``l`` and the model's data.
+
+    The models enter as *parameters*, so CasADi differentiates this graph once and reuses
+    the derivatives for every model (building the derivatives of eight separate graphs took
+    3-6 minutes on the loaded machine)."""
     import casadi as ca
 
+    ny = structure.n_y
+    theta = ca.SX.sym("theta", structure.n_params)
+    sp = ca.Sparsity.lower(n)
+    l = ca.SX.sym("l", sp.nnz())
+    shapes = [(n, n), (n, 1), (n, n_w), (ny, n), (ny, 1), (ny, n_w), (n_z, n), (n_z, 1), (n_z, n_w)]
+    mats = [ca.SX.sym(f"m{i}", *shape) for i, shape in enumerate(shapes)]
+    rho, dt, e = ca.SX.sym("rho"), ca.SX.sym("dt"), ca.SX.sym("eps")
+    nb = SCHEDULES[structure.schedule] if structure.n_states == 0 else 1
+    phi = ca.SX.sym("phi", nb)
+    ctrl = structure.discrete(theta, 0.0, dt, phi=phi)
+    A, B, C, D = closed_loop_matrices(mats, *ctrl)
+    m = A.shape[0]
+    if m != n:  # a dynamic compensator adds states: the Gramian is (n + N) square
+        sp = ca.Sparsity.lower(m)
+        l = ca.SX.sym("l", sp.nnz())
+    L = ca.SX(sp, l)
+    P = L @ L.T
+    Abar = A / rho
+    R = Abar @ P @ Abar.T - P + B @ B.T + e * ca.SX.eye(m)
+    g = R[sp.find()]
+    f = ca.trace(C @ P @ C.T) + ca.sumsqr(D)
+    return ca.Function("model", [theta, l, *mats, rho, dt, e, phi], [g, f]), sp.nnz(), m
+
+
+def _pad(plant, n):
+    """The plant's matrices with ``n - order`` decoupled states (A = 0, B = 0, C = 0): the
+    transfer matrices are unchanged, the padded Gramian block is the slack ``eps I``."""
+    mats = list(plant.matrices())
+    k = mats[0].shape[0]
+    if k == n:
+        return mats
+    A, Bu, Bw, Cy, Dyu, Dyw, Cz, Dzu, Dzw = mats
+    A2 = np.zeros((n, n))
+    A2[:k, :k] = A
+
+    def rows(M):
+        out = np.zeros((n, M.shape[1]))
+        out[:k] = M
+        return out
+
+    def cols(M):
+        out = np.zeros((M.shape[0], n))
+        out[:, :k] = M
+        return out
+
+    return [A2, rows(Bu), rows(Bw), cols(Cy), Dyu, Dyw, cols(Cz), Dzu, Dzw]
+
+
+def _build_nlp(plants, structure, sigma):
+    """The NLP: one shared model function called per model (see :func:`_model_function`)."""
+    import casadi as ca
+
+    n = max(p.system.nstates for p in plants)
+    n_w = plants[0].matrices()[2].shape[1]
+    n_z = plants[0].n_z
+    fn, n_l, m = _model_function(structure, n, n_w, n_z)
     theta = ca.MX.sym("theta", structure.n_params)
-    variables = [theta]
-    constraints = []
-    objective = 0
-    sizes = []
-    eps = []
-    for plant in plants:
-        A, B, C, D = _loop(plant, structure, theta)
-        n = A.shape[0]
-        sp = ca.Sparsity.lower(n)
-        l = ca.MX.sym(f"l{len(sizes)}", sp.nnz())
-        L = ca.MX(sp, l)
-        P = L @ L.T
+    variables, constraints, objective, sizes, eps = [theta], [], 0, [], []
+    for i, plant in enumerate(plants):
+        mats = _pad(plant, n)
+        l = ca.MX.sym(f"l{i}", n_l)
         rho = math.exp(-sigma * plant.dt_s)
-        Abar = A / rho
-        Bw = plant.matrices()[2]
+        Bw = mats[2]
         e = _EPS_REL * max(float(np.max(np.abs(Bw @ Bw.T))), 1e-12)
-        R = Abar @ P @ Abar.T - P + B @ B.T + e * ca.DM.eye(n)
-        constraints.append(R[sp.find()])
-        objective = objective + ca.trace(C @ P @ C.T) + ca.sumsqr(D)
+        phi = structure.basis(plant.speed_m_s) if structure.n_states == 0 else np.ones(1)
+        g, f = fn(theta, l, *[ca.DM(M) for M in mats], rho, plant.dt_s, e, ca.DM(phi))
+        constraints.append(g)
+        objective = objective + f
         variables.append(l)
-        sizes.append(n)
+        sizes.append(m)
         eps.append(e)
     nlp = {"x": ca.vertcat(*variables), "f": objective / len(plants), "g": ca.vertcat(*constraints)}
-    return nlp, sizes, eps
+    return nlp, sizes, eps, n
 
 
-def _initial_l(plants, structure, theta, sigma, eps):
+def _initial_l(plants, structure, theta, sigma, eps, n):
     out = []
     for plant, e in zip(plants, eps, strict=True):
-        A, B, _, _ = _loop(plant, structure, theta)
+        ctrl = structure.discrete(theta, plant.speed_m_s, plant.dt_s)
+        A, B, _, _ = closed_loop_matrices(_pad(plant, n), *ctrl)
         rho = math.exp(-sigma * plant.dt_s)
         P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T + e * np.eye(A.shape[0]))
         P = 0.5 * (P + P.T)
@@ -418,7 +473,7 @@ def synthesize(
             f"no parameters in the box meet the decay rate {sigma} 1/s at every model "
             f"({drawn} seeded samples): widen gain_bounds, lower the decay rate or drop speeds"
         )
-    nlp, sizes, eps = _build_nlp(plants, structure, sigma)
+    nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
     solver = ca.nlpsol(
         "synth",
         "ipopt",
@@ -438,7 +493,7 @@ def synthesize(
     best, best_f, records = None, math.inf, []
     for th0 in starts_theta:
         ts = time.perf_counter()
-        x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps)])
+        x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
         status = solver.stats().get("return_status", "")
         th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
