@@ -32,6 +32,17 @@ class Speeds(_Strict):
     min_m_s: float = Field(60.0, gt=0)
     max_flutter_ratio: float = Field(1.6, gt=0)
     count: int = Field(8, ge=1, le=15)
+    #: known open-loop flutter speed [m/s] and frequency [rad/s]: skips the flutter sweep
+    open_loop_flutter_m_s: float | None = Field(None, gt=0)
+    open_loop_flutter_frequency_rad_s: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _both(self):
+        if (self.open_loop_flutter_m_s is None) != (self.open_loop_flutter_frequency_rad_s is None):
+            raise ValueError(
+                "give both open_loop_flutter_m_s and open_loop_flutter_frequency_rad_s, or neither"
+            )
+        return self
 
 
 class Trim(_Strict):

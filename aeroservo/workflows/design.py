@@ -205,12 +205,16 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
     times = {}
     t0 = time.perf_counter()
     alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
-    sweep = flutter_sweep(
-        case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
-    )
-    if sweep.flutter_speed_m_s is None:
-        raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
-    v_f, w_f = sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
+    if spec.speeds.open_loop_flutter_m_s is not None:
+        v_f = spec.speeds.open_loop_flutter_m_s
+        w_f = spec.speeds.open_loop_flutter_frequency_rad_s
+    else:
+        sweep = flutter_sweep(
+            case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
+        )
+        if sweep.flutter_speed_m_s is None:
+            raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
+        v_f, w_f = sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
     times["open_loop_flutter_s"] = time.perf_counter() - t0
     say(f"open-loop flutter {v_f:.1f} m/s")
     speeds = _design_speeds(spec, v_f)
