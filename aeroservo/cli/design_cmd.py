@@ -1,0 +1,66 @@
+"""``aeroservo design``: design a flutter-suppression controller, certified on full order."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
+
+__all__ = ["design"]
+
+
+def design(
+    case: CaseArg,
+    spec: Annotated[
+        str,
+        typer.Option(
+            "--spec",
+            help="Design spec: preset (velocity-multipoint, static-two-sensor) or TOML path.",
+        ),
+    ] = "velocity-multipoint",
+    out: Annotated[
+        Path | None, typer.Option("--out", help="Controller file to write (JSON, SI gains).")
+    ] = None,
+    overrides: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Optimise the spec's controller over its design speeds [m/s] and certify it on the
+    full-order linear models: damping ratios, spectral radius, gain margin [dB], phase
+    margin [deg] and disk margins at the actuator input, pass/fail per requirement."""
+    from aeroservo.errors import CaseError
+    from aeroservo.workflows.design import design_controller
+
+    if out is not None and not out.parent.is_dir():
+        raise CaseError(f"--out = {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import save_controller
+
+    wing = load_case(case, overrides)
+    result = design_controller(wing, spec)
+    payload = result.to_json()
+    keys = (
+        "min_damping_ratio",
+        "flutter_branch_min_damping_ratio",
+        "spectral_radius_max",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "requirements",
+        "design_speeds_m_s",
+    )
+    if out is not None:
+        design = {"spec": result.spec.model_dump(), "results": {k: payload[k] for k in keys}}
+        save_controller(out, result.law, case=case_to_toml(wing), design=design)
+        payload["controller_file"] = str(out)
+    if as_json:
+        emit_json(payload)
+        return
+    typer.echo(f"structure {payload['structure']}, gains {payload['gains']}")
+    typer.echo(f"design speeds [m/s]: {[round(v, 1) for v in payload['design_speeds_m_s']]}")
+    for row in payload["requirements"]:
+        mark = "met" if row["passed"] else f"NOT met (short by {row['shortfall']:.4g})"
+        typer.echo(
+            f"  {row['name']}: required {row['required']}, measured {row['measured']} -> {mark}"
+        )
