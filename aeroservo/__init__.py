@@ -75,11 +75,24 @@ _EXPORTS: dict[str, str] = {
     "wing_pk": "aeroservo.aeroelastic.pk",
     "velocity_feedback_locus": "aeroservo.aeroelastic.velocity_locus",
     "velocity_feedback_plant": "aeroservo.aeroelastic.velocity_locus",
+    "WingGainLocus": "aeroservo.aeroelastic.wing_loci",
+    "WingSpeedLocus": "aeroservo.aeroelastic.wing_loci",
+    "wing_gain_locus": "aeroservo.aeroelastic.wing_loci",
+    "wing_speed_locus": "aeroservo.aeroelastic.wing_loci",
+    # runs of the simulator and their summaries
+    "run_march": "aeroservo.coupled.runs",
+    "CaseRun": "aeroservo.coupled.runs",
+    "march_summary": "aeroservo.results.summary",
+    "MarchSummary": "aeroservo.results.summary",
     # figures
     "plot_flutter": "aeroservo.figures.flutter",
     "plot_root_locus": "aeroservo.figures.rootlocus",
+    "plot_wing_gain_locus": "aeroservo.figures.rootlocus",
+    "plot_wing_speed_locus": "aeroservo.figures.rootlocus",
     # errors
     "AeroservoError": "aeroservo.errors",
+    "ArgumentError": "aeroservo.errors",
+    "ModelRangeError": "aeroservo.errors",
     "CaseError": "aeroservo.errors",
     "DivergenceError": "aeroservo.errors",
     "SolverError": "aeroservo.errors",
@@ -95,7 +108,9 @@ __all__ = [
     "AeroOptions",
     "AeroelasticSystem",
     "AeroservoError",
+    "ArgumentError",
     "CaseError",
+    "CaseRun",
     "Disturbance",
     "DivergenceError",
     "EigenBranches",
@@ -103,7 +118,9 @@ __all__ = [
     "LinearModel",
     "MarchResult",
     "MarchSettings",
+    "MarchSummary",
     "ModalModel",
+    "ModelRangeError",
     "PKResult",
     "Planform",
     "ReductionResult",
@@ -116,6 +133,8 @@ __all__ = [
     "UVLM",
     "VelocityFeedback",
     "WingCase",
+    "WingGainLocus",
+    "WingSpeedLocus",
     "__version__",
     "balanced_truncation",
     "build_modal_model",
@@ -130,11 +149,15 @@ __all__ = [
     "linearize",
     "load_case",
     "load_statespace",
+    "march_summary",
     "modal_truncation",
     "okid_era",
     "pk_sweep",
     "plot_flutter",
     "plot_root_locus",
+    "plot_wing_gain_locus",
+    "plot_wing_speed_locus",
+    "run_march",
     "save_statespace",
     "signals",
     "simulate",
@@ -143,7 +166,9 @@ __all__ = [
     "trim_alpha",
     "velocity_feedback_locus",
     "velocity_feedback_plant",
+    "wing_gain_locus",
     "wing_pk",
+    "wing_speed_locus",
 ]
 
 
@@ -172,15 +197,33 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
         velocity_feedback_locus,
         velocity_feedback_plant,
     )
+    from aeroservo.aeroelastic.wing_loci import (
+        WingGainLocus,
+        WingSpeedLocus,
+        wing_gain_locus,
+        wing_speed_locus,
+    )
     from aeroservo.config.loader import case_to_toml, load_case
     from aeroservo.config.schema import WingCase
     from aeroservo.controllers.laws import Actuator, VelocityFeedback
     from aeroservo.coupled.march import Disturbance, MarchResult, MarchSettings, simulate
+    from aeroservo.coupled.runs import CaseRun, run_march
     from aeroservo.coupled.static import StaticSolution, solve_static, trim_alpha
     from aeroservo.coupled.system import AeroelasticSystem
-    from aeroservo.errors import AeroservoError, CaseError, DivergenceError, SolverError
+    from aeroservo.errors import (
+        AeroservoError,
+        ArgumentError,
+        CaseError,
+        DivergenceError,
+        ModelRangeError,
+        SolverError,
+    )
     from aeroservo.figures.flutter import plot_flutter
-    from aeroservo.figures.rootlocus import plot_root_locus
+    from aeroservo.figures.rootlocus import (
+        plot_root_locus,
+        plot_wing_gain_locus,
+        plot_wing_speed_locus,
+    )
     from aeroservo.linear.linearize import LinearModel, linearize
     from aeroservo.linear.simid import SimIdResult, SimIdSettings, identify_from_simulator
     from aeroservo.lti.identification import era, okid_era
@@ -194,3 +237,4 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.lti.statespace_io import load_statespace, save_statespace
     from aeroservo.lti.tracking import EigenBranches, damping_ratio, track_eigenvalues
     from aeroservo.results.errors import ResultsFileError
+    from aeroservo.results.summary import MarchSummary, march_summary

@@ -4,7 +4,15 @@ Every error a user can trigger by bad input is a :class:`AeroservoError`; the CL
 one line on stderr and exit status 2. Messages name the field, the value and what is allowed.
 """
 
-__all__ = ["AeroservoError", "CaseError", "DivergenceError", "SolverError"]
+__all__ = [
+    "AeroservoError",
+    "ArgumentError",
+    "CaseError",
+    "DivergenceError",
+    "ModelRangeError",
+    "ResultsFileError",
+    "SolverError",
+]
 
 
 class AeroservoError(Exception):
@@ -12,7 +20,16 @@ class AeroservoError(Exception):
 
 
 class CaseError(AeroservoError, ValueError):
-    """Invalid case description or option (field, value, allowed range in the message)."""
+    """Invalid case file or case field (field, value, allowed range in the message)."""
+
+
+class ArgumentError(AeroservoError, ValueError):
+    """Invalid argument of a command or a library call that is not a case field.
+
+    Command-line options (``--gains``, ``--speeds``, ``--gust``, ...) and ranges given as
+    text (:func:`aeroservo.config.parse_range`) raise it; the message names the argument,
+    the value and what is allowed.
+    """
 
 
 class DivergenceError(AeroservoError, ArithmeticError):
@@ -32,5 +49,18 @@ class DivergenceError(AeroservoError, ArithmeticError):
         self.cause = cause
 
 
+class ModelRangeError(DivergenceError):
+    """The model was driven out of its range of validity (a tip deflection or twist beyond
+    the limits of the small-strain structure and the attached-flow aerodynamics).
+
+    A :class:`DivergenceError` (code that catches divergence catches it too), with ``cause``
+    naming the quantity (``"deflection beyond validity"``, ``"twist beyond validity"``).
+    """
+
+
 class SolverError(AeroservoError, RuntimeError):
     """A numerical procedure failed to converge (with the reason in the message)."""
+
+
+class ResultsFileError(AeroservoError, ValueError):
+    """A results file or checkpoint is missing, of the wrong kind, or corrupt."""

@@ -26,7 +26,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "aeroservo"
 
-_BASE = {"errors", "signals"}
+_BASE = {"errors", "signals", "fileio"}
 _WING = {"config", "structure", "aero", "controllers", "coupled", "results"}
 _ANALYSES = {*_WING, "lti", "linear", "aeroelastic", *_BASE}
 #: Layer -> the layers its modules may import (besides themselves). A layer is a subpackage
@@ -35,9 +35,10 @@ _ANALYSES = {*_WING, "lti", "linear", "aeroelastic", *_BASE}
 LAYERS: dict[str, set[str]] = {
     "errors": set(),
     "signals": {"errors"},
-    "config": {"errors", "signals"},
-    "results": {"errors", "signals"},
-    "recording": {"errors", "signals", "results"},
+    "fileio": {"errors"},
+    "config": set(_BASE),
+    "results": set(_BASE),
+    "recording": {*_BASE, "results"},
     "structure": {"config", *_BASE},
     "aero": {"config", *_BASE},
     "controllers": set(_BASE),
@@ -70,10 +71,8 @@ KNOWN_PRIVATE_REACHES = {
     ("aeroservo/linear/linearize.py", "model._structural_scaling"),
 }
 
-#: Scripts outside the package that still import the CLI. ``studies/root_locus/run.py`` uses
-#: ``rootlocus_summary``/``speed_locus_summary`` (library work that lives in the CLI) and
-#: ``cli.common._plain``; ARCH2 (the thin-CLI part of issue 9) moves them into the library.
-KNOWN_SCRIPT_CLI_IMPORTS = {"studies/root_locus/run.py"}
+#: Scripts outside the package that still import the CLI (none: keep it so).
+KNOWN_SCRIPT_CLI_IMPORTS: set[str] = set()
 
 
 def _modules(folder: Path):

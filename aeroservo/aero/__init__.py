@@ -13,6 +13,8 @@ from aeroservo.aero.lattice import (
     Planform,
     SurfaceKinematics,
     build_bound_geometry,
+    case_panel_chord_m,
+    panel_chord_m,
     surface_kinematics,
 )
 from aeroservo.aero.uvlm import (
@@ -36,5 +38,7 @@ __all__ = [
     "SurfaceKinematics",
     "WakeState",
     "build_bound_geometry",
+    "case_panel_chord_m",
+    "panel_chord_m",
     "surface_kinematics",
 ]

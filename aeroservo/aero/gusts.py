@@ -42,6 +42,7 @@ from aeroservo.errors import CaseError
 
 __all__ = [
     "GUSTS",
+    "gust_for_run",
     "DrydenTurbulence",
     "GustField",
     "OneMinusCosine",
@@ -495,3 +496,77 @@ def make_gust(kind: str, **params) -> GustField:
     if missing:
         raise CaseError(f"{kind} gust parameter {missing[0]!r} is missing; required: {missing}")
     return cls(**params)
+
+
+def gust_for_run(
+    kind: str,
+    *,
+    speed_m_s: float,
+    dt_s: float,
+    amplitude_m_s: float = 2.5,
+    length_m: float = 10.0,
+    seed: int = 0,
+    start_s: float = 0.0,
+    duration_s: float = 1.0,
+) -> GustField:
+    """A gust of ``kind`` for one time march, from the few numbers every kind is described by.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`GUSTS`.
+    speed_m_s : float
+        Freestream speed that convects the frozen field [m/s].
+    dt_s : float
+        Time step of the march (a random gust draws one value per step) [s].
+    amplitude_m_s : float
+        ``random``: the largest ``|w|``; ``one_minus_cosine``, ``sharp_edged``: the peak;
+        ``dryden``, ``von_karman``: the standard deviation sigma [m/s].
+    length_m : float
+        ``one_minus_cosine``: the gradient length H; turbulence: the scale L [m] (unused by
+        the other kinds).
+    seed : int
+        Seed of the random gust and of turbulence (>= 0).
+    start_s : float
+        Time at which the gust reaches the root leading edge [s].
+    duration_s : float
+        Length of the run [s]; turbulence is synthesised over it plus one second.
+
+    Returns
+    -------
+    GustField
+
+    Examples
+    --------
+    >>> gust = gust_for_run("one_minus_cosine", speed_m_s=100.0, dt_s=0.0025,
+    ...                     amplitude_m_s=2.0, length_m=10.0)
+    >>> type(gust).__name__
+    'OneMinusCosine'
+    """
+    if kind == "random":
+        params = dict(
+            max_velocity_m_s=amplitude_m_s,
+            speed_m_s=speed_m_s,
+            dt_s=dt_s,
+            seed=seed,
+            start_s=start_s,
+        )
+    elif kind == "one_minus_cosine":
+        params = dict(
+            gradient_length_m=length_m,
+            amplitude_m_s=amplitude_m_s,
+            speed_m_s=speed_m_s,
+            start_s=start_s,
+        )
+    elif kind == "sharp_edged":
+        params = dict(amplitude_m_s=amplitude_m_s, speed_m_s=speed_m_s, start_s=start_s)
+    else:
+        params = dict(
+            sigma_m_s=amplitude_m_s,
+            length_scale_m=length_m,
+            speed_m_s=speed_m_s,
+            seed=seed,
+            duration_s=duration_s + 1.0,
+            start_s=start_s,
+        )
+    return make_gust(kind, **params)

@@ -39,12 +39,35 @@ __all__ = [
     "Planform",
     "SurfaceKinematics",
     "build_bound_geometry",
+    "case_panel_chord_m",
+    "panel_chord_m",
     "section_points",
     "surface_kinematics",
 ]
 
 ROOT_CONDITIONS = ("symmetry", "isolated")
 SPACINGS = ("uniform", "cosine")
+
+
+def panel_chord_m(root_chord_m: float, n_chord: int) -> float:
+    """Reference bound-panel chord ``L_c = root_chord / n_chord`` (thesis) [m].
+
+    The one place this length is computed: the time step (``dt = time_step_panel_chords *
+    L_c / V``), the thesis's non-dimensional gains and the lattice all use it.
+    """
+    return root_chord_m / n_chord
+
+
+def case_panel_chord_m(case) -> float:
+    """:func:`panel_chord_m` of a :class:`~aeroservo.config.WingCase` [m].
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> case_panel_chord_m(load_case("luton1991", ["discretisation.n_chord=4"]))
+    0.25
+    """
+    return panel_chord_m(case.geometry.root_chord_m, case.discretisation.n_chord)
 
 
 def _finite_positive(name: str, value: float) -> float:
@@ -345,7 +368,7 @@ class Planform:
     @property
     def panel_chord_m(self) -> float:
         """Reference bound-panel chord root_chord / n_chord (thesis L_c) [m]."""
-        return self.root_chord_m / self.n_chord
+        return panel_chord_m(self.root_chord_m, self.n_chord)
 
     def ring_fractions(self) -> np.ndarray:
         """Chord fractions of the ring lines, quarter-panel shifted, shape (n_chord + 1,)."""

@@ -32,6 +32,12 @@ from aeroservo.aeroelastic.velocity_locus import (
     velocity_feedback_locus,
     velocity_feedback_plant,
 )
+from aeroservo.aeroelastic.wing_loci import (
+    WingGainLocus,
+    WingSpeedLocus,
+    wing_gain_locus,
+    wing_speed_locus,
+)
 
 __all__ = [
     "FLUTTER_METHODS",
@@ -40,6 +46,8 @@ __all__ = [
     "PKResult",
     "PKSystem",
     "VELOCITY_SENSOR_OUTPUTS",
+    "WingGainLocus",
+    "WingSpeedLocus",
     "aeroelastic_selector",
     "divergence_speed",
     "flutter_point",
@@ -52,6 +60,8 @@ __all__ = [
     "typical_section_system",
     "velocity_feedback_locus",
     "velocity_feedback_plant",
+    "wing_gain_locus",
     "wing_pk",
+    "wing_speed_locus",
     "wing_system",
 ]

@@ -115,29 +115,13 @@ def _none_if_nan(x):
 
 
 def parse_speeds(text: str) -> np.ndarray:
-    """``"40:160:5"`` (start:stop:step, stop included) or ``"50,75,100"`` -> speeds [m/s]."""
-    try:
-        if ":" in text:
-            parts = [float(p) for p in text.split(":")]
-            if len(parts) != 3:
-                raise ValueError
-            start, stop, step = parts
-            if not (step > 0 and stop >= start):
-                raise ValueError
-            n = int(math.floor((stop - start) / step + 1e-9)) + 1
-            speeds = start + step * np.arange(n)
-        else:
-            speeds = np.array([float(p) for p in text.split(",") if p.strip()])
-    except ValueError:
-        raise CaseError(
-            f"--speeds = {text!r}: give start:stop:step with step > 0 and stop >= start "
-            "(e.g. 40:160:5) or a comma list (e.g. 50,75,100) [m/s]"
-        ) from None
-    if speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
-        raise CaseError(f"--speeds = {text!r}: need at least two finite speeds > 0 [m/s]")
-    if np.any(np.diff(speeds) <= 0):
-        raise CaseError(f"--speeds = {text!r}: speeds must increase strictly [m/s]")
-    return speeds
+    """``"40:160:5"`` (start:stop:step, stop included) or ``"50,75,100"`` -> speeds [m/s].
+
+    :func:`aeroservo.config.parse_range` for ``--speeds`` (values > 0).
+    """
+    from aeroservo.config import parse_range
+
+    return parse_range(text, "--speeds", minimum=0.0, inclusive=False, unit="m/s")
 
 
 # ---------------------------------------------------------------------- UVLM sweep
@@ -209,9 +193,12 @@ def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs) -> _Poi
 
 
 def _damping(z, dt):
+    """Damping ratio (:func:`aeroservo.lti.tracking.damping_ratio`) and ``|s|`` of discrete
+    eigenvalues ``z`` of step ``dt`` [s]."""
+    from aeroservo.lti.tracking import damping_ratio
+
     s = np.log(np.asarray(z, dtype=complex)) / dt
-    mag = np.abs(s)
-    return -s.real / np.maximum(mag, 1e-300), mag
+    return damping_ratio(s), np.abs(s)
 
 
 def _match(point: _Point, reference_vector: np.ndarray) -> int:

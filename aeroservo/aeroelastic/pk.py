@@ -39,6 +39,7 @@ import scipy.linalg
 
 from aeroservo.aero.theory import section_load_coefficients
 from aeroservo.errors import CaseError, SolverError
+from aeroservo.lti import tracking
 
 __all__ = [
     "FlutterPoint",
@@ -232,12 +233,6 @@ def _tracking_speeds(speeds: np.ndarray, max_step: float) -> np.ndarray:
     return np.array(grid)
 
 
-def _damping_ratio(p: np.ndarray) -> np.ndarray:
-    magnitude = np.abs(p)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(magnitude > 0, -p.real / np.where(magnitude > 0, magnitude, 1.0), 0.0)
-
-
 def divergence_speed(system: PKSystem) -> float | None:
     """Lowest static divergence speed from the quasi-steady loads.
 
@@ -265,13 +260,13 @@ def divergence_speed(system: PKSystem) -> float | None:
 
 def _bisect_crossing(system, root, speed_lo, p_lo, speed_hi, p_hi, tol):
     """Bisection on the sign of ``zeta`` of one root between two bracketing speeds."""
-    zeta_lo = _damping_ratio(np.array([p_lo]))[0]
-    zeta_hi = _damping_ratio(np.array([p_hi]))[0]
+    zeta_lo = tracking.damping_ratio(np.array([p_lo]))[0]
+    zeta_hi = tracking.damping_ratio(np.array([p_hi]))[0]
     while speed_hi - speed_lo > tol:
         speed_mid = 0.5 * (speed_lo + speed_hi)
         frac = (speed_mid - speed_lo) / (speed_hi - speed_lo)
         p_mid = _converge_root(system, speed_mid, p_lo + frac * (p_hi - p_lo))
-        zeta_mid = _damping_ratio(np.array([p_mid]))[0]
+        zeta_mid = tracking.damping_ratio(np.array([p_mid]))[0]
         if zeta_mid > 0.0:
             speed_lo, p_lo, zeta_lo = speed_mid, p_mid, zeta_mid
         else:
@@ -349,7 +344,7 @@ def pk_sweep(
         history.append(roots)
     history = np.array(history)  # (n_grid, n_roots)
 
-    zeta_grid = _damping_ratio(history)
+    zeta_grid = tracking.damping_ratio(history)
     flutter = None
     crossings = []
     for r in range(history.shape[1]):
@@ -379,7 +374,7 @@ def pk_sweep(
         speeds_m_s=_readonly(speeds),
         eigenvalues=_readonly(eig),
         frequencies_rad_s=_readonly(eig.imag),
-        damping_ratio=_readonly(_damping_ratio(eig)),
+        damping_ratio=_readonly(tracking.damping_ratio(eig)),
         reduced_frequencies=_readonly(reduced),
         root_labels=labels,
         flutter=flutter,

@@ -18,6 +18,7 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.errors import CaseError
 from aeroservo.lti.rootlocus import RootLocus, gain_root_locus
+from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
     "VELOCITY_SENSOR_OUTPUTS",
@@ -131,8 +132,7 @@ def aeroelastic_selector(max_frequency_rad_s: float, dt_s: float | None, max_dam
             with np.errstate(divide="ignore"):
                 s = np.log(z) / dt_s
         mag = np.abs(s)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            zeta = -s.real / mag
+        zeta = damping_ratio(s)
         tol = 1e-9 * np.maximum(mag, 1.0)
         complex_root = (s.imag > tol) & (mag <= max_frequency_rad_s) & (zeta <= max_damping)
         real_root = (np.abs(z.imag) <= 1e-12) & (mag <= max_frequency_rad_s / 10.0)

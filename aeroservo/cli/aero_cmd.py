@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, SpeedOpt, emit_json, load_case
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 
 __all__ = ["aero", "aero_summary"]
 
@@ -43,11 +43,11 @@ def aero_summary(
     from aeroservo.aero import UVLM
 
     if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 0:
-        raise CaseError(f"--steps={n_steps!r} must be an integer >= 0")
+        raise ArgumentError(f"--steps={n_steps!r} must be an integer >= 0")
     if not (math.isfinite(alpha_deg) and abs(alpha_deg) < 90.0):
-        raise CaseError(f"--alpha-deg={alpha_deg!r} must be finite with |alpha| < 90 [deg]")
+        raise ArgumentError(f"--alpha-deg={alpha_deg!r} must be finite with |alpha| < 90 [deg]")
     if not (math.isfinite(speed_m_s) and speed_m_s > 0.0):
-        raise CaseError(f"--speed={speed_m_s!r} must be a finite number > 0 [m/s]")
+        raise ArgumentError(f"--speed={speed_m_s!r} must be a finite number > 0 [m/s]")
     alpha_rad = math.radians(alpha_deg)
     model = UVLM.from_case(case, speed_m_s, alpha_rad)
     steady = model.solve_steady()

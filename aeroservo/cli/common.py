@@ -54,15 +54,15 @@ GainConventionOpt = Annotated[
 
 
 def parse_gains(text: str) -> tuple[float, float]:
-    """``--gains G1,G2`` as two finite floats (one-line CaseError otherwise)."""
-    from aeroservo.errors import CaseError
+    """``--gains G1,G2`` as two finite floats (one-line ArgumentError otherwise)."""
+    from aeroservo.errors import ArgumentError
 
     try:
         parts = [float(p) for p in text.split(",")]
     except ValueError:
         parts = []
     if len(parts) != 2 or not all(math.isfinite(p) for p in parts):
-        raise CaseError(f"--gains = {text!r}: expected two finite numbers G1,G2 (e.g. -5,50)")
+        raise ArgumentError(f"--gains = {text!r}: expected two finite numbers G1,G2 (e.g. -5,50)")
     return parts[0], parts[1]
 
 

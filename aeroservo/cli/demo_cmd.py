@@ -52,71 +52,59 @@ def _console(quiet: bool):
 
 def _march(case, speed, alpha_deg, duration_s, *, controller=None, recorder=None, bar=None):
     from aeroservo.controllers import Actuator
-    from aeroservo.coupled import AeroelasticSystem, Disturbance, MarchSettings, simulate
+    from aeroservo.coupled import Disturbance, run_march
 
-    system = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=math.radians(alpha_deg))
-    n_steps = max(16, int(round(duration_s / system.dt_s)))
-    settings = MarchSettings(
-        n_steps=n_steps,
+    state = {}
+
+    def progress(k, n):
+        if "task" not in state:
+            state["task"] = bar.add_task(f"march {speed:g} m/s", total=n)
+        bar.update(state["task"], completed=k)
+
+    run = run_march(
+        case,
+        speed_m_s=speed,
+        alpha_rad=math.radians(alpha_deg),
+        duration_s=duration_s,
+        min_steps=16,
+        progress=progress if bar else None,
+        recorder=recorder,
         disturbance=Disturbance(tip_twist_rad=math.radians(0.5)),
         controller=controller,
         actuator=Actuator(),
         record_every=4,
     )
-    task = bar.add_task(f"march {speed:g} m/s", total=n_steps) if bar else None
-    progress = (lambda k, n: bar.update(task, completed=k)) if bar else None
-    result = simulate(system, settings, progress=progress, recorder=recorder)
-    return system, result
+    return run.system, run.result
 
 
 def _fit(result) -> dict:
-    from aeroservo.results.modal_fit import dominant_mode
+    from aeroservo.results import march_summary
 
-    ds = result.dataset
-    twist = ds["tip_twist_rad"].values
-    fit = dominant_mode(ds["time"].values, twist, fit_window=0.6)
+    summary = march_summary(result, fit_window=0.6, strict=True)
     return {
-        "growth_rate_1_s": float(fit.growth_rate_1_s),
-        "frequency_rad_s": float(fit.frequency_rad_s),
-        "damping_ratio": float(fit.damping_ratio),
-        "max_tip_twist_deg": float(np.degrees(np.max(np.abs(twist)))),
-        "max_aileron_deg": float(np.degrees(np.max(np.abs(ds["aileron_deflection_rad"].values)))),
-        "completed": bool(result.completed),
-        "steps": int(result.steps),
+        "growth_rate_1_s": float(summary.growth_rate_1_s),
+        "frequency_rad_s": float(summary.frequency_rad_s),
+        "damping_ratio": float(summary.damping_ratio),
+        "max_tip_twist_deg": summary.max_tip_twist_deg,
+        "max_aileron_deg": summary.max_aileron_deg,
+        "completed": summary.completed,
+        "steps": summary.steps,
     }
 
 
 def _plot(runs: dict, path: Path) -> None:
-    import matplotlib
+    from aeroservo.figures import plot_march_histories
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
-    for label, ds in runs.items():
-        t = ds["time"].values
-        axes[0].plot(t, ds["tip_bending_pct"].values, label=label)
-        axes[1].plot(t, np.degrees(ds["tip_twist_rad"].values), label=label)
-        axes[2].plot(t, np.degrees(ds["aileron_deflection_rad"].values), label=label)
-    axes[0].set_ylabel("tip bending [% span]")
-    axes[1].set_ylabel("tip twist [deg]")
-    axes[2].set_ylabel("aileron [deg]")
-    axes[2].set_xlabel("time [s]")
-    axes[0].legend(fontsize=8)
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    fig.suptitle("luton1991: released from static equilibrium (+0.5 deg tip twist)")
-    fig.tight_layout()
-    from aeroservo.results.dataset import atomic_write
-
-    atomic_write(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"))
-    plt.close(fig)
+    plot_march_histories(
+        runs, path, title="luton1991: released from static equilibrium (+0.5 deg tip twist)"
+    )
 
 
 def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dict:
     """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from aeroservo.aero import case_panel_chord_m
     from aeroservo.aeroelastic.flutter import flutter_sweep
     from aeroservo.aeroelastic.pk import wing_pk
     from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
@@ -236,7 +224,7 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
             *DEMO_GAINS_THESIS,
             "thesis",
             speed_m_s=speed,
-            panel_chord_m=case.geometry.root_chord_m / case.discretisation.n_chord,
+            panel_chord_m=case_panel_chord_m(case),
         )
         g1, g2 = controller.g1_rad_per_m_s, controller.g2_s
         rrd = out_dir / f"closed_loop_{speed:g}_m_s.rrd"

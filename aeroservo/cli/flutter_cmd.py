@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 
 __all__ = ["flutter"]
 
@@ -43,13 +43,13 @@ def flutter(
     from aeroservo.figures.flutter import plot_flutter
 
     if method not in FLUTTER_METHODS:
-        raise CaseError(f"--method = {method!r}: choose from {list(FLUTTER_METHODS)}")
+        raise ArgumentError(f"--method = {method!r}: choose from {list(FLUTTER_METHODS)}")
     if alpha_deg is not None and trim_lift_N is not None:
-        raise CaseError("--alpha-deg and --trim-lift-N exclude each other; give one")
+        raise ArgumentError("--alpha-deg and --trim-lift-N exclude each other; give one")
     if method == "uvlm" and alpha_deg is None and trim_lift_N is None:
-        raise CaseError("--alpha-deg or --trim-lift-N is required with --method uvlm")
+        raise ArgumentError("--alpha-deg or --trim-lift-N is required with --method uvlm")
     if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
-        raise CaseError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
+        raise ArgumentError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
     values = parse_speeds(speeds)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

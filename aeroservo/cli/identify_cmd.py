@@ -18,7 +18,7 @@ from aeroservo.cli.common import (
     emit_json,
     load_case,
 )
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 
 __all__ = ["identify", "identify_summary"]
 
@@ -32,11 +32,11 @@ def _parse_excitations(text: str) -> tuple[str, ...]:
     names = tuple(p.strip() for p in text.split(",") if p.strip())
     for name in names:
         if name not in EXCITATIONS:
-            raise CaseError(
+            raise ArgumentError(
                 f"--excitations: {name!r} is not known; choose from {sorted(EXCITATIONS)}"
             )
     if not names:
-        raise CaseError(f"--excitations = {text!r}: give one or more of {sorted(EXCITATIONS)}")
+        raise ArgumentError(f"--excitations = {text!r}: give one or more of {sorted(EXCITATIONS)}")
     return names
 
 
@@ -56,11 +56,11 @@ def identify_summary(
     from aeroservo.linear.simid import SimIdSettings, identify_from_simulator
 
     if not (math.isfinite(speed_m_s) and speed_m_s > 0):
-        raise CaseError(f"--speed = {speed_m_s!r}: must be a finite speed > 0 m/s")
+        raise ArgumentError(f"--speed = {speed_m_s!r}: must be a finite speed > 0 m/s")
     if not math.isfinite(alpha_deg):
-        raise CaseError(f"--alpha-deg = {alpha_deg!r}: must be a finite angle")
+        raise ArgumentError(f"--alpha-deg = {alpha_deg!r}: must be a finite angle")
     if order is not None and order < 1:
-        raise CaseError(f"--order = {order!r}: must be an integer >= 1")
+        raise ArgumentError(f"--order = {order!r}: must be an integer >= 1")
     kwargs = {"duration_s": duration_s, "order": order}
     if excitations is not None:
         kwargs["excitations"] = excitations

@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, SpeedOpt, emit_json, load_case
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 
 __all__ = ["linearize", "linearize_summary"]
 
@@ -28,9 +28,11 @@ def linearize_summary(
     from aeroservo.linear.linearize import linearize as build
 
     if order is not None and order < 1:
-        raise CaseError(f"--order = {order!r}: must be an integer >= 1")
+        raise ArgumentError(f"--order = {order!r}: must be an integer >= 1")
     if out is not None and not Path(out).parent.resolve().is_dir():
-        raise CaseError(f"--out = {str(out)!r}: folder {str(Path(out).parent)!r} does not exist")
+        raise ArgumentError(
+            f"--out = {str(out)!r}: folder {str(Path(out).parent)!r} does not exist"
+        )
     model = build(
         case,
         speed_m_s=speed_m_s,

@@ -10,6 +10,7 @@ from aeroservo.config.loader import (
     preset_path,
     with_overrides,
 )
+from aeroservo.config.ranges import parse_range
 from aeroservo.config.schema import (
     POSITIVE_SECTION_PROPERTIES,
     SECTION_PROPERTY_NAMES,
@@ -33,6 +34,7 @@ __all__ = [
     "list_presets",
     "preset_path",
     "parse_override",
+    "parse_range",
     "WingCase",
     "Geometry",
     "Aileron",

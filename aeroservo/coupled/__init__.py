@@ -22,6 +22,7 @@ from aeroservo.coupled.march import (
     choose_corrector_passes,
     simulate,
 )
+from aeroservo.coupled.runs import CaseRun, run_march
 from aeroservo.coupled.static import StaticSolution, aeroelastic_stiffness, solve_static, trim_alpha
 from aeroservo.coupled.system import SENSOR_STATION_FRAC, AeroelasticSystem
 
@@ -29,12 +30,14 @@ __all__ = [
     "HAMMING_OMEGA_DT_LIMIT",
     "SENSOR_STATION_FRAC",
     "AeroelasticSystem",
+    "CaseRun",
     "Disturbance",
     "MarchResult",
     "MarchSettings",
     "StaticSolution",
     "aeroelastic_stiffness",
     "choose_corrector_passes",
+    "run_march",
     "simulate",
     "solve_static",
     "trim_alpha",

@@ -28,7 +28,7 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.controllers import Actuator, SensorReadings, VelocityFeedback
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
-from aeroservo.errors import CaseError, DivergenceError, SolverError
+from aeroservo.errors import CaseError, DivergenceError, ModelRangeError, SolverError
 
 __all__ = [
     "CHECKPOINT_KIND",
@@ -416,7 +416,7 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         raise DivergenceError(f"step {step}: the state became NaN/inf", step=step, cause="nan")
     frac = system.tip_bending_m(q) / system.case.geometry.semispan_m
     if abs(frac) > settings.max_tip_bending_frac:
-        raise DivergenceError(
+        raise ModelRangeError(
             f"step {step} (t = {state.t:.4f} s): tip deflection {100 * frac:.1f} % of the "
             f"semi-span exceeds the model's range ({100 * settings.max_tip_bending_frac:.0f} %)",
             step=step,
@@ -424,7 +424,7 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         )
     twist = system.tip_twist_rad(q)
     if abs(twist) > settings.max_tip_twist_rad:
-        raise DivergenceError(
+        raise ModelRangeError(
             f"step {step} (t = {state.t:.4f} s): tip twist {math.degrees(twist):.1f} deg exceeds "
             f"the model's range ({math.degrees(settings.max_tip_twist_rad):.0f} deg)",
             step=step,

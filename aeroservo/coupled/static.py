@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aeroservo.errors import CaseError, DivergenceError, SolverError
+from aeroservo.errors import CaseError, DivergenceError, ModelRangeError, SolverError
 
 __all__ = ["StaticSolution", "solve_static", "trim_alpha", "STATIC_METHODS"]
 
@@ -88,7 +88,7 @@ def _check_validity(system, q: np.ndarray, iteration: int, max_tip_bending_frac:
         )
     tip = system.tip_bending_m(q) / system.case.geometry.semispan_m
     if abs(tip) > max_tip_bending_frac:
-        raise DivergenceError(
+        raise ModelRangeError(
             f"static iteration {iteration}: tip bending {100 * tip:.1f} % of the semi-span "
             f"exceeds the model's range ({100 * max_tip_bending_frac:.0f} %): static "
             f"divergence or load too large",

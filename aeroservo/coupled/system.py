@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from aeroservo.aero import UVLM, AeroOptions, Planform, surface_kinematics
+from aeroservo.aero import UVLM, AeroOptions, Planform, case_panel_chord_m, surface_kinematics
 from aeroservo.errors import CaseError
 from aeroservo.structure import build_modal_model
 
@@ -85,7 +85,7 @@ class AeroelasticSystem:
         self.gust = gust
         self.model = build_modal_model(case)
         self.planform = Planform.from_case(case)
-        self.panel_chord_m = case.geometry.root_chord_m / case.discretisation.n_chord
+        self.panel_chord_m = case_panel_chord_m(case)
         self.dt_s = case.discretisation.time_step_panel_chords * self.panel_chord_m / self.speed_m_s
         self.uvlm = UVLM(
             self.planform,

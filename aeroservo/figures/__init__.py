@@ -5,6 +5,13 @@ imported inside each plotting function, so importing this package stays cheap.
 """
 
 from aeroservo.figures.flutter import plot_flutter
-from aeroservo.figures.rootlocus import plot_root_locus
+from aeroservo.figures.histories import plot_march_histories
+from aeroservo.figures.rootlocus import plot_root_locus, plot_wing_gain_locus, plot_wing_speed_locus
 
-__all__ = ["plot_flutter", "plot_root_locus"]
+__all__ = [
+    "plot_flutter",
+    "plot_march_histories",
+    "plot_root_locus",
+    "plot_wing_gain_locus",
+    "plot_wing_speed_locus",
+]

@@ -6,6 +6,7 @@ from pathlib import Path
 
 from aeroservo.aeroelastic.flutter import FlutterResult
 from aeroservo.errors import CaseError
+from aeroservo.fileio import atomic_write
 
 __all__ = ["plot_flutter"]
 
@@ -55,8 +56,9 @@ def plot_flutter(results, out_dir, *, stem: str = "flutter") -> list:
         ax.legend(fontsize=6, ncol=2)
         ax.grid(alpha=0.3)
         fig.tight_layout()
-        path = out / f"{stem}_{kind}.png"
-        fig.savefig(path, dpi=110)
+        path = atomic_write(
+            out / f"{stem}_{kind}.png", lambda tmp, fig=fig: fig.savefig(tmp, dpi=110, format="png")
+        )
         plt.close(fig)
         paths.append(path)
     return paths

@@ -3,15 +3,25 @@
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from aeroservo.aeroelastic.wing_loci import WingGainLocus, WingSpeedLocus
 from aeroservo.errors import CaseError
 from aeroservo.lti.rootlocus import RootLocus
+from aeroservo.results import atomic_write
 
-__all__ = ["plot_root_locus"]
+__all__ = [
+    "PLOT_FREQUENCY_FACTOR",
+    "plot_root_locus",
+    "plot_wing_gain_locus",
+    "plot_wing_speed_locus",
+]
+
+#: Upper frequency of the plotted s-plane window of the wing's loci, as a multiple of the
+#: first torsion frequency (the first bending and torsion branches, where flutter lives).
+PLOT_FREQUENCY_FACTOR = 3.5
 
 
 def plot_root_locus(
@@ -110,13 +120,68 @@ def plot_root_locus(
     ax.legend(loc="best", fontsize=8)
     if title:
         ax.set_title(title)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            fig.savefig(handle, format="png", dpi=dpi)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return target
+    return atomic_write(target, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
+
+
+def _window_top(natural_frequencies_rad_s) -> float:
+    return PLOT_FREQUENCY_FACTOR * float(np.sort(natural_frequencies_rad_s)[1])
+
+
+def plot_wing_gain_locus(result: WingGainLocus, path: str | os.PathLike) -> Path:
+    """The s-plane window of a :class:`~aeroservo.aeroelastic.WingGainLocus` (PNG).
+
+    The window spans the first bending and torsion branches (up to
+    :data:`PLOT_FREQUENCY_FACTOR` times the first torsion frequency); written atomically.
+    """
+    if not isinstance(result, WingGainLocus):
+        raise CaseError(f"result is a {type(result).__name__}; a WingGainLocus is required")
+    s = result.branches.continuous_eigenvalues
+    top = _window_top(result.natural_frequencies_rad_s)
+    reals = s.real[np.abs(s.imag) <= top]
+    left = min(-0.5, 1.1 * float(np.min(reals))) if reals.size else -10.0
+    scales, (g1, g2) = result.locus.scales, result.gains
+    return plot_root_locus(
+        result.locus,
+        path,
+        title=f"{result.case_name} {result.speed_m_s:g} m/s, G = ({g1:g}, {g2:g}) "
+        f"{result.gain_convention}, k = {scales[0]:g}..{scales[-1]:g}",
+        continuous_plane=True,
+        limits=(max(left, -0.6 * top), 0.25 * top, -0.02 * top, top),
+    )
+
+
+def plot_wing_speed_locus(result: WingSpeedLocus, path: str | os.PathLike) -> Path:
+    """s-plane branches and damping ratio against speed of a
+    :class:`~aeroservo.aeroelastic.WingSpeedLocus` (PNG, two panels, written atomically)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    if not isinstance(result, WingSpeedLocus):
+        raise CaseError(f"result is a {type(result).__name__}; a WingSpeedLocus is required")
+    branches, speeds = result.branches, result.speeds_m_s
+    top = _window_top(result.natural_frequencies_rad_s)
+    fig = Figure(figsize=(10.0, 4.5))
+    FigureCanvasAgg(fig)
+    ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    s = branches.continuous_eigenvalues
+    for b in range(branches.n_branches):
+        if np.min(branches.frequency_rad_s[:, b]) > top:
+            continue
+        ax1.plot(s[:, b].real, s[:, b].imag, ".-", lw=1.0, ms=3)
+        ax2.plot(speeds, branches.damping_ratio[:, b], ".-", lw=1.0, ms=3)
+    ax1.axvline(0.0, color="k", ls="--", lw=0.8)
+    ax1.set_ylim(-0.02 * top, top)
+    ax1.set_xlabel("Re s [1/s]")
+    ax1.set_ylabel("Im s [rad/s]")
+    ax1.grid(True, lw=0.3)
+    ax2.axhline(0.0, color="k", ls="--", lw=0.8)
+    ax2.set_ylim(-0.1, 0.5)
+    ax2.set_xlabel("speed [m/s]")
+    ax2.set_ylabel("damping ratio [-]")
+    ax2.grid(True, lw=0.3)
+    g1, g2 = result.gains
+    fig.suptitle(
+        f"{result.case_name}: G = ({g1:g}, {g2:g}) {result.gain_convention}, "
+        f"speed {speeds[0]:g}-{speeds[-1]:g} m/s"
+    )
+    return atomic_write(Path(path), lambda tmp: fig.savefig(tmp, format="png", dpi=120))

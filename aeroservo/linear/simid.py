@@ -60,7 +60,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.errors import CaseError
-from aeroservo.lti.identification import choose_order, era
+from aeroservo.lti.identification import ORDER_METHODS, choose_order, era
 from aeroservo.lti.tracking import damping_ratio, discrete_to_continuous
 
 __all__ = [
@@ -92,8 +92,6 @@ EXCITATIONS = {"tip_twist": "release", "tip_bending": "release", "aileron_pulse"
 #: Steps produced by the march's start (Taylor formulas, thesis eq. 4.32) before Hamming's
 #: recursion takes over: the data are samples of one linear map only from this step on.
 _START_STEPS = 4
-
-ORDER_METHODS = ("threshold", "gap", "energy")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -375,9 +373,7 @@ def _order(sv: np.ndarray, settings: SimIdSettings, limit: int) -> int:
         if settings.order > sv.size:
             raise CaseError(f"order = {settings.order}: at most {sv.size} for this data")
         return settings.order
-    if settings.order_method == "threshold":
-        return int(max(1, min(np.count_nonzero(sv > settings.sv_tol * sv[0]), limit)))
-    return choose_order(sv, settings.order_method, max_order=limit)
+    return choose_order(sv, settings.order_method, max_order=limit, sv_tol=settings.sv_tol)
 
 
 def identify_from_responses(

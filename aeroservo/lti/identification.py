@@ -85,8 +85,9 @@ __all__ = [
     "okid_era",
 ]
 
-#: Order-selection rules of :func:`choose_order`.
-ORDER_METHODS = ("gap", "energy")
+#: Order-selection rules of :func:`choose_order` (also those of the wing's identification,
+#: :class:`aeroservo.linear.simid.SimIdSettings`).
+ORDER_METHODS = ("threshold", "gap", "energy")
 #: Block rows of the Hankel matrix by default at most this many: beyond ~200 block rows the
 #: SVD cost grows (O(rows * cols * min)) with no gain for models of tens of states.
 _MAX_BLOCK_ROWS = 200
@@ -191,7 +192,12 @@ def markov_parameters(sys: ct.StateSpace, n_markov: int) -> np.ndarray:
 
 
 def choose_order(
-    singular_values, method: str = "gap", *, energy_fraction: float = 0.999, max_order=None
+    singular_values,
+    method: str = "gap",
+    *,
+    energy_fraction: float = 0.999,
+    max_order=None,
+    sv_tol: float | None = None,
 ) -> int:
     """Model order from the singular values of a Hankel matrix.
 
@@ -199,7 +205,8 @@ def choose_order(
     ----------
     singular_values : array_like, shape (n_sv,)
         Decreasing singular values.
-    method : {"gap", "energy"}
+    method : {"threshold", "gap", "energy"}
+        ``"threshold"``: the number of singular values above ``sv_tol * sigma_1``;
         ``"gap"``: the ``n`` with the largest ratio ``sigma_n / sigma_{n+1}``;
         ``"energy"``: the smallest ``n`` with ``sum_{i<=n} sigma_i^2 >= energy_fraction *
         sum sigma_i^2``.
@@ -207,6 +214,8 @@ def choose_order(
         Fraction for ``"energy"``, in (0, 1].
     max_order : int, optional
         Largest order considered (default: all but the last singular value).
+    sv_tol : float, optional
+        Relative threshold of ``"threshold"``, in (0, 1) (required by that rule).
 
     Returns
     -------
@@ -224,6 +233,10 @@ def choose_order(
         raise CaseError(
             f"max_order = {max_order!r} is not allowed; give an integer in 1..{sv.size - 1}"
         )
+    if method == "threshold":
+        if sv_tol is None or not (0.0 < sv_tol < 1.0):
+            raise CaseError(f"sv_tol = {sv_tol!r} is not allowed; give a value in (0, 1)")
+        return int(max(1, min(np.count_nonzero(sv > sv_tol * sv[0]), limit)))
     if method == "gap":
         floored = np.maximum(sv, _SVD_FLOOR * sv[0])
         ratios = floored[:limit] / floored[1 : limit + 1]

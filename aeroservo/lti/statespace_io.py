@@ -17,7 +17,6 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 import zipfile
 from pathlib import Path
 
@@ -26,6 +25,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.errors import CaseError
+from aeroservo.fileio import atomic_write
 
 __all__ = [
     "FORMAT_NAME",
@@ -155,18 +155,12 @@ def save_statespace(
         "metadata_json": np.array(meta_json),
         "saved_with_json": np.array(json.dumps(_versions())),
     }
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as handle:  # a handle: np.savez would append .npz to a name
             np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return target
+
+    return atomic_write(target, write)
 
 
 def _labels(data, key: str, count: int, path: Path) -> list[str]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
@@ -21,6 +20,7 @@ import numpy as np
 import xarray as xr
 
 from aeroservo.errors import CaseError
+from aeroservo.fileio import atomic_write
 from aeroservo.results.errors import ResultsFileError
 
 __all__ = [
@@ -234,62 +234,6 @@ def build_run_dataset(
 def _write_netcdf(ds: xr.Dataset, path: Path) -> None:
     """Write ``ds`` to ``path`` (a separate function so tests can simulate a crash)."""
     ds.to_netcdf(path, engine=NETCDF_ENGINE)
-
-
-def _fsync_file(path: Path) -> None:
-    with open(path, "rb+") as handle:
-        os.fsync(handle.fileno())
-
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # not possible on every platform; the replace is still atomic
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def atomic_write(path: str | os.PathLike, writer, *, suffix: str = ".tmp") -> Path:
-    """Call ``writer(temporary_path)`` then move the result onto ``path`` atomically.
-
-    The temporary file lives in the destination folder (so ``os.replace`` is a rename on one
-    file system); on any error it is removed and ``path`` keeps its previous content.
-
-    Parameters
-    ----------
-    path : path-like
-        Destination.
-    writer : callable
-        ``writer(pathlib.Path) -> None`` writes the complete file.
-    suffix : str
-        Suffix of the temporary file name.
-
-    Returns
-    -------
-    pathlib.Path
-        The destination path.
-    """
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise ResultsFileError(f"folder {str(folder)!r} of {str(path)!r} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
-    os.close(fd)
-    tmp_path = Path(tmp_name)
-    try:
-        writer(tmp_path)
-        _fsync_file(tmp_path)
-        os.replace(tmp_path, path)
-    except BaseException:
-        tmp_path.unlink(missing_ok=True)
-        raise
-    _fsync_dir(folder)
-    return path
 
 
 def write_dataset_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:

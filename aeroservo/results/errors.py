@@ -1,9 +1,5 @@
-"""Errors of results files and checkpoints."""
+"""Errors of results files and checkpoints (defined in :mod:`aeroservo.errors`)."""
 
-from aeroservo.errors import AeroservoError
+from aeroservo.errors import ResultsFileError
 
 __all__ = ["ResultsFileError"]
-
-
-class ResultsFileError(AeroservoError, ValueError):
-    """A results file or checkpoint is missing, of the wrong kind, or corrupt."""

@@ -14,15 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import tempfile
+import math
 from pathlib import Path
 
 import numpy as np
 
-from aeroservo.cli.common import _plain
-from aeroservo.cli.rootlocus_cmd import rootlocus_summary, speed_locus_summary
+from aeroservo.aeroelastic import wing_gain_locus, wing_speed_locus
 from aeroservo.config import load_case
+from aeroservo.figures import plot_wing_gain_locus, plot_wing_speed_locus
+from aeroservo.results import atomic_write
 
 CONDITIONS = ((100.0, 1.2), (125.0, 0.65), (150.0, 0.45))
 GAIN_DIRECTIONS = ((-5.0, 50.0), (-1.0, 1000.0))
@@ -30,6 +30,19 @@ SCALES = np.round(np.arange(0.0, 2.0001, 0.05), 10)
 #: Speed-locus speeds at 1.2 deg [m/s]: at 140 m/s the 1.2 deg equilibrium already bends the
 #: tip beyond the model's range (50 % of the semi-span), so the locus stops at 130 m/s.
 SPEEDS = np.arange(70.0, 130.0001, 10.0)
+
+
+def _plain(obj):
+    """JSON-ready values: numpy scalars and arrays as Python ones, NaN/inf as null."""
+    if isinstance(obj, dict):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def main() -> None:
@@ -48,9 +61,16 @@ def main() -> None:
     for gains in GAIN_DIRECTIONS:
         for speed, alpha in CONDITIONS:
             name = f"locus_{speed:g}ms_G{gains[0]:g}_{gains[1]:g}.png"
-            res = rootlocus_summary(
-                case, speed, alpha, gains, SCALES, gain_convention="thesis", out=args.out / name
+            result = wing_gain_locus(
+                case,
+                speed,
+                gains,
+                SCALES,
+                alpha_rad=math.radians(alpha),
+                gain_convention="thesis",
             )
+            plot_wing_gain_locus(result, args.out / name)
+            res = result.to_dict()
             flutter = min(res["branches"], key=lambda b: abs(b["open_loop_frequency_rad_s"] - 19))
             row = {
                 "speed_m_s": speed,
@@ -74,9 +94,11 @@ def main() -> None:
             print(json.dumps(_plain(row)), flush=True)
     for gains in ((0.0, 0.0),) + GAIN_DIRECTIONS:
         name = f"speed_locus_G{gains[0]:g}_{gains[1]:g}.png"
-        res = speed_locus_summary(
-            case, SPEEDS, 1.2, gains, gain_convention="thesis", out=args.out / name
+        result = wing_speed_locus(
+            case, SPEEDS, gains, alpha_rad=math.radians(1.2), gain_convention="thesis"
         )
+        plot_wing_speed_locus(result, args.out / name)
+        res = result.to_dict()
         row = {
             "gains_thesis": list(gains),
             "speeds_m_s": res["speeds_m_s"],
@@ -86,10 +108,8 @@ def main() -> None:
         }
         summary["speed_loci"].append(row)
         print(json.dumps(_plain(row)), flush=True)
-    fd, tmp = tempfile.mkstemp(dir=args.out, suffix=".tmp")
-    with os.fdopen(fd, "w") as handle:
-        json.dump(_plain(summary), handle, indent=2)
-    os.replace(tmp, args.out / "summary.json")
+    text = json.dumps(_plain(summary), indent=2)
+    atomic_write(args.out / "summary.json", lambda tmp: tmp.write_text(text))
 
 
 if __name__ == "__main__":

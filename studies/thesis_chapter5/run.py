@@ -33,7 +33,6 @@ import math
 import os
 import shutil
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -49,7 +48,7 @@ from aeroservo.controllers import VelocityFeedback  # noqa: E402
 from aeroservo.coupled.march import Disturbance, MarchSettings, simulate  # noqa: E402
 from aeroservo.coupled.static import solve_static  # noqa: E402
 from aeroservo.coupled.system import AeroelasticSystem  # noqa: E402
-from aeroservo.results import dominant_mode, write_dataset_atomic  # noqa: E402
+from aeroservo.results import atomic_write, dominant_mode, write_dataset_atomic  # noqa: E402
 
 #: Thesis 5.3: speeds [m/s] and the angles of attack [deg] that give about the same lift.
 SPEEDS_ALPHAS = ((50.0, 5.9), (75.0, 2.4), (100.0, 1.2), (125.0, 0.65), (150.0, 0.35))
@@ -73,15 +72,12 @@ GUST_SEED = 1991
 # ---------------------------------------------------------------------------------- files
 def _atomic(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
-    os.close(fd)
-    try:
+
+    def readable(tmp: Path) -> None:
         write(tmp)
         os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+
+    atomic_write(path, readable, suffix=path.suffix)
 
 
 def _save_fig(fig, path: Path) -> None:

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from aeroservo.aeroelastic.flutter import flutter_sweep, march_growth_check, parse_speeds
-from aeroservo.config import load_case, with_overrides
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 from aeroservo.linear.linearize import linearize
 
 #: Nonlinear-march damping ratios of the preset (common brief, released +0.5 deg tip twist
@@ -47,16 +46,14 @@ def test_linear_damping_agrees_with_the_march_on_both_sides():
         assert torsion["damping_ratio"] == pytest.approx(zeta_march, abs=3e-3)
 
 
-def test_march_growth_rates_bracket_the_linear_flutter_speed():
+def test_march_growth_rates_bracket_the_linear_flutter_speed(coarse_case_3):
     """Built-in cross-check on a coarse lattice: the march decays below the linear flutter
     speed and grows above it, with the linear model's growth rates.
 
     The fitted growth rate over a 1.2 s window of a 19 rad/s mode resolves about 0.02 1/s;
     0.04 1/s is allowed between the march and the linear eigenvalue.
     """
-    case = with_overrides(
-        load_case("luton1991"), ["discretisation.n_span=8", "discretisation.n_chord=3"]
-    )
+    case = coarse_case_3  # the 8 x 3 lattice (tests/conftest.py)
     alpha = math.radians(1.5)
     checks = march_growth_check(
         case, [75.0, 100.0], alpha_rad=alpha, duration_s=1.5, tip_twist_rad=math.radians(0.2)
@@ -87,5 +84,5 @@ def test_parse_speeds(text, expected):
 
 @pytest.mark.parametrize("text", ["160:40:5", "40:160:0", "a:b:c", "50", "50,40", "0,10"])
 def test_parse_speeds_rejects(text):
-    with pytest.raises(CaseError, match="--speeds"):
+    with pytest.raises(ArgumentError, match="--speeds"):
         parse_speeds(text)
