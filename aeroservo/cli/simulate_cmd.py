@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from aeroservo.cli.common import (
@@ -20,7 +20,7 @@ from aeroservo.cli.common import (
     load_case,
     parse_gains,
 )
-from aeroservo.errors import CaseError
+from aeroservo.errors import ArgumentError
 
 __all__ = ["simulate", "run_simulation", "GUST_NAMES"]
 
@@ -34,46 +34,83 @@ GUST_NAMES = {
 }
 
 
-def _make_gust(
-    kind: str | None,
-    speed_m_s: float,
-    dt_s: float,
-    amplitude: float,
-    length_m: float,
-    seed: int,
-    start_s: float,
-    duration_s: float,
-):
+def _gust_factory(kind, speed_m_s, amplitude, length_m, seed, start_s):
+    """``gust(dt_s, duration_s)`` for :func:`aeroservo.coupled.run_march`, or None."""
     if kind is None:
         return None
-    from aeroservo.aero.gusts import make_gust
-
     if kind not in GUST_NAMES:
-        raise CaseError(f"--gust = {kind!r}: choose from {sorted(GUST_NAMES)}")
-    registry_kind = GUST_NAMES[kind]
-    if registry_kind == "random":
-        params = dict(
-            max_velocity_m_s=amplitude, speed_m_s=speed_m_s, dt_s=dt_s, seed=seed, start_s=start_s
-        )
-    elif registry_kind == "one_minus_cosine":
-        params = dict(
-            gradient_length_m=length_m,
+        raise ArgumentError(f"--gust = {kind!r}: choose from {sorted(GUST_NAMES)}")
+    from aeroservo.aero.gusts import gust_for_run
+
+    def gust(dt_s, duration_s):
+        return gust_for_run(
+            GUST_NAMES[kind],
+            speed_m_s=speed_m_s,
+            dt_s=dt_s,
             amplitude_m_s=amplitude,
-            speed_m_s=speed_m_s,
-            start_s=start_s,
-        )
-    elif registry_kind == "sharp_edged":
-        params = dict(amplitude_m_s=amplitude, speed_m_s=speed_m_s, start_s=start_s)
-    else:
-        params = dict(
-            sigma_m_s=amplitude,
-            length_scale_m=length_m,
-            speed_m_s=speed_m_s,
+            length_m=length_m,
             seed=seed,
-            duration_s=duration_s + 1.0,
             start_s=start_s,
+            duration_s=duration_s,
         )
-    return make_gust(registry_kind, **params)
+
+    return gust
+
+
+def _controller(case, speed_m_s, control, gains, gain_convention, control_on_s, controller_file):
+    """The law of ``--controller FILE`` (built once the step is known) or ``--control``."""
+    if controller_file is not None:
+        if control is not None or gains is not None:
+            raise ArgumentError(
+                "--controller FILE and --control/--gains are mutually exclusive; give one"
+            )
+        from aeroservo.config import case_to_toml
+        from aeroservo.controllers import load_controller
+
+        return lambda dt_s: load_controller(
+            controller_file, case=case_to_toml(case), speed_m_s=speed_m_s, dt_s=dt_s
+        )
+    if control is None:
+        return None
+    if control != "velocity":
+        raise ArgumentError(
+            f"--control = {control!r}: the available law is 'velocity' (thesis eq. 5.1)"
+        )
+    if gains is None:
+        raise ArgumentError("--control velocity needs --gains G1,G2")
+    from aeroservo.aero import case_panel_chord_m
+    from aeroservo.controllers import VelocityFeedback
+
+    return VelocityFeedback.from_convention(
+        gains[0],
+        gains[1],
+        gain_convention,
+        speed_m_s=speed_m_s,
+        panel_chord_m=case_panel_chord_m(case),
+        on_time_s=control_on_s,
+    )
+
+
+def _progress_bar():
+    """A transient rich bar and its ``progress(k, n)`` callback (the task starts on the
+    first call, when the number of steps is known)."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    bar = Progress(
+        TextColumn("simulate"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} steps"),
+        TimeRemainingColumn(),
+        transient=True,
+    )
+    tasks = []
+
+    def progress(k, n):
+        if not tasks:
+            tasks.append(bar.add_task("march", total=n))
+        bar.update(tasks[0], completed=k)
+
+    return bar, progress
 
 
 def run_simulation(
@@ -107,68 +144,25 @@ def run_simulation(
     progress: bool = True,
     fit_fraction: float = 0.5,
 ) -> dict:
-    """Run one march and return the JSON summary (and write the requested files)."""
-    from aeroservo.config import case_to_toml
-    from aeroservo.controllers import Actuator, VelocityFeedback, load_controller
-    from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
-    from aeroservo.coupled.system import AeroelasticSystem
-    from aeroservo.results import dominant_mode, write_dataset_atomic
+    """Run one march and return the JSON summary (and write the requested files).
+
+    The library does the work (:func:`aeroservo.coupled.run_march`,
+    :func:`aeroservo.results.march_summary`); this turns options into its arguments.
+    """
+    from aeroservo.controllers import Actuator
+    from aeroservo.coupled import Disturbance, run_march
+    from aeroservo.results import march_summary, write_dataset_atomic
 
     if (n_steps is None) == (duration_s is None):
-        raise CaseError("give exactly one of --steps N or --duration-s T")
+        raise ArgumentError("give exactly one of --steps N or --duration-s T")
     if resume and out is None:
-        raise CaseError("--resume needs --out (the checkpoint lives beside the results file)")
-    curvature = "nonlinear" if nonlinear else "linear"
-    alpha_rad = math.radians(alpha_deg)
-    probe = AeroelasticSystem(case, speed_m_s=speed_m_s, alpha_rad=alpha_rad, curvature=curvature)
-    dt_s = probe.dt_s
-    if duration_s is not None:
-        if not (math.isfinite(duration_s) and duration_s > 0):
-            raise CaseError(f"--duration-s = {duration_s!r}: must be > 0")
-        n_steps = max(1, int(round(duration_s / dt_s)))
-    if not (isinstance(n_steps, int) and n_steps >= 1):
-        raise CaseError(f"--steps = {n_steps!r}: must be an integer >= 1")
-    gust_field = _make_gust(
-        gust,
-        speed_m_s,
-        dt_s,
-        gust_amplitude_m_s,
-        gust_length_m,
-        gust_seed,
-        gust_start_s,
-        n_steps * dt_s,
+        raise ArgumentError("--resume needs --out (the checkpoint lives beside the results file)")
+    gust_field = _gust_factory(
+        gust, speed_m_s, gust_amplitude_m_s, gust_length_m, gust_seed, gust_start_s
     )
-    system = (
-        probe
-        if gust_field is None
-        else AeroelasticSystem(
-            case, speed_m_s=speed_m_s, alpha_rad=alpha_rad, gust=gust_field, curvature=curvature
-        )
+    controller = _controller(
+        case, speed_m_s, control, gains, gain_convention, control_on_s, controller_file
     )
-    controller = None
-    if controller_file is not None:
-        if control is not None or gains is not None:
-            raise CaseError(
-                "--controller FILE and --control/--gains are mutually exclusive; give one"
-            )
-        controller = load_controller(
-            controller_file, case=case_to_toml(case), speed_m_s=speed_m_s, dt_s=dt_s
-        )
-    elif control is not None:
-        if control != "velocity":
-            raise CaseError(
-                f"--control = {control!r}: the available law is 'velocity' (thesis eq. 5.1)"
-            )
-        if gains is None:
-            raise CaseError("--control velocity needs --gains G1,G2")
-        controller = VelocityFeedback.from_convention(
-            gains[0],
-            gains[1],
-            gain_convention,
-            speed_m_s=speed_m_s,
-            panel_chord_m=system.panel_chord_m,
-            on_time_s=control_on_s,
-        )
     actuator = Actuator(
         time_constant_s=actuator_tau_s,
         max_deflection_rad=case.aileron.max_deflection_rad,
@@ -177,74 +171,56 @@ def run_simulation(
         damping_ratio=actuator_zeta,
     )
     checkpoint_path = str(out) + ".ckpt" if out is not None else None
-    settings = MarchSettings(
-        n_steps=n_steps,
-        start=start,
-        disturbance=Disturbance(tip_twist_rad=math.radians(disturb_twist_deg)),
-        controller=controller,
-        actuator=actuator,
-        checkpoint_every=checkpoint_every if checkpoint_path else None,
-        checkpoint_path=checkpoint_path,
-    )
     recorder = None
     if rerun is not None:
         from aeroservo.recording import RunRecorder
 
         recorder = RunRecorder(str(rerun), spawn=spawn)
         recorder.open()
+    bar, callback = _progress_bar() if progress else (contextlib.nullcontext(), None)
     try:
-        if progress:
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            with Progress(
-                TextColumn("simulate"),
-                BarColumn(),
-                TextColumn("{task.completed}/{task.total} steps"),
-                TimeRemainingColumn(),
-                transient=True,
-            ) as bar:
-                task = bar.add_task("march", total=n_steps)
-                result = simulate(
-                    system,
-                    settings,
-                    recorder=recorder,
-                    resume=resume,
-                    progress=lambda k, n: bar.update(task, completed=k),
-                )
-        else:
-            result = simulate(system, settings, recorder=recorder, resume=resume)
+        with bar:
+            run = run_march(
+                case,
+                speed_m_s=speed_m_s,
+                alpha_rad=math.radians(alpha_deg),
+                n_steps=n_steps,
+                duration_s=duration_s,
+                gust=gust_field,
+                controller=controller,
+                curvature="nonlinear" if nonlinear else "linear",
+                progress=callback,
+                recorder=recorder,
+                resume=resume,
+                start=start,
+                disturbance=Disturbance(tip_twist_rad=math.radians(disturb_twist_deg)),
+                actuator=actuator,
+                checkpoint_every=checkpoint_every if checkpoint_path else None,
+                checkpoint_path=checkpoint_path,
+            )
     finally:
         if recorder is not None:
             recorder.close()
-    ds = result.dataset
     if out is not None:
-        write_dataset_atomic(ds, out)
-    t = ds["time"].values
-    twist = ds["tip_twist_rad"].values
-    fit = None
-    if t.size >= 16:
-        try:
-            fit = dominant_mode(t, twist, fit_window=fit_fraction)
-        except Exception:  # noqa: BLE001 - a fit failure must not lose the run
-            fit = None
+        write_dataset_atomic(run.result.dataset, out)
+    summary = march_summary(run.result, fit_window=fit_fraction)
+    law = run.settings.controller
     return {
         "case": case.name,
         "speed_m_s": speed_m_s,
         "alpha_deg": alpha_deg,
-        "dt_s": dt_s,
-        "growth_rate_1_s": None if fit is None else fit.growth_rate_1_s,
-        "frequency_rad_s": None if fit is None else fit.frequency_rad_s,
-        "damping_ratio": None if fit is None else fit.damping_ratio,
-        "max_tip_bending_pct": float(np.max(np.abs(ds["tip_bending_pct"].values))),
-        "max_tip_twist_deg": float(np.degrees(np.max(np.abs(twist)))),
-        "max_aileron_deg": float(np.degrees(np.max(np.abs(ds["aileron_deflection_rad"].values)))),
-        "max_aileron_rate_deg_s": float(
-            np.degrees(np.max(np.abs(ds["actuator_rate_rad_s"].values)))
-        ),
-        "controller": None if controller is None else controller.kind,
-        "steps": result.steps,
-        "completed": result.completed,
-        "stop_reason": result.stop_reason,
+        "dt_s": run.system.dt_s,
+        "growth_rate_1_s": summary.growth_rate_1_s,
+        "frequency_rad_s": summary.frequency_rad_s,
+        "damping_ratio": summary.damping_ratio,
+        "max_tip_bending_pct": summary.max_tip_bending_pct,
+        "max_tip_twist_deg": summary.max_tip_twist_deg,
+        "max_aileron_deg": summary.max_aileron_deg,
+        "max_aileron_rate_deg_s": summary.max_aileron_rate_deg_s,
+        "controller": None if law is None else law.kind,
+        "steps": summary.steps,
+        "completed": summary.completed,
+        "stop_reason": summary.stop_reason,
         "out": None if out is None else str(out),
         "rerun": None if rerun is None else str(rerun),
     }

@@ -27,13 +27,14 @@ class CaseRun:
         The coupled system (``system.dt_s`` is the step [s]).
     result : MarchResult
         Dataset, ``completed``, ``stop_reason``, ``steps``.
-    n_steps : int
-        Steps requested.
+    settings : MarchSettings
+        The settings it ran with (``settings.n_steps`` the steps requested,
+        ``settings.controller`` the law flown).
     """
 
     system: AeroelasticSystem
     result: MarchResult
-    n_steps: int
+    settings: MarchSettings
 
 
 def _n_steps(n_steps: int | None, duration_s: float | None, dt_s: float, min_steps: int) -> int:
@@ -56,6 +57,7 @@ def run_march(
     n_steps: int | None = None,
     duration_s: float | None = None,
     gust=None,
+    controller=None,
     curvature: str | None = None,
     min_steps: int = 1,
     progress: Callable[[int, int], None] | None = None,
@@ -78,6 +80,9 @@ def run_march(
     gust : GustField, callable or None
         A gust field, or ``gust(dt_s, duration_s) -> GustField`` called once the step is known
         (e.g. :func:`aeroservo.aero.gusts.gust_for_run`).
+    controller : controller, callable or None
+        A control law (:mod:`aeroservo.controllers`), or ``controller(dt_s) -> law`` called
+        once the step is known (a discrete design is discretised to the march's step).
     curvature : {"linear", "nonlinear"} or None
         Bending curvature terms; None: the case's.
     min_steps : int
@@ -86,8 +91,7 @@ def run_march(
         As :func:`aeroservo.coupled.simulate`.
     **settings
         Fields of :class:`~aeroservo.coupled.MarchSettings` (``start``, ``disturbance``,
-        ``controller``, ``actuator``, ``checkpoint_every``, ``checkpoint_path``,
-        ``record_every``, ...).
+        ``actuator``, ``checkpoint_every``, ``checkpoint_path``, ``record_every``, ...).
 
     Returns
     -------
@@ -103,6 +107,7 @@ def run_march(
     n = _n_steps(n_steps, duration_s, probe.dt_s, min_steps)
     field = gust(probe.dt_s, n * probe.dt_s) if callable(gust) else gust
     coupled = probe if field is None else system(field)
-    march_settings = MarchSettings(n_steps=n, **settings)
+    law = controller(coupled.dt_s) if callable(controller) else controller
+    march_settings = MarchSettings(n_steps=n, controller=law, **settings)
     result = simulate(coupled, march_settings, progress=progress, recorder=recorder, resume=resume)
-    return CaseRun(system=coupled, result=result, n_steps=n)
+    return CaseRun(system=coupled, result=result, settings=march_settings)

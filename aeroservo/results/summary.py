@@ -26,6 +26,8 @@ class MarchSummary:
         Largest ``|tip bending|`` [% of the semi-span].
     max_tip_twist_deg, max_aileron_deg : float
         Largest ``|tip twist|``, ``|aileron deflection|`` [deg].
+    max_aileron_rate_deg_s : float or None
+        Largest ``|aileron rate|`` [deg/s] (None when the run did not record it).
     steps : int
     completed : bool
     stop_reason : str
@@ -35,6 +37,7 @@ class MarchSummary:
     max_tip_bending_pct: float
     max_tip_twist_deg: float
     max_aileron_deg: float
+    max_aileron_rate_deg_s: float | None
     steps: int
     completed: bool
     stop_reason: str
@@ -89,6 +92,11 @@ def march_summary(result, *, fit_window: float = 0.5, strict: bool = False) -> M
         max_tip_bending_pct=float(np.max(np.abs(ds["tip_bending_pct"].values))),
         max_tip_twist_deg=float(np.degrees(np.max(np.abs(twist)))),
         max_aileron_deg=float(np.degrees(np.max(np.abs(ds["aileron_deflection_rad"].values)))),
+        max_aileron_rate_deg_s=(
+            float(np.degrees(np.max(np.abs(ds["actuator_rate_rad_s"].values))))
+            if "actuator_rate_rad_s" in ds
+            else None
+        ),
         steps=int(result.steps),
         completed=bool(result.completed),
         stop_reason=str(result.stop_reason),
