@@ -16,16 +16,16 @@ from aeroservo.config import load_case
 
 #: Coarse lattice and 3 bending modes: Hamming's stability limit at 80 m/s with n_chord 2
 #: (the 4th bending mode would need omega*dt < 1.23); below flutter, so the model is stable.
-OVERRIDES = ["discretisation.n_chord=2", "discretisation.n_span=8", "structure.n_bending_modes=3"]
+EXTRA_OVERRIDES = ["structure.n_bending_modes=3"]  # on the 8 x 2 lattice of tests/conftest.py
 SPEED_M_S, ALPHA_RAD = 80.0, math.radians(2.0)
 
 
 @pytest.fixture(scope="module")
-def plant():
+def plant(coarse_overrides):
     from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
     from aeroservo.linear.linearize import linearize
 
-    case = load_case("luton1991", OVERRIDES)
+    case = load_case("luton1991", [*coarse_overrides, *EXTRA_OVERRIDES])
     model = linearize(case, speed_m_s=SPEED_M_S, alpha_rad=ALPHA_RAD)
     return model, velocity_feedback_plant(model.system)
 

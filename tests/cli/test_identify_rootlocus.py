@@ -14,10 +14,8 @@ import numpy as np
 import pytest
 
 from aeroservo.cli import main
-from aeroservo.config import load_case
 
-COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
-SET = [a for o in COARSE for a in ("--set", o)]
+#: The coarse 8 x 2 case and its model at this point come from tests/conftest.py.
 SPEED_M_S, ALPHA_DEG = 100.0, 1.2
 #: Thesis gains (-5, 50) in the thesis's non-dimensional convention (controllers/laws.py).
 GAINS = (-5.0, 50.0)
@@ -48,11 +46,8 @@ def test_bad_input_exits_2_with_one_line(capsys, argv):
 
 
 @pytest.fixture(scope="module")
-def model():
-    from aeroservo.linear.linearize import linearize
-
-    case = load_case("luton1991", COARSE)
-    return case, linearize(case, speed_m_s=SPEED_M_S, alpha_rad=math.radians(ALPHA_DEG))
+def model(coarse_model_100):
+    return coarse_model_100
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +135,7 @@ def test_siso_python_control_locus_matches_the_matrix_locus(model):
             assert np.min(np.abs(row - z)) < 1e-6
 
 
-def test_rootlocus_cli_json_and_png(capsys, tmp_path):
+def test_rootlocus_cli_json_and_png(capsys, tmp_path, coarse_set_args):
     png = tmp_path / "rl.png"
     status, out, err = _run(
         capsys,
@@ -158,7 +153,7 @@ def test_rootlocus_cli_json_and_png(capsys, tmp_path):
         "--out",
         str(png),
         "--json",
-        *SET,
+        *coarse_set_args,
     )
     assert status == 0, err
     data = json.loads(out)
@@ -168,7 +163,7 @@ def test_rootlocus_cli_json_and_png(capsys, tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_rootlocus_speed_variant(capsys, tmp_path):
+def test_rootlocus_speed_variant(capsys, tmp_path, coarse_set_args):
     status, out, err = _run(
         capsys,
         "rootlocus",
@@ -179,7 +174,7 @@ def test_rootlocus_speed_variant(capsys, tmp_path):
         "1.2",
         "--gains=0,0",
         "--json",
-        *SET,
+        *coarse_set_args,
     )
     assert status == 0, err
     data = json.loads(out)
@@ -190,7 +185,7 @@ def test_rootlocus_speed_variant(capsys, tmp_path):
     assert flutter["damping_ratio"][1] < flutter["damping_ratio"][0]
 
 
-def test_identify_cli_json(capsys, model):
+def test_identify_cli_json(capsys, model, coarse_set_args):
     status, out, err = _run(
         capsys,
         "identify",
@@ -204,7 +199,7 @@ def test_identify_cli_json(capsys, model):
         "--excitations",
         "tip_twist",
         "--json",
-        *SET,
+        *coarse_set_args,
     )
     assert status == 0, err
     data = json.loads(out)

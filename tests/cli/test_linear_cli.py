@@ -11,8 +11,6 @@ from aeroservo.cli import main
 from aeroservo.linear.linearize import LinearModel
 from aeroservo.lti.statespace_io import load_statespace
 
-COARSE = ["--set", "discretisation.n_span=8", "--set", "discretisation.n_chord=3"]
-
 
 def _run(capsys, *argv):
     status = main(list(argv))
@@ -63,13 +61,13 @@ def test_flutter_bad_input_is_one_line_exit_2(capsys, argv, word):
     assert len(lines) == 1 and lines[0].startswith("error:") and word in lines[0]
 
 
-def test_linearize_json_reduction_and_file(capsys, tmp_path):
+def test_linearize_json_reduction_and_file(capsys, tmp_path, coarse_set_args_3):
     path = tmp_path / "model.npz"
     status, out, err = _run(
         capsys,
         "linearize",
         "luton1991",
-        *COARSE,
+        *coarse_set_args_3,
         "--speed",
         "100",
         "--alpha-deg",
@@ -101,13 +99,13 @@ def test_linearize_json_reduction_and_file(capsys, tmp_path):
     assert loaded.metadata["linear_model"]["speed_m_s"] == 100.0
 
 
-def test_linearize_full_model_file_loads_as_linear_model(capsys, tmp_path):
+def test_linearize_full_model_file_loads_as_linear_model(capsys, tmp_path, coarse_set_args_3):
     path = tmp_path / "full.npz"
     status, out, err = _run(
         capsys,
         "linearize",
         "luton1991",
-        *COARSE,
+        *coarse_set_args_3,
         "--speed",
         "90",
         "--alpha-deg",
@@ -122,9 +120,9 @@ def test_linearize_full_model_file_loads_as_linear_model(capsys, tmp_path):
     assert len(model.aeroelastic_modes()) == 7
 
 
-def test_linearize_bad_order_is_one_line_exit_2(capsys):
+def test_linearize_bad_order_is_one_line_exit_2(capsys, coarse_set_args_3):
     status, out, err = _run(
-        capsys, "linearize", "luton1991", *COARSE, "--speed", "100", "--order", "0"
+        capsys, "linearize", "luton1991", *coarse_set_args_3, "--speed", "100", "--order", "0"
     )
     assert status == 2
     assert err.strip().startswith("error:") and "--order" in err

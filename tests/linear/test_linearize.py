@@ -9,20 +9,19 @@ import control as ct
 import numpy as np
 import pytest
 
-from aeroservo.config import load_case, with_overrides
 from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
 from aeroservo.coupled.static import aeroelastic_stiffness, solve_static
 from aeroservo.coupled.system import AeroelasticSystem
 from aeroservo.linear.linearize import LinearModel, linearize
 
-#: Coarse lattice (8 x 3) so the marches stay short; the physics is the same as the preset.
-COARSE = ["discretisation.n_span=8", "discretisation.n_chord=3"]
+#: The coarse 8 x 3 case (tests/conftest.py) so the marches stay short; the physics is the
+#: same as the preset.
 SPEED, ALPHA = 90.0, math.radians(1.5)  # near flutter, where a small error shows most
 
 
 @pytest.fixture(scope="module")
-def case():
-    return with_overrides(load_case("luton1991"), COARSE)
+def case(coarse_case_3):
+    return coarse_case_3
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from aeroservo.config import load_case
 from aeroservo.errors import CaseError
 from aeroservo.linear.simid import (
     PrescribedAileron,
@@ -25,10 +24,9 @@ from aeroservo.linear.simid import (
     identify_from_simulator,
 )
 
-#: Coarse lattice (2 x 8 panels): the march costs ~3 ms a step, the whole identification
-#: (6 runs of 2 s at 100 m/s) about 20 s on one core. The physics is the same model; only the
-#: numbers move a little from the default mesh.
-COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
+#: The coarse 8 x 2 case of tests/conftest.py: the march costs ~3 ms a step, the whole
+#: identification (6 runs of 2 s at 100 m/s) about 20 s on one core. The physics is the same
+#: model; only the numbers move a little from the default mesh.
 SPEED_M_S = 100.0
 ALPHA_RAD = math.radians(1.2)
 
@@ -134,8 +132,8 @@ def test_bad_settings_raise_case_error_naming_the_field(field, value):
 
 
 @pytest.fixture(scope="module")
-def identified():
-    case = load_case("luton1991", COARSE)
+def identified(coarse_case):
+    case = coarse_case
     return case, identify_from_simulator(case, speed_m_s=SPEED_M_S, alpha_rad=ALPHA_RAD)
 
 
@@ -193,11 +191,9 @@ def test_outputs_and_inputs_are_named(identified):
 
 
 @pytest.fixture(scope="module")
-def fd_eigenvalues(identified):
-    from aeroservo.linear.linearize import linearize
-
-    case, _ = identified
-    model = linearize(case, speed_m_s=SPEED_M_S, alpha_rad=ALPHA_RAD)
+def fd_eigenvalues(coarse_model_100):
+    # the 8 x 2 case at SPEED_M_S, ALPHA_RAD, shared with the root-locus tests
+    _, model = coarse_model_100
     z = np.linalg.eigvals(np.asarray(model.system.A))
     z = z[np.abs(z) > 0]  # the wake shift register has dead-beat roots
     return np.log(z.astype(complex)) / model.dt_s

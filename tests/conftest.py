@@ -1,0 +1,79 @@
+"""Shared, session-scoped coarse objects of the thesis wing (luton1991).
+
+The physics is the preset's; only the mesh (and, where said, the modes) is coarser, so that
+marches and linearisations take seconds. Each fixture is built once per test session and is
+read-only by convention (the case is frozen; do not modify the model's matrices).
+
+- ``coarse_overrides``: the 8 x 2 lattice (``n_span = 8``, ``n_chord = 2``) as ``--set``-able
+  ``dotted.key=value`` strings; ``coarse_overrides_3`` the 8 x 3 lattice;
+- ``coarse_case``, ``coarse_case_3``: the cases of those lattices;
+- ``coarse_model_100``: ``(case, LinearModel)`` of the 8 x 2 case at 100 m/s, 1.2 deg (thesis
+  5.3's pair, just above flutter), shared by the root-locus and identification tests.
+
+(tests/aero keeps its own ``conftest.py``, which its modules import by name: pytest imports
+each directory's conftest afresh, so the two do not shadow each other.)
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+#: 8 spanwise x 2 chordwise panels: dt = 5 ms at 100 m/s.
+COARSE_8X2 = ("discretisation.n_chord=2", "discretisation.n_span=8")
+#: 8 spanwise x 3 chordwise panels.
+COARSE_8X3 = ("discretisation.n_span=8", "discretisation.n_chord=3")
+#: The operating point of ``coarse_model_100`` [m/s], [deg] (thesis 5.3).
+MODEL_SPEED_M_S, MODEL_ALPHA_DEG = 100.0, 1.2
+
+
+@pytest.fixture(scope="session")
+def coarse_overrides() -> list[str]:
+    """The 8 x 2 lattice overrides (a fresh list each session)."""
+    return list(COARSE_8X2)
+
+
+@pytest.fixture(scope="session")
+def coarse_overrides_3() -> list[str]:
+    """The 8 x 3 lattice overrides."""
+    return list(COARSE_8X3)
+
+
+@pytest.fixture(scope="session")
+def coarse_case(coarse_overrides):
+    """luton1991 on the 8 x 2 lattice."""
+    from aeroservo.config import load_case
+
+    return load_case("luton1991", coarse_overrides)
+
+
+@pytest.fixture(scope="session")
+def coarse_case_3(coarse_overrides_3):
+    """luton1991 on the 8 x 3 lattice."""
+    from aeroservo.config import load_case
+
+    return load_case("luton1991", coarse_overrides_3)
+
+
+@pytest.fixture(scope="session")
+def coarse_model_100(coarse_case):
+    """``(case, LinearModel)``: the 8 x 2 case linearised at 100 m/s, 1.2 deg."""
+    from aeroservo.linear import linearize
+
+    model = linearize(
+        coarse_case, speed_m_s=MODEL_SPEED_M_S, alpha_rad=math.radians(MODEL_ALPHA_DEG)
+    )
+    return coarse_case, model
+
+
+@pytest.fixture(scope="session")
+def coarse_set_args(coarse_overrides) -> list[str]:
+    """The 8 x 2 overrides as command-line ``--set`` pairs."""
+    return [arg for item in coarse_overrides for arg in ("--set", item)]
+
+
+@pytest.fixture(scope="session")
+def coarse_set_args_3(coarse_overrides_3) -> list[str]:
+    """The 8 x 3 overrides as command-line ``--set`` pairs."""
+    return [arg for item in coarse_overrides_3 for arg in ("--set", item)]
