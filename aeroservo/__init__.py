@@ -33,6 +33,7 @@ _EXPORTS: dict[str, str] = {
     "build_modal_model": "aeroservo.structure.modal",
     "AeroOptions": "aeroservo.aero.uvlm",
     "Planform": "aeroservo.aero.lattice",
+    "case_panel_chord_m": "aeroservo.aero.lattice",
     "UVLM": "aeroservo.aero.uvlm",
     # coupled system: statics and the nonlinear time march
     "AeroelasticSystem": "aeroservo.coupled.system",
@@ -149,6 +150,7 @@ __all__ = [
     "__version__",
     "balanced_truncation",
     "build_modal_model",
+    "case_panel_chord_m",
     "case_to_toml",
     "close_loop",
     "closed_loop_matrix",
@@ -203,7 +205,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo import signals
-    from aeroservo.aero.lattice import Planform
+    from aeroservo.aero.lattice import Planform, case_panel_chord_m
     from aeroservo.aero.uvlm import UVLM, AeroOptions
     from aeroservo.aeroelastic.flutter import FlutterResult, flutter_sweep
     from aeroservo.aeroelastic.pk import PKResult, pk_sweep, wing_pk

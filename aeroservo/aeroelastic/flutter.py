@@ -241,6 +241,15 @@ def flutter_sweep(
     Returns
     -------
     FlutterResult
+
+    Examples
+    --------
+    >>> import numpy as np, aeroservo as asv
+    >>> pk = asv.flutter_sweep("luton1991", np.arange(60.0, 91.0, 5.0), method="pk")
+    >>> round(pk.flutter_speed_m_s, 1)  # strip theory: thesis 75.8 m/s
+    75.8
+    >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
+    >>> uvlm = asv.flutter_sweep(case, [70.0, 80.0, 90.0], alpha_rad=0.03)  # doctest: +SKIP
     """
     import time
 

@@ -616,6 +616,14 @@ def wing_pk(
     Returns
     -------
     PKResult
+
+    Examples
+    --------
+    >>> import numpy as np, aeroservo as asv
+    >>> case = asv.load_case("luton1991")
+    >>> pk = asv.wing_pk(asv.build_modal_model(case), case, np.arange(60.0, 91.0, 5.0))
+    >>> round(pk.flutter_speed_m_s, 1), round(pk.flutter_frequency_rad_s, 1)
+    (75.8, 19.3)
     """
     system = wing_system(model, case, n_gauss=n_gauss)
     return pk_sweep(system, speeds_m_s, max_step_m_s=max_step_m_s, speed_tol_m_s=speed_tol_m_s)

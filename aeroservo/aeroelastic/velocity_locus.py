@@ -222,6 +222,18 @@ def velocity_feedback_locus(
     -------
     RootLocus
         With ``gain_direction = [[G1, G2]]`` on the two-output plant.
+
+    Examples
+    --------
+    >>> import math, aeroservo as asv
+    >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
+    >>> model = asv.linearize(case, speed_m_s=100.0, alpha_rad=math.radians(1.2))  # doctest: +SKIP
+    >>> law = asv.VelocityFeedback.from_convention(
+    ...     -5.0, 50.0, "thesis", speed_m_s=100.0, panel_chord_m=asv.case_panel_chord_m(case))
+    >>> locus = asv.velocity_feedback_locus(
+    ...     model.system, law.g1_rad_per_m_s, law.g2_s, [0.0, 0.5, 1.0])  # doctest: +SKIP
+    >>> locus.stable.tolist()  # doctest: +SKIP
+    [False, True, True]
     """
     for name, value in (("g1_rad_per_m_s", g1_rad_per_m_s), ("g2_s", g2_s)):
         if not math.isfinite(value):

@@ -233,6 +233,13 @@ def load_case(spec: str, overrides: Iterable[str] = ()) -> WingCase:
     ------
     CaseError
         Unknown preset, missing or malformed file, bad override syntax or invalid field.
+
+    Examples
+    --------
+    >>> import aeroservo as asv
+    >>> case = asv.load_case("luton1991", ["discretisation.n_span=8"])
+    >>> case.name, case.discretisation.n_span, case.geometry.semispan_m
+    ('luton1991', 8, 10.0)
     """
     if not isinstance(spec, str) or not spec:
         raise CaseError(

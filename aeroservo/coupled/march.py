@@ -661,6 +661,16 @@ def simulate(
     MarchResult
         Always returned, also when the run stops early (``completed`` False, the reason in
         ``stop_reason``, every step before the stop kept).
+
+    Examples
+    --------
+    >>> import math, aeroservo as asv
+    >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
+    >>> system = asv.AeroelasticSystem(case, speed_m_s=75.0, alpha_rad=math.radians(2.4))
+    >>> kick = asv.Disturbance(tip_twist_rad=math.radians(0.5))
+    >>> result = asv.simulate(system, asv.MarchSettings(n_steps=200, disturbance=kick))
+    ... # doctest: +SKIP
+    >>> result.completed, asv.march_summary(result).damping_ratio  # doctest: +SKIP
     """
     import os
 

@@ -514,6 +514,14 @@ def identify_from_simulator(
     CaseError
         Bad settings, or a run that stopped early (the excitation is too large or the wing
         diverges at this condition).
+
+    Examples
+    --------
+    >>> import math, aeroservo as asv
+    >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
+    >>> result = asv.identify_from_simulator(
+    ...     case, speed_m_s=100.0, alpha_rad=math.radians(1.2))  # doctest: +SKIP
+    >>> result.system.nstates  # doctest: +SKIP
     """
     from aeroservo.coupled import AeroelasticSystem, Disturbance, MarchSettings, simulate
 

@@ -248,6 +248,16 @@ def balanced_truncation(
     ReductionResult
         Reduced system, Hankel singular values of the stable part, the bound
         ``2 sum_{i > r_s} sigma_i`` and the number of unstable states kept.
+
+    Examples
+    --------
+    >>> import control as ct, aeroservo as asv
+    >>> sys = ct.ss([[0.9, 0.0], [0.0, 0.1]], [[1.0], [0.1]], [[1.0, 0.1]], [[0.0]], 1.0)
+    >>> reduced = asv.balanced_truncation(sys, order=1)  # drop the weak fast mode
+    >>> reduced.order, reduced.hankel_singular_values.round(4).tolist()
+    (1, [5.2655, 0.0078])
+    >>> round(reduced.error_bound, 4)  # 2 x the discarded Hankel value bounds the H-inf error
+    0.0156
     """
     sys = _check_statespace(sys)
     n = sys.nstates
