@@ -8,7 +8,10 @@
 - (d) imports follow the layer table :data:`LAYERS` (the table drawn in docs/architecture.md);
   figures take only result types (classes) from the analyses;
 - the flat API ``import aeroservo as asv``: its table resolves, ``__all__`` matches it, and
-  ``import aeroservo`` imports none of the layers; every module has a correct ``__all__``.
+  ``import aeroservo`` imports none of the layers; every module has a correct ``__all__``;
+- (e) no function in ``aeroservo/`` is longer than :data:`MAX_FUNCTION_LINES` (its body, not
+  counting the docstring) unless its docstring says why (``Why long:``), listed exceptions
+  aside.
 
 The imports inside functions count as much as the module-level ones.
 """
@@ -73,6 +76,17 @@ KNOWN_PRIVATE_REACHES = {
 
 #: Scripts outside the package that still import the CLI (none: keep it so).
 KNOWN_SCRIPT_CLI_IMPORTS: set[str] = set()
+
+
+#: Longest function body (lines after the docstring) without a reason in the docstring.
+MAX_FUNCTION_LINES = 120
+#: ``(file, function)`` over the limit, each with its owner, to be split when they land:
+#: PERF (issue 9/12) rewrites ``_assemble`` as named stages; AERO (issue 11) changes the
+#: sweep for ``--converge`` (split it into its stages then).
+KNOWN_LONG_FUNCTIONS = {
+    ("aeroservo/linear/linearize.py", "_assemble"),
+    ("aeroservo/aeroelastic/flutter.py", "flutter_sweep"),
+}
 
 
 def _modules(folder: Path):
@@ -345,3 +359,34 @@ def test_every_module_has_a_correct_all():
         if missing:
             problems.append(f"{_rel(path)}: __all__ names {missing} that do not exist")
     assert not problems, "\n".join(problems)
+
+
+# --------------------------------------------------------------------------- (e)
+def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Lines of a function after its docstring (signature and docstring not counted)."""
+    body = node.body
+    if ast.get_docstring(node) is not None and len(body) > 1:
+        body = body[1:]
+    return node.end_lineno - body[0].lineno + 1
+
+
+def test_no_function_is_long_without_a_reason():
+    found, problems = set(), []
+    for path, tree in _modules(PACKAGE):
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            lines = _body_lines(node)
+            if lines <= MAX_FUNCTION_LINES or "Why long:" in (ast.get_docstring(node) or ""):
+                continue
+            key = (_rel(path), node.name)
+            if key in KNOWN_LONG_FUNCTIONS:
+                found.add(key)
+            else:
+                problems.append(
+                    f"{key[0]}:{node.lineno} {node.name} has {lines} lines (> "
+                    f"{MAX_FUNCTION_LINES}): split it, or say 'Why long:' in its docstring"
+                )
+    assert not problems, "\n".join(problems)
+    stale = KNOWN_LONG_FUNCTIONS - found
+    assert not stale, f"fixed, so remove from KNOWN_LONG_FUNCTIONS: {sorted(stale)}"

@@ -167,6 +167,21 @@ class Planform:
     hinge_row: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        self._validate()
+        self._set_chord_fractions()
+        self._set_span_stations()
+        for arr in (
+            self.span_stations_m,
+            self.strip_centres_m,
+            self.strip_widths_m,
+            self.chord_fractions,
+            self.aileron_strips,
+            self.aileron_stations,
+        ):
+            arr.flags.writeable = False
+
+    def _validate(self) -> None:
+        """Check every field once (one-line CaseError naming the case field)."""
         _finite_positive("geometry.semispan_m", self.semispan_m)
         _finite_positive("geometry.root_chord_m", self.root_chord_m)
         _finite_positive("geometry.tip_chord_m", self.tip_chord_m)
@@ -206,6 +221,9 @@ class Planform:
                     f"discretisation.n_chord={self.n_chord} is too small for an aileron; "
                     "allowed: >= 2"
                 )
+
+    def _set_chord_fractions(self) -> None:
+        """Chordwise panel lines as fractions of the local chord (a line on the hinge)."""
         set_ = object.__setattr__
         # --- chordwise panel lines (fractions of the local chord) ---
         cosine_c = self.chord_spacing == "cosine"
@@ -226,7 +244,10 @@ class Planform:
             set_(self, "hinge_row", self.n_chord)
         fractions[0], fractions[-1] = 0.0, 1.0
         set_(self, "chord_fractions", fractions)
-        # --- span stations ---
+
+    def _set_span_stations(self) -> None:
+        """Span stations (a station on each aileron edge), strips and the aileron masks."""
+        set_ = object.__setattr__
         symmetric = self.root == "symmetry"
         if self.span_spacing == "cosine":
             if symmetric:
@@ -280,15 +301,6 @@ class Planform:
             st = np.zeros(self.n_span + 1, dtype=bool)
         set_(self, "aileron_strips", strips)
         set_(self, "aileron_stations", st)
-        for arr in (
-            self.span_stations_m,
-            self.strip_centres_m,
-            self.strip_widths_m,
-            self.chord_fractions,
-            self.aileron_strips,
-            self.aileron_stations,
-        ):
-            arr.flags.writeable = False
 
     # ------------------------------------------------------------------ factories
     @classmethod

@@ -100,34 +100,10 @@ def _plot(runs: dict, path: Path) -> None:
     )
 
 
-def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dict:
-    """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-    from aeroservo.aero import case_panel_chord_m
-    from aeroservo.aeroelastic.flutter import flutter_sweep
-    from aeroservo.aeroelastic.pk import wing_pk
-    from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
-    from aeroservo.config import load_case
-    from aeroservo.controllers import VelocityFeedback
+def _statics(case, console) -> list[dict]:
+    """Step 2: the static equilibria at 50 m/s, linear and nonlinear curvature."""
     from aeroservo.coupled import AeroelasticSystem, solve_static
-    from aeroservo.figures.flutter import plot_flutter
-    from aeroservo.recording import RunRecorder
-    from aeroservo.results import write_dataset_atomic
-    from aeroservo.structure import build_modal_model
 
-    console = _console(quiet)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    case = load_case("luton1991")
-    summary: dict = {"case": case.name, "out": str(out_dir)}
-
-    console.rule("1. structure")
-    modes = modal_summary(case)
-    if not quiet:
-        print_modes_table(modes)
-    summary["modes_rad_s"] = modes["coupled_rad_s"]
-
-    console.rule("2. static aeroelastic equilibrium, 50 m/s")
     statics = []
     for alpha_deg in (3.5, 5.9):
         row = {"alpha_deg": alpha_deg}
@@ -148,17 +124,30 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
             f"(nonlinear {row['nonlinear']['tip_bending_pct']:6.2f} %), tip twist "
             f"{row['linear']['tip_twist_deg']:.3f} deg, CL {row['linear']['CL']:.3f}"
         )
-    summary["static_50_m_s"] = statics
+    return statics
 
-    console.rule("3. flutter boundary: linear UVLM models (constant lift) and strip-theory p-k")
+
+def _fmt(v, unit):
+    return "none in range" if v is None else f"{v:.1f} {unit}"
+
+
+def _flutter(case, trim_lift_N: float, out_dir: Path, console) -> dict:
+    """Step 3: the strip-theory p-k estimate and the linear UVLM sweep at constant lift."""
+    from rich.progress import BarColumn, Progress, TextColumn
+
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.aeroelastic.pk import wing_pk
+    from aeroservo.figures.flutter import plot_flutter
+    from aeroservo.structure import build_modal_model
+
     pk = wing_pk(build_modal_model(case), case, np.arange(20.0, 201.0, 5.0))
-    summary["pk"] = {
-        "flutter_speed_m_s": pk.flutter_speed_m_s,
-        "flutter_frequency_rad_s": pk.flutter_frequency_rad_s,
-        "divergence_speed_m_s": pk.divergence_speed_m_s,
+    part: dict = {
+        "pk": {
+            "flutter_speed_m_s": pk.flutter_speed_m_s,
+            "flutter_frequency_rad_s": pk.flutter_frequency_rad_s,
+            "divergence_speed_m_s": pk.divergence_speed_m_s,
+        }
     }
-    # Thesis 5.3: the angle falls with speed to keep the lift of 50 m/s at 5.9 deg.
-    trim_lift_N = statics[-1]["linear_lift_N"]
     with Progress(
         TextColumn("linear sweep"),
         BarColumn(),
@@ -174,17 +163,13 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
             alpha_rad=math.radians(5.9),
             progress=lambda k, n: bar.update(task, completed=k),
         )
-    summary["uvlm_linear"] = {
+    part["uvlm_linear"] = {
         "trim_lift_N": trim_lift_N,
         "flutter_speed_m_s": sweep.flutter_speed_m_s,
         "flutter_frequency_rad_s": sweep.flutter_frequency_rad_s,
         "divergence_speed_m_s": sweep.divergence_speed_m_s,
     }
-    summary["flutter_figures"] = [str(p) for p in plot_flutter([sweep], out_dir, stem="flutter")]
-
-    def _fmt(v, unit):
-        return "none in range" if v is None else f"{v:.1f} {unit}"
-
+    part["flutter_figures"] = [str(p) for p in plot_flutter([sweep], out_dir, stem="flutter")]
     console.print(
         f"UVLM linear models: flutter {_fmt(sweep.flutter_speed_m_s, 'm/s')} at "
         f"{_fmt(sweep.flutter_frequency_rad_s, 'rad/s')}, divergence "
@@ -194,50 +179,45 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
         f"strip-theory p-k:   flutter {pk.flutter_speed_m_s:.1f} m/s at "
         f"{pk.flutter_frequency_rad_s:.2f} rad/s, divergence {pk.divergence_speed_m_s:.1f} m/s"
     )
+    return part
 
-    console.rule("4. nonlinear time march (UVLM + modal structure, Hamming)")
-    runs = {}
-    summary["open_loop"] = []
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} steps"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-    ) as bar:
-        for speed, alpha_deg in DEMO_SPEEDS_M_S:
-            _, result = _march(case, speed, alpha_deg, duration_s, bar=bar)
-            write_dataset_atomic(result.dataset, out_dir / f"open_loop_{speed:g}_m_s.nc")
-            runs[f"{speed:g} m/s open loop"] = result.dataset
-            fit = _fit(result) | {"speed_m_s": speed, "alpha_deg": alpha_deg}
-            summary["open_loop"].append(fit)
-            console.print(
-                f"{speed:5.1f} m/s: damping ratio {fit['damping_ratio']:+.4f} at "
-                f"{fit['frequency_rad_s']:.2f} rad/s -> "
-                + ("decays" if fit["growth_rate_1_s"] < 0 else "GROWS (flutter)")
-            )
 
-        console.rule("5. velocity feedback (thesis eq. 5.1) verified in the nonlinear march")
-        speed, alpha_deg = DEMO_SPEEDS_M_S[-1]
-        controller = VelocityFeedback.from_convention(
-            *DEMO_GAINS_THESIS,
-            "thesis",
-            speed_m_s=speed,
-            panel_chord_m=case_panel_chord_m(case),
+def _open_loop(case, duration_s, out_dir: Path, console, bar, runs: dict) -> list[dict]:
+    """Step 4: the marches released below and above flutter (datasets into ``runs``)."""
+    from aeroservo.results import write_dataset_atomic
+
+    fits = []
+    for speed, alpha_deg in DEMO_SPEEDS_M_S:
+        _, result = _march(case, speed, alpha_deg, duration_s, bar=bar)
+        write_dataset_atomic(result.dataset, out_dir / f"open_loop_{speed:g}_m_s.nc")
+        runs[f"{speed:g} m/s open loop"] = result.dataset
+        fit = _fit(result) | {"speed_m_s": speed, "alpha_deg": alpha_deg}
+        fits.append(fit)
+        console.print(
+            f"{speed:5.1f} m/s: damping ratio {fit['damping_ratio']:+.4f} at "
+            f"{fit['frequency_rad_s']:.2f} rad/s -> "
+            + ("decays" if fit["growth_rate_1_s"] < 0 else "GROWS (flutter)")
         )
-        g1, g2 = controller.g1_rad_per_m_s, controller.g2_s
-        rrd = out_dir / f"closed_loop_{speed:g}_m_s.rrd"
-        with RunRecorder(str(rrd), spawn=False) as recorder:
-            _, result = _march(
-                case,
-                speed,
-                alpha_deg,
-                duration_s,
-                controller=controller,
-                recorder=recorder,
-                bar=bar,
-            )
+    return fits
+
+
+def _closed_loop(case, duration_s, out_dir: Path, console, bar, runs: dict) -> tuple[dict, Path]:
+    """Step 5: the unstable case with the thesis's gains, recorded to Rerun."""
+    from aeroservo.aero import case_panel_chord_m
+    from aeroservo.controllers import VelocityFeedback
+    from aeroservo.recording import RunRecorder
+    from aeroservo.results import write_dataset_atomic
+
+    speed, alpha_deg = DEMO_SPEEDS_M_S[-1]
+    controller = VelocityFeedback.from_convention(
+        *DEMO_GAINS_THESIS, "thesis", speed_m_s=speed, panel_chord_m=case_panel_chord_m(case)
+    )
+    g1, g2 = controller.g1_rad_per_m_s, controller.g2_s
+    rrd = out_dir / f"closed_loop_{speed:g}_m_s.rrd"
+    with RunRecorder(str(rrd), spawn=False) as recorder:
+        _, result = _march(
+            case, speed, alpha_deg, duration_s, controller=controller, recorder=recorder, bar=bar
+        )
     write_dataset_atomic(result.dataset, out_dir / f"closed_loop_{speed:g}_m_s.nc")
     runs[f"{speed:g} m/s, thesis gains (-5, 50): G1={g1:.3g} rad/(m/s), G2={g2:.3g} s"] = (
         result.dataset
@@ -248,20 +228,60 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
         "gains_thesis": list(DEMO_GAINS_THESIS),
         "gains_si": [g1, g2],
     }
-    summary["closed_loop"] = fit
-    summary["rerun"] = str(rrd)
     console.print(
         f"{speed:5.1f} m/s closed loop: damping ratio {fit['damping_ratio']:+.4f}, max aileron "
         f"{fit['max_aileron_deg']:.3f} deg -> "
         + ("flutter suppressed" if fit["growth_rate_1_s"] < 0 else "NOT suppressed")
     )
+    return fit, rrd
+
+
+def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dict:
+    """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
+    import json
+
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
+    from aeroservo.config import load_case
+    from aeroservo.results import atomic_write
+
+    console = _console(quiet)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    case = load_case("luton1991")
+    summary: dict = {"case": case.name, "out": str(out_dir)}
+
+    console.rule("1. structure")
+    modes = modal_summary(case)
+    if not quiet:
+        print_modes_table(modes)
+    summary["modes_rad_s"] = modes["coupled_rad_s"]
+
+    console.rule("2. static aeroelastic equilibrium, 50 m/s")
+    statics = _statics(case, console)
+    summary["static_50_m_s"] = statics
+
+    console.rule("3. flutter boundary: linear UVLM models (constant lift) and strip-theory p-k")
+    # Thesis 5.3: the angle falls with speed to keep the lift of 50 m/s at 5.9 deg.
+    summary |= _flutter(case, statics[-1]["linear_lift_N"], out_dir, console)
+
+    console.rule("4. nonlinear time march (UVLM + modal structure, Hamming)")
+    runs: dict = {}
+    with Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} steps"),
+        TimeRemainingColumn(),
+        console=console,
+        transient=True,
+    ) as bar:
+        summary["open_loop"] = _open_loop(case, duration_s, out_dir, console, bar, runs)
+        console.rule("5. velocity feedback (thesis eq. 5.1) verified in the nonlinear march")
+        summary["closed_loop"], rrd = _closed_loop(case, duration_s, out_dir, console, bar, runs)
+    summary["rerun"] = str(rrd)
     figure = out_dir / "histories.png"
     _plot(runs, figure)
     summary["figure"] = str(figure)
-    import json
-
-    from aeroservo.results.dataset import atomic_write
-
     text = json.dumps(summary, indent=2)
     atomic_write(out_dir / "summary.json", lambda tmp: tmp.write_text(text))
     console.print(f"results in {out_dir}/ (netCDF runs, {rrd.name}, {figure.name}, summary.json)")
