@@ -8,7 +8,10 @@
 - (d) imports follow the layer table :data:`LAYERS` (the table drawn in docs/architecture.md);
   figures take only result types (classes) from the analyses;
 - the flat API ``import aeroservo as asv``: its table resolves, ``__all__`` matches it, and
-  ``import aeroservo`` imports none of the layers; every module has a correct ``__all__``.
+  ``import aeroservo`` imports none of the layers; every module has a correct ``__all__``;
+- (e) no function in ``aeroservo/`` is longer than :data:`MAX_FUNCTION_LINES` (its body, not
+  counting the docstring) unless its docstring says why (``Why long:``), listed exceptions
+  aside.
 
 The imports inside functions count as much as the module-level ones.
 """
@@ -26,7 +29,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "aeroservo"
 
-_BASE = {"errors", "signals"}
+_BASE = {"errors", "signals", "fileio"}
 _WING = {"config", "structure", "aero", "controllers", "coupled", "results"}
 _ANALYSES = {*_WING, "lti", "linear", "aeroelastic", *_BASE}
 #: Layer -> the layers its modules may import (besides themselves). A layer is a subpackage
@@ -35,9 +38,10 @@ _ANALYSES = {*_WING, "lti", "linear", "aeroelastic", *_BASE}
 LAYERS: dict[str, set[str]] = {
     "errors": set(),
     "signals": {"errors"},
-    "config": {"errors", "signals"},
-    "results": {"errors", "signals"},
-    "recording": {"errors", "signals", "results"},
+    "fileio": {"errors"},
+    "config": set(_BASE),
+    "results": set(_BASE),
+    "recording": {*_BASE, "results"},
     "structure": {"config", *_BASE},
     "aero": {"config", *_BASE},
     "controllers": set(_BASE),
@@ -65,10 +69,19 @@ RESULT_TYPES_ONLY = {"figures": set(_BASE) | {"results"}}
 #: the class's own module (none left: PERF's staged linearisation removed the last three).
 KNOWN_PRIVATE_REACHES: set[tuple[str, str]] = set()
 
-#: Scripts outside the package that still import the CLI. ``studies/root_locus/run.py`` uses
-#: ``rootlocus_summary``/``speed_locus_summary`` (library work that lives in the CLI) and
-#: ``cli.common._plain``; ARCH2 (the thin-CLI part of issue 9) moves them into the library.
-KNOWN_SCRIPT_CLI_IMPORTS = {"studies/root_locus/run.py"}
+#: Scripts outside the package that still import the CLI (none: keep it so).
+KNOWN_SCRIPT_CLI_IMPORTS: set[str] = set()
+
+
+#: Longest function body (lines after the docstring) without a reason in the docstring.
+MAX_FUNCTION_LINES = 120
+#: ``(file, function)`` over the limit, each with its owner, to be split when they land:
+#: PERF (issue 9/12) rewrites ``_assemble`` as named stages; AERO (issue 11) changes the
+#: sweep for ``--converge`` (split it into its stages then).
+KNOWN_LONG_FUNCTIONS = {
+    ("aeroservo/linear/linearize.py", "_assemble"),
+    ("aeroservo/aeroelastic/flutter.py", "flutter_sweep"),
+}
 
 
 def _modules(folder: Path):
@@ -341,3 +354,34 @@ def test_every_module_has_a_correct_all():
         if missing:
             problems.append(f"{_rel(path)}: __all__ names {missing} that do not exist")
     assert not problems, "\n".join(problems)
+
+
+# --------------------------------------------------------------------------- (e)
+def _body_lines(node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """Lines of a function after its docstring (signature and docstring not counted)."""
+    body = node.body
+    if ast.get_docstring(node) is not None and len(body) > 1:
+        body = body[1:]
+    return node.end_lineno - body[0].lineno + 1
+
+
+def test_no_function_is_long_without_a_reason():
+    found, problems = set(), []
+    for path, tree in _modules(PACKAGE):
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            lines = _body_lines(node)
+            if lines <= MAX_FUNCTION_LINES or "Why long:" in (ast.get_docstring(node) or ""):
+                continue
+            key = (_rel(path), node.name)
+            if key in KNOWN_LONG_FUNCTIONS:
+                found.add(key)
+            else:
+                problems.append(
+                    f"{key[0]}:{node.lineno} {node.name} has {lines} lines (> "
+                    f"{MAX_FUNCTION_LINES}): split it, or say 'Why long:' in its docstring"
+                )
+    assert not problems, "\n".join(problems)
+    stale = KNOWN_LONG_FUNCTIONS - found
+    assert not stale, f"fixed, so remove from KNOWN_LONG_FUNCTIONS: {sorted(stale)}"

@@ -39,12 +39,35 @@ __all__ = [
     "Planform",
     "SurfaceKinematics",
     "build_bound_geometry",
+    "case_panel_chord_m",
+    "panel_chord_m",
     "section_points",
     "surface_kinematics",
 ]
 
 ROOT_CONDITIONS = ("symmetry", "isolated")
 SPACINGS = ("uniform", "cosine")
+
+
+def panel_chord_m(root_chord_m: float, n_chord: int) -> float:
+    """Reference bound-panel chord ``L_c = root_chord / n_chord`` (thesis) [m].
+
+    The one place this length is computed: the time step (``dt = time_step_panel_chords *
+    L_c / V``), the thesis's non-dimensional gains and the lattice all use it.
+    """
+    return root_chord_m / n_chord
+
+
+def case_panel_chord_m(case) -> float:
+    """:func:`panel_chord_m` of a :class:`~aeroservo.config.WingCase` [m].
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> case_panel_chord_m(load_case("luton1991", ["discretisation.n_chord=4"]))
+    0.25
+    """
+    return panel_chord_m(case.geometry.root_chord_m, case.discretisation.n_chord)
 
 
 def _finite_positive(name: str, value: float) -> float:
@@ -144,6 +167,21 @@ class Planform:
     hinge_row: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        self._validate()
+        self._set_chord_fractions()
+        self._set_span_stations()
+        for arr in (
+            self.span_stations_m,
+            self.strip_centres_m,
+            self.strip_widths_m,
+            self.chord_fractions,
+            self.aileron_strips,
+            self.aileron_stations,
+        ):
+            arr.flags.writeable = False
+
+    def _validate(self) -> None:
+        """Check every field once (one-line CaseError naming the case field)."""
         _finite_positive("geometry.semispan_m", self.semispan_m)
         _finite_positive("geometry.root_chord_m", self.root_chord_m)
         _finite_positive("geometry.tip_chord_m", self.tip_chord_m)
@@ -183,6 +221,9 @@ class Planform:
                     f"discretisation.n_chord={self.n_chord} is too small for an aileron; "
                     "allowed: >= 2"
                 )
+
+    def _set_chord_fractions(self) -> None:
+        """Chordwise panel lines as fractions of the local chord (a line on the hinge)."""
         set_ = object.__setattr__
         # --- chordwise panel lines (fractions of the local chord) ---
         cosine_c = self.chord_spacing == "cosine"
@@ -203,7 +244,10 @@ class Planform:
             set_(self, "hinge_row", self.n_chord)
         fractions[0], fractions[-1] = 0.0, 1.0
         set_(self, "chord_fractions", fractions)
-        # --- span stations ---
+
+    def _set_span_stations(self) -> None:
+        """Span stations (a station on each aileron edge), strips and the aileron masks."""
+        set_ = object.__setattr__
         symmetric = self.root == "symmetry"
         if self.span_spacing == "cosine":
             if symmetric:
@@ -257,15 +301,6 @@ class Planform:
             st = np.zeros(self.n_span + 1, dtype=bool)
         set_(self, "aileron_strips", strips)
         set_(self, "aileron_stations", st)
-        for arr in (
-            self.span_stations_m,
-            self.strip_centres_m,
-            self.strip_widths_m,
-            self.chord_fractions,
-            self.aileron_strips,
-            self.aileron_stations,
-        ):
-            arr.flags.writeable = False
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -345,7 +380,7 @@ class Planform:
     @property
     def panel_chord_m(self) -> float:
         """Reference bound-panel chord root_chord / n_chord (thesis L_c) [m]."""
-        return self.root_chord_m / self.n_chord
+        return panel_chord_m(self.root_chord_m, self.n_chord)
 
     def ring_fractions(self) -> np.ndarray:
         """Chord fractions of the ring lines, quarter-panel shifted, shape (n_chord + 1,)."""

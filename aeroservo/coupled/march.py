@@ -40,7 +40,7 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.controllers import Actuator, Controller, SensorNoise, SensorReadings
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
-from aeroservo.errors import CaseError, DivergenceError, SolverError
+from aeroservo.errors import CaseError, DivergenceError, ModelRangeError, SolverError
 
 __all__ = [
     "CHECKPOINT_KIND",
@@ -550,7 +550,7 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         raise DivergenceError(f"step {step}: the state became NaN/inf", step=step, cause="nan")
     frac = system.tip_bending_m(q) / system.case.geometry.semispan_m
     if abs(frac) > settings.max_tip_bending_frac:
-        raise DivergenceError(
+        raise ModelRangeError(
             f"step {step} (t = {state.t:.4f} s): tip deflection {100 * frac:.1f} % of the "
             f"semi-span exceeds the model's range ({100 * settings.max_tip_bending_frac:.0f} %)",
             step=step,
@@ -558,7 +558,7 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         )
     twist = system.tip_twist_rad(q)
     if abs(twist) > settings.max_tip_twist_rad:
-        raise DivergenceError(
+        raise ModelRangeError(
             f"step {step} (t = {state.t:.4f} s): tip twist {math.degrees(twist):.1f} deg exceeds "
             f"the model's range ({math.degrees(settings.max_tip_twist_rad):.0f} deg)",
             step=step,
@@ -661,6 +661,16 @@ def simulate(
     MarchResult
         Always returned, also when the run stops early (``completed`` False, the reason in
         ``stop_reason``, every step before the stop kept).
+
+    Examples
+    --------
+    >>> import math, aeroservo as asv
+    >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
+    >>> system = asv.AeroelasticSystem(case, speed_m_s=75.0, alpha_rad=math.radians(2.4))
+    >>> kick = asv.Disturbance(tip_twist_rad=math.radians(0.5))
+    >>> result = asv.simulate(system, asv.MarchSettings(n_steps=200, disturbance=kick))
+    ... # doctest: +SKIP
+    >>> result.completed, asv.march_summary(result).damping_ratio  # doctest: +SKIP
     """
     import os
 
