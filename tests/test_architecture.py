@@ -79,7 +79,6 @@ MAX_FUNCTION_LINES = 120
 #: PERF (issue 9/12) rewrites ``_assemble`` as named stages; AERO (issue 11) changes the
 #: sweep for ``--converge`` (split it into its stages then).
 KNOWN_LONG_FUNCTIONS = {
-    ("aeroservo/linear/linearize.py", "_assemble"),
     ("aeroservo/aeroelastic/flutter.py", "flutter_sweep"),
 }
 

@@ -136,6 +136,33 @@ def _index(labels, name, what):
     return labels.index(name)
 
 
+def _check_plant_arguments(
+    sys, sensors, performance_max, max_deflection_rad, max_rate_rad_s, gust_intensity_m2_s
+) -> tuple[str, ...]:
+    """Validate :func:`design_plant`'s arguments (one-line CaseError); the sensors as a tuple."""
+    if not isinstance(sys, ct.StateSpace) or not ct.isdtime(sys, strict=True):
+        raise CaseError("sys must be a discrete control.StateSpace (dt > 0)")
+    sensors = tuple(sensors)
+    if not sensors:
+        raise CaseError("sensors is empty; give at least one of " + str(list(ALLOWED_SENSORS)))
+    for name in sensors:
+        if name not in ALLOWED_SENSORS:
+            raise CaseError(f"sensor {name!r} is not allowed; choose from {list(ALLOWED_SENSORS)}")
+    if len(set(sensors)) != len(sensors):
+        raise CaseError(f"sensors {list(sensors)} repeat a name; give each once")
+    for name, value in (
+        ("max_deflection_rad", max_deflection_rad),
+        ("max_rate_rad_s", max_rate_rad_s),
+        ("gust_intensity_m2_s", gust_intensity_m2_s),
+    ):
+        if not (math.isfinite(value) and value > 0):
+            raise CaseError(f"{name} = {value!r}: must be a finite number > 0")
+    for name, value in performance_max.items():
+        if not (math.isfinite(value) and value > 0):
+            raise CaseError(f"performance maximum of {name!r} = {value!r}: must be > 0")
+    return sensors
+
+
 def design_plant(
     sys: ct.StateSpace,
     sensors,
@@ -172,27 +199,10 @@ def design_plant(
     -------
     DesignPlant
     """
-    if not isinstance(sys, ct.StateSpace) or not ct.isdtime(sys, strict=True):
-        raise CaseError("sys must be a discrete control.StateSpace (dt > 0)")
+    sensors = _check_plant_arguments(
+        sys, sensors, performance_max, max_deflection_rad, max_rate_rad_s, gust_intensity_m2_s
+    )
     dt = float(sys.dt)
-    sensors = tuple(sensors)
-    if not sensors:
-        raise CaseError("sensors is empty; give at least one of " + str(list(ALLOWED_SENSORS)))
-    for name in sensors:
-        if name not in ALLOWED_SENSORS:
-            raise CaseError(f"sensor {name!r} is not allowed; choose from {list(ALLOWED_SENSORS)}")
-    if len(set(sensors)) != len(sensors):
-        raise CaseError(f"sensors {list(sensors)} repeat a name; give each once")
-    for name, value in (
-        ("max_deflection_rad", max_deflection_rad),
-        ("max_rate_rad_s", max_rate_rad_s),
-        ("gust_intensity_m2_s", gust_intensity_m2_s),
-    ):
-        if not (math.isfinite(value) and value > 0):
-            raise CaseError(f"{name} = {value!r}: must be a finite number > 0")
-    for name, value in performance_max.items():
-        if not (math.isfinite(value) and value > 0):
-            raise CaseError(f"performance maximum of {name!r} = {value!r}: must be > 0")
 
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     ia = _index(sys.input_labels, signals.AILERON_DEFLECTION, "input")

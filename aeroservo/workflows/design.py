@@ -168,60 +168,14 @@ def _requirements(spec: DesignSpec, certs) -> list[dict]:
     return out
 
 
-def design_controller(case, spec, *, progress=None) -> DesignResult:
-    """Design, then certify on the full-order models (see the module notes).
+def _design_models(case, spec, speeds, alpha0, w_f, perf, mx, mr, say):
+    """Linear models at the design speeds, their flutter-mode references, plants, reductions.
 
-    Parameters
-    ----------
-    case : WingCase or str
-        Case or preset name / TOML path.
-    spec : DesignSpec or str
-        Spec or preset name (``velocity-multipoint``, ``static-two-sensor``) / TOML path.
-    progress : callable, optional
-        ``progress(message)`` after each stage.
-
-    Returns
-    -------
-    DesignResult
+    Returns ``(models, full plants, reduced plants, references, linearise [s], reduce [s])``;
+    the reference of a speed is the structural part of the eigenvector nearest ``w_f``.
     """
-    from aeroservo.aeroelastic.flutter import flutter_sweep
-    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
-    from aeroservo.config import load_case
-    from aeroservo.controllers import close_loop
     from aeroservo.linear.linearize import linearize
 
-    say = progress or (lambda message: None)
-    if isinstance(case, str):
-        case = load_case(case)
-    if not isinstance(spec, DesignSpec):
-        spec = load_spec(spec)
-    if spec.structure == "lqr":
-        raise CaseError(
-            "structure = 'lqr': a full-state law cannot be flown from sensors; it is the "
-            "benchmark aeroservo.design.lqr_design (use 'lqg' for a sensor-based design)"
-        )
-    if not case.aileron.enabled:
-        raise CaseError("aileron.enabled = false: a design needs the aileron")
-    times = {}
-    t0 = time.perf_counter()
-    alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
-    if spec.speeds.open_loop_flutter_m_s is not None:
-        v_f = spec.speeds.open_loop_flutter_m_s
-        w_f = spec.speeds.open_loop_flutter_frequency_rad_s
-    else:
-        sweep = flutter_sweep(
-            case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
-        )
-        if sweep.flutter_speed_m_s is None:
-            raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
-        v_f, w_f = sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
-    times["open_loop_flutter_s"] = time.perf_counter() - t0
-    say(f"open-loop flutter {v_f:.1f} m/s")
-    speeds = _design_speeds(spec, v_f)
-    mx = math.radians(case.aileron.max_deflection_deg)
-    mr = math.radians(case.aileron.max_rate_deg_s)
-    actuator = Actuator(max_deflection_rad=mx, max_rate_rad_s=mr)
-    perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
     models, fulls, reds, refs = [], [], [], []
     alpha_prev, v_prev = None, None
     t_lin = t_red = 0.0
@@ -258,6 +212,65 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         fulls.append(full)
         reds.append(red)
         say(f"{v:.1f} m/s: {full.system.nstates} -> {red.order} states")
+    return models, fulls, reds, refs, t_lin, t_red
+
+
+def design_controller(case, spec, *, progress=None) -> DesignResult:
+    """Design, then certify on the full-order models (see the module notes).
+
+    Parameters
+    ----------
+    case : WingCase or str
+        Case or preset name / TOML path.
+    spec : DesignSpec or str
+        Spec or preset name (``velocity-multipoint``, ``static-two-sensor``) / TOML path.
+    progress : callable, optional
+        ``progress(message)`` after each stage.
+
+    Returns
+    -------
+    DesignResult
+    """
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.config import load_case
+    from aeroservo.controllers import close_loop
+
+    say = progress or (lambda message: None)
+    if isinstance(case, str):
+        case = load_case(case)
+    if not isinstance(spec, DesignSpec):
+        spec = load_spec(spec)
+    if spec.structure == "lqr":
+        raise CaseError(
+            "structure = 'lqr': a full-state law cannot be flown from sensors; it is the "
+            "benchmark aeroservo.design.lqr_design (use 'lqg' for a sensor-based design)"
+        )
+    if not case.aileron.enabled:
+        raise CaseError("aileron.enabled = false: a design needs the aileron")
+    times = {}
+    t0 = time.perf_counter()
+    alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
+    if spec.speeds.open_loop_flutter_m_s is not None:
+        v_f = spec.speeds.open_loop_flutter_m_s
+        w_f = spec.speeds.open_loop_flutter_frequency_rad_s
+    else:
+        sweep = flutter_sweep(
+            case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
+        )
+        if sweep.flutter_speed_m_s is None:
+            raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
+        v_f, w_f = sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
+    times["open_loop_flutter_s"] = time.perf_counter() - t0
+    say(f"open-loop flutter {v_f:.1f} m/s")
+    speeds = _design_speeds(spec, v_f)
+    mx = math.radians(case.aileron.max_deflection_deg)
+    mr = math.radians(case.aileron.max_rate_deg_s)
+    actuator = Actuator(max_deflection_rad=mx, max_rate_rad_s=mr)
+    perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
+    models, fulls, reds, refs, t_lin, t_red = _design_models(
+        case, spec, speeds, alpha0, w_f, perf, mx, mr, say
+    )
     times["linearise_s"], times["reduce_s"] = t_lin, t_red
     structure = ControllerStructure(
         tuple(spec.sensors),
