@@ -41,6 +41,7 @@ _COMMANDS = (
     ("identify_cmd", "identify", "identify", None),
     ("flutter_cmd", "flutter", "flutter", None),
     ("rootlocus_cmd", "rootlocus", "rootlocus", None),
+    ("sweep_cmd", "sweep", "sweep", None),
 )
 _registered = False
 

@@ -1,0 +1,214 @@
+"""Where sweep tasks run: serially in this process, a local dask cluster, or a running one.
+
+:class:`ExecutorOptions` is the one set of executor options of every command that runs many
+independent tasks (``sweep``, ``flutter``, and later ``verify``): ``workers=0`` runs serially
+in process, ``workers=N`` starts a :class:`distributed.LocalCluster` of N single-threaded
+worker processes (default: one per core), ``scheduler="tcp://host:port"`` uses a running
+cluster. :func:`run_tasks` submits pure task functions and hands each result back as it
+arrives, in completion order.
+
+Thread pinning: every local worker process gets ``NUMBA_NUM_THREADS``,
+``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to
+``max(1, cores // workers)`` before it imports anything, so workers x threads <= cores (two
+workers with two numba threads each on two cores would oversubscribe). Workers of an external
+cluster are started by the user: set the same variables there (docs/sweeps.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import importlib.util
+import os
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from aeroservo.errors import CaseError
+
+__all__ = ["ExecutorInfo", "ExecutorOptions", "available_cores", "run_tasks", "worker_env"]
+
+#: Environment variables that set the thread count of numba and of the BLAS/OpenMP libraries.
+THREAD_VARIABLES = (
+    "NUMBA_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+)
+
+
+def available_cores() -> int:
+    """Cores this process may run on (the affinity mask, not the machine's count)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def worker_env(n_workers: int, cores: int | None = None) -> dict[str, str]:
+    """Thread-count variables for ``n_workers`` worker processes sharing ``cores`` cores."""
+    threads = max(1, (cores or available_cores()) // max(1, n_workers))
+    return {name: str(threads) for name in THREAD_VARIABLES}
+
+
+@dataclasses.dataclass(frozen=True)
+class ExecutorOptions:
+    """How to run independent tasks.
+
+    Attributes
+    ----------
+    workers : int or None
+        0: serially in this process; N >= 1: a local cluster of N worker processes with one
+        thread each; None: one worker per core (:func:`available_cores`).
+    scheduler : str or None
+        Address of a running dask scheduler (``tcp://host:port``); excludes ``workers``.
+    dashboard : bool
+        Start the local cluster's dashboard on 127.0.0.1 (needs bokeh; skipped without it).
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None
+    dashboard: bool = True
+
+    def __post_init__(self):
+        if self.workers is not None and (
+            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 0
+        ):
+            raise CaseError(f"--workers = {self.workers!r}: must be an integer >= 0")
+        if self.scheduler is not None:
+            if self.workers is not None:
+                raise CaseError("--workers and --scheduler exclude each other; give one")
+            if not (isinstance(self.scheduler, str) and "://" in self.scheduler):
+                raise CaseError(
+                    f"--scheduler = {self.scheduler!r}: expected an address such as "
+                    "tcp://127.0.0.1:8786"
+                )
+
+    @property
+    def serial(self) -> bool:
+        return self.scheduler is None and self.workers == 0
+
+    def describe(self) -> str:
+        if self.serial:
+            return "serial (in process)"
+        if self.scheduler is not None:
+            return f"scheduler {self.scheduler}"
+        n = self.workers or available_cores()
+        return f"local cluster, {n} worker process{'es' if n != 1 else ''} x 1 thread"
+
+
+@dataclasses.dataclass(frozen=True)
+class ExecutorInfo:
+    """What a run is executing on: a description, the worker count, the dashboard if any."""
+
+    description: str
+    n_workers: int
+    dashboard: str | None = None
+
+
+def _dashboard_link(client) -> str | None:
+    info = client.scheduler_info()
+    port = info.get("services", {}).get("dashboard")
+    if not port:
+        return None
+    host = info.get("address", "").split("://")[-1].rsplit(":", 1)[0] or "127.0.0.1"
+    return f"http://{host}:{port}/status"
+
+
+@contextlib.contextmanager
+def _client(options: ExecutorOptions) -> Iterator[tuple[Any, ExecutorInfo]]:
+    from distributed import Client, LocalCluster
+
+    if options.scheduler is not None:
+        try:
+            client = Client(options.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise CaseError(
+                f"--scheduler = {options.scheduler!r}: cannot connect ({type(exc).__name__})"
+            ) from None
+        with client:
+            n = len(client.scheduler_info().get("workers", {}))
+            yield client, ExecutorInfo(options.describe(), n, _dashboard_link(client))
+        return
+    import dask
+
+    n = options.workers or available_cores()
+    with_dashboard = options.dashboard and importlib.util.find_spec("bokeh") is not None
+    # set in the nanny before it spawns each worker, so numba and BLAS read them at import
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **worker_env(n)}
+    with (
+        dask.config.set({"distributed.nanny.pre-spawn-environ": environ}),
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0" if with_dashboard else None,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        link = _dashboard_link(client) if with_dashboard else None
+        yield client, ExecutorInfo(options.describe(), n, link)
+
+
+def run_tasks(
+    fn: Callable[[Any], Any],
+    tasks: Sequence[Any],
+    options: ExecutorOptions = ExecutorOptions(),
+    *,
+    on_result: Callable[[Any], None] | None = None,
+    on_start: Callable[[ExecutorInfo], None] | None = None,
+) -> list[Any]:
+    """Run ``fn(task)`` for every task; results in completion order.
+
+    Parameters
+    ----------
+    fn : callable
+        A pure, importable (picklable) function of one small task.
+    tasks : sequence
+        Picklable task values.
+    options : ExecutorOptions
+    on_result : callable, optional
+        ``on_result(result)`` in the client as soon as each result arrives (persist it here:
+        a client interrupted later loses nothing already handed over).
+    on_start : callable, optional
+        ``on_start(info)`` once the executor is up, before the first task is submitted.
+
+    Notes
+    -----
+    A worker that dies (killed, out of memory) loses only its running task: the scheduler
+    runs it again elsewhere (dask's ``distributed.scheduler.allowed-failures``, 3 by
+    default). Tasks get unique keys per call, so runs sharing a scheduler never mix.
+    """
+    results: list[Any] = []
+
+    def take(result):
+        results.append(result)
+        if on_result is not None:
+            on_result(result)
+
+    if options.serial:
+        if on_start is not None:
+            on_start(ExecutorInfo(options.describe(), 0))
+        for task in tasks:
+            take(fn(task))
+        return results
+    if not tasks:
+        return results
+    from distributed import as_completed
+
+    with _client(options) as (client, info):
+        if on_start is not None:
+            on_start(info)
+        run_id = uuid.uuid4().hex[:12]
+        futures = [
+            client.submit(fn, task, key=f"aeroservo-{run_id}-{i}", pure=False)
+            for i, task in enumerate(tasks)
+        ]
+        try:
+            for future in as_completed(futures):
+                take(future.result())
+                future.release()
+        finally:
+            client.cancel(futures)
+    return results
