@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, NonlinearOpt, SetOpt, emit_json, parse_gains
+from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, parse_gains
 from aeroservo.errors import CaseError
 
 __all__ = ["sweep", "WorkersOpt", "SchedulerOpt"]
@@ -54,14 +54,14 @@ def _seeds(text: str) -> tuple[int, ...]:
     return tuple(values)
 
 
-def _analysis(analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, march_options):
+def _analysis(analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, tol, march_options):
     from aeroservo.sweeps import ANALYSES, FlutterAnalysis, MarchAnalysis, StaticAnalysis
 
     if analysis not in ANALYSES:
         raise CaseError(f"--analysis = {analysis!r}: choose from {sorted(ANALYSES)}")
     values = _speeds(speeds, analysis)
     alpha_rad = None if alpha_deg is None else math.radians(alpha_deg)
-    curvature = "nonlinear" if nonlinear else "linear"
+    curvature = None if nonlinear is None else "nonlinear" if nonlinear else "linear"
     if analysis == "flutter":
         return FlutterAnalysis(
             speeds_m_s=values,
@@ -69,6 +69,7 @@ def _analysis(analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, march
             alpha_rad=alpha_rad,
             trim_lift_N=trim_lift_N,
             curvature=curvature,
+            speed_tol_m_s=tol,
         )
     if analysis == "static":
         return StaticAnalysis(
@@ -77,6 +78,7 @@ def _analysis(analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, march
             trim_lift_N=trim_lift_N,
             curvature=curvature,
             method=method or "newton",
+            speed_tol_m_s=tol,
         )
     if trim_lift_N is not None or method is not None:
         raise CaseError("--trim-lift-N and --method do not apply to --analysis march")
@@ -151,7 +153,18 @@ def sweep(
             help="flutter: uvlm (default) or pk; static: newton (default) or fixed-point.",
         ),
     ] = None,
-    nonlinear: NonlinearOpt = False,
+    speed_tol_m_s: Annotated[
+        float,
+        typer.Option("--speed-tol-m-s", help="Flutter/static: bisection bracket [m/s]."),
+    ] = 0.1,
+    nonlinear: Annotated[
+        bool | None,
+        typer.Option(
+            "--nonlinear/--linear",
+            help="Large-curvature bending terms or the linear beam (default: the case's "
+            "structure.curvature).",
+        ),
+    ] = None,
     seeds: Annotated[
         str, typer.Option("--seeds", help="March: gust seeds, start:stop:step or a comma list.")
     ] = "0",
@@ -200,7 +213,9 @@ def sweep(
         gains=None if gains is None else parse_gains(gains),
         gain_convention=gain_convention,
     )
-    settings = _analysis(analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, march_options)
+    settings = _analysis(
+        analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, speed_tol_m_s, march_options
+    )
     executor = ExecutorOptions(workers=workers, scheduler=scheduler)
     kwargs = dict(out=out, executor=executor, resume=resume, overrides=overrides or [])
     if as_json:

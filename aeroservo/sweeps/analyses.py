@@ -208,15 +208,16 @@ class StaticAnalysis(_Analysis):
 
     At each speed: the equilibrium at ``alpha_rad`` (or trimmed to ``trim_lift_N``) and the
     smallest real eigenvalue of ``K^-1 K_ae``, the static aeroelastic stiffness
-    ``K_ae = d(f_int - Q)/dq`` relative to the structural one (1 with no air, 0 at divergence). The divergence
-    speed is where that ratio first reaches zero (or the static iteration diverges) between
-    two speeds, bisected to ``speed_tol_m_s``.
+    ``K_ae = d(f_int - Q)/dq`` relative to the structural one (1 with no air, 0 at
+    divergence). The divergence speed is where that ratio first reaches zero (or the static
+    iteration diverges) between two speeds, bisected to ``speed_tol_m_s``.
 
     Attributes
     ----------
     speeds_m_s : tuple of float  [m/s]
     alpha_rad, trim_lift_N : float, optional  [rad], [N]
-    curvature : {"linear", "nonlinear"}
+    curvature : {"linear", "nonlinear"}, optional
+        Beam model (None: the case's ``structure.curvature``).
     method : {"newton", "fixed-point"}
     speed_tol_m_s : float  [m/s]
     """
@@ -225,7 +226,7 @@ class StaticAnalysis(_Analysis):
     speeds_m_s: tuple[float, ...]
     alpha_rad: float | None = None
     trim_lift_N: float | None = None
-    curvature: str = "linear"
+    curvature: str | None = None
     method: str = "newton"
     speed_tol_m_s: float = 0.1
 
@@ -236,7 +237,7 @@ class StaticAnalysis(_Analysis):
         if self.alpha_rad is None and self.trim_lift_N is None:
             object.__setattr__(self, "alpha_rad", 0.0)
         _check_angle(self.alpha_rad, self.trim_lift_N, needed=True)
-        if self.curvature not in _CURVATURES:
+        if self.curvature is not None and self.curvature not in _CURVATURES:
             raise CaseError(f"curvature = {self.curvature!r}: choose from {list(_CURVATURES)}")
         if self.method not in STATIC_METHODS:
             raise CaseError(f"--method = {self.method!r}: choose from {list(STATIC_METHODS)}")
@@ -341,7 +342,8 @@ class MarchAnalysis(_Analysis):
         Simulated time per run [s] (the step is the case's, at each speed).
     alpha_rad : float
         Root angle of attack [rad].
-    curvature : {"linear", "nonlinear"}
+    curvature : {"linear", "nonlinear"}, optional
+        Beam model (None: the case's ``structure.curvature``).
     start : {"static", "rest"}
     disturb_twist_rad : float
         Tip twist added to the start [rad].
@@ -367,7 +369,7 @@ class MarchAnalysis(_Analysis):
     seeds: tuple[int, ...] = (0,)
     duration_s: float = 1.0
     alpha_rad: float = math.radians(1.0)
-    curvature: str = "linear"
+    curvature: str | None = None
     start: str = "static"
     disturb_twist_rad: float = math.radians(0.5)
     gust: str | None = None
@@ -389,7 +391,7 @@ class MarchAnalysis(_Analysis):
         if not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise CaseError(f"--duration-s = {self.duration_s!r}: must be > 0 [s]")
         _check_angle(self.alpha_rad, None, needed=True)
-        if self.curvature not in _CURVATURES:
+        if self.curvature is not None and self.curvature not in _CURVATURES:
             raise CaseError(f"curvature = {self.curvature!r}: choose from {list(_CURVATURES)}")
         if self.gust is not None and self.gust not in GUST_KINDS:
             raise CaseError(f"--gust = {self.gust!r}: choose from {sorted(GUST_KINDS)}")

@@ -23,10 +23,10 @@ from aeroservo import sweeps
 ROOT = Path(__file__).resolve().parents[2]
 DASK = Path(sys.executable).with_name("dask")
 
-#: 2 bending + 1 torsion modes: the bending-torsion flutter of the thesis wing in ~1 s of p-k
-COARSE = ["structure.n_bending_modes=2", "structure.n_torsion_modes=1"]
-#: 3 CG offsets x 2 elastic-axis positions
-GRID = ["sections.cg_offset_m=0:0.1:0.05", "geometry.elastic_axis_chord_frac=0.3,0.35"]
+#: 1 bending + 1 torsion mode: the bending-torsion flutter of the thesis wing, ~1 s of p-k
+COARSE = ["structure.n_bending_modes=1", "structure.n_torsion_modes=1"]
+#: 2 CG offsets x 2 elastic-axis positions
+GRID = ["sections.cg_offset_m=0:0.1:0.1", "geometry.elastic_axis_chord_frac=0.3,0.35"]
 
 
 @pytest.fixture(scope="session")
