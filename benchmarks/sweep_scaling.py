@@ -1,0 +1,109 @@
+"""Time a 16-point flutter sweep serially, on 1 and on 2 local dask workers.
+
+The grid is 4 CG offsets x 4 elastic-axis positions of luton1991; every point is a UVLM
+flutter sweep (static equilibrium + frozen-wake linear model at each speed, the boundary
+bisected) on a coarse lattice, a few seconds of work, or with ``--method pk`` a strip-theory
+p-k sweep (about a second). This process pins numba and BLAS to one thread before importing
+them, as each worker is pinned, so the three runs do the same single-threaded work per point
+and the speed-up measures the distribution alone. The last line is a JSON object: seconds
+per run, ``speedup_1`` and ``speedup_2`` (serial time / time on N workers),
+``efficiency_2`` (time on 1 worker / (2 x time on 2 workers)), and whether the three datasets
+are identical.
+
+    .venv/bin/python benchmarks/sweep_scaling.py [--method uvlm|pk] [--workers 1,2]
+
+The worker runs include the cluster's start (about 1 s idle) and each worker's imports: a
+sweep pays them once. On a machine shared with other jobs the numbers are pessimistic.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _name in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_name] = "1"
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import time  # noqa: E402
+
+GRID = [
+    "sections.cg_offset_m=-0.05:0.10:0.05",
+    "geometry.elastic_axis_chord_frac=0.28,0.305,0.33,0.355",
+]
+#: coarse lattice: 8 strips x 2 chordwise panels, 4-chord wake (a point is a few seconds)
+COARSE_UVLM = [
+    "discretisation.n_span=8",
+    "discretisation.n_chord=2",
+    "discretisation.wake_length_chords=4",
+]
+
+
+def _analysis(method: str):
+    from aeroservo.sweeps import FlutterAnalysis
+
+    if method == "pk":
+        return FlutterAnalysis(speeds_m_s=tuple(range(40, 201, 10)), method="pk"), []
+    analysis = FlutterAnalysis(
+        speeds_m_s=(50.0, 70.0, 90.0, 110.0, 130.0),
+        method="uvlm",
+        alpha_rad=math.radians(1.2),
+        speed_tol_m_s=0.5,
+    )
+    return analysis, COARSE_UVLM
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--method", default="uvlm", choices=("uvlm", "pk"))
+    parser.add_argument("--workers", default="1,2", help="comma list of local worker counts")
+    args = parser.parse_args()
+
+    import xarray as xr
+
+    from aeroservo.sweeps import ExecutorOptions, available_cores, run_sweep
+
+    analysis, overrides = _analysis(args.method)
+    runs = {}
+    datasets = {}
+    for workers in [0, *(int(w) for w in args.workers.split(","))]:
+        t0 = time.perf_counter()
+        result = run_sweep(
+            "luton1991",
+            GRID,
+            analysis,
+            overrides=overrides,
+            executor=ExecutorOptions(workers=workers),
+        )
+        seconds = time.perf_counter() - t0
+        label = "serial" if workers == 0 else f"workers_{workers}"
+        runs[label] = seconds
+        datasets[label] = result.dataset
+        print(f"{label}: {seconds:.1f} s ({result.n_points} points, {result.n_failed} failed)")
+    identical = True
+    for label, ds in datasets.items():
+        try:
+            xr.testing.assert_identical(ds, datasets["serial"])
+        except AssertionError:
+            identical = False
+            print(f"{label}: results differ from the serial run")
+    out = {
+        "method": args.method,
+        "n_points": 16,
+        "cores": available_cores(),
+        "load_average_1min": os.getloadavg()[0],
+        "seconds": runs,
+        "identical": identical,
+    }
+    for label, seconds in runs.items():
+        if label != "serial":
+            n = int(label.split("_")[1])
+            out[f"speedup_{n}"] = runs["serial"] / seconds
+    if "workers_1" in runs and "workers_2" in runs:
+        out["efficiency_2"] = runs["workers_1"] / (2.0 * runs["workers_2"])
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
