@@ -129,3 +129,54 @@ def test_static_points_equal_direct_static_solutions():
     # a softer torsion spring is nearer divergence: less stiffness left at the same speed
     ratio = ds["stiffness_ratio"].values[:, 0]
     assert 0 < ratio[0] < ratio[1]
+
+
+def test_march_tasks_equal_direct_marches_and_seeds_differ():
+    from aeroservo.aero.gusts import make_gust
+    from aeroservo.controllers import Actuator
+    from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
+    from aeroservo.coupled.system import AeroelasticSystem
+
+    coarse = [
+        *COARSE,
+        "discretisation.n_span=4",
+        "discretisation.n_chord=2",
+        "discretisation.wake_length_chords=2",
+    ]
+    analysis = sweeps.MarchAnalysis(
+        speeds_m_s=(80.0,),
+        seeds=(1, 2),
+        duration_s=0.1,
+        alpha_rad=0.02,
+        gust="random",
+        gust_amplitude_m_s=1.0,
+    )
+    result = sweeps.run_sweep(
+        "luton1991",
+        ["flight.air_density_kg_m3=1.0572"],
+        analysis,
+        overrides=coarse,
+        executor=SERIAL,
+    )
+    ds = result.dataset.isel({"flight.air_density_kg_m3": 0, "speed_m_s": 0})
+    assert result.n_points == 2 and ds["completed"].values.all()
+    case = load_case("luton1991", coarse)
+    probe = AeroelasticSystem(case, speed_m_s=80.0, alpha_rad=0.02)
+    gust = make_gust(
+        "random", max_velocity_m_s=1.0, speed_m_s=80.0, dt_s=probe.dt_s, seed=2, start_s=0.0
+    )
+    system = AeroelasticSystem(case, speed_m_s=80.0, alpha_rad=0.02, gust=gust)
+    settings = MarchSettings(
+        n_steps=round(0.05 / probe.dt_s),
+        disturbance=Disturbance(tip_twist_rad=analysis.disturb_twist_rad),
+        actuator=Actuator(
+            max_deflection_rad=case.aileron.max_deflection_rad,
+            max_rate_rad_s=case.aileron.max_rate_rad_s,
+        ),
+    )
+    twist = simulate(system, settings).dataset["tip_twist_rad"].values
+    dev = twist - twist[0]
+    assert float(ds["peak_tip_twist_rad"].sel(seed=2)) == float(np.max(np.abs(dev)))
+    assert float(ds["rms_tip_twist_rad"].sel(seed=2)) == float(np.sqrt(np.mean(dev**2)))
+    peaks = ds["peak_tip_bending_m"].values
+    assert peaks[0] != peaks[1]  # another seed, another gust
