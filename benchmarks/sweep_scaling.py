@@ -4,11 +4,12 @@ The grid is 4 CG offsets x 4 elastic-axis positions of luton1991; every point is
 flutter sweep (static equilibrium + frozen-wake linear model at each speed, the boundary
 bisected) on a coarse lattice, a few seconds of work, or with ``--method pk`` a strip-theory
 p-k sweep (about a second). This process pins numba and BLAS to one thread before importing
-them, as each worker is pinned, so the three runs do the same single-threaded work per point
-and the speed-up measures the distribution alone. The last line is a JSON object: seconds
+them; local workers get cores // workers threads each (2 on 2 cores for one worker, 1 for
+two), as ``aeroservo sweep`` gives them. The last line is a JSON object: seconds
 per run, ``speedup_1`` and ``speedup_2`` (serial time / time on N workers),
-``efficiency_2`` (time on 1 worker / (2 x time on 2 workers)), and whether the three datasets
-are identical.
+``efficiency_2`` (time on 1 worker / (2 x time on 2 workers)), the sum of the tasks' own wall
+times per run (work against overhead), and whether the datasets are identical (with the
+largest flutter-speed difference from the serial run).
 
     .venv/bin/python benchmarks/sweep_scaling.py [--method uvlm|pk] [--workers 1,2]
 
@@ -26,7 +27,9 @@ for _name in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "M
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 GRID = [
     "sections.cg_offset_m=-0.05:0.10:0.05",
@@ -62,39 +65,50 @@ def main() -> None:
 
     import xarray as xr
 
-    from aeroservo.sweeps import ExecutorOptions, available_cores, run_sweep
+    from aeroservo.sweeps import ExecutorOptions, available_cores, parts_dir, run_sweep
 
     analysis, overrides = _analysis(args.method)
-    runs = {}
-    datasets = {}
+    runs, task_s, datasets = {}, {}, {}
+    folder = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
     for workers in [0, *(int(w) for w in args.workers.split(","))]:
+        label = "serial" if workers == 0 else f"workers_{workers}"
+        out = folder / f"{label}.nc"
         t0 = time.perf_counter()
         result = run_sweep(
             "luton1991",
             GRID,
             analysis,
             overrides=overrides,
+            out=out,
             executor=ExecutorOptions(workers=workers),
         )
-        seconds = time.perf_counter() - t0
-        label = "serial" if workers == 0 else f"workers_{workers}"
-        runs[label] = seconds
+        runs[label] = time.perf_counter() - t0
+        # the tasks' own wall times: shows how much of a run is work and how much overhead
+        parts = [json.loads(p.read_text()) for p in parts_dir(out).glob("t*.json")]
+        task_s[label] = sum(p["seconds"] for p in parts)
         datasets[label] = result.dataset
-        print(f"{label}: {seconds:.1f} s ({result.n_points} points, {result.n_failed} failed)")
-    identical = True
-    for label, ds in datasets.items():
+        print(
+            f"{label}: {runs[label]:.1f} s, tasks {task_s[label]:.1f} s "
+            f"({result.n_points} points, {result.n_failed} failed)",
+            flush=True,
+        )
+    identical, max_diff = True, 0.0
+    for ds in datasets.values():
         try:
             xr.testing.assert_identical(ds, datasets["serial"])
         except AssertionError:
             identical = False
-            print(f"{label}: results differ from the serial run")
+        diff = abs(ds["flutter_speed_m_s"] - datasets["serial"]["flutter_speed_m_s"])
+        max_diff = max(max_diff, float(diff.max(skipna=True).fillna(0.0)))
     out = {
         "method": args.method,
         "n_points": 16,
         "cores": available_cores(),
         "load_average_1min": os.getloadavg()[0],
         "seconds": runs,
+        "task_seconds_sum": task_s,
         "identical": identical,
+        "max_abs_diff_flutter_speed_m_s": max_diff,
     }
     for label, seconds in runs.items():
         if label != "serial":
