@@ -32,7 +32,7 @@ _MAX_TABLE_ROWS = 20
 
 def _speeds(text: str, analysis: str) -> tuple[float, ...]:
     """Speeds of ``--speeds``: a flutter sweep needs two or more, static and march one."""
-    from aeroservo.linear.flutter import parse_speeds
+    from aeroservo.aeroelastic.flutter import parse_speeds
 
     if analysis == "flutter" or ":" in text:
         return tuple(parse_speeds(text))

@@ -6,7 +6,7 @@ the analysis: :func:`run_task` is a pure function of it, so any worker (or the c
 serially) computes the same result, and a lost task can simply be run again.
 
 - :class:`FlutterAnalysis`: flutter and divergence boundary over speeds, open loop
-  (:func:`aeroservo.linear.flutter.flutter_sweep`, ``method="uvlm"`` or ``"pk"``); one task
+  (:func:`aeroservo.aeroelastic.flutter.flutter_sweep`, ``method="uvlm"`` or ``"pk"``); one task
   per grid point.
 - :class:`StaticAnalysis`: static equilibrium at each speed and the static aeroelastic
   stiffness, divergence where it reaches zero; one task per grid point.
@@ -144,7 +144,7 @@ class FlutterAnalysis(_Analysis):
     speed_tol_m_s: float = 0.1
 
     def __post_init__(self):
-        from aeroservo.linear.flutter import FLUTTER_METHODS
+        from aeroservo.aeroelastic.flutter import FLUTTER_METHODS
 
         object.__setattr__(self, "speeds_m_s", _speeds(self.speeds_m_s, at_least=2))
         if self.method not in FLUTTER_METHODS:
@@ -171,7 +171,7 @@ class FlutterAnalysis(_Analysis):
         }
 
     def run(self, case) -> dict[str, Any]:
-        from aeroservo.linear.flutter import flutter_sweep
+        from aeroservo.aeroelastic.flutter import flutter_sweep
 
         res = flutter_sweep(
             case,

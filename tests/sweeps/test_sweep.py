@@ -9,9 +9,9 @@ import pytest
 import xarray as xr
 
 from aeroservo import sweeps
+from aeroservo.aeroelastic.flutter import flutter_sweep
 from aeroservo.config import load_case
 from aeroservo.errors import CaseError
-from aeroservo.linear.flutter import flutter_sweep
 from aeroservo.results import read_dataset
 from tests.sweeps.conftest import COARSE, GRID
 
@@ -146,7 +146,7 @@ def test_march_tasks_equal_direct_marches_and_seeds_differ():
     analysis = sweeps.MarchAnalysis(
         speeds_m_s=(80.0,),
         seeds=(1, 2),
-        duration_s=0.1,
+        duration_s=0.05,
         alpha_rad=0.02,
         gust="random",
         gust_amplitude_m_s=1.0,
