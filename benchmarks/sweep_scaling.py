@@ -8,7 +8,9 @@ them; local workers get cores // workers threads each (2 on 2 cores for one work
 two), as ``aeroservo sweep`` gives them. The last line is a JSON object: seconds
 per run, ``speedup_1`` and ``speedup_2`` (serial time / time on N workers),
 ``efficiency_2`` (time on 1 worker / (2 x time on 2 workers)), the sum of the tasks' own wall
-times per run (work against overhead), and whether the datasets are identical (with the
+times per run and ``busy_fraction_*`` (task time / (workers x wall time): the share not lost
+to start-up and scheduling; when it stays near 1 while the tasks themselves get slower, the
+cores are busy with other jobs), and whether the datasets are identical (with the
 largest flutter-speed difference from the serial run).
 
     .venv/bin/python benchmarks/sweep_scaling.py [--method uvlm|pk] [--workers 1,2]
@@ -114,6 +116,10 @@ def main() -> None:
         if label != "serial":
             n = int(label.split("_")[1])
             out[f"speedup_{n}"] = runs["serial"] / seconds
+    for label, seconds in runs.items():
+        # share of the run's worker time spent inside tasks: 1 - overhead (start, scheduling)
+        n = 1 if label == "serial" else int(label.split("_")[1])
+        out[f"busy_fraction_{label}"] = task_s[label] / (n * seconds)
     if "workers_1" in runs and "workers_2" in runs:
         out["efficiency_2"] = runs["workers_1"] / (2.0 * runs["workers_2"])
     print(json.dumps(out))
