@@ -17,8 +17,8 @@ WorkersOpt = Annotated[
     int | None,
     typer.Option(
         "--workers",
-        help="Local worker processes, one thread each (default: one per core; 0: serial, "
-        "in this process).",
+        help="Local worker processes, one task at a time each, numba/BLAS threads = cores // N "
+        "(default: one per core; 0: serial, in this process).",
     ),
 ]
 SchedulerOpt = Annotated[
