@@ -44,6 +44,7 @@ _COMMANDS = (
     ("flutter_cmd", "flutter", "flutter", None),
     ("rootlocus_cmd", "rootlocus", "rootlocus", None),
     ("design_cmd", "design", "design", None),
+    ("sweep_cmd", "sweep", "sweep", None),
 )
 _registered = False
 
