@@ -16,8 +16,10 @@ wake is stored and convected. Without body motion the two frames coincide.
 
 Vortex rings (thesis 2.6.1, Fig. 2.3): the leading edge of ring i lies at the quarter chord of
 bound panel i, its aft edge at the quarter chord of panel i+1; the last ring's aft edge lies
-one quarter panel behind the trailing edge. The control point is the panel's three-quarter
-chord point at mid-strip (the ring centroid).
+one quarter panel behind the trailing edge (the thesis), or, with ``te_offset_m`` given to
+:func:`build_bound_geometry`, that distance behind the trailing edge (the UVLM's
+``shed_placement = "step_fraction"``: a fraction of the trailing edge's travel in one time
+step). The control point is the panel's three-quarter chord point at mid-strip.
 """
 
 from __future__ import annotations
@@ -599,8 +601,9 @@ def section_points(
     Parameters
     ----------
     planform : Planform
-    fractions : ndarray, shape (n_f,)
-        Chord fractions from the leading edge (may exceed 1 behind the trailing edge).
+    fractions : ndarray, shape (n_f,) or (n_s, n_f)
+        Chord fractions from the leading edge (may exceed 1 behind the trailing edge), common
+        to all stations or one row per station.
     station_index : ndarray of int, shape (n_s,)
         Span stations evaluated.
     v_m, phi_rad, vdot_m_s, phidot_rad_s, beta_rad, betadot_rad_s : ndarray, shape (n_s,)
@@ -618,7 +621,8 @@ def section_points(
     chord = planform.chord_m(y)[:, None]
     x_le = planform.leading_edge_x_m(y)[:, None]
     x_ea = planform.elastic_axis_x_m
-    f = np.asarray(fractions, dtype=float)[None, :]
+    f = np.asarray(fractions, dtype=float)
+    f = f[None, :] if f.ndim == 1 else f
     x_u = x_le + f * chord
     x_h = x_le + planform.hinge_chord_frac * chord
     aft = (f > planform.hinge_chord_frac) & np.ones_like(x_u, dtype=bool)
@@ -671,6 +675,9 @@ class BoundGeometry:
         Body +y in reference components (moment axis).
     rotation : ndarray, shape (3, 3)
         Reference -> body component matrix.
+    last_ring_plate_fraction : ndarray, shape (n_span,)
+        Fraction of the last ring's chord that lies on the plate (ahead of the trailing
+        edge): 0.75 for the thesis's quarter-panel offset [-].
     """
 
     ring_vertices_m: np.ndarray
@@ -683,6 +690,7 @@ class BoundGeometry:
     hinge_points_m: np.ndarray
     span_axis: np.ndarray
     rotation: np.ndarray
+    last_ring_plate_fraction: np.ndarray
 
     def key(self) -> bytes:
         """Bytes identifying the geometry (for the influence-matrix cache)."""
@@ -698,7 +706,10 @@ def _to_reference(points, velocity, pose):
 
 
 def build_bound_geometry(
-    planform: Planform, kin: SurfaceKinematics, t_s: float = 0.0
+    planform: Planform,
+    kin: SurfaceKinematics,
+    t_s: float = 0.0,
+    te_offset_m: float | None = None,
 ) -> BoundGeometry:
     """Bound lattice, control points, normals and surface velocities for given kinematics.
 
@@ -708,6 +719,10 @@ def build_bound_geometry(
     kin : SurfaceKinematics
     t_s : float
         Time, used for the body motion [s].
+    te_offset_m : float, optional
+        Distance of the last ring's aft edge (the separation edge of the trailing edge)
+        behind the trailing edge, along the deformed chord [m]. None: a quarter of the last
+        panel (the thesis's quarter-panel shift, :meth:`Planform.ring_fractions`).
 
     Returns
     -------
@@ -717,9 +732,22 @@ def build_bound_geometry(
     st_all = np.arange(ns + 1)
     beta_st = np.where(planform.aileron_stations, kin.beta_rad, 0.0)
     betad_st = np.where(planform.aileron_stations, kin.betadot_rad_s, 0.0)
+    ring_fr = planform.ring_fractions()
+    f = planform.chord_fractions
+    if te_offset_m is not None:
+        if not (math.isfinite(te_offset_m) and te_offset_m > 0.0):
+            raise CaseError(f"te_offset_m={te_offset_m!r} must be a finite number > 0 [m]")
+        chord_st = planform.chord_m(planform.span_stations_m)
+        ring_fr = np.broadcast_to(ring_fr, (ns + 1, nc + 1)).copy()
+        ring_fr[:, -1] = 1.0 + te_offset_m / chord_st
+        last_len = (ring_fr[:, -1] - ring_fr[:, -2]) * chord_st
+        plate_st = 0.75 * (f[-1] - f[-2]) * chord_st / last_len
+        plate_frac = 0.5 * (plate_st[:-1] + plate_st[1:])
+    else:
+        plate_frac = np.full(ns, 0.75)
     rings, ring_vel = section_points(
         planform,
-        planform.ring_fractions(),
+        ring_fr,
         st_all,
         kin.v_m,
         kin.phi_rad,
@@ -784,6 +812,7 @@ def build_bound_geometry(
         hinge_points_m=hinge,
         span_axis=R[1].copy(),
         rotation=R,
+        last_ring_plate_fraction=np.ascontiguousarray(plate_frac),
     )
     for f_ in dataclasses.fields(out):
         getattr(out, f_.name).flags.writeable = False

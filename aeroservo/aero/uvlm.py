@@ -51,7 +51,10 @@ from aeroservo.aero.lattice import (
 from aeroservo.errors import CaseError
 
 __all__ = [
+    "CIRCULATION_RATES",
     "LOAD_MODELS",
+    "SHED_PLACEMENTS",
+    "TRAILING_EDGE_DOWNWASH",
     "AeroOptions",
     "AeroSolution",
     "SectionLoads",
@@ -67,6 +70,25 @@ __all__ = [
 #: Kutta–Joukowski force on each bound filament at its own mid-point (see docs/aerodynamics.md
 #: for why this is the default).
 LOAD_MODELS = ("filament", "thesis")
+
+#: Where the newest shed vortex (the last ring's aft edge, the separation edge of the trailing
+#: edge) lies: ``"thesis"`` — a quarter of the last bound panel behind the trailing edge (the
+#: thesis lattice, right only when one step is one panel chord of travel); ``"step_fraction"``
+#: — ``shed_fraction`` of the trailing edge's travel in one step, ``f V dt`` (Katz & Plotkin's
+#: 0.2-0.3), so the time step and the lattice refine independently. The two coincide for
+#: uniform panels, a rectangular wing, one panel chord per step and f = 0.25.
+SHED_PLACEMENTS = ("step_fraction", "thesis")
+#: dGamma/dt in the unsteady Bernoulli term: ``"backward"`` — (G_n - G_{n-1}) / dt (thesis
+#: eq. 2.35, first order: it is the rate at t_{n-1/2}); ``"bdf2"`` — (3 G_n - 4 G_{n-1} +
+#: G_{n-2}) / (2 dt), second order at t_n like the rest of the load.
+CIRCULATION_RATES = ("backward", "bdf2")
+#: Wake-induced normal velocity at the last control point of each strip: ``"point"`` — at the
+#: control point (thesis); ``"panel_average"`` — averaged over the last panel with the
+#: thin-aerofoil weight sqrt(x / (c - x)), which integrates the logarithmic downwash of the
+#: shed vorticity just behind the trailing edge instead of sampling it (docs/aerodynamics.md).
+TRAILING_EDGE_DOWNWASH = ("point", "panel_average")
+#: Gauss points of the last-panel average (in u, x = c - dx u^2).
+_TE_GAUSS_POINTS = 12
 
 #: Length of the straight "semi-infinite" wake of the steady solution and of the tail of a
 #: truncated wake, in multiples of (semi-span + root chord): the missing part beyond changes
@@ -102,6 +124,15 @@ class AeroOptions:
         computed exactly). ``inf`` (default) gives the full free wake.
     load_model : {"filament", "thesis"}
         See :data:`LOAD_MODELS`.
+    shed_placement : {"step_fraction", "thesis"}
+        See :data:`SHED_PLACEMENTS`.
+    shed_fraction : float
+        Fraction of the step's travel V dt behind the trailing edge at which the newest shed
+        vortex lies with ``shed_placement = "step_fraction"``, in (0, 1].
+    circulation_rate : {"backward", "bdf2"}
+        See :data:`CIRCULATION_RATES`.
+    trailing_edge_downwash : {"point", "panel_average"}
+        See :data:`TRAILING_EDGE_DOWNWASH`.
     """
 
     free_wake: bool = True
@@ -111,6 +142,10 @@ class AeroOptions:
     wake_length_chords: float = 12.0
     free_wake_length_chords: float = math.inf
     load_model: str = "filament"
+    shed_placement: str = "step_fraction"
+    shed_fraction: float = 0.25
+    circulation_rate: str = "backward"
+    trailing_edge_downwash: str = "point"
 
     def __post_init__(self):
         for name in ("free_wake", "tip_shedding"):
@@ -136,6 +171,18 @@ class AeroOptions:
             raise CaseError(
                 f"load_model={self.load_model!r} is not known; allowed: {list(LOAD_MODELS)}"
             )
+        for name, allowed in (
+            ("shed_placement", SHED_PLACEMENTS),
+            ("circulation_rate", CIRCULATION_RATES),
+            ("trailing_edge_downwash", TRAILING_EDGE_DOWNWASH),
+        ):
+            if getattr(self, name) not in allowed:
+                raise CaseError(
+                    f"aero.{name}={getattr(self, name)!r} is not known; allowed: {list(allowed)}"
+                )
+        f = self.shed_fraction
+        if isinstance(f, bool) or not (isinstance(f, (int, float)) and 0.0 < f <= 1.0):
+            raise CaseError(f"aero.shed_fraction={f!r} must be a number in (0, 1]")
 
     @classmethod
     def from_case(cls, case, **changes) -> AeroOptions:
@@ -161,6 +208,14 @@ class AeroOptions:
         )
         if a.free_wake_length_chords is not None:
             base["free_wake_length_chords"] = a.free_wake_length_chords
+        for name in (
+            "shed_placement",
+            "shed_fraction",
+            "circulation_rate",
+            "trailing_edge_downwash",
+        ):
+            if hasattr(a, name):
+                base[name] = getattr(a, name)
         base.update(changes)
         return cls(**base)
 
@@ -192,6 +247,9 @@ class WakeState:
         Ring circulations of the last accepted step (for dG/dt) [m^2/s].
     tail : bool
         True once the wake has been truncated: the last ring row then extends to infinity.
+    bound_circulation_prev : ndarray, shape (n_span, n_chord), or None
+        Ring circulations of the step before (for the second-order dG/dt); None before the
+        second step [m^2/s].
     """
 
     t_s: float
@@ -200,6 +258,7 @@ class WakeState:
     circulation: np.ndarray
     bound_circulation: np.ndarray
     tail: bool = False
+    bound_circulation_prev: np.ndarray | None = None
 
     @property
     def n_rows(self) -> int:
@@ -508,6 +567,11 @@ class UVLM:
         )
         self._lu_cache: dict[str, tuple[bytes, tuple]] = {}
         self._incidence: np.ndarray | None = None
+        #: Distance of the trailing edge's separation line behind the trailing edge [m];
+        #: None: the thesis's quarter panel (see :data:`SHED_PLACEMENTS`).
+        self.te_offset_m = (
+            None if self.options.shed_placement == "thesis" else self.options.shed_fraction * travel
+        )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -522,7 +586,10 @@ class UVLM:
     ) -> UVLM:
         """UVLM for a :class:`aeroservo.config.WingCase`.
 
-        The time step is ``time_step_panel_chords * (root_chord / n_chord) / V``.
+        The time step is ``discretisation.time_step_s`` when given, else
+        ``time_step_panel_chords * (root_chord / n_chord) / V`` (the aerodynamic resolution;
+        the coupled system may choose a smaller one for the structure, see
+        :func:`aeroservo.coupled.system.choose_time_step`).
 
         Parameters
         ----------
@@ -545,7 +612,9 @@ class UVLM:
         options = options if options is not None else AeroOptions.from_case(case)
         if not (isinstance(speed_m_s, (int, float)) and math.isfinite(speed_m_s) and speed_m_s > 0):
             raise CaseError(f"speed_m_s={speed_m_s!r} must be a finite number > 0")
-        dt = case.discretisation.time_step_panel_chords * planform.panel_chord_m / speed_m_s
+        dt = getattr(case.discretisation, "time_step_s", None)
+        if dt is None:
+            dt = case.discretisation.time_step_panel_chords * planform.panel_chord_m / speed_m_s
         return cls(
             planform,
             speed_m_s,
@@ -585,6 +654,14 @@ class UVLM:
             symmetric=self.planform.symmetric,
         )
 
+    def bound_geometry(self, kin: SurfaceKinematics, t_s: float = 0.0) -> BoundGeometry:
+        """Bound lattice for ``kin`` at ``t_s`` with this model's shed-vortex placement.
+
+        Every solve builds its lattice here; code that needs the lattice (or its separation
+        edge) of a state should too, so the placement of :data:`SHED_PLACEMENTS` applies.
+        """
+        return build_bound_geometry(self.planform, kin, t_s, self.te_offset_m)
+
     def separation_edge_points(self, geom: BoundGeometry) -> np.ndarray:
         """Vertices of the separation polyline on ``geom``, shape (n_edge + 1, 3) [m]."""
         e = self.separation_edges
@@ -615,6 +692,22 @@ class UVLM:
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
         un = normal_influence(cps, nrm, SegmentSoup(starts, ends), **self.core_options())
+        if name == "unsteady" and self.options.trailing_edge_downwash == "panel_average":
+            # the trailing edge's separation segments (aft edges of the last rings) seen from
+            # the last control points: averaged over the last panel like the wake
+            pf = self.planform
+            ns, nc = pf.n_span, pf.n_chord
+            te_seg = np.arange(ns) * (nc + 1) + nc
+            rows = np.arange(ns) * nc + nc - 1
+            qp, qw = self.trailing_edge_quadrature(geom)
+            sub = SegmentSoup(starts[te_seg], ends[te_seg])
+            unq = normal_influence(
+                qp.reshape(-1, 3),
+                np.repeat(nrm[rows], qp.shape[1], axis=0),
+                sub,
+                **self.core_options(),
+            ).reshape(ns, qp.shape[1], ns)
+            un[np.ix_(rows, te_seg)] = np.einsum("jq,jqk->jk", qw, unq)
         a = un @ inc
         if wake_points is not None:  # steady: unit wake rings attached to the edge owners
             n_e = self.separation_edges.owner.size
@@ -632,6 +725,47 @@ class UVLM:
             )
         self._lu_cache[name] = (key, lu)
         return lu
+
+    def trailing_edge_quadrature(self, geom: BoundGeometry) -> tuple[np.ndarray, np.ndarray]:
+        """Points and weights of the last-panel average (``trailing_edge_downwash``).
+
+        Along the mid-strip chord line of each strip's last panel, chord fraction
+        ``x = 1 - dx u^2`` at Gauss-Legendre points u in (0, 1), weights proportional to the
+        thin-aerofoil weight ``sqrt(x / (1 - x))`` (with dx/du, ``2 dx u du``) and normalised
+        to 1: a uniform downwash keeps its value, so steady results are unchanged.
+
+        Returns
+        -------
+        points_m : ndarray, shape (n_span, n_q, 3)
+        weights : ndarray, shape (n_span, n_q)
+        """
+        pf = self.planform
+        f = pf.chord_fractions
+        u, wg = np.polynomial.legendre.leggauss(_TE_GAUSS_POINTS)
+        u = 0.5 * (u + 1.0)
+        wg = 0.5 * wg
+        dx = f[-1] - f[-2]
+        x = 1.0 - dx * u**2  # (n_q,)
+        w = wg * np.sqrt(x)
+        w = w / w.sum()
+        r = geom.ring_vertices_m
+        chord = pf.chord_m(pf.span_stations_m)  # (n_span + 1,)
+        phi_a = f[-2] + 0.25 * dx
+        if self.te_offset_m is None:
+            phi_b = np.full(chord.shape, 1.0 + 0.25 * dx)
+        else:
+            phi_b = 1.0 + self.te_offset_m / chord
+        t = (x[None, :] - phi_a) / (phi_b[:, None] - phi_a)  # (n_span + 1, n_q)
+        a, b = r[:, -2], r[:, -1]
+        line = a[:, None, :] + t[..., None] * (b - a)[:, None, :]
+        points = 0.5 * (line[:-1] + line[1:])
+        return points, np.broadcast_to(w, points.shape[:2]).copy()
+
+    def _te_averaged_velocity(self, geom: BoundGeometry, soup: SegmentSoup) -> np.ndarray:
+        """Velocity induced by ``soup`` averaged over each strip's last panel (n_span, 3)."""
+        qp, qw = self.trailing_edge_quadrature(geom)
+        v = induced_velocity(qp.reshape(-1, 3), soup, **self.core_options())
+        return np.einsum("jq,jqk->jk", qw, v.reshape(qp.shape))
 
     def _segments(self, geom: BoundGeometry):
         if self._incidence is None:
@@ -665,7 +799,7 @@ class UVLM:
         """
         if not math.isfinite(t_s):
             raise CaseError(f"t_s={t_s!r} must be finite")
-        geom = build_bound_geometry(self.planform, kin, t_s)
+        geom = self.bound_geometry(kin, t_s)
         edge = self.separation_edge_points(geom)
         wake_pts = np.concatenate([edge[None], state.points_m], axis=0)
         wake_soup = wake_segments(
@@ -680,6 +814,7 @@ class UVLM:
             state.bound_circulation,
             t_s,
             steady=False,
+            g_prev2=state.bound_circulation_prev if state.step >= 2 else None,
         )
 
     def solve_steady(self, kin: SurfaceKinematics | None = None) -> AeroSolution:
@@ -701,7 +836,7 @@ class UVLM:
         kin = kin if kin is not None else self.rigid_kinematics()
         if kin.body_motion is not None:
             kin = dataclasses.replace(kin, body_motion=None)
-        geom = build_bound_geometry(self.planform, kin, 0.0)
+        geom = self.bound_geometry(kin, 0.0)
         edge = self.separation_edge_points(geom)
         wake_pts = np.stack([edge, edge + self.far_length_m * self.freestream_direction])
         lu = self.influence_lu(geom, "steady", wake_pts)
@@ -733,11 +868,18 @@ class UVLM:
             )
         )
 
-    def _solve_with_wake(self, geom, wake_pts, wake_soup, wake_circ, tail, g_prev, t_s, steady):
+    def _solve_with_wake(
+        self, geom, wake_pts, wake_soup, wake_circ, tail, g_prev, t_s, steady, g_prev2=None
+    ):
         lu = self.influence_lu(geom, "unsteady")
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
         v_wake = induced_velocity(cps, wake_soup, **self.core_options())
+        if self.options.trailing_edge_downwash == "panel_average" and wake_soup.n_segments:
+            nc = self.planform.n_chord
+            v_wake = v_wake.reshape(-1, nc, 3)
+            v_wake[:, -1] = self._te_averaged_velocity(geom, wake_soup)
+            v_wake = v_wake.reshape(-1, 3)
         onset = (
             self.freestream_m_s
             + self._gust_velocity(cps, t_s)
@@ -747,7 +889,9 @@ class UVLM:
         rhs = -np.einsum("ij,ij->i", onset, nrm)
         g = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
         g = g.reshape(self.planform.n_span, self.planform.n_chord)
-        loads = self.loads(geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady)
+        loads = self.loads(
+            geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady, g_prev2=g_prev2
+        )
         return _frozen(
             AeroSolution(
                 t_s=float(t_s),
@@ -766,7 +910,9 @@ class UVLM:
         n_e = self.separation_edges.owner.size
         return wake_circ[0] if wake_circ.shape[0] > 0 else np.zeros(n_e)
 
-    def loads(self, geom, g, g_prev, wake_soup, wake_circ, t_s, steady) -> SectionLoads:
+    def loads(
+        self, geom, g, g_prev, wake_soup, wake_circ, t_s, steady, g_prev2=None
+    ) -> SectionLoads:
         """Section loads from the bound circulation (thesis eqs. 2.36-2.40).
 
         Parameters
@@ -782,6 +928,10 @@ class UVLM:
             Time (for the gust field) [s].
         steady : bool
             Drop the dGamma/dt term.
+        g_prev2 : ndarray, shape (n_span, n_chord), optional
+            Bound ring circulation two steps back: with ``circulation_rate = "bdf2"`` the
+            rate is the second-order backward difference; without it (the first steps of an
+            impulsive start, or "backward") the first-order one [m^2/s].
         """
         pf = self.planform
         ns, nc = pf.n_span, pf.n_chord
@@ -792,7 +942,12 @@ class UVLM:
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals
         areas = geom.ring_areas_m2
-        dgdt = np.zeros_like(g) if steady else (g - g_prev) / self.dt_s
+        if steady:
+            dgdt = np.zeros_like(g)
+        elif g_prev2 is not None and self.options.circulation_rate == "bdf2":
+            dgdt = (3.0 * g - 4.0 * g_prev + g_prev2) / (2.0 * self.dt_s)
+        else:
+            dgdt = (g - g_prev) / self.dt_s
         gw0 = self._first_row_circulation(wake_circ)
         e = self.separation_edges
         # wake first-row circulation seen by each free edge of each ring
@@ -833,12 +988,12 @@ class UVLM:
             points = geom.control_points_m
         else:
             forces, dp, filaments = self._filament_forces(geom, g, soup, t_s)
-            # d(potential jump)/dt acts on the plate only: the last ring reaches a quarter
-            # panel behind the trailing edge, so only 3/4 of it lies on the plate (for any
-            # chordwise spacing); that part's centroid is 3/8 of the ring chord behind its
-            # front edge instead of 1/2.
+            # d(potential jump)/dt acts on the plate only: the last ring reaches behind the
+            # trailing edge (a quarter panel in the thesis lattice: 3/4 of it on the plate),
+            # so only its plate part counts; that part's centroid is half the plate part's
+            # chord behind the ring's front edge (3/8 of the ring chord for the thesis).
             plate_areas = areas.copy()
-            plate_areas[:, -1] *= 0.75
+            plate_areas[:, -1] *= geom.last_ring_plate_fraction
             unsteady_forces = (unsteady * plate_areas)[..., None] * nrm
             forces = forces + unsteady_forces
             dp = dp + unsteady
@@ -901,7 +1056,8 @@ class UVLM:
             r = geom.ring_vertices_m
             front = 0.5 * (r[:-1, -2] + r[1:, -2])
             back = 0.5 * (r[:-1, -1] + r[1:, -1])
-            cpp[:, -1] = front + 0.375 * (back - front)
+            frac = 0.5 * geom.last_ring_plate_fraction[:, None]
+            cpp[:, -1] = front + frac * (back - front)
 
             def moments(ref):
                 m = np.cross(s_mid - ref, f_span) + np.cross(cpp - ref, unst)
@@ -997,6 +1153,7 @@ class UVLM:
                 circulation=np.ascontiguousarray(new_circ),
                 bound_circulation=solution.bound_circulation.copy(),
                 tail=tail,
+                bound_circulation_prev=state.bound_circulation.copy(),
             )
         )
 

@@ -45,6 +45,7 @@ def linearize_summary(
         "alpha_deg": math.degrees(op["alpha_rad"]),
         "n_states": model.n_states,
         "dt_s": model.dt_s,
+        "time_step": _time_step_json(case, speed_m_s, model.dt_s),
         "inputs": list(model.system.input_labels),
         "outputs": list(model.system.output_labels),
         "CL": op["CL"],
@@ -87,6 +88,15 @@ def linearize_summary(
     return summary
 
 
+def _time_step_json(case, speed_m_s: float, dt_s: float) -> dict:
+    """The system's time-step choice (the model samples at it) for --json and the text."""
+    from aeroservo.coupled.system import time_step_for_case
+
+    step = time_step_for_case(case, speed_m_s).to_json()
+    step["dt_s"] = dt_s
+    return step
+
+
 def linearize(
     case: CaseArg,
     speed: SpeedOpt,
@@ -124,6 +134,7 @@ def linearize(
         f"{summary['case']} at {speed:g} m/s, alpha {summary['alpha_deg']:.4g} deg: "
         f"{summary['n_states']} states, dt {summary['dt_s'] * 1e3:.4g} ms"
     )
+    typer.echo(f"time step: {summary['time_step']['reason']}")
     for m in summary["eigenvalues"]:
         typer.echo(f"  {m['frequency_rad_s']:9.3f} rad/s  damping ratio {m['damping_ratio']:+.5f}")
     if "reduced" in summary:

@@ -218,6 +218,7 @@ def run_simulation(
         "speed_m_s": speed_m_s,
         "alpha_deg": alpha_deg,
         "dt_s": dt_s,
+        "time_step": probe.time_step.to_json(),
         "growth_rate_1_s": None if fit is None else fit.growth_rate_1_s,
         "frequency_rad_s": None if fit is None else fit.frequency_rad_s,
         "damping_ratio": None if fit is None else fit.damping_ratio,
@@ -371,6 +372,7 @@ def simulate(
         f"{summary['case']} at {speed:g} m/s, alpha {alpha_deg:g} deg: {summary['steps']} "
         f"steps of {summary['dt_s'] * 1e3:.3f} ms, {ending}"
     )
+    typer.echo(f"time step: {summary['time_step']['reason']}")
     if growth is not None:
         typer.echo(
             f"tip twist: growth rate {growth:+.4f} 1/s at "

@@ -353,9 +353,18 @@ class Discretisation(BaseModel):
     wake_length_chords: Annotated[
         float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1000.0)
     ] = 12.0
+    #: Aerodynamic resolution: at most this many bound-panel chords of travel per step.
     time_step_panel_chords: Annotated[
         float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=100.0)
     ] = 1.0
+    #: "auto": the largest step within both the aerodynamic resolution above and the Hamming
+    #: stability limit of the highest retained mode (with margin); "panel_chords": exactly
+    #: time_step_panel_chords of travel (the thesis; a step Hamming cannot march is refused).
+    time_step_rule: Literal["auto", "panel_chords"] = "auto"
+    #: Explicit time step [s]; overrides the rule when given.
+    time_step_s: (
+        Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=10.0)] | None
+    ) = None
 
 
 class AeroSettings(BaseModel):
@@ -372,6 +381,15 @@ class AeroSettings(BaseModel):
     free_wake_length_chords: (
         Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1000.0)] | None
     ) = None
+    #: Newest shed vortex: "step_fraction" at shed_fraction x V dt behind the trailing edge,
+    #: "thesis" a quarter of the last panel behind it (docs/aerodynamics.md).
+    shed_placement: Literal["step_fraction", "thesis"] = "step_fraction"
+    shed_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)] = 0.25
+    #: dGamma/dt in the unsteady Bernoulli term: first-order "backward" (thesis eq. 2.35) or
+    #: second-order "bdf2".
+    circulation_rate: Literal["backward", "bdf2"] = "backward"
+    #: Wake downwash at the last control points: "point" (thesis) or "panel_average".
+    trailing_edge_downwash: Literal["point", "panel_average"] = "point"
 
 
 class WingCase(BaseModel):

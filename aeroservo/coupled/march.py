@@ -74,9 +74,9 @@ def choose_corrector_passes(system, requested: int | None) -> int:
         allowed = f"omega*dt < {_AUTO_MARGIN * HAMMING_OMEGA_DT_LIMIT[4]:.3f} (4 corrector passes)"
     raise CaseError(
         f"time step {system.dt_s * 1e3:.3f} ms: the structural mode at {omega_max:.1f} rad/s has "
-        f"omega*dt = {ratio:.3f}, Hamming needs {allowed}; raise discretisation.n_chord, lower "
-        f"discretisation.time_step_panel_chords, fly faster, or use fewer modes "
-        f"(structure.n_bending_modes)"
+        f"omega*dt = {ratio:.3f}, Hamming needs {allowed}; use discretisation.time_step_rule = "
+        f"'auto' (the default: the step then meets this limit), a smaller "
+        f"discretisation.time_step_s, or fewer modes (structure.n_bending_modes)"
     )
 
 
@@ -382,6 +382,8 @@ def _dataset(
         "speed_m_s": system.speed_m_s,
         "alpha_rad": system.alpha_rad,
         "dt_s": system.dt_s,
+        "time_step_rule": system.time_step.rule,
+        "time_step_reason": system.time_step.reason,
         "start": settings.start,
         "corrector_passes": passes,
         "curvature": system.model.curvature,

@@ -22,11 +22,114 @@ from aeroservo.aero import UVLM, AeroOptions, Planform, surface_kinematics
 from aeroservo.errors import CaseError
 from aeroservo.structure import build_modal_model
 
-__all__ = ["AeroelasticSystem", "SENSOR_STATION_FRAC"]
+__all__ = [
+    "AUTO_STEP_OMEGA_DT",
+    "AeroelasticSystem",
+    "SENSOR_STATION_FRAC",
+    "TimeStep",
+    "choose_time_step",
+    "time_step_for_case",
+]
 
 #: Span station of the sensors (accelerometers/rate gyros) as a fraction of the semi-span;
 #: thesis eq. 5.1 feeds back the motion at 0.95 L.
 SENSOR_STATION_FRAC = 0.95
+
+#: omega_max * dt of the automatic step where the structure limits it: 0.9 of Hamming's
+#: limit with 4 corrector passes (1.296, coupled.march.HAMMING_OMEGA_DT_LIMIT), inside the
+#: 0.95 margin the march's automatic pass count keeps, so the march takes 4 passes.
+AUTO_STEP_OMEGA_DT = 0.9 * 1.296
+
+
+@dataclass(frozen=True)
+class TimeStep:
+    """The time step of a system and why it was chosen.
+
+    Attributes
+    ----------
+    dt_s : float
+        Time step [s].
+    rule : {"aerodynamic", "hamming", "panel_chords", "explicit"}
+        Which limit set it.
+    reason : str
+        One line for users (printed by the CLI, stored in results).
+    panel_chords : float
+        Bound-panel chords of travel per step, ``V dt / (c / n_chord)`` [-].
+    omega_dt : float
+        Highest in-vacuo structural frequency times the step [-].
+    """
+
+    dt_s: float
+    rule: str
+    reason: str
+    panel_chords: float
+    omega_dt: float
+
+    def to_json(self) -> dict:
+        return {
+            "dt_s": self.dt_s,
+            "rule": self.rule,
+            "reason": self.reason,
+            "panel_chords_per_step": self.panel_chords,
+            "omega_max_dt": self.omega_dt,
+        }
+
+
+def choose_time_step(case, speed_m_s: float, omega_max_rad_s: float) -> TimeStep:
+    """The march's (and the linear models') time step for a case at a speed.
+
+    ``discretisation.time_step_s`` when given; else with ``time_step_rule = "panel_chords"``
+    exactly ``time_step_panel_chords`` panel chords of travel (the thesis); else ("auto")
+    the largest step that meets both the aerodynamic resolution (at most
+    ``time_step_panel_chords`` panel chords of travel, so the wake is resolved like the
+    bound lattice) and Hamming's stability limit of the highest retained structural mode
+    with margin, ``omega_max dt <= AUTO_STEP_OMEGA_DT``.
+
+    Parameters
+    ----------
+    case : WingCase
+    speed_m_s : float
+        Freestream speed [m/s].
+    omega_max_rad_s : float
+        Highest in-vacuo natural frequency of the modal model [rad/s].
+
+    Returns
+    -------
+    TimeStep
+    """
+    d = case.discretisation
+    panel = case.geometry.root_chord_m / d.n_chord
+    aero_dt = d.time_step_panel_chords * panel / speed_m_s
+    explicit = getattr(d, "time_step_s", None)
+    rule_key = getattr(d, "time_step_rule", "panel_chords")
+    if explicit is not None:
+        dt, rule = float(explicit), "explicit"
+        reason = f"explicit: discretisation.time_step_s = {dt:.6g} s"
+    elif rule_key == "panel_chords" or omega_max_rad_s * aero_dt <= AUTO_STEP_OMEGA_DT:
+        dt = aero_dt
+        rule = "panel_chords" if rule_key == "panel_chords" else "aerodynamic"
+        what = (
+            "time_step_rule = panel_chords" if rule == "panel_chords" else "aerodynamic resolution"
+        )
+        reason = (
+            f"{what}: {d.time_step_panel_chords:g} panel chord(s) of travel per step "
+            f"({panel:.4g} m at {speed_m_s:g} m/s)"
+        )
+    else:
+        dt = AUTO_STEP_OMEGA_DT / omega_max_rad_s
+        rule = "hamming"
+        reason = (
+            f"Hamming stability of the highest mode ({omega_max_rad_s:.1f} rad/s): "
+            f"omega*dt = {AUTO_STEP_OMEGA_DT:.4f} (0.9 x the 4-pass limit 1.296); the "
+            f"aerodynamic resolution alone would allow {aero_dt * 1e3:.3f} ms"
+        )
+    return TimeStep(
+        dt_s=dt,
+        rule=rule,
+        reason=reason,
+        panel_chords=dt * speed_m_s / panel,
+        omega_dt=omega_max_rad_s * dt,
+    )
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -55,6 +158,16 @@ class StationShapes:
 
     def twist(self, q_t: np.ndarray) -> np.ndarray:
         return self.torsion @ q_t
+
+
+def time_step_for_case(case, speed_m_s: float) -> TimeStep:
+    """:func:`choose_time_step` with the case's own modal model (what a system would use)."""
+    model = build_modal_model(case)
+    return choose_time_step(
+        case,
+        _check_positive("speed_m_s", speed_m_s),
+        float(np.max(model.natural_frequencies_rad_s)),
+    )
 
 
 class AeroelasticSystem:
@@ -86,7 +199,10 @@ class AeroelasticSystem:
         self.model = build_modal_model(case)
         self.planform = Planform.from_case(case)
         self.panel_chord_m = case.geometry.root_chord_m / case.discretisation.n_chord
-        self.dt_s = case.discretisation.time_step_panel_chords * self.panel_chord_m / self.speed_m_s
+        self.time_step = choose_time_step(
+            case, self.speed_m_s, float(np.max(self.model.natural_frequencies_rad_s))
+        )
+        self.dt_s = self.time_step.dt_s
         self.uvlm = UVLM(
             self.planform,
             speed_m_s=self.speed_m_s,

@@ -209,7 +209,16 @@ def test_huge_gain_blows_up_cleanly(coarse):
 def test_time_step_beyond_hammings_limit_is_refused(coarse):
     # 2 panels over the chord at 50 m/s: dt = 10 ms, omega_b2 dt = 0.42 for two bending
     # modes is fine; four bending modes put omega_b4 dt = 2.3 beyond every pass count.
-    case = load_case("luton1991", ["discretisation.n_span=8", "discretisation.n_chord=2"])
+    # Pinned to the thesis's step (time_step_rule = panel_chords): the default automatic
+    # step would meet the limit (tests/coupled/test_time_step.py).
+    case = load_case(
+        "luton1991",
+        [
+            "discretisation.n_span=8",
+            "discretisation.n_chord=2",
+            "discretisation.time_step_rule=panel_chords",
+        ],
+    )
     system = AeroelasticSystem(case, speed_m_s=50.0, alpha_rad=0.0)
     assert 232.0 * system.dt_s > HAMMING_OMEGA_DT_LIMIT[4]
     with pytest.raises(CaseError) as info:
