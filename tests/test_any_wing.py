@@ -1,0 +1,109 @@
+"""Any valid wing: modes, statics, linearisation and p-k either succeed with finite results or
+stop with a one-line AeroservoError naming the cause (issue 11, item 5).
+
+Property test (hypothesis): random planforms, section properties, air density and aileron
+on or off, drawn within the schema's ranges (the positive quantities from physically
+plausible decades), on a coarse lattice (2 x 4 panels, one bending and one torsion mode, a
+short frozen wake) so that one example costs about a second. The references are the
+invariants every result must satisfy: finite numbers, positive in-vacuo frequencies, the
+static equilibrium's residual, and errors that are one line.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import HealthCheck, event, given, settings
+from hypothesis import strategies as st
+
+from aeroservo.config import load_case
+from aeroservo.coupled.static import solve_static
+from aeroservo.coupled.system import AeroelasticSystem
+from aeroservo.errors import AeroservoError
+from aeroservo.linear.linearize import linearize
+from aeroservo.linear.pk import pk_sweep, wing_system
+from aeroservo.structure import build_modal_model
+
+
+@st.composite
+def wings(draw):
+    chord = draw(st.floats(0.3, 3.0))
+    mass = draw(st.floats(2.0, 50.0))
+    over = [
+        f"geometry.semispan_m={draw(st.floats(2.0, 20.0))!r}",
+        f"geometry.root_chord_m={chord!r}",
+        f"geometry.tip_chord_m={chord * draw(st.floats(0.3, 1.0))!r}",
+        f"geometry.elastic_axis_chord_frac={draw(st.floats(0.2, 0.6))!r}",
+        f"sections.mass_per_length_kg_m={mass!r}",
+        # radius of gyration about the elastic axis 0.15-0.45 chords
+        f"sections.inertia_per_length_kg_m={mass * (chord * draw(st.floats(0.15, 0.45))) ** 2!r}",
+        f"sections.cg_offset_m={chord * draw(st.floats(-0.2, 0.2))!r}",
+        f"sections.bending_stiffness_N_m2={10 ** draw(st.floats(4.0, 7.0))!r}",
+        f"sections.torsion_stiffness_N_m2={10 ** draw(st.floats(4.0, 7.0))!r}",
+        f"flight.air_density_kg_m3={draw(st.floats(0.1, 1.3))!r}",
+        f"aileron.enabled={'true' if draw(st.booleans()) else 'false'}",
+        "discretisation.n_chord=2",
+        "discretisation.n_span=4",
+        "discretisation.wake_length_chords=3",
+        "aero.free_wake=false",
+        "structure.n_bending_modes=1",
+        "structure.n_torsion_modes=1",
+        "structure.n_elements=12",
+    ]
+    return over, draw(st.floats(15.0, 60.0))
+
+
+def _one_line(err: AeroservoError, stage: str) -> None:
+    event(f"{stage}: {type(err).__name__}")
+    message = str(err)
+    assert message and "\n" not in message, message
+
+
+@settings(
+    max_examples=15,
+    deadline=60_000,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(wings())
+def test_random_wings_run_or_fail_in_one_line(drawn):
+    overrides, speed = drawn
+    try:
+        case = load_case("luton1991", overrides)
+    except AeroservoError as err:  # e.g. a core radius too large for a small chord
+        _one_line(err, "case")
+        return
+    model = build_modal_model(case)
+    omega = np.asarray(model.natural_frequencies_rad_s)
+    assert np.all(np.isfinite(omega)) and np.all(omega > 0.0)
+
+    try:
+        pk = pk_sweep(wing_system(model, case), np.linspace(5.0, 150.0, 6))
+        assert np.all(np.isfinite(pk.frequencies_rad_s))
+        assert np.all(np.isfinite(pk.damping_ratio))
+    except AeroservoError as err:
+        _one_line(err, "p-k")
+
+    alpha = math.radians(1.0)
+    try:
+        system = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha)
+        assert math.isfinite(system.dt_s) and system.dt_s > 0.0
+        static = solve_static(system)
+    except AeroservoError as err:  # static divergence, a too-large deflection: one line
+        _one_line(err, "static")
+        return
+    assert np.all(np.isfinite(static.q)) and math.isfinite(static.lift_N)
+    # the equilibrium balances: residual small against the aerodynamic force scale
+    scale = max(abs(static.lift_N), 1.0)
+    assert static.residual_N < 1e-6 * scale * max(case.geometry.semispan_m, 1.0)
+
+    try:
+        lin = linearize(case, speed_m_s=speed, alpha_rad=alpha, static_solution=static)
+    except AeroservoError as err:  # e.g. a wing without an aileron (until it linearises)
+        _one_line(err, "linearize")
+        return
+    event("linearized")
+    assert np.all(np.isfinite(np.asarray(lin.system.A)))
+    for mode in lin.aeroelastic_modes():
+        assert math.isfinite(mode["frequency_rad_s"]) and math.isfinite(mode["damping_ratio"])
