@@ -160,3 +160,34 @@ def test_indicial_responses_are_step_independent_at_a_fixed_lattice(kind):
     if kind == "wagner":
         thesis = [_indicial(4, t, gust, alpha, shed_placement="thesis") for t in (1.0, 0.25)]
         assert thesis[1][0] / thesis[0][0] - 1.0 > 0.03
+
+
+@pytest.mark.parametrize("speed", [50.0, 150.0])
+def test_thesis_wing_lattice_and_step_unchanged_by_the_new_defaults(speed):
+    # Chapter 5 runs at 50-150 m/s: there the automatic step is the aerodynamic one (one
+    # panel chord of travel) and the step-fraction lattice is the thesis lattice, so the
+    # thesis's results carry over; checked on the geometry and one unsteady solve
+    from aeroservo.config import load_case, with_overrides
+    from aeroservo.coupled.system import AeroelasticSystem
+
+    case = load_case("luton1991", ["discretisation.n_span=8"])
+    thesis_case = with_overrides(
+        case, ["aero.shed_placement=thesis", "discretisation.time_step_rule=panel_chords"]
+    )
+    new = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=0.02)
+    old = AeroelasticSystem(thesis_case, speed_m_s=speed, alpha_rad=0.02)
+    assert new.dt_s == old.dt_s == 0.25 / speed
+    kin = new.kinematics(np.full(new.n_q, 1e-3), np.zeros(new.n_q), 0.01)
+    g_new = new.uvlm.bound_geometry(kin)
+    g_old = old.uvlm.bound_geometry(kin)
+    np.testing.assert_allclose(g_new.ring_vertices_m, g_old.ring_vertices_m, rtol=0, atol=1e-14)
+    state_new, state_old = new.uvlm.initial_state(), old.uvlm.initial_state()
+    for _ in range(3):
+        s_new = new.uvlm.solve(state_new, kin, state_new.t_s)
+        s_old = old.uvlm.solve(state_old, kin, state_old.t_s)
+        state_new, state_old = (
+            new.uvlm.advance(state_new, s_new),
+            old.uvlm.advance(state_old, s_old),
+        )
+    assert s_new.loads.lift_N == pytest.approx(s_old.loads.lift_N, rel=1e-12)
+    assert s_new.loads.moment_ea_N_m == pytest.approx(s_old.loads.moment_ea_N_m, rel=1e-10)
