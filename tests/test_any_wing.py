@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -107,3 +108,33 @@ def test_random_wings_run_or_fail_in_one_line(drawn):
     assert np.all(np.isfinite(np.asarray(lin.system.A)))
     for mode in lin.aeroelastic_modes():
         assert math.isfinite(mode["frequency_rad_s"]) and math.isfinite(mode["damping_ratio"])
+
+
+def test_wing_without_aileron_marches():
+    # aileron.enabled = false: the march has no control surface and must still run; the
+    # lift of the developed equilibrium is the steady lattice's (same wing, same angle)
+    from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
+
+    case = load_case(
+        "luton1991",
+        [
+            "aileron.enabled=false",
+            "discretisation.n_span=4",
+            "structure.n_bending_modes=1",
+            "structure.n_torsion_modes=1",
+            "discretisation.wake_length_chords=3",
+        ],
+    )
+    system = AeroelasticSystem(case, speed_m_s=20.0, alpha_rad=math.radians(3.0))
+    static = solve_static(system)
+    result = simulate(
+        system,
+        MarchSettings(n_steps=20, disturbance=Disturbance(tip_twist_rad=1e-3)),
+    )
+    assert result.completed
+    lift = result.dataset["lift_N"].values
+    assert np.all(np.isfinite(lift))
+    # once the wake is truncated (a straight tail, no starting vortex) and 20 steps after a
+    # 1 mrad kick, the lift is that of the steady equilibrium to a few %
+    assert lift[-1] == pytest.approx(static.lift_N, rel=0.05)
+    assert np.all(result.dataset["aileron_deflection_rad"].values == 0.0)
