@@ -18,12 +18,12 @@ import pytest
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
+from aeroservo.aeroelastic.pk import pk_sweep, wing_system
 from aeroservo.config import load_case
 from aeroservo.coupled.static import solve_static
 from aeroservo.coupled.system import AeroelasticSystem
 from aeroservo.errors import AeroservoError
 from aeroservo.linear.linearize import linearize
-from aeroservo.linear.pk import pk_sweep, wing_system
 from aeroservo.structure import build_modal_model
 
 

@@ -6,6 +6,12 @@ Built on the wing's linear models (:mod:`aeroservo.linear`), the coupled simulat
 results are in :mod:`aeroservo.figures`.
 """
 
+from aeroservo.aeroelastic.convergence import (
+    ConvergenceLevel,
+    ConvergenceResult,
+    flutter_convergence,
+    richardson,
+)
 from aeroservo.aeroelastic.flutter import (
     FLUTTER_METHODS,
     FlutterResult,
@@ -34,6 +40,10 @@ from aeroservo.aeroelastic.velocity_locus import (
 )
 
 __all__ = [
+    "ConvergenceLevel",
+    "ConvergenceResult",
+    "flutter_convergence",
+    "richardson",
     "FLUTTER_METHODS",
     "FlutterPoint",
     "FlutterResult",

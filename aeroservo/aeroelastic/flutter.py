@@ -29,13 +29,21 @@ from aeroservo.errors import CaseError, DivergenceError, SolverError
 
 __all__ = [
     "FLUTTER_METHODS",
+    "LABEL_MIN_FRACTION",
+    "NYQUIST_FLAG_FRACTION",
     "FlutterResult",
+    "branch_names",
     "flutter_sweep",
     "march_growth_check",
     "parse_speeds",
 ]
 
 FLUTTER_METHODS = ("uvlm", "pk")
+#: Branches at or above this fraction of the sampling Nyquist frequency pi / dt are flagged
+#: and left out of the flutter search.
+NYQUIST_FLAG_FRACTION = 0.9
+#: A secondary structural coordinate appears in a branch's name from this energy fraction.
+LABEL_MIN_FRACTION = 0.10
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -58,6 +66,17 @@ class FlutterResult:
     divergence_speed_m_s : float or None
     seconds : float
         Wall time of the sweep (with the refinements) [s].
+    row_status : tuple of str, length n_speeds
+        ``"solved"``, or why a speed has no modes (no equilibrium: the solver's one-line
+        reason; ``"after static divergence at ... m/s"``).
+    nyquist_rad_s : ndarray, shape (n_speeds,)
+        Sampling Nyquist frequency pi / dt of each speed's model (NaN where unsolved)
+        [rad/s]; branches at or above 0.9 of it are flagged ``near_nyquist`` in the table
+        and take no part in the flutter search (their damping is the sampling's, not the
+        wing's).
+    branch_energy : tuple of dict
+        Per branch, the energy fractions of its dominant structural coordinates at the first
+        solved speed (``{"C1": 0.77, "B1": 0.23}``); the branch labels are built from them.
     """
 
     method: str
@@ -72,25 +91,37 @@ class FlutterResult:
     divergence_speed_m_s: float | None
     seconds: float = 0.0
     n_linearisations: int = 0
+    row_status: tuple = ()
+    nyquist_rad_s: np.ndarray | None = None
+    branch_energy: tuple = ()
 
     def table(self) -> list[dict]:
         """One row per speed: speed and, per branch, frequency and damping."""
         rows = []
+        nyq = self.nyquist_rad_s
         for i, v in enumerate(self.speeds_m_s):
-            rows.append(
-                {
-                    "speed_m_s": float(v),
-                    "alpha_rad": _none_if_nan(self.alpha_rad[i]),
-                    "modes": [
-                        {
-                            "branch": self.branch_labels[b],
-                            "frequency_rad_s": _none_if_nan(self.frequencies_rad_s[i, b]),
-                            "damping_ratio": _none_if_nan(self.damping_ratio[i, b]),
-                        }
-                        for b in range(len(self.branch_labels))
-                    ],
-                }
-            )
+            row = {
+                "speed_m_s": float(v),
+                "alpha_rad": _none_if_nan(self.alpha_rad[i]),
+                "modes": [
+                    {
+                        "branch": self.branch_labels[b],
+                        "frequency_rad_s": _none_if_nan(self.frequencies_rad_s[i, b]),
+                        "damping_ratio": _none_if_nan(self.damping_ratio[i, b]),
+                    }
+                    for b in range(len(self.branch_labels))
+                ],
+            }
+            if self.row_status:
+                row["status"] = self.row_status[i]
+            if nyq is not None:
+                row["nyquist_rad_s"] = _none_if_nan(nyq[i])
+                for b, mode in enumerate(row["modes"]):
+                    mode["near_nyquist"] = bool(
+                        np.isfinite(nyq[i])
+                        and self.frequencies_rad_s[i, b] >= NYQUIST_FLAG_FRACTION * nyq[i]
+                    )
+            rows.append(row)
         return rows
 
     def to_json(self) -> dict:
@@ -103,6 +134,13 @@ class FlutterResult:
             else self.branch_labels[self.flutter_branch],
             "divergence_speed_m_s": self.divergence_speed_m_s,
             "n_speeds": int(self.speeds_m_s.size),
+            "n_speeds_requested": int(self.speeds_m_s.size),
+            "n_speeds_solved": int(
+                sum(st == "solved" for st in self.row_status)
+                if self.row_status
+                else np.sum(np.any(np.isfinite(self.frequencies_rad_s), axis=1))
+            ),
+            "branch_energy": list(self.branch_energy),
             "seconds": self.seconds,
             "n_linearisations": self.n_linearisations,
             "table": self.table(),
@@ -133,8 +171,8 @@ def parse_speeds(text: str) -> np.ndarray:
             f"--speeds = {text!r}: give start:stop:step with step > 0 and stop >= start "
             "(e.g. 40:160:5) or a comma list (e.g. 50,75,100) [m/s]"
         ) from None
-    if speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
-        raise CaseError(f"--speeds = {text!r}: need at least two finite speeds > 0 [m/s]")
+    if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise CaseError(f"--speeds = {text!r}: need finite speeds > 0 [m/s]")
     if np.any(np.diff(speeds) <= 0):
         raise CaseError(f"--speeds = {text!r}: speeds must increase strictly [m/s]")
     return speeds
@@ -149,6 +187,7 @@ class _Point:
     vectors: np.ndarray | None  # structural part, unit columns
     dt_s: float
     stiffness_min: float  # smallest real eigenvalue of K_ae / max diag K (<= 0: divergence)
+    reason: str = "solved"
 
 
 def _stiffness_indicator(system, q) -> float:
@@ -191,7 +230,10 @@ def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs) -> _Poi
         # no equilibrium: static divergence, or a deflection beyond the model's range
         # (not a divergence: the indicator is left undefined)
         diverged = getattr(exc, "cause", "") == "static divergence"
-        return _Point(speed, float("nan"), None, None, float("nan"), -1.0 if diverged else np.nan)
+        reason = "no equilibrium: " + (str(exc).splitlines() or [type(exc).__name__])[0]
+        return _Point(
+            speed, float("nan"), None, None, float("nan"), -1.0 if diverged else np.nan, reason
+        )
     system = make(alpha)
     indicator = _stiffness_indicator(system, static.q)
     model = linearize(
@@ -264,8 +306,8 @@ def flutter_sweep(
     if method not in FLUTTER_METHODS:
         raise CaseError(f"method = {method!r}: choose from {list(FLUTTER_METHODS)}")
     speeds = np.asarray(speeds_m_s, dtype=float).ravel()
-    if speeds.size < 2 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
-        raise CaseError("speeds_m_s: need at least two finite speeds > 0 [m/s]")
+    if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise CaseError("speeds_m_s: need one or more finite speeds > 0 [m/s]")
     if np.any(np.diff(speeds) <= 0):
         raise CaseError("speeds_m_s: speeds must increase strictly [m/s]")
     if not (speed_tol_m_s > 0):
@@ -297,7 +339,17 @@ def flutter_sweep(
             progress(i + 1, speeds.size)
         if p.z is None and p.stiffness_min < 0:  # static divergence: none beyond either
             for w in speeds[i + 1 :]:
-                points.append(_Point(float(w), float("nan"), None, None, float("nan"), -1.0))
+                points.append(
+                    _Point(
+                        float(w),
+                        float("nan"),
+                        None,
+                        None,
+                        float("nan"),
+                        -1.0,
+                        f"after static divergence at {float(v):g} m/s",
+                    )
+                )
             if progress is not None:
                 progress(speeds.size, speeds.size)
             break
@@ -316,13 +368,27 @@ def flutter_sweep(
         d, m = _damping(branches.eigenvalues[k], points[i].dt_s)
         freq[i], zeta[i] = m, d
         vecs[i] = branches.eigenvectors[k]
-    labels = tuple(f"mode{b + 1}@{freq[good[0], b]:.1f}rad/s" for b in range(n_b))
+    from aeroservo.structure import build_modal_model
+
+    modal = build_modal_model(case)
+    energy = _energy_fractions(modal, vecs[good[0]])
+    labels = branch_names(energy, tuple(modal.labels))
+    branch_energy = tuple(
+        {modal.labels[j]: round(float(e[j]), 4) for j in np.argsort(e)[::-1] if e[j] >= 0.01}
+        for e in energy
+    )
+    nyquist = np.array([math.pi / p.dt_s if p.z is not None else np.nan for p in points])
+    near_nyq = freq >= NYQUIST_FLAG_FRACTION * nyquist[:, None]
 
     # ---- flutter: first downward damping crossing, bisected
     flutter = None
     for k in range(len(good) - 1):
         i, j = good[k], good[k + 1]
-        cross = [b for b in range(n_b) if zeta[i, b] > 0 >= zeta[j, b]]
+        cross = [
+            b
+            for b in range(n_b)
+            if zeta[i, b] > 0 >= zeta[j, b] and not (near_nyq[i, b] or near_nyq[j, b])
+        ]
         if cross:
             b = min(cross, key=lambda b: zeta[i, b] / (zeta[i, b] - zeta[j, b]))
             flutter = (i, j, b)
@@ -384,7 +450,58 @@ def flutter_sweep(
         divergence_speed_m_s=d_speed,
         seconds=time.perf_counter() - t0,
         n_linearisations=n_lin,
+        row_status=tuple(p.reason for p in points),
+        nyquist_rad_s=nyquist,
+        branch_energy=branch_energy,
     )
+
+
+def _energy_fractions(modal, vectors: np.ndarray) -> np.ndarray:
+    """Energy fraction of each structural coordinate in each branch, shape (n_b, n_q).
+
+    ``vectors`` (2 n_q, n_b) holds the branches' structural eigenvector parts ``[q, qdot]``;
+    coordinate j carries ``K_jj |q_j|^2 + M_jj |qdot_j|^2`` (twice its peak strain plus
+    kinetic energy for a lightly damped mode), normalised over the coordinates.
+    """
+    n_q = modal.n_q
+    k = np.diag(np.asarray(modal.stiffness_matrix, dtype=float))
+    m = np.diag(np.asarray(modal.mass_matrix, dtype=float))
+    q, qd = vectors[:n_q], vectors[n_q : 2 * n_q]
+    e = k[:, None] * np.abs(q) ** 2 + m[:, None] * np.abs(qd) ** 2
+    e = np.where(np.isfinite(e), e, 0.0)
+    total = np.maximum(e.sum(axis=0, keepdims=True), 1e-300)
+    return (e / total).T
+
+
+def branch_names(energy: np.ndarray, labels: tuple) -> tuple:
+    """Names of branches from their energy fractions, e.g. ``"C1 (B1 23 %)"``.
+
+    The dominant coordinate names the branch; every other one with at least
+    :data:`LABEL_MIN_FRACTION` of the energy follows in brackets with its percentage. Equal
+    names get ``#2``, ``#3`` in order. The name depends on the eigenvector only, so a rerun of
+    the same wing gives the same names.
+
+    Parameters
+    ----------
+    energy : ndarray, shape (n_branches, n_q)
+    labels : tuple of str, length n_q
+
+    Returns
+    -------
+    tuple of str
+    """
+    names = []
+    for e in np.asarray(energy, dtype=float):
+        order = np.argsort(e)[::-1]
+        head = labels[order[0]]
+        extra = [f"{labels[j]} {100 * e[j]:.0f} %" for j in order[1:] if e[j] >= LABEL_MIN_FRACTION]
+        names.append(head + (f" ({', '.join(extra)})" if extra else ""))
+    seen: dict = {}
+    out = []
+    for n in names:
+        seen[n] = seen.get(n, 0) + 1
+        out.append(n if seen[n] == 1 else f"{n} #{seen[n]}")
+    return tuple(out)
 
 
 def _static_only(case, speed, alpha_rad, trim_lift_N, curvature) -> float:

@@ -35,6 +35,20 @@ def flutter(
         Path | None,
         typer.Option("--out", help="Folder for the V-g / V-omega PNGs and the table (JSON)."),
     ] = None,
+    converge: Annotated[
+        bool,
+        typer.Option(
+            "--converge",
+            help="Sweep on 2-3 lattices refined 2x chordwise (the step follows) and report "
+            "each flutter speed [m/s], the observed order and the Richardson value [m/s].",
+        ),
+    ] = False,
+    levels: Annotated[
+        int, typer.Option("--levels", help="Lattices of --converge (2 or 3) [-].")
+    ] = 3,
+    refine_span: Annotated[
+        bool, typer.Option("--refine-span", help="--converge also refines the strips 2x.")
+    ] = False,
     overrides: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -54,6 +68,9 @@ def flutter(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     wing = load_case(case, overrides)
+    if converge:
+        _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span, as_json)
+        return
     kwargs = dict(
         alpha_rad=None if alpha_deg is None else math.radians(alpha_deg),
         trim_lift_N=trim_lift_N,
@@ -99,3 +116,52 @@ def flutter(
     )
     if out is not None:
         typer.echo(f"wrote {', '.join(payload['plots'])}")
+
+
+def _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span, as_json):
+    from aeroservo.aeroelastic.convergence import flutter_convergence
+
+    if method != "uvlm":
+        raise CaseError("--converge refines the vortex lattice: use it with --method uvlm")
+
+    def show(k, n, level):
+        if not as_json:
+            v = level.flutter_speed_m_s
+            typer.echo(
+                f"  {level.n_chord} x {level.n_span} panels: flutter "
+                f"{'none' if v is None else f'{v:.2f} m/s'} ({level.seconds:.0f} s)",
+                err=True,
+            )
+
+    result = flutter_convergence(
+        wing,
+        values,
+        alpha_rad=None if alpha_deg is None else math.radians(alpha_deg),
+        trim_lift_N=trim_lift_N,
+        n_levels=levels,
+        refine_span=refine_span,
+        progress=show,
+    )
+    payload = result.to_json()
+    payload["case"] = wing.name
+    if as_json:
+        emit_json(payload)
+        return
+    for lv in result.levels:
+        v = lv.flutter_speed_m_s
+        typer.echo(
+            f"{lv.n_chord:4d} x {lv.n_span:<4d} flutter {'none' if v is None else f'{v:8.2f} m/s'}"
+        )
+    order = result.observed_order
+    typer.echo(
+        "observed order "
+        + ("n/a" if order is None else f"{order:.2f}")
+        + (
+            ""
+            if result.extrapolated_speed_m_s is None
+            else f"; Richardson {result.extrapolated_speed_m_s:.2f} m/s "
+            f"(estimated error of the finest lattice {result.error_estimate_m_s:.2f} m/s)"
+        )
+    )
+    if result.note:
+        typer.echo(f"note: {result.note}")

@@ -165,7 +165,7 @@ def flutter_convergence(
     speeds_m_s : array_like, shape (n_speeds,)
         Speeds swept on the coarsest level (and where a bracket fails) [m/s].
     alpha_rad, trim_lift_N : float, optional
-        As :func:`aeroservo.linear.flutter.flutter_sweep` [rad, N].
+        As :func:`aeroservo.aeroelastic.flutter.flutter_sweep` [rad, N].
     n_levels : {2, 3}
         Number of lattices.
     ratio : int
@@ -190,8 +190,8 @@ def flutter_convergence(
     -------
     ConvergenceResult
     """
+    from aeroservo.aeroelastic.flutter import flutter_sweep
     from aeroservo.config import load_case, with_overrides
-    from aeroservo.linear.flutter import flutter_sweep
 
     if isinstance(case, str):
         case = load_case(case)

@@ -1,0 +1,71 @@
+"""Lattice convergence of the flutter speed (issue 11, item 4).
+
+References: Richardson extrapolation of a sequence with a known limit and order (closed
+form), and the flutter speed's own convergence on refined lattices of a coarse thesis wing.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from aeroservo.aeroelastic.convergence import flutter_convergence, richardson
+from aeroservo.config import load_case
+from aeroservo.errors import CaseError
+
+
+def test_richardson_recovers_a_known_limit_and_order():
+    # f(h) = 3 + 2 h^1.5 at h = 1, 1/2, 1/4: order 1.5 and the limit 3, exactly
+    values = [3.0 + 2.0 * h**1.5 for h in (1.0, 0.5, 0.25)]
+    observed, order, extrapolated, note = richardson(values, 2.0)
+    assert observed == pytest.approx(1.5, rel=1e-12)
+    assert extrapolated == pytest.approx(3.0, rel=1e-12)
+    assert note == ""
+    # two levels: the assumed order is used (first order, f = 1 + h: exact)
+    observed, order, extrapolated, note = richardson([2.0, 1.5], 2.0, assumed_order=1.0)
+    assert observed is None and order == 1.0 and extrapolated == pytest.approx(1.0)
+    # not monotone: the order is assumed and said so
+    observed, _, _, note = richardson([1.0, 2.0, 1.5], 2.0)
+    assert observed is None and "monoton" in note
+    with pytest.raises(CaseError):
+        richardson([1.0], 2.0)
+
+
+@pytest.mark.slow
+def test_flutter_convergence_levels_match_direct_sweeps():
+    # Thesis wing, 8 strips, modes B1, B2, C1, fixed 0 deg, chordwise 2 then 4 panels (the
+    # step follows: one panel chord of travel). The finer level sweeps only a bracket around
+    # the coarser level's flutter speed; it must find what a full sweep of that lattice finds
+    # (to the bisection tolerances). Measured: 96.54 and 91.63 m/s, and 86.47 m/s at 8 panels
+    # (differences 4.9 and 5.2 m/s: on this wing the flutter speed has not converged by 8
+    # chordwise panels, docs/flutter.md).
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.config import with_overrides
+
+    case = load_case(
+        "luton1991",
+        [
+            "discretisation.n_span=8",
+            "discretisation.n_chord=2",
+            "structure.n_bending_modes=2",
+            "structure.n_torsion_modes=1",
+        ],
+    )
+    speeds = [70.0, 90.0, 110.0]
+    result = flutter_convergence(case, speeds, alpha_rad=0.0, n_levels=2)
+    assert [lv.n_chord for lv in result.levels] == [2, 4]
+    direct = flutter_sweep(
+        with_overrides(case, ["discretisation.n_chord=4"]),
+        speeds,
+        alpha_rad=0.0,
+        speed_tol_m_s=0.05,
+    )
+    fine = result.levels[1]
+    assert fine.flutter_speed_m_s == pytest.approx(direct.flutter_speed_m_s, abs=0.1)
+    assert fine.flutter_frequency_rad_s == pytest.approx(direct.flutter_frequency_rad_s, rel=1e-3)
+    # the flutter speed falls as the lattice is refined
+    assert result.levels[0].flutter_speed_m_s > fine.flutter_speed_m_s
+    # two levels: first order assumed, extrapolated beyond the finest level
+    assert result.observed_order is None and result.assumed_order == 1.0
+    v1, v2 = result.levels[0].flutter_speed_m_s, fine.flutter_speed_m_s
+    assert result.extrapolated_speed_m_s == pytest.approx(2.0 * v2 - v1)
+    assert result.error_estimate_m_s == pytest.approx(abs(v2 - v1))
