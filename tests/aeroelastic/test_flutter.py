@@ -85,7 +85,8 @@ def test_parse_speeds(text, expected):
     np.testing.assert_allclose(parse_speeds(text), expected)
 
 
-@pytest.mark.parametrize("text", ["160:40:5", "40:160:0", "a:b:c", "50", "50,40", "0,10"])
+# a single speed ("50") is accepted since issue 11 (tests/aeroelastic/test_flutter_tables.py)
+@pytest.mark.parametrize("text", ["160:40:5", "40:160:0", "a:b:c", "50,40", "0,10"])
 def test_parse_speeds_rejects(text):
     with pytest.raises(CaseError, match="--speeds"):
         parse_speeds(text)
