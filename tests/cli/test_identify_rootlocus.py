@@ -169,6 +169,10 @@ def test_rootlocus_cli_json_and_png(capsys, tmp_path):
 
 
 def test_rootlocus_speed_variant(capsys, tmp_path):
+    # Pinned to the thesis's step (one panel chord of travel): on this 2-panel lattice the
+    # automatic step is Hamming-limited at 90 m/s (omega_b4 dt would be 1.29), so the wake has
+    # more rows there than at 100 m/s, and the speed variant tracks full eigenvectors of a
+    # fixed state size (issue 11 report: a limitation of the automatic step).
     status, out, err = _run(
         capsys,
         "rootlocus",
@@ -180,6 +184,8 @@ def test_rootlocus_speed_variant(capsys, tmp_path):
         "--gains=0,0",
         "--json",
         *SET,
+        "--set",
+        "discretisation.time_step_rule=panel_chords",
     )
     assert status == 0, err
     data = json.loads(out)
