@@ -142,7 +142,7 @@ class AeroOptions:
     wake_length_chords: float = 12.0
     free_wake_length_chords: float = math.inf
     load_model: str = "filament"
-    shed_placement: str = "step_fraction"
+    shed_placement: str = "thesis"
     shed_fraction: float = 0.25
     circulation_rate: str = "backward"
     trailing_edge_downwash: str = "point"

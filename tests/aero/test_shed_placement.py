@@ -21,7 +21,9 @@ from aeroservo.aero.gusts import SharpEdgedGust
 from aeroservo.aero.theory import harmonic_section_loads, kussner_approx, wagner_jones
 from aeroservo.errors import CaseError
 
-SECOND_ORDER = dict(circulation_rate="bdf2", trailing_edge_downwash="panel_average")
+SECOND_ORDER = dict(
+    shed_placement="step_fraction", circulation_rate="bdf2", trailing_edge_downwash="panel_average"
+)
 S_CHECK = np.array([3.0, 4.0, 6.0, 8.0, 12.0])
 
 
@@ -42,7 +44,14 @@ def test_separation_edge_lies_a_fraction_of_the_step_behind_the_trailing_edge():
         chord_spacing="cosine",
     )
     speed, dt, f = 30.0, 0.002, 0.3
-    model = UVLM(pf, speed, 0.0, 1.2, dt, options=AeroOptions(shed_fraction=f))
+    model = UVLM(
+        pf,
+        speed,
+        0.0,
+        1.2,
+        dt,
+        options=AeroOptions(shed_placement="step_fraction", shed_fraction=f),
+    )
     geom = model.bound_geometry(model.rigid_kinematics())
     chord = pf.chord_m(pf.span_stations_m)
     te_x = pf.leading_edge_x_m(pf.span_stations_m) + chord
@@ -170,7 +179,7 @@ def test_thesis_wing_lattice_and_step_unchanged_by_the_new_defaults(speed):
     from aeroservo.config import load_case, with_overrides
     from aeroservo.coupled.system import AeroelasticSystem
 
-    case = load_case("luton1991", ["discretisation.n_span=8"])
+    case = load_case("luton1991", ["discretisation.n_span=8", "aero.shed_placement=step_fraction"])
     thesis_case = with_overrides(
         case, ["aero.shed_placement=thesis", "discretisation.time_step_rule=panel_chords"]
     )
