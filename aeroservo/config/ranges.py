@@ -35,6 +35,7 @@ def parse_range(
     minimum: float | None = None,
     inclusive: bool = True,
     unit: str = "",
+    min_count: int = 2,
 ) -> np.ndarray:
     """Parse ``start:stop:step`` (stop included) or a comma list into an increasing array.
 
@@ -51,11 +52,13 @@ def parse_range(
         Whether a value may equal ``minimum`` (``False``: every value must exceed it).
     unit : str
         Unit of the values for the message (``"m/s"``); ``""``: none.
+    min_count : int
+        Fewest values accepted (a single flutter speed is a valid sweep; a locus needs two).
 
     Returns
     -------
     ndarray, shape (n,)
-        At least two finite, strictly increasing values (in the unit of ``text``).
+        At least ``min_count`` finite, strictly increasing values (in the unit of ``text``).
 
     Raises
     ------
@@ -77,8 +80,9 @@ def parse_range(
             f"{name} = {text!r}: give start:stop:step with step > 0 and stop > start "
             f"(e.g. 40:160:5) or a comma list (e.g. 50,75,100){suffix}"
         ) from None
-    if values.size < 2 or not np.all(np.isfinite(values)):
-        raise ArgumentError(f"{name} = {text!r}: need at least two finite values{suffix}")
+    if values.size < min_count or not np.all(np.isfinite(values)):
+        what = "one finite value" if min_count == 1 else f"at least {min_count} finite values"
+        raise ArgumentError(f"{name} = {text!r}: need {what}{suffix}")
     if np.any(np.diff(values) <= 0):
         raise ArgumentError(f"{name} = {text!r}: values must increase strictly{suffix}")
     if minimum is not None:
