@@ -122,7 +122,7 @@ def _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span,
     from aeroservo.aeroelastic.convergence import flutter_convergence
 
     if method != "uvlm":
-        raise CaseError("--converge refines the vortex lattice: use it with --method uvlm")
+        raise ArgumentError("--converge refines the vortex lattice: use it with --method uvlm")
 
     def show(k, n, level):
         if not as_json:
