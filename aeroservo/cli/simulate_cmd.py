@@ -210,6 +210,7 @@ def run_simulation(
         "speed_m_s": speed_m_s,
         "alpha_deg": alpha_deg,
         "dt_s": run.system.dt_s,
+        "time_step": run.system.time_step.to_json(),
         "growth_rate_1_s": summary.growth_rate_1_s,
         "frequency_rad_s": summary.frequency_rad_s,
         "damping_ratio": summary.damping_ratio,
@@ -387,6 +388,7 @@ def simulate(
         f"{summary['case']} at {speed:g} m/s, alpha {alpha_deg:g} deg: {summary['steps']} "
         f"steps of {summary['dt_s'] * 1e3:.3f} ms, {ending}"
     )
+    typer.echo(f"time step: {summary['time_step']['reason']}")
     if growth is not None:
         typer.echo(
             f"tip twist: growth rate {growth:+.4f} 1/s at "

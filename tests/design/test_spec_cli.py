@@ -22,11 +22,11 @@ def test_presets_load_and_validate():
     ("text", "needle"),
     [
         ('structure = "hinf"\n', "structure"),
-        ('[objective]\nn_starts = 0\n', "objective.n_starts = 0"),
+        ("[objective]\nn_starts = 0\n", "objective.n_starts = 0"),
         ('sensors = ["lift_N"]\ngain_bounds = [1.0]\nstructure = "static-output"\n', "lift_N"),
-        ('bogus = 1\n', "bogus"),
+        ("bogus = 1\n", "bogus"),
         ('structure = "fixed-order"\n', "order 1..4"),
-        ('[trim]\nlift_N = 100.0\nalpha_deg = 1.0\n', "exactly one of lift_N and alpha_deg"),
+        ("[trim]\nlift_N = 100.0\nalpha_deg = 1.0\n", "exactly one of lift_N and alpha_deg"),
     ],
 )
 def test_bad_spec_is_one_line_naming_the_field(tmp_path, text, needle):
@@ -40,7 +40,7 @@ def test_bad_spec_is_one_line_naming_the_field(tmp_path, text, needle):
 
 def test_design_cli_bad_spec_is_one_line_and_exit_2(tmp_path, capsys):
     path = tmp_path / "spec.toml"
-    path.write_text('[speeds]\ncount = 99\n')
+    path.write_text("[speeds]\ncount = 99\n")
     status = main(["design", "luton1991", "--spec", str(path), "--json"])
     out, err = capsys.readouterr()
     assert status == 2
