@@ -51,7 +51,9 @@ LAYERS: dict[str, set[str]] = {
     # layers above the analyses (their owners refine these rows when they land)
     "workflows": {*_ANALYSES, "design"},
     "sweeps": {*_ANALYSES, "workflows"},
-    "verify": {*_ANALYSES, "design", "workflows"},
+    # the nonlinear verification: the march, the linear models, close_loop; it fills the
+    # report's data model (aeroservo.verify.report) and logs to a recorder it is given
+    "verify": {*_ANALYSES, "design", "workflows", "report"},
     # the report renders a data model of its own: it imports no analysis
     "report": set(_BASE),
     "aeroservo": {*_ANALYSES, "figures"},

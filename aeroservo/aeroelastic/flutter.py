@@ -173,7 +173,7 @@ def _trim(make, lift_N, guess_rad):
         return trim_alpha(make, lift_N, alpha0_rad=guess_rad - math.radians(0.5))
 
 
-def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs) -> _Point:
+def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs, loop=None) -> _Point:
     from aeroservo.coupled.static import solve_static
     from aeroservo.coupled.system import AeroelasticSystem
     from aeroservo.linear.linearize import linearize
@@ -202,10 +202,25 @@ def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs) -> _Poi
         static_solution=static,
         **lin_kwargs,
     )
-    z, vecs, _ = model.eigen()
+    z, vecs = model.eigen()[:2] if loop is None else _closed_loop_modes(case, speed, model, *loop)
     ys = vecs[model.structural_slice()]
     ys = ys / np.maximum(np.linalg.norm(ys, axis=0), 1e-300)
     return _Point(speed, float(alpha), z, ys, model.dt_s, indicator)
+
+
+def _closed_loop_modes(case, speed, model, controller, actuator):
+    """Aeroelastic eigenvalues of the full-order closed loop (``close_loop``: exactly as the
+    march applies the controller), the structural branches picked by eigenvector share."""
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.controllers import close_loop
+
+    loop = close_loop(model.system, controller, speed_m_s=speed, actuator=actuator)
+    values, vectors = np.linalg.eig(np.asarray(loop.A))
+    scale = math.pi * speed * case.geometry.root_chord_m  # circulation of unit incidence
+    mask = structural_mode_mask(values, vectors, loop.state_labels, model.n_q, scale)
+    z, v = values[mask].astype(complex), vectors[:, mask]
+    order = np.argsort(np.abs(np.log(z) / model.dt_s))
+    return z[order], v[:, order]
 
 
 def _damping(z, dt):
@@ -229,6 +244,8 @@ def flutter_sweep(
     curvature: str | None = None,
     speed_tol_m_s: float = 0.1,
     progress: Callable[[int, int], None] | None = None,
+    controller=None,
+    actuator=None,
     **linearize_kwargs,
 ) -> FlutterResult:
     """Flutter and divergence speeds from a sweep (see the module notes).
@@ -248,6 +265,11 @@ def flutter_sweep(
         Width of the final bisection bracket [m/s].
     progress : callable, optional
         ``progress(done, total)`` after each speed.
+    controller : Controller, optional
+        Close the loop at every speed (``aeroservo.controllers.close_loop`` on the full-order
+        model, with ``actuator``) before the eigen-analysis: the closed-loop boundary.
+    actuator : Actuator, optional
+        The actuator of the closed loop (default ideal).
     **linearize_kwargs
         Passed to :func:`aeroservo.linear.linearize.linearize` (e.g. ``near_wake_rows``).
 
@@ -271,10 +293,13 @@ def flutter_sweep(
     if not (speed_tol_m_s > 0):
         raise CaseError(f"speed_tol_m_s = {speed_tol_m_s!r}: must be > 0 [m/s]")
     t0 = time.perf_counter()
+    if method == "pk" and controller is not None:
+        raise CaseError("controller: the closed-loop boundary needs method = 'uvlm' (not 'pk')")
     if method == "pk":
         return _pk(case, speeds, speed_tol_m_s, t0)
     if trim_lift_N is None and alpha_rad is None:
         raise CaseError("give alpha_rad or trim_lift_N for the UVLM sweep")
+    loop = None if controller is None else (controller, actuator)
     a0 = math.radians(2.0) if alpha_rad is None else float(alpha_rad)
 
     last: list = []  # (speed, alpha) of the last equilibrium: the trim's starting guess
@@ -284,7 +309,7 @@ def flutter_sweep(
         if trim_lift_N is not None and last:
             v_prev, a_prev = last[-1]
             guess = a_prev * (v_prev / v) ** 2  # lift ~ dynamic pressure x angle
-        p = _analyse(case, float(v), guess, trim_lift_N, curvature, linearize_kwargs)
+        p = _analyse(case, float(v), guess, trim_lift_N, curvature, linearize_kwargs, loop)
         if p.z is not None and trim_lift_N is not None:
             last.append((float(v), p.alpha_rad))
         return p

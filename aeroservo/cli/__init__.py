@@ -43,6 +43,7 @@ _COMMANDS = (
     ("identify_cmd", "identify", "identify", None),
     ("flutter_cmd", "flutter", "flutter", None),
     ("rootlocus_cmd", "rootlocus", "rootlocus", None),
+    ("verify_cmd", "verify", "verify", None),
 )
 _registered = False
 

@@ -35,10 +35,23 @@ def flutter(
         Path | None,
         typer.Option("--out", help="Folder for the V-g / V-omega PNGs and the table (JSON)."),
     ] = None,
+    controller_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--controller",
+            help="Also sweep with this controller in the loop (aeroservo-controller JSON): "
+            "closed-loop flutter speed [m/s] and frequency [rad/s] under 'closed_loop'.",
+        ),
+    ] = None,
     overrides: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Flutter speed [m/s] and frequency [rad/s], divergence speed [m/s], V-g table."""
+    """Flutter speed [m/s] and frequency [rad/s], divergence speed [m/s], V-g table.
+
+    With --controller the sweep is repeated with the controller in the loop (full-order
+    linear models, the loop closed as the march applies it) and the V-g / V-omega of both
+    are drawn on one figure (flutter_open_closed.png in --out).
+    """
     from aeroservo.aeroelastic.flutter import FLUTTER_METHODS, flutter_sweep, parse_speeds
     from aeroservo.figures.flutter import plot_flutter
 
@@ -54,6 +67,14 @@ def flutter(
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     wing = load_case(case, overrides)
+    law = None
+    if controller_file is not None:
+        from aeroservo.config import case_to_toml
+        from aeroservo.controllers import load_controller
+
+        if method != "uvlm":
+            raise CaseError("--controller needs --method uvlm (the closed loop of the UVLM models)")
+        law = load_controller(controller_file, case=case_to_toml(wing))
     kwargs = dict(
         alpha_rad=None if alpha_deg is None else math.radians(alpha_deg),
         trim_lift_N=trim_lift_N,
@@ -79,10 +100,18 @@ def flutter(
             )
     payload = result.to_json()
     payload["case"] = wing.name
+    closed = None
+    if law is not None:
+        closed = flutter_sweep(wing, values, controller=law, **kwargs)
+        payload["closed_loop"] = closed.to_json()
     if out is not None:
         import json
 
         paths = plot_flutter(result, out)
+        if closed is not None:
+            from aeroservo.figures import plot_flutter_open_closed
+
+            paths.append(plot_flutter_open_closed(result, closed, out / "flutter_open_closed.png"))
         payload["plots"] = [str(p) for p in paths]
         (out / "flutter.json").write_text(json.dumps(payload, indent=1))
     if as_json:
@@ -97,5 +126,11 @@ def flutter(
         f"{fmt(result.flutter_frequency_rad_s, 'rad/s')}; divergence "
         f"{fmt(result.divergence_speed_m_s, 'm/s')} ({result.seconds:.1f} s)"
     )
+    if closed is not None:
+        typer.echo(
+            f"closed loop ({controller_file.name}): flutter "
+            f"{fmt(closed.flutter_speed_m_s, 'm/s')} at "
+            f"{fmt(closed.flutter_frequency_rad_s, 'rad/s')} ({closed.seconds:.1f} s)"
+        )
     if out is not None:
         typer.echo(f"wrote {', '.join(payload['plots'])}")

@@ -4,7 +4,8 @@ Analyses never import this package; it imports only their result types. matplotl
 imported inside each plotting function, so importing this package stays cheap.
 """
 
+from aeroservo.figures.closed_loop import plot_flutter_open_closed
 from aeroservo.figures.flutter import plot_flutter
 from aeroservo.figures.rootlocus import plot_root_locus
 
-__all__ = ["plot_flutter", "plot_root_locus"]
+__all__ = ["plot_flutter", "plot_flutter_open_closed", "plot_root_locus"]

@@ -1,0 +1,210 @@
+"""``aeroservo verify``: a controller file flown in the nonlinear march, with its report."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
+from aeroservo.errors import CaseError
+
+__all__ = ["verify"]
+
+
+def verify(
+    case: CaseArg,
+    controller_file: Annotated[
+        Path,
+        typer.Option(
+            "--controller",
+            help="Controller file (aeroservo-controller JSON, e.g. from 'aeroservo design').",
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Folder for the runs (netCDF), report.html, report.json and the screenshot.",
+        ),
+    ],
+    speeds: Annotated[
+        str,
+        typer.Option("--speeds", help="Verification speeds, comma list or start:stop:step [m/s]."),
+    ] = "100,125,150",
+    alpha_deg: Annotated[
+        float | None, typer.Option("--alpha-deg", help="Fixed root angle of attack [deg].")
+    ] = None,
+    trim_lift_N: Annotated[
+        float | None,
+        typer.Option("--trim-lift-N", help="Trim the angle at every speed to this lift [N]."),
+    ] = None,
+    duration_s: Annotated[
+        float, typer.Option("--duration-s", help="Length of each kick run [s].")
+    ] = 1.5,
+    kick_deg: Annotated[
+        float, typer.Option("--kick-deg", help="Tip-twist kick at release [deg].")
+    ] = 0.2,
+    gust_speed: Annotated[
+        float | None,
+        typer.Option("--gust-speed", help="Add a seeded von Karman gust run at this speed [m/s]."),
+    ] = None,
+    gust_sigma: Annotated[
+        float, typer.Option("--gust-sigma-m-s", help="RMS gust velocity [m/s].")
+    ] = 1.0,
+    gust_length: Annotated[
+        float, typer.Option("--gust-length-m", help="Turbulence length scale [m].")
+    ] = 100.0,
+    gust_seed: Annotated[int, typer.Option("--gust-seed", help="Seed of the turbulence.")] = 1,
+    rbm_reduction: Annotated[
+        float | None,
+        typer.Option(
+            "--min-rbm-reduction",
+            help="Required RMS root-bending-moment reduction in the gust run (0.2 = 20 %).",
+        ),
+    ] = None,
+    require_decay_to: Annotated[
+        float | None,
+        typer.Option(
+            "--require-decay-to",
+            help="Speeds above this need not decay (past the closed-loop flutter speed) [m/s].",
+        ),
+    ] = None,
+    no_open_loop: Annotated[
+        bool, typer.Option("--no-open-loop", help="Skip the open-loop kick runs.")
+    ] = False,
+    rerun: Annotated[
+        Path | None,
+        typer.Option("--rerun", help="Log every run to this Rerun recording (.rrd)."),
+    ] = None,
+    no_screenshot: Annotated[
+        bool, typer.Option("--no-screenshot", help="Do not run Chromium for the screenshot.")
+    ] = False,
+    overrides: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Verify a controller in the nonlinear march beside its linear closed loop.
+
+    At each speed: kick runs closed and open loop (damping fitted from the march beside the
+    linear closed-loop eigenvalue), optional gust runs, aileron limits active; pass/fail per
+    requirement. Writes the report itself: DIR/report.html, DIR/report.json,
+    DIR/report_screenshot.png and one netCDF file per run. Exit status 0 whether or not the
+    runs pass (see 'all_passed'); 2 on bad input.
+    """
+    from aeroservo.aeroelastic.flutter import parse_speeds
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import load_controller
+    from aeroservo.report import write_report
+    from aeroservo.verify import GustCase, verification_report, verify_controller
+
+    if alpha_deg is not None and trim_lift_N is not None:
+        raise CaseError("--alpha-deg and --trim-lift-N exclude each other; give one")
+    if alpha_deg is None and trim_lift_N is None:
+        alpha_deg = 1.2
+    if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
+        raise CaseError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
+    if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
+        raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
+    values = _speeds(speeds, parse_speeds)
+    if not controller_file.is_file():
+        raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
+    wing = load_case(case, overrides)
+    law = load_controller(controller_file, case=case_to_toml(wing))
+    gusts = ()
+    if gust_speed is not None:
+        gusts = (
+            GustCase(
+                speed_m_s=gust_speed,
+                intensity_m_s=gust_sigma,
+                length_m=gust_length,
+                seed=gust_seed,
+                duration_s=duration_s,
+                min_rbm_rms_reduction=rbm_reduction,
+            ),
+        )
+    kwargs = dict(
+        speeds_m_s=values,
+        alpha_rad=None if alpha_deg is None else math.radians(alpha_deg),
+        trim_lift_N=trim_lift_N,
+        duration_s=duration_s,
+        kick_tip_twist_rad=math.radians(kick_deg),
+        gusts=gusts,
+        open_loop=not no_open_loop,
+        require_decay_m_s=require_decay_to,
+        out_dir=out,
+    )
+    recorder = None
+    if rerun is not None:
+        from aeroservo.recording import RunRecorder
+
+        recorder = RunRecorder(rerun)
+        recorder.open()
+    try:
+        if as_json:
+            result = verify_controller(wing, law, recorder=recorder, **kwargs)
+        else:
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+            n_runs = values.size * (1 if no_open_loop else 2) + 2 * len(gusts)
+            with Progress(
+                TextColumn("verify {task.description}"),
+                BarColumn(),
+                TextColumn("{task.completed}/{task.total} runs"),
+                TimeElapsedColumn(),
+                console=Console(stderr=True),
+                transient=True,
+            ) as bar:
+                task = bar.add_task("", total=n_runs)
+                result = verify_controller(
+                    wing,
+                    law,
+                    recorder=recorder,
+                    progress=lambda name, k, n: bar.update(task, completed=k, description=name),
+                    **kwargs,
+                )
+    finally:
+        if recorder is not None:
+            recorder.close()
+    report = verification_report(result, controller=law)
+    files = write_report(report, out, screenshot=not no_screenshot)
+    payload = result.to_json()
+    payload["report_html"] = str(files.html)
+    payload["report_json"] = str(files.json)
+    if as_json:
+        emit_json(payload)
+        return
+    for r in payload["runs"]:
+        zl, zn = r["linear_damping_ratio"], r["nonlinear_damping_ratio"]
+        typer.echo(
+            f"{r['name']:>28}: zeta linear {_f(zl)} march {_f(zn)}, "
+            f"aileron {r['max_aileron_deg']:.2f} deg, {r['max_aileron_rate_deg_s']:.1f} deg/s: "
+            f"{'PASS' if r['passed'] else 'FAIL'}"
+            + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
+        )
+    typer.echo(f"all passed: {payload['all_passed']}; report {files.html}")
+
+
+def _f(x):
+    return "  -   " if x is None else f"{x:+.4f}"
+
+
+def _speeds(text: str, parse):
+    """``"100,125,150"`` (one speed or more) or ``start:stop:step`` -> speeds [m/s]."""
+    import numpy as np
+
+    if ":" in text:
+        return parse(text)
+    try:
+        values = np.array([float(p) for p in text.split(",") if p.strip()])
+    except ValueError:
+        raise CaseError(
+            f"--speeds = {text!r}: give a comma list (e.g. 100,125,150) or start:stop:step [m/s]"
+        ) from None
+    if values.size == 0:
+        raise CaseError(f"--speeds = {text!r}: give at least one speed > 0 [m/s], e.g. 100,125")
+    if not np.all(np.isfinite(values)) or np.any(values <= 0):
+        raise CaseError(f"--speeds = {text!r}: speeds must be finite and > 0 [m/s]")
+    return values

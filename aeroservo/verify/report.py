@@ -1,0 +1,198 @@
+"""The clearance report (``aeroservo.report.Report``) of a verification.
+
+Fills the report's data model from a :class:`~aeroservo.verify.runs.VerificationResult`,
+optionally with the open- and closed-loop flutter sweeps (any result with the attributes of
+``aeroservo.aeroelastic.FlutterResult``) and extra sections a design adds (spec, plant,
+margins, root loci: pass them as keyword arguments of :class:`aeroservo.report.Report`).
+Requirements: one row per requirement and run kind, worst over the runs, so a run that did
+not meet one shows as "not met" with its shortfall, never as an exception.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from aeroservo import signals
+
+__all__ = ["controller_summary", "verification_report"]
+
+
+def controller_summary(controller):
+    """``report.ControllerSummary`` of a controller (its file dict)."""
+    from aeroservo.report import ControllerSummary
+
+    d = controller.to_dict()
+    kind = d["kind"]
+    sensors = tuple(d["sensors"])
+    if kind == "statespace":
+        ss = d["statespace"]
+        return ControllerSummary(
+            kind,
+            sensors,
+            A=np.atleast_2d(np.asarray(ss["A"], dtype=float)),
+            B=np.asarray(ss["B"], dtype=float),
+            C=np.asarray(ss["C"], dtype=float),
+            D=np.asarray(ss["D"], dtype=float),
+            dt_s=float(ss.get("dt_s", 0.0)),
+            states=tuple(ss.get("states", ())),
+        )
+    sched = d.get("gain_schedule")
+    return ControllerSummary(
+        kind,
+        sensors,
+        gains=np.asarray(d["gains"], dtype=float),
+        schedule_speeds_m_s=None if sched is None else np.asarray(sched["speeds_m_s"]),
+        schedule_gains=None
+        if sched is None
+        else np.asarray(sched["gains"], dtype=float).reshape(len(sched["speeds_m_s"]), 1, -1),
+    )
+
+
+def _worst(values, sense):
+    vals = [v for v in values if v is not None and math.isfinite(v)]
+    if not vals:
+        return None
+    return min(vals) if sense == ">=" else max(vals)
+
+
+def verification_report(
+    result,
+    *,
+    controller=None,
+    open_loop_flutter=None,
+    closed_loop_flutter=None,
+    title: str | None = None,
+    stage_seconds: dict | None = None,
+    notes: tuple = (),
+    extra_requirements: tuple = (),
+    **sections,
+):
+    """A :class:`aeroservo.report.Report` of a verification (and the sweeps given).
+
+    Parameters
+    ----------
+    result : VerificationResult
+    controller : Controller, optional
+        For the controller section (gains or A, B, C, D).
+    open_loop_flutter, closed_loop_flutter : FlutterResult, optional
+    title : str, optional
+    stage_seconds : dict, optional
+        Stage name -> wall time [s]; the verification's own time is added.
+    notes : tuple of str
+    extra_requirements : tuple of Requirement
+        E.g. the design's requirements, placed first.
+    **sections
+        Further ``Report`` fields (``spec``, ``plant``, ``margins``, ``root_loci``).
+
+    Returns
+    -------
+    aeroservo.report.Report
+    """
+    from aeroservo.report import (
+        ActuatorUsage,
+        FlutterBranches,
+        GustRMS,
+        Report,
+        VerificationRun,
+        requirement,
+    )
+
+    closed = result.closed_loop_runs
+    kick = [r for r in closed if r.nonlinear_damping_ratio is not None or "kick" in r.name]
+    reqs = list(extra_requirements)
+    # --- per requirement, the worst closed-loop run
+    by_name: dict[str, list] = {}
+    for r in closed:
+        for c in r.checks:
+            by_name.setdefault(c.name, []).append((r, c))
+    for name, items in by_name.items():
+        c0 = items[0][1]
+        achieved = _worst([c.achieved for _, c in items], c0.sense)
+        failed = [(r, c) for r, c in items if c.passed is False]
+        where = f"{len(items)} closed-loop runs"
+        if failed:
+            where += "; not met: " + ", ".join(f"{r.name}" for r, _ in failed)
+        note = "; ".join(c.reason for _, c in failed[:3] if c.reason)
+        if name == "march completed" and failed:
+            achieved = 0.0
+        reqs.append(
+            requirement(
+                name,
+                achieved=achieved,
+                required=c0.required,
+                unit=c0.unit,
+                sense=c0.sense,
+                where=where,
+                note=note,
+            )
+        )
+    # --- runs, linear beside nonlinear
+    runs = []
+    for r in result.runs:
+        runs.append(
+            VerificationRun(
+                name=r.name,
+                speed_m_s=r.speed_m_s,
+                time_s=r.time_s,
+                linear={k: v for k, v in r.linear.items()},
+                nonlinear={k: v for k, v in r.nonlinear.items() if k in r.linear},
+                disturbance=f"{r.disturbance} ({r.loop} loop)",
+                linear_damping_ratio=r.linear_damping_ratio,
+                nonlinear_damping_ratio=r.nonlinear_damping_ratio,
+                frequency_rad_s=r.nonlinear_frequency_rad_s,
+                passed=r.passed,
+            )
+        )
+    gust = []
+    for g, o, c in result.gust_pairs():
+        names = [s for s in (signals.TIP_TWIST, signals.TIP_BENDING, signals.ROOT_BENDING_MOMENT)]
+        gust.append(
+            GustRMS(
+                case=g.describe(),
+                speed_m_s=g.speed_m_s,
+                signals=tuple(names),
+                open_loop_rms=np.array([o.rms[s] for s in names]),
+                closed_loop_rms=np.array([c.rms[s] for s in names]),
+                source="nonlinear march",
+            )
+        )
+    actuator = None
+    if closed:
+        max_defl, max_rate = result.aileron_limits
+        actuator = ActuatorUsage(
+            runs=tuple(r.name for r in closed),
+            peak_deflection_rad=np.array([r.max_aileron_command_rad for r in closed]),
+            peak_rate_rad_s=np.array([r.max_aileron_rate_rad_s for r in closed]),
+            deflection_limit_rad=max_defl,
+            rate_limit_rad_s=max_rate,
+        )
+    stages = dict(stage_seconds or {})
+    stages.setdefault("nonlinear verification", float(result.seconds))
+    n_pass = sum(1 for r in closed if r.passed)
+    summary = (
+        f"{len(closed)} closed-loop nonlinear runs at {len(result.speeds_m_s)} speeds "
+        f"({', '.join(f'{v:g}' for v in result.speeds_m_s)} m/s), each beside the linear "
+        f"closed-loop prediction of the same full-order model; {n_pass} passed. "
+        f"Kick runs: {len(kick)}; gust cases: {len(result.gust_cases)}."
+    )
+    return Report(
+        title=title or f"Clearance report, {result.case_name}",
+        case_name=result.case_name,
+        summary=summary,
+        controller=None if controller is None else controller_summary(controller),
+        requirements=tuple(reqs),
+        open_loop_flutter=None
+        if open_loop_flutter is None
+        else FlutterBranches.from_sweep(open_loop_flutter, "open loop"),
+        closed_loop_flutter=None
+        if closed_loop_flutter is None
+        else FlutterBranches.from_sweep(closed_loop_flutter, "closed loop"),
+        runs=tuple(runs),
+        gust_rms=tuple(gust),
+        actuator=actuator,
+        stage_seconds=stages,
+        notes=tuple(notes),
+        **sections,
+    )

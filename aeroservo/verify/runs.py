@@ -1,0 +1,842 @@
+r"""Verification of a controller in the nonlinear march against its linear closed loop.
+
+At every verification speed (:func:`verify_controller`):
+
+1. the static equilibrium (fixed angle or trimmed to a lift) and the full-order
+   frozen-wake linear model about it (:func:`aeroservo.linear.linearize`, one march step
+   per sample);
+2. the linear closed loop ``close_loop(model, controller, actuator)`` — the one model of
+   how the march applies a controller (docs/control.md) — and its aeroelastic eigenvalues
+   (dense eigen-decomposition of the full-order loop, branches picked by structural share,
+   :func:`aeroservo.aeroelastic.structural_mode_mask`);
+3. the nonlinear march from the static equilibrium with a kick of the first torsion mode,
+   closed loop (actuator limits active) and open loop; the dominant mode of the tip twist
+   is fitted (matrix pencil, :func:`aeroservo.results.dominant_mode`) and compared with the
+   closed-loop eigenvalue nearest the fitted pole (same speed, same step);
+4. the linear closed loop marched from the same initial state (the kick's modal offsets;
+   every other state at its operating point) for the overlay;
+5. optional gust runs (seeded von Kármán turbulence or a 1-cos gust) open and closed loop:
+   RMS of the tip twist, tip bending and root bending moment about the equilibrium.
+
+Each run is checked against the requirements (``RunCheck``): decays (where decay is
+required), ``|zeta_nonlinear - zeta_linear| <= damping_tolerance``, the aileron command
+inside the deflection limit and the surface rate inside the rate limit (a command beyond a
+limit is saturated by the march: the law is no longer the linear one it was designed as),
+and for a gust case with ``min_rbm_rms_reduction`` the RMS root bending moment reduction.
+Runs are independent; they are run one after the other here (progress callback).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from aeroservo import signals
+from aeroservo.errors import CaseError
+
+__all__ = [
+    "GustCase",
+    "RunCheck",
+    "RunResult",
+    "VerificationResult",
+    "verify_controller",
+    "DAMPING_TOLERANCE",
+    "HISTORY_SIGNALS",
+]
+
+#: |zeta_nonlinear - zeta_linear| allowed (issue 8: "fitted damping within 0.01").
+DAMPING_TOLERANCE = 0.01
+#: Signals overlaid linear / nonlinear (deviations from the equilibrium, SI).
+HISTORY_SIGNALS = (
+    signals.TIP_TWIST,
+    signals.TIP_BENDING,
+    signals.ROOT_BENDING_MOMENT,
+    signals.AILERON_DEFLECTION,
+)
+#: Signals whose RMS the gust runs compare.
+GUST_SIGNALS = (signals.TIP_TWIST, signals.TIP_BENDING, signals.ROOT_BENDING_MOMENT)
+#: Gust kinds accepted by :class:`GustCase`.
+GUST_KINDS = ("von_karman", "one_minus_cosine")
+#: The gust reaches the wing after this many steps, so each gust run's first samples are the
+#: undisturbed equilibrium (the reference of its RMS).
+_GUST_DELAY_STEPS = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class GustCase:
+    """A gust run at one speed, open and closed loop in the same seeded field.
+
+    Attributes
+    ----------
+    speed_m_s : float
+    kind : {"von_karman", "one_minus_cosine"}
+    intensity_m_s : float
+        RMS ``sigma`` of the turbulence, or the 1-cos peak ``U_ds`` [m/s].
+    length_m : float
+        Turbulence length scale ``L``, or the 1-cos gradient distance ``H`` [m].
+    seed : int
+        Seed of the turbulence's phases.
+    duration_s : float
+        Length of the gust runs [s].
+    min_rbm_rms_reduction : float, optional
+        Required reduction of the RMS root bending moment, closed vs open loop (0.2: 20 %).
+    """
+
+    speed_m_s: float
+    kind: str = "von_karman"
+    intensity_m_s: float = 1.0
+    length_m: float = 100.0
+    seed: int = 1
+    duration_s: float = 2.0
+    min_rbm_rms_reduction: float | None = None
+
+    def __post_init__(self):
+        if self.kind not in GUST_KINDS:
+            raise CaseError(f"GustCase.kind = {self.kind!r}: choose from {list(GUST_KINDS)}")
+        for name in ("speed_m_s", "length_m", "duration_s"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise CaseError(f"GustCase.{name} = {value!r}: must be a finite number > 0")
+        if not (math.isfinite(self.intensity_m_s)):
+            raise CaseError(f"GustCase.intensity_m_s = {self.intensity_m_s!r}: must be finite")
+        r = self.min_rbm_rms_reduction
+        if r is not None and not (0 <= r < 1):
+            raise CaseError(f"GustCase.min_rbm_rms_reduction = {r!r}: must be in [0, 1)")
+
+    def field(self, dt_s: float):
+        """The gust field (starts ``_GUST_DELAY_STEPS`` steps after the release)."""
+        from aeroservo.aero.gusts import OneMinusCosine, VonKarmanTurbulence
+
+        start = _GUST_DELAY_STEPS * dt_s
+        if self.kind == "von_karman":
+            return VonKarmanTurbulence(
+                sigma_m_s=float(self.intensity_m_s),
+                length_scale_m=float(self.length_m),
+                speed_m_s=float(self.speed_m_s),
+                seed=int(self.seed),
+                duration_s=float(self.duration_s) + 2.0,
+                start_s=start,
+            )
+        return OneMinusCosine(
+            gradient_length_m=float(self.length_m),
+            amplitude_m_s=float(self.intensity_m_s),
+            speed_m_s=float(self.speed_m_s),
+            start_s=start,
+        )
+
+    def describe(self) -> str:
+        if self.kind == "von_karman":
+            return (
+                f"von Kármán turbulence sigma {self.intensity_m_s:g} m/s, L {self.length_m:g} m,"
+                f" seed {self.seed}"
+            )
+        return f"1-cos gust U_ds {self.intensity_m_s:g} m/s, H {self.length_m:g} m"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunCheck:
+    """One requirement evaluated on one run (``passed`` None: not evaluated)."""
+
+    name: str
+    achieved: float | None
+    required: float
+    unit: str
+    sense: str
+    passed: bool | None
+    reason: str = ""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class RunResult:
+    """One nonlinear march (closed loop, or open loop beside it) and its linear prediction.
+
+    Attributes
+    ----------
+    name : str
+        Entity name, e.g. ``"kick_100mps_closed"`` (the netCDF file stem and Rerun path).
+    speed_m_s, alpha_rad, dt_s : float
+    loop : {"closed", "open"}
+    disturbance : str
+    time_s : ndarray
+    nonlinear, linear : dict of str -> ndarray
+        :data:`HISTORY_SIGNALS` as deviations from the equilibrium (SI); ``linear`` is the
+        linear model marched from the same start with the same gust.
+    nonlinear_damping_ratio, nonlinear_frequency_rad_s : float or None
+        Fitted to the march's tip twist (kick runs).
+    linear_damping_ratio, linear_frequency_rad_s : float or None
+        The linear loop's aeroelastic eigenvalue nearest the fitted pole.
+    peak, rms : dict of str -> float
+        Of each history signal (deviation) and of ``aileron_rate_rad_s``.
+    max_aileron_command_rad, max_aileron_rad, max_aileron_rate_rad_s : float
+    completed : bool
+        False when the march stopped (out of the model's range).
+    checks : tuple of RunCheck
+    path : Path or None
+        The run's netCDF file.
+    seconds : float
+    """
+
+    name: str
+    speed_m_s: float
+    alpha_rad: float
+    dt_s: float
+    loop: str
+    disturbance: str
+    time_s: np.ndarray
+    nonlinear: dict
+    linear: dict
+    nonlinear_damping_ratio: float | None
+    nonlinear_frequency_rad_s: float | None
+    linear_damping_ratio: float | None
+    linear_frequency_rad_s: float | None
+    peak: dict
+    rms: dict
+    max_aileron_command_rad: float
+    max_aileron_rad: float
+    max_aileron_rate_rad_s: float
+    completed: bool
+    stop_reason: str
+    checks: tuple = ()
+    path: Path | None = None
+    seconds: float = 0.0
+
+    @property
+    def passed(self) -> bool | None:
+        """All evaluated checks met (None: nothing evaluated, e.g. an open-loop run)."""
+        evaluated = [c.passed for c in self.checks if c.passed is not None]
+        if not evaluated:
+            return None
+        return all(evaluated)
+
+    @property
+    def reasons(self) -> list[str]:
+        return [f"{c.name}: {c.reason}" for c in self.checks if c.passed is False]
+
+    def to_json(self) -> dict:
+        def f(x):
+            return None if x is None or not math.isfinite(x) else float(x)
+
+        return {
+            "name": self.name,
+            "speed_m_s": self.speed_m_s,
+            "loop": self.loop,
+            "disturbance": self.disturbance,
+            "linear_damping_ratio": f(self.linear_damping_ratio),
+            "nonlinear_damping_ratio": f(self.nonlinear_damping_ratio),
+            "frequency_rad_s": f(self.nonlinear_frequency_rad_s),
+            "linear_frequency_rad_s": f(self.linear_frequency_rad_s),
+            "max_aileron_deg": math.degrees(self.max_aileron_rad),
+            "max_aileron_command_deg": math.degrees(self.max_aileron_command_rad),
+            "max_aileron_rate_deg_s": math.degrees(self.max_aileron_rate_rad_s),
+            "peak": {k: f(v) for k, v in self.peak.items()},
+            "rms": {k: f(v) for k, v in self.rms.items()},
+            "completed": self.completed,
+            "passed": self.passed,
+            "reasons": self.reasons,
+            "netcdf": None if self.path is None else str(self.path),
+            "seconds": self.seconds,
+        }
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class VerificationResult:
+    """All runs of a verification.
+
+    Attributes
+    ----------
+    case_name : str
+    controller : dict
+        ``controller.describe()``.
+    actuator : dict
+    speeds_m_s : ndarray
+    runs : tuple of RunResult
+        Kick runs (closed, then open loop) per speed, then the gust runs.
+    gust_cases : tuple of GustCase
+    eigenvalues : dict
+        Per speed (key: speed): ``open`` / ``closed`` aeroelastic eigenvalues ``s`` [1/s].
+    seconds : float
+    rerun_path : Path or None
+    """
+
+    case_name: str
+    controller: dict
+    actuator: dict
+    speeds_m_s: np.ndarray
+    runs: tuple
+    gust_cases: tuple
+    eigenvalues: dict
+    seconds: float
+    aileron_limits: tuple = (math.nan, math.nan)
+    rerun_path: Path | None = None
+
+    @property
+    def closed_loop_runs(self) -> tuple:
+        return tuple(r for r in self.runs if r.loop == "closed")
+
+    @property
+    def all_passed(self) -> bool:
+        evaluated = [r.passed for r in self.closed_loop_runs if r.passed is not None]
+        return bool(evaluated) and all(evaluated)
+
+    def gust_pairs(self) -> list[tuple[GustCase, RunResult, RunResult]]:
+        """``(gust case, open-loop run, closed-loop run)`` per gust case."""
+        out = []
+        for i, g in enumerate(self.gust_cases):
+            tag = f"gust{i + 1}"
+            o = [r for r in self.runs if r.name.startswith(tag + "_") and r.loop == "open"]
+            c = [r for r in self.runs if r.name.startswith(tag + "_") and r.loop == "closed"]
+            if o and c:
+                out.append((g, o[0], c[0]))
+        return out
+
+    def to_json(self) -> dict:
+        return {
+            "case": self.case_name,
+            "controller": self.controller,
+            "actuator": self.actuator,
+            "speeds_m_s": [float(v) for v in self.speeds_m_s],
+            "runs": [r.to_json() for r in self.closed_loop_runs],
+            "open_loop_runs": [r.to_json() for r in self.runs if r.loop == "open"],
+            "all_passed": self.all_passed,
+            "seconds": self.seconds,
+            "rerun": None if self.rerun_path is None else str(self.rerun_path),
+        }
+
+
+# ---------------------------------------------------------------------- helpers
+def _check_speeds(speeds_m_s) -> np.ndarray:
+    speeds = np.atleast_1d(np.asarray(speeds_m_s, dtype=float)).ravel()
+    if speeds.size == 0:
+        raise CaseError("speeds_m_s = []: give at least one verification speed > 0 [m/s]")
+    if not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise CaseError(f"speeds_m_s = {speeds.tolist()}: every speed must be finite and > 0 [m/s]")
+    return speeds
+
+
+def _aeroelastic_eigs(loop, n_q: int, circulation_scale: float):
+    """Aeroelastic eigenvalues s [1/s] of a full-order (closed-loop) wing model."""
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+
+    values, vectors = np.linalg.eig(np.asarray(loop.A))
+    mask = structural_mode_mask(values, vectors, loop.state_labels, n_q, circulation_scale)
+    z = values[mask].astype(complex)
+    s = np.log(z) / float(loop.dt)
+    return s[np.argsort(np.abs(s))]
+
+
+def _nearest(s_values: np.ndarray, target: complex) -> complex:
+    return complex(s_values[int(np.argmin(np.abs(s_values - target)))])
+
+
+def _zeta(s: complex) -> float:
+    return float(-s.real / abs(s)) if abs(s) > 0 else 1.0
+
+
+def _march_linear(loop, x0: np.ndarray, w: np.ndarray | None, n: int) -> dict:
+    """March the discrete loop ``n`` samples from ``x0`` with gust input ``w`` (or none)."""
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (loop.A, loop.B, loop.C, loop.D))
+    inputs = list(loop.input_labels)
+    u = np.zeros((n, B.shape[1]))
+    if w is not None and signals.GUST_VELOCITY in inputs:
+        u[:, inputs.index(signals.GUST_VELOCITY)] = w[:n]
+    x = x0.copy()
+    Y = np.empty((n, C.shape[0]))
+    for k in range(n):
+        Y[k] = C @ x + D @ u[k]
+        x = A @ x + B @ u[k]
+    outs = list(loop.output_labels)
+    return {name: Y[:, outs.index(name)] for name in outs}
+
+
+def _initial_state(loop, system, disturbance) -> np.ndarray:
+    """The kick's modal offsets in the loop's state (``q_*``, ``qdot_*``), the rest zero."""
+    n_q = system.model.stiffness_matrix.shape[0]
+    dq, dqd = disturbance.apply(system, np.zeros(n_q), np.zeros(n_q))
+    labels = list(loop.state_labels)
+    x0 = np.zeros(len(labels))
+    for i, lab in enumerate(system.model.labels):
+        if f"q_{lab}" in labels:
+            x0[labels.index(f"q_{lab}")] = dq[i]
+        if f"qdot_{lab}" in labels:
+            x0[labels.index(f"qdot_{lab}")] = dqd[i]
+    return x0
+
+
+def _stats(x: np.ndarray) -> tuple[float, float]:
+    x = np.asarray(x, dtype=float)
+    return float(np.max(np.abs(x))), float(np.sqrt(np.mean(x**2)))
+
+
+# ---------------------------------------------------------------------- one speed
+@dataclasses.dataclass
+class _Point:
+    speed_m_s: float
+    alpha_rad: float
+    static: object
+    model: object
+    open_loop: object
+    closed_loop: object
+    s_open: np.ndarray
+    s_closed: np.ndarray
+    statics: dict
+
+
+def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
+    from aeroservo.controllers import close_loop
+    from aeroservo.coupled.static import solve_static, trim_alpha
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.linear.linearize import linearize
+
+    def make(alpha):
+        return AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha)
+
+    if trim_lift_N is not None:
+        alpha, static = trim_alpha(make, float(trim_lift_N), alpha0_rad=alpha_rad)
+    else:
+        alpha = float(alpha_rad)
+        static = solve_static(make(alpha))
+    system = make(alpha)
+    model = linearize(case, speed_m_s=speed, alpha_rad=alpha, static_solution=static)
+    closed = close_loop(model.system, controller, speed_m_s=speed, actuator=actuator)
+    scale = math.pi * speed * case.geometry.root_chord_m
+    s_open = _aeroelastic_eigs(model.system, model.n_q, scale)
+    s_closed = _aeroelastic_eigs(closed, model.n_q, scale)
+    statics = {
+        signals.TIP_TWIST: float(static.tip_twist_rad),
+        signals.TIP_BENDING: float(static.tip_bending_m),
+        signals.ROOT_BENDING_MOMENT: system.root_bending_moment_N_m(
+            static.q, np.zeros_like(static.q), static.aero
+        ),
+        signals.AILERON_DEFLECTION: 0.0,
+    }
+    return _Point(speed, alpha, static, model, model.system, closed, s_open, s_closed, statics)
+
+
+def _nonlinear_histories(ds, system, statics: dict, gust_run: bool) -> dict:
+    out = {}
+    span = float(system.case.geometry.semispan_m)
+    for name in HISTORY_SIGNALS:
+        if name == signals.TIP_BENDING:
+            if "tip_bending_m" in ds:
+                x = np.asarray(ds["tip_bending_m"].values, dtype=float)
+            else:
+                x = np.asarray(ds["tip_bending_pct"].values, dtype=float) / 100.0 * span
+        else:
+            x = np.asarray(ds[name].values, dtype=float)
+        # gust runs: the first samples are the equilibrium itself (the gust arrives later)
+        ref = x[0] if gust_run and name != signals.AILERON_DEFLECTION else statics[name]
+        out[name] = x - ref
+    return out
+
+
+def _run(
+    point: _Point,
+    case,
+    *,
+    name: str,
+    controller,
+    actuator,
+    disturbance,
+    gust: GustCase | None,
+    duration_s: float,
+    fit_window: float,
+    out_dir: Path | None,
+) -> tuple[RunResult, object]:
+    from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.results import dominant_mode
+
+    t0 = time.perf_counter()
+    speed = point.speed_m_s
+    plain = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=point.alpha_rad)
+    field = None if gust is None else gust.field(plain.dt_s)
+    system = (
+        plain
+        if field is None
+        else AeroelasticSystem(case, speed_m_s=speed, alpha_rad=point.alpha_rad, gust=field)
+    )
+    dist = disturbance if disturbance is not None else Disturbance()
+    n_steps = int(math.ceil(duration_s / system.dt_s))
+    settings = MarchSettings(
+        n_steps=n_steps, disturbance=dist, controller=controller, actuator=actuator
+    )
+    res = simulate(system, settings)
+    ds = res.dataset
+    t = np.asarray(ds["time"].values, dtype=float)
+    nl = _nonlinear_histories(ds, system, point.statics, gust is not None)
+
+    loop = point.closed_loop if controller is not None else point.open_loop
+    x0 = _initial_state(loop, system, dist)
+    w = None
+    if field is not None:
+        # the linear model's gust input is uniform over the wing: the field at the root
+        # leading edge (the wavelengths of interest are tens of chords)
+        w = np.array([float(np.ravel(field.vertical_velocity_m_s(np.zeros(1), tk))[0]) for tk in t])
+    lin_all = _march_linear(loop, x0, w, t.size)
+    lin = {}
+    for nm in HISTORY_SIGNALS:
+        if nm in lin_all:
+            lin[nm] = lin_all[nm]
+        elif nm == signals.AILERON_DEFLECTION:
+            lin[nm] = np.zeros(t.size)  # open loop: the aileron stays at zero
+
+    zeta_nl = om_nl = zeta_lin = om_lin = None
+    if gust is None and res.completed:
+        fit = dominant_mode(t, nl[signals.TIP_TWIST], fit_window=fit_window)
+        zeta_nl, om_nl = float(fit.damping_ratio), float(fit.frequency_rad_s)
+        s_fit = complex(fit.growth_rate_1_s, fit.frequency_rad_s)
+        s_values = point.s_closed if controller is not None else point.s_open
+        s_lin = _nearest(s_values, s_fit)
+        zeta_lin, om_lin = _zeta(s_lin), float(abs(s_lin.imag))
+
+    beta = np.asarray(ds[signals.AILERON_DEFLECTION].values, dtype=float)
+    cmd = np.asarray(ds[signals.AILERON_COMMAND].values, dtype=float)
+    if "actuator_rate_rad_s" in ds:
+        rate = np.asarray(ds["actuator_rate_rad_s"].values, dtype=float)
+    else:
+        rate = np.gradient(beta, t)
+    peak, rms = {}, {}
+    for nm, x in nl.items():
+        peak[nm], rms[nm] = _stats(x)
+    peak["aileron_rate_rad_s"], rms["aileron_rate_rad_s"] = _stats(rate)
+    path = None
+    if out_dir is not None:
+        from aeroservo.results.dataset import write_dataset_atomic
+
+        path = write_dataset_atomic(ds, Path(out_dir) / f"{name}.nc")
+    result = RunResult(
+        name=name,
+        speed_m_s=float(speed),
+        alpha_rad=float(point.alpha_rad),
+        dt_s=float(system.dt_s),
+        loop="closed" if controller is not None else "open",
+        disturbance=_describe_disturbance(dist, gust),
+        time_s=t,
+        nonlinear=nl,
+        linear=lin,
+        nonlinear_damping_ratio=zeta_nl,
+        nonlinear_frequency_rad_s=om_nl,
+        linear_damping_ratio=zeta_lin,
+        linear_frequency_rad_s=om_lin,
+        peak=peak,
+        rms=rms,
+        max_aileron_command_rad=float(np.max(np.abs(cmd))) if cmd.size else 0.0,
+        max_aileron_rad=float(np.max(np.abs(beta))) if beta.size else 0.0,
+        max_aileron_rate_rad_s=peak["aileron_rate_rad_s"],
+        completed=bool(res.completed),
+        stop_reason=str(ds.attrs.get("stop_reason", "")),
+        path=path,
+        seconds=time.perf_counter() - t0,
+    )
+    return result, ds
+
+
+def _describe_disturbance(dist, gust: GustCase | None) -> str:
+    if gust is not None:
+        return gust.describe()
+    parts = []
+    if dist.tip_twist_rad:
+        parts.append(f"tip twist kick {math.degrees(dist.tip_twist_rad):g} deg")
+    if dist.tip_bending_m:
+        parts.append(f"tip bending kick {dist.tip_bending_m:g} m")
+    if dist.tip_twist_rate_rad_s:
+        parts.append(f"tip twist rate kick {math.degrees(dist.tip_twist_rate_rad_s):g} deg/s")
+    return ", ".join(parts) or "none"
+
+
+def _checks(
+    run: RunResult, *, require_decay: bool, tol: float, limits: tuple[float, float]
+) -> tuple:
+    max_defl, max_rate = limits
+    checks = []
+    if not run.completed:
+        checks.append(
+            RunCheck("march completed", 0.0, 1.0, "1", ">=", False, f"stopped: {run.stop_reason}")
+        )
+    if run.nonlinear_damping_ratio is not None:
+        zn, zl = run.nonlinear_damping_ratio, run.linear_damping_ratio
+        if require_decay:
+            ok = zn > 0
+            checks.append(
+                RunCheck(
+                    "decays (nonlinear damping ratio)",
+                    zn,
+                    0.0,
+                    "1",
+                    ">=",
+                    ok,
+                    "" if ok else f"the march grows: fitted zeta = {zn:+.4f}",
+                )
+            )
+        diff = abs(zn - zl)
+        ok = diff <= tol
+        checks.append(
+            RunCheck(
+                "|zeta_nonlinear - zeta_linear|",
+                diff,
+                tol,
+                "1",
+                "<=",
+                ok,
+                "" if ok else f"{zn:+.4f} (march) vs {zl:+.4f} (linear), {diff:.4f} > {tol:g}",
+            )
+        )
+    elif require_decay and run.completed:
+        checks.append(RunCheck("decays (nonlinear damping ratio)", None, 0.0, "1", ">=", None))
+    if run.loop == "closed":
+        ok = run.max_aileron_command_rad <= max_defl * (1 + 1e-9)
+        checks.append(
+            RunCheck(
+                "aileron deflection",
+                run.max_aileron_command_rad,
+                max_defl,
+                "rad",
+                "<=",
+                ok,
+                ""
+                if ok
+                else f"command {math.degrees(run.max_aileron_command_rad):.2f} deg exceeds the "
+                f"{math.degrees(max_defl):.2f} deg limit (saturated)",
+            )
+        )
+        ok = run.max_aileron_rate_rad_s <= max_rate * (1 - 1e-6)
+        checks.append(
+            RunCheck(
+                "aileron rate",
+                run.max_aileron_rate_rad_s,
+                max_rate,
+                "rad/s",
+                "<=",
+                ok,
+                ""
+                if ok
+                else f"{math.degrees(run.max_aileron_rate_rad_s):.1f} deg/s reaches the "
+                f"{math.degrees(max_rate):.1f} deg/s rate limit",
+            )
+        )
+    return tuple(checks)
+
+
+# ---------------------------------------------------------------------- public
+def verify_controller(
+    case,
+    controller,
+    *,
+    speeds_m_s: Sequence[float],
+    alpha_rad: float | None = None,
+    trim_lift_N: float | None = None,
+    actuator=None,
+    kick_tip_twist_rad: float = math.radians(0.2),
+    duration_s: float = 1.5,
+    fit_window: float = 0.6,
+    gusts: Sequence[GustCase] = (),
+    open_loop: bool = True,
+    require_decay_m_s: float | None = None,
+    damping_tolerance: float = DAMPING_TOLERANCE,
+    out_dir=None,
+    recorder=None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> VerificationResult:
+    """Fly ``controller`` in the nonlinear march beside its linear closed loop.
+
+    Parameters
+    ----------
+    case : WingCase or str
+    controller : Controller
+        Any law of the controller protocol (``aeroservo.controllers``).
+    speeds_m_s : sequence of float
+        Verification speeds [m/s] (design speeds, off-design speeds, past the closed-loop
+        flutter speed).
+    alpha_rad, trim_lift_N : float
+        Fixed root angle [rad], or trim each speed to this lift [N] (``alpha_rad`` is then
+        the trim's first guess, default 2 deg).
+    actuator : Actuator, optional
+        Default: the case's ideal actuator with its deflection and rate limits.
+    kick_tip_twist_rad : float
+        Tip twist given through the first torsion mode at release [rad].
+    duration_s : float
+        Length of each kick run [s].
+    fit_window : float
+        Fraction of the record (its end) the damping is fitted on.
+    gusts : sequence of GustCase
+        Gust runs, open and closed loop.
+    open_loop : bool
+        Also march each kick run open loop.
+    require_decay_m_s : float, optional
+        Speeds above this need not decay (past the closed-loop flutter speed: only the
+        agreement with the linear prediction is checked); default: all must decay.
+    damping_tolerance : float
+        Allowed ``|zeta_nonlinear - zeta_linear|``.
+    out_dir : path-like, optional
+        Folder for the runs' netCDF files (written atomically).
+    recorder : RunRecorder, optional
+        Open Rerun recorder: each run's histories go to ``runs/<name>/<signal>``.
+    progress : callable, optional
+        ``progress(label, done, total)`` after each run.
+
+    Returns
+    -------
+    VerificationResult
+    """
+    from aeroservo.config import load_case
+    from aeroservo.controllers import Actuator, Controller
+    from aeroservo.coupled.march import Disturbance
+
+    t_start = time.perf_counter()
+    if isinstance(case, str):
+        case = load_case(case)
+    if not isinstance(controller, Controller):
+        raise CaseError(
+            f"controller is a {type(controller).__name__}; a Controller of "
+            "aeroservo.controllers is required"
+        )
+    speeds = _check_speeds(speeds_m_s)
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise CaseError(f"duration_s = {duration_s!r}: must be > 0 [s]")
+    if not (0 < fit_window <= 1):
+        raise CaseError(f"fit_window = {fit_window!r}: must be in (0, 1]")
+    if trim_lift_N is None and alpha_rad is None:
+        raise CaseError("give alpha_rad [rad] or trim_lift_N [N]")
+    a_guess = math.radians(2.0) if alpha_rad is None else float(alpha_rad)
+    if actuator is None:
+        actuator = Actuator(
+            max_deflection_rad=case.aileron.max_deflection_rad,
+            max_rate_rad_s=case.aileron.max_rate_rad_s,
+        )
+    limits = (float(actuator.max_deflection_rad), float(actuator.max_rate_rad_s))
+    gusts = tuple(gusts)
+    for g in gusts:
+        if not isinstance(g, GustCase):
+            raise CaseError(f"gusts: {g!r} is not a GustCase")
+    out = None if out_dir is None else Path(out_dir)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    kick = Disturbance(tip_twist_rad=float(kick_tip_twist_rad))
+    total = speeds.size * (2 if open_loop else 1) + 2 * len(gusts)
+    done = 0
+    runs: list[RunResult] = []
+    eig: dict = {}
+    points: dict[float, _Point] = {}
+
+    def point_at(v):
+        v = float(v)
+        if v not in points:
+            guess = a_guess
+            if trim_lift_N is not None and points:
+                v0, p0 = min(points.items(), key=lambda kv: abs(kv[0] - v))
+                guess = p0.alpha_rad * (v0 / v) ** 2
+            points[v] = _point(case, v, guess, trim_lift_N, controller, actuator)
+            eig[v] = {"open": points[v].s_open, "closed": points[v].s_closed}
+        return points[v]
+
+    def record(run: RunResult):
+        nonlocal done
+        runs.append(run)
+        if recorder is not None:
+            _log_run(recorder, run)
+        done += 1
+        if progress is not None:
+            progress(run.name, done, total)
+
+    for v in speeds:
+        p = point_at(v)
+        tag = f"{v:g}".replace(".", "p")
+        decay = require_decay_m_s is None or v <= require_decay_m_s
+        for law, loop in ((controller, "closed"), (None, "open")):
+            if loop == "open" and not open_loop:
+                continue
+            run, _ = _run(
+                p,
+                case,
+                name=f"kick_{tag}mps_{loop}",
+                controller=law,
+                actuator=actuator,
+                disturbance=kick,
+                gust=None,
+                duration_s=duration_s,
+                fit_window=fit_window,
+                out_dir=out,
+            )
+            checks = _checks(
+                run, require_decay=decay and loop == "closed", tol=damping_tolerance, limits=limits
+            )
+            if loop == "open":  # reported beside the closed loop; only the agreement checked
+                checks = tuple(c for c in checks if c.name.startswith("|zeta"))
+            record(dataclasses.replace(run, checks=checks))
+    for i, g in enumerate(gusts):
+        p = point_at(g.speed_m_s)
+        pair = {}
+        for law, loop in ((None, "open"), (controller, "closed")):
+            run, _ = _run(
+                p,
+                case,
+                name=f"gust{i + 1}_{g.speed_m_s:g}mps_{loop}".replace(".", "p"),
+                controller=law,
+                actuator=actuator,
+                disturbance=None,
+                gust=g,
+                duration_s=g.duration_s,
+                fit_window=fit_window,
+                out_dir=out,
+            )
+            pair[loop] = run
+            checks = _checks(run, require_decay=False, tol=damping_tolerance, limits=limits)
+            if loop == "closed" and g.min_rbm_rms_reduction is not None:
+                o = pair["open"].rms[signals.ROOT_BENDING_MOMENT]
+                c = run.rms[signals.ROOT_BENDING_MOMENT]
+                red = 1.0 - c / o if o > 0 else math.nan
+                ok = bool(red >= g.min_rbm_rms_reduction)
+                checks += (
+                    RunCheck(
+                        "RMS root bending moment reduction",
+                        red,
+                        g.min_rbm_rms_reduction,
+                        "1",
+                        ">=",
+                        ok,
+                        ""
+                        if ok
+                        else f"{100 * red:.1f} % < {100 * g.min_rbm_rms_reduction:.0f} % required",
+                    ),
+                )
+            if loop == "open":
+                checks = ()
+            record(dataclasses.replace(run, checks=checks))
+    return VerificationResult(
+        case_name=case.name,
+        controller=controller.describe(),
+        actuator=actuator.describe() if hasattr(actuator, "describe") else {},
+        speeds_m_s=speeds,
+        runs=tuple(runs),
+        gust_cases=gusts,
+        eigenvalues=eig,
+        seconds=time.perf_counter() - t_start,
+        aileron_limits=limits,
+        rerun_path=None if recorder is None else getattr(recorder, "path", None),
+    )
+
+
+def _log_run(recorder, run: RunResult) -> None:
+    """The run's histories at ``runs/<name>/{nonlinear,linear}/<signal>`` (one entity path
+    per run in one recording)."""
+    import rerun as rr
+
+    rec = recorder.stream()
+    indexes = [
+        rr.TimeColumn("step", sequence=np.arange(run.time_s.size)),
+        rr.TimeColumn("t", duration=run.time_s),
+    ]
+    for kind, hist in (("nonlinear", run.nonlinear), ("linear", run.linear)):
+        for name, values in hist.items():
+            entity = f"runs/{run.name}/{kind}/{name}"
+            rec.log(entity, rr.SeriesLines(names=f"{run.name} {kind} {name}"), static=True)
+            rec.send_columns(
+                entity,
+                indexes=indexes,
+                columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=float)),
+            )

@@ -1,0 +1,142 @@
+"""The nonlinear verification against the linear closed loop, its checks and its report.
+
+References: the damping fitted to the nonlinear march (matrix pencil on the tip twist) and
+the eigenvalue of ``close_loop(linearize(...), law)`` (the finite-difference model, checked
+open loop against the march in tests/linear/test_linearize.py) are two different
+computations of the same closed loop; the aileron-limit check against the deflection the
+march's actuator clips; the report against what a real browser renders.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+
+from aeroservo.config import case_to_toml, load_case
+from aeroservo.controllers import Actuator, StateSpaceController, save_controller
+from aeroservo.verify import thesis_velocity_law, verification_report, verify_controller
+
+#: Coarse lattice (2 x 8, dt = 5 ms at 100 m/s); open-loop flutter near 92 m/s at 1.2 deg.
+COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
+ALPHA_RAD = math.radians(1.2)
+SPEEDS = (100.0, 125.0)
+
+
+@pytest.fixture(scope="module")
+def case():
+    return load_case("luton1991", COARSE)
+
+
+@pytest.fixture(scope="module")
+def thesis_law(case):
+    return thesis_velocity_law(case, -5.0, 50.0, SPEEDS)
+
+
+@pytest.fixture(scope="module")
+def verified(case, thesis_law):
+    return verify_controller(
+        case,
+        thesis_law,
+        speeds_m_s=SPEEDS,
+        alpha_rad=ALPHA_RAD,
+        duration_s=1.0,
+        open_loop=False,
+    )
+
+
+def test_nonlinear_damping_matches_the_linear_closed_loop(verified):
+    runs = verified.closed_loop_runs
+    assert [r.speed_m_s for r in runs] == list(SPEEDS)
+    for r in runs:
+        assert r.completed
+        # past the open-loop flutter speed, the thesis law makes the wing decay
+        assert r.nonlinear_damping_ratio > 0.01 and r.linear_damping_ratio > 0.01
+        # The requirement allows 0.01; the two computations agree to a few 1e-4 at a 0.2 deg
+        # kick (docs/control.md: 1e-4 for static laws at 100 m/s) - 2e-3 leaves room for the
+        # fit of a 1 s record while a wrong loop timing (4e-3, docs/control.md) would fail.
+        assert abs(r.nonlinear_damping_ratio - r.linear_damping_ratio) < 2e-3, r.name
+        assert r.nonlinear_frequency_rad_s == pytest.approx(r.linear_frequency_rad_s, rel=2e-3)
+        assert r.passed, r.reasons
+    assert verified.all_passed
+    # the linear history marched from the same kick follows the march
+    r = runs[0]
+    nl, lin = r.nonlinear["tip_twist_rad"], r.linear["tip_twist_rad"]
+    assert abs(nl[0] - lin[0]) < 0.02 * abs(nl[0])
+    assert max(abs(nl - lin)) < 0.15 * max(abs(nl))
+
+
+def test_a_run_beyond_the_aileron_limit_fails_with_the_reason(case, thesis_law):
+    tight = Actuator(max_deflection_rad=math.radians(0.2), max_rate_rad_s=math.radians(200.0))
+    res = verify_controller(
+        case,
+        thesis_law,
+        speeds_m_s=[100.0],
+        alpha_rad=ALPHA_RAD,
+        actuator=tight,
+        kick_tip_twist_rad=math.radians(1.0),
+        duration_s=0.5,
+        open_loop=False,
+    )
+    (run,) = res.closed_loop_runs
+    assert run.max_aileron_command_rad > math.radians(0.2)
+    assert run.max_aileron_rad <= math.radians(0.2) * (1 + 1e-9)  # the march clips
+    assert run.passed is False and not res.all_passed
+    assert any("aileron deflection" in t and "exceeds" in t for t in run.reasons), run.reasons
+    report = verification_report(res, controller=thesis_law)
+    rows = {q.name: q for q in report.requirements}
+    assert rows["aileron deflection"].passed is False
+    assert (
+        "not met" in rows["aileron deflection"].note or "exceeds" in rows["aileron deflection"].note
+    )
+
+
+def _cli(args, capsys):
+    from aeroservo.cli import main
+
+    code = main(args)
+    return code, capsys.readouterr()
+
+
+def test_bad_inputs_give_one_line_errors(case, thesis_law, tmp_path, capsys):
+    other = load_case("luton1991", ["discretisation.n_chord=3", "discretisation.n_span=8"])
+    foreign = save_controller(tmp_path / "other.json", thesis_law, case=case_to_toml(other))
+    args = ["verify", "luton1991", *sum((["--set", s] for s in COARSE), [])]
+    code, cap = _cli([*args, "--controller", str(foreign), "--out", str(tmp_path / "o")], capsys)
+    assert code == 2 and "designed for case" in cap.err and len(cap.err.strip().splitlines()) == 1
+    mine = save_controller(tmp_path / "mine.json", thesis_law, case=case_to_toml(case))
+    code, cap = _cli(
+        [*args, "--controller", str(mine), "--speeds", "", "--out", str(tmp_path / "o")], capsys
+    )
+    assert code == 2 and "--speeds" in cap.err and len(cap.err.strip().splitlines()) == 1
+    discrete = StateSpaceController(
+        [[0.5]], [[1.0]], [[0.01]], [[0.0]], ("twist_rate_rad_s",), dt_s=1e-3
+    )
+    wrong_dt = save_controller(tmp_path / "dt.json", discrete, case=case_to_toml(case))
+    code, cap = _cli(
+        [*args, "--controller", str(wrong_dt), "--speeds", "100", "--out", str(tmp_path / "o")],
+        capsys,
+    )
+    assert code == 2 and "sample time" in cap.err.lower() and len(cap.err.strip().splitlines()) == 1
+    with pytest.raises(Exception, match="speeds_m_s"):
+        verify_controller(case, thesis_law, speeds_m_s=[], alpha_rad=ALPHA_RAD)
+
+
+def test_the_report_of_a_verification_renders_in_the_browser(verified, thesis_law, tmp_path):
+    from aeroservo.report import check_in_browser, read_report, write_report
+
+    report = verification_report(verified, controller=thesis_law)
+    files = write_report(report, tmp_path, screenshot=True)
+    seen = check_in_browser(files.html)
+    assert seen.errors == [] and seen.resources == []
+    assert seen.verdict == "PASS" == report.verdict
+    assert "verification" in seen.sections and "actuator" in seen.sections
+    for img in seen.images:
+        assert img["complete"] and img["natural_width"] > 0, img["alt"]
+    tables = {t["name"]: t for t in seen.tables}
+    assert tables["runs"]["body_rows"] == len(verified.runs)
+    assert (tmp_path / "report_screenshot.png").stat().st_size > 10_000
+    back = json.loads(files.json.read_text())
+    assert [r["speed_m_s"] for r in back["runs"]] == list(SPEEDS)
+    assert read_report(files.json).verdict == "PASS"
