@@ -5,8 +5,9 @@ law on the velocity-feedback channel cut out of the same linear models
 (``velocity_feedback_plant`` + ``closed_loop_matrix``, thesis gains converted per speed) and
 tracks all eigenvalues; ``flutter_sweep(..., controller=...)`` closes the loop with
 ``close_loop`` (the march's timing) and tracks the structural branches. On the coarse
-lattice both must give the same aeroelastic dampings at every lattice speed and bracket the
-closed-loop flutter speed the same way.
+lattice every closed-loop branch of the sweep must be an eigenvalue of the root locus's
+closed-loop matrix (round-off), and both must bracket the closed-loop flutter speed the same
+way.
 """
 
 from __future__ import annotations
@@ -17,7 +18,11 @@ import numpy as np
 import pytest
 
 from aeroservo.aeroelastic import flutter_sweep
+from aeroservo.aeroelastic.velocity_locus import velocity_feedback_plant
 from aeroservo.config import load_case
+from aeroservo.controllers import VelocityFeedback
+from aeroservo.linear import linearize
+from aeroservo.lti.rootlocus import closed_loop_matrix
 from aeroservo.verify import thesis_velocity_law
 
 COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
@@ -38,17 +43,22 @@ def test_closed_loop_boundary_agrees_with_the_speed_locus(case, tmp_path):
     common = dict(alpha_rad=math.radians(ALPHA_DEG), curvature="linear", speed_tol_m_s=2.0)
     closed = flutter_sweep(case, SPEEDS, controller=law, **common)
     locus = speed_locus_summary(case, SPEEDS, ALPHA_DEG, (-5.0, 50.0), gain_convention="thesis")
-    ref_f = np.array([b["frequency_rad_s"] for b in locus["branches"]]).T  # (speed, branch)
-    ref_z = np.array([b["damping_ratio"] for b in locus["branches"]]).T
-    for i in range(SPEEDS.size):
+    chord = case.geometry.root_chord_m / case.discretisation.n_chord
+    for i, v in enumerate(SPEEDS):
+        model = linearize(case, speed_m_s=v, alpha_rad=math.radians(ALPHA_DEG), curvature="linear")
+        ref = VelocityFeedback.from_convention(
+            -5.0, 50.0, "thesis", speed_m_s=v, panel_chord_m=chord
+        )
+        plant = velocity_feedback_plant(model.system)
+        a_cl = closed_loop_matrix(plant, [[ref.g1_rad_per_m_s, ref.g2_s]])
+        s_ref = np.log(np.linalg.eigvals(a_cl).astype(complex)) / model.dt_s
         for b in range(closed.damping_ratio.shape[1]):
             w, z = closed.frequencies_rad_s[i, b], closed.damping_ratio[i, b]
-            if not (w < 100.0):
+            if not np.isfinite(w):
                 continue
-            k = int(np.argmin(np.abs(ref_f[i] - w) + 1e3 * np.abs(ref_z[i] - z)))
-            # same eigenvalues of the same closed loop, two assemblies: round-off
-            assert ref_f[i, k] == pytest.approx(w, rel=1e-6), (SPEEDS[i], b)
-            assert ref_z[i, k] == pytest.approx(z, abs=1e-6), (SPEEDS[i], b)
+            s_b = complex(-z * w, w * math.sqrt(max(1.0 - z * z, 0.0)))
+            # the same eigenvalue of the same closed loop from two assemblies: round-off
+            assert np.min(np.abs(s_ref - s_b)) < 1e-6 * abs(s_b), (v, b, s_b)
     first = locus["first_unstable_speed_m_s"]
     if closed.flutter_speed_m_s is None:
         assert first is None or first > SPEEDS[-1]
