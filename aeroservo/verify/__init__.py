@@ -2,7 +2,7 @@
 and the clearance report built from it (docs/verification.md)."""
 
 from aeroservo.verify.laws import thesis_velocity_law
-from aeroservo.verify.report import controller_summary, verification_report
+from aeroservo.verify.report import controller_summary, design_sections, verification_report
 from aeroservo.verify.runs import (
     DAMPING_TOLERANCE,
     HISTORY_SIGNALS,
@@ -21,6 +21,7 @@ __all__ = [
     "RunResult",
     "VerificationResult",
     "controller_summary",
+    "design_sections",
     "thesis_velocity_law",
     "verification_report",
     "verify_controller",

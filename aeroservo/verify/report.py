@@ -16,7 +16,7 @@ import numpy as np
 
 from aeroservo import signals
 
-__all__ = ["controller_summary", "verification_report"]
+__all__ = ["controller_summary", "design_sections", "verification_report"]
 
 
 def controller_summary(controller):
@@ -196,3 +196,82 @@ def verification_report(
         notes=tuple(notes),
         **sections,
     )
+
+
+def design_sections(design) -> dict:
+    """Report sections of a design result (``aeroservo.workflows.design.DesignResult``, read
+    by attribute): ``spec``, ``plant`` (reductions per design speed), ``margins`` (per design
+    speed, full-order certificates) and the design's requirements as ``extra_requirements``.
+
+    Pass the returned dict's items to :func:`verification_report` as keyword arguments.
+    """
+    from aeroservo.report import MarginsVsSpeed, PlantSummary, Reduction, requirement
+
+    out: dict = {}
+    spec = getattr(design, "spec", None)
+    if spec is not None:
+        out["spec"] = spec.model_dump() if hasattr(spec, "model_dump") else dict(spec)
+    speeds = np.asarray(getattr(design, "design_speeds_m_s", []), dtype=float)
+    reds = list(getattr(design, "reductions", []) or [])
+    if reds:
+        rows = []
+        for i, r in enumerate(reds):
+            bound = getattr(r, "error_bound", None)
+            rows.append(
+                Reduction(
+                    speed_m_s=float(speeds[i]) if i < speeds.size else math.nan,
+                    full_order=int(r.full_order),
+                    reduced_order=int(r.order),
+                    n_unstable=int(getattr(r, "n_unstable", 0)),
+                    error_bound=None if bound is None else float(bound),
+                )
+            )
+        plant = getattr(reds[0], "plant", None)
+        names = {}
+        for field in ("inputs", "measured_outputs", "performance_outputs"):
+            value = getattr(plant, field, None)
+            if value is not None:
+                names[field] = tuple(str(v) for v in value)
+        try:
+            out["plant"] = PlantSummary(
+                description=f"design plant at {speeds.size} design speeds, reduced by balanced "
+                "truncation of the stable part (unstable part kept exactly)",
+                dt_s=float(getattr(plant, "dt_s", 0.0) or 0.0),
+                reductions=tuple(rows),
+                **names,
+            )
+        except Exception:  # signal names outside the report's vocabulary: reductions only
+            out["plant"] = PlantSummary(
+                description="design plant (reductions per design speed)", reductions=tuple(rows)
+            )
+    certs = list(getattr(design, "certificates", []) or [])
+    if certs:
+        req = getattr(spec, "requirements", None)
+        out["margins"] = MarginsVsSpeed(
+            speeds_m_s=np.array([c.speed_m_s for c in certs]),
+            gain_margin_db=np.array([c.gain_margin_db for c in certs], dtype=float),
+            phase_margin_deg=np.array([abs(c.phase_margin_deg) for c in certs], dtype=float),
+            disk_margin=np.array([c.disk_margin for c in certs], dtype=float),
+            disk_gain_margin_db=np.array([c.disk_gain_margin_db for c in certs], dtype=float),
+            disk_phase_margin_deg=np.array([c.disk_phase_margin_deg for c in certs], dtype=float),
+            required_gain_margin_db=getattr(req, "gain_margin_db", None),
+            required_phase_margin_deg=getattr(req, "phase_margin_deg", None),
+        )
+    rows = []
+    for r in getattr(design, "requirements", []) or []:
+        measured = r.get("measured")
+        measured = measured if isinstance(measured, (int, float)) else math.nan
+        sense = "<=" if "spectral radius" in r["name"] else ">="
+        unit = "dB" if "db" in r["name"].lower() else "deg" if "deg" in r["name"] else "1"
+        rows.append(
+            requirement(
+                r["name"],
+                achieved=measured,
+                required=float(r["required"]),
+                unit=unit,
+                sense=sense,
+                where=f"design, worst over {speeds.size} design speeds (full-order models)",
+            )
+        )
+    out["extra_requirements"] = tuple(rows)
+    return out

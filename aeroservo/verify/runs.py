@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.errors import CaseError
+from aeroservo.errors import AeroservoError, CaseError
 
 __all__ = [
     "GustCase",
@@ -486,8 +486,13 @@ def _run(
             lin[nm] = np.zeros(t.size)  # open loop: the aileron stays at zero
 
     zeta_nl = om_nl = zeta_lin = om_lin = None
+    fit = None
     if gust is None and res.completed:
-        fit = dominant_mode(t, nl[signals.TIP_TWIST], fit_window=fit_window)
+        try:
+            fit = dominant_mode(t, nl[signals.TIP_TWIST], fit_window=fit_window)
+        except AeroservoError:  # nothing left to fit (e.g. a response decayed to round-off)
+            fit = None
+    if fit is not None:
         zeta_nl, om_nl = float(fit.damping_ratio), float(fit.frequency_rad_s)
         s_fit = complex(fit.growth_rate_1_s, fit.frequency_rad_s)
         s_values = point.s_closed if controller is not None else point.s_open

@@ -44,7 +44,10 @@ def _laws(case, speeds):
         f"thesis ({g1:g}, {g2:g})": thesis_velocity_law(case, g1, g2, speeds)
         for g1, g2 in THESIS_GAINS
     }
-    if importlib.util.find_spec("aeroservo.workflows.design") is not None:
+    has_designer = importlib.util.find_spec("aeroservo.workflows") is not None and (
+        importlib.util.find_spec("aeroservo.workflows.design") is not None
+    )
+    if has_designer:
         from aeroservo.design.spec import load_spec
         from aeroservo.workflows.design import design_controller
 
@@ -71,7 +74,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--out", type=Path, default=Path(__file__).parent / "out")
     args = parser.parse_args()
-    overrides = ["discretisation.n_chord=2", "discretisation.n_span=8"] if args.quick else []
+    # --quick: 2 x 8 lattice and 3 bending modes (the march at 74 m/s needs omega dt < 1.23)
+    quick = ["discretisation.n_chord=2", "discretisation.n_span=8", "structure.n_bending_modes=3"]
+    overrides = quick if args.quick else []
     case = load_case("luton1991", overrides)
     args.out.mkdir(parents=True, exist_ok=True)
     speeds = np.arange(60.0, 160.001, 20.0 if args.quick else 10.0)

@@ -22,6 +22,12 @@ from aeroservo.verify import thesis_velocity_law, verification_report, verify_co
 COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
 ALPHA_RAD = math.radians(1.2)
 SPEEDS = (100.0, 125.0)
+#: The thesis's gain direction (-5, 50) (thesis convention) at scale 0.2. At full scale the
+#: loop damps the torsion branch to zeta 0.46 (100 m/s) and overdamps it at 125 m/s: a 1 s
+#: record then holds too few cycles above the slow real pole for a pencil fit good to 0.01
+#: (measured: 0.004 at 100 m/s, 0.04 at 110 m/s, the linear history fitted the same way
+#: scatters as much). At scale 0.2 the branch has zeta 0.15 / 0.19: well conditioned.
+THESIS_GAINS = (-1.0, 10.0)
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +37,7 @@ def case():
 
 @pytest.fixture(scope="module")
 def thesis_law(case):
-    return thesis_velocity_law(case, -5.0, 50.0, SPEEDS)
+    return thesis_velocity_law(case, *THESIS_GAINS, SPEEDS)
 
 
 @pytest.fixture(scope="module")
@@ -53,11 +59,12 @@ def test_nonlinear_damping_matches_the_linear_closed_loop(verified):
         assert r.completed
         # past the open-loop flutter speed, the thesis law makes the wing decay
         assert r.nonlinear_damping_ratio > 0.01 and r.linear_damping_ratio > 0.01
-        # The requirement allows 0.01; the two computations agree to a few 1e-4 at a 0.2 deg
-        # kick (docs/control.md: 1e-4 for static laws at 100 m/s) - 2e-3 leaves room for the
+        # The requirement allows 0.01; measured 6e-4 (100 m/s) and 2e-4 (125 m/s) at a 0.2 deg
+        # kick (docs/control.md: 1e-4 for static laws at 100 m/s). 2e-3 leaves room for the
         # fit of a 1 s record while a wrong loop timing (4e-3, docs/control.md) would fail.
         assert abs(r.nonlinear_damping_ratio - r.linear_damping_ratio) < 2e-3, r.name
-        assert r.nonlinear_frequency_rad_s == pytest.approx(r.linear_frequency_rad_s, rel=2e-3)
+        # measured 1e-4 and 4e-4; a missing sensor delay moves it by 4e-3 (docs/control.md)
+        assert r.nonlinear_frequency_rad_s == pytest.approx(r.linear_frequency_rad_s, rel=1.5e-3)
         assert r.passed, r.reasons
     assert verified.all_passed
     # the linear history marched from the same kick follows the march
@@ -118,7 +125,7 @@ def test_bad_inputs_give_one_line_errors(case, thesis_law, tmp_path, capsys):
         [*args, "--controller", str(wrong_dt), "--speeds", "100", "--out", str(tmp_path / "o")],
         capsys,
     )
-    assert code == 2 and "sample time" in cap.err.lower() and len(cap.err.strip().splitlines()) == 1
+    assert code == 2 and "march's step" in cap.err and len(cap.err.strip().splitlines()) == 1
     with pytest.raises(Exception, match="speeds_m_s"):
         verify_controller(case, thesis_law, speeds_m_s=[], alpha_rad=ALPHA_RAD)
 
