@@ -77,3 +77,28 @@ def test_pk_refuses_a_controller(case):
     law = thesis_velocity_law(case, -5.0, 50.0, SPEEDS)
     with pytest.raises(CaseError, match="uvlm"):
         flutter_sweep(case, SPEEDS, method="pk", controller=law)
+
+
+def test_flutter_cli_with_a_controller_file(case, tmp_path, capsys):
+    import json
+
+    from aeroservo.cli import main
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import save_controller
+
+    law = thesis_velocity_law(case, -5.0, 50.0, [100.0, 130.0])
+    path = save_controller(tmp_path / "law.json", law, case=case_to_toml(case))
+    sets = sum((["--set", s] for s in COARSE), [])
+    args = ["flutter", "luton1991", *sets, "--speeds", "100,130", "--alpha-deg", "1.2"]
+    code = main([*args, "--controller", str(path), "--out", str(tmp_path / "o"), "--json"])
+    payload = json.loads(capsys.readouterr().out)
+    assert code == 0
+    # open loop: 100 m/s is past the open-loop flutter speed (~92 m/s), so no crossing in
+    # 100-130; the closed loop is stable at both speeds (the speed locus above)
+    closed = payload["closed_loop"]
+    assert closed["n_speeds"] == 2 and closed["flutter_speed_m_s"] is None
+    zeta = [min(m["damping_ratio"] for m in row["modes"]) for row in closed["table"]]
+    assert min(zeta) > 0
+    assert (tmp_path / "o" / "flutter_open_closed.png").stat().st_size > 10_000
+    code = main([*args, "--method", "pk", "--controller", str(path)])
+    assert code == 2 and "uvlm" in capsys.readouterr().err

@@ -74,19 +74,31 @@ def test_nonlinear_damping_matches_the_linear_closed_loop(verified):
     assert max(abs(nl - lin)) < 0.15 * max(abs(nl))
 
 
-def test_a_run_beyond_the_aileron_limit_fails_with_the_reason(case, thesis_law):
+def test_a_run_beyond_the_aileron_limit_fails_with_the_reason(case, thesis_law, tmp_path):
+    from aeroservo.recording import RunRecorder, read_recording
+    from aeroservo.results import read_dataset
+
     tight = Actuator(max_deflection_rad=math.radians(0.2), max_rate_rad_s=math.radians(200.0))
-    res = verify_controller(
-        case,
-        thesis_law,
-        speeds_m_s=[100.0],
-        alpha_rad=ALPHA_RAD,
-        actuator=tight,
-        kick_tip_twist_rad=math.radians(1.0),
-        duration_s=0.5,
-        open_loop=False,
-    )
+    with RunRecorder(tmp_path / "runs.rrd") as recorder:
+        res = verify_controller(
+            case,
+            thesis_law,
+            speeds_m_s=[100.0],
+            alpha_rad=ALPHA_RAD,
+            actuator=tight,
+            kick_tip_twist_rad=math.radians(1.0),
+            duration_s=0.5,
+            open_loop=False,
+            out_dir=tmp_path,
+            recorder=recorder,
+        )
     (run,) = res.closed_loop_runs
+    # the run's netCDF file and its entity path in the one recording
+    ds = read_dataset(run.path)
+    assert ds.time.size == run.time_s.size
+    temporal, _ = read_recording(tmp_path / "runs.rrd")
+    entity = f"/runs/{run.name}/nonlinear/tip_twist_rad"
+    assert any(e.rstrip("/") in (entity, entity[1:]) for e in temporal), list(temporal)[:5]
     assert run.max_aileron_command_rad > math.radians(0.2)
     assert run.max_aileron_rad <= math.radians(0.2) * (1 + 1e-9)  # the march clips
     assert run.passed is False and not res.all_passed
