@@ -131,6 +131,8 @@ def verification_report(
     # --- runs, linear beside nonlinear
     runs = []
     for r in result.runs:
+        if r.time_s.size == 0:  # not flown (no equilibrium): in the requirements only
+            continue
         runs.append(
             VerificationRun(
                 name=r.name,

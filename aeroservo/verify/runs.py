@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.errors import AeroservoError, CaseError
+from aeroservo.errors import AeroservoError, CaseError, DivergenceError, SolverError
 
 __all__ = [
     "GustCase",
@@ -742,15 +742,19 @@ def verify_controller(
     def record(run: RunResult):
         nonlocal done
         runs.append(run)
-        if recorder is not None:
+        if recorder is not None and run.time_s.size:
             _log_run(recorder, run)
         done += 1
         if progress is not None:
             progress(run.name, done, total)
 
     for v in speeds:
-        p = point_at(v)
         tag = f"{v:g}".replace(".", "p")
+        try:
+            p = point_at(v)
+        except (DivergenceError, SolverError) as exc:  # no equilibrium: a failed run, listed
+            record(_failed_run(f"kick_{tag}mps_closed", float(v), f"no static equilibrium: {exc}"))
+            continue
         decay = require_decay_m_s is None or v <= require_decay_m_s
         for law, loop in ((controller, "closed"), (None, "open")):
             if loop == "open" and not open_loop:
@@ -774,7 +778,12 @@ def verify_controller(
                 checks = tuple(c for c in checks if c.name.startswith("|zeta"))
             record(dataclasses.replace(run, checks=checks))
     for i, g in enumerate(gusts):
-        p = point_at(g.speed_m_s)
+        try:
+            p = point_at(g.speed_m_s)
+        except (DivergenceError, SolverError) as exc:
+            name = f"gust{i + 1}_{g.speed_m_s:g}mps_closed".replace(".", "p")
+            record(_failed_run(name, float(g.speed_m_s), f"no static equilibrium: {exc}"))
+            continue
         pair = {}
         for law, loop in ((None, "open"), (controller, "closed")):
             run, _ = _run(
@@ -823,6 +832,34 @@ def verify_controller(
         seconds=time.perf_counter() - t_start,
         aileron_limits=limits,
         rerun_path=None if recorder is None else getattr(recorder, "path", None),
+    )
+
+
+def _failed_run(name: str, speed: float, reason: str) -> RunResult:
+    """A run that could not be flown (listed as failed with the reason, never raised)."""
+    empty = np.zeros(0)
+    return RunResult(
+        name=name,
+        speed_m_s=speed,
+        alpha_rad=math.nan,
+        dt_s=math.nan,
+        loop="closed",
+        disturbance="none",
+        time_s=empty,
+        nonlinear={},
+        linear={},
+        nonlinear_damping_ratio=None,
+        nonlinear_frequency_rad_s=None,
+        linear_damping_ratio=None,
+        linear_frequency_rad_s=None,
+        peak={},
+        rms={},
+        max_aileron_command_rad=0.0,
+        max_aileron_rad=0.0,
+        max_aileron_rate_rad_s=0.0,
+        completed=False,
+        stop_reason=reason,
+        checks=(RunCheck("march completed", 0.0, 1.0, "1", ">=", False, reason),),
     )
 
 

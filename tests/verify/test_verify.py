@@ -159,3 +159,15 @@ def test_the_report_of_a_verification_renders_in_the_browser(verified, thesis_la
     back = json.loads(files.json.read_text())
     assert [r["speed_m_s"] for r in back["runs"]] == list(SPEEDS)
     assert read_report(files.json).verdict == "PASS"
+
+
+def test_a_speed_without_equilibrium_is_a_failed_run_not_an_exception(case, thesis_law):
+    # 1.2 deg at 170 m/s bends the tip beyond the model's range (docs/flutter.md: no
+    # equilibrium beyond ~145 m/s at 1.2 deg)
+    res = verify_controller(case, thesis_law, speeds_m_s=[170.0], alpha_rad=ALPHA_RAD)
+    (run,) = res.runs
+    assert run.passed is False and not res.all_passed
+    assert "no static equilibrium" in run.reasons[0]
+    report = verification_report(res, controller=thesis_law)
+    assert report.verdict == "FAIL"
+    assert [q.passed for q in report.requirements] == [False]
