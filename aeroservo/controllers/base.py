@@ -37,6 +37,7 @@ from aeroservo.errors import CaseError
 
 __all__ = [
     "DELAYED_SENSORS",
+    "SAMPLE_TIME_RTOL",
     "Controller",
     "SensorNoise",
     "check_sensors",
@@ -118,6 +119,7 @@ def tustin(A, B, C, D, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray,
 
 
 def finite_matrix(value, field: str, shape: tuple[int, int]) -> np.ndarray:
+    """A read-only float matrix of ``shape``, or a one-line CaseError naming ``field``."""
     try:
         M = np.array(value, dtype=float)
     except (TypeError, ValueError):

@@ -1,8 +1,9 @@
 """``close_loop``: against the root locus's closed loop and a step-by-step recursion.
 
-References: ``lti.rootlocus.closed_loop_matrix`` on ``aeroelastic.velocity_feedback_plant``
-(an existing, independently tested path, tests/cli/test_identify_rootlocus.py), and a plain
-time recursion written here from the agreed timing (docs/control.md) on a small plant.
+References: ``aeroservo.lti.rootlocus.closed_loop_matrix`` on
+``aeroservo.aeroelastic.velocity_feedback_plant`` (an existing, independently tested path,
+tests/cli/test_identify_rootlocus.py), and a plain time recursion written here from the
+agreed timing (docs/control.md) on a small plant.
 """
 
 from __future__ import annotations
