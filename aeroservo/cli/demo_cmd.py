@@ -8,12 +8,13 @@
    flutter, the dominant mode of the tip twist fitted;
 5. control: the same unstable case with the velocity-feedback law closed, verified in the
    nonlinear march;
-6. design: the designed laws (``velocity-multipoint``, ``lqg-accelerometers``) when the design
-   package is installed, else the thesis's (-5, 50) law, saved as controller files;
-7. the closed-loop flutter boundary of the first law beside the open-loop one;
-8. its nonlinear verification beside the linear closed loop (kick runs, a seeded von Kármán
-   gust at 0.8 x the open-loop flutter speed) and the clearance report
-   (``clearance/report.html``).
+6. design: the ``velocity-multipoint`` and ``lqg-accelerometers`` laws, saved as controller
+   files;
+7. per law the closed-loop flutter boundary beside the open-loop one;
+8. per law the nonlinear verification beside the linear closed loop (kick runs at 100 and
+   125 m/s for the velocity law, at the gust speed for the LQG; a seeded von Kármán gust at
+   0.8 x the open-loop flutter speed) and its clearance report
+   (``clearance/<preset>/report.html``).
 
 Results go to ``--out`` (default ``demo_out/``): netCDF runs, a Rerun recording of the
 closed-loop run, PNG histories and ``summary.json``.
@@ -295,81 +296,46 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
     atomic_write(out_dir / "summary.json", lambda tmp: tmp.write_text(text))
     console.print(
         f"results in {out_dir}/ (netCDF runs, {rrd.name}, {figure.name}, "
-        "clearance/report.html, summary.json)"
+        "clearance/<preset>/report.html, summary.json)"
     )
     return summary
 
 
 def _design_laws(case, out_dir: Path, console) -> dict:
-    """The laws to clear: the designed ones when the design package is installed, else the
-    thesis's (-5, 50) law over the verification speeds. Each is saved as a controller file."""
-    import importlib.util
-
+    """The designed laws, ``{preset: (law, DesignResult)}``, each saved as a controller file."""
     from aeroservo.config import case_to_toml
     from aeroservo.controllers import save_controller
-    from aeroservo.verify import thesis_velocity_law
+    from aeroservo.design.spec import load_spec
+    from aeroservo.workflows.design import design_controller
 
     laws = {}
-    has_designer = importlib.util.find_spec("aeroservo.workflows") is not None and (
-        importlib.util.find_spec("aeroservo.workflows.design") is not None
-    )
-    if has_designer:
-        from aeroservo.design.spec import load_spec
-        from aeroservo.workflows.design import design_controller
-
-        for preset in DEMO_DESIGN_PRESETS:
-            result = design_controller(case, load_spec(preset))
-            laws[preset] = result.law
-            console.print(f"designed {preset}: {result.law.describe()}")
-    else:
-        laws["thesis (-5, 50)"] = thesis_velocity_law(
-            case, *DEMO_GAINS_THESIS, [*CLEARANCE_SPEEDS_M_S, *DEMO_VERIFY_SPEEDS_M_S]
-        )
-        console.print("design package not installed: clearing the thesis's (-5, 50) law")
-    for name, law in laws.items():
-        save_controller(
-            out_dir / f"controller_{name.split()[0]}.json", law, case=case_to_toml(case)
-        )
+    for preset in DEMO_DESIGN_PRESETS:
+        result = design_controller(case, load_spec(preset))
+        laws[preset] = (result.law, result)
+        save_controller(out_dir / f"controller_{preset}.json", result.law, case=case_to_toml(case))
+        console.print(f"designed {preset}: {result.law.describe()}")
     return laws
 
 
 def _clearance(case, out_dir, duration_s, trim_lift_N, open_sweep, summary, console) -> None:
-    """Steps 6-8: design, closed-loop flutter boundary, nonlinear verification, report."""
+    """Steps 6-8: design, closed-loop flutter boundary, nonlinear verification, report (one
+    report per designed law in ``clearance/<preset>/``)."""
     import time
 
     from aeroservo.aeroelastic.flutter import flutter_sweep
     from aeroservo.figures import plot_flutter_open_closed
     from aeroservo.report import BrowserError, find_chromium, write_report
-    from aeroservo.verify import GustCase, verification_report, verify_controller
+    from aeroservo.verify import GustCase, design_sections, verification_report, verify_controller
 
     console.rule("6. design")
     t0 = time.perf_counter()
     laws = _design_laws(case, out_dir, console)
-    stages = {"design": time.perf_counter() - t0}
-    name, law = next(iter(laws.items()))
-
-    console.rule(f"7. closed-loop flutter boundary ({name})")
-    t0 = time.perf_counter()
-    closed = flutter_sweep(
-        case,
-        CLEARANCE_SPEEDS_M_S,
-        trim_lift_N=trim_lift_N,
-        alpha_rad=math.radians(5.9),
-        speed_tol_m_s=0.5,
-        controller=law,
-    )
-    stages["closed-loop flutter sweep"] = time.perf_counter() - t0
-    clearance = out_dir / "clearance"
-    clearance.mkdir(exist_ok=True)
-    fig = plot_flutter_open_closed(open_sweep, closed, clearance / "flutter_open_closed.png")
-    v_cl = closed.flutter_speed_m_s
-    console.print(
-        "closed-loop flutter "
-        + (f"none up to {CLEARANCE_SPEEDS_M_S[-1]:g} m/s" if v_cl is None else f"{v_cl:.1f} m/s")
-        + f" (open loop {open_sweep.flutter_speed_m_s:.1f} m/s)"
-    )
-
-    console.rule("8. nonlinear verification beside the linear closed loop, and the report")
+    design_s = time.perf_counter() - t0
+    try:
+        find_chromium()
+        shot = True
+    except BrowserError:  # a fresh machine without Chromium: the report, no screenshot
+        shot = False
     v_f = open_sweep.flutter_speed_m_s
     gust = GustCase(
         speed_m_s=round(0.8 * v_f, 1),
@@ -378,48 +344,73 @@ def _clearance(case, out_dir, duration_s, trim_lift_N, open_sweep, summary, cons
         seed=1,
         duration_s=duration_s,
     )
-    result = verify_controller(
-        case,
-        law,
-        speeds_m_s=DEMO_VERIFY_SPEEDS_M_S,
-        trim_lift_N=trim_lift_N,
-        alpha_rad=math.radians(1.2),
-        duration_s=duration_s,
-        gusts=[gust],
-        open_loop=False,
-        out_dir=clearance,
-    )
-    for r in result.closed_loop_runs:
-        console.print(
-            f"{r.name}: zeta linear {_g(r.linear_damping_ratio)}, march "
-            f"{_g(r.nonlinear_damping_ratio)}, aileron {math.degrees(r.max_aileron_rad):.2f} deg "
-            f"-> {'PASS' if r.passed else 'FAIL: ' + '; '.join(r.reasons)}"
+    summary["clearance"] = {}
+    for name, (law, design) in laws.items():
+        console.rule(f"7. closed-loop flutter boundary ({name})")
+        stages = {"design (both laws)": design_s}
+        t0 = time.perf_counter()
+        closed = flutter_sweep(
+            case,
+            CLEARANCE_SPEEDS_M_S,
+            trim_lift_N=trim_lift_N,
+            alpha_rad=math.radians(5.9),
+            speed_tol_m_s=0.5,
+            controller=law,
         )
-    report = verification_report(
-        result,
-        controller=law,
-        open_loop_flutter=open_sweep,
-        closed_loop_flutter=closed,
-        title=f"Clearance report, {case.name}: {name}",
-        stage_seconds=stages,
-    )
-    try:
-        find_chromium()
-        shot = True
-    except BrowserError:  # a fresh machine without Chromium: the report, no screenshot
-        shot = False
-    files = write_report(report, clearance, screenshot=shot)
-    summary["clearance"] = {
-        "law": name,
-        "controller": law.describe(),
-        "closed_loop_flutter_speed_m_s": v_cl,
-        "closed_loop_flutter_frequency_rad_s": closed.flutter_frequency_rad_s,
-        "verification": result.to_json(),
-        "report_html": str(files.html),
-        "figure": str(fig),
-        "stage_seconds": dict(stages, verification=result.seconds),
-    }
-    console.print(f"report: {files.html} ({report.verdict})")
+        stages["closed-loop flutter sweep"] = time.perf_counter() - t0
+        folder = out_dir / "clearance" / name
+        folder.mkdir(parents=True, exist_ok=True)
+        fig = plot_flutter_open_closed(open_sweep, closed, folder / "flutter_open_closed.png")
+        v_cl = closed.flutter_speed_m_s
+        console.print(
+            "closed-loop flutter "
+            + (
+                f"none up to {CLEARANCE_SPEEDS_M_S[-1]:g} m/s"
+                if v_cl is None
+                else f"{v_cl:.1f} m/s"
+            )
+            + f" (open loop {v_f:.1f} m/s)"
+        )
+        console.rule(f"8. nonlinear verification and report ({name})")
+        speeds = DEMO_VERIFY_SPEEDS_M_S if name == DEMO_DESIGN_PRESETS[0] else (gust.speed_m_s,)
+        result = verify_controller(
+            case,
+            law,
+            speeds_m_s=speeds,
+            trim_lift_N=trim_lift_N,
+            alpha_rad=math.radians(1.2),
+            duration_s=duration_s,
+            gusts=[gust],
+            open_loop=False,
+            out_dir=folder,
+        )
+        for r in result.closed_loop_runs:
+            console.print(
+                f"{r.name}: zeta linear {_g(r.linear_damping_ratio)}, march "
+                f"{_g(r.nonlinear_damping_ratio)}, aileron {math.degrees(r.max_aileron_rad):.2f} "
+                f"deg -> {'PASS' if r.passed else 'FAIL: ' + '; '.join(r.reasons)}"
+            )
+        report = verification_report(
+            result,
+            controller=law,
+            open_loop_flutter=open_sweep,
+            closed_loop_flutter=closed,
+            title=f"Clearance report, {case.name}: {name}",
+            stage_seconds=stages,
+            **design_sections(design),
+        )
+        files = write_report(report, folder, screenshot=shot)
+        summary["clearance"][name] = {
+            "controller": law.describe(),
+            "closed_loop_flutter_speed_m_s": v_cl,
+            "closed_loop_flutter_frequency_rad_s": closed.flutter_frequency_rad_s,
+            "verification": result.to_json(),
+            "report_html": str(files.html),
+            "verdict": report.verdict,
+            "figure": str(fig),
+            "stage_seconds": dict(stages, verification=result.seconds),
+        }
+        console.print(f"report: {files.html} ({report.verdict})")
 
 
 def _g(x):
