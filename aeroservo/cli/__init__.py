@@ -45,6 +45,7 @@ _COMMANDS = (
     ("rootlocus_cmd", "rootlocus", "rootlocus", None),
     ("design_cmd", "design", "design", None),
     ("sweep_cmd", "sweep", "sweep", None),
+    ("verify_cmd", "verify", "verify", None),
 )
 _registered = False
 
