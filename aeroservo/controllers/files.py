@@ -16,8 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -31,6 +29,7 @@ from aeroservo.controllers.laws import (
     VelocityFeedback,
 )
 from aeroservo.errors import CaseError
+from aeroservo.fileio import atomic_write
 
 __all__ = [
     "CONTROLLER_FORMAT",
@@ -143,18 +142,9 @@ class ControllerFile:
 
 
 def _write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) onto ``path`` atomically (:func:`aeroservo.fileio.atomic_write`)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def save_controller(path, controller: Controller, *, case=None, design=None) -> Path:

@@ -628,6 +628,25 @@ def _checks(
 
 
 # ---------------------------------------------------------------------- public
+def _check_arguments(controller, speeds_m_s, duration_s, fit_window, alpha_rad, trim_lift_N):
+    """One-line CaseErrors for :func:`verify_controller`'s arguments; the checked speeds."""
+    from aeroservo.controllers import Controller
+
+    if not isinstance(controller, Controller):
+        raise CaseError(
+            f"controller is a {type(controller).__name__}; a Controller of "
+            "aeroservo.controllers is required"
+        )
+    speeds = _check_speeds(speeds_m_s)
+    if not (math.isfinite(duration_s) and duration_s > 0):
+        raise CaseError(f"duration_s = {duration_s!r}: must be > 0 [s]")
+    if not (0 < fit_window <= 1):
+        raise CaseError(f"fit_window = {fit_window!r}: must be in (0, 1]")
+    if trim_lift_N is None and alpha_rad is None:
+        raise CaseError("give alpha_rad [rad] or trim_lift_N [N]")
+    return speeds
+
+
 def verify_controller(
     case,
     controller,
@@ -648,6 +667,10 @@ def verify_controller(
     progress: Callable[[str, int, int], None] | None = None,
 ) -> VerificationResult:
     """Fly ``controller`` in the nonlinear march beside its linear closed loop.
+
+    Why long: the kick runs (per speed, closed and open loop) and the gust pairs share two
+    closures, the lazily trimmed operating points (one linearisation per speed) and the
+    progress/recorder bookkeeping; splitting them would pass that state around.
 
     Parameters
     ----------
@@ -689,24 +712,15 @@ def verify_controller(
     VerificationResult
     """
     from aeroservo.config import load_case
-    from aeroservo.controllers import Actuator, Controller
+    from aeroservo.controllers import Actuator
     from aeroservo.coupled.march import Disturbance
 
     t_start = time.perf_counter()
     if isinstance(case, str):
         case = load_case(case)
-    if not isinstance(controller, Controller):
-        raise CaseError(
-            f"controller is a {type(controller).__name__}; a Controller of "
-            "aeroservo.controllers is required"
-        )
-    speeds = _check_speeds(speeds_m_s)
-    if not (math.isfinite(duration_s) and duration_s > 0):
-        raise CaseError(f"duration_s = {duration_s!r}: must be > 0 [s]")
-    if not (0 < fit_window <= 1):
-        raise CaseError(f"fit_window = {fit_window!r}: must be in (0, 1]")
-    if trim_lift_N is None and alpha_rad is None:
-        raise CaseError("give alpha_rad [rad] or trim_lift_N [N]")
+    speeds = _check_arguments(
+        controller, speeds_m_s, duration_s, fit_window, alpha_rad, trim_lift_N
+    )
     a_guess = math.radians(2.0) if alpha_rad is None else float(alpha_rad)
     if actuator is None:
         actuator = Actuator(
@@ -715,9 +729,9 @@ def verify_controller(
         )
     limits = (float(actuator.max_deflection_rad), float(actuator.max_rate_rad_s))
     gusts = tuple(gusts)
-    for g in gusts:
-        if not isinstance(g, GustCase):
-            raise CaseError(f"gusts: {g!r} is not a GustCase")
+    bad = [g for g in gusts if not isinstance(g, GustCase)]
+    if bad:
+        raise CaseError(f"gusts: {bad[0]!r} is not a GustCase")
     out = None if out_dir is None else Path(out_dir)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)

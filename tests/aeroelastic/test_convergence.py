@@ -46,6 +46,9 @@ def test_flutter_convergence_levels_match_direct_sweeps():
         [
             "discretisation.n_span=8",
             "discretisation.n_chord=2",
+            # the measured figures below are of the step-tied shed placement; with the
+            # thesis's quarter-panel offset the 2-panel lattice flutters at 84.4 m/s instead
+            "aero.shed_placement=step_fraction",
             "structure.n_bending_modes=2",
             "structure.n_torsion_modes=1",
         ],

@@ -25,7 +25,14 @@ from aeroservo.linear import linearize
 from aeroservo.lti.rootlocus import closed_loop_matrix
 from aeroservo.verify import thesis_velocity_law
 
-COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
+# Pinned to the thesis step (one panel chord of travel): on this 2-panel lattice the automatic
+# step is Hamming-limited at 70 m/s, so the wake (and the state size) would change between
+# the speeds, which the speed locus's eigenvector tracking cannot follow (docs/coupled.md).
+COARSE = [
+    "discretisation.n_chord=2",
+    "discretisation.n_span=8",
+    "discretisation.time_step_rule=panel_chords",
+]
 SPEEDS = np.array([70.0, 100.0, 130.0])
 ALPHA_DEG = 1.2
 
