@@ -45,7 +45,7 @@ COARSE_UVLM = [
 ]
 
 
-def _analysis(method: str):
+def _analysis(method: str, lattice: str = "coarse"):
     from aeroservo.sweeps import FlutterAnalysis
 
     if method == "pk":
@@ -56,20 +56,26 @@ def _analysis(method: str):
         alpha_rad=math.radians(1.2),
         speed_tol_m_s=0.5,
     )
-    return analysis, COARSE_UVLM
+    return analysis, (COARSE_UVLM if lattice == "coarse" else [])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default="uvlm", choices=("uvlm", "pk"))
     parser.add_argument("--workers", default="1,2", help="comma list of local worker counts")
+    parser.add_argument(
+        "--lattice",
+        default="coarse",
+        choices=("coarse", "default"),
+        help="UVLM lattice: coarse 8x2 (points of ~2 s) or the case's own 16x4 (~5 s)",
+    )
     args = parser.parse_args()
 
     import xarray as xr
 
     from aeroservo.sweeps import ExecutorOptions, available_cores, parts_dir, run_sweep
 
-    analysis, overrides = _analysis(args.method)
+    analysis, overrides = _analysis(args.method, args.lattice)
     runs, task_s, datasets = {}, {}, {}
     folder = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
     for workers in [0, *(int(w) for w in args.workers.split(","))]:
