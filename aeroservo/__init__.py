@@ -92,6 +92,18 @@ _EXPORTS: dict[str, str] = {
     "CaseRun": "aeroservo.coupled.runs",
     "march_summary": "aeroservo.results.summary",
     "MarchSummary": "aeroservo.results.summary",
+    # control design, verification, reports, sweeps
+    "DesignSpec": "aeroservo.design.spec",
+    "load_spec": "aeroservo.design.spec",
+    "DesignResult": "aeroservo.workflows.design",
+    "design_controller": "aeroservo.workflows.design",
+    "VerificationResult": "aeroservo.verify.runs",
+    "verify_controller": "aeroservo.verify.runs",
+    "Report": "aeroservo.report.model",
+    "write_report": "aeroservo.report.writer",
+    "SweepResult": "aeroservo.sweeps.sweep",
+    "run_sweep": "aeroservo.sweeps.sweep",
+    "flutter_convergence": "aeroservo.aeroelastic.convergence",
     # figures
     "plot_flutter": "aeroservo.figures.flutter",
     "plot_root_locus": "aeroservo.figures.rootlocus",
@@ -120,6 +132,8 @@ __all__ = [
     "CaseError",
     "CaseRun",
     "Controller",
+    "DesignResult",
+    "DesignSpec",
     "Disturbance",
     "DivergenceError",
     "EigenBranches",
@@ -133,6 +147,7 @@ __all__ = [
     "PKResult",
     "Planform",
     "ReductionResult",
+    "Report",
     "ResultsFileError",
     "RootLocus",
     "SensorNoise",
@@ -142,8 +157,10 @@ __all__ = [
     "StateSpaceController",
     "StaticOutputFeedback",
     "StaticSolution",
+    "SweepResult",
     "UVLM",
     "VelocityFeedback",
+    "VerificationResult",
     "WingCase",
     "WingGainLocus",
     "WingSpeedLocus",
@@ -155,7 +172,9 @@ __all__ = [
     "close_loop",
     "closed_loop_matrix",
     "damping_ratio",
+    "design_controller",
     "era",
+    "flutter_convergence",
     "flutter_sweep",
     "gain_root_locus",
     "hankel_singular_values",
@@ -163,6 +182,7 @@ __all__ = [
     "linearize",
     "load_case",
     "load_controller",
+    "load_spec",
     "load_statespace",
     "march_summary",
     "modal_truncation",
@@ -173,6 +193,7 @@ __all__ = [
     "plot_wing_gain_locus",
     "plot_wing_speed_locus",
     "run_march",
+    "run_sweep",
     "save_controller",
     "save_statespace",
     "signals",
@@ -182,9 +203,11 @@ __all__ = [
     "trim_alpha",
     "velocity_feedback_locus",
     "velocity_feedback_plant",
+    "verify_controller",
     "wing_gain_locus",
     "wing_pk",
     "wing_speed_locus",
+    "write_report",
 ]
 
 
@@ -207,6 +230,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo import signals
     from aeroservo.aero.lattice import Planform, case_panel_chord_m
     from aeroservo.aero.uvlm import UVLM, AeroOptions
+    from aeroservo.aeroelastic.convergence import flutter_convergence
     from aeroservo.aeroelastic.flutter import FlutterResult, flutter_sweep
     from aeroservo.aeroelastic.pk import PKResult, pk_sweep, wing_pk
     from aeroservo.aeroelastic.velocity_locus import (
@@ -226,6 +250,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.coupled.runs import CaseRun, run_march
     from aeroservo.coupled.static import StaticSolution, solve_static, trim_alpha
     from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.design.spec import DesignSpec, load_spec
     from aeroservo.errors import (
         AeroservoError,
         ArgumentError,
@@ -252,5 +277,10 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.lti.rootlocus import RootLocus, closed_loop_matrix, gain_root_locus
     from aeroservo.lti.statespace_io import load_statespace, save_statespace
     from aeroservo.lti.tracking import EigenBranches, damping_ratio, track_eigenvalues
+    from aeroservo.report.model import Report
+    from aeroservo.report.writer import write_report
     from aeroservo.results.errors import ResultsFileError
     from aeroservo.results.summary import MarchSummary, march_summary
+    from aeroservo.sweeps.sweep import SweepResult, run_sweep
+    from aeroservo.verify.runs import VerificationResult, verify_controller
+    from aeroservo.workflows.design import DesignResult, design_controller

@@ -60,7 +60,7 @@ LAYERS: dict[str, set[str]] = {
     "verify": {*_ANALYSES, "design", "workflows", "report"},
     # the report renders a data model of its own: it imports no analysis
     "report": set(_BASE),
-    "aeroservo": {*_ANALYSES, "figures"},
+    "aeroservo": {*_ANALYSES, "figures", "design", "workflows", "verify", "report", "sweeps"},
 }
 LAYERS["cli"] = set(LAYERS) - {"cli"}
 
