@@ -20,11 +20,16 @@ checked with exact numbers:
   the open loop is unstable and the Nyquist criterion needs encirclements). The phase margin
   is the smallest rotation ``|180 deg + arg L|`` (wrapped to [0, 180]) that takes ``L`` to
   -1 at any unit-gain crossing;
-- disk margins (``control.disk_margins``, skew 0) on the same frequency grid up to the
-  Nyquist frequency ``pi / dt``.
+- disk margins (balanced, skew 0, the formula of ``control.disk_margins``) on the same
+  frequency grid up to the Nyquist frequency ``pi / dt``.
 
 The frequency grid is log-spaced from ``1e-2`` rad/s to ``pi/dt``; crossings are located by
-nested grids between the bracketing grid points (four levels of 48 points).
+nested grids between the bracketing grid points (four levels of 48 points). The plant's
+frequency response comes from one complex Schur form of its state matrix per plant
+(:class:`aeroservo.lti.frequency.SchurResponse`, O(n^2) per frequency), the controller's from
+its small realisation: python-control's ``frequency_response`` of the full-order loop cost
+~10 ms per frequency at 1100 states (SLICOT TB05AD is handed the whole matrix at every
+frequency) and was 70 % of a design's time; the two agree to 1e-8 (tests/lti).
 """
 
 from __future__ import annotations
@@ -36,8 +41,16 @@ import control as ct
 import numpy as np
 
 from aeroservo.design.closed_loop import closed_loop_matrices
+from aeroservo.lti.frequency import SchurResponse, disk_margins_from_response
 
-__all__ = ["Certificate", "certify", "loop_margins"]
+__all__ = [
+    "Certificate",
+    "certify",
+    "loop_at_actuator",
+    "loop_margins",
+    "loop_response",
+    "sensor_response",
+]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -215,6 +228,29 @@ def loop_at_actuator(plant, controller) -> ct.StateSpace:
     return -ct.series(G, K)
 
 
+def sensor_response(plant) -> SchurResponse:
+    """The command-to-sensors frequency response of ``plant`` (one Schur form; reusable)."""
+    G = plant.sensor_plant()
+    return SchurResponse(G.A, G.B, G.C, G.D, plant.dt_s)
+
+
+def loop_response(response: SchurResponse, controller, omega) -> np.ndarray:
+    """``L(e^{j omega dt}) = -K G_yu``, shape (n_omega,), from the plant's response and the
+    discrete controller ``(A_d, B_d, C_d, D_d)`` (a 1-output law on the plant's sensors)."""
+    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(M, dtype=float)) for M in controller)
+    om = np.atleast_1d(np.asarray(omega, dtype=float))
+    G = response(om)[:, :, 0]  # (n_omega, n_y)
+    K = np.broadcast_to(Dd.reshape(1, -1).astype(complex), G.shape).copy()
+    n_c = Ad.shape[0] if Ad.size else 0
+    if n_c:
+        z = np.exp(1j * om * response.dt_s)
+        eye = np.eye(n_c)
+        Cd1, Bd2 = Cd.reshape(1, n_c), Bd.reshape(n_c, -1)
+        for i, zi in enumerate(z):
+            K[i] += (Cd1 @ np.linalg.solve(zi * eye - Ad, Bd2)).reshape(-1)
+    return -np.sum(K * G, axis=1)
+
+
 def certify(
     plant,
     controller,
@@ -223,6 +259,7 @@ def certify(
     flutter_reference=None,
     n_frequencies: int = 1500,
     closed_loop_A=None,
+    response: SchurResponse | None = None,
 ) -> Certificate:
     """Exact eigenvalues, damping, margins and disk margins of one closed loop.
 
@@ -246,6 +283,9 @@ def certify(
         loop exactly as the march applies the controller; wing states first). Default:
         :func:`closed_loop_matrices` of ``plant`` (the synthesis's formula; the two are
         tested equal).
+    response : SchurResponse, optional
+        :func:`sensor_response` of ``plant`` when the caller already has it (it is the
+        expensive part and does not depend on the controller).
 
     Returns
     -------
@@ -280,14 +320,15 @@ def certify(
         k = int(np.argmax(ov))
         fb_zeta, fb_freq = float(_zeta(s_ae[k])), float(abs(s_ae[k]))
     omega = frequency_grid(dt, n_frequencies)
-    L = loop_at_actuator(plant, controller)
-    L_jw = np.asarray(L.frequency_response(omega).complex).reshape(-1)
+    if response is None:
+        response = sensor_response(plant)
 
     def evaluate(om):
-        return np.asarray(L.frequency_response(om).complex).reshape(-1)
+        return loop_response(response, controller, om)
 
+    L_jw = evaluate(omega)
     gm_low, gm_high, pm = loop_margins(L_jw, omega, evaluate)
-    dm, dgm, dpm = ct.disk_margins(L, omega, skew=0.0)
+    dm, dgm, dpm = disk_margins_from_response(L_jw)
     return Certificate(
         speed_m_s=plant.speed_m_s,
         dt_s=dt,

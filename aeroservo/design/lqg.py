@@ -154,6 +154,13 @@ def lqg_design(plant, sensor_noise_rms, *, control_weight: float = 1.0) -> LQGRe
     n = A.shape[0]
     L0, P, _ = ct.dlqe(A - Rinv_S @ Cy, np.eye(n), Cy, Qg, R)
     L = np.asarray(L0) + Rinv_S
+    # the filter Riccati is the regulator Riccati of (A^T, C^T, Bw Bw^T, R, S): the same
+    # Newton refinement (with C P C^T + R conditioned ~1e5 on the accelerometer plants, the
+    # transformed SB02OD solution's 1e-12 residual left 1e-7 errors in L)
+    Qw = Bw @ Bw.T
+    for _ in range(_NEWTON_STEPS):
+        Lt, P = _newton_step(A.T, Cy.T, Qw, R, S, L.T)
+        L = Lt.T
     K = lqr.K
     Ad = A - Bu @ K - L @ (Cy - Dyu @ K)
     controller = (Ad, L, -K, np.zeros((1, plant.n_y)))

@@ -35,6 +35,9 @@ class Speeds(_Strict):
     #: known open-loop flutter speed [m/s] and frequency [rad/s]: skips the flutter sweep
     open_loop_flutter_m_s: float | None = Field(None, gt=0)
     open_loop_flutter_frequency_rad_s: float | None = Field(None, gt=0)
+    #: the closed-loop flutter search (full-order models) goes up to this x open-loop flutter
+    #: speed; 0 skips it
+    closed_loop_max_flutter_ratio: float = Field(2.0, ge=0)
 
     @model_validator(mode="after")
     def _both(self):
@@ -63,6 +66,9 @@ class Objective(_Strict):
     n_starts: int = Field(10, ge=1, le=100)
     seed: int = 0
     hankel_tol: float = Field(1e-2, gt=0, lt=1)
+    #: optional Bryson scale of the root bending moment in the performance output [N m]
+    #: (gust load alleviation: the LQG weighs it beside the tip twist)
+    max_root_bending_moment_N_m: float | None = Field(None, gt=0)
 
 
 class Requirements(_Strict):
@@ -70,6 +76,8 @@ class Requirements(_Strict):
     min_damping_ratio: float = 0.015
     gain_margin_db: float = 6.0
     phase_margin_deg: float = 45.0
+    #: closed-loop flutter speed (full-order models) / open-loop flutter speed
+    closed_loop_flutter_ratio: float = Field(1.5, ge=0)
 
 
 class DesignSpec(_Strict):

@@ -3,8 +3,16 @@
 ``design_controller(case, spec)``: the open-loop flutter speed (:func:`flutter_sweep`, trimmed
 as the spec says), the linear models at the design speeds (:func:`linearize`), the design
 plants and their reductions, the multi-model synthesis on the reduced plants, and the
-certificate of the result on every **full-order** plant, with pass/fail per requirement
-(a requirement not met is reported with the measured value, never raised).
+certificate of the result on every **full-order** plant, the closed-loop flutter speed on
+full-order models (:func:`flutter_sweep` with the law in the loop), with pass/fail per
+requirement (a requirement not met is reported with the measured value, never raised).
+
+Structures: the fixed-structure laws (``velocity``, ``static-output``, ``fixed-order``) are
+optimised over every design speed at once; ``lqg`` is designed at one speed (the spec's
+``lqg_speed_m_s``, default the design speed nearest 0.8 x the open-loop flutter speed) on the
+reduced plant, carried to continuous time (inverse Tustin) and certified at every speed.
+Linear models can be passed in and are returned (``linear_models``), so several designs of
+one case share them.
 """
 
 from __future__ import annotations
@@ -48,6 +56,15 @@ class DesignResult:
         The designed law (``save_controller`` writes it).
     seconds : dict
         Wall times of the stages [s].
+    closed_loop_flutter_speed_m_s, closed_loop_flutter_frequency_rad_s : float or None
+        From full-order linear models with the law in the loop; None when the loop stays
+        stable up to ``closed_loop_searched_to_m_s`` (or the search was skipped).
+    closed_loop_searched_to_m_s : float or None
+        Top of the closed-loop search [m/s].
+    closed_loop_sweep : FlutterResult or None
+        The closed-loop sweep itself (V-g, V-omega).
+    linear_models : dict
+        ``{speed [m/s]: LinearModel}`` at the design speeds (reusable by another design).
     """
 
     spec: DesignSpec
@@ -60,6 +77,11 @@ class DesignResult:
     controller: dict
     seconds: dict
     law: object = None
+    closed_loop_flutter_speed_m_s: float | None = None
+    closed_loop_flutter_frequency_rad_s: float | None = None
+    closed_loop_searched_to_m_s: float | None = None
+    closed_loop_sweep: object = None
+    linear_models: dict = dataclasses.field(default_factory=dict)
 
     def to_json(self) -> dict:
         certs = self.certificates
@@ -84,14 +106,15 @@ class DesignResult:
                 }
                 for c in certs
             ],
-            # the closed-loop sweep belongs to VERIFY (issue 8 item 6); null until it lands
-            "closed_loop_flutter_speed_m_s": None,
+            "closed_loop_flutter_speed_m_s": self.closed_loop_flutter_speed_m_s,
+            "closed_loop_flutter_frequency_rad_s": self.closed_loop_flutter_frequency_rad_s,
+            "closed_loop_searched_to_m_s": self.closed_loop_searched_to_m_s,
             "certificates": [c.to_json() for c in certs],
             "reductions": [r.to_json() for r in self.reductions],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
             "synthesis": None
-            if self.synthesis is None
+            if not hasattr(self.synthesis, "h2_norms")
             else {
                 "objective": self.synthesis.objective,
                 "h2_norms_reduced": self.synthesis.h2_norms.tolist(),
@@ -119,7 +142,8 @@ def _trim_kwargs(spec: DesignSpec, alpha_guess: float) -> dict:
     return {"alpha_rad": math.radians(spec.trim.alpha_deg)}
 
 
-def _requirements(spec: DesignSpec, certs) -> list[dict]:
+def _requirements(spec: DesignSpec, certs, v_f: float, closed_loop=None) -> list[dict]:
+    """Pass/fail rows; ``closed_loop = (flutter speed or None, searched to)`` [m/s]."""
     req = spec.requirements
     rows = [
         (
@@ -153,6 +177,19 @@ def _requirements(spec: DesignSpec, certs) -> list[dict]:
             lambda m, r: m >= r,
         ),
     ]
+    if closed_loop is not None:
+        speed, searched = closed_loop
+        # no closed-loop flutter up to the top of the search: the ratio is at least that
+        ratio = (searched if speed is None else speed) / v_f
+        rows.append(
+            (
+                "closed_loop_flutter_ratio"
+                + (f" (stable up to {searched:.1f} m/s)" if speed is None else ""),
+                req.closed_loop_flutter_ratio,
+                ratio,
+                lambda m, r: m >= r,
+            )
+        )
     out = []
     for name, required, measured, ok in rows:
         measured = float(measured)
@@ -168,27 +205,35 @@ def _requirements(spec: DesignSpec, certs) -> list[dict]:
     return out
 
 
-def _design_models(case, spec, speeds, alpha0, w_f, perf, mx, mr, say):
-    """Linear models at the design speeds, their flutter-mode references, plants, reductions.
-
-    Returns ``(models, full plants, reduced plants, references, linearise [s], reduce [s])``;
-    the reference of a speed is the structural part of the eigenvector nearest ``w_f``.
-    """
+def _linear_model(case, spec, v, guess):
     from aeroservo.linear.linearize import linearize
 
+    try:
+        return linearize(case, speed_m_s=float(v), **_trim_kwargs(spec, guess))
+    except DivergenceError:
+        # the trim's second probe is 0.5 deg above the guess, which at high speed can
+        # leave the model's range: start 0.5 deg lower (as the flutter sweep does)
+        lower = _trim_kwargs(spec, guess - math.radians(0.5))
+        return linearize(case, speed_m_s=float(v), **lower)
+
+
+def _design_models(case, spec, speeds, alpha0, w_f, plant_kwargs, reduce_at, cache, say):
+    """Linear models at the design speeds, their flutter-mode references, plants, reductions.
+
+    ``reduce_at``: indices of the speeds whose plants are reduced (the others: None);
+    ``cache``: ``{speed: LinearModel}`` reused and filled. Returns ``(models, full plants,
+    reduced plants, references, linearise [s], reduce [s])``; the reference of a speed is the
+    structural part of the eigenvector nearest ``w_f``.
+    """
     models, fulls, reds, refs = [], [], [], []
     alpha_prev, v_prev = None, None
     t_lin = t_red = 0.0
-    for v in speeds:
+    for i, v in enumerate(speeds):
         guess = alpha0 if alpha_prev is None else alpha_prev * (v_prev / v) ** 2
         ts = time.perf_counter()
-        try:
-            model = linearize(case, speed_m_s=float(v), **_trim_kwargs(spec, guess))
-        except DivergenceError:
-            # the trim's second probe is 0.5 deg above the guess, which at high speed can
-            # leave the model's range: start 0.5 deg lower (as the flutter sweep does)
-            lower = _trim_kwargs(spec, guess - math.radians(0.5))
-            model = linearize(case, speed_m_s=float(v), **lower)
+        model = cache.get(float(v))
+        if model is None:
+            model = cache[float(v)] = _linear_model(case, spec, v, guess)
         alpha_prev, v_prev = model.operating_point["alpha_rad"], float(v)
         z, vecs, _ = model.eigen()
         s = np.log(z.astype(complex)) / model.dt_s
@@ -197,81 +242,49 @@ def _design_models(case, spec, speeds, alpha0, w_f, perf, mx, mr, say):
         refs.append((np.arange(sl.start, sl.stop), vecs[sl, k]))
         t_lin += time.perf_counter() - ts
         ts = time.perf_counter()
-        full = design_plant(
-            model.system,
-            spec.sensors,
-            perf,
-            max_deflection_rad=mx,
-            max_rate_rad_s=mr,
-            gust_intensity_m2_s=spec.objective.gust_intensity_m2_s,
-            speed_m_s=float(v),
-        )
-        red = reduce_plant(full, hankel_tol=spec.objective.hankel_tol)
+        full = design_plant(model.system, spec.sensors, speed_m_s=float(v), **plant_kwargs)
+        red = reduce_plant(full, hankel_tol=spec.objective.hankel_tol) if i in reduce_at else None
         t_red += time.perf_counter() - ts
         models.append(model)
         fulls.append(full)
         reds.append(red)
-        say(f"{v:.1f} m/s: {full.system.nstates} -> {red.order} states")
+        say(
+            f"{v:.1f} m/s: {full.system.nstates} states"
+            + ("" if red is None else f" -> {red.order} (reduced)")
+        )
     return models, fulls, reds, refs, t_lin, t_red
 
 
-def design_controller(case, spec, *, progress=None) -> DesignResult:
-    """Design, then certify on the full-order models (see the module notes).
-
-    Parameters
-    ----------
-    case : WingCase or str
-        Case or preset name / TOML path.
-    spec : DesignSpec or str
-        Spec or preset name (``velocity-multipoint``, ``static-two-sensor``) / TOML path.
-    progress : callable, optional
-        ``progress(message)`` after each stage.
-
-    Returns
-    -------
-    DesignResult
-    """
+def _open_loop_flutter(case, spec, alpha0):
     from aeroservo.aeroelastic.flutter import flutter_sweep
-    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
-    from aeroservo.config import load_case
-    from aeroservo.controllers import close_loop
 
-    say = progress or (lambda message: None)
-    if isinstance(case, str):
-        case = load_case(case)
-    if not isinstance(spec, DesignSpec):
-        spec = load_spec(spec)
-    if spec.structure == "lqr":
-        raise CaseError(
-            "structure = 'lqr': a full-state law cannot be flown from sensors; it is the "
-            "benchmark aeroservo.design.lqr_design (use 'lqg' for a sensor-based design)"
-        )
-    if not case.aileron.enabled:
-        raise CaseError("aileron.enabled = false: a design needs the aileron")
-    times = {}
-    t0 = time.perf_counter()
-    alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
     if spec.speeds.open_loop_flutter_m_s is not None:
-        v_f = spec.speeds.open_loop_flutter_m_s
-        w_f = spec.speeds.open_loop_flutter_frequency_rad_s
-    else:
-        sweep = flutter_sweep(
-            case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
-        )
-        if sweep.flutter_speed_m_s is None:
-            raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
-        v_f, w_f = sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
-    times["open_loop_flutter_s"] = time.perf_counter() - t0
-    say(f"open-loop flutter {v_f:.1f} m/s")
-    speeds = _design_speeds(spec, v_f)
-    mx = math.radians(case.aileron.max_deflection_deg)
-    mr = math.radians(case.aileron.max_rate_deg_s)
-    actuator = Actuator(max_deflection_rad=mx, max_rate_rad_s=mr)
-    perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
-    models, fulls, reds, refs, t_lin, t_red = _design_models(
-        case, spec, speeds, alpha0, w_f, perf, mx, mr, say
+        return spec.speeds.open_loop_flutter_m_s, spec.speeds.open_loop_flutter_frequency_rad_s
+    sweep = flutter_sweep(
+        case, [60.0, 90.0, 120.0], speed_tol_m_s=1.0, **_trim_kwargs(spec, alpha0)
     )
-    times["linearise_s"], times["reduce_s"] = t_lin, t_red
+    if sweep.flutter_speed_m_s is None:
+        raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
+    return sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
+
+
+def _lqg_index(spec, speeds, v_f) -> int:
+    target = spec.lqg_speed_m_s if spec.lqg_speed_m_s is not None else 0.8 * v_f
+    return int(np.argmin(np.abs(np.asarray(speeds) - target)))
+
+
+def _design_law(spec, speeds, reds, v_f, say):
+    """The law: LQG at one speed, or the multi-model synthesis. Returns ``(law, synthesis)``."""
+    if spec.structure == "lqg":
+        from aeroservo.design.lqg import inverse_tustin, lqg_design
+
+        i = _lqg_index(spec, speeds, v_f)
+        plant = reds[i].plant
+        lqg = lqg_design(plant, spec.sensor_noise_rms, control_weight=spec.control_weight)
+        Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, plant.dt_s)
+        say(f"LQG at {speeds[i]:.1f} m/s: {Ac.shape[0]} compensator states")
+        law = StateSpaceController(A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0)
+        return law, lqg
     structure = ControllerStructure(
         tuple(spec.sensors),
         tuple(spec.gain_bounds),
@@ -279,7 +292,6 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         schedule=spec.schedule,
         reference_speed_m_s=float(np.mean(speeds)),
     )
-    t2 = time.perf_counter()
     synthesis = synthesize(
         [r.plant for r in reds],
         structure,
@@ -287,10 +299,15 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
         n_starts=spec.objective.n_starts,
         seed=spec.objective.seed,
     )
-    times["synthesis_s"] = time.perf_counter() - t2
     say(f"synthesis objective {synthesis.objective:.4g}")
-    law = _controller(spec, structure, synthesis, speeds)
-    t3 = time.perf_counter()
+    return _controller(spec, structure, synthesis, speeds), synthesis
+
+
+def _certificates(case, law, models, fulls, refs, actuator):
+    """The law on each full-order plant, flown as the march flies it."""
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.controllers import close_loop
+
     certs = []
     for model, full, ref in zip(models, fulls, refs, strict=True):
         labels = list(model.system.state_labels)
@@ -310,20 +327,140 @@ def design_controller(case, spec, *, progress=None) -> DesignResult:
                 closed_loop_A=np.asarray(loop.A),
             )
         )
+    return certs
+
+
+def _closed_loop_boundary(case, spec, law, actuator, speeds, certs, v_f, models):
+    """Closed-loop flutter speed on full-order models: bisect between the last stable and the
+    first unstable design speed, or sweep above the design speeds up to
+    ``closed_loop_max_flutter_ratio x v_f``. Returns ``(speed, frequency, searched_to,
+    sweep)``; an unstable first design speed gives ``(that speed, None, it, None)``."""
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+
+    top = spec.speeds.closed_loop_max_flutter_ratio * v_f
+    stable = [c.spectral_radius < 1.0 for c in certs]
+    if not stable[0]:
+        return float(speeds[0]), None, float(speeds[0]), None
+    if all(stable):
+        if top <= speeds[-1]:
+            return None, None, float(speeds[-1]), None
+        grid, start = np.linspace(speeds[-1], top, 4), len(speeds) - 1
+    else:
+        start = stable.index(False) - 1
+        grid = np.array([speeds[start], speeds[start + 1]])
+    trim = _trim_kwargs(spec, models[start].operating_point["alpha_rad"])
+    sweep = flutter_sweep(case, grid, speed_tol_m_s=1.0, controller=law, actuator=actuator, **trim)
+    if sweep.flutter_speed_m_s is None:
+        return None, None, float(grid[-1]), sweep
+    return (
+        float(sweep.flutter_speed_m_s),
+        sweep.flutter_frequency_rad_s,
+        float(grid[-1]),
+        sweep,
+    )
+
+
+def _closed_loop_stage(case, spec, law, actuator, speeds, certs, v_f, models, say):
+    if spec.speeds.closed_loop_max_flutter_ratio <= 0:
+        return None, None, None, None
+    boundary = _closed_loop_boundary(case, spec, law, actuator, speeds, certs, v_f, models)
+    found = boundary[0] is not None
+    say(
+        "closed-loop flutter "
+        + (f"{boundary[0]:.1f} m/s" if found else f"none up to {boundary[2]:.1f} m/s")
+    )
+    return boundary
+
+
+def design_controller(case, spec, *, progress=None, linear_models=None) -> DesignResult:
+    """Design, then certify on the full-order models (see the module notes).
+
+    Parameters
+    ----------
+    case : WingCase or str
+        Case or preset name / TOML path.
+    spec : DesignSpec or str
+        Spec or preset name (``velocity-multipoint``, ``lqg-accelerometers``,
+        ``static-two-sensor``) / TOML path.
+    progress : callable, optional
+        ``progress(message)`` after each stage.
+    linear_models : dict, optional
+        ``{speed [m/s]: LinearModel}`` of this case and trim to reuse (e.g. another design's
+        ``DesignResult.linear_models``); missing speeds are linearised and added.
+
+    Returns
+    -------
+    DesignResult
+    """
+    from aeroservo.config import load_case
+
+    say = progress or (lambda message: None)
+    if isinstance(case, str):
+        case = load_case(case)
+    if not isinstance(spec, DesignSpec):
+        spec = load_spec(spec)
+    if spec.structure == "lqr":
+        raise CaseError(
+            "structure = 'lqr': a full-state law cannot be flown from sensors; it is the "
+            "benchmark aeroservo.design.lqr_design (use 'lqg' for a sensor-based design)"
+        )
+    if not case.aileron.enabled:
+        raise CaseError("aileron.enabled = false: a design needs the aileron")
+    times = {}
+    t0 = time.perf_counter()
+    alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
+    v_f, w_f = _open_loop_flutter(case, spec, alpha0)
+    times["open_loop_flutter_s"] = time.perf_counter() - t0
+    say(f"open-loop flutter {v_f:.1f} m/s")
+    speeds = _design_speeds(spec, v_f)
+    mx = math.radians(case.aileron.max_deflection_deg)
+    mr = math.radians(case.aileron.max_rate_deg_s)
+    actuator = Actuator(max_deflection_rad=mx, max_rate_rad_s=mr)
+    perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
+    if spec.objective.max_root_bending_moment_N_m is not None:
+        perf[signals.ROOT_BENDING_MOMENT] = spec.objective.max_root_bending_moment_N_m
+    plant_kwargs = {
+        "performance_max": perf,
+        "max_deflection_rad": mx,
+        "max_rate_rad_s": mr,
+        "gust_intensity_m2_s": spec.objective.gust_intensity_m2_s,
+    }
+    reduce_at = (
+        {_lqg_index(spec, speeds, v_f)} if spec.structure == "lqg" else set(range(len(speeds)))
+    )
+    cache = {} if linear_models is None else linear_models
+    models, fulls, reds, refs, t_lin, t_red = _design_models(
+        case, spec, speeds, alpha0, w_f, plant_kwargs, reduce_at, cache, say
+    )
+    times["linearise_s"], times["reduce_s"] = t_lin, t_red
+    t2 = time.perf_counter()
+    law, synthesis = _design_law(spec, speeds, reds, v_f, say)
+    times["synthesis_s"] = time.perf_counter() - t2
+    t3 = time.perf_counter()
+    certs = _certificates(case, law, models, fulls, refs, actuator)
     times["certificate_s"] = time.perf_counter() - t3
+    say("certified on the full-order plants")
+    t4 = time.perf_counter()
+    boundary = _closed_loop_stage(case, spec, law, actuator, speeds, certs, v_f, models, say)
+    times["closed_loop_flutter_s"] = time.perf_counter() - t4
     times["total_s"] = time.perf_counter() - t0
-    controller = law.to_dict()
+    closed = None if boundary[2] is None else (boundary[0], boundary[2])
     return DesignResult(
         spec=spec,
         open_loop_flutter_speed_m_s=float(v_f),
         design_speeds_m_s=speeds,
         synthesis=synthesis,
-        reductions=reds,
+        reductions=[r for r in reds if r is not None],
         certificates=certs,
-        requirements=_requirements(spec, certs),
-        controller=controller,
+        requirements=_requirements(spec, certs, float(v_f), closed),
+        controller=law.to_dict(),
         seconds=times,
         law=law,
+        closed_loop_flutter_speed_m_s=boundary[0],
+        closed_loop_flutter_frequency_rad_s=boundary[1],
+        closed_loop_searched_to_m_s=boundary[2],
+        closed_loop_sweep=boundary[3],
+        linear_models=cache,
     )
 
 

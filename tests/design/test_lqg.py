@@ -65,8 +65,21 @@ def test_lqg_predictor_gain_equals_the_riccati_with_correlated_noise(plant):
     S = Bw @ Dyw.T
     # dual (filter) Riccati: A^T, C^T with the cross term S
     P = scipy.linalg.solve_discrete_are(A.T, Cy.T, Bw @ Bw.T, R, s=S)
+    # two Riccati solvers (SLICOT SB02OD on the decorrelated problem + Newton / SciPy QZ):
+    # the stabilising solutions agree to round-off of |P| (measured 1e-13)
+    np.testing.assert_allclose(lqg.P, P, rtol=0, atol=1e-10 * np.abs(P).max())
+    # the gain is (A P C' + S)(C P C' + R)^-1: C P C' + R is conditioned ~4e5 on these
+    # accelerometer channels, so the gains of the two P agree only to ~1e-6 of |L|; check
+    # the gain formula on our P exactly, and the estimator's eigenvalues (well conditioned)
+    M = Cy @ lqg.P @ Cy.T + R
+    np.testing.assert_allclose(
+        lqg.L @ M, A @ lqg.P @ Cy.T + S, rtol=0, atol=1e-10 * np.abs(A @ lqg.P @ Cy.T).max()
+    )
     L = (A @ P @ Cy.T + S) @ np.linalg.inv(Cy @ P @ Cy.T + R)
-    np.testing.assert_allclose(lqg.L, L, rtol=1e-8, atol=1e-8 * np.abs(L).max())
+    ours = np.sort_complex(np.linalg.eigvals(A - lqg.L @ Cy))
+    ref = np.sort_complex(np.linalg.eigvals(A - L @ Cy))
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-8)
+    assert np.max(np.abs(ours)) < 1.0
 
 
 def test_lqg_closed_loop_eigenvalues_are_regulator_and_estimator_eigenvalues(plant):

@@ -1,0 +1,138 @@
+"""``design_controller`` end to end on the coarse thesis wing (8 x 2 lattice).
+
+References, independent of the design code: the closed-loop flutter speed is checked by
+direct eigenvalues of freshly linearised full-order closed loops just below and just above
+it (not the sweep's tracking); the LQG compensator flown at its design step is checked
+against the discrete LQG compensator by frequency response (Tustin of the inverse Tustin is
+the identity); the closed-loop boundary requirement row is checked against the ratio.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aeroservo.controllers import Actuator, close_loop
+from aeroservo.design.spec import load_spec
+from aeroservo.linear import linearize
+from aeroservo.workflows.design import design_controller
+
+VELOCITY_SPEC = """
+name = "velocity-test"
+structure = "velocity"
+sensors = ["bending_velocity_m_s", "twist_rate_rad_s"]
+gain_bounds = [0.2, 0.5]
+[speeds]
+min_m_s = 60.0
+max_flutter_ratio = 1.4
+count = 3
+closed_loop_max_flutter_ratio = 1.8
+[trim]
+lift_N = 7819.0
+[objective]
+n_starts = 1
+seed = 0
+"""
+
+
+@pytest.fixture(scope="module")
+def open_loop(coarse_case):
+    """The coarse wing's open-loop flutter point (the workflow's own first stage, run once
+    here and handed to both designs through the spec)."""
+    from aeroservo.aeroelastic import flutter_sweep
+
+    sweep = flutter_sweep(
+        coarse_case,
+        [60.0, 90.0, 120.0],
+        speed_tol_m_s=1.0,
+        trim_lift_N=7819.0,
+        alpha_rad=math.radians(2.0),
+    )
+    return {
+        "open_loop_flutter_m_s": sweep.flutter_speed_m_s,
+        "open_loop_flutter_frequency_rad_s": sweep.flutter_frequency_rad_s,
+    }
+
+
+def _radius(case, law, speed, alpha_guess):
+    model = linearize(case, speed_m_s=speed, trim_lift_N=7819.0, alpha_rad=alpha_guess)
+    actuator = Actuator(
+        max_deflection_rad=math.radians(case.aileron.max_deflection_deg),
+        max_rate_rad_s=math.radians(case.aileron.max_rate_deg_s),
+    )
+    loop = close_loop(model.system, law, speed_m_s=speed, actuator=actuator)
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(loop.A)))))
+
+
+def test_velocity_design_closed_loop_flutter_speed_by_direct_eigenvalues(
+    coarse_case, open_loop, tmp_path
+):
+    path = tmp_path / "spec.toml"
+    path.write_text(VELOCITY_SPEC)
+    spec = load_spec(path)
+    spec = spec.model_copy(update={"speeds": spec.speeds.model_copy(update=open_loop)})
+    result = design_controller(coarse_case, spec)
+    v_f = result.open_loop_flutter_speed_m_s
+    assert 60.0 < v_f < 120.0
+    out = result.to_json()
+    assert out["closed_loop_flutter_speed_m_s"] == result.closed_loop_flutter_speed_m_s
+    v_cl = result.closed_loop_flutter_speed_m_s
+    row = [r for r in result.requirements if r["name"].startswith("closed_loop_flutter_ratio")]
+    assert len(row) == 1
+    if v_cl is None:
+        # stable to the top of the search: check the top directly
+        top = result.closed_loop_searched_to_m_s
+        assert top == pytest.approx(1.8 * v_f)
+        alpha = float(result.closed_loop_sweep.alpha_rad[-1]) - math.radians(0.5)
+        assert _radius(coarse_case, result.law, top, alpha) < 1.0
+        assert row[0]["measured"] == pytest.approx(top / v_f)
+    else:
+        # the sweep bisects to 1 m/s: stable 1.5 m/s below, unstable 1.5 m/s above
+        assert v_cl > 1.4 * v_f * 0.5
+        guess = float(np.nanmin(result.closed_loop_sweep.alpha_rad)) - math.radians(0.5)
+        assert _radius(coarse_case, result.law, v_cl - 1.5, guess) < 1.0
+        assert _radius(coarse_case, result.law, v_cl + 1.5, guess) > 1.0
+        assert row[0]["measured"] == pytest.approx(v_cl / v_f)
+    assert row[0]["passed"] == (row[0]["measured"] >= 1.5)
+    # the design's models are returned for reuse, keyed by the design speeds
+    assert sorted(result.linear_models) == pytest.approx(list(result.design_speeds_m_s))
+
+
+def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case, open_loop):
+    from aeroservo.design.lqg import lqg_design
+
+    spec = load_spec("lqg-accelerometers")
+    speeds = spec.speeds.model_copy(
+        update={"count": 3, "closed_loop_max_flutter_ratio": 0.0, **open_loop}
+    )
+    spec = spec.model_copy(update={"speeds": speeds})
+    result = design_controller(coarse_case, spec)
+    assert result.closed_loop_flutter_speed_m_s is None
+    assert result.closed_loop_searched_to_m_s is None
+    # the LQG speed: the design speed nearest 0.8 x the open-loop flutter speed
+    speeds = result.design_speeds_m_s
+    i = int(np.argmin(np.abs(speeds - 0.8 * result.open_loop_flutter_speed_m_s)))
+    (red,) = result.reductions
+    assert red.plant.speed_m_s == pytest.approx(speeds[i])
+    lqg = lqg_design(red.plant, spec.sensor_noise_rms, control_weight=spec.control_weight)
+    flown = result.law.for_march(speed_m_s=speeds[i], dt_s=red.plant.dt_s).realisation()
+    # frequency responses of the two discrete compensators (1 output, n_y inputs)
+    dt = red.plant.dt_s
+    for w in (1.0, 19.0, 120.0):
+        z = np.exp(1j * w * dt)
+        ref = (
+            lqg.controller[2]
+            @ np.linalg.solve(
+                z * np.eye(lqg.controller[0].shape[0]) - lqg.controller[0], lqg.controller[1]
+            )
+            + lqg.controller[3]
+        )
+        ours = flown[2] @ np.linalg.solve(z * np.eye(flown[0].shape[0]) - flown[0], flown[1])
+        ours = ours + flown[3]
+        # Tustin(inverse Tustin) = identity up to the round-off of two 20-state solves
+        np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
+    # certified at every design speed on the full-order plants
+    assert len(result.certificates) == len(speeds)
+    assert result.certificates[i].stable
