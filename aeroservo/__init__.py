@@ -98,6 +98,8 @@ _EXPORTS: dict[str, str] = {
     "DesignResult": "aeroservo.workflows.design",
     "design_controller": "aeroservo.workflows.design",
     "VerificationResult": "aeroservo.verify.runs",
+    "ClearanceResult": "aeroservo.verify.clearance",
+    "clear_controller": "aeroservo.verify.clearance",
     "verify_controller": "aeroservo.verify.runs",
     "Report": "aeroservo.report.model",
     "write_report": "aeroservo.report.writer",
@@ -131,6 +133,7 @@ __all__ = [
     "ArgumentError",
     "CaseError",
     "CaseRun",
+    "ClearanceResult",
     "Controller",
     "DesignResult",
     "DesignSpec",
@@ -169,6 +172,7 @@ __all__ = [
     "build_modal_model",
     "case_panel_chord_m",
     "case_to_toml",
+    "clear_controller",
     "close_loop",
     "closed_loop_matrix",
     "damping_ratio",
@@ -282,5 +286,6 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.results.errors import ResultsFileError
     from aeroservo.results.summary import MarchSummary, march_summary
     from aeroservo.sweeps.sweep import SweepResult, run_sweep
+    from aeroservo.verify.clearance import ClearanceResult, clear_controller
     from aeroservo.verify.runs import VerificationResult, verify_controller
     from aeroservo.workflows.design import DesignResult, design_controller

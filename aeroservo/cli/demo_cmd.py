@@ -1,16 +1,22 @@
-"""``aeroservo demo``: the main job on the built-in thesis wing, end to end.
+"""``aeroservo demo``: the whole chain on the built-in thesis wing, end to end.
 
 1. structure: natural frequencies of the modal model (closed forms) and the beam FE check;
 2. statics: the aeroelastic equilibrium at 50 m/s, linear and nonlinear curvature;
-3. flutter boundary: the linear UVLM models swept in speed at constant lift, and the
-   strip-theory p-k estimate;
-4. time domain: the nonlinear march released from equilibrium at a speed below and one above
-   flutter, the dominant mode of the tip twist fitted;
-5. control: the same unstable case with the velocity-feedback law closed, verified in the
-   nonlinear march.
+3. open-loop flutter boundary: the linear UVLM models swept in speed at constant lift, and
+   the strip-theory p-k estimate;
+4. design: the thesis's two-gain structure on (bending velocity, twist rate) optimised over
+   the speed envelope (``velocity-multipoint``, demo-sized: 4 design speeds, 2 starts), and
+   an LQG compensator from the accelerometers and the root bending moment
+   (``lqg-accelerometers``), each certified on the full-order models (damping, margins,
+   disk margins) with its closed-loop flutter speed from full-order models;
+5. verification: each law flown in the nonlinear march (actuator limits active) beside its
+   linear closed loop — the two-gain law at 100, 125 and 150 m/s, the LQG in a seeded von
+   Karman gust at 0.8 x the open-loop flutter speed, open loop beside closed loop;
+6. report: one HTML clearance report per law (figures embedded) and its JSON twin.
 
-Results go to ``--out`` (default ``demo_out/``): netCDF runs, a Rerun recording of the
-closed-loop run, PNG histories and ``summary.json``.
+Results go to ``--out`` (default ``demo_out/``): ``velocity/`` and ``lqg/`` (controller.json,
+netCDF runs, report.html, report.json), the open-loop V-g/V-omega PNGs, one Rerun recording
+of every run (``demo.rrd``) and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -22,21 +28,17 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from aeroservo import signals
 from aeroservo.cli.common import JsonOpt, emit_json
 
-__all__ = ["demo", "run_demo", "DEMO_SPEEDS_M_S", "DEMO_GAINS_THESIS"]
-
-#: Release speeds of the demo's marches [m/s] and their angles of attack [deg] (thesis 5.3:
-#: the angle falls with speed so that the lift is about constant).
-DEMO_SPEEDS_M_S = ((75.0, 2.4), (100.0, 1.2))
+__all__ = ["demo", "run_demo", "FLUTTER_SPEEDS_M_S"]
 
 #: Speeds of the demo's linear flutter sweep [m/s] (the boundary is bisected to 0.1 m/s).
 FLUTTER_SPEEDS_M_S = tuple(float(v) for v in np.arange(50.0, 141.0, 10.0))
-
-#: Velocity-feedback gains of the closed-loop run: the thesis's (G1, G2) = (-5, 50) of
-#: Figs. 5.10-5.12 in its non-dimensional convention (docs/control.md: the convention in which
-#: these gains reproduce the thesis's suppression at 100 and 125 m/s).
-DEMO_GAINS_THESIS = (-5.0, 50.0)
+#: Design speeds and starts of the demo's designs (the presets use 8 speeds, 10 starts).
+DEMO_DESIGN_SPEEDS, DEMO_STARTS = 4, 2
+#: Verification speeds of the two-gain law [m/s] (issue 8's 100, 125, 150 m/s).
+VERIFY_SPEEDS_M_S = (100.0, 125.0, 150.0)
 
 OutOpt = Annotated[Path, typer.Option("--out", help="Directory for the demo's results (created).")]
 DurationOpt = Annotated[
@@ -48,56 +50,6 @@ def _console(quiet: bool):
     from rich.console import Console
 
     return Console(stderr=True, quiet=quiet)
-
-
-def _march(case, speed, alpha_deg, duration_s, *, controller=None, recorder=None, bar=None):
-    from aeroservo.controllers import Actuator
-    from aeroservo.coupled import Disturbance, run_march
-
-    state = {}
-
-    def progress(k, n):
-        if "task" not in state:
-            state["task"] = bar.add_task(f"march {speed:g} m/s", total=n)
-        bar.update(state["task"], completed=k)
-
-    run = run_march(
-        case,
-        speed_m_s=speed,
-        alpha_rad=math.radians(alpha_deg),
-        duration_s=duration_s,
-        min_steps=16,
-        progress=progress if bar else None,
-        recorder=recorder,
-        disturbance=Disturbance(tip_twist_rad=math.radians(0.5)),
-        controller=controller,
-        actuator=Actuator(),
-        record_every=4,
-    )
-    return run.system, run.result
-
-
-def _fit(result) -> dict:
-    from aeroservo.results import march_summary
-
-    summary = march_summary(result, fit_window=0.6, strict=True)
-    return {
-        "growth_rate_1_s": float(summary.growth_rate_1_s),
-        "frequency_rad_s": float(summary.frequency_rad_s),
-        "damping_ratio": float(summary.damping_ratio),
-        "max_tip_twist_deg": summary.max_tip_twist_deg,
-        "max_aileron_deg": summary.max_aileron_deg,
-        "completed": summary.completed,
-        "steps": summary.steps,
-    }
-
-
-def _plot(runs: dict, path: Path) -> None:
-    from aeroservo.figures import plot_march_histories
-
-    plot_march_histories(
-        runs, path, title="luton1991: released from static equilibrium (+0.5 deg tip twist)"
-    )
 
 
 def _statics(case, console) -> list[dict]:
@@ -131,7 +83,7 @@ def _fmt(v, unit):
     return "none in range" if v is None else f"{v:.1f} {unit}"
 
 
-def _flutter(case, trim_lift_N: float, out_dir: Path, console) -> dict:
+def _flutter(case, trim_lift_N: float, out_dir: Path, console):
     """Step 3: the strip-theory p-k estimate and the linear UVLM sweep at constant lift."""
     from rich.progress import BarColumn, Progress, TextColumn
 
@@ -179,73 +131,105 @@ def _flutter(case, trim_lift_N: float, out_dir: Path, console) -> dict:
         f"strip-theory p-k:   flutter {pk.flutter_speed_m_s:.1f} m/s at "
         f"{pk.flutter_frequency_rad_s:.2f} rad/s, divergence {pk.divergence_speed_m_s:.1f} m/s"
     )
-    return part
+    return part, sweep
 
 
-def _open_loop(case, duration_s, out_dir: Path, console, bar, runs: dict) -> list[dict]:
-    """Step 4: the marches released below and above flutter (datasets into ``runs``)."""
-    from aeroservo.results import write_dataset_atomic
+def _demo_spec(name: str, flutter: dict):
+    """A preset sized for the demo, with the open-loop flutter point of step 3."""
+    from aeroservo.design import load_spec
 
-    fits = []
-    for speed, alpha_deg in DEMO_SPEEDS_M_S:
-        _, result = _march(case, speed, alpha_deg, duration_s, bar=bar)
-        write_dataset_atomic(result.dataset, out_dir / f"open_loop_{speed:g}_m_s.nc")
-        runs[f"{speed:g} m/s open loop"] = result.dataset
-        fit = _fit(result) | {"speed_m_s": speed, "alpha_deg": alpha_deg}
-        fits.append(fit)
-        console.print(
-            f"{speed:5.1f} m/s: damping ratio {fit['damping_ratio']:+.4f} at "
-            f"{fit['frequency_rad_s']:.2f} rad/s -> "
-            + ("decays" if fit["growth_rate_1_s"] < 0 else "GROWS (flutter)")
-        )
-    return fits
-
-
-def _closed_loop(case, duration_s, out_dir: Path, console, bar, runs: dict) -> tuple[dict, Path]:
-    """Step 5: the unstable case with the thesis's gains, recorded to Rerun."""
-    from aeroservo.aero import case_panel_chord_m
-    from aeroservo.controllers import VelocityFeedback
-    from aeroservo.recording import RunRecorder
-    from aeroservo.results import write_dataset_atomic
-
-    speed, alpha_deg = DEMO_SPEEDS_M_S[-1]
-    controller = VelocityFeedback.from_convention(
-        *DEMO_GAINS_THESIS, "thesis", speed_m_s=speed, panel_chord_m=case_panel_chord_m(case)
+    spec = load_spec(name)
+    speeds = spec.speeds.model_copy(
+        update={
+            "count": DEMO_DESIGN_SPEEDS,
+            "open_loop_flutter_m_s": flutter["flutter_speed_m_s"],
+            "open_loop_flutter_frequency_rad_s": flutter["flutter_frequency_rad_s"],
+        }
     )
-    g1, g2 = controller.g1_rad_per_m_s, controller.g2_s
-    rrd = out_dir / f"closed_loop_{speed:g}_m_s.rrd"
-    with RunRecorder(str(rrd), spawn=False) as recorder:
-        _, result = _march(
-            case, speed, alpha_deg, duration_s, controller=controller, recorder=recorder, bar=bar
+    objective = spec.objective.model_copy(update={"n_starts": DEMO_STARTS})
+    return spec.model_copy(update={"speeds": speeds, "objective": objective})
+
+
+def _clear(case, name, out_dir, flutter, sweep, cache, recorder, console, **kwargs) -> dict:
+    """Steps 4-6 for one preset: design, certify, verify, report."""
+    from aeroservo.verify.clearance import clear_controller
+
+    spec = _demo_spec(name, flutter)
+    with console.status(f"{name}: designing") as status:
+        result = clear_controller(
+            case,
+            spec,
+            out_dir,
+            open_loop_flutter=sweep,
+            linear_models=cache,
+            recorder=recorder,
+            progress=lambda message: status.update(f"{name}: {message}"),
+            **kwargs,
         )
-    write_dataset_atomic(result.dataset, out_dir / f"closed_loop_{speed:g}_m_s.nc")
-    runs[f"{speed:g} m/s, thesis gains (-5, 50): G1={g1:.3g} rad/(m/s), G2={g2:.3g} s"] = (
-        result.dataset
-    )
-    fit = _fit(result) | {
-        "speed_m_s": speed,
-        "alpha_deg": alpha_deg,
-        "gains_thesis": list(DEMO_GAINS_THESIS),
-        "gains_si": [g1, g2],
-    }
+    d, v = result.design.to_json(), result.verification.to_json()
+    cl = d["closed_loop_flutter_speed_m_s"]
     console.print(
-        f"{speed:5.1f} m/s closed loop: damping ratio {fit['damping_ratio']:+.4f}, max aileron "
-        f"{fit['max_aileron_deg']:.3f} deg -> "
-        + ("flutter suppressed" if fit["growth_rate_1_s"] < 0 else "NOT suppressed")
+        f"{name}: closed-loop flutter "
+        + (
+            f"{cl:.1f} m/s"
+            if cl is not None
+            else f"none up to {d['closed_loop_searched_to_m_s']:.1f} m/s"
+        )
+        + f" (open loop {d['open_loop_flutter_speed_m_s']:.1f}); flutter-branch zeta >= "
+        f"{d['flutter_branch_min_damping_ratio']:.3f}, every mode >= {d['min_damping_ratio']:.4f}, "
+        f"GM {d['gain_margin_db']:.1f} dB, PM {d['phase_margin_deg']:.0f} deg"
     )
-    return fit, rrd
+    for row in d["requirements"]:
+        if not row["passed"]:
+            console.print(
+                f"  not met: {row['name']} = {row['measured']} (required {row['required']})"
+            )
+    for run in v["runs"]:
+        zl, zn = run["linear_damping_ratio"], run["nonlinear_damping_ratio"]
+        fit = "" if zn is None else f", zeta march {zn:+.4f} / linear {zl:+.4f}"
+        console.print(
+            f"  {run['name']}{fit}, aileron {run['max_aileron_deg']:.2f} deg: "
+            + ("pass" if run["passed"] else "FAIL")
+        )
+    gusts = []
+    for gust, open_run, closed_run in result.verification.gust_pairs():
+        row = {"speed_m_s": gust.speed_m_s, "gust": gust.describe()}
+        for sig in (signals.ROOT_BENDING_MOMENT, signals.TIP_TWIST):
+            o, c = open_run.rms.get(sig), closed_run.rms.get(sig)
+            row[f"rms_{sig}"] = {"open": o, "closed": c}
+            if o and c is not None:
+                row[f"rms_{sig}"]["change"] = c / o - 1.0
+        gusts.append(row)
+        rbm, tw = row[f"rms_{signals.ROOT_BENDING_MOMENT}"], row[f"rms_{signals.TIP_TWIST}"]
+        console.print(
+            f"  gust {gust.speed_m_s:g} m/s ({gust.describe()}): RMS root bending moment "
+            f"{rbm['open']:.1f} -> {rbm['closed']:.1f} N m "
+            f"({100 * rbm.get('change', math.nan):+.0f} %), "
+            f"RMS tip twist {100 * tw.get('change', math.nan):+.0f} %"
+        )
+    console.print(f"  report: {result.report.html}")
+    return {
+        "controller_file": str(result.controller_file),
+        "report_html": str(result.report.html),
+        "design": d,
+        "verification": v,
+        "gusts": gusts,
+        "seconds": result.seconds,
+    }
 
 
 def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dict:
     """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
     import json
-
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    import time
 
     from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
     from aeroservo.config import load_case
+    from aeroservo.recording import RunRecorder
     from aeroservo.results import atomic_write
+    from aeroservo.verify import GustCase
 
+    t0 = time.perf_counter()
     console = _console(quiet)
     out_dir.mkdir(parents=True, exist_ok=True)
     case = load_case("luton1991")
@@ -261,30 +245,60 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
     statics = _statics(case, console)
     summary["static_50_m_s"] = statics
 
-    console.rule("3. flutter boundary: linear UVLM models (constant lift) and strip-theory p-k")
+    console.rule("3. open-loop flutter boundary: linear UVLM models (constant lift), p-k")
     # Thesis 5.3: the angle falls with speed to keep the lift of 50 m/s at 5.9 deg.
-    summary |= _flutter(case, statics[-1]["linear_lift_N"], out_dir, console)
-
-    console.rule("4. nonlinear time march (UVLM + modal structure, Hamming)")
-    runs: dict = {}
-    with Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} steps"),
-        TimeRemainingColumn(),
-        console=console,
-        transient=True,
-    ) as bar:
-        summary["open_loop"] = _open_loop(case, duration_s, out_dir, console, bar, runs)
-        console.rule("5. velocity feedback (thesis eq. 5.1) verified in the nonlinear march")
-        summary["closed_loop"], rrd = _closed_loop(case, duration_s, out_dir, console, bar, runs)
+    part, sweep = _flutter(case, statics[-1]["linear_lift_N"], out_dir, console)
+    summary |= part
+    flutter = part["uvlm_linear"]
+    if flutter["flutter_speed_m_s"] is None:
+        raise typer.Exit(1)
+    v_gust = round(0.8 * flutter["flutter_speed_m_s"], 1)
+    cache: dict = {}
+    rrd = out_dir / "demo.rrd"
+    with RunRecorder(str(rrd), spawn=False) as recorder:
+        console.rule("4-6. two-gain law (velocity-multipoint): design, verify, report")
+        summary["velocity"] = _clear(
+            case,
+            "velocity-multipoint",
+            out_dir / "velocity",
+            flutter,
+            sweep,
+            cache,
+            recorder,
+            console,
+            verify_speeds_m_s=VERIFY_SPEEDS_M_S,
+            duration_s=duration_s,
+        )
+        console.rule(f"4-6. LQG (lqg-accelerometers): design, gust at {v_gust:g} m/s, report")
+        gust = GustCase(
+            speed_m_s=v_gust,
+            intensity_m_s=1.0,
+            length_m=100.0,
+            seed=1,
+            duration_s=max(duration_s, 1.0),
+            min_rbm_rms_reduction=0.2,
+        )
+        summary["lqg"] = _clear(
+            case,
+            "lqg-accelerometers",
+            out_dir / "lqg",
+            flutter,
+            sweep,
+            cache,
+            recorder,
+            console,
+            verify_speeds_m_s=(v_gust,),
+            gusts=(gust,),
+            duration_s=duration_s,
+        )
     summary["rerun"] = str(rrd)
-    figure = out_dir / "histories.png"
-    _plot(runs, figure)
-    summary["figure"] = str(figure)
+    summary["seconds"] = time.perf_counter() - t0
     text = json.dumps(summary, indent=2)
     atomic_write(out_dir / "summary.json", lambda tmp: tmp.write_text(text))
-    console.print(f"results in {out_dir}/ (netCDF runs, {rrd.name}, {figure.name}, summary.json)")
+    console.print(
+        f"results in {out_dir}/: velocity/ and lqg/ (report.html, controller.json, runs), "
+        f"{rrd.name}, flutter PNGs, summary.json ({summary['seconds']:.0f} s)"
+    )
     return summary
 
 
@@ -293,12 +307,13 @@ def demo(
     duration_s: DurationOpt = 1.5,
     json_output: JsonOpt = False,
 ) -> None:
-    """The main job on the built-in thesis wing (luton1991), end to end, in about a minute.
+    """The whole chain on the built-in thesis wing (luton1991), in a few minutes.
 
-    Structure modes [rad/s], static equilibrium at 50 m/s, the strip-theory flutter estimate
-    [m/s], nonlinear marches below and above flutter, and flutter suppression by the
-    thesis's velocity feedback verified in the nonlinear march. Writes netCDF, PNG, a Rerun
-    recording and summary.json under --out.
+    Structure modes [rad/s], static equilibrium at 50 m/s, the open-loop flutter boundary
+    [m/s], a two-gain law optimised over the speed envelope and an LQG, each certified on
+    full-order models (margins [dB, deg]) with its closed-loop flutter speed [m/s], flown in
+    the nonlinear march beside the linear prediction, and one HTML clearance report per law.
+    Writes under --out.
     """
     summary = run_demo(out, duration_s=duration_s, quiet=json_output)
     if json_output:

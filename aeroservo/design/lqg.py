@@ -123,7 +123,9 @@ def _newton_step(A, B, Q, R, N, K):
     return K_new, S
 
 
-def lqg_design(plant, sensor_noise_rms, *, control_weight: float = 1.0) -> LQGResult:
+def lqg_design(
+    plant, sensor_noise_rms, *, control_weight: float = 1.0, input_noise_rms: float = 0.0
+) -> LQGResult:
     """LQG compensator from the plant's sensors (see the module notes).
 
     Parameters
@@ -133,6 +135,10 @@ def lqg_design(plant, sensor_noise_rms, *, control_weight: float = 1.0) -> LQGRe
         Rms of each sensor's noise per sample (sensor units), > 0.
     control_weight : float
         As :func:`lqr_design`.
+    input_noise_rms : float
+        Fictitious noise at the aileron command [rad per sample], >= 0: loop-transfer
+        recovery at the plant input (Doyle-Stein). As it grows the loop broken at the
+        actuator approaches the full-state LQR loop, recovering its margins there.
 
     Returns
     -------
@@ -145,7 +151,13 @@ def lqg_design(plant, sensor_noise_rms, *, control_weight: float = 1.0) -> LQGRe
             f"({list(plant.sensors)}) is required"
         )
     lqr = lqr_design(plant, control_weight=control_weight)
+    if not (np.isfinite(input_noise_rms) and input_noise_rms >= 0):
+        raise CaseError(f"input_noise_rms = {input_noise_rms!r}: must be finite and >= 0")
     A, Bu, Bw, Cy, Dyu, Dyw, *_ = plant.matrices()
+    # the process noise: the gust, and the fictitious input noise of the recovery, which
+    # reaches the sensors through their feedthrough of the command as well
+    Bw = np.hstack([Bw, input_noise_rms * Bu])
+    Dyw = np.hstack([Dyw, input_noise_rms * Dyu])
     R = Dyw @ Dyw.T + np.diag(noise**2)
     S = Bw @ Dyw.T
     Rinv_S = np.linalg.solve(R, S.T).T  # S R^-1

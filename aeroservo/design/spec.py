@@ -92,10 +92,14 @@ class DesignSpec(_Strict):
     objective: Objective = Objective()
     requirements: Requirements = Requirements()
     verification_speeds_m_s: list[float] = [100.0, 125.0, 150.0]
-    #: LQG: sensor noise rms per sensor (sensor units) and the design speed [m/s]
-    #: (default: the design speed nearest 0.8 x the open-loop flutter speed)
+    #: LQG: sensor noise rms per sensor (sensor units) and the design speed: explicit [m/s],
+    #: or this ratio x the open-loop flutter speed (added to the design speeds, so the LQG's
+    #: own point is certified too; default: the design speed nearest 0.8 x the flutter speed)
     sensor_noise_rms: list[float] | None = None
-    lqg_speed_m_s: float | None = None
+    lqg_speed_m_s: float | None = Field(None, gt=0)
+    lqg_flutter_ratio: float | None = Field(None, gt=0)
+    #: LQG loop-transfer recovery at the actuator input: fictitious command noise [rad]
+    lqg_input_noise_rms: float = Field(0.0, ge=0)
     control_weight: float = Field(1.0, gt=0)
 
     @model_validator(mode="after")
@@ -114,6 +118,8 @@ class DesignSpec(_Strict):
             self.sensor_noise_rms is None or len(self.sensor_noise_rms) != len(self.sensors)
         ):
             raise ValueError("structure 'lqg' needs sensor_noise_rms, one value per sensor")
+        if self.lqg_speed_m_s is not None and self.lqg_flutter_ratio is not None:
+            raise ValueError("give lqg_speed_m_s or lqg_flutter_ratio, not both")
         if self.structure == "fixed-order" and self.order == 0:
             raise ValueError("structure 'fixed-order' needs order 1..4")
         return self

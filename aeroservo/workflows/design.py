@@ -126,14 +126,22 @@ class DesignResult:
 
 def _design_speeds(spec: DesignSpec, flutter_m_s: float) -> np.ndarray:
     if spec.speeds.speeds_m_s:
-        return np.array(sorted(spec.speeds.speeds_m_s), dtype=float)
-    top = spec.speeds.max_flutter_ratio * flutter_m_s
-    if top <= spec.speeds.min_m_s:
-        raise CaseError(
-            f"speeds.max_flutter_ratio = {spec.speeds.max_flutter_ratio}: the top speed "
-            f"{top:.1f} m/s is below speeds.min_m_s = {spec.speeds.min_m_s}"
-        )
-    return np.linspace(spec.speeds.min_m_s, top, spec.speeds.count)
+        speeds = np.array(sorted(spec.speeds.speeds_m_s), dtype=float)
+    else:
+        top = spec.speeds.max_flutter_ratio * flutter_m_s
+        if top <= spec.speeds.min_m_s:
+            raise CaseError(
+                f"speeds.max_flutter_ratio = {spec.speeds.max_flutter_ratio}: the top speed "
+                f"{top:.1f} m/s is below speeds.min_m_s = {spec.speeds.min_m_s}"
+            )
+        speeds = np.linspace(spec.speeds.min_m_s, top, spec.speeds.count)
+    if spec.structure == "lqg":
+        explicit = spec.lqg_speed_m_s
+        if explicit is None and spec.lqg_flutter_ratio is not None:
+            explicit = round(spec.lqg_flutter_ratio * flutter_m_s, 1)
+        if explicit is not None and not np.any(np.isclose(speeds, explicit)):
+            speeds = np.sort(np.append(speeds, float(explicit)))
+    return speeds
 
 
 def _trim_kwargs(spec: DesignSpec, alpha_guess: float) -> dict:
@@ -269,7 +277,12 @@ def _open_loop_flutter(case, spec, alpha0):
 
 
 def _lqg_index(spec, speeds, v_f) -> int:
-    target = spec.lqg_speed_m_s if spec.lqg_speed_m_s is not None else 0.8 * v_f
+    if spec.lqg_speed_m_s is not None:
+        target = spec.lqg_speed_m_s
+    elif spec.lqg_flutter_ratio is not None:
+        target = round(spec.lqg_flutter_ratio * v_f, 1)
+    else:
+        target = 0.8 * v_f
     return int(np.argmin(np.abs(np.asarray(speeds) - target)))
 
 
@@ -280,7 +293,12 @@ def _design_law(spec, speeds, reds, v_f, say):
 
         i = _lqg_index(spec, speeds, v_f)
         plant = reds[i].plant
-        lqg = lqg_design(plant, spec.sensor_noise_rms, control_weight=spec.control_weight)
+        lqg = lqg_design(
+            plant,
+            spec.sensor_noise_rms,
+            control_weight=spec.control_weight,
+            input_noise_rms=spec.lqg_input_noise_rms,
+        )
         Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, plant.dt_s)
         say(f"LQG at {speeds[i]:.1f} m/s: {Ac.shape[0]} compensator states")
         law = StateSpaceController(A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0)

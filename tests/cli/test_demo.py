@@ -1,47 +1,55 @@
-"""``aeroservo demo``: the pipeline runs end to end and writes what it says it writes."""
+"""``aeroservo demo``: the whole chain runs end to end and writes what it says it writes."""
 
 from __future__ import annotations
 
 import json
+import math
 
-import numpy as np
 import pytest
 
 from aeroservo.cli import main
 
 
 @pytest.mark.slow
-def test_demo_writes_runs_figure_recording_and_summary(tmp_path, capsys):
+def test_demo_writes_designs_reports_recording_and_summary(tmp_path, capsys):
     out = tmp_path / "demo"
     # 0.4 s per march (~100-160 steps) keeps the test short; the fitted damping of so short a
-    # record is not checked here (tests/coupled checks decay/growth with longer runs).
+    # record is not checked here (tests/verify checks the march against the linear loop).
     status = main(["demo", "--out", str(out), "--duration-s", "0.4", "--json"])
     assert status == 0
     summary = json.loads(capsys.readouterr().out)
     assert json.loads((out / "summary.json").read_text()) == summary
     for name in (
-        "open_loop_75_m_s.nc",
-        "open_loop_100_m_s.nc",
-        "closed_loop_100_m_s.nc",
-        "closed_loop_100_m_s.rrd",
-        "histories.png",
+        "demo.rrd",
+        "velocity/controller.json",
+        "velocity/report.html",
+        "velocity/report.json",
+        "lqg/controller.json",
+        "lqg/report.html",
+        "lqg/report.json",
     ):
         assert (out / name).stat().st_size > 0, name
     # Independent checks of two stages: the strip-theory p-k flutter of the thesis wing
     # (docs/pk.md: 75.8 m/s, 19.3 rad/s) and the closed-form first bending frequency.
     assert summary["pk"]["flutter_speed_m_s"] == pytest.approx(75.8, abs=0.1)
     assert summary["modes_rad_s"][0] == pytest.approx(6.7504, rel=1e-4)
-    # Thesis Figs. 5.10-5.12: (-5, 50) suppresses flutter at 100 m/s with aileron
-    # deflections under 2 deg.
-    assert summary["closed_loop"]["max_aileron_deg"] < 2.0
-    assert all(run["completed"] for run in summary["open_loop"])
-    # The loop must remove most of the oscillation the open loop keeps at the same speed:
-    # tip-twist spread over the second half of the record (the open loop at 100 m/s is
-    # slightly unstable, so its spread cannot fall below its initial ~0.3 deg).
-    from aeroservo.results import read_dataset
-
-    def spread(name):
-        twist = read_dataset(out / name)["tip_twist_rad"].values
-        return float(np.std(twist[twist.size // 2 :]))
-
-    assert spread("closed_loop_100_m_s.nc") < 0.5 * spread("open_loop_100_m_s.nc")
+    # the designs were made at the open-loop flutter point of step 3
+    v_f = summary["uvlm_linear"]["flutter_speed_m_s"]
+    for name in ("velocity", "lqg"):
+        design = summary[name]["design"]
+        assert design["open_loop_flutter_speed_m_s"] == pytest.approx(v_f)
+        assert len(design["design_speeds_m_s"]) == 4
+        # the actuator limits are active in the march: no run exceeds the case's 15 deg
+        for run in summary[name]["verification"]["runs"]:
+            assert run["completed"], run["name"]
+            assert run["max_aileron_deg"] <= 15.0 + 1e-9
+    # the two-gain law's gains stay inside the spec's bounds |g1| <= 0.2, |g2| <= 0.5
+    g1, g2 = summary["velocity"]["design"]["gains"][0]
+    assert abs(g1) <= 0.2 and abs(g2) <= 0.5
+    speeds = [run["speed_m_s"] for run in summary["velocity"]["verification"]["runs"]]
+    assert sorted(set(speeds)) == [100.0, 125.0, 150.0]
+    # the LQG's gust pair: open and closed loop in the same seeded field at 0.8 V_f
+    (gust,) = summary["lqg"]["gusts"]
+    assert gust["speed_m_s"] == pytest.approx(round(0.8 * v_f, 1))
+    rbm = gust["rms_root_bending_moment_N_m"]
+    assert rbm["open"] > 0 and math.isfinite(rbm["closed"])

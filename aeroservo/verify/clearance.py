@@ -1,0 +1,191 @@
+"""Design, certify, verify and report in one call: a controller's clearance.
+
+``clear_controller(case, spec)`` is the chain a control engineer runs for one law:
+
+1. :func:`aeroservo.workflows.design.design_controller` — the law designed on reduced
+   plants, certified on the full-order ones (damping, spectral radius, margins, disk
+   margins) and its closed-loop flutter speed from full-order linear models;
+2. the controller file (JSON, with the case's stamp and the design's numbers);
+3. :func:`aeroservo.verify.verify_controller` — the law flown in the nonlinear march at the
+   spec's verification speeds (kick runs, open loop beside closed loop) and in the gust
+   cases given, with the actuator limits active, beside the linear closed loop;
+4. the report (:func:`aeroservo.report.write_report`): HTML with the figures embedded and its
+   JSON twin, the design's requirements first, then the verification's.
+
+Speeds at or past the closed-loop flutter speed need not decay (only the agreement with
+the linear prediction is checked there).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from pathlib import Path
+
+__all__ = ["ClearanceResult", "clear_controller"]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ClearanceResult:
+    """Outcome of :func:`clear_controller`.
+
+    Attributes
+    ----------
+    design : DesignResult
+    verification : VerificationResult
+    controller_file : Path
+    report : ReportFiles
+        ``html``, ``json`` (and ``screenshot``) paths.
+    seconds : dict
+        Wall times: ``design_s``, ``verify_s``, ``report_s`` [s].
+    """
+
+    design: object
+    verification: object
+    controller_file: Path
+    report: object
+    seconds: dict
+
+    @property
+    def all_passed(self) -> bool:
+        """Every design requirement met and every verification run passed."""
+        return all(r["passed"] for r in self.design.requirements) and bool(
+            self.verification.all_passed
+        )
+
+    def to_json(self) -> dict:
+        return {
+            "design": self.design.to_json(),
+            "verification": self.verification.to_json(),
+            "controller_file": str(self.controller_file),
+            "report_html": str(self.report.html),
+            "report_json": str(self.report.json),
+            "all_passed": self.all_passed,
+            "seconds": self.seconds,
+        }
+
+
+def clear_controller(
+    case,
+    spec,
+    out_dir,
+    *,
+    verify_speeds_m_s=None,
+    gusts=(),
+    duration_s: float = 1.5,
+    open_loop_runs: bool = True,
+    open_loop_flutter=None,
+    linear_models=None,
+    recorder=None,
+    screenshot: bool = False,
+    progress=None,
+):
+    """Design ``spec`` for ``case``, verify it in the nonlinear march, write the report.
+
+    Parameters
+    ----------
+    case : WingCase or str
+    spec : DesignSpec or str
+        Spec or preset name.
+    out_dir : path-like
+        Folder (created): ``controller.json``, the runs' netCDF files, ``report.html``,
+        ``report.json``.
+    verify_speeds_m_s : sequence of float, optional
+        Default: the spec's ``verification_speeds_m_s``.
+    gusts : sequence of GustCase
+        Gust runs (open and closed loop in the same seeded field).
+    duration_s : float
+        Length of each kick run [s].
+    open_loop_runs : bool
+        Also march each kick run open loop.
+    open_loop_flutter : FlutterResult, optional
+        The open-loop sweep, for the report's V-g / V-omega figure.
+    linear_models : dict, optional
+        ``{speed: LinearModel}`` shared with other designs (filled).
+    recorder : RunRecorder, optional
+        Open Rerun recorder for the runs.
+    screenshot : bool
+        Also write the report's first-screen screenshot (headless Chromium).
+    progress : callable, optional
+        ``progress(message)`` at each stage.
+
+    Returns
+    -------
+    ClearanceResult
+    """
+    from aeroservo.config import case_to_toml, load_case
+    from aeroservo.controllers import save_controller
+    from aeroservo.report import write_report
+    from aeroservo.verify.report import design_sections, verification_report
+    from aeroservo.verify.runs import verify_controller
+    from aeroservo.workflows.design import design_controller
+
+    say = progress or (lambda message: None)
+    if isinstance(case, str):
+        case = load_case(case)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    seconds = {}
+    t0 = time.perf_counter()
+    design = design_controller(case, spec, progress=say, linear_models=linear_models)
+    seconds["design_s"] = time.perf_counter() - t0
+    payload = design.to_json()
+    keys = (
+        "min_damping_ratio",
+        "flutter_branch_min_damping_ratio",
+        "spectral_radius_max",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "closed_loop_flutter_speed_m_s",
+        "requirements",
+        "design_speeds_m_s",
+    )
+    controller_file = save_controller(
+        out / "controller.json",
+        design.law,
+        case=case_to_toml(case),
+        design={"spec": design.spec.model_dump(), "results": {k: payload[k] for k in keys}},
+    )
+    speeds = (
+        list(design.spec.verification_speeds_m_s)
+        if verify_speeds_m_s is None
+        else [float(v) for v in verify_speeds_m_s]
+    )
+    trim = design.spec.trim
+    t1 = time.perf_counter()
+    verification = verify_controller(
+        case,
+        design.law,
+        speeds_m_s=speeds,
+        trim_lift_N=trim.lift_N,
+        alpha_rad=None if trim.alpha_deg is None else math.radians(trim.alpha_deg),
+        duration_s=duration_s,
+        gusts=tuple(gusts),
+        open_loop=open_loop_runs,
+        require_decay_m_s=design.closed_loop_flutter_speed_m_s,
+        out_dir=out,
+        recorder=recorder,
+        progress=lambda name, k, n: say(f"verify {k}/{n}: {name}"),
+    )
+    seconds["verify_s"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    report = verification_report(
+        verification,
+        controller=design.law,
+        open_loop_flutter=open_loop_flutter,
+        closed_loop_flutter=design.closed_loop_sweep,
+        title=f"{case.name}: {design.spec.name} ({design.spec.structure}) clearance",
+        stage_seconds={f"design: {k}": v for k, v in design.seconds.items()},
+        **design_sections(design),
+    )
+    files = write_report(report, out, screenshot=screenshot)
+    seconds["report_s"] = time.perf_counter() - t2
+    say(f"report {files.html}")
+    return ClearanceResult(
+        design=design,
+        verification=verification,
+        controller_file=Path(controller_file),
+        report=files,
+        seconds=seconds,
+    )
