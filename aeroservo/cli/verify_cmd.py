@@ -75,6 +75,28 @@ def verify(
     no_open_loop: Annotated[
         bool, typer.Option("--no-open-loop", help="Skip the open-loop kick runs.")
     ] = False,
+    locus_scales: Annotated[
+        str,
+        typer.Option(
+            "--locus-scales",
+            help="Gain scales of the designed loop's root locus at each speed, start:stop:step "
+            "or a comma list containing 1 (full-order models); 'none' skips it.",
+        ),
+    ] = "0:1.5:0.1",
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            help="Run the marches on N local worker processes (dask; numba/BLAS threads = "
+            "cores // N). Default: serially in this process.",
+        ),
+    ] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Run the marches on a running dask scheduler (tcp://host:port)."
+        ),
+    ] = None,
     rerun: Annotated[
         Path | None,
         typer.Option("--rerun", help="Log every run to this Rerun recording (.rrd)."),
@@ -97,6 +119,7 @@ def verify(
     from aeroservo.config import case_to_toml
     from aeroservo.controllers import load_controller
     from aeroservo.report import write_report
+    from aeroservo.sweeps import ExecutorOptions
     from aeroservo.verify import GustCase, verification_report, verify_controller
 
     if alpha_deg is not None and trim_lift_N is not None:
@@ -108,6 +131,10 @@ def verify(
     if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
         raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
     values = _speeds(speeds, parse_speeds)
+    scales = _scales(locus_scales)
+    executor = ExecutorOptions(
+        workers=0 if workers is None and scheduler is None else workers, scheduler=scheduler
+    )
     if not controller_file.is_file():
         raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
     wing = load_case(case, overrides)
@@ -133,6 +160,8 @@ def verify(
         gusts=gusts,
         open_loop=not no_open_loop,
         require_decay_m_s=require_decay_to,
+        root_locus_scales=scales,
+        executor=executor,
         out_dir=out,
     )
     recorder = None
@@ -189,6 +218,35 @@ def verify(
 
 def _f(x):
     return "  -   " if x is None else f"{x:+.4f}"
+
+
+def _scales(text: str):
+    """``--locus-scales``: ``none``, a comma list or ``start:stop:step`` (stop included)."""
+    import numpy as np
+
+    from aeroservo.verify.locus import check_scales
+
+    if text.strip().lower() in ("", "none", "off"):
+        return None
+    try:
+        if ":" in text:
+            start, stop, step = (float(p) for p in text.split(":"))
+            if not step > 0:
+                raise ValueError
+            values = np.arange(start, stop + 0.5 * step, step)
+        else:
+            values = np.array([float(p) for p in text.split(",") if p.strip()])
+    except ValueError:
+        raise CaseError(
+            f"--locus-scales = {text!r}: give start:stop:step (e.g. 0:1.5:0.1), a comma list "
+            "or none"
+        ) from None
+    try:
+        return check_scales(np.round(values, 12))
+    except CaseError:
+        raise CaseError(
+            f"--locus-scales = {text!r}: need >= 2 increasing scales >= 0 containing 1"
+        ) from None
 
 
 def _speeds(text: str, parse):

@@ -139,7 +139,7 @@ def root_locus_figure(locus: RootLocusData) -> bytes:
         "x",
         color="black",
         markersize=7,
-        label=f"scale {locus.scales[i0]:g}",
+        label=f"scale {locus.scales[i0]:g}" + (" (open loop)" if locus.scales[i0] == 0 else ""),
     )
     ax.plot(
         upper[i1].real,
@@ -150,6 +150,7 @@ def root_locus_figure(locus: RootLocusData) -> bytes:
         label=f"scale {locus.scales[i1]:g} (design)",
     )
     ax.axvline(0.0, color="black", linewidth=0.9)
+    _clip_far_branches(ax, upper)
     ax.set_xlabel("real part σ [1/s]")
     ax.set_ylabel("imaginary part ω [rad/s]")
     where = f" at {locus.speed_m_s:g} m/s" if math.isfinite(locus.speed_m_s) else ""
@@ -157,6 +158,23 @@ def root_locus_figure(locus: RootLocusData) -> bytes:
     ax.set_title(f"Root locus of the designed loop{where}{plane}", fontsize=10)
     fig.legend(loc="outside right center", fontsize=8, frameon=False)
     return _png(fig)
+
+
+def _clip_far_branches(ax, s: np.ndarray) -> None:
+    """Limit the axes to the branches near the imaginary axis: a branch whose decay rate
+    is far beyond the oscillatory ones (an overdamped structural or lag pole) would squeeze
+    the rest into a line; it is left out of view (its numbers stay in the data)."""
+    finite = s[np.isfinite(s)]
+    if finite.size == 0:
+        return
+    w = float(np.max(np.abs(finite.imag)))
+    if w <= 0:
+        return
+    left = min(-0.05 * w, float(np.min(finite.real[finite.real >= -2.0 * w], initial=0.0)))
+    right = max(0.05 * w, float(np.max(finite.real)))
+    pad = 0.05 * (right - left)
+    ax.set_xlim(left - pad, right + pad)
+    ax.set_ylim(-0.02 * w, 1.05 * w)
 
 
 def margins_figure(margins: MarginsVsSpeed) -> bytes:

@@ -642,10 +642,15 @@ class GustRMS:
             _array(self, name, ndim=1)
             _shape(self, name, (len(names),), "(n_signals,)")
 
+    def ratio(self) -> np.ndarray:
+        """Closed-loop RMS over open-loop RMS [1] per signal (NaN where the open loop is 0)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = self.closed_loop_rms / self.open_loop_rms
+        return np.where(self.open_loop_rms == 0, np.nan, out)
+
     def change_percent(self) -> np.ndarray:
         """Closed-loop RMS change relative to open loop [%] (negative: reduced)."""
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return 100.0 * (self.closed_loop_rms / self.open_loop_rms - 1.0)
+        return 100.0 * (self.ratio() - 1.0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -92,15 +92,24 @@ def _plain(value, where: str):
     raise ReportError(f"{where}: {type(value).__name__} cannot be written to JSON")
 
 
+#: Keys ``report_to_dict`` derives from a section's fields (dropped again on reading).
+_DERIVED = {"gust_rms": ("ratio", "change_percent")}
+
+
 def report_to_dict(report: Report) -> dict:
-    """The report as JSON-compatible data: every field, plus ``verdict`` and ``missing``."""
-    return {
+    """The report as JSON-compatible data: every field, plus ``verdict`` and ``missing``,
+    and per gust case ``ratio`` (closed / open RMS) and ``change_percent``."""
+    data = {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
         "verdict": report.verdict,
         "missing": report.missing(),
         **_plain(report, "report"),
     }
+    for g, out in zip(report.gust_rms, data["gust_rms"], strict=True):
+        out["ratio"] = _plain(g.ratio(), "report.gust_rms.ratio")
+        out["change_percent"] = _plain(g.change_percent(), "report.gust_rms.change_percent")
+    return data
 
 
 _SECTIONS = {
@@ -155,6 +164,14 @@ def report_from_dict(data: Mapping) -> Report:
     body = {
         k: v for k, v in data.items() if k not in ("format", "format_version", "verdict", "missing")
     }
+    for key, derived in _DERIVED.items():
+        if isinstance(body.get(key), list):
+            body[key] = [
+                {k: v for k, v in item.items() if k not in derived}
+                if isinstance(item, Mapping)
+                else item
+                for item in body[key]
+            ]
     for key, cls in _SECTIONS.items():
         if body.get(key) is not None:
             body[key] = _section(cls, body[key], f"report.{key}")

@@ -14,9 +14,10 @@ import math
 
 import numpy as np
 
-from aeroservo import signals
+from aeroservo.verify.runs import GUST_SIGNALS
+from aeroservo.verify.stats import rms
 
-__all__ = ["controller_summary", "design_sections", "verification_report"]
+__all__ = ["controller_summary", "design_sections", "gust_rms_tables", "verification_report"]
 
 
 def controller_summary(controller):
@@ -48,6 +49,32 @@ def controller_summary(controller):
         if sched is None
         else np.asarray(sched["gains"], dtype=float).reshape(len(sched["speeds_m_s"]), 1, -1),
     )
+
+
+def gust_rms_tables(result) -> tuple:
+    """``report.GustRMS`` per gust case of a verification: the nonlinear march's RMS open
+    vs closed loop (:data:`GUST_SIGNALS`), then the same from the linear model's histories
+    in the same field (source ``"linear model"``)."""
+    from aeroservo.report import GustRMS
+
+    out = []
+    names = tuple(GUST_SIGNALS)
+    for source, attr in (("nonlinear march", "nonlinear"), ("linear model", "linear")):
+        for g, o, c in result.gust_pairs():
+            ho, hc = getattr(o, attr), getattr(c, attr)
+            if not all(s in ho and s in hc for s in names):
+                continue
+            out.append(
+                GustRMS(
+                    case=g.describe(),
+                    speed_m_s=g.speed_m_s,
+                    signals=names,
+                    open_loop_rms=np.array([rms(ho[s]) for s in names]),
+                    closed_loop_rms=np.array([rms(hc[s]) for s in names]),
+                    source=source,
+                )
+            )
+    return tuple(out)
 
 
 def _worst(values, sense):
@@ -93,7 +120,6 @@ def verification_report(
     from aeroservo.report import (
         ActuatorUsage,
         FlutterBranches,
-        GustRMS,
         Report,
         VerificationRun,
         requirement,
@@ -147,19 +173,7 @@ def verification_report(
                 passed=r.passed,
             )
         )
-    gust = []
-    for g, o, c in result.gust_pairs():
-        names = [s for s in (signals.TIP_TWIST, signals.TIP_BENDING, signals.ROOT_BENDING_MOMENT)]
-        gust.append(
-            GustRMS(
-                case=g.describe(),
-                speed_m_s=g.speed_m_s,
-                signals=tuple(names),
-                open_loop_rms=np.array([o.rms[s] for s in names]),
-                closed_loop_rms=np.array([c.rms[s] for s in names]),
-                source="nonlinear march",
-            )
-        )
+    gust = list(gust_rms_tables(result))
     actuator = None
     if closed:
         max_defl, max_rate = result.aileron_limits
@@ -196,7 +210,7 @@ def verification_report(
         actuator=actuator,
         stage_seconds=stages,
         notes=tuple(notes),
-        **sections,
+        **{"root_loci": tuple(getattr(result, "root_loci", ())), **sections},
     )
 
 

@@ -29,7 +29,9 @@ Runs are independent; they are run one after the other here (progress callback).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
+import pickle
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -38,9 +40,15 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.errors import AeroservoError, CaseError, DivergenceError, SolverError
+from aeroservo.verify.stats import rms
 
 __all__ = [
+    "GUST_SIGNALS",
     "GustCase",
+    "VerifyTask",
+    "VerifyTaskResult",
+    "run_verify_task",
+    "trim_guess_rad",
     "RunCheck",
     "RunResult",
     "VerificationResult",
@@ -85,6 +93,8 @@ class GustCase:
         Length of the gust runs [s].
     min_rbm_rms_reduction : float, optional
         Required reduction of the RMS root bending moment, closed vs open loop (0.2: 20 %).
+    max_tip_twist_rms_ratio : float, optional
+        Largest RMS tip twist allowed closed loop, as a ratio to open loop (1: no rise).
     """
 
     speed_m_s: float
@@ -94,6 +104,7 @@ class GustCase:
     seed: int = 1
     duration_s: float = 2.0
     min_rbm_rms_reduction: float | None = None
+    max_tip_twist_rms_ratio: float | None = None
 
     def __post_init__(self):
         if self.kind not in GUST_KINDS:
@@ -107,6 +118,9 @@ class GustCase:
         r = self.min_rbm_rms_reduction
         if r is not None and not (0 <= r < 1):
             raise CaseError(f"GustCase.min_rbm_rms_reduction = {r!r}: must be in [0, 1)")
+        r = self.max_tip_twist_rms_ratio
+        if r is not None and not (isinstance(r, (int, float)) and math.isfinite(r) and r > 0):
+            raise CaseError(f"GustCase.max_tip_twist_rms_ratio = {r!r}: must be a number > 0")
 
     def field(self, dt_s: float):
         """The gust field (starts ``_GUST_DELAY_STEPS`` steps after the release)."""
@@ -260,7 +274,13 @@ class VerificationResult:
     eigenvalues : dict
         Per speed (key: speed): ``open`` / ``closed`` aeroelastic eigenvalues ``s`` [1/s].
     seconds : float
+    aileron_limits : (float, float)
+        Deflection [rad] and rate [rad/s] limits of the actuator flown.
     rerun_path : Path or None
+    root_loci : tuple of aeroservo.report.RootLocusData
+        The designed loop's root locus per verification speed (``root_locus_scales``).
+    executor : str
+        Where the marches ran.
     """
 
     case_name: str
@@ -273,6 +293,8 @@ class VerificationResult:
     seconds: float
     aileron_limits: tuple = (math.nan, math.nan)
     rerun_path: Path | None = None
+    root_loci: tuple = ()
+    executor: str = "serial (in process)"
 
     @property
     def closed_loop_runs(self) -> tuple:
@@ -303,9 +325,44 @@ class VerificationResult:
             "runs": [r.to_json() for r in self.closed_loop_runs],
             "open_loop_runs": [r.to_json() for r in self.runs if r.loop == "open"],
             "all_passed": self.all_passed,
+            "gust_rms": self.gust_rms_json(),
+            "root_loci": [_locus_json(r) for r in self.root_loci],
+            "executor": self.executor,
             "seconds": self.seconds,
             "rerun": None if self.rerun_path is None else str(self.rerun_path),
         }
+
+    def gust_rms_json(self) -> list[dict]:
+        """Per gust case: RMS about the equilibrium of :data:`GUST_SIGNALS`, open and closed
+        loop, from the nonlinear march and from the linear model in the same field, and the
+        ratios closed / open (SI; ``rbm_rms_reduction`` = 1 - the march's RBM ratio)."""
+        out = []
+        for g, o, c in self.gust_pairs():
+            row: dict = {"speed_m_s": g.speed_m_s, "gust": g.describe(), "seed": g.seed}
+            for source, attr in (("nonlinear", "nonlinear"), ("linear", "linear")):
+                ho, hc = getattr(o, attr), getattr(c, attr)
+                names = [n for n in GUST_SIGNALS if n in ho and n in hc]
+                ro = {n: rms(ho[n]) for n in names}
+                rc = {n: rms(hc[n]) for n in names}
+                row[source] = {
+                    "rms_open": ro,
+                    "rms_closed": rc,
+                    "ratio": {n: (rc[n] / ro[n] if ro[n] > 0 else None) for n in names},
+                }
+            ratio = row["nonlinear"]["ratio"].get(signals.ROOT_BENDING_MOMENT)
+            row["rbm_rms_reduction"] = None if ratio is None else 1.0 - ratio
+            row["tip_twist_rms_ratio"] = row["nonlinear"]["ratio"].get(signals.TIP_TWIST)
+            out.append(row)
+        return out
+
+
+def _locus_json(locus) -> dict:
+    s = np.asarray(locus.s_plane())
+    return {
+        "speed_m_s": float(locus.speed_m_s),
+        "scales": [float(k) for k in locus.scales],
+        "eigenvalues_1_s": {"real": s.real.tolist(), "imag": s.imag.tolist()},
+    }
 
 
 # ---------------------------------------------------------------------- helpers
@@ -318,23 +375,30 @@ def _check_speeds(speeds_m_s) -> np.ndarray:
     return speeds
 
 
-def _aeroelastic_eigs(loop, n_q: int, circulation_scale: float):
-    """Aeroelastic eigenvalues s [1/s] of a full-order (closed-loop) wing model."""
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Modes:
+    """Dense eigen-decomposition of a full-order loop and its aeroelastic members."""
+
+    z: np.ndarray  # (n,) discrete eigenvalues
+    vectors: np.ndarray  # (n, n) right eigenvectors
+    aeroelastic: np.ndarray  # (n,) bool, upper half-plane members
+    dt_s: float
+
+    @property
+    def s(self) -> np.ndarray:
+        """Aeroelastic eigenvalues s [1/s], sorted by modulus."""
+        s = np.log(self.z[self.aeroelastic].astype(complex)) / self.dt_s
+        return s[np.argsort(np.abs(s))]
+
+
+def _modes(loop, n_q: int, circulation_scale: float) -> _Modes:
+    """Eigen-decomposition of a full-order (closed-loop) wing model; aeroelastic members by
+    structural share (:func:`aeroservo.aeroelastic.velocity_locus.structural_mode_mask`)."""
     from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
 
     values, vectors = np.linalg.eig(np.asarray(loop.A))
     mask = structural_mode_mask(values, vectors, loop.state_labels, n_q, circulation_scale)
-    z = values[mask].astype(complex)
-    s = np.log(z) / float(loop.dt)
-    return s[np.argsort(np.abs(s))]
-
-
-def _nearest(s_values: np.ndarray, target: complex) -> complex:
-    return complex(s_values[int(np.argmin(np.abs(s_values - target)))])
-
-
-def _zeta(s: complex) -> float:
-    return float(-s.real / abs(s)) if abs(s) > 0 else 1.0
+    return _Modes(values.astype(complex), vectors, mask, float(loop.dt))
 
 
 def _march_linear(loop, x0: np.ndarray, w: np.ndarray | None, n: int) -> dict:
@@ -367,9 +431,37 @@ def _initial_state(loop, system, disturbance) -> np.ndarray:
     return x0
 
 
+def _fit_kick(t, twist, loop, modes: _Modes, x0, fit_window: float):
+    """``(zeta, omega)`` fitted to the march's tip twist and ``(zeta, omega)`` of the linear
+    pole the fit started from (:func:`aeroservo.verify.fit.fit_predicted_modes`); None when
+    nothing is left to fit."""
+    from aeroservo.verify.fit import fit_predicted_modes, residues_of
+
+    c = np.asarray(loop.C)[list(loop.output_labels).index(signals.TIP_TWIST)]
+    try:
+        residues = residues_of(modes.z, modes.vectors, c, x0)
+        fit = fit_predicted_modes(
+            t,
+            twist,
+            modes.z,
+            residues,
+            modes.dt_s,
+            refine=np.flatnonzero(modes.aeroelastic),
+            fit_window=fit_window,
+        )
+    except AeroservoError:  # e.g. a response decayed to round-off
+        return None
+    return (
+        fit.damping_ratio,
+        fit.frequency_rad_s,
+        fit.linear_damping_ratio,
+        fit.linear_frequency_rad_s,
+    )
+
+
 def _stats(x: np.ndarray) -> tuple[float, float]:
     x = np.asarray(x, dtype=float)
-    return float(np.max(np.abs(x))), float(np.sqrt(np.mean(x**2)))
+    return float(np.max(np.abs(x))) if x.size else 0.0, rms(x)
 
 
 # ---------------------------------------------------------------------- one speed
@@ -381,9 +473,17 @@ class _Point:
     model: object
     open_loop: object
     closed_loop: object
-    s_open: np.ndarray
-    s_closed: np.ndarray
+    open_modes: _Modes
+    closed_modes: _Modes
     statics: dict
+
+    @property
+    def s_open(self) -> np.ndarray:
+        return self.open_modes.s
+
+    @property
+    def s_closed(self) -> np.ndarray:
+        return self.closed_modes.s
 
 
 def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
@@ -404,8 +504,8 @@ def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
     model = linearize(case, speed_m_s=speed, alpha_rad=alpha, static_solution=static)
     closed = close_loop(model.system, controller, speed_m_s=speed, actuator=actuator)
     scale = math.pi * speed * case.geometry.root_chord_m
-    s_open = _aeroelastic_eigs(model.system, model.n_q, scale)
-    s_closed = _aeroelastic_eigs(closed, model.n_q, scale)
+    open_modes = _modes(model.system, model.n_q, scale)
+    closed_modes = _modes(closed, model.n_q, scale)
     statics = {
         signals.TIP_TWIST: float(static.tip_twist_rad),
         signals.TIP_BENDING: float(static.tip_bending_m),
@@ -414,7 +514,9 @@ def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
         ),
         signals.AILERON_DEFLECTION: 0.0,
     }
-    return _Point(speed, alpha, static, model, model.system, closed, s_open, s_closed, statics)
+    return _Point(
+        speed, alpha, static, model, model.system, closed, open_modes, closed_modes, statics
+    )
 
 
 def _nonlinear_histories(ds, system, statics: dict, gust_run: bool) -> dict:
@@ -449,7 +551,6 @@ def _run(
 ) -> tuple[RunResult, object]:
     from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
     from aeroservo.coupled.system import AeroelasticSystem
-    from aeroservo.results import dominant_mode
 
     t0 = time.perf_counter()
     speed = point.speed_m_s
@@ -486,18 +587,11 @@ def _run(
             lin[nm] = np.zeros(t.size)  # open loop: the aileron stays at zero
 
     zeta_nl = om_nl = zeta_lin = om_lin = None
-    fit = None
     if gust is None and res.completed:
-        try:
-            fit = dominant_mode(t, nl[signals.TIP_TWIST], fit_window=fit_window)
-        except AeroservoError:  # nothing left to fit (e.g. a response decayed to round-off)
-            fit = None
-    if fit is not None:
-        zeta_nl, om_nl = float(fit.damping_ratio), float(fit.frequency_rad_s)
-        s_fit = complex(fit.growth_rate_1_s, fit.frequency_rad_s)
-        s_values = point.s_closed if controller is not None else point.s_open
-        s_lin = _nearest(s_values, s_fit)
-        zeta_lin, om_lin = _zeta(s_lin), float(abs(s_lin.imag))
+        modes = point.closed_modes if controller is not None else point.open_modes
+        fitted = _fit_kick(t, nl[signals.TIP_TWIST], loop, modes, x0, fit_window)
+        if fitted is not None:
+            zeta_nl, om_nl, zeta_lin, om_lin = fitted
 
     beta = np.asarray(ds[signals.AILERON_DEFLECTION].values, dtype=float)
     cmd = np.asarray(ds[signals.AILERON_COMMAND].values, dtype=float)
@@ -647,6 +741,234 @@ def _check_arguments(controller, speeds_m_s, duration_s, fit_window, alpha_rad, 
     return speeds
 
 
+@dataclasses.dataclass(frozen=True)
+class VerifyTask:
+    """One march of a verification: a pure function of these (picklable) values.
+
+    The operating point (equilibrium, full-order linear model, closed loop and its
+    eigen-decomposition) is computed by the task itself, so a task runs the same in this
+    process or on any worker (:func:`run_verify_task`); consecutive tasks at one speed in one
+    process reuse it (:data:`_POINT_CACHE`).
+    """
+
+    index: int
+    name: str
+    case_toml: str
+    controller: object
+    actuator: object
+    speed_m_s: float
+    alpha_rad: float | None
+    trim_lift_N: float | None
+    loop: str
+    kick_tip_twist_rad: float
+    gust: GustCase | None
+    duration_s: float
+    fit_window: float
+    root_locus_scales: tuple | None = None
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class VerifyTaskResult:
+    """What a task hands back: the run (checks not yet applied), its dataset, the speed's
+    aeroelastic eigenvalues, the designed loop's root locus (closed-loop kick tasks asked for
+    one), or the reason no equilibrium was found."""
+
+    index: int
+    run: RunResult | None
+    dataset: object = None
+    eigenvalues: dict | None = None
+    root_locus: object = None
+    failure: str = ""
+
+
+#: Operating points kept per process (the closed- and open-loop task of a speed share one).
+_POINT_CACHE: dict = {}
+_POINT_CACHE_SIZE = 1
+
+
+def trim_guess_rad(case, speed_m_s: float, lift_N: float) -> float:
+    """First guess of the trim angle: the rigid wing's lifting-line lift slope
+    ``2 pi AR / (AR + 2)`` [1/rad] at dynamic pressure ``q`` over the modelled planform area
+    ``S``: ``alpha = L / (q S a)``, clipped to [0.1, 8] deg. A pure function of the speed, so
+    every task (in any process) starts its trim from the same angle."""
+    g = case.geometry
+    area = 0.5 * (g.root_chord_m + g.tip_chord_m) * g.semispan_m
+    span = 2.0 * g.semispan_m if g.root == "symmetry" else g.semispan_m
+    aspect = span**2 / (2.0 * area if g.root == "symmetry" else area)
+    slope = 2.0 * math.pi * aspect / (aspect + 2.0)
+    q = 0.5 * case.flight.air_density_kg_m3 * speed_m_s**2
+    alpha = float(lift_N) / (q * area * slope)
+    return float(np.clip(alpha, math.radians(0.1), math.radians(8.0)))
+
+
+def _cached_point(task: VerifyTask, case):
+    law = hashlib.sha256(pickle.dumps((task.controller, task.actuator))).hexdigest()
+    key = (task.case_toml, task.speed_m_s, task.alpha_rad, task.trim_lift_N, law)
+    if key not in _POINT_CACHE:
+        if len(_POINT_CACHE) >= _POINT_CACHE_SIZE:
+            _POINT_CACHE.clear()
+        if task.trim_lift_N is not None:
+            guess = trim_guess_rad(case, task.speed_m_s, task.trim_lift_N)
+        else:
+            guess = float(task.alpha_rad)
+        _POINT_CACHE[key] = _point(
+            case, task.speed_m_s, guess, task.trim_lift_N, task.controller, task.actuator
+        )
+    return _POINT_CACHE[key]
+
+
+def run_verify_task(task: VerifyTask) -> VerifyTaskResult:
+    """Fly one verification task (the function :func:`aeroservo.sweeps.run_tasks` maps)."""
+    from aeroservo.coupled.march import Disturbance
+    from aeroservo.sweeps.analyses import case_from_toml
+
+    case = case_from_toml(task.case_toml, "verification task")
+    try:
+        point = _cached_point(task, case)
+    except (DivergenceError, SolverError) as exc:  # no equilibrium: a failed run, listed
+        return VerifyTaskResult(task.index, None, failure=f"no static equilibrium: {exc}")
+    kick = None if task.gust is not None else Disturbance(tip_twist_rad=task.kick_tip_twist_rad)
+    run, ds = _run(
+        point,
+        case,
+        name=task.name,
+        controller=task.controller if task.loop == "closed" else None,
+        actuator=task.actuator,
+        disturbance=kick,
+        gust=task.gust,
+        duration_s=task.duration_s,
+        fit_window=task.fit_window,
+        out_dir=None,
+    )
+    locus = None
+    if task.root_locus_scales is not None and task.loop == "closed":
+        from aeroservo.verify.locus import designed_loop_locus
+
+        locus = designed_loop_locus(
+            point.model,
+            task.controller,
+            speed_m_s=task.speed_m_s,
+            actuator=task.actuator,
+            scales=task.root_locus_scales,
+            circulation_scale=math.pi * task.speed_m_s * case.geometry.root_chord_m,
+        )
+    eig = {"open": point.s_open, "closed": point.s_closed}
+    return VerifyTaskResult(task.index, run, ds, eig, locus)
+
+
+def _tasks(case, controller, actuator, speeds, gusts, settings: dict) -> list[VerifyTask]:
+    """Kick tasks (closed, then open loop) per speed, then the gust pairs (open, closed)."""
+    from aeroservo.config import case_to_toml
+
+    toml = case_to_toml(case)
+    common = dict(
+        case_toml=toml,
+        controller=controller,
+        actuator=actuator,
+        alpha_rad=settings["alpha_rad"],
+        trim_lift_N=settings["trim_lift_N"],
+        kick_tip_twist_rad=float(settings["kick_tip_twist_rad"]),
+        fit_window=float(settings["fit_window"]),
+    )
+    tasks = []
+    for v in speeds:
+        tag = f"{v:g}".replace(".", "p")
+        for loop in ("closed", "open"):
+            if loop == "open" and not settings["open_loop"]:
+                continue
+            tasks.append(
+                VerifyTask(
+                    index=len(tasks),
+                    name=f"kick_{tag}mps_{loop}",
+                    speed_m_s=float(v),
+                    loop=loop,
+                    gust=None,
+                    duration_s=float(settings["duration_s"]),
+                    root_locus_scales=settings["root_locus_scales"],
+                    **common,
+                )
+            )
+    for i, g in enumerate(gusts):
+        for loop in ("open", "closed"):
+            tasks.append(
+                VerifyTask(
+                    index=len(tasks),
+                    name=f"gust{i + 1}_{g.speed_m_s:g}mps_{loop}".replace(".", "p"),
+                    speed_m_s=float(g.speed_m_s),
+                    loop=loop,
+                    gust=g,
+                    duration_s=float(g.duration_s),
+                    **common,
+                )
+            )
+    return tasks
+
+
+def _rbm_check(open_run: RunResult, closed_run: RunResult, gust: GustCase) -> tuple:
+    """The gust case's RMS requirements on the closed-loop run (root bending moment
+    reduction; optionally the tip twist's RMS ratio)."""
+    checks = []
+    if gust.min_rbm_rms_reduction is not None:
+        o = open_run.rms[signals.ROOT_BENDING_MOMENT]
+        c = closed_run.rms[signals.ROOT_BENDING_MOMENT]
+        red = 1.0 - c / o if o > 0 else math.nan
+        ok = bool(red >= gust.min_rbm_rms_reduction)
+        checks.append(
+            RunCheck(
+                "RMS root bending moment reduction",
+                red,
+                gust.min_rbm_rms_reduction,
+                "1",
+                ">=",
+                ok,
+                ""
+                if ok
+                else f"{100 * red:.1f} % < {100 * gust.min_rbm_rms_reduction:.0f} % required",
+            )
+        )
+    if gust.max_tip_twist_rms_ratio is not None:
+        o = open_run.rms[signals.TIP_TWIST]
+        ratio = closed_run.rms[signals.TIP_TWIST] / o if o > 0 else math.nan
+        ok = bool(ratio <= gust.max_tip_twist_rms_ratio)
+        checks.append(
+            RunCheck(
+                "RMS tip twist ratio (closed / open)",
+                ratio,
+                gust.max_tip_twist_rms_ratio,
+                "1",
+                "<=",
+                ok,
+                "" if ok else f"{ratio:.3f} > {gust.max_tip_twist_rms_ratio:g} allowed",
+            )
+        )
+    return tuple(checks)
+
+
+def _with_checks(runs: list, tasks: list, speeds_decay, tol: float, limits) -> list:
+    """Apply every requirement to the gathered runs, in task order (serial and parallel
+    verifications check the same runs the same way)."""
+    out = []
+    by_name = {r.name: r for r in runs}
+    for task, run in zip(tasks, runs, strict=True):
+        if not run.completed and run.time_s.size == 0:  # no equilibrium: already failed
+            out.append(run)
+            continue
+        if task.gust is None:
+            decay = speeds_decay(task.speed_m_s) and task.loop == "closed"
+            checks = _checks(run, require_decay=decay, tol=tol, limits=limits)
+            if task.loop == "open":  # reported beside the closed loop; only the agreement
+                checks = tuple(c for c in checks if c.name.startswith("|zeta"))
+        elif task.loop == "open":
+            checks = ()
+        else:
+            checks = _checks(run, require_decay=False, tol=tol, limits=limits)
+            twin = by_name.get(run.name.replace("_closed", "_open"))
+            if twin is not None and twin.time_s.size:
+                checks += _rbm_check(twin, run, task.gust)
+        out.append(dataclasses.replace(run, checks=checks))
+    return out
+
+
 def verify_controller(
     case,
     controller,
@@ -657,20 +979,18 @@ def verify_controller(
     actuator=None,
     kick_tip_twist_rad: float = math.radians(0.2),
     duration_s: float = 1.5,
-    fit_window: float = 0.6,
+    fit_window: float = 1.0,
     gusts: Sequence[GustCase] = (),
     open_loop: bool = True,
     require_decay_m_s: float | None = None,
     damping_tolerance: float = DAMPING_TOLERANCE,
+    root_locus_scales=None,
+    executor=None,
     out_dir=None,
     recorder=None,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> VerificationResult:
     """Fly ``controller`` in the nonlinear march beside its linear closed loop.
-
-    Why long: the kick runs (per speed, closed and open loop) and the gust pairs share two
-    closures, the lazily trimmed operating points (one linearisation per speed) and the
-    progress/recorder bookkeeping; splitting them would pass that state around.
 
     Parameters
     ----------
@@ -681,8 +1001,8 @@ def verify_controller(
         Verification speeds [m/s] (design speeds, off-design speeds, past the closed-loop
         flutter speed).
     alpha_rad, trim_lift_N : float
-        Fixed root angle [rad], or trim each speed to this lift [N] (``alpha_rad`` is then
-        the trim's first guess, default 2 deg).
+        Fixed root angle [rad], or trim each speed to this lift [N] (the trim starts from
+        :func:`trim_guess_rad`; ``alpha_rad`` is then not used).
     actuator : Actuator, optional
         Default: the case's ideal actuator with its deflection and rate limits.
     kick_tip_twist_rad : float
@@ -690,7 +1010,9 @@ def verify_controller(
     duration_s : float
         Length of each kick run [s].
     fit_window : float
-        Fraction of the record (its end) the damping is fitted on.
+        Fraction of the record (its end) the damping is fitted on; 1 (default): from the
+        release, where a heavily damped mode is largest (the fit's model holds the
+        transient, :mod:`aeroservo.verify.fit`).
     gusts : sequence of GustCase
         Gust runs, open and closed loop.
     open_loop : bool
@@ -700,8 +1022,15 @@ def verify_controller(
         agreement with the linear prediction is checked); default: all must decay.
     damping_tolerance : float
         Allowed ``|zeta_nonlinear - zeta_linear|``.
+    root_locus_scales : array_like, optional
+        Gain scales of the designed loop's root locus at each verification speed (e.g.
+        ``numpy.linspace(0, 1.5, 16)``; full-order models, :mod:`aeroservo.verify.locus`);
+        default none.
+    executor : aeroservo.sweeps.ExecutorOptions, optional
+        Where the marches run (:func:`aeroservo.sweeps.run_tasks`); default serially in
+        this process. Results are the same either way.
     out_dir : path-like, optional
-        Folder for the runs' netCDF files (written atomically).
+        Folder for the runs' netCDF files (written atomically as each run arrives).
     recorder : RunRecorder, optional
         Open Rerun recorder: each run's histories go to ``runs/<name>/<signal>``.
     progress : callable, optional
@@ -713,7 +1042,7 @@ def verify_controller(
     """
     from aeroservo.config import load_case
     from aeroservo.controllers import Actuator
-    from aeroservo.coupled.march import Disturbance
+    from aeroservo.sweeps.executor import ExecutorOptions, run_tasks
 
     t_start = time.perf_counter()
     if isinstance(case, str):
@@ -721,7 +1050,6 @@ def verify_controller(
     speeds = _check_arguments(
         controller, speeds_m_s, duration_s, fit_window, alpha_rad, trim_lift_N
     )
-    a_guess = math.radians(2.0) if alpha_rad is None else float(alpha_rad)
     if actuator is None:
         actuator = Actuator(
             max_deflection_rad=case.aileron.max_deflection_rad,
@@ -732,109 +1060,68 @@ def verify_controller(
     bad = [g for g in gusts if not isinstance(g, GustCase)]
     if bad:
         raise CaseError(f"gusts: {bad[0]!r} is not a GustCase")
+    scales = None
+    if root_locus_scales is not None:
+        from aeroservo.verify.locus import check_scales
+
+        scales = tuple(float(k) for k in check_scales(root_locus_scales))
+    options = ExecutorOptions(workers=0) if executor is None else executor
+    if not isinstance(options, ExecutorOptions):
+        raise CaseError(f"executor is a {type(options).__name__}; an ExecutorOptions is required")
     out = None if out_dir is None else Path(out_dir)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    kick = Disturbance(tip_twist_rad=float(kick_tip_twist_rad))
-    total = speeds.size * (2 if open_loop else 1) + 2 * len(gusts)
-    done = 0
-    runs: list[RunResult] = []
-    eig: dict = {}
-    points: dict[float, _Point] = {}
+    settings = dict(
+        alpha_rad=None if alpha_rad is None else float(alpha_rad),
+        trim_lift_N=None if trim_lift_N is None else float(trim_lift_N),
+        kick_tip_twist_rad=kick_tip_twist_rad,
+        fit_window=fit_window,
+        duration_s=duration_s,
+        open_loop=open_loop,
+        root_locus_scales=scales,
+    )
+    tasks = _tasks(case, controller, actuator, speeds, gusts, settings)
+    arrived: dict[int, VerifyTaskResult] = {}
 
-    def point_at(v):
-        v = float(v)
-        if v not in points:
-            guess = a_guess
-            if trim_lift_N is not None and points:
-                v0, p0 = min(points.items(), key=lambda kv: abs(kv[0] - v))
-                guess = p0.alpha_rad * (v0 / v) ** 2
-            points[v] = _point(case, v, guess, trim_lift_N, controller, actuator)
-            eig[v] = {"open": points[v].s_open, "closed": points[v].s_closed}
-        return points[v]
+    def take(result: VerifyTaskResult):
+        task = tasks[result.index]
+        if result.run is None:
+            result = dataclasses.replace(
+                result, run=_failed_run(task.name, task.speed_m_s, result.failure)
+            )
+        elif out is not None:
+            from aeroservo.results.dataset import write_dataset_atomic
 
-    def record(run: RunResult):
-        nonlocal done
-        runs.append(run)
-        if recorder is not None and run.time_s.size:
-            _log_run(recorder, run)
-        done += 1
+            path = write_dataset_atomic(result.dataset, out / f"{task.name}.nc")
+            result = dataclasses.replace(result, run=dataclasses.replace(result.run, path=path))
+        arrived[result.index] = dataclasses.replace(result, dataset=None)
+        if recorder is not None and result.run.time_s.size:
+            _log_run(recorder, result.run)
         if progress is not None:
-            progress(run.name, done, total)
+            progress(task.name, len(arrived), len(tasks))
 
-    for v in speeds:
-        tag = f"{v:g}".replace(".", "p")
-        try:
-            p = point_at(v)
-        except (DivergenceError, SolverError) as exc:  # no equilibrium: a failed run, listed
-            record(_failed_run(f"kick_{tag}mps_closed", float(v), f"no static equilibrium: {exc}"))
-            continue
-        decay = require_decay_m_s is None or v <= require_decay_m_s
-        for law, loop in ((controller, "closed"), (None, "open")):
-            if loop == "open" and not open_loop:
-                continue
-            run, _ = _run(
-                p,
-                case,
-                name=f"kick_{tag}mps_{loop}",
-                controller=law,
-                actuator=actuator,
-                disturbance=kick,
-                gust=None,
-                duration_s=duration_s,
-                fit_window=fit_window,
-                out_dir=out,
-            )
-            checks = _checks(
-                run, require_decay=decay and loop == "closed", tol=damping_tolerance, limits=limits
-            )
-            if loop == "open":  # reported beside the closed loop; only the agreement checked
-                checks = tuple(c for c in checks if c.name.startswith("|zeta"))
-            record(dataclasses.replace(run, checks=checks))
-    for i, g in enumerate(gusts):
-        try:
-            p = point_at(g.speed_m_s)
-        except (DivergenceError, SolverError) as exc:
-            name = f"gust{i + 1}_{g.speed_m_s:g}mps_closed".replace(".", "p")
-            record(_failed_run(name, float(g.speed_m_s), f"no static equilibrium: {exc}"))
-            continue
-        pair = {}
-        for law, loop in ((None, "open"), (controller, "closed")):
-            run, _ = _run(
-                p,
-                case,
-                name=f"gust{i + 1}_{g.speed_m_s:g}mps_{loop}".replace(".", "p"),
-                controller=law,
-                actuator=actuator,
-                disturbance=None,
-                gust=g,
-                duration_s=g.duration_s,
-                fit_window=fit_window,
-                out_dir=out,
-            )
-            pair[loop] = run
-            checks = _checks(run, require_decay=False, tol=damping_tolerance, limits=limits)
-            if loop == "closed" and g.min_rbm_rms_reduction is not None:
-                o = pair["open"].rms[signals.ROOT_BENDING_MOMENT]
-                c = run.rms[signals.ROOT_BENDING_MOMENT]
-                red = 1.0 - c / o if o > 0 else math.nan
-                ok = bool(red >= g.min_rbm_rms_reduction)
-                checks += (
-                    RunCheck(
-                        "RMS root bending moment reduction",
-                        red,
-                        g.min_rbm_rms_reduction,
-                        "1",
-                        ">=",
-                        ok,
-                        ""
-                        if ok
-                        else f"{100 * red:.1f} % < {100 * g.min_rbm_rms_reduction:.0f} % required",
-                    ),
-                )
-            if loop == "open":
-                checks = ()
-            record(dataclasses.replace(run, checks=checks))
+    run_tasks(run_verify_task, tasks, options, on_result=take)
+    ordered = [arrived[t.index] for t in tasks]
+    # a speed without equilibrium is listed once, as its closed-loop run
+    keep = [
+        i
+        for i, (t, r) in enumerate(zip(tasks, ordered, strict=True))
+        if r.failure == "" or t.loop == "closed"
+    ]
+    tasks = [tasks[i] for i in keep]
+    ordered = [ordered[i] for i in keep]
+    runs = _with_checks(
+        [r.run for r in ordered],
+        tasks,
+        lambda v: require_decay_m_s is None or v <= require_decay_m_s,
+        damping_tolerance,
+        limits,
+    )
+    eig = {}
+    for t, r in zip(tasks, ordered, strict=True):
+        if r.eigenvalues is not None:
+            eig.setdefault(float(t.speed_m_s), r.eigenvalues)
+    loci = tuple(r.root_locus for r in ordered if r.root_locus is not None)
     return VerificationResult(
         case_name=case.name,
         controller=controller.describe(),
@@ -846,6 +1133,8 @@ def verify_controller(
         seconds=time.perf_counter() - t_start,
         aileron_limits=limits,
         rerun_path=None if recorder is None else getattr(recorder, "path", None),
+        root_loci=loci,
+        executor=options.describe(),
     )
 
 

@@ -1,0 +1,206 @@
+r"""Root locus of the designed loop: full-order closed-loop eigenvalues as the gain is scaled.
+
+At one speed the controller's output is scaled by ``k`` (``u = k K(y)``: a static gain
+``k K``, a compensator ``(A_c, B_c, k C_c, k D_c)`` after its discretisation at the march's
+step), the loop is closed exactly as the march closes it
+(:func:`aeroservo.controllers.close_loop`: sensor delays, actuator model, algebraic loop)
+on the full-order linear model, and its aeroelastic eigenvalues (the ``n_q`` of largest
+structural share, :func:`aeroservo.aeroelastic.velocity_locus.structural_mode_mask`) are
+taken from a dense eigen-decomposition at the first scale (``k = 0``: the open loop with
+the actuator in it, the open-loop poles); ``k = 1`` is the design. At each further scale the
+branches are continued by their mode shapes (the assignment that maximises the modal
+assurance criterion with the previous scale's eigenvectors), so each column of
+:attr:`aeroservo.report.RootLocusData.eigenvalues` is one branch even where a branch's
+structural share changes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from aeroservo.errors import CaseError
+
+__all__ = [
+    "DEFAULT_SCALES",
+    "check_scales",
+    "designed_loop_locus",
+    "designed_loop_root_loci",
+    "scaled_controller",
+]
+
+#: Gain scales of the report's root locus: 0 (open loop) to 1.5 times the design.
+DEFAULT_SCALES = tuple(np.round(np.linspace(0.0, 1.5, 16), 12))
+
+
+def check_scales(scales) -> np.ndarray:
+    """Gain scales as a strictly increasing array of finite values >= 0, containing 1."""
+    k = np.atleast_1d(np.asarray(scales, dtype=float)).ravel()
+    if k.size < 2 or not np.all(np.isfinite(k)) or np.any(k < 0) or np.any(np.diff(k) <= 0):
+        raise CaseError(
+            f"root_locus_scales = {k.tolist()}: need >= 2 finite scales >= 0, increasing"
+        )
+    if not np.any(np.isclose(k, 1.0, rtol=0, atol=1e-12)):
+        raise CaseError(f"root_locus_scales = {k.tolist()}: must contain 1 (the design)")
+    return k
+
+
+def scaled_controller(controller, scale: float, *, speed_m_s: float, dt_s: float):
+    """The controller with its output scaled by ``scale``, bound to one speed and step.
+
+    Returns a ``StaticOutputFeedback`` (no states) or a discrete ``StateSpaceController``
+    with sample time ``dt_s`` (the controller's discretisation at the march's step, its
+    ``C`` and ``D`` scaled).
+    """
+    from aeroservo.controllers import StateSpaceController, StaticOutputFeedback
+
+    bound = controller.for_march(speed_m_s=speed_m_s, dt_s=dt_s)
+    Ac, Bc, Cc, Dc = (np.asarray(M, dtype=float) for M in bound.realisation())
+    if Ac.shape[0] == 0:
+        return StaticOutputFeedback(bound.sensors, scale * Dc)
+    return StateSpaceController(Ac, Bc, scale * Cc, scale * Dc, bound.sensors, dt_s=dt_s)
+
+
+def _structural_rows(state_labels) -> np.ndarray:
+    return np.array([lab.startswith(("q_", "qdot_")) for lab in state_labels])
+
+
+def _shapes(vectors: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Unit structural parts (``q``, ``qdot`` rows) of eigenvectors."""
+    part = vectors[rows]
+    return part / np.maximum(np.linalg.norm(part, axis=0), 1e-300)
+
+
+def _continue(prev_s, prev_shapes, s_candidates, shapes) -> np.ndarray:
+    """Indices of the candidates continuing the previous branches: the assignment
+    (Hungarian) minimising, per branch, the relative move ``|s - s_prev| / |s_prev|`` plus
+    ``1 - MAC`` of the structural mode shapes (MAC = ``|u^H v|``, unit vectors)."""
+    from scipy.optimize import linear_sum_assignment
+
+    move = np.abs(prev_s[:, None] - s_candidates[None, :]) / np.maximum(
+        np.abs(prev_s)[:, None], 1.0
+    )
+    mac = np.abs(prev_shapes.conj().T @ shapes)
+    _, cols = linear_sum_assignment(move + (1.0 - mac))
+    return cols
+
+
+def designed_loop_locus(
+    model,
+    controller,
+    *,
+    speed_m_s: float,
+    actuator=None,
+    scales: Sequence[float] = DEFAULT_SCALES,
+    circulation_scale: float | None = None,
+):
+    """Root locus of the designed loop at one speed on a full-order wing model.
+
+    Parameters
+    ----------
+    model : LinearModel
+        Full-order model (``aeroservo.linear.linearize``) at ``speed_m_s``.
+    controller : Controller
+    speed_m_s : float
+        [m/s]
+    actuator : Actuator, optional
+        As flown (its linear model is in the loop); default ideal.
+    scales : sequence of float
+        Gain scales, increasing, containing 1 (:data:`DEFAULT_SCALES`).
+    circulation_scale : float, optional
+        ``pi V c`` [m^2/s] of the structural share; default from the model's speed and a
+        1 m chord.
+
+    Returns
+    -------
+    aeroservo.report.RootLocusData
+        s-plane eigenvalues [1/s], shape (n_scales, n_q), sorted at scale 0 by frequency.
+    """
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.controllers import close_loop
+    from aeroservo.report import RootLocusData
+
+    k = check_scales(scales)
+    plant = model.system
+    dt = float(plant.dt)
+    share_scale = circulation_scale or math.pi * speed_m_s
+    rows: list[np.ndarray] = []
+    prev_shapes = None
+    for scale in k:
+        law = scaled_controller(controller, float(scale), speed_m_s=speed_m_s, dt_s=dt)
+        loop = close_loop(plant, law, speed_m_s=speed_m_s, actuator=actuator)
+        values, vectors = np.linalg.eig(np.asarray(loop.A))
+        structural = _structural_rows(loop.state_labels)
+        # candidates: the modes of largest structural share (the open loop's n_q of them
+        # are the aeroelastic modes; three times as many leave room for them to move)
+        n_pick = model.n_q if not rows else 3 * model.n_q
+        mask = structural_mode_mask(values, vectors, loop.state_labels, n_pick, share_scale)
+        idx = np.flatnonzero(mask)
+        s = np.log(values[idx].astype(complex)) / dt
+        shapes = _shapes(vectors[:, idx], structural)
+        if prev_shapes is not None:  # continue the branches by mode shape and proximity
+            cols = _continue(rows[-1], prev_shapes, s, shapes)
+            s, shapes = s[cols], shapes[:, cols]
+        else:
+            order = np.argsort(np.abs(s), kind="stable")
+            s, shapes = s[order], shapes[:, order]
+        rows.append(s)
+        prev_shapes = shapes
+    eig = np.vstack(rows)
+    return RootLocusData(k, eig, dt_s=0.0, speed_m_s=float(speed_m_s))
+
+
+def designed_loop_root_loci(
+    case,
+    controller,
+    speeds_m_s: Sequence[float],
+    *,
+    alpha_rad: float | None = None,
+    trim_lift_N: float | None = None,
+    actuator=None,
+    scales: Sequence[float] = DEFAULT_SCALES,
+) -> tuple:
+    """:func:`designed_loop_locus` at each speed (e.g. the design speeds), each on the
+    full-order model linearised about that speed's equilibrium (fixed angle, or trimmed
+    to ``trim_lift_N`` from :func:`aeroservo.verify.runs.trim_guess_rad`).
+
+    Returns
+    -------
+    tuple of aeroservo.report.RootLocusData
+        One per speed (pass as ``root_loci=`` to :func:`aeroservo.verify.verification_report`).
+    """
+    from aeroservo.coupled.static import solve_static, trim_alpha
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.linear.linearize import linearize
+    from aeroservo.verify.runs import trim_guess_rad
+
+    if (alpha_rad is None) == (trim_lift_N is None):
+        raise CaseError("give one of alpha_rad [rad] or trim_lift_N [N]")
+    check_scales(scales)
+    loci = []
+    for v in np.atleast_1d(np.asarray(speeds_m_s, dtype=float)):
+        v = float(v)
+
+        def make(alpha, v=v):
+            return AeroelasticSystem(case, speed_m_s=v, alpha_rad=alpha)
+
+        if trim_lift_N is not None:
+            guess = trim_guess_rad(case, v, trim_lift_N)
+            alpha, static = trim_alpha(make, float(trim_lift_N), alpha0_rad=guess)
+        else:
+            alpha = float(alpha_rad)
+            static = solve_static(make(alpha))
+        model = linearize(case, speed_m_s=v, alpha_rad=alpha, static_solution=static)
+        loci.append(
+            designed_loop_locus(
+                model,
+                controller,
+                speed_m_s=v,
+                actuator=actuator,
+                scales=scales,
+                circulation_scale=math.pi * v * case.geometry.root_chord_m,
+            )
+        )
+    return tuple(loci)

@@ -1,0 +1,71 @@
+"""Root locus of the designed loop (aeroservo.verify.locus) on the full-order wing model.
+
+Reference: for a static law on the velocity sensors (no sensor delay, ideal actuator) the
+closed loop is ``A + B (I - K D)^{-1} K C`` on the aileron channel, built independently of
+``controllers.close_loop`` by ``lti.closed_loop_matrix``; every eigenvalue of the locus must
+be an eigenvalue of that matrix at its scale, scale 0 must give the plant's own aeroelastic
+eigenvalues, and the branches must be continuous in the scale.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aeroservo import signals
+from aeroservo.verify import designed_loop_locus, thesis_velocity_law
+
+SCALES = np.round(np.linspace(0.0, 1.5, 16), 12)
+
+
+@pytest.fixture(scope="module")
+def locus(coarse_model_100):
+    case, model = coarse_model_100
+    law = thesis_velocity_law(case, -5.0, 50.0, [100.0])
+    rl = designed_loop_locus(
+        model,
+        law,
+        speed_m_s=100.0,
+        scales=SCALES,
+        circulation_scale=math.pi * 100.0 * case.geometry.root_chord_m,
+    )
+    return case, model, law, rl
+
+
+def test_the_locus_holds_the_eigenvalues_of_the_independently_closed_loop(locus):
+    import control as ct
+
+    from aeroservo.lti import closed_loop_matrix
+
+    case, model, law, rl = locus
+    sys = model.system
+    dt = float(sys.dt)
+    i_beta = list(sys.input_labels).index(signals.AILERON_DEFLECTION)
+    rows = [list(sys.output_labels).index(s) for s in law.sensors]
+    channel = ct.ss(sys.A, sys.B[:, [i_beta]], sys.C[rows], sys.D[np.ix_(rows, [i_beta])], dt)
+    K = law.at_speed(100.0).gains
+    assert rl.eigenvalues.shape == (SCALES.size, model.n_q)
+    for i in (0, 5, 10, 15):
+        ref = np.linalg.eigvals(closed_loop_matrix(channel, SCALES[i] * K))
+        z = np.exp(rl.eigenvalues[i] * dt)
+        gap = np.min(np.abs(z[:, None] - ref[None, :]), axis=1)
+        # dense eigenvalues of two assemblies of one matrix: round-off (|z| <= 1)
+        assert np.max(gap) < 1e-8, (SCALES[i], gap)
+    # scale 0: the plant's own aeroelastic poles (the open loop)
+    open_s = np.sort_complex(np.log(np.linalg.eigvals(np.asarray(sys.A)).astype(complex)) / dt)
+    for s in rl.eigenvalues[0]:
+        assert np.min(np.abs(open_s - s)) < 1e-6 * max(abs(s), 1.0)
+
+
+def test_the_branches_are_continuous_in_the_scale(locus):
+    _, _, _, rl = locus
+    s = rl.eigenvalues
+    oscillatory = np.abs(s[0].imag) > 1.0
+    step = np.abs(np.diff(s[:, oscillatory], axis=0))
+    # a 0.1 gain step moves each oscillatory branch by far less than its frequency (measured
+    # at most ~3 % here); a mis-assigned branch would jump by the gap between modes (> 40 %)
+    assert np.all(step < 0.2 * np.abs(s[0, oscillatory])), step.max(axis=0)
+    # the thesis law stabilises the torsion branch at 100 m/s (open-loop flutter ~92 m/s)
+    assert np.max(s[0].real) > 0 and np.max(s[SCALES == 1.0].real) < 0
