@@ -25,6 +25,7 @@ from aeroservo.verify.runs import (
     VerificationResult,
     VerifyTask,
     run_verify_task,
+    trim_at_speed,
     trim_guess_rad,
     verify_controller,
 )
@@ -52,6 +53,7 @@ __all__ = [
     "run_verify_task",
     "scaled_controller",
     "thesis_velocity_law",
+    "trim_at_speed",
     "trim_guess_rad",
     "verification_report",
     "verify_controller",

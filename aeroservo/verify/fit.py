@@ -273,7 +273,7 @@ def fit_predicted_modes(
     # the predicted response of the modes outside the basis, one column with a free
     # coefficient: with it the model holds the linear response exactly
     steps = np.arange(start, t_all.size)
-    rest = np.real(np.exp(np.outer(steps, np.log(z.astype(complex)))) @ residues)
+    rest = np.real(z[None, :] ** steps[:, None] @ residues)  # 0**0 = 1: exact at n = 0
     for k in keep:
         factor = 2.0 if abs(z[k].imag) > 1e-12 * abs(z[k]) else 1.0
         rest -= np.real(factor * residues[k] * z[k] ** steps)

@@ -164,17 +164,17 @@ def designed_loop_root_loci(
 ) -> tuple:
     """:func:`designed_loop_locus` at each speed (e.g. the design speeds), each on the
     full-order model linearised about that speed's equilibrium (fixed angle, or trimmed
-    to ``trim_lift_N`` from :func:`aeroservo.verify.runs.trim_guess_rad`).
+    to ``trim_lift_N`` from :func:`aeroservo.verify.runs.trim_at_speed`).
 
     Returns
     -------
     tuple of aeroservo.report.RootLocusData
         One per speed (pass as ``root_loci=`` to :func:`aeroservo.verify.verification_report`).
     """
-    from aeroservo.coupled.static import solve_static, trim_alpha
+    from aeroservo.coupled.static import solve_static
     from aeroservo.coupled.system import AeroelasticSystem
     from aeroservo.linear.linearize import linearize
-    from aeroservo.verify.runs import trim_guess_rad
+    from aeroservo.verify.runs import trim_at_speed
 
     if (alpha_rad is None) == (trim_lift_N is None):
         raise CaseError("give one of alpha_rad [rad] or trim_lift_N [N]")
@@ -187,8 +187,7 @@ def designed_loop_root_loci(
             return AeroelasticSystem(case, speed_m_s=v, alpha_rad=alpha)
 
         if trim_lift_N is not None:
-            guess = trim_guess_rad(case, v, trim_lift_N)
-            alpha, static = trim_alpha(make, float(trim_lift_N), alpha0_rad=guess)
+            alpha, static = trim_at_speed(case, v, float(trim_lift_N))
         else:
             alpha = float(alpha_rad)
             static = solve_static(make(alpha))

@@ -48,6 +48,7 @@ __all__ = [
     "VerifyTask",
     "VerifyTaskResult",
     "run_verify_task",
+    "trim_at_speed",
     "trim_guess_rad",
     "RunCheck",
     "RunResult",
@@ -488,7 +489,7 @@ class _Point:
 
 def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
     from aeroservo.controllers import close_loop
-    from aeroservo.coupled.static import solve_static, trim_alpha
+    from aeroservo.coupled.static import solve_static
     from aeroservo.coupled.system import AeroelasticSystem
     from aeroservo.linear.linearize import linearize
 
@@ -496,7 +497,7 @@ def _point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -> _Point:
         return AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha)
 
     if trim_lift_N is not None:
-        alpha, static = trim_alpha(make, float(trim_lift_N), alpha0_rad=alpha_rad)
+        alpha, static = trim_at_speed(case, speed, float(trim_lift_N))
     else:
         alpha = float(alpha_rad)
         static = solve_static(make(alpha))
@@ -801,18 +802,50 @@ def trim_guess_rad(case, speed_m_s: float, lift_N: float) -> float:
     return float(np.clip(alpha, math.radians(0.1), math.radians(8.0)))
 
 
+def trim_at_speed(case, speed_m_s: float, lift_N: float):
+    """Trim to ``lift_N`` at one speed from a start that depends on the speed only.
+
+    The rigid-wing estimate :func:`trim_guess_rad` is corrected by one static solve
+    (``alpha L / L(alpha)``: the elastic wing's wash-in lowers the angle) and the secant
+    trim (:func:`aeroservo.coupled.static.trim_alpha`, first step +0.5 deg) starts 0.25 deg
+    below it, so its two first angles bracket the solution without leaving the model's
+    range at high speed. Every task at this speed, in any process, gets the same trim.
+
+    Returns
+    -------
+    alpha_rad : float
+    StaticSolution
+    """
+    from aeroservo.coupled.static import solve_static, trim_alpha
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.errors import ModelRangeError
+
+    def make(alpha):
+        return AeroelasticSystem(case, speed_m_s=float(speed_m_s), alpha_rad=alpha)
+
+    guess = trim_guess_rad(case, speed_m_s, lift_N)
+    estimate = guess
+    for _ in range(4):
+        try:
+            lift = solve_static(make(guess)).lift_N
+        except ModelRangeError:
+            guess *= 0.5
+            continue
+        if lift > 0:
+            estimate = guess * float(lift_N) / lift
+        break
+    return trim_alpha(make, float(lift_N), alpha0_rad=estimate - math.radians(0.25))
+
+
 def _cached_point(task: VerifyTask, case):
     law = hashlib.sha256(pickle.dumps((task.controller, task.actuator))).hexdigest()
     key = (task.case_toml, task.speed_m_s, task.alpha_rad, task.trim_lift_N, law)
     if key not in _POINT_CACHE:
         if len(_POINT_CACHE) >= _POINT_CACHE_SIZE:
             _POINT_CACHE.clear()
-        if task.trim_lift_N is not None:
-            guess = trim_guess_rad(case, task.speed_m_s, task.trim_lift_N)
-        else:
-            guess = float(task.alpha_rad)
+        alpha = None if task.alpha_rad is None else float(task.alpha_rad)
         _POINT_CACHE[key] = _point(
-            case, task.speed_m_s, guess, task.trim_lift_N, task.controller, task.actuator
+            case, task.speed_m_s, alpha, task.trim_lift_N, task.controller, task.actuator
         )
     return _POINT_CACHE[key]
 
@@ -1001,8 +1034,8 @@ def verify_controller(
         Verification speeds [m/s] (design speeds, off-design speeds, past the closed-loop
         flutter speed).
     alpha_rad, trim_lift_N : float
-        Fixed root angle [rad], or trim each speed to this lift [N] (the trim starts from
-        :func:`trim_guess_rad`; ``alpha_rad`` is then not used).
+        Fixed root angle [rad], or trim each speed to this lift [N] (the trim starts from a
+        rule of the speed alone, :func:`trim_at_speed`; ``alpha_rad`` is then not used).
     actuator : Actuator, optional
         Default: the case's ideal actuator with its deflection and rate limits.
     kick_tip_twist_rad : float

@@ -61,3 +61,73 @@ def test_the_fit_reports_the_mode_that_decides_decay():
     fit = fit_predicted_modes(t, y, z, residues, dt, refine=[0, 2])
     assert fit.pole_1_s == pytest.approx(s1, abs=1e-8)
     assert fit.damping_ratio == pytest.approx(-s1.real / abs(s1), abs=1e-10)
+
+
+@pytest.fixture(scope="module")
+def overdamped(coarse_case):
+    """The thesis's (-5, 50) law at 125 m/s on the 2 x 8 lattice: its torsion branch moves to
+    2.8 rad/s with zeta 0.75, a quarter of a cycle in a 1 s record."""
+    from aeroservo.verify import thesis_velocity_law, verify_controller
+
+    law = thesis_velocity_law(coarse_case, -5.0, 50.0, [125.0])
+    result = verify_controller(
+        coarse_case,
+        law,
+        speeds_m_s=[125.0],
+        alpha_rad=math.radians(1.2),
+        duration_s=1.0,
+        open_loop=False,
+    )
+    return coarse_case, law, result
+
+
+def _kick_state(loop, case, run):
+    """The loop's initial state of the kick (first torsion mode), built from the modal
+    model directly."""
+    from aeroservo.coupled.march import Disturbance
+    from aeroservo.coupled.system import AeroelasticSystem
+
+    system = AeroelasticSystem(case, speed_m_s=run.speed_m_s, alpha_rad=run.alpha_rad)
+    n_q = len(system.model.labels)
+    dq, _ = Disturbance(tip_twist_rad=math.radians(0.2)).apply(system, np.zeros(n_q), np.zeros(n_q))
+    labels = list(loop.state_labels)
+    x0 = np.zeros(len(labels))
+    for i, lab in enumerate(system.model.labels):
+        x0[labels.index(f"q_{lab}")] = dq[i]
+    return x0
+
+
+def test_the_fit_of_the_linear_closed_loop_history_recovers_its_eigenvalue(overdamped):
+    from aeroservo.controllers import close_loop
+    from aeroservo.linear import linearize
+    from aeroservo.results import dominant_mode
+
+    case, law, result = overdamped
+    (run,) = result.runs
+    model = linearize(case, speed_m_s=125.0, alpha_rad=run.alpha_rad)
+    loop = close_loop(model.system, law, speed_m_s=125.0)
+    c = np.asarray(loop.C)[list(loop.output_labels).index("tip_twist_rad")]
+    z, residues, _ = modal_residues(np.asarray(loop.A), c, _kick_state(loop, case, run))
+    s = np.log(z.astype(complex)) / run.dt_s
+    slow = np.flatnonzero((s.imag > 0.1) & (s.imag < 20))  # the torsion branch, 2.8 rad/s
+    twist = run.linear["tip_twist_rad"]
+    fit = fit_predicted_modes(run.time_s, twist, z, residues, run.dt_s, refine=slow)
+    assert fit.linear_damping_ratio > 0.7  # the overdamped branch
+    # an exact model of the linear response: the measured error is 3e-6; 1e-4 leaves room for
+    # the optimiser on the 40-pole basis while 100x below the 0.01 requirement
+    assert abs(fit.damping_ratio - fit.linear_damping_ratio) < 1e-4
+    # a free pencil fit of the same history is what failed (measured 0.53 against 0.75)
+    pencil = dominant_mode(run.time_s, twist, fit_window=0.6)
+    assert abs(pencil.damping_ratio - fit.linear_damping_ratio) > 0.05
+
+
+def test_the_march_of_an_overdamped_loop_agrees_with_the_linear_prediction(overdamped):
+    _, _, result = overdamped
+    (run,) = result.runs
+    closed = result.eigenvalues[125.0]["closed"]
+    # the compared linear value is one of the loop's aeroelastic eigenvalues
+    zeta = -closed.real / np.abs(closed)
+    assert np.min(np.abs(zeta - run.linear_damping_ratio)) < 1e-9
+    # measured 7e-4 (2 x 8 lattice; 2.7e-5 on the default mesh), 0.01 required
+    assert abs(run.nonlinear_damping_ratio - run.linear_damping_ratio) < 3e-3
+    assert run.passed, run.reasons

@@ -12,11 +12,18 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 
 from aeroservo.config import case_to_toml, load_case
 from aeroservo.controllers import Actuator, StateSpaceController, save_controller
-from aeroservo.verify import thesis_velocity_law, verification_report, verify_controller
+from aeroservo.verify import (
+    DEFAULT_SCALES,
+    GustCase,
+    thesis_velocity_law,
+    verification_report,
+    verify_controller,
+)
 
 #: Coarse lattice (2 x 8, dt = 5 ms at 100 m/s); open-loop flutter near 92 m/s at 1.2 deg.
 COARSE = ["discretisation.n_chord=2", "discretisation.n_span=8"]
@@ -40,8 +47,12 @@ def thesis_law(case):
     return thesis_velocity_law(case, *THESIS_GAINS, SPEEDS)
 
 
+#: A short seeded von Karman gust pair at 100 m/s (the report's gust section).
+GUST = GustCase(speed_m_s=100.0, duration_s=0.4, seed=2, max_tip_twist_rms_ratio=10.0)
+
+
 @pytest.fixture(scope="module")
-def verified(case, thesis_law):
+def verified(case, thesis_law, tmp_path_factory):
     return verify_controller(
         case,
         thesis_law,
@@ -49,11 +60,14 @@ def verified(case, thesis_law):
         alpha_rad=ALPHA_RAD,
         duration_s=1.0,
         open_loop=False,
+        gusts=[GUST],
+        root_locus_scales=DEFAULT_SCALES,
+        out_dir=tmp_path_factory.mktemp("runs"),
     )
 
 
 def test_nonlinear_damping_matches_the_linear_closed_loop(verified):
-    runs = verified.closed_loop_runs
+    runs = [r for r in verified.closed_loop_runs if r.name.startswith("kick")]
     assert [r.speed_m_s for r in runs] == list(SPEEDS)
     for r in runs:
         assert r.completed
@@ -150,15 +164,50 @@ def test_the_report_of_a_verification_renders_in_the_browser(verified, thesis_la
     seen = check_in_browser(files.html)
     assert seen.errors == [] and seen.resources == []
     assert seen.verdict == "PASS" == report.verdict
-    assert "verification" in seen.sections and "actuator" in seen.sections
+    assert {"verification", "actuator", "rootlocus", "gust"} <= set(seen.sections)
+    assert len(report.root_loci) == len(SPEEDS) and len(report.gust_rms) == 2
     for img in seen.images:
         assert img["complete"] and img["natural_width"] > 0, img["alt"]
     tables = {t["name"]: t for t in seen.tables}
     assert tables["runs"]["body_rows"] == len(verified.runs)
     assert (tmp_path / "report_screenshot.png").stat().st_size > 10_000
     back = json.loads(files.json.read_text())
-    assert [r["speed_m_s"] for r in back["runs"]] == list(SPEEDS)
+    assert [r["speed_m_s"] for r in back["runs"]] == [*SPEEDS, GUST.speed_m_s]
+    assert [len(r["scales"]) for r in back["root_loci"]] == [len(DEFAULT_SCALES)] * 2
+    assert back["gust_rms"][0]["ratio"] == pytest.approx(
+        list(report.gust_rms[0].closed_loop_rms / report.gust_rms[0].open_loop_rms)
+    )
     assert read_report(files.json).verdict == "PASS"
+
+
+def test_the_gust_rms_is_the_rms_of_the_saved_march_about_its_equilibrium(verified):
+    from aeroservo.results import read_dataset
+
+    ((g, o, c),) = verified.gust_pairs()
+    assert g == GUST
+    rows = verified.gust_rms_json()
+    (row,) = rows
+    for run, loop in ((o, "open"), (c, "closed")):
+        ds = read_dataset(run.path)
+        # independent of the pipeline: from the file, about the first sample (the gust
+        # reaches the wing two steps after the release, so it is the equilibrium)
+        for name in ("tip_twist_rad", "root_bending_moment_N_m"):
+            x = np.asarray(ds[name].values, dtype=float)
+            assert x[1] == x[0]  # undisturbed before the gust arrives
+            expected = math.sqrt(np.mean((x - x[0]) ** 2))
+            assert run.rms[name] == pytest.approx(expected, rel=1e-12)
+            assert row["nonlinear"][f"rms_{loop}"][name] == pytest.approx(expected, rel=1e-12)
+    ratio = c.rms["root_bending_moment_N_m"] / o.rms["root_bending_moment_N_m"]
+    assert row["rbm_rms_reduction"] == pytest.approx(1.0 - ratio, rel=1e-12)
+    assert row["tip_twist_rms_ratio"] == pytest.approx(
+        c.rms["tip_twist_rad"] / o.rms["tip_twist_rad"], rel=1e-12
+    )
+    # the linear model in the same field gives the same order of response (the field at the
+    # root drives its uniform gust input; a 0.4 s record: within a factor 2)
+    for name in ("tip_twist_rad", "root_bending_moment_N_m"):
+        assert 0.5 < row["linear"]["rms_open"][name] / row["nonlinear"]["rms_open"][name] < 2
+    check = {k.name: k for k in c.checks}["RMS tip twist ratio (closed / open)"]
+    assert check.passed and check.achieved == pytest.approx(row["tip_twist_rms_ratio"])
 
 
 def test_a_speed_without_equilibrium_is_a_failed_run_not_an_exception(case, thesis_law):
