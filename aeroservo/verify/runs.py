@@ -852,10 +852,12 @@ def _cached_point(task: VerifyTask, case):
 
 def run_verify_task(task: VerifyTask) -> VerifyTaskResult:
     """Fly one verification task (the function :func:`aeroservo.sweeps.run_tasks` maps)."""
-    from aeroservo.coupled.march import Disturbance
-    from aeroservo.sweeps.analyses import case_from_toml
+    import tomllib
 
-    case = case_from_toml(task.case_toml, "verification task")
+    from aeroservo.config import case_from_dict
+    from aeroservo.coupled.march import Disturbance
+
+    case = case_from_dict(tomllib.loads(task.case_toml), "verification task")
     try:
         point = _cached_point(task, case)
     except (DivergenceError, SolverError) as exc:  # no equilibrium: a failed run, listed
