@@ -82,7 +82,7 @@ def verify(
             help="Gain scales of the designed loop's root locus at each speed, start:stop:step "
             "or a comma list containing 1 (full-order models); 'none' skips it.",
         ),
-    ] = "0:1.5:0.1",
+    ] = "0:1.5:0.25",
     workers: Annotated[
         int | None,
         typer.Option(

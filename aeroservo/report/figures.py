@@ -171,7 +171,7 @@ def _clip_far_branches(ax, s: np.ndarray) -> None:
     if w <= 0:
         return
     left = min(-0.05 * w, float(np.min(finite.real[finite.real >= -2.0 * w], initial=0.0)))
-    right = max(0.05 * w, float(np.max(finite.real)))
+    right = max(0.15 * abs(left), float(np.max(finite.real)))
     pad = 0.05 * (right - left)
     ax.set_xlim(left - pad, right + pad)
     ax.set_ylim(-0.02 * w, 1.05 * w)

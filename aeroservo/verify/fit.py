@@ -200,6 +200,7 @@ def fit_predicted_modes(
     min_energy_frac: float = MIN_ENERGY_FRAC,
     refine_min_share: float = REFINE_MIN_SHARE,
     refine_all: bool = False,
+    select: str = "least-damped",
 ) -> ModalFit:
     """Fit a sampled response with the predicted modes, refining the ``refine`` poles.
 
@@ -221,6 +222,13 @@ def fit_predicted_modes(
         Fraction of the record, its end, that is fitted (1: all of it).
     energy_keep, max_poles, min_energy_frac : float, int, float
         Basis selection and the reported mode's least energy share (module constants).
+    refine_min_share : float
+        Least predicted energy share of a ``refine`` pole to be a candidate.
+    refine_all : bool
+        Refine every candidate, not only the reported one.
+    select : {"least-damped", "dominant"}
+        The reported mode: the least-damped candidate carrying ``min_energy_frac`` of the
+        predicted energy, or the candidate carrying the most.
 
     Returns
     -------
@@ -243,6 +251,8 @@ def fit_predicted_modes(
         raise CaseError(f"z {z.shape} and residues {residues.shape} must match")
     if not (0 < fit_window <= 1):
         raise CaseError(f"fit_window = {fit_window!r}: must be in (0, 1]")
+    if select not in ("least-damped", "dominant"):
+        raise CaseError(f"select = {select!r}: choose 'least-damped' or 'dominant'")
     start = int(np.floor((1.0 - fit_window) * (t_all.size - 1)))
     t, y = t_all[start:] - t_all[0], y_all[start:]
     scale = float(np.sqrt(np.mean(y**2)))
@@ -256,9 +266,9 @@ def fit_predicted_modes(
             f"no aeroelastic pole carries {refine_min_share:g} of the predicted response"
         )
     strong = [k for k in candidates if share[k] >= min_energy_frac]
-    if strong:  # the least-damped mode the response shows: the one that decides decay
+    if strong and select == "least-damped":  # the mode that decides decay
         target = min(strong, key=lambda k: _zeta(np.log(z[k]) / dt_s))
-    else:
+    else:  # "dominant": the largest share of the predicted response
         target = max(candidates, key=lambda k: share[k])
     # only the target is refined (the others held at their linear values, amplitudes free):
     # exact for a linear response, and a short record of a heavily damped mode then fixes

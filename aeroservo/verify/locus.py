@@ -31,8 +31,10 @@ __all__ = [
     "scaled_controller",
 ]
 
-#: Gain scales of the report's root locus: 0 (open loop) to 1.5 times the design.
-DEFAULT_SCALES = tuple(np.round(np.linspace(0.0, 1.5, 16), 12))
+#: Gain scales of the report's root locus: 0 (open loop) to 1.5 times the design in steps
+#: of 0.25 (each scale is one dense eigen-decomposition of the full-order loop, a few
+#: seconds at 1100 states; pass a finer grid where the branches bend sharply).
+DEFAULT_SCALES = tuple(np.round(np.linspace(0.0, 1.5, 7), 12))
 
 
 def check_scales(scales) -> np.ndarray:

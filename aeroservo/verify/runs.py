@@ -182,15 +182,20 @@ class RunResult:
         :data:`HISTORY_SIGNALS` as deviations from the equilibrium (SI); ``linear`` is the
         linear model marched from the same start with the same gust.
     nonlinear_damping_ratio, nonlinear_frequency_rad_s : float or None
-        Fitted to the march's tip twist (kick runs).
+        Fitted to the march's tip twist (kick runs): the least-damped aeroelastic mode
+        carrying >= 5 % of the predicted response (:mod:`aeroservo.verify.fit`).
     linear_damping_ratio, linear_frequency_rad_s : float or None
-        The linear loop's aeroelastic eigenvalue nearest the fitted pole.
+        The linear loop's aeroelastic eigenvalue that fit started from.
     peak, rms : dict of str -> float
         Of each history signal (deviation) and of ``aileron_rate_rad_s``.
     max_aileron_command_rad, max_aileron_rad, max_aileron_rate_rad_s : float
     completed : bool
         False when the march stopped (out of the model's range).
     checks : tuple of RunCheck
+    fitted_modes : tuple of dict
+        The fitted modes: the reported (least-damped) one, then the dominant one if it is
+        another; keys ``select``, ``nonlinear_damping_ratio``, ``linear_damping_ratio``,
+        ``frequency_rad_s``, ``linear_frequency_rad_s``, ``energy_share``.
     path : Path or None
         The run's netCDF file.
     seconds : float
@@ -217,6 +222,7 @@ class RunResult:
     completed: bool
     stop_reason: str
     checks: tuple = ()
+    fitted_modes: tuple = ()
     path: Path | None = None
     seconds: float = 0.0
 
@@ -253,6 +259,7 @@ class RunResult:
             "completed": self.completed,
             "passed": self.passed,
             "reasons": self.reasons,
+            "fitted_modes": [{k: _json_value(v) for k, v in m.items()} for m in self.fitted_modes],
             "netcdf": None if self.path is None else str(self.path),
             "seconds": self.seconds,
         }
@@ -366,6 +373,12 @@ def _locus_json(locus) -> dict:
     }
 
 
+def _json_value(x):
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
 # ---------------------------------------------------------------------- helpers
 def _check_speeds(speeds_m_s) -> np.ndarray:
     speeds = np.atleast_1d(np.asarray(speeds_m_s, dtype=float)).ravel()
@@ -432,32 +445,44 @@ def _initial_state(loop, system, disturbance) -> np.ndarray:
     return x0
 
 
-def _fit_kick(t, twist, loop, modes: _Modes, x0, fit_window: float):
-    """``(zeta, omega)`` fitted to the march's tip twist and ``(zeta, omega)`` of the linear
-    pole the fit started from (:func:`aeroservo.verify.fit.fit_predicted_modes`); None when
-    nothing is left to fit."""
+def _fit_kick(t, twist, loop, modes: _Modes, x0, fit_window: float) -> tuple:
+    """The modes fitted to the march's tip twist (:func:`aeroservo.verify.fit.
+    fit_predicted_modes`): the least-damped one the response shows, then the dominant one
+    if it is another; each a dict of fitted and linear damping ratio and frequency and its
+    predicted energy share. Empty when nothing is left to fit."""
     from aeroservo.verify.fit import fit_predicted_modes, residues_of
 
     c = np.asarray(loop.C)[list(loop.output_labels).index(signals.TIP_TWIST)]
+    out: list[dict] = []
     try:
         residues = residues_of(modes.z, modes.vectors, c, x0)
-        fit = fit_predicted_modes(
-            t,
-            twist,
-            modes.z,
-            residues,
-            modes.dt_s,
-            refine=np.flatnonzero(modes.aeroelastic),
-            fit_window=fit_window,
-        )
+        for select in ("least-damped", "dominant"):
+            fit = fit_predicted_modes(
+                t,
+                twist,
+                modes.z,
+                residues,
+                modes.dt_s,
+                refine=np.flatnonzero(modes.aeroelastic),
+                fit_window=fit_window,
+                select=select,
+            )
+            if out and fit.linear_pole_1_s == out[0]["linear_pole_1_s"]:
+                break
+            out.append(
+                {
+                    "select": select,
+                    "nonlinear_damping_ratio": fit.damping_ratio,
+                    "linear_damping_ratio": fit.linear_damping_ratio,
+                    "frequency_rad_s": fit.frequency_rad_s,
+                    "linear_frequency_rad_s": fit.linear_frequency_rad_s,
+                    "energy_share": fit.energy_share,
+                    "linear_pole_1_s": fit.linear_pole_1_s,
+                }
+            )
     except AeroservoError:  # e.g. a response decayed to round-off
-        return None
-    return (
-        fit.damping_ratio,
-        fit.frequency_rad_s,
-        fit.linear_damping_ratio,
-        fit.linear_frequency_rad_s,
-    )
+        pass
+    return tuple(out)
 
 
 def _stats(x: np.ndarray) -> tuple[float, float]:
@@ -588,11 +613,14 @@ def _run(
             lin[nm] = np.zeros(t.size)  # open loop: the aileron stays at zero
 
     zeta_nl = om_nl = zeta_lin = om_lin = None
+    fitted: tuple = ()
     if gust is None and res.completed:
         modes = point.closed_modes if controller is not None else point.open_modes
         fitted = _fit_kick(t, nl[signals.TIP_TWIST], loop, modes, x0, fit_window)
-        if fitted is not None:
-            zeta_nl, om_nl, zeta_lin, om_lin = fitted
+        if fitted:
+            f = fitted[0]
+            zeta_nl, om_nl = f["nonlinear_damping_ratio"], f["frequency_rad_s"]
+            zeta_lin, om_lin = f["linear_damping_ratio"], f["linear_frequency_rad_s"]
 
     beta = np.asarray(ds[signals.AILERON_DEFLECTION].values, dtype=float)
     cmd = np.asarray(ds[signals.AILERON_COMMAND].values, dtype=float)
@@ -630,6 +658,7 @@ def _run(
         max_aileron_rate_rad_s=peak["aileron_rate_rad_s"],
         completed=bool(res.completed),
         stop_reason=str(ds.attrs.get("stop_reason", "")),
+        fitted_modes=tuple({k: v for k, v in f.items() if k != "linear_pole_1_s"} for f in fitted),
         path=path,
         seconds=time.perf_counter() - t0,
     )
@@ -673,6 +702,11 @@ def _checks(
                     "" if ok else f"the march grows: fitted zeta = {zn:+.4f}",
                 )
             )
+        # every fitted mode (the least-damped and the dominant one) must agree
+        pairs = [
+            (m["nonlinear_damping_ratio"], m["linear_damping_ratio"]) for m in run.fitted_modes
+        ] or [(zn, zl)]
+        zn, zl = max(pairs, key=lambda p: abs(p[0] - p[1]))
         diff = abs(zn - zl)
         ok = diff <= tol
         checks.append(
