@@ -113,7 +113,7 @@ def test_the_fit_of_the_linear_closed_loop_history_recovers_its_eigenvalue(overd
     twist = run.linear["tip_twist_rad"]
     fit = fit_predicted_modes(run.time_s, twist, z, residues, run.dt_s, refine=slow)
     assert fit.linear_damping_ratio > 0.7  # the overdamped branch
-    # an exact model of the linear response: the measured error is 3e-6; 1e-4 leaves room for
+    # an exact model of the linear response: measured below 1e-5; 1e-4 leaves room for
     # the optimiser on the 40-pole basis while 100x below the 0.01 requirement
     assert abs(fit.damping_ratio - fit.linear_damping_ratio) < 1e-4
     # a free pencil fit of the same history is what failed (measured 0.53 against 0.75)
@@ -128,6 +128,6 @@ def test_the_march_of_an_overdamped_loop_agrees_with_the_linear_prediction(overd
     # the compared linear value is one of the loop's aeroelastic eigenvalues
     zeta = -closed.real / np.abs(closed)
     assert np.min(np.abs(zeta - run.linear_damping_ratio)) < 1e-9
-    # measured 7e-4 (2 x 8 lattice; 2.7e-5 on the default mesh), 0.01 required
+    # measured 6.1e-4 (2 x 8 lattice; 2.4e-6 on the default mesh), 0.01 required
     assert abs(run.nonlinear_damping_ratio - run.linear_damping_ratio) < 3e-3
     assert run.passed, run.reasons

@@ -54,7 +54,8 @@ def test_the_locus_holds_the_eigenvalues_of_the_independently_closed_loop(locus)
         # dense eigenvalues of two assemblies of one matrix: round-off (|z| <= 1)
         assert np.max(gap) < 1e-8, (SCALES[i], gap)
     # scale 0: the plant's own aeroelastic poles (the open loop)
-    open_s = np.sort_complex(np.log(np.linalg.eigvals(np.asarray(sys.A)).astype(complex)) / dt)
+    z_open = np.linalg.eigvals(np.asarray(sys.A)).astype(complex)
+    open_s = np.log(z_open[z_open != 0]) / dt
     for s in rl.eigenvalues[0]:
         assert np.min(np.abs(open_s - s)) < 1e-6 * max(abs(s), 1.0)
 
