@@ -77,6 +77,23 @@ def gust_rms_tables(result) -> tuple:
     return tuple(out)
 
 
+def _mode_notes(runs) -> tuple:
+    """One note per run whose dominant fitted mode is not the reported (least-damped) one:
+    the table shows the least-damped mode, the note the dominant one beside its linear
+    value (both are checked)."""
+    out = []
+    for r in runs:
+        extra = [m for m in getattr(r, "fitted_modes", ()) if m.get("select") == "dominant"]
+        for m in extra:
+            out.append(
+                f"{r.name}: the dominant mode of the response, {m['frequency_rad_s']:.2f} "
+                f"rad/s, has ζ {m['linear_damping_ratio']:.4f} linear and "
+                f"{m['nonlinear_damping_ratio']:.4f} fitted to the march (the table shows the "
+                "least-damped mode the response holds)"
+            )
+    return tuple(out)
+
+
 def _worst(values, sense):
     vals = [v for v in values if v is not None and math.isfinite(v)]
     if not vals:
@@ -186,6 +203,7 @@ def verification_report(
         )
     stages = dict(stage_seconds or {})
     stages.setdefault("nonlinear verification", float(result.seconds))
+    notes = tuple(notes) + _mode_notes(result.runs)
     n_pass = sum(1 for r in closed if r.passed)
     summary = (
         f"{len(closed)} closed-loop nonlinear runs at {len(result.speeds_m_s)} speeds "
@@ -209,7 +227,7 @@ def verification_report(
         gust_rms=tuple(gust),
         actuator=actuator,
         stage_seconds=stages,
-        notes=tuple(notes),
+        notes=notes,
         **{"root_loci": tuple(getattr(result, "root_loci", ())), **sections},
     )
 
