@@ -57,7 +57,7 @@ LAYERS: dict[str, set[str]] = {
     "sweeps": {*_ANALYSES, "workflows"},
     # the nonlinear verification: the march, the linear models, close_loop; it fills the
     # report's data model (aeroservo.verify.report) and logs to a recorder it is given
-    "verify": {*_ANALYSES, "design", "workflows", "report"},
+    "verify": {*_ANALYSES, "design", "workflows", "report", "sweeps"},
     # the report renders a data model of its own: it imports no analysis
     "report": set(_BASE),
     "aeroservo": {*_ANALYSES, "figures", "design", "workflows", "verify", "report", "sweeps"},

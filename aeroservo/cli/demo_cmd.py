@@ -39,6 +39,8 @@ FLUTTER_SPEEDS_M_S = tuple(float(v) for v in np.arange(50.0, 141.0, 10.0))
 DEMO_DESIGN_SPEEDS, DEMO_STARTS = 4, 2
 #: Verification speeds of the two-gain law [m/s] (issue 8's 100, 125, 150 m/s).
 VERIFY_SPEEDS_M_S = (100.0, 125.0, 150.0)
+#: Gain scales of the designed loops' root loci in the reports.
+LOCUS_SCALES = (0.0, 0.5, 1.0, 1.5)
 
 OutOpt = Annotated[Path, typer.Option("--out", help="Directory for the demo's results (created).")]
 DurationOpt = Annotated[
@@ -163,6 +165,7 @@ def _clear(case, name, out_dir, flutter, sweep, cache, recorder, console, **kwar
             open_loop_flutter=sweep,
             linear_models=cache,
             recorder=recorder,
+            root_locus_scales=LOCUS_SCALES,
             progress=lambda message: status.update(f"{name}: {message}"),
             **kwargs,
         )

@@ -75,6 +75,8 @@ def clear_controller(
     gusts=(),
     duration_s: float = 1.5,
     open_loop_runs: bool = True,
+    root_locus_scales=(0.0, 0.25, 0.5, 0.75, 1.0, 1.25, 1.5),
+    executor=None,
     open_loop_flutter=None,
     linear_models=None,
     recorder=None,
@@ -99,6 +101,11 @@ def clear_controller(
         Length of each kick run [s].
     open_loop_runs : bool
         Also march each kick run open loop.
+    root_locus_scales : sequence of float or None
+        Scales of the designed gain for the root locus of the loop at each verification
+        speed (full-order models); None: no locus.
+    executor : ExecutorOptions, optional
+        Run the verification marches on dask.distributed workers (default: serial).
     open_loop_flutter : FlutterResult, optional
         The open-loop sweep, for the report's V-g / V-omega figure.
     linear_models : dict, optional
@@ -164,6 +171,8 @@ def clear_controller(
         gusts=tuple(gusts),
         open_loop=open_loop_runs,
         require_decay_m_s=design.closed_loop_flutter_speed_m_s,
+        root_locus_scales=root_locus_scales,
+        executor=executor,
         out_dir=out,
         recorder=recorder,
         progress=lambda name, k, n: say(f"verify {k}/{n}: {name}"),

@@ -253,7 +253,10 @@ def design_sections(design) -> dict:
             bound = getattr(r, "error_bound", None)
             rows.append(
                 Reduction(
-                    speed_m_s=float(speeds[i]) if i < speeds.size else math.nan,
+                    # the reduction's own plant speed (an LQG reduces one speed only)
+                    speed_m_s=float(getattr(getattr(r, "plant", None), "speed_m_s", math.nan))
+                    if getattr(r, "plant", None) is not None
+                    else (float(speeds[i]) if i < speeds.size else math.nan),
                     full_order=int(r.full_order),
                     reduced_order=int(r.order),
                     n_unstable=int(getattr(r, "n_unstable", 0)),
