@@ -280,6 +280,7 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
             seed=1,
             duration_s=max(duration_s, 1.0),
             min_rbm_rms_reduction=0.2,
+            max_tip_twist_rms_ratio=1.0,
         )
         summary["lqg"] = _clear(
             case,

@@ -139,7 +139,8 @@ def _design_speeds(spec: DesignSpec, flutter_m_s: float) -> np.ndarray:
         explicit = spec.lqg_speed_m_s
         if explicit is None and spec.lqg_flutter_ratio is not None:
             explicit = round(spec.lqg_flutter_ratio * flutter_m_s, 1)
-        if explicit is not None and not np.any(np.isclose(speeds, explicit)):
+        # a design speed within 2 % of it serves (one model and certificate fewer)
+        if explicit is not None and not np.any(np.abs(speeds - explicit) <= 0.02 * explicit):
             speeds = np.sort(np.append(speeds, float(explicit)))
     return speeds
 

@@ -112,12 +112,12 @@ def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case,
     assert result.closed_loop_flutter_speed_m_s is None
     assert result.closed_loop_searched_to_m_s is None
     # the LQG speed: the preset's 1.28 x the open-loop flutter speed, added to the design
-    # speeds (3 from the range + this one), so that it is certified too
+    # speeds (3 from the range) unless one of them is within 2 % of it, so it is certified
     speeds = result.design_speeds_m_s
-    assert len(speeds) == 4
     target = round(spec.lqg_flutter_ratio * result.open_loop_flutter_speed_m_s, 1)
     i = int(np.argmin(np.abs(speeds - target)))
-    assert speeds[i] == pytest.approx(target)
+    assert abs(speeds[i] - target) <= 0.02 * target
+    assert len(speeds) == (3 if abs(speeds[i] - target) > 1e-9 else 4)
     (red,) = result.reductions
     assert red.plant.speed_m_s == pytest.approx(speeds[i])
     lqg = lqg_design(
