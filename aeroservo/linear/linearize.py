@@ -451,6 +451,11 @@ def linearize(
         raise CaseError(
             f"load_model = {system.uvlm.options.load_model!r}: linearize supports 'filament'"
         )
+    if system.uvlm.options.circulation_rate != "backward":
+        raise CaseError(
+            f"aero.circulation_rate = {system.uvlm.options.circulation_rate!r}: linearize "
+            "supports 'backward' (the linear model has no G_(k-2) state)"
+        )
     if near_wake_rows is None:
         travel = system.speed_m_s * system.dt_s
         near_wake_rows = int(

@@ -49,7 +49,9 @@ __all__ = [
     "load_columns",
     "load_functional",
     "near_wake_columns",
+    "wake_evaluation_points",
     "wake_influence",
+    "wake_normal_influence",
     "wake_ring_incidence",
 ]
 
@@ -90,6 +92,56 @@ def developed_wake(system, q):
 
 
 # ---------------------------------------------------------------------- stage 3
+def wake_evaluation_points(uvlm, geom) -> tuple[np.ndarray, np.ndarray]:
+    """Where the solve samples the wake's velocity at the control points, and the weights.
+
+    Every control point samples it at itself, except the last one of each strip with
+    ``trailing_edge_downwash = "panel_average"``, which averages it over the last panel
+    (:meth:`UVLM.trailing_edge_quadrature`), as :meth:`UVLM.solve` does.
+
+    Returns
+    -------
+    points_m : ndarray, shape (n_points, 3)
+        The control points, then (panel average) the quadrature points of each strip [m].
+    weights : scipy.sparse.csr_array, shape (n_bound, n_points)
+        Velocity at control point i = ``sum_p weights[i, p] v(points_m[p])``.
+    """
+    cps = geom.control_points_m.reshape(-1, 3)
+    n_b = cps.shape[0]
+    if uvlm.options.trailing_edge_downwash != "panel_average":
+        return cps, scipy.sparse.identity(n_b, format="csr")
+    pf = uvlm.planform
+    ns, nc = pf.n_span, pf.n_chord
+    qp, qw = uvlm.trailing_edge_quadrature(geom)  # (n_span, n_gauss, 3), (n_span, n_gauss)
+    n_g = qw.shape[1]
+    last = np.arange(ns) * nc + nc - 1
+    keep = np.setdiff1d(np.arange(n_b), last)
+    rows = np.concatenate([keep, np.repeat(last, n_g)])
+    cols = np.concatenate([keep, n_b + np.arange(ns * n_g)])
+    vals = np.concatenate([np.ones(keep.size), qw.ravel()])
+    weights = scipy.sparse.coo_array((vals, (rows, cols)), shape=(n_b, n_b + ns * n_g))
+    return np.concatenate([cps, qp.reshape(-1, 3)]), weights.tocsr()
+
+
+def wake_normal_influence(uvlm, geom, soup: SegmentSoup) -> np.ndarray:
+    """Normal velocity at the control points per unit circulation of each wake segment.
+
+    Sampled as :meth:`UVLM.solve` samples the wake (:func:`wake_evaluation_points`).
+
+    Returns
+    -------
+    ndarray, shape (n_bound, n_segments) [1/m]
+    """
+    points, weights = wake_evaluation_points(uvlm, geom)
+    nrm = geom.normals.reshape(-1, 3)
+    if points.shape[0] == nrm.shape[0]:
+        return normal_influence(points, nrm, soup, **uvlm.core_options())
+    # each evaluation point with the normal of the control point it serves
+    owner = np.asarray(weights.tocsc().argmax(axis=0)).ravel()
+    un = normal_influence(points, nrm[owner], soup, **uvlm.core_options())
+    return np.asarray(weights @ un)
+
+
 @functools.lru_cache(maxsize=8)
 def wake_ring_incidence(n_rows: int, n_edge: int, tail: bool) -> scipy.sparse.csr_array:
     """Circulation of each wake segment per unit ring circulation, in ``wake_segments`` order.
@@ -202,10 +254,8 @@ def wake_influence(system, developed, q_s) -> WakeInfluence:
         pts, np.zeros((n_rows, n_e)), True, uvlm.freestream_direction, uvlm.far_length_m
     )
     inc = wake_ring_incidence(n_rows, n_e, tail=True)
-    cps = geom.control_points_m.reshape(-1, 3)
-    nrm = geom.normals.reshape(-1, 3)
     lu = uvlm.influence_lu(geom, "unsteady")
-    un = normal_influence(cps, nrm, soup, **uvlm.core_options())  # (n_b, n_seg)
+    un = wake_normal_influence(uvlm, geom, soup)  # (n_b, n_seg)
     dG_dwake = -scipy.linalg.lu_solve(lu, np.asarray((inc.T @ un.T).T), check_finite=False)
     per_edge = dG_dwake.reshape(n_b, n_rows, n_e).sum(axis=1)  # every row carries G[owner]
     fixed = np.eye(n_b)
@@ -628,17 +678,15 @@ def geometric_columns(
 
 def _rate_columns(system, infl: WakeInfluence, loads: LoadColumns, unit_arguments):
     """Exact columns of variables that change only the onset velocity (rates, uniform gust)."""
-    from aeroservo.aero.lattice import build_bound_geometry
-
     uvlm = system.uvlm
-    pf = uvlm.planform
     geom = infl.geometry
     nrm = geom.normals.reshape(-1, 3)
     n_cp = nrm.shape[0]
     rhs = np.zeros((n_cp, len(unit_arguments)))
     direct = np.zeros((loads.d_bound.shape[0], len(unit_arguments)))
     for col, (q, qdot, beta, betadot, w) in enumerate(unit_arguments):
-        moving = build_bound_geometry(pf, system.kinematics(q, qdot, beta, betadot))
+        # the model's own lattice (its shed placement sets the last ring's aft vertices)
+        moving = uvlm.bound_geometry(system.kinematics(q, qdot, beta, betadot))
         du_cp = -moving.surface_velocity_m_s.reshape(-1, 3)
         du_f = -_filaments(uvlm, moving)[3]
         du_cp[:, 2] += w  # the linearisation's gust is uniform
@@ -676,7 +724,6 @@ def near_wake_columns(
     ``dphi = d_bound dG + velocity_weights . dv`` — the same as differencing the full solve,
     whose bound circulation is linear and whose loads are linear in the wake velocity.
     """
-    from aeroservo.aero.lattice import build_bound_geometry
     from aeroservo.aero.uvlm import wake_segments
     from aeroservo.coupled.static import coordinate_fd_steps
 
@@ -689,10 +736,10 @@ def near_wake_columns(
         return NearWakeColumns(np.zeros((n_b, 0)), np.zeros((n_phi, 0)))
     core = uvlm.core_options()
     geom = infl.geometry
-    cps = geom.control_points_m.reshape(-1, 3)
     nrm = geom.normals.reshape(-1, 3)
-    pts_eval = np.concatenate([cps, loads.filament_points_m])
-    n_cp = cps.shape[0]
+    wake_pts, wake_weights = wake_evaluation_points(uvlm, geom)
+    pts_eval = np.concatenate([wake_pts, loads.filament_points_m])
+    n_cp = wake_pts.shape[0]
     steps = coordinate_fd_steps(system, fd_tip_step)
     zeros_q = np.zeros(n_q)
     circ = infl.wake.circulation
@@ -700,10 +747,11 @@ def near_wake_columns(
     first = base_pts.shape[0] - infl.wake.points_m.shape[0]  # grid rows before the shed ones
 
     def edge_of(q):
-        return uvlm.separation_edge_points(build_bound_geometry(pf, system.kinematics(q, zeros_q)))
+        # the separation edge the march sheds from: UVLM.bound_geometry applies the placement
+        return uvlm.separation_edge_points(uvlm.bound_geometry(system.kinematics(q, zeros_q)))
 
     n_col = n_hist * n_q
-    dv_n = np.zeros((n_cp, n_col))
+    dv_n = np.zeros((nrm.shape[0], n_col))
     dphi_direct = np.zeros((n_phi, n_col))
     d_edges = []
     for j in range(n_q):
@@ -734,7 +782,7 @@ def near_wake_columns(
                 induced_velocity(pts_eval, plus, **core) - induced_velocity(pts_eval, minus, **core)
             ) / (2 * h)
             col = r * n_q + j
-            dv_n[:, col] = np.einsum("ij,ij->i", dv[:n_cp], nrm)
+            dv_n[:, col] = np.einsum("ij,ij->i", wake_weights @ dv[:n_cp], nrm)
             dphi_direct[:, col] = np.einsum("pfk,fk->p", loads.velocity_weights, dv[n_cp:])
     d_bound = -scipy.linalg.lu_solve(infl.lu, dv_n, check_finite=False)
     return NearWakeColumns(d_bound=d_bound, d_phi=loads.d_bound @ d_bound + dphi_direct)
