@@ -76,7 +76,8 @@ LOAD_MODELS = ("filament", "thesis")
 #: thesis lattice, right only when one step is one panel chord of travel); ``"step_fraction"``
 #: — ``shed_fraction`` of the trailing edge's travel in one step, ``f V dt`` (Katz & Plotkin's
 #: 0.2-0.3), so the time step and the lattice refine independently. The two coincide for
-#: uniform panels, a rectangular wing, one panel chord per step and f = 0.25.
+#: uniform panels, a rectangular wing, one panel chord per step and f = 0.25. Default
+#: ``"step_fraction"``; the linearisation builds its lattice with the same placement.
 SHED_PLACEMENTS = ("step_fraction", "thesis")
 #: dGamma/dt in the unsteady Bernoulli term: ``"backward"`` — (G_n - G_{n-1}) / dt (thesis
 #: eq. 2.35, first order: it is the rate at t_{n-1/2}); ``"bdf2"`` — (3 G_n - 4 G_{n-1} +
@@ -142,7 +143,7 @@ class AeroOptions:
     wake_length_chords: float = 12.0
     free_wake_length_chords: float = math.inf
     load_model: str = "filament"
-    shed_placement: str = "thesis"
+    shed_placement: str = "step_fraction"
     shed_fraction: float = 0.25
     circulation_rate: str = "backward"
     trailing_edge_downwash: str = "point"

@@ -382,9 +382,9 @@ class AeroSettings(BaseModel):
         Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1000.0)] | None
     ) = None
     #: Newest shed vortex: "step_fraction" at shed_fraction x V dt behind the trailing edge,
-    #: "thesis" a quarter of the last panel behind it (docs/aerodynamics.md).
-    #: Default "thesis" until the linearisation takes its lattice from UVLM.bound_geometry.
-    shed_placement: Literal["step_fraction", "thesis"] = "thesis"
+    #: "thesis" a quarter of the last panel behind it (docs/aerodynamics.md; the two are the
+    #: same lattice for uniform panels at one panel chord per step, as the thesis runs).
+    shed_placement: Literal["step_fraction", "thesis"] = "step_fraction"
     shed_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)] = 0.25
     #: dGamma/dt in the unsteady Bernoulli term: first-order "backward" (thesis eq. 2.35) or
     #: second-order "bdf2".

@@ -179,7 +179,9 @@ def test_thesis_wing_lattice_and_step_unchanged_by_the_new_defaults(speed):
     from aeroservo.config import load_case, with_overrides
     from aeroservo.coupled.system import AeroelasticSystem
 
-    case = load_case("luton1991", ["discretisation.n_span=8", "aero.shed_placement=step_fraction"])
+    case = load_case("luton1991", ["discretisation.n_span=8"])  # the defaults
+    assert case.aero.shed_placement == "step_fraction"
+    assert case.discretisation.time_step_rule == "auto"
     thesis_case = with_overrides(
         case, ["aero.shed_placement=thesis", "discretisation.time_step_rule=panel_chords"]
     )
