@@ -4,8 +4,9 @@ The physics is the preset's; only the mesh (and, where said, the modes) is coars
 marches and linearisations take seconds. Each fixture is built once per test session and is
 read-only by convention (the case is frozen; do not modify the model's matrices).
 
-- ``coarse_overrides``: the 8 x 2 lattice (``n_span = 8``, ``n_chord = 2``) as ``--set``-able
-  ``dotted.key=value`` strings; ``coarse_overrides_3`` the 8 x 3 lattice;
+- ``coarse_overrides``: the 8 x 2 lattice (``n_span = 8``, ``n_chord = 2``, the thesis's shed
+  placement) as ``--set``-able ``dotted.key=value`` strings; ``coarse_overrides_3`` the 8 x 3
+  lattice (default placement);
 - ``coarse_case``, ``coarse_case_3``: the cases of those lattices;
 - ``coarse_model_100``: ``(case, LinearModel)`` of the 8 x 2 case at 100 m/s, 1.2 deg (thesis
   5.3's pair, just above flutter), shared by the root-locus and identification tests.
@@ -20,8 +21,17 @@ import math
 
 import pytest
 
-#: 8 spanwise x 2 chordwise panels: dt = 5 ms at 100 m/s.
-COARSE_8X2 = ("discretisation.n_chord=2", "discretisation.n_span=8")
+#: 8 spanwise x 2 chordwise panels: dt = 5 ms at 100 m/s. Pinned to the thesis's shed
+#: placement: the reference figures of the tests built on it (root loci, identification,
+#: verification, recordings) were measured with it, and on this non-uniform lattice (panels
+#: 0.75/0.25 c, the hinge on a panel line) the default step fraction puts the newest shed
+#: vortex 0.125 m behind the trailing edge instead of 0.0625 m, a different discretisation
+#: (its flutter speed differs by ~12 m/s, docs/flutter.md). The 8 x 3 lattice runs the default.
+COARSE_8X2 = (
+    "discretisation.n_chord=2",
+    "discretisation.n_span=8",
+    "aero.shed_placement=thesis",
+)
 #: 8 spanwise x 3 chordwise panels.
 COARSE_8X3 = ("discretisation.n_span=8", "discretisation.n_chord=3")
 #: The operating point of ``coarse_model_100`` [m/s], [deg] (thesis 5.3).
