@@ -14,13 +14,18 @@
    Karman gust at 0.8 x the open-loop flutter speed, open loop beside closed loop;
 6. report: one HTML clearance report per law (figures embedded) and its JSON twin.
 
+Steps 4-6 of the two laws are independent: they run as two dask tasks, one per core
+(``--workers``; the demo is sized to about 5 minutes on 2 cores: 4 design speeds, 2 starts,
+1 s marches, closed-loop kicks only — ``aeroservo verify`` flies the open loop beside them).
+
 Results go to ``--out`` (default ``demo_out/``): ``velocity/`` and ``lqg/`` (controller.json,
-netCDF runs, report.html, report.json), the open-loop V-g/V-omega PNGs, one Rerun recording
-of every run (``demo.rrd``) and ``summary.json``.
+netCDF runs, report.html, report.json, a Rerun recording of the runs ``runs.rrd``), the
+open-loop V-g/V-omega PNGs and ``summary.json``.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import Annotated
@@ -31,7 +36,7 @@ import typer
 from aeroservo import signals
 from aeroservo.cli.common import JsonOpt, emit_json
 
-__all__ = ["demo", "run_demo", "FLUTTER_SPEEDS_M_S"]
+__all__ = ["ChainTask", "FLUTTER_SPEEDS_M_S", "demo", "run_chain", "run_demo"]
 
 #: Speeds of the demo's linear flutter sweep [m/s] (the boundary is bisected to 0.1 m/s).
 FLUTTER_SPEEDS_M_S = tuple(float(v) for v in np.arange(50.0, 141.0, 10.0))
@@ -152,24 +157,65 @@ def _demo_spec(name: str, flutter: dict):
     return spec.model_copy(update={"speeds": speeds, "objective": objective})
 
 
-def _clear(case, name, out_dir, flutter, sweep, cache, recorder, console, **kwargs) -> dict:
-    """Steps 4-6 for one preset: design, certify, verify, report."""
+@dataclasses.dataclass(frozen=True)
+class ChainTask:
+    """One law's clearance chain (steps 4-6), a pure task for a dask worker."""
+
+    name: str
+    out_dir: str
+    flutter: dict
+    sweep: object
+    verify_speeds_m_s: tuple
+    gusts: tuple
+    duration_s: float
+
+
+def run_chain(task: ChainTask) -> dict:
+    """Design, certify, verify and report one preset (runs in a worker or in process);
+    its runs are recorded to ``<out_dir>/runs.rrd``. Returns the JSON-able summary."""
+    from aeroservo.config import load_case
+    from aeroservo.recording import RunRecorder
     from aeroservo.verify.clearance import clear_controller
 
-    spec = _demo_spec(name, flutter)
-    with console.status(f"{name}: designing") as status:
+    case = load_case("luton1991")
+    out = Path(task.out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with RunRecorder(str(out / "runs.rrd"), spawn=False) as recorder:
         result = clear_controller(
             case,
-            spec,
-            out_dir,
-            open_loop_flutter=sweep,
-            linear_models=cache,
+            _demo_spec(task.name, task.flutter),
+            out,
+            verify_speeds_m_s=task.verify_speeds_m_s,
+            gusts=task.gusts,
+            duration_s=task.duration_s,
+            open_loop_runs=False,
+            open_loop_flutter=task.sweep,
             recorder=recorder,
             root_locus_scales=LOCUS_SCALES,
-            progress=lambda message: status.update(f"{name}: {message}"),
-            **kwargs,
         )
-    d, v = result.design.to_json(), result.verification.to_json()
+    gusts = []
+    for gust, open_run, closed_run in result.verification.gust_pairs():
+        row = {"speed_m_s": gust.speed_m_s, "gust": gust.describe()}
+        for sig in (signals.ROOT_BENDING_MOMENT, signals.TIP_TWIST):
+            o, c = open_run.rms.get(sig), closed_run.rms.get(sig)
+            row[f"rms_{sig}"] = {"open": o, "closed": c}
+            if o and c is not None:
+                row[f"rms_{sig}"]["change"] = c / o - 1.0
+        gusts.append(row)
+    return {
+        "name": task.name,
+        "controller_file": str(result.controller_file),
+        "report_html": str(result.report.html),
+        "rerun": str(out / "runs.rrd"),
+        "design": result.design.to_json(),
+        "verification": result.verification.to_json(),
+        "gusts": gusts,
+        "seconds": result.seconds,
+    }
+
+
+def _print_chain(part: dict, console) -> None:
+    name, d, v = part["name"], part["design"], part["verification"]
     cl = d["closed_loop_flutter_speed_m_s"]
     console.print(
         f"{name}: closed-loop flutter "
@@ -185,7 +231,7 @@ def _clear(case, name, out_dir, flutter, sweep, cache, recorder, console, **kwar
     for row in d["requirements"]:
         if not row["passed"]:
             console.print(
-                f"  not met: {row['name']} = {row['measured']} (required {row['required']})"
+                f"  not met: {row['name']} = {row['measured']:.4g} (required {row['required']})"
             )
     for run in v["runs"]:
         zl, zn = run["linear_damping_ratio"], run["nonlinear_damping_ratio"]
@@ -194,46 +240,101 @@ def _clear(case, name, out_dir, flutter, sweep, cache, recorder, console, **kwar
             f"  {run['name']}{fit}, aileron {run['max_aileron_deg']:.2f} deg: "
             + ("pass" if run["passed"] else "FAIL")
         )
-    gusts = []
-    for gust, open_run, closed_run in result.verification.gust_pairs():
-        row = {"speed_m_s": gust.speed_m_s, "gust": gust.describe()}
-        for sig in (signals.ROOT_BENDING_MOMENT, signals.TIP_TWIST):
-            o, c = open_run.rms.get(sig), closed_run.rms.get(sig)
-            row[f"rms_{sig}"] = {"open": o, "closed": c}
-            if o and c is not None:
-                row[f"rms_{sig}"]["change"] = c / o - 1.0
-        gusts.append(row)
+    for row in part["gusts"]:
         rbm, tw = row[f"rms_{signals.ROOT_BENDING_MOMENT}"], row[f"rms_{signals.TIP_TWIST}"]
         console.print(
-            f"  gust {gust.speed_m_s:g} m/s ({gust.describe()}): RMS root bending moment "
+            f"  gust {row['speed_m_s']:g} m/s ({row['gust']}): RMS root bending moment "
             f"{rbm['open']:.1f} -> {rbm['closed']:.1f} N m "
             f"({100 * rbm.get('change', math.nan):+.0f} %), "
             f"RMS tip twist {100 * tw.get('change', math.nan):+.0f} %"
         )
-    console.print(f"  report: {result.report.html}")
-    return {
-        "controller_file": str(result.controller_file),
-        "report_html": str(result.report.html),
-        "design": d,
-        "verification": v,
-        "gusts": gusts,
-        "seconds": result.seconds,
-    }
+    console.print(f"  report: {part['report_html']}")
 
 
-def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dict:
-    """Run the demo pipeline; returns the summary (also written to ``summary.json``)."""
+def _chains(out_dir: Path, flutter: dict, sweep, duration_s: float, workers, console) -> dict:
+    """Steps 4-6 for both presets, as two dask tasks (one per core) or in process."""
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from aeroservo.sweeps import ExecutorOptions, run_tasks
+    from aeroservo.verify import GustCase
+
+    v_gust = round(0.8 * flutter["flutter_speed_m_s"], 1)
+    gust = GustCase(
+        speed_m_s=v_gust,
+        intensity_m_s=1.0,
+        length_m=100.0,
+        seed=1,
+        duration_s=max(duration_s, 1.0),
+        min_rbm_rms_reduction=0.2,
+        max_tip_twist_rms_ratio=1.0,
+    )
+    tasks = [
+        ChainTask(
+            "velocity-multipoint",
+            str(out_dir / "velocity"),
+            flutter,
+            sweep,
+            VERIFY_SPEEDS_M_S,
+            (),
+            duration_s,
+        ),
+        ChainTask(
+            "lqg-accelerometers",
+            str(out_dir / "lqg"),
+            flutter,
+            sweep,
+            (v_gust,),
+            (gust,),
+            duration_s,
+        ),
+    ]
+    console.print(
+        "two-gain law: verified at "
+        + ", ".join(f"{v:g}" for v in VERIFY_SPEEDS_M_S)
+        + f" m/s; LQG: verified at {v_gust:g} m/s and in a von Karman gust there"
+    )
+    from aeroservo.sweeps import available_cores
+
+    n = min(2, available_cores() if workers is None else workers)
+    options = ExecutorOptions(workers=n if n >= 2 else 0, dashboard=False)
+    parts: dict = {}
+    with Progress(
+        TextColumn("design + verify + report"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} laws"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    ) as bar:
+        job = bar.add_task("laws", total=len(tasks))
+
+        def done(part):
+            parts[part["name"]] = part
+            bar.update(job, advance=1)
+
+        run_tasks(run_chain, tasks, options, on_result=done)
+    for task in tasks:
+        _print_chain(parts[task.name], console)
+    return {"velocity": parts["velocity-multipoint"], "lqg": parts["lqg-accelerometers"]}
+
+
+def run_demo(
+    out_dir: Path, duration_s: float = 1.0, quiet: bool = False, workers: int | None = None
+) -> dict:
+    """Run the demo pipeline; returns the summary (also written to ``summary.json``).
+
+    ``workers``: processes for the two laws' chains (None: one per core, at most 2; 0 or 1:
+    in this process, one after the other)."""
     import json
     import time
 
     from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
     from aeroservo.config import load_case
-    from aeroservo.recording import RunRecorder
     from aeroservo.results import atomic_write
-    from aeroservo.verify import GustCase
 
     t0 = time.perf_counter()
     console = _console(quiet)
+    out_dir = Path(out_dir).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)
     case = load_case("luton1991")
     summary: dict = {"case": case.name, "out": str(out_dir)}
@@ -255,60 +356,30 @@ def run_demo(out_dir: Path, duration_s: float = 1.5, quiet: bool = False) -> dic
     flutter = part["uvlm_linear"]
     if flutter["flutter_speed_m_s"] is None:
         raise typer.Exit(1)
-    v_gust = round(0.8 * flutter["flutter_speed_m_s"], 1)
-    cache: dict = {}
-    rrd = out_dir / "demo.rrd"
-    with RunRecorder(str(rrd), spawn=False) as recorder:
-        console.rule("4-6. two-gain law (velocity-multipoint): design, verify, report")
-        summary["velocity"] = _clear(
-            case,
-            "velocity-multipoint",
-            out_dir / "velocity",
-            flutter,
-            sweep,
-            cache,
-            recorder,
-            console,
-            verify_speeds_m_s=VERIFY_SPEEDS_M_S,
-            duration_s=duration_s,
-        )
-        console.rule(f"4-6. LQG (lqg-accelerometers): design, gust at {v_gust:g} m/s, report")
-        gust = GustCase(
-            speed_m_s=v_gust,
-            intensity_m_s=1.0,
-            length_m=100.0,
-            seed=1,
-            duration_s=max(duration_s, 1.0),
-            min_rbm_rms_reduction=0.2,
-            max_tip_twist_rms_ratio=1.0,
-        )
-        summary["lqg"] = _clear(
-            case,
-            "lqg-accelerometers",
-            out_dir / "lqg",
-            flutter,
-            sweep,
-            cache,
-            recorder,
-            console,
-            verify_speeds_m_s=(v_gust,),
-            gusts=(gust,),
-            duration_s=duration_s,
-        )
-    summary["rerun"] = str(rrd)
+    console.rule("4-6. two laws: design, certify, closed-loop flutter, verify, report")
+    summary |= _chains(out_dir, flutter, sweep, duration_s, workers, console)
     summary["seconds"] = time.perf_counter() - t0
     text = json.dumps(summary, indent=2)
     atomic_write(out_dir / "summary.json", lambda tmp: tmp.write_text(text))
     console.print(
-        f"results in {out_dir}/: velocity/ and lqg/ (report.html, controller.json, runs), "
-        f"{rrd.name}, flutter PNGs, summary.json ({summary['seconds']:.0f} s)"
+        f"results in {out_dir}/: velocity/ and lqg/ (report.html, controller.json, runs, "
+        f"runs.rrd), flutter PNGs, summary.json ({summary['seconds']:.0f} s)"
     )
     return summary
 
 
 def demo(
     out: OutOpt = Path("demo_out"),
-    duration_s: DurationOpt = 1.5,
+    duration_s: DurationOpt = 1.0,
+    workers: Annotated[
+        int | None,
+        typer.Option(
+            "--workers",
+            help="Worker processes for the two laws' chains (default: one per core, at "
+            "most 2; 0: one after the other in this process).",
+            min=0,
+        ),
+    ] = None,
     json_output: JsonOpt = False,
 ) -> None:
     """The whole chain on the built-in thesis wing (luton1991), in a few minutes.
@@ -319,6 +390,6 @@ def demo(
     the nonlinear march beside the linear prediction, and one HTML clearance report per law.
     Writes under --out.
     """
-    summary = run_demo(out, duration_s=duration_s, quiet=json_output)
+    summary = run_demo(out, duration_s=duration_s, quiet=json_output, workers=workers)
     if json_output:
         emit_json(summary)

@@ -20,7 +20,8 @@ def test_demo_writes_designs_reports_recording_and_summary(tmp_path, capsys):
     summary = json.loads(capsys.readouterr().out)
     assert json.loads((out / "summary.json").read_text()) == summary
     for name in (
-        "demo.rrd",
+        "velocity/runs.rrd",
+        "lqg/runs.rrd",
         "velocity/controller.json",
         "velocity/report.html",
         "velocity/report.json",
