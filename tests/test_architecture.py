@@ -77,12 +77,9 @@ KNOWN_SCRIPT_CLI_IMPORTS: set[str] = set()
 
 #: Longest function body (lines after the docstring) without a reason in the docstring.
 MAX_FUNCTION_LINES = 120
-#: ``(file, function)`` over the limit, each with its owner, to be split when they land:
-#: PERF (issue 9/12) rewrites ``_assemble`` as named stages; AERO (issue 11) changes the
-#: sweep for ``--converge`` (split it into its stages then).
-KNOWN_LONG_FUNCTIONS = {
-    ("aeroservo/aeroelastic/flutter.py", "flutter_sweep"),
-}
+#: ``(file, function)`` over the limit, each with its owner, to be split when they land
+#: (none left: SWEEP10 split ``flutter_sweep`` into the per-speed map and its rounds).
+KNOWN_LONG_FUNCTIONS: set[tuple[str, str]] = set()
 
 
 def _modules(folder: Path):

@@ -1,9 +1,12 @@
 r"""Flutter and divergence boundaries from speed sweeps of the linear models.
 
 ``method="uvlm"``: at every speed the static equilibrium is solved again (angle fixed, or
-trimmed to a lift as thesis 5.3) and the frozen-wake model of
-:mod:`aeroservo.linear.linearize` built; its aeroelastic eigenvalues ``z`` map to
-``s = ln(z) / dt``. The branches are followed across speeds by the continuity of the
+trimmed to a lift as thesis 5.3, each trim starting from :func:`trim_guess_rad`) and the
+frozen-wake model of :mod:`aeroservo.linear.linearize` built; its aeroelastic eigenvalues
+``z`` map to ``s = ln(z) / dt``. Each speed is a pure function of its :class:`SpeedTask`
+(:func:`analyse_speed`), so the speeds are one map — serially, or on dask workers through
+``executor`` — and the tracking and the bisections run here on the gathered points, each
+bisection step a further map round. The branches are followed across speeds by the continuity of the
 structural part of their eigenvectors (:func:`aeroservo.lti.tracking.track_eigenvalues`).
 The flutter speed is the first downward zero crossing of a branch's damping ratio, refined
 by bisection (re-linearising, the branch identified by eigenvector overlap) to
@@ -19,8 +22,11 @@ growth rate at two speeds that bracket the flutter speed.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import functools
 import math
+import tomllib
 from collections.abc import Callable
 
 import numpy as np
@@ -32,10 +38,15 @@ __all__ = [
     "LABEL_MIN_FRACTION",
     "NYQUIST_FLAG_FRACTION",
     "FlutterResult",
+    "SpeedPoint",
+    "SpeedTask",
+    "analyse_speed",
     "branch_names",
     "flutter_sweep",
+    "helmbold_lift_slope",
     "march_growth_check",
     "parse_speeds",
+    "trim_guess_rad",
 ]
 
 FLUTTER_METHODS = ("uvlm", "pk")
@@ -162,16 +173,113 @@ def parse_speeds(text: str) -> np.ndarray:
     return parse_range(text, "--speeds", minimum=0.0, inclusive=False, unit="m/s", min_count=1)
 
 
-# ---------------------------------------------------------------------- UVLM sweep
-@dataclasses.dataclass
-class _Point:
+# ---------------------------------------------------------------------- per-speed map
+@dataclasses.dataclass(frozen=True)
+class SpeedTask:
+    """The whole input of one point of the map :func:`analyse_speed` (small, picklable).
+
+    Attributes
+    ----------
+    case_toml : str
+        The case as TOML text (:func:`aeroservo.config.case_to_toml`).
+    speed_m_s : float
+        Freestream speed [m/s].
+    alpha_rad : float or None
+        Fixed angle of attack [rad] (not used with ``trim_lift_N``).
+    trim_lift_N : float or None
+        Trim the angle to carry this lift [N]; the trim starts from :func:`trim_guess_rad`.
+    curvature : {"linear", "nonlinear"} or None
+    linearize_kwargs : tuple of (str, value)
+        Passed to :func:`aeroservo.linear.linearize.linearize`.
+    loop : tuple (controller, actuator) or None
+        Close this loop before the eigen-analysis (the closed-loop boundary).
+    modes : bool
+        False: the equilibrium and its stiffness indicator only (the divergence bisection).
+    """
+
+    case_toml: str
+    speed_m_s: float
+    alpha_rad: float | None = None
+    trim_lift_N: float | None = None
+    curvature: str | None = None
+    linearize_kwargs: tuple = ()
+    loop: tuple | None = None
+    modes: bool = True
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SpeedPoint:
+    """What the tracking and the bisections need of one speed (the result of the map).
+
+    Attributes
+    ----------
+    speed_m_s, alpha_rad : float
+        Speed [m/s] and angle of the equilibrium [rad] (NaN: none).
+    z : ndarray, shape (n_modes,) or None
+        Aeroelastic eigenvalues of the discrete model (None: no equilibrium, or ``modes``
+        was False).
+    vectors : ndarray, shape (2 n_q, n_modes) or None
+        Their structural parts ``[q, qdot]``, unit columns.
+    dt_s : float
+        The model's sample time [s] (NaN without modes).
+    stiffness_min : float
+        Smallest real eigenvalue of ``K_ae`` over ``max diag K`` (<= 0: static divergence;
+        -1 when the static iteration diverged; NaN: no equilibrium for another reason) [-].
+    reason : str
+        ``"solved"``, ``"static only"``, or why there is no equilibrium (one line).
+    """
+
     speed_m_s: float
     alpha_rad: float
     z: np.ndarray | None
-    vectors: np.ndarray | None  # structural part, unit columns
+    vectors: np.ndarray | None
     dt_s: float
-    stiffness_min: float  # smallest real eigenvalue of K_ae / max diag K (<= 0: divergence)
+    stiffness_min: float
     reason: str = "solved"
+
+    @property
+    def solved(self) -> bool:
+        return self.z is not None
+
+    @property
+    def diverged(self) -> bool:
+        """No equilibrium because of static divergence."""
+        return self.z is None and self.stiffness_min < 0
+
+
+def helmbold_lift_slope(aspect_ratio: float) -> float:
+    """Lift-curve slope ``2 pi A / (2 + sqrt(A^2 + 4))`` of a straight wing [1/rad].
+
+    Helmbold's lifting-line estimate (H. B. Helmbold, 1942), within a few per cent of
+    lifting-surface theory for unswept wings of any aspect ratio ``A``.
+    """
+    return 2.0 * math.pi * aspect_ratio / (2.0 + math.sqrt(aspect_ratio**2 + 4.0))
+
+
+def trim_guess_rad(case, speed_m_s: float, lift_N: float) -> float:
+    """Starting angle of the trim at one speed: the rigid wing's angle for ``lift_N``.
+
+    ``alpha = L / (q S a)``, ``q = rho V^2 / 2``, ``S`` the modelled planform
+    (:attr:`Geometry.area_m2`), ``a`` Helmbold's lift slope
+    (:func:`helmbold_lift_slope`) of the aspect ratio with the root image
+    (``2 s / c_mean`` for ``root = "symmetry"``, ``s / c_mean`` for an isolated wing) [rad].
+
+    A function of the speed alone — not of the previous speed's trim — so every speed of a
+    sweep is the same computation serially and on a cluster. The elastic wing twists
+    nose-up under load and needs less than this at high speed; the trim's secant iteration
+    (:func:`aeroservo.coupled.static.trim_alpha`) converges from it in a few static solves.
+    """
+    geo = case.geometry
+    ratio = geo.semispan_aspect_ratio * (2.0 if geo.root == "symmetry" else 1.0)
+    q = 0.5 * case.flight.air_density_kg_m3 * speed_m_s**2
+    return float(lift_N / (q * geo.area_m2 * helmbold_lift_slope(ratio)))
+
+
+@functools.lru_cache(maxsize=4)
+def _case_of(case_toml: str):
+    from aeroservo.config import case_from_dict
+
+    return case_from_dict(tomllib.loads(case_toml), "flutter sweep")
 
 
 def _stiffness_indicator(system, q) -> float:
@@ -183,55 +291,87 @@ def _stiffness_indicator(system, q) -> float:
     return float(real.min()) if real.size else float(ev.real.min())
 
 
+#: Half-width of the trim's two starting probes about the guess (trim_alpha steps 0.5 deg).
+TRIM_PROBE_HALF_RAD = math.radians(0.25)
+
+
 def _trim(make, lift_N, guess_rad):
-    """trim_alpha from a guess; its second probe is 0.5 deg above the first, which at high
-    speed can leave the model's range, so a failed start is retried 0.5 deg lower."""
+    """trim_alpha with its two probes 0.25 deg either side of the guess; the upper probe can
+    leave the model's range at high speed, so a failed start is retried 0.5 deg lower."""
     from aeroservo.coupled.static import trim_alpha
 
+    start = guess_rad - TRIM_PROBE_HALF_RAD
     try:
-        return trim_alpha(make, lift_N, alpha0_rad=guess_rad)
+        return trim_alpha(make, lift_N, alpha0_rad=start)
     except DivergenceError as exc:
         if getattr(exc, "cause", "") == "static divergence":
             raise
-        return trim_alpha(make, lift_N, alpha0_rad=guess_rad - math.radians(0.5))
+        return trim_alpha(make, lift_N, alpha0_rad=start - math.radians(0.5))
 
 
-def _analyse(case, speed, alpha_rad, trim_lift_N, curvature, lin_kwargs, loop=None) -> _Point:
+def _equilibrium(case, task: SpeedTask):
     from aeroservo.coupled.static import solve_static
     from aeroservo.coupled.system import AeroelasticSystem
-    from aeroservo.linear.linearize import linearize
 
     def make(alpha):
-        return AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha, curvature=curvature)
+        return AeroelasticSystem(
+            case, speed_m_s=task.speed_m_s, alpha_rad=alpha, curvature=task.curvature
+        )
 
+    if task.trim_lift_N is not None:
+        guess = trim_guess_rad(case, task.speed_m_s, task.trim_lift_N)
+        alpha, static = _trim(make, task.trim_lift_N, guess)
+    else:
+        alpha, static = task.alpha_rad, solve_static(make(task.alpha_rad))
+    return make(alpha), float(alpha), static
+
+
+def analyse_speed(task: SpeedTask) -> SpeedPoint:
+    """One speed of the sweep: equilibrium, linear model, eigen-data (a pure function).
+
+    The static equilibrium (at the fixed angle, or trimmed from :func:`trim_guess_rad`),
+    the static stiffness indicator, the frozen-wake linear model about it and its
+    aeroelastic eigenvalues with the structural parts of their eigenvectors (open loop, or
+    the closed ``task.loop``). Depends on ``task`` alone, so it runs anywhere (a dask worker)
+    with the same result; :func:`flutter_sweep` maps it over the speeds.
+
+    Returns
+    -------
+    SpeedPoint
+        Without modes (``z`` None) where there is no equilibrium: static divergence
+        (``stiffness_min = -1``) or a deflection beyond the model's range (NaN).
+    """
+    from aeroservo.linear.linearize import linearize
+
+    case = _case_of(task.case_toml)
+    speed = task.speed_m_s
     try:
-        if trim_lift_N is not None:
-            alpha, static = _trim(make, trim_lift_N, alpha_rad)
-        else:
-            alpha = alpha_rad
-            static = solve_static(make(alpha))
+        system, alpha, static = _equilibrium(case, task)
     except (DivergenceError, SolverError) as exc:
         # no equilibrium: static divergence, or a deflection beyond the model's range
         # (not a divergence: the indicator is left undefined)
         diverged = getattr(exc, "cause", "") == "static divergence"
         reason = "no equilibrium: " + (str(exc).splitlines() or [type(exc).__name__])[0]
-        return _Point(
-            speed, float("nan"), None, None, float("nan"), -1.0 if diverged else np.nan, reason
-        )
-    system = make(alpha)
+        indicator = -1.0 if diverged else math.nan
+        return SpeedPoint(speed, math.nan, None, None, math.nan, indicator, reason)
     indicator = _stiffness_indicator(system, static.q)
+    if not task.modes:
+        return SpeedPoint(speed, alpha, None, None, math.nan, indicator, "static only")
     model = linearize(
         case,
         speed_m_s=speed,
         alpha_rad=alpha,
-        curvature=curvature,
+        curvature=task.curvature,
         static_solution=static,
-        **lin_kwargs,
+        **dict(task.linearize_kwargs),
     )
-    z, vecs = model.eigen()[:2] if loop is None else _closed_loop_modes(case, speed, model, *loop)
+    if task.loop is None:
+        z, vecs = model.eigen()[:2]
+    else:
+        z, vecs = _closed_loop_modes(case, speed, model, *task.loop)
     ys = vecs[model.structural_slice()]
     ys = ys / np.maximum(np.linalg.norm(ys, axis=0), 1e-300)
-    return _Point(speed, float(alpha), z, ys, model.dt_s, indicator)
+    return SpeedPoint(speed, alpha, z, ys, model.dt_s, indicator)
 
 
 def _closed_loop_modes(case, speed, model, controller, actuator):
@@ -258,9 +398,237 @@ def _damping(z, dt):
     return damping_ratio(s), np.abs(s)
 
 
-def _match(point: _Point, reference_vector: np.ndarray) -> int:
+def _match(point: SpeedPoint, reference_vector: np.ndarray) -> int:
     ov = np.abs(point.vectors.conj().T @ reference_vector)
     return int(np.argmax(ov))
+
+
+# ---------------------------------------------------------------------- executors
+def _serial_map(fn, tasks, on_result=None, stop=None) -> list:
+    """``[fn(t) for t in tasks]`` in this process, ending early after a result that ``stop``
+    accepts (a static divergence: no speed beyond it is needed)."""
+    out = []
+    for task in tasks:
+        result = fn(task)
+        out.append(result)
+        if on_result is not None:
+            on_result(result)
+        if stop is not None and stop(result):
+            break
+    return out
+
+
+@contextlib.contextmanager
+def _mapper(executor):
+    """A ``map(fn, tasks, on_result=None, stop=None) -> list`` (task order) for ``executor``.
+
+    None or a serial executor: :func:`_serial_map`. Otherwise an
+    :class:`aeroservo.sweeps.ExecutorOptions` (anything with ``session()``), opened once for
+    every round of the sweep, or an open session (anything with ``map``). A cluster computes
+    every task (``stop`` is not applied; the rows beyond a divergence are replaced anyway).
+    """
+    if executor is None or getattr(executor, "serial", False):
+        yield _serial_map
+        return
+    if callable(getattr(executor, "map", None)):
+        yield lambda fn, tasks, on_result=None, stop=None: executor.map(
+            fn, tasks, on_result=on_result
+        )
+        return
+    if not callable(getattr(executor, "session", None)):
+        raise CaseError(
+            f"executor = {executor!r}: give an aeroservo.sweeps.ExecutorOptions, an open "
+            "session of one, or None (serial)"
+        )
+    with executor.session() as session:
+        yield lambda fn, tasks, on_result=None, stop=None: session.map(
+            fn, tasks, on_result=on_result
+        )
+
+
+# ---------------------------------------------------------------------- UVLM sweep
+def _after_divergence(points: list, speeds: np.ndarray) -> list:
+    """The points up to the first static divergence, and rows that say so beyond it."""
+    for i, p in enumerate(points):
+        if p.diverged:
+            why = f"after static divergence at {float(p.speed_m_s):g} m/s"
+            rest = [
+                SpeedPoint(float(w), math.nan, None, None, math.nan, -1.0, why)
+                for w in speeds[i + 1 :]
+            ]
+            return [*points[: i + 1], *rest]
+    return list(points)
+
+
+def _map_speeds(run, template: SpeedTask, speeds: np.ndarray, progress) -> list:
+    tasks = [dataclasses.replace(template, speed_m_s=float(v)) for v in speeds]
+    done = [0]
+
+    def tick(_point):
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], speeds.size)
+
+    points = run(analyse_speed, tasks, on_result=tick, stop=lambda p: p.diverged)
+    if progress is not None and done[0] < speeds.size:
+        progress(speeds.size, speeds.size)
+    return _after_divergence(points, speeds)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Branches:
+    """The tracked branches of a sweep, per speed row (NaN where unsolved)."""
+
+    good: list
+    frequencies_rad_s: np.ndarray  # (n_speeds, n_b)
+    damping_ratio: np.ndarray  # (n_speeds, n_b)
+    vectors: np.ndarray  # (n_speeds, 2 n_q, n_b)
+    labels: tuple
+    energy: tuple
+    nyquist_rad_s: np.ndarray  # (n_speeds,)
+
+    @property
+    def near_nyquist(self) -> np.ndarray:
+        return self.frequencies_rad_s >= NYQUIST_FLAG_FRACTION * self.nyquist_rad_s[:, None]
+
+
+def _track(case, points: list, speeds: np.ndarray) -> _Branches:
+    """Branches across the solved speeds (eigenvector continuity), named by their energy."""
+    from aeroservo.lti.tracking import track_eigenvalues
+    from aeroservo.structure import build_modal_model
+
+    good = [i for i, p in enumerate(points) if p.solved]
+    if not good:
+        raise SolverError("no static equilibrium at any speed of the sweep (divergence)")
+    branches = track_eigenvalues([(points[i].z, points[i].vectors) for i in good], speeds[good])
+    n_b = branches.n_branches
+    freq = np.full((speeds.size, n_b), np.nan)
+    zeta = np.full((speeds.size, n_b), np.nan)
+    vecs = np.full((speeds.size, points[good[0]].vectors.shape[0], n_b), np.nan, dtype=complex)
+    for k, i in enumerate(good):
+        d, m = _damping(branches.eigenvalues[k], points[i].dt_s)
+        freq[i], zeta[i] = m, d
+        vecs[i] = branches.eigenvectors[k]
+    modal = build_modal_model(case)
+    energy = _energy_fractions(modal, vecs[good[0]])
+    branch_energy = tuple(
+        {modal.labels[j]: round(float(e[j]), 4) for j in np.argsort(e)[::-1] if e[j] >= 0.01}
+        for e in energy
+    )
+    nyquist = np.array([math.pi / p.dt_s if p.solved else np.nan for p in points])
+    labels = branch_names(energy, tuple(modal.labels))
+    return _Branches(good, freq, zeta, vecs, labels, branch_energy, nyquist)
+
+
+def _flutter_crossing(br: _Branches):
+    """``(i, j, b)``: the first downward damping zero crossing of a branch between two
+    solved speeds (branches near the Nyquist frequency left out), or None."""
+    zeta, near = br.damping_ratio, br.near_nyquist
+    for i, j in zip(br.good[:-1], br.good[1:], strict=True):
+        cross = [
+            b
+            for b in range(zeta.shape[1])
+            if zeta[i, b] > 0 >= zeta[j, b] and not (near[i, b] or near[j, b])
+        ]
+        if cross:
+            return i, j, min(cross, key=lambda b: zeta[i, b] / (zeta[i, b] - zeta[j, b]))
+    return None
+
+
+def _flutter_bisection(br: _Branches, speeds, crossing, tol_m_s):
+    """Bisection of the flutter bracket (a generator: yields ``(speed, modes)`` requests and
+    receives their :class:`SpeedPoint`); returns ``(speed, frequency, branch)``."""
+    i, j, b = crossing
+    lo, hi = speeds[i], speeds[j]
+    z_lo, z_hi = br.damping_ratio[i, b], br.damping_ratio[j, b]
+    w_lo, w_hi = br.frequencies_rad_s[i, b], br.frequencies_rad_s[j, b]
+    ref = br.vectors[i, :, b]
+    while hi - lo > tol_m_s:
+        mid = 0.5 * (lo + hi)
+        p = yield mid, True
+        if not p.solved:
+            raise SolverError(
+                f"flutter bisection: no static equilibrium at {mid:.2f} m/s between two "
+                "speeds that have one"
+            )
+        k_m = _match(p, ref)
+        d, m = _damping(p.z[k_m], p.dt_s)
+        if d > 0:
+            lo, z_lo, w_lo, ref = mid, d, m, p.vectors[:, k_m]
+        else:
+            hi, z_hi, w_hi = mid, d, m
+    frac = z_lo / (z_lo - z_hi) if z_lo != z_hi else 0.5
+    return float(lo + frac * (hi - lo)), float(w_lo + frac * (w_hi - w_lo)), b
+
+
+def _divergence_bisection(points: list, speeds, tol_m_s):
+    """Bisection of the static stiffness indicator through zero (a generator as
+    :func:`_flutter_bisection`, requesting static-only points); returns the speed or None."""
+    ind = np.array([p.stiffness_min for p in points])
+    for k in range(speeds.size - 1):
+        if ind[k] > 0 and ind[k + 1] <= 0:  # NaN (no equilibrium, not divergence) skips
+            lo, hi, i_lo, i_hi = speeds[k], speeds[k + 1], ind[k], ind[k + 1]
+            while hi - lo > tol_m_s:
+                mid = 0.5 * (lo + hi)
+                p = (yield mid, False).stiffness_min
+                if not np.isfinite(p):
+                    break
+                if p > 0:
+                    lo, i_lo = mid, p
+                else:
+                    hi, i_hi = mid, p
+            return float(lo + (i_lo / (i_lo - i_hi) if i_lo != i_hi else 0.5) * (hi - lo))
+    return None
+
+
+def _run_searches(run, template: SpeedTask, searches: list) -> tuple[list, int]:
+    """Drive the bisections together: each round maps the next midpoint of every unfinished
+    search as one batch (a further map round). Returns their results and the number of
+    linear models built."""
+    results: list = [None] * len(searches)
+    pending: dict = {}
+    n_models = 0
+
+    def advance(k, value):
+        try:
+            pending[k] = searches[k].send(value)
+        except StopIteration as stop:
+            results[k] = stop.value
+            pending.pop(k, None)
+
+    for k in range(len(searches)):
+        advance(k, None)
+    while pending:
+        keys = sorted(pending)
+        tasks = [
+            dataclasses.replace(template, speed_m_s=float(pending[k][0]), modes=pending[k][1])
+            for k in keys
+        ]
+        n_models += sum(t.modes for t in tasks)
+        for k, point in zip(keys, run(analyse_speed, tasks), strict=True):
+            advance(k, point)
+    return results, n_models
+
+
+def _check_sweep(case, speeds_m_s, method, speed_tol_m_s, alpha_rad, trim_lift_N, controller):
+    from aeroservo.config import load_case
+
+    if isinstance(case, str):
+        case = load_case(case)
+    if method not in FLUTTER_METHODS:
+        raise CaseError(f"method = {method!r}: choose from {list(FLUTTER_METHODS)}")
+    speeds = np.asarray(speeds_m_s, dtype=float).ravel()
+    if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
+        raise CaseError("speeds_m_s: need one or more finite speeds > 0 [m/s]")
+    if np.any(np.diff(speeds) <= 0):
+        raise CaseError("speeds_m_s: speeds must increase strictly [m/s]")
+    if not (speed_tol_m_s > 0):
+        raise CaseError(f"speed_tol_m_s = {speed_tol_m_s!r}: must be > 0 [m/s]")
+    if method == "pk" and controller is not None:
+        raise CaseError("controller: the closed-loop boundary needs method = 'uvlm' (not 'pk')")
+    if method == "uvlm" and trim_lift_N is None and alpha_rad is None:
+        raise CaseError("give alpha_rad or trim_lift_N for the UVLM sweep")
+    return case, speeds
 
 
 def flutter_sweep(
@@ -275,6 +643,7 @@ def flutter_sweep(
     progress: Callable[[int, int], None] | None = None,
     controller=None,
     actuator=None,
+    executor=None,
     **linearize_kwargs,
 ) -> FlutterResult:
     """Flutter and divergence speeds from a sweep (see the module notes).
@@ -285,9 +654,10 @@ def flutter_sweep(
     speeds_m_s : array_like, shape (n_speeds,)
         Strictly increasing speeds > 0 [m/s].
     alpha_rad : float, optional
-        Fixed angle of attack [rad] (the trim's starting guess with ``trim_lift_N``).
+        Fixed angle of attack [rad] (not used with ``trim_lift_N``).
     trim_lift_N : float, optional
-        Re-trim the angle at each speed to carry this lift [N] (thesis 5.3).
+        Re-trim the angle at each speed to carry this lift [N] (thesis 5.3); each speed's
+        trim starts from :func:`trim_guess_rad` (the rigid wing's angle at that speed).
     method : {"uvlm", "pk"}
     curvature : {"linear", "nonlinear"}, optional
     speed_tol_m_s : float
@@ -299,6 +669,12 @@ def flutter_sweep(
         model, with ``actuator``) before the eigen-analysis: the closed-loop boundary.
     actuator : Actuator, optional
         The actuator of the closed loop (default ideal).
+    executor : aeroservo.sweeps.ExecutorOptions, optional
+        Where the speeds run (``method="uvlm"``): None or ``workers=0`` serially in this
+        process; ``workers=N`` a local dask cluster, ``scheduler=ADDRESS`` a running one
+        (an open ``ExecutorOptions.session()`` is accepted too, to share one cluster between
+        sweeps). The speeds are one map of :func:`analyse_speed`, the bisection midpoints
+        further rounds; the result equals the serial one (docs/sweeps.md).
     **linearize_kwargs
         Passed to :func:`aeroservo.linear.linearize.linearize` (e.g. ``near_wake_rows``).
 
@@ -314,166 +690,57 @@ def flutter_sweep(
     75.8
     >>> case = asv.load_case("luton1991", ["discretisation.n_chord=2", "discretisation.n_span=8"])
     >>> uvlm = asv.flutter_sweep(case, [70.0, 80.0, 90.0], alpha_rad=0.03)  # doctest: +SKIP
+    >>> from aeroservo.sweeps import ExecutorOptions
+    >>> on_two = asv.flutter_sweep(
+    ...     case, [70.0, 80.0, 90.0], alpha_rad=0.03, executor=ExecutorOptions(workers=2)
+    ... )  # doctest: +SKIP
     """
     import time
 
-    from aeroservo.config import load_case
+    from aeroservo.config import case_to_toml
 
-    if isinstance(case, str):
-        case = load_case(case)
-    if method not in FLUTTER_METHODS:
-        raise CaseError(f"method = {method!r}: choose from {list(FLUTTER_METHODS)}")
-    speeds = np.asarray(speeds_m_s, dtype=float).ravel()
-    if speeds.size < 1 or not np.all(np.isfinite(speeds)) or np.any(speeds <= 0):
-        raise CaseError("speeds_m_s: need one or more finite speeds > 0 [m/s]")
-    if np.any(np.diff(speeds) <= 0):
-        raise CaseError("speeds_m_s: speeds must increase strictly [m/s]")
-    if not (speed_tol_m_s > 0):
-        raise CaseError(f"speed_tol_m_s = {speed_tol_m_s!r}: must be > 0 [m/s]")
     t0 = time.perf_counter()
-    if method == "pk" and controller is not None:
-        raise CaseError("controller: the closed-loop boundary needs method = 'uvlm' (not 'pk')")
-    if method == "pk":
-        return _pk(case, speeds, speed_tol_m_s, t0)
-    if trim_lift_N is None and alpha_rad is None:
-        raise CaseError("give alpha_rad or trim_lift_N for the UVLM sweep")
-    loop = None if controller is None else (controller, actuator)
-    a0 = math.radians(2.0) if alpha_rad is None else float(alpha_rad)
-
-    last: list = []  # (speed, alpha) of the last equilibrium: the trim's starting guess
-
-    def analyse(v):
-        guess = a0
-        if trim_lift_N is not None and last:
-            v_prev, a_prev = last[-1]
-            guess = a_prev * (v_prev / v) ** 2  # lift ~ dynamic pressure x angle
-        p = _analyse(case, float(v), guess, trim_lift_N, curvature, linearize_kwargs, loop)
-        if p.z is not None and trim_lift_N is not None:
-            last.append((float(v), p.alpha_rad))
-        return p
-
-    points: list[_Point] = []
-    for i, v in enumerate(speeds):
-        p = analyse(v)
-        points.append(p)
-        if progress is not None:
-            progress(i + 1, speeds.size)
-        if p.z is None and p.stiffness_min < 0:  # static divergence: none beyond either
-            for w in speeds[i + 1 :]:
-                points.append(
-                    _Point(
-                        float(w),
-                        float("nan"),
-                        None,
-                        None,
-                        float("nan"),
-                        -1.0,
-                        f"after static divergence at {float(v):g} m/s",
-                    )
-                )
-            if progress is not None:
-                progress(speeds.size, speeds.size)
-            break
-    n_lin = sum(p.z is not None for p in points)
-    good = [i for i, p in enumerate(points) if p.z is not None]
-    if not good:
-        raise SolverError("no static equilibrium at any speed of the sweep (divergence)")
-    from aeroservo.lti.tracking import track_eigenvalues
-
-    branches = track_eigenvalues([(points[i].z, points[i].vectors) for i in good], speeds[good])
-    n_b = branches.n_branches
-    freq = np.full((speeds.size, n_b), np.nan)
-    zeta = np.full((speeds.size, n_b), np.nan)
-    vecs = np.full((speeds.size, points[good[0]].vectors.shape[0], n_b), np.nan, dtype=complex)
-    for k, i in enumerate(good):
-        d, m = _damping(branches.eigenvalues[k], points[i].dt_s)
-        freq[i], zeta[i] = m, d
-        vecs[i] = branches.eigenvectors[k]
-    from aeroservo.structure import build_modal_model
-
-    modal = build_modal_model(case)
-    energy = _energy_fractions(modal, vecs[good[0]])
-    labels = branch_names(energy, tuple(modal.labels))
-    branch_energy = tuple(
-        {modal.labels[j]: round(float(e[j]), 4) for j in np.argsort(e)[::-1] if e[j] >= 0.01}
-        for e in energy
+    case, speeds = _check_sweep(
+        case, speeds_m_s, method, speed_tol_m_s, alpha_rad, trim_lift_N, controller
     )
-    nyquist = np.array([math.pi / p.dt_s if p.z is not None else np.nan for p in points])
-    near_nyq = freq >= NYQUIST_FLAG_FRACTION * nyquist[:, None]
-
-    # ---- flutter: first downward damping crossing, bisected
-    flutter = None
-    for k in range(len(good) - 1):
-        i, j = good[k], good[k + 1]
-        cross = [
-            b
-            for b in range(n_b)
-            if zeta[i, b] > 0 >= zeta[j, b] and not (near_nyq[i, b] or near_nyq[j, b])
-        ]
-        if cross:
-            b = min(cross, key=lambda b: zeta[i, b] / (zeta[i, b] - zeta[j, b]))
-            flutter = (i, j, b)
-            break
-    f_speed = f_freq = f_branch = None
-    if flutter is not None:
-        i, j, b = flutter
-        lo, hi = speeds[i], speeds[j]
-        z_lo, z_hi = zeta[i, b], zeta[j, b]
-        w_lo, w_hi = freq[i, b], freq[j, b]
-        ref = vecs[i, :, b]
-        while hi - lo > speed_tol_m_s:
-            mid = 0.5 * (lo + hi)
-            p = analyse(mid)
-            n_lin += 1
-            if p.z is None:
-                raise SolverError(
-                    f"flutter bisection: no static equilibrium at {mid:.2f} m/s between two "
-                    "speeds that have one"
-                )
-            k_m = _match(p, ref)
-            d, m = _damping(p.z[k_m], p.dt_s)
-            if d > 0:
-                lo, z_lo, w_lo, ref = mid, d, m, p.vectors[:, k_m]
-            else:
-                hi, z_hi, w_hi = mid, d, m
-        frac = z_lo / (z_lo - z_hi) if z_lo != z_hi else 0.5
-        f_speed = float(lo + frac * (hi - lo))
-        f_freq = float(w_lo + frac * (w_hi - w_lo))
-        f_branch = b
-
-    # ---- divergence: the static stiffness indicator through zero (or no equilibrium)
-    ind = np.array([p.stiffness_min for p in points])
-    d_speed = None
-    for k in range(speeds.size - 1):
-        if ind[k] > 0 and ind[k + 1] <= 0:  # NaN (no equilibrium, not divergence) skips
-            lo, hi, i_lo, i_hi = speeds[k], speeds[k + 1], ind[k], ind[k + 1]
-            while hi - lo > speed_tol_m_s:
-                mid = 0.5 * (lo + hi)
-                p = _static_only(case, mid, a0, trim_lift_N, curvature)
-                if not np.isfinite(p):
-                    break
-                if p > 0:
-                    lo, i_lo = mid, p
-                else:
-                    hi, i_hi = mid, p
-            d_speed = float(lo + (i_lo / (i_lo - i_hi) if i_lo != i_hi else 0.5) * (hi - lo))
-            break
+    if method == "pk":
+        if not (executor is None or getattr(executor, "serial", False)):
+            raise CaseError("executor: the p-k sweep is one call in this process (method = 'pk')")
+        return _pk(case, speeds, speed_tol_m_s, t0)
+    template = SpeedTask(
+        case_toml=case_to_toml(case),
+        speed_m_s=float(speeds[0]),
+        alpha_rad=None if trim_lift_N is not None else float(alpha_rad),
+        trim_lift_N=None if trim_lift_N is None else float(trim_lift_N),
+        curvature=curvature,
+        linearize_kwargs=tuple(sorted(linearize_kwargs.items())),
+        loop=None if controller is None else (controller, actuator),
+    )
+    with _mapper(executor) as run:
+        points = _map_speeds(run, template, speeds, progress)
+        br = _track(case, points, speeds)
+        crossing = _flutter_crossing(br)
+        searches = [_divergence_bisection(points, speeds, speed_tol_m_s)]
+        if crossing is not None:
+            searches.insert(0, _flutter_bisection(br, speeds, crossing, speed_tol_m_s))
+        found, n_bisect = _run_searches(run, template, searches)
+    f_speed, f_freq, f_branch = found[0] if crossing is not None else (None, None, None)
     return FlutterResult(
         method="uvlm",
         speeds_m_s=speeds,
         alpha_rad=np.array([p.alpha_rad for p in points]),
-        frequencies_rad_s=freq,
-        damping_ratio=zeta,
-        branch_labels=labels,
+        frequencies_rad_s=br.frequencies_rad_s,
+        damping_ratio=br.damping_ratio,
+        branch_labels=br.labels,
         flutter_speed_m_s=f_speed,
         flutter_frequency_rad_s=f_freq,
         flutter_branch=f_branch,
-        divergence_speed_m_s=d_speed,
+        divergence_speed_m_s=found[-1],
         seconds=time.perf_counter() - t0,
-        n_linearisations=n_lin,
+        n_linearisations=sum(p.solved for p in points) + n_bisect,
         row_status=tuple(p.reason for p in points),
-        nyquist_rad_s=nyquist,
-        branch_energy=branch_energy,
+        nyquist_rad_s=br.nyquist_rad_s,
+        branch_energy=br.energy,
     )
 
 
@@ -523,23 +790,6 @@ def branch_names(energy: np.ndarray, labels: tuple) -> tuple:
         seen[n] = seen.get(n, 0) + 1
         out.append(n if seen[n] == 1 else f"{n} #{seen[n]}")
     return tuple(out)
-
-
-def _static_only(case, speed, alpha_rad, trim_lift_N, curvature) -> float:
-    from aeroservo.coupled.static import solve_static
-    from aeroservo.coupled.system import AeroelasticSystem
-
-    def make(alpha):
-        return AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha, curvature=curvature)
-
-    try:
-        if trim_lift_N is not None:
-            alpha, static = _trim(make, trim_lift_N, alpha_rad)
-        else:
-            alpha, static = alpha_rad, solve_static(make(alpha_rad))
-    except (DivergenceError, SolverError) as exc:
-        return -1.0 if getattr(exc, "cause", "") == "static divergence" else float("nan")
-    return _stiffness_indicator(make(alpha), static.q)
 
 
 def _pk(case, speeds, speed_tol_m_s, t0) -> FlutterResult:
@@ -602,12 +852,11 @@ def march_growth_check(
     for v in np.atleast_1d(np.asarray(speeds_m_s, dtype=float)):
         v = float(v)
         if trim_lift_N is not None:
-            a0 = math.radians(2.0) if alpha_rad is None else alpha_rad
 
             def make(a, v=v):
                 return AeroelasticSystem(case, speed_m_s=v, alpha_rad=a)
 
-            alpha, _ = _trim(make, trim_lift_N, a0)
+            alpha, _ = _trim(make, trim_lift_N, trim_guess_rad(case, v, trim_lift_N))
         else:
             if alpha_rad is None:
                 raise CaseError("give alpha_rad or trim_lift_N")

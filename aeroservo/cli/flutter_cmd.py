@@ -9,9 +9,47 @@ from typing import Annotated
 import typer
 
 from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
-from aeroservo.errors import ArgumentError
+from aeroservo.errors import ArgumentError, CaseError
 
 __all__ = ["flutter"]
+
+FlutterWorkersOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        help="Run the speeds (and each bisection round) on N local dask worker processes, "
+        "numba/BLAS threads = cores // N each [-]; 0 or absent: serially, in this process.",
+    ),
+]
+FlutterSchedulerOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--scheduler",
+        help="Run the speeds on a running dask cluster, e.g. tcp://127.0.0.1:8786 "
+        "(excludes --workers).",
+    ),
+]
+
+
+def _executor(workers, scheduler, method):
+    """The sweep's ExecutorOptions; absent options mean serial (a cluster costs seconds to
+    start and warm, more than a short sweep gains)."""
+    from aeroservo.sweeps import ExecutorOptions
+
+    if workers is not None and scheduler is not None:
+        raise ArgumentError("--workers and --scheduler exclude each other; give one")
+    if workers is None and scheduler is None:
+        workers = 0
+    try:
+        options = ExecutorOptions(workers=workers, scheduler=scheduler)
+    except CaseError as exc:
+        raise ArgumentError(str(exc)) from None
+    if method == "pk" and not options.serial:
+        raise ArgumentError(
+            "--workers/--scheduler: the p-k sweep is one call in this process; use them "
+            "with --method uvlm"
+        )
+    return options
 
 
 def flutter(
@@ -31,6 +69,10 @@ def flutter(
     method: Annotated[
         str, typer.Option("--method", help="uvlm (linearised vortex lattice) or pk (strip).")
     ] = "uvlm",
+    speed_tol_m_s: Annotated[
+        float,
+        typer.Option("--speed-tol-m-s", help="Width of the final bisection bracket (UVLM) [m/s]."),
+    ] = 0.1,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Folder for the V-g / V-omega PNGs and the table (JSON)."),
@@ -57,6 +99,8 @@ def flutter(
             "closed-loop flutter speed [m/s] and frequency [rad/s] under 'closed_loop'.",
         ),
     ] = None,
+    workers: FlutterWorkersOpt = None,
+    scheduler: FlutterSchedulerOpt = None,
     overrides: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -64,7 +108,9 @@ def flutter(
 
     With --controller the sweep is repeated with the controller in the loop (full-order
     linear models, the loop closed as the march applies it) and the V-g / V-omega of both
-    are drawn on one figure (flutter_open_closed.png in --out).
+    are drawn on one figure (flutter_open_closed.png in --out). With --workers N or
+    --scheduler ADDRESS the speeds run in parallel on dask (one cluster for every sweep of
+    the command); the results equal the serial ones.
     """
     from aeroservo.aeroelastic.flutter import FLUTTER_METHODS, flutter_sweep, parse_speeds
     from aeroservo.figures.flutter import plot_flutter
@@ -78,11 +124,17 @@ def flutter(
     if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
         raise ArgumentError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
     values = parse_speeds(speeds)
+    if not (math.isfinite(speed_tol_m_s) and speed_tol_m_s > 0):
+        raise ArgumentError(f"--speed-tol-m-s = {speed_tol_m_s!r}: must be > 0 [m/s]")
+    options = _executor(workers, scheduler, method)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     wing = load_case(case, overrides)
     if converge:
-        _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span, as_json)
+        if method != "uvlm":
+            raise ArgumentError("--converge refines the vortex lattice: use it with --method uvlm")
+        with options.session() as session:
+            _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json, session)
         return
     law = None
     if controller_file is not None:
@@ -98,30 +150,17 @@ def flutter(
         alpha_rad=None if alpha_deg is None else math.radians(alpha_deg),
         trim_lift_N=trim_lift_N,
         method=method,
+        speed_tol_m_s=speed_tol_m_s,
     )
-    if as_json or method == "pk":
-        result = flutter_sweep(wing, values, **kwargs)
-    else:
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-        with Progress(
-            TextColumn("flutter"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total} speeds"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        ) as bar:
-            task = bar.add_task("sweep", total=values.size)
-            result = flutter_sweep(
-                wing, values, progress=lambda k, n: bar.update(task, completed=k), **kwargs
-            )
+    with options.session() as session:
+        if method == "uvlm":
+            kwargs["executor"] = session
+        result = _open_loop(wing, values, kwargs, show_bar=not (as_json or method == "pk"))
+        closed = None if law is None else flutter_sweep(wing, values, controller=law, **kwargs)
     payload = result.to_json()
     payload["case"] = wing.name
-    closed = None
-    if law is not None:
-        closed = flutter_sweep(wing, values, controller=law, **kwargs)
+    payload["executor"] = session.info.description
+    if closed is not None:
         payload["closed_loop"] = closed.to_json()
     if out is not None:
         import json
@@ -140,10 +179,11 @@ def flutter(
     def fmt(v, unit):
         return "none in range" if v is None else f"{v:.2f} {unit}"
 
+    where = "" if options.serial else f", {session.info.description}"
     typer.echo(
         f"{wing.name} ({method}): flutter {fmt(result.flutter_speed_m_s, 'm/s')} at "
         f"{fmt(result.flutter_frequency_rad_s, 'rad/s')}; divergence "
-        f"{fmt(result.divergence_speed_m_s, 'm/s')} ({result.seconds:.1f} s)"
+        f"{fmt(result.divergence_speed_m_s, 'm/s')} ({result.seconds:.1f} s{where})"
     )
     if closed is not None:
         typer.echo(
@@ -155,11 +195,31 @@ def flutter(
         typer.echo(f"wrote {', '.join(payload['plots'])}")
 
 
-def _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span, as_json):
-    from aeroservo.aeroelastic.convergence import flutter_convergence
+def _open_loop(wing, values, kwargs, *, show_bar: bool):
+    """The open-loop sweep, with a progress bar on stderr when ``show_bar``."""
+    from aeroservo.aeroelastic.flutter import flutter_sweep
 
-    if method != "uvlm":
-        raise ArgumentError("--converge refines the vortex lattice: use it with --method uvlm")
+    if not show_bar:
+        return flutter_sweep(wing, values, **kwargs)
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn("flutter"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} speeds"),
+        TimeRemainingColumn(),
+        console=Console(stderr=True),
+        transient=True,
+    ) as bar:
+        task = bar.add_task("sweep", total=values.size)
+        return flutter_sweep(
+            wing, values, progress=lambda k, n: bar.update(task, completed=k), **kwargs
+        )
+
+
+def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json, session):
+    from aeroservo.aeroelastic.convergence import flutter_convergence
 
     def show(k, n, level):
         if not as_json:
@@ -178,6 +238,7 @@ def _converge(wing, values, alpha_deg, trim_lift_N, method, levels, refine_span,
         n_levels=levels,
         refine_span=refine_span,
         progress=show,
+        executor=session,  # passed on to each level's flutter_sweep
     )
     payload = result.to_json()
     payload["case"] = wing.name

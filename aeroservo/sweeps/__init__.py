@@ -33,6 +33,7 @@ from aeroservo.sweeps.analyses import (
 from aeroservo.sweeps.executor import (
     ExecutorInfo,
     ExecutorOptions,
+    TaskSession,
     available_cores,
     run_tasks,
     worker_env,
@@ -63,6 +64,7 @@ __all__ = [
     "SweepGrid",
     "SweepResult",
     "SweepTask",
+    "TaskSession",
     "Variable",
     "analysis_from_dict",
     "available_cores",

@@ -5,7 +5,14 @@ independent tasks (``sweep``, ``flutter``, and later ``verify``): ``workers=0`` 
 in process, ``workers=N`` starts a :class:`distributed.LocalCluster` of N single-threaded
 worker processes (default: one per core), ``scheduler="tcp://host:port"`` uses a running
 cluster. :func:`run_tasks` submits pure task functions and hands each result back as it
-arrives, in completion order.
+arrives, in completion order. :meth:`ExecutorOptions.session` opens the executor once for
+several rounds of tasks (a flutter sweep's speeds, then its bisection midpoints): a
+:class:`TaskSession` whose :meth:`~TaskSession.map` returns each round's results in task order
+on the same cluster and warm workers.
+
+Layers below ``sweeps`` (``aeroelastic``, ``verify``) take the options as a value and call only
+``options.serial``, ``options.session()`` and ``session.map(fn, tasks, on_result=...)``, so they
+need not import this module.
 
 Thread pinning: every local worker process gets ``NUMBA_NUM_THREADS``,
 ``OPENBLAS_NUM_THREADS``, ``OMP_NUM_THREADS`` and ``MKL_NUM_THREADS`` set to
@@ -26,7 +33,14 @@ from typing import Any
 
 from aeroservo.errors import CaseError
 
-__all__ = ["ExecutorInfo", "ExecutorOptions", "available_cores", "run_tasks", "worker_env"]
+__all__ = [
+    "ExecutorInfo",
+    "ExecutorOptions",
+    "TaskSession",
+    "available_cores",
+    "run_tasks",
+    "worker_env",
+]
 
 #: Environment variables that set the thread count of numba and of the BLAS/OpenMP libraries.
 THREAD_VARIABLES = (
@@ -87,6 +101,17 @@ class ExecutorOptions:
     @property
     def serial(self) -> bool:
         return self.scheduler is None and self.workers == 0
+
+    def session(self) -> contextlib.AbstractContextManager[TaskSession]:
+        """Open the executor for one or more rounds of tasks (:class:`TaskSession`).
+
+        Examples
+        --------
+        >>> with ExecutorOptions(workers=0).session() as session:
+        ...     session.map(abs, [-1, 2, -3])
+        [1, 2, 3]
+        """
+        return _session(self)
 
     def describe(self) -> str:
         if self.serial:
@@ -151,6 +176,97 @@ def _client(options: ExecutorOptions) -> Iterator[tuple[Any, ExecutorInfo]]:
         yield client, ExecutorInfo(options.describe(), n, link)
 
 
+class TaskSession:
+    """An open executor: rounds of tasks on one cluster (one start, warm workers).
+
+    Made by :meth:`ExecutorOptions.session`; valid inside its ``with`` block.
+
+    Attributes
+    ----------
+    options : ExecutorOptions
+    info : ExecutorInfo
+        What the tasks run on (description, workers, dashboard).
+    """
+
+    def __init__(self, options: ExecutorOptions, info: ExecutorInfo, client=None):
+        self.options = options
+        self.info = info
+        self.client = client
+
+    @property
+    def serial(self) -> bool:
+        """True when the tasks run in this process, one after the other."""
+        return self.client is None
+
+    @property
+    def n_workers(self) -> int:
+        """Workers the tasks are spread over (1 when serial)."""
+        return max(1, self.info.n_workers)
+
+    def as_completed(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        on_result: Callable[[int, Any], None],
+    ) -> None:
+        """Run ``fn(task)`` for every task; ``on_result(index, result)`` as each arrives.
+
+        Serially the order is the tasks' order; on a cluster, completion order. Tasks get
+        unique keys per call, so runs sharing a scheduler never mix.
+        """
+        if self.client is None:
+            for i, task in enumerate(tasks):
+                on_result(i, fn(task))
+            return
+        if not tasks:
+            return
+        from distributed import as_completed
+
+        run_id = uuid.uuid4().hex[:12]
+        futures = [
+            self.client.submit(fn, task, key=f"aeroservo-{run_id}-{i}", pure=False)
+            for i, task in enumerate(tasks)
+        ]
+        index = {future.key: i for i, future in enumerate(futures)}
+        try:
+            for future in as_completed(futures):
+                on_result(index[future.key], future.result())
+                future.release()
+        finally:
+            self.client.cancel(futures)
+
+    def map(
+        self,
+        fn: Callable[[Any], Any],
+        tasks: Sequence[Any],
+        *,
+        on_result: Callable[[Any], None] | None = None,
+    ) -> list[Any]:
+        """``[fn(task) for task in tasks]``, computed by the executor; results in task order.
+
+        ``on_result(result)`` is called in this process as each result arrives (completion
+        order), e.g. to advance a progress bar.
+        """
+        results: list[Any] = [None] * len(tasks)
+
+        def take(i, result):
+            results[i] = result
+            if on_result is not None:
+                on_result(result)
+
+        self.as_completed(fn, tasks, take)
+        return results
+
+
+@contextlib.contextmanager
+def _session(options: ExecutorOptions) -> Iterator[TaskSession]:
+    if options.serial:
+        yield TaskSession(options, ExecutorInfo(options.describe(), 0))
+        return
+    with _client(options) as (client, info):
+        yield TaskSession(options, info, client)
+
+
 def run_tasks(
     fn: Callable[[Any], Any],
     tasks: Sequence[Any],
@@ -182,33 +298,15 @@ def run_tasks(
     """
     results: list[Any] = []
 
-    def take(result):
+    def take(_index, result):
         results.append(result)
         if on_result is not None:
             on_result(result)
 
-    if options.serial:
-        if on_start is not None:
-            on_start(ExecutorInfo(options.describe(), 0))
-        for task in tasks:
-            take(fn(task))
+    if not tasks and not options.serial:
         return results
-    if not tasks:
-        return results
-    from distributed import as_completed
-
-    with _client(options) as (client, info):
+    with options.session() as session:
         if on_start is not None:
-            on_start(info)
-        run_id = uuid.uuid4().hex[:12]
-        futures = [
-            client.submit(fn, task, key=f"aeroservo-{run_id}-{i}", pure=False)
-            for i, task in enumerate(tasks)
-        ]
-        try:
-            for future in as_completed(futures):
-                take(future.result())
-                future.release()
-        finally:
-            client.cancel(futures)
+            on_start(session.info)
+        session.as_completed(fn, tasks, take)
     return results
