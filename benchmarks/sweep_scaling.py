@@ -28,8 +28,10 @@ single-threaded, as a worker is): a pure-Python loop (the core itself, nothing f
 a 128 x 128 matrix product loop (floating point in cache), a triad over 64 MB arrays (memory
 bandwidth) and one UVLM flutter point of the case's lattice (``analyse_speed`` at 90 m/s,
 the real task). ``slowdown`` = time with both running / time alone: 1.0 means two independent
-cores. It also reads the thread settings inside two local dask workers (``NUMBA_NUM_THREADS``,
-``OPENBLAS_NUM_THREADS``, numba's thread count), which must give workers x threads <= cores.
+cores; ``cpu_slowdown`` the same in CPU time, which other jobs taking turns on the cores do
+not inflate (a loaded machine still shows the hardware's share). It also reads the thread
+settings inside two local dask workers (``NUMBA_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``,
+numba's thread count), which must give workers x threads <= cores.
 
 The worker runs include the cluster's start (about 1 s idle) and each worker's imports: a
 sweep pays them once. On a machine shared with other jobs the numbers are pessimistic.
@@ -129,9 +131,9 @@ def _timed(args) -> float:
     run = _kernel(name)
     run()  # warm: imports, numba caches, page faults
     barrier.wait()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     run()
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def _worker_threads() -> dict:
@@ -209,9 +211,14 @@ def probe() -> dict:
             manager = ctx.Manager()
             barrier = manager.Barrier(n)
             with ctx.Pool(n) as pool:
-                row[f"seconds_{n}"] = pool.map(_timed, [(name, barrier)] * n)
+                times = pool.map(_timed, [(name, barrier)] * n)
             manager.shutdown()
+            row[f"seconds_{n}"] = [t[0] for t in times]
+            row[f"cpu_seconds_{n}"] = [t[1] for t in times]
         row["slowdown"] = (sum(row["seconds_2"]) / 2) / row["seconds_1"][0]
+        # CPU time: the work itself, so a slowdown here is the hardware's (shared caches,
+        # memory bandwidth, a shared physical core), not other jobs taking turns on the core
+        row["cpu_slowdown"] = (sum(row["cpu_seconds_2"]) / 2) / row["cpu_seconds_1"][0]
         kernels[name] = row
         print(name, row, flush=True)
     return {
@@ -247,7 +254,7 @@ def main() -> None:
     from aeroservo.sweeps import ExecutorOptions, available_cores, parts_dir, run_sweep
 
     analysis, overrides = _analysis(args.method, args.lattice)
-    runs, task_s, datasets = {}, {}, {}
+    runs, task_s, task_cpu_s, datasets = {}, {}, {}, {}
     folder = Path(tempfile.mkdtemp(prefix="sweep_scaling_"))
     for workers in [0, *(int(w) for w in args.workers.split(","))]:
         label = "serial" if workers == 0 else f"workers_{workers}"
@@ -265,9 +272,11 @@ def main() -> None:
         # the tasks' own wall times: shows how much of a run is work and how much overhead
         parts = [json.loads(p.read_text()) for p in parts_dir(out).glob("t*.json")]
         task_s[label] = sum(p["seconds"] for p in parts)
+        task_cpu_s[label] = sum(p.get("cpu_seconds", math.nan) for p in parts)
         datasets[label] = result.dataset
         print(
             f"{label}: {runs[label]:.1f} s, tasks {task_s[label]:.1f} s "
+            f"(CPU {task_cpu_s[label]:.1f} s) "
             f"({result.n_points} points, {result.n_failed} failed)",
             flush=True,
         )
@@ -286,6 +295,7 @@ def main() -> None:
         "load_average_1min": os.getloadavg()[0],
         "seconds": runs,
         "task_seconds_sum": task_s,
+        "task_cpu_seconds_sum": task_cpu_s,
         "identical": identical,
         "max_abs_diff_flutter_speed_m_s": max_diff,
     }

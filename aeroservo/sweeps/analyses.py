@@ -555,9 +555,11 @@ def run_task(task: SweepTask) -> dict[str, Any]:
 
     A point whose analysis raises an :class:`~aeroservo.errors.AeroservoError` (static
     divergence, a trim or solver failure, ...) is returned with ``failed`` true and the
-    message as ``reason``; any other exception is a bug and propagates.
+    message as ``reason``; any other exception is a bug and propagates. ``seconds`` is the
+    task's wall time, ``cpu_seconds`` the CPU time of its process meanwhile (the work itself,
+    without the time other processes had the core) [s].
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     values: dict[str, Any] = {}
     reason = ""
     try:
@@ -576,4 +578,5 @@ def run_task(task: SweepTask) -> dict[str, Any]:
         "reason": reason,
         "values": values,
         "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
     }
