@@ -103,6 +103,7 @@ _EXPORTS: dict[str, str] = {
     "verify_controller": "aeroservo.verify.runs",
     "Report": "aeroservo.report.model",
     "write_report": "aeroservo.report.writer",
+    "ExecutorOptions": "aeroservo.sweeps.executor",
     "SweepResult": "aeroservo.sweeps.sweep",
     "run_sweep": "aeroservo.sweeps.sweep",
     "flutter_convergence": "aeroservo.aeroelastic.convergence",
@@ -140,6 +141,7 @@ __all__ = [
     "Disturbance",
     "DivergenceError",
     "EigenBranches",
+    "ExecutorOptions",
     "FlutterResult",
     "LinearModel",
     "MarchResult",
@@ -285,6 +287,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.report.writer import write_report
     from aeroservo.results.errors import ResultsFileError
     from aeroservo.results.summary import MarchSummary, march_summary
+    from aeroservo.sweeps.executor import ExecutorOptions
     from aeroservo.sweeps.sweep import SweepResult, run_sweep
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
     from aeroservo.verify.runs import VerificationResult, verify_controller
