@@ -41,7 +41,9 @@ from aeroservo.errors import CaseError
 
 __all__ = [
     "CORE_MODELS",
+    "LatticeSoup",
     "SegmentSoup",
+    "VortexGrid",
     "adjoint_normal_influence",
     "induced_velocity",
     "normal_influence",
@@ -222,6 +224,208 @@ def _adjoint_kernel(px, py, pz, wts, sx, sy, sz, ex, ey, ez, core_code, rc2, sym
     return out
 
 
+#: Evaluation points per task of :func:`_grid_velocity_kernel` (each task allocates its own
+#: scratch of per-vertex distances, so a task must hold enough work to hide the allocation).
+_GRID_BLOCK_POINTS = 8
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _grid_point_velocity(x, y, z, vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, smooth):
+    """Velocity at one point of all vertex-grid runs (a 3-tuple; see :class:`VortexGrid`).
+
+    The vectors to the vertices and their lengths are formed once per point (one square
+    root per vertex instead of two per segment); the segments then read them by index.
+    """
+    for v in range(vx.shape[0]):
+        ax = x - vx[v]
+        ay = y - vy[v]
+        az = z - vz[v]
+        rx[v] = ax
+        ry[v] = ay
+        rz[v] = az
+        rn[v] = math.sqrt(ax * ax + ay * ay + az * az)
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    for k in range(runs.shape[0]):
+        # views, so that every load below is indexed by the loop counter alone (an index
+        # like ``t + stride`` gets numba's negative-index wrap-around and stops the SIMD loop)
+        a0 = runs[k, 0]
+        b0 = a0 + runs[k, 2]
+        n = runs[k, 1]
+        c0 = runs[k, 3]
+        rxa, rya, rza, rna = rx[a0 : a0 + n], ry[a0 : a0 + n], rz[a0 : a0 + n], rn[a0 : a0 + n]
+        rxb, ryb, rzb, rnb = rx[b0 : b0 + n], ry[b0 : b0 + n], rz[b0 : b0 + n], rn[b0 : b0 + n]
+        gk = gam[c0 : c0 + n]
+        tk = thr[c0 : c0 + n]
+        for t in range(n):
+            r1x = rxa[t]
+            r1y = rya[t]
+            r1z = rza[t]
+            r2x = rxb[t]
+            r2y = ryb[t]
+            r2z = rzb[t]
+            cx = r1y * r2z - r1z * r2y
+            cy = r1z * r2x - r1x * r2z
+            cz = r1x * r2y - r1y * r2x
+            c2 = cx * cx + cy * cy + cz * cz
+            n1 = rna[t]
+            n2 = rnb[t]
+            n12 = n1 * n2
+            d12 = r1x * r2x + r1y * r2y + r1z * r2z
+            f = gk[t] * _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
+            core = tk[t]
+            if smooth:
+                # a point on a vertex has f ~ 1/_TINY; the select (not the product with
+                # c2 = 0, which fastmath may fold into an underflowing quotient) zeroes it
+                f = f * c2 / (c2 + core + _TINY)
+                f = f if c2 > 0.0 else 0.0
+            else:
+                f = f if c2 > core else 0.0
+            ux += f * cx
+            uy += f * cy
+            uz += f * cz
+    return ux, uy, uz
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def _grid_velocity_kernel(px, py, pz, vx, vy, vz, runs, gam, thr, core_code, symmetric):
+    """Induced velocity at the points of the vertex-grid runs (parallel over point blocks)."""
+    n_p = px.shape[0]
+    n_v = vx.shape[0]
+    out = np.zeros((n_p, 3))
+    smooth = core_code == 1
+    n_blocks = (n_p + _GRID_BLOCK_POINTS - 1) // _GRID_BLOCK_POINTS
+    for blk in prange(n_blocks):
+        rx = np.empty(n_v)
+        ry = np.empty(n_v)
+        rz = np.empty(n_v)
+        rn = np.empty(n_v)
+        for i in range(blk * _GRID_BLOCK_POINTS, min(n_p, (blk + 1) * _GRID_BLOCK_POINTS)):
+            ux, uy, uz = _grid_point_velocity(
+                px[i], py[i], pz[i], vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, smooth
+            )
+            if symmetric:
+                # the image of A -> B in y = 0 is B' -> A'; its velocity at P is the mirror
+                # of the velocity of A -> B at the mirror point P' (velocity: a pseudo-vector)
+                wx, wy, wz = _grid_point_velocity(
+                    px[i], -py[i], pz[i], vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, smooth
+                )
+                ux += wx
+                uy -= wy
+                uz += wz
+            out[i, 0] = ux
+            out[i, 1] = uy
+            out[i, 2] = uz
+    return out
+
+
+@njit(fastmath=True, error_model="numpy", cache=True)
+def _grid_velocity_serial(px, py, pz, vx, vy, vz, runs, gam, thr, core_code, symmetric):
+    """Serial twin of :func:`_grid_velocity_kernel` (same per-point arithmetic)."""
+    n_p = px.shape[0]
+    n_v = vx.shape[0]
+    out = np.zeros((n_p, 3))
+    smooth = core_code == 1
+    rx = np.empty(n_v)
+    ry = np.empty(n_v)
+    rz = np.empty(n_v)
+    rn = np.empty(n_v)
+    for i in range(n_p):
+        ux, uy, uz = _grid_point_velocity(
+            px[i], py[i], pz[i], vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, smooth
+        )
+        if symmetric:
+            wx, wy, wz = _grid_point_velocity(
+                px[i], -py[i], pz[i], vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, smooth
+            )
+            ux += wx
+            uy -= wy
+            uz += wz
+        out[i, 0] = ux
+        out[i, 1] = uy
+        out[i, 2] = uz
+    return out
+
+
+class VortexGrid:
+    """A structured grid of straight vortex segments that share their end points.
+
+    A ring lattice (the bound rings, the wake) is such a grid: its segments run between
+    neighbouring vertices, and each vertex is an end point of up to four segments, so the
+    kernels form the vector from an evaluation point to each vertex, and its length, once.
+
+    Parameters
+    ----------
+    vertices : ndarray, shape (n_a, n_b, 3)
+        Grid vertices [m].
+    circulation_a : ndarray, shape (n_a - 1, n_b)
+        Circulation of the segments ``vertices[i, k] -> vertices[i + 1, k]`` [m^2/s].
+    circulation_b : ndarray, shape (n_a, n_b - 1)
+        Circulation of the segments ``vertices[i, k] -> vertices[i, k + 1]`` [m^2/s].
+    """
+
+    __slots__ = ("vertices", "circulation_a", "circulation_b")
+
+    def __init__(self, vertices: np.ndarray, circulation_a: np.ndarray, circulation_b: np.ndarray):
+        v = np.asarray(vertices, dtype=float)
+        if v.ndim != 3 or v.shape[2] != 3 or v.shape[0] < 1 or v.shape[1] < 1:
+            raise CaseError(f"vertices has shape {v.shape}; expected (n_a, n_b, 3), n_a, n_b >= 1")
+        n_a, n_b = v.shape[:2]
+        ga = np.asarray(circulation_a, dtype=float)
+        gb = np.asarray(circulation_b, dtype=float)
+        if ga.shape != (n_a - 1, n_b) or gb.shape != (n_a, n_b - 1):
+            raise CaseError(
+                f"circulations have shapes {ga.shape}, {gb.shape}; expected "
+                f"{(n_a - 1, n_b)} and {(n_a, n_b - 1)} for vertices of shape {v.shape}"
+            )
+        self.vertices = v
+        self.circulation_a = ga
+        self.circulation_b = gb
+
+
+def _grid_arrays(grids, rc2: float):
+    """Vertices, runs, circulations and core thresholds of grids for :func:`_grid_velocity_kernel`.
+
+    Each grid gives two runs of segments between vertices ``v`` and ``v + stride``: the
+    ``a`` segments (stride n_b, contiguous in v) and the ``b`` segments (stride 1; the
+    segments that would join one row's last vertex to the next row's first carry zero
+    circulation). ``thr`` is ``rc2 |B - A|^2``, the core test ``|r1 x r2|^2 > rc2 |r0|^2``
+    of thesis eq. 2.5.
+    """
+    verts, runs, gams, thrs = [], [], [], []
+    v_off = 0
+    c_off = 0
+    for g in grids:
+        v = g.vertices
+        n_a, n_b = v.shape[:2]
+        flat = v.reshape(-1, 3)
+        da = v[1:] - v[:-1]
+        gb = np.zeros((n_a, n_b))
+        gb[:, :-1] = g.circulation_b
+        db = np.zeros((n_a, n_b, 3))
+        db[:, :-1] = v[:, 1:] - v[:, :-1]
+        n_run_a = (n_a - 1) * n_b
+        n_run_b = n_a * n_b - 1
+        runs.append((v_off, n_run_a, n_b, c_off))
+        runs.append((v_off, n_run_b, 1, c_off + n_run_a))
+        gams += [g.circulation_a.ravel(), gb.ravel()[:n_run_b]]
+        thrs += [rc2 * np.einsum("ijk,ijk->ij", da, da).ravel()]
+        thrs += [rc2 * np.einsum("ijk,ijk->ij", db, db).ravel()[:n_run_b]]
+        verts.append(flat)
+        v_off += flat.shape[0]
+        c_off += n_run_a + n_run_b
+    vx, vy, vz = _split(np.concatenate(verts) if verts else np.zeros((0, 3)))
+    return (
+        vx,
+        vy,
+        vz,
+        np.array(runs, dtype=np.int64).reshape(-1, 4),
+        np.ascontiguousarray(np.concatenate(gams)) if gams else np.zeros(0),
+        np.ascontiguousarray(np.concatenate(thrs)) if thrs else np.zeros(0),
+    )
+
+
 class SegmentSoup:
     """Straight vortex segments as structure-of-arrays, with their circulations.
 
@@ -234,6 +438,9 @@ class SegmentSoup:
     """
 
     __slots__ = ("sx", "sy", "sz", "ex", "ey", "ez", "circulation")
+
+    #: The same segments as structured grids (see :class:`LatticeSoup`); None: loose segments.
+    grids: tuple[VortexGrid, ...] | None = None
 
     def __init__(self, starts: np.ndarray, ends: np.ndarray, circulation: np.ndarray | None = None):
         starts = np.asarray(starts, dtype=float).reshape(-1, 3)
@@ -255,12 +462,49 @@ class SegmentSoup:
 
     @staticmethod
     def concatenate(soups: list[SegmentSoup]) -> SegmentSoup:
-        """Join several soups into one (order kept)."""
+        """Join several soups into one (order kept; a :class:`LatticeSoup` if all parts are)."""
         out = SegmentSoup(np.zeros((0, 3)), np.zeros((0, 3)))
         for name in SegmentSoup.__slots__:
             parts = [getattr(s, name) for s in soups]
             setattr(out, name, np.ascontiguousarray(np.concatenate(parts)))
-        return out
+        grids = [s.grids if s.n_segments else () for s in soups]
+        if any(g is None for g in grids):
+            return out
+        return _as_lattice_soup(out, tuple(g for part in grids for g in part))
+
+
+class LatticeSoup(SegmentSoup):
+    """Segments of ring lattices (bound rings, wake) that also know their grid structure.
+
+    :func:`induced_velocity` then runs the shared-vertex kernel on ``grids``; the other
+    kernels, which return per-segment values, use the segments as listed.
+
+    Parameters
+    ----------
+    starts, ends, circulation
+        As in :class:`SegmentSoup`.
+    grids : tuple of VortexGrid
+        The same segments with the same circulations (a grid may add segments of zero
+        circulation). The circulation is read-only, so the two cannot disagree.
+    """
+
+    __slots__ = ("grids",)
+
+    def __init__(self, starts, ends, circulation, grids):
+        super().__init__(starts, ends, circulation)
+        self.circulation = self.circulation.copy()
+        self.circulation.flags.writeable = False
+        self.grids = tuple(grids)
+
+
+def _as_lattice_soup(soup: SegmentSoup, grids) -> LatticeSoup:
+    """``soup``'s arrays (not copied) as a :class:`LatticeSoup` with ``grids``."""
+    out = LatticeSoup.__new__(LatticeSoup)
+    for name in SegmentSoup.__slots__:
+        setattr(out, name, getattr(soup, name))
+    out.circulation.flags.writeable = False
+    out.grids = tuple(grids)
+    return out
 
 
 def _core(core_model: str, core_radius_m: float) -> tuple[int, float]:
@@ -316,6 +560,10 @@ def induced_velocity(
     if soup.n_segments == 0 or px.shape[0] == 0:
         return np.zeros((px.shape[0], 3))
     pairs = px.shape[0] * soup.n_segments * (2 if symmetric else 1)
+    if soup.grids is not None:
+        vx, vy, vz, runs, gam, thr = _grid_arrays(soup.grids, rc2)
+        kernel = _grid_velocity_kernel if pairs >= PARALLEL_MIN_PAIRS else _grid_velocity_serial
+        return kernel(px, py, pz, vx, vy, vz, runs, gam, thr, code, bool(symmetric))
     kernel = _induced_velocity_kernel if pairs >= PARALLEL_MIN_PAIRS else _induced_velocity_serial
     return kernel(
         px,

@@ -37,7 +37,9 @@ import scipy.linalg
 
 from aeroservo.aero.biot_savart import (
     CORE_MODELS,
+    LatticeSoup,
     SegmentSoup,
+    VortexGrid,
     induced_velocity,
     normal_influence,
 )
@@ -329,7 +331,8 @@ class AeroSolution:
         Ring circulations G [m^2/s].
     geometry : BoundGeometry
         Bound lattice used.
-    loads : SectionLoads
+    loads : SectionLoads or None
+        None when solved with ``with_loads=False``.
     wake_points_m : ndarray, shape (n_rows + 1, n_edge + 1, 3)
         Wake grid including its first row (the separation edge) [m].
     wake_circulation : ndarray, shape (n_rows, n_edge)
@@ -343,7 +346,7 @@ class AeroSolution:
     t_s: float
     bound_circulation: np.ndarray
     geometry: BoundGeometry
-    loads: SectionLoads
+    loads: SectionLoads | None
     wake_points_m: np.ndarray
     wake_circulation: np.ndarray
     wake_tail: bool
@@ -471,12 +474,19 @@ def wake_segments(
     starts = [row_s.reshape(-1, 3), col_s.reshape(-1, 3)]
     ends = [row_e.reshape(-1, 3), col_e.reshape(-1, 3)]
     gams = [row_gam.ravel(), col_gam.ravel()]
+    grid_pts, grid_a, grid_b = points, col_gam, row_gam
     if tail:
         last = points[-1]
         starts.append(last)
         ends.append(last + far_length_m * tail_direction)
         gams.append(col_gam[-1])
-    return SegmentSoup(np.concatenate(starts), np.concatenate(ends), np.concatenate(gams))
+        # the same segments as one grid: a far row closes the tail's columns, and the rows
+        # without a closing segment (the last one and the far one) carry zero circulation
+        grid_pts = np.concatenate([points, (last + far_length_m * tail_direction)[None]])
+        grid_a = np.concatenate([col_gam, col_gam[-1:]])
+        grid_b = np.concatenate([row_gam, np.zeros((2, n_e))])
+    grid = VortexGrid(grid_pts, grid_a, grid_b)
+    return LatticeSoup(np.concatenate(starts), np.concatenate(ends), np.concatenate(gams), (grid,))
 
 
 class UVLM:
@@ -778,10 +788,18 @@ class UVLM:
     def bound_segment_soup(self, geom: BoundGeometry, g: np.ndarray) -> SegmentSoup:
         """Bound filaments on ``geom`` with net circulations for the ring values ``g``."""
         starts, ends, inc = self._segments(geom)
-        return SegmentSoup(starts, ends, inc @ g.ravel())
+        gam = inc @ g.ravel()
+        ns, nc = self.planform.n_span, self.planform.n_chord
+        n_a = ns * (nc + 1)  # spanwise segments first, then chordwise (see _bound_segments)
+        grid = VortexGrid(
+            geom.ring_vertices_m, gam[:n_a].reshape(ns, nc + 1), gam[n_a:].reshape(ns + 1, nc)
+        )
+        return LatticeSoup(starts, ends, gam, (grid,))
 
     # ------------------------------------------------------------------ solve
-    def solve(self, state: WakeState, kin: SurfaceKinematics, t_s: float) -> AeroSolution:
+    def solve(
+        self, state: WakeState, kin: SurfaceKinematics, t_s: float, *, with_loads: bool = True
+    ) -> AeroSolution:
         """Bound circulation and loads at ``t_s`` for the wake in ``state`` (pure).
 
         Parameters
@@ -792,6 +810,9 @@ class UVLM:
             Deflections and rates at the span stations at ``t_s``.
         t_s : float
             Time [s] (for the gust and the body motion).
+        with_loads : bool
+            False skips the loads (the solution's ``loads`` is then None): for a hold that
+            only needs the circulation and the wake to :meth:`advance` (the static start).
 
         Returns
         -------
@@ -815,6 +836,7 @@ class UVLM:
             t_s,
             steady=False,
             g_prev2=state.bound_circulation_prev if state.step >= 2 else None,
+            with_loads=with_loads,
         )
 
     def solve_steady(self, kin: SurfaceKinematics | None = None) -> AeroSolution:
@@ -869,8 +891,9 @@ class UVLM:
         )
 
     def _solve_with_wake(
-        self, geom, wake_pts, wake_soup, wake_circ, tail, g_prev, t_s, steady, g_prev2=None
-    ):
+        self, geom, wake_pts, wake_soup, wake_circ, tail, g_prev, t_s, steady, g_prev2=None,
+        with_loads=True,
+    ):  # fmt: skip
         lu = self.influence_lu(geom, "unsteady")
         cps = geom.control_points_m.reshape(-1, 3)
         nrm = geom.normals.reshape(-1, 3)
@@ -889,8 +912,10 @@ class UVLM:
         rhs = -np.einsum("ij,ij->i", onset, nrm)
         g = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
         g = g.reshape(self.planform.n_span, self.planform.n_chord)
-        loads = self.loads(
-            geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady, g_prev2=g_prev2
+        loads = (
+            self.loads(geom, g, g_prev, wake_soup, wake_circ, t_s, steady=steady, g_prev2=g_prev2)
+            if with_loads
+            else None
         )
         return _frozen(
             AeroSolution(

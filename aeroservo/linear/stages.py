@@ -74,6 +74,8 @@ def load_functional(system, q, loads) -> np.ndarray:
 def developed_wake(system, q):
     """Hold the wing at ``q`` until the truncated wake is full (as the march's static start).
 
+    The hold needs only the circulations and the wake, so its solves skip the loads.
+
     Returns
     -------
     WakeState
@@ -84,7 +86,7 @@ def developed_wake(system, q):
     wake = uvlm.initial_state()
     n_hold = int(uvlm.max_wake_rows)
     for k in range(n_hold):
-        sol = uvlm.solve(wake, kin, -(n_hold - k) * system.dt_s)
+        sol = uvlm.solve(wake, kin, -(n_hold - k) * system.dt_s, with_loads=False)
         wake = uvlm.advance(wake, sol)
     return wake
 
