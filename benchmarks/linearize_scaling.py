@@ -9,6 +9,10 @@ static equilibrium, developed wake, wake influence, circulation columns, geometr
 finite-difference columns, output equation, assembly; then the eigenvalues
 (``LinearModel.eigen``).
 
+With ``--repeats N`` each lattice runs N times (each in its own subprocess) and every
+figure is the median over the runs (the runs' totals and load averages are listed too): on a
+machine shared with other jobs, a single run measures the neighbours as much as the code.
+
 Printed: one JSON object with, per lattice, each stage's seconds and traced peak memory
 (tracemalloc: Python and numpy allocations while the stage ran) and CPU seconds (the
 process's, all threads: on a loaded machine a better guide to the idle cost than the wall
@@ -22,6 +26,7 @@ Usage::
     python benchmarks/linearize_scaling.py            # 4x16 and 8x24 (CI-friendly)
     python benchmarks/linearize_scaling.py --all      # and 16x32
     python benchmarks/linearize_scaling.py --lattice 4x16 --no-tracemalloc
+    python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --repeats 3
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ import json
 import math
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -139,11 +145,29 @@ def growth_exponents(results: list[dict]) -> dict:
     return out
 
 
+def median_of_runs(runs: list[dict]) -> dict:
+    """One lattice's result with every timing the median over ``runs`` (same lattice)."""
+    out = dict(runs[-1])
+    for key in ("total_s", "total_cpu_s", "max_rss_MiB"):
+        out[key] = statistics.median(r[key] for r in runs)
+    out["stages"] = {
+        name: {
+            field: statistics.median(r["stages"][name][field] for r in runs)
+            for field in runs[0]["stages"][name]
+        }
+        for name in runs[0]["stages"]
+    }
+    out["runs_total_s"] = [r["total_s"] for r in runs]
+    out["runs_load_average_1min"] = [r["load_average_1min"] for r in runs]
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--all", action="store_true", help="include 16x32")
     parser.add_argument("--lattice", action="append", help="n_chord x n_span, e.g. 4x16")
     parser.add_argument("--no-tracemalloc", action="store_true", help="time without tracing")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per lattice (medians)")
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     trace = not args.no_tracemalloc
@@ -157,12 +181,16 @@ def main(argv=None) -> int:
         cmd = [sys.executable, os.path.abspath(__file__), "--one", lattice]
         if not trace:
             cmd.append("--no-tracemalloc")
-        done = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if done.returncode != 0:
-            sys.stderr.write(done.stderr)
-            return done.returncode
-        results.append(json.loads(done.stdout.strip().splitlines()[-1]))
-        print(f"# {lattice}: {results[-1]['total_s']:.1f} s", file=sys.stderr)
+        runs = []
+        for _ in range(max(1, args.repeats)):
+            done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if done.returncode != 0:
+                sys.stderr.write(done.stderr)
+                return done.returncode
+            runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
+            runs[-1]["load_average_1min"] = os.getloadavg()[0]
+            print(f"# {lattice}: {runs[-1]['total_s']:.1f} s", file=sys.stderr)
+        results.append(median_of_runs(runs))
     print(
         json.dumps(
             {
@@ -174,6 +202,7 @@ def main(argv=None) -> int:
                 "load_average_before": load_before,
                 "load_average_after": os.getloadavg(),
                 "tracemalloc": trace,
+                "repeats": max(1, args.repeats),
                 "results": results,
                 "growth_exponents": growth_exponents(results),
             },

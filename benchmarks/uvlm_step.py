@@ -19,7 +19,8 @@ Two configurations are timed:
 
 Per-step times are the median over ``--repeats`` runs of each step's time; the last line is a
 JSON object with ``total_s``, ``ms_per_step_mean``, ``ms_per_step_last``, ``wake_rings_final``
-and ``CL`` of the accelerated configuration (plus the same for ``free`` under ``free``).
+and ``CL`` of the accelerated configuration (plus the same for ``free`` under ``free``) and
+the machine's load average before and after.
 
 Usage: ``python benchmarks/uvlm_step.py [--repeats 3] [--steps 200] [--growth]``.
 """
@@ -140,9 +141,11 @@ def main(argv=None) -> int:
         "--growth", action="store_true", help="also time 1000 steps with a truncated wake (slow)"
     )
     args = parser.parse_args(argv)
+    load_before = os.getloadavg()
     print(
         f"UVLM benchmark: 6 x 20 panels, span 10 m, 50 m/s, alpha 5 deg, {args.steps} steps, "
-        f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'default')}"
+        f"NUMBA_NUM_THREADS={os.environ.get('NUMBA_NUM_THREADS', 'default')}, "
+        f"load average {load_before[0]:.2f}"
     )
     march(model(args.free_chords), 3)  # compile / load the numba kernels outside the timing
     accel = timed("accelerated", args.free_chords, args.steps, args.repeats)
@@ -161,6 +164,9 @@ def main(argv=None) -> int:
     result = {k: v for k, v in accel.items() if k != "cl_history"}
     result["free"] = {k: v for k, v in free.items() if k != "cl_history"}
     result["cl_error_accelerated"] = float(err[-1])
+    # timings on a machine shared with other jobs are pessimistic: say how busy it was
+    result["load_average_before"] = load_before
+    result["load_average_after"] = os.getloadavg()
     print(json.dumps(result))
     return 0
 
