@@ -5,7 +5,7 @@
 3. open-loop flutter boundary: the linear UVLM models swept in speed at constant lift, and
    the strip-theory p-k estimate;
 4. design: the thesis's two-gain structure on (bending velocity, twist rate) optimised over
-   the speed envelope (``velocity-multipoint``, demo-sized: 4 design speeds, 1 start), and
+   the speed envelope (``velocity-multipoint``, demo-sized: 4 design speeds, 2 starts), and
    an LQG compensator from the accelerometers and the root bending moment
    (``lqg-accelerometers``), each certified on the full-order models (damping, margins,
    disk margins) with its closed-loop flutter speed from full-order models;
@@ -15,7 +15,7 @@
 6. report: one HTML clearance report per law (figures embedded) and its JSON twin.
 
 Steps 4-6 of the two laws are independent: they run as two dask tasks, one per core
-(``--workers``; the demo is sized to about 5 minutes on 2 cores: 4 design speeds, 1 start,
+(``--workers``; the demo is sized to about 5 minutes on 2 cores: 4 design speeds, 2 starts,
 1 s marches, closed-loop kicks only — ``aeroservo verify`` flies the open loop beside them).
 
 Results go to ``--out`` (default ``demo_out/``): ``velocity/`` and ``lqg/`` (controller.json,
@@ -41,7 +41,7 @@ __all__ = ["ChainTask", "FLUTTER_SPEEDS_M_S", "demo", "run_chain", "run_demo"]
 #: Speeds of the demo's linear flutter sweep [m/s] (the boundary is bisected to 0.1 m/s).
 FLUTTER_SPEEDS_M_S = tuple(float(v) for v in np.arange(50.0, 141.0, 10.0))
 #: Design speeds and starts of the demo's designs (the presets use 8 speeds, 10 starts).
-DEMO_DESIGN_SPEEDS, DEMO_STARTS = 4, 1
+DEMO_DESIGN_SPEEDS, DEMO_STARTS = 4, 2
 #: Verification speeds of the two-gain law [m/s] (issue 8's 100, 125, 150 m/s).
 VERIFY_SPEEDS_M_S = (100.0, 125.0, 150.0)
 #: Gain scales of the designed loops' root loci in the reports.
