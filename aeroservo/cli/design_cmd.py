@@ -41,18 +41,8 @@ def design(
     wing = load_case(case, overrides)
     result = design_controller(wing, spec)
     payload = result.to_json()
-    keys = (
-        "min_damping_ratio",
-        "flutter_branch_min_damping_ratio",
-        "spectral_radius_max",
-        "gain_margin_db",
-        "phase_margin_deg",
-        "requirements",
-        "design_speeds_m_s",
-    )
     if out is not None:
-        design = {"spec": result.spec.model_dump(), "results": {k: payload[k] for k in keys}}
-        save_controller(out, result.law, case=case_to_toml(wing), design=design)
+        save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())
         payload["controller_file"] = str(out)
     if as_json:
         emit_json(payload)

@@ -137,22 +137,8 @@ def clear_controller(
     t0 = time.perf_counter()
     design = design_controller(case, spec, progress=say, linear_models=linear_models)
     seconds["design_s"] = time.perf_counter() - t0
-    payload = design.to_json()
-    keys = (
-        "min_damping_ratio",
-        "flutter_branch_min_damping_ratio",
-        "spectral_radius_max",
-        "gain_margin_db",
-        "phase_margin_deg",
-        "closed_loop_flutter_speed_m_s",
-        "requirements",
-        "design_speeds_m_s",
-    )
     controller_file = save_controller(
-        out / "controller.json",
-        design.law,
-        case=case_to_toml(case),
-        design={"spec": design.spec.model_dump(), "results": {k: payload[k] for k in keys}},
+        out / "controller.json", design.law, case=case_to_toml(case), design=design.file_record()
     )
     speeds = (
         list(design.spec.verification_speeds_m_s)

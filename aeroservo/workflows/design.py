@@ -83,6 +83,21 @@ class DesignResult:
     closed_loop_sweep: object = None
     linear_models: dict = dataclasses.field(default_factory=dict)
 
+    def file_record(self) -> dict:
+        """The ``design`` entry of the controller file: the spec and the headline numbers."""
+        payload = self.to_json()
+        keys = (
+            "min_damping_ratio",
+            "flutter_branch_min_damping_ratio",
+            "spectral_radius_max",
+            "gain_margin_db",
+            "phase_margin_deg",
+            "closed_loop_flutter_speed_m_s",
+            "requirements",
+            "design_speeds_m_s",
+        )
+        return {"spec": self.spec.model_dump(), "results": {k: payload[k] for k in keys}}
+
     def to_json(self) -> dict:
         certs = self.certificates
         return {
