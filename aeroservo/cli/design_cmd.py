@@ -18,7 +18,8 @@ def design(
         str,
         typer.Option(
             "--spec",
-            help="Design spec: preset (velocity-multipoint, static-two-sensor) or TOML path.",
+            help="Design spec: preset (velocity-multipoint, lqg-accelerometers, static-two-sensor) "
+            "or TOML path.",
         ),
     ] = "velocity-multipoint",
     out: Annotated[
