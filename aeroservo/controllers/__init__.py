@@ -1,6 +1,7 @@
 """Control laws and actuator models for the trailing-edge aileron."""
 
 from aeroservo.controllers.actuators import ACTUATOR_HOLDS, Actuator
+from aeroservo.controllers.bands import SpeedBands
 from aeroservo.controllers.base import DELAYED_SENSORS, Controller, SensorNoise, tustin
 from aeroservo.controllers.files import (
     CONTROLLER_FORMAT,
@@ -32,6 +33,7 @@ __all__ = [
     "Controller",
     "SensorNoise",
     "SensorReadings",
+    "SpeedBands",
     "StateSpaceController",
     "StaticOutputFeedback",
     "VelocityFeedback",

@@ -1,10 +1,12 @@
 """Controller files: a small JSON file per controller (format ``aeroservo-controller`` v1).
 
 Keys (docs/control.md, "Controller files"): ``format``, ``format_version``, ``kind``
-(``velocity`` | ``static`` | ``statespace``), ``sensors`` (canonical names, SI), ``units``
+(``velocity`` | ``static`` | ``statespace`` | ``speed_bands``), ``sensors`` (canonical names, SI), ``units``
 (informative), ``output`` (``aileron_command_rad``), ``gains`` (1 x n_sensors) or
 ``statespace`` {``A``, ``B``, ``C``, ``D``, ``dt_s`` (0 = continuous), ``states``}, optional
-``gain_schedule`` {``speeds_m_s``, ``gains``}, ``on_time_s``, ``case`` {``name``, ``sha256``
+``gain_schedule`` {``speeds_m_s``, ``gains``}, ``bands`` (``speed_bands``: a list of
+{``up_to_m_s`` (null for the last band), ``controller`` (a non-banded controller's keys
+without ``sensors``)}), ``on_time_s``, ``case`` {``name``, ``sha256``
 of the resolved case TOML} and ``design`` {``spec``, ``results``} (free-form).
 
 Floats are written with Python's shortest round-trip representation, so a saved controller
@@ -22,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from aeroservo import signals
+from aeroservo.controllers.bands import SpeedBands
 from aeroservo.controllers.base import Controller
 from aeroservo.controllers.laws import (
     StateSpaceController,
@@ -44,7 +47,7 @@ __all__ = [
 
 CONTROLLER_FORMAT = "aeroservo-controller"
 CONTROLLER_FORMAT_VERSION = 1
-_KINDS = ("velocity", "static", "statespace")
+_KINDS = ("velocity", "static", "statespace", "speed_bands")
 
 
 def case_stamp(case) -> dict:
@@ -90,6 +93,8 @@ def controller_from_dict(data: Mapping) -> Controller:
         raise CaseError(f"controller output = {output!r}: must be {signals.AILERON_COMMAND!r}")
     sensors = _need(data, "sensors")
     on = data.get("on_time_s", 0.0)
+    if kind == "speed_bands":
+        return _speed_bands(data, sensors, on)
     if kind == "velocity":
         if [signals.canonical(s) for s in sensors] != list(signals.VELOCITY_SENSORS):
             raise CaseError(
@@ -129,6 +134,29 @@ def controller_from_dict(data: Mapping) -> Controller:
         ss.get("states"),
         on_time_s=on,
     )
+
+
+def _speed_bands(data: Mapping, sensors, on) -> SpeedBands:
+    bands = _need(data, "bands")
+    if not isinstance(bands, list) or not bands:
+        raise CaseError("speed_bands.bands must be a non-empty list of {up_to_m_s, controller}")
+    laws, edges = [], []
+    for i, band in enumerate(bands):
+        if not isinstance(band, Mapping):
+            raise CaseError(f"speed_bands.bands[{i}] must be an object {{up_to_m_s, controller}}")
+        inner = _need(band, "controller", f"speed_bands.bands[{i}]")
+        if not isinstance(inner, Mapping) or inner.get("kind") == "speed_bands":
+            raise CaseError(f"speed_bands.bands[{i}].controller must be a non-banded controller")
+        laws.append(controller_from_dict({**inner, "sensors": sensors, "on_time_s": on}))
+        up = band.get("up_to_m_s")
+        if (up is None) != (i == len(bands) - 1):
+            raise CaseError(
+                f"speed_bands.bands[{i}].up_to_m_s = {up!r}: every band but the last needs "
+                "its upper edge [m/s]; the last has none (null)"
+            )
+        if up is not None:
+            edges.append(up)
+    return SpeedBands(tuple(laws), tuple(edges), on)
 
 
 @dataclass(frozen=True)
