@@ -44,7 +44,7 @@ from aeroservo import signals
 from aeroservo.controllers import DELAYED_SENSORS, Actuator
 from aeroservo.errors import CaseError
 
-__all__ = ["DesignPlant", "design_plant"]
+__all__ = ["DesignPlant", "design_plant", "dryden_filter"]
 
 #: Sensors a design may feed back (the march's sensor channels).
 ALLOWED_SENSORS = (
@@ -75,11 +75,16 @@ class DesignPlant:
     performance_max : ndarray, shape (n_z,)
         Allowed maxima of the performance signals (their units) [Bryson].
     gust_scale : float
-        Physical gust per unit of the scaled gust input, ``sqrt(W / dt)`` [m/s].
+        Physical gust per unit of the scaled gust input, ``sqrt(W / dt)`` [m/s]; with a gust
+        filter, the filter's white noise per unit of the input, ``sqrt(1 / dt)``.
     speed_m_s : float
         Speed of the model [m/s] (NaN when not known).
     n_wing_states : int
-        States of the wing model (the first ones); the rest are actuator, rate and delay.
+        States of the wing model (the first ones); the rest are actuator, rate and delay
+        (and the gust filter's, last, when there is one).
+    gust_filter : dict or None
+        ``{"kind": "dryden", "length_m", "rms_m_s"}`` of a shaped gust input, or None
+        (white gust).
     """
 
     system: ct.StateSpace
@@ -89,6 +94,7 @@ class DesignPlant:
     gust_scale: float
     speed_m_s: float
     n_wing_states: int
+    gust_filter: dict | None = None
 
     @property
     def dt_s(self) -> float:
@@ -173,6 +179,8 @@ def design_plant(
     gust_intensity_m2_s: float = 1.0,
     actuator: Actuator | None = None,
     speed_m_s: float = math.nan,
+    gust_length_m: float | None = None,
+    gust_rms_m_s: float = 1.0,
 ) -> DesignPlant:
     """Build the design plant of a discrete wing model (see the module notes).
 
@@ -193,7 +201,14 @@ def design_plant(
     actuator : aeroservo.controllers.Actuator, optional
         Default: ideal. Its linear model (first-order hold, as the march) is appended.
     speed_m_s : float
-        Speed of the model, recorded [m/s].
+        Speed of the model [m/s]; needed (finite) with ``gust_length_m``.
+    gust_length_m : float, optional
+        Scale length ``L`` of a Dryden gust filter [m] (see :func:`dryden_filter`): the gust
+        input is then unit-intensity white noise shaped to vertical turbulence of RMS
+        ``gust_rms_m_s`` at this speed, instead of a white gust (``gust_intensity_m2_s`` is
+        not used).
+    gust_rms_m_s : float
+        RMS ``sigma`` of the Dryden turbulence [m/s].
 
     Returns
     -------
@@ -203,12 +218,16 @@ def design_plant(
         sys, sensors, performance_max, max_deflection_rad, max_rate_rad_s, gust_intensity_m2_s
     )
     dt = float(sys.dt)
+    shaping = None
+    if gust_length_m is not None:
+        shaping = dryden_filter(gust_length_m, speed_m_s, dt, gust_rms_m_s)
 
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     ia = _index(sys.input_labels, signals.AILERON_DEFLECTION, "input")
     ig = _index(sys.input_labels, signals.GUST_VELOCITY, "input")
     n = A.shape[0]
-    gust_scale = math.sqrt(gust_intensity_m2_s / dt)
+    # white gust: scaled here; shaped gust: physical here, the filter's input scaled below
+    gust_scale = 1.0 if shaping is not None else math.sqrt(gust_intensity_m2_s / dt)
     Ba, Bg = B[:, [ia]], B[:, [ig]] * gust_scale
 
     def rows(name):
@@ -287,11 +306,16 @@ def design_plant(
         "previous_deflection_rad",
         *[f"delayed_{s}" for s in acc],
     ]
+    Call, Dall = np.vstack([*Cy, Cz]), np.vstack([*Dy, Dz])
+    if shaping is not None:
+        Ad, Bd, Call, Dall = _append_gust_filter(Ad, Bd, Call, Dall, shaping, dt)
+        states += [f"gust_filter_{i}" for i in range(shaping.nstates)]
+        gust_scale = math.sqrt(1.0 / dt)
     system = ct.ss(
         Ad,
         Bd,
-        np.vstack([*Cy, Cz]),
-        np.vstack([*Dy, Dz]),
+        Call,
+        Dall,
         dt,
         inputs=[signals.AILERON_COMMAND, signals.GUST_VELOCITY],
         outputs=[*sensors, *[f"{p}_scaled" for p in perf_names]],
@@ -306,4 +330,60 @@ def design_plant(
         gust_scale=gust_scale,
         speed_m_s=float(speed_m_s),
         n_wing_states=n,
+        gust_filter=None
+        if shaping is None
+        else {"kind": "dryden", "length_m": float(gust_length_m), "rms_m_s": gust_rms_m_s},
     )
+
+
+def dryden_filter(length_m: float, speed_m_s: float, dt_s: float, rms_m_s: float = 1.0):
+    r"""Discrete Dryden filter of vertical turbulence (zero-order hold of the continuous one).
+
+    .. math::
+
+        H(s) = \sigma \sqrt{\tau} \, \frac{1 + \sqrt{3}\, \tau s}{(1 + \tau s)^2},
+        \qquad \tau = L / V,
+
+    driven by unit-intensity white noise, has the one-sided Dryden spectrum
+    ``Phi(omega) = sigma^2 L/(pi V) (1 + 3 (L omega/V)^2) / (1 + (L omega/V)^2)^2`` [m^2/s]
+    (variance ``sigma^2``). In discrete time the noise is a sample sequence of variance
+    ``1 / dt`` held over each step; the variance of the output then differs from ``sigma^2``
+    by ``O((dt / tau)^2)``.
+
+    Parameters
+    ----------
+    length_m, speed_m_s, dt_s, rms_m_s : float
+        ``L`` [m], ``V`` [m/s], the step [s], ``sigma`` [m/s]; all finite and > 0.
+
+    Returns
+    -------
+    control.StateSpace
+        Discrete, 2 states, input the white noise, output the gust velocity [m/s].
+    """
+    for name, value in (
+        ("gust_length_m", length_m),
+        ("speed_m_s", speed_m_s),
+        ("dt_s", dt_s),
+        ("gust_rms_m_s", rms_m_s),
+    ):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise CaseError(f"{name} = {value!r}: must be a finite number > 0 (Dryden filter)")
+    tau = length_m / speed_m_s
+    gain = rms_m_s * math.sqrt(tau)
+    cont = ct.tf([gain * math.sqrt(3.0) * tau, gain], [tau * tau, 2.0 * tau, 1.0])
+    return ct.c2d(ct.ss(cont), dt_s, "zoh")
+
+
+def _append_gust_filter(A, B, C, D, shaping, dt):
+    """States ``[x, x_f]``: the filter's output drives the plant's (physical) gust column;
+    the new gust input is the filter's white noise, scaled to unit intensity."""
+    Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (shaping.A, shaping.B, shaping.C, shaping.D))
+    scale = math.sqrt(1.0 / dt)
+    Bf, Df = Bf * scale, Df * scale
+    n, nf = A.shape[0], Af.shape[0]
+    bg, dg = B[:, 1:2], D[:, 1:2]
+    A2 = np.block([[A, bg @ Cf], [np.zeros((nf, n)), Af]])
+    B2 = np.block([[B[:, :1], bg @ Df], [np.zeros((nf, 1)), Bf]])
+    C2 = np.hstack([C, dg @ Cf])
+    D2 = np.hstack([D[:, :1], dg @ Df])
+    return A2, B2, C2, D2

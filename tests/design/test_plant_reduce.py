@@ -178,3 +178,82 @@ def test_truncating_the_balanced_output_equals_a_direct_call():
     G2 = ct.ss(A12, B12, C12, D, dt).frequency_response(omega).complex
     # the same balanced truncation computed twice: round-off of the balancing only
     np.testing.assert_allclose(G1, G2, atol=1e-8 * np.abs(G2).max())
+
+
+# ---- Dryden gust filter -------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("dt_s", [0.01, 0.005, 0.0025])
+def test_dryden_filter_variance_is_sigma_squared_to_second_order_in_the_step(dt_s):
+    """Driven by samples of variance 1/dt held over each step, the ZOH filter's stationary
+    variance tends to sigma^2 (the integral of the Dryden spectrum, closed form) with an
+    error O((dt / tau)^2) (the hold's first-order terms cancel in the variance: measured
+    order 2.0); the error must fall by ~4 when the step halves."""
+    from aeroservo.design.plant import dryden_filter
+
+    sigma, L, V = 1.7, 100.0, 74.0
+    tau = L / V
+
+    def variance(dt):
+        f = dryden_filter(L, V, dt, sigma)
+        A, B, C, D = (np.asarray(M) for M in (f.A, f.B, f.C, f.D))
+        B, D = B / math.sqrt(dt), D / math.sqrt(dt)
+        import scipy.linalg
+
+        X = scipy.linalg.solve_discrete_lyapunov(A, B @ B.T)
+        return float((C @ X @ C.T + D @ D.T).item())
+
+    err = abs(variance(dt_s) / sigma**2 - 1.0)
+    err_half = abs(variance(dt_s / 2) / sigma**2 - 1.0)
+    # the error is below (dt/tau)^2 (dt/tau <= 0.0074 here) and falls with order 2
+    assert err < (dt_s / tau) ** 2
+    assert 3.5 < err / err_half < 4.5
+
+
+def test_dryden_filter_follows_the_dryden_spectrum_below_nyquist():
+    """|H(e^{j omega dt})|^2 / dt = pi * Phi(omega) (one-sided Dryden PSD, closed form) at
+    frequencies well below Nyquist; the ZOH error there is O(omega dt)."""
+    from aeroservo.design.plant import dryden_filter
+
+    sigma, L, V, dt = 1.0, 100.0, 74.0, 0.004
+    f = dryden_filter(L, V, dt, sigma)
+    omega = np.array([0.05, 0.3, 1.0, 3.0, 10.0])
+    H = np.asarray(ct.frequency_response(f, omega).complex).ravel()
+    x = L * omega / V
+    phi = sigma**2 * L / (math.pi * V) * (1 + 3 * x**2) / (1 + x**2) ** 2
+    np.testing.assert_allclose(np.abs(H) ** 2, math.pi * phi, rtol=5.0 * omega.max() * dt)
+
+
+def test_shaped_gust_plant_is_the_white_gust_plant_times_the_filter(toy):
+    """The plant with a Dryden gust input = the unit-intensity white-gust plant in series
+    with the filter (frequency responses from the gust to every output)."""
+    from aeroservo.design.plant import dryden_filter
+
+    speed = 80.0
+    white = make(toy, speed, gust_intensity_m2_s=1.0)
+    shaped = make(toy, speed, gust_length_m=50.0, gust_rms_m_s=2.0)
+    f = dryden_filter(50.0, speed, white.dt_s, 2.0)
+    assert shaped.gust_filter == {"kind": "dryden", "length_m": 50.0, "rms_m_s": 2.0}
+    assert shaped.n_wing_states == white.n_wing_states
+    assert shaped.system.nstates == white.system.nstates + 2
+    omega = np.geomspace(0.1, 0.9 * math.pi / white.dt_s, 40)
+    Gw = np.asarray(ct.frequency_response(white.system[:, 1], omega).complex)
+    Gs = np.asarray(ct.frequency_response(shaped.system[:, 1], omega).complex)
+    Hf = np.asarray(ct.frequency_response(f, omega).complex).reshape(1, 1, -1)
+    np.testing.assert_allclose(Gs, Gw * Hf, rtol=1e-9, atol=1e-12 * np.abs(Gw).max())
+    # the command channel is untouched
+    Uw = np.asarray(ct.frequency_response(white.system[:, 0], omega).complex)
+    Us = np.asarray(ct.frequency_response(shaped.system[:, 0], omega).complex)
+    np.testing.assert_allclose(Us, Uw, rtol=1e-9, atol=1e-12 * np.abs(Uw).max())
+
+
+def test_dryden_filter_needs_a_speed(toy):
+    with pytest.raises(CaseError, match="speed_m_s = nan"):
+        design_plant(
+            toy(80.0),
+            SENSORS,
+            {signals.TIP_TWIST: TWIST_MAX},
+            max_deflection_rad=DEFL_MAX,
+            max_rate_rad_s=RATE_MAX,
+            gust_length_m=100.0,
+        )
