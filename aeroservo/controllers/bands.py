@@ -73,7 +73,7 @@ class SpeedBands(Controller):
                 f"{len(laws) - 1}"
             )
         if any(not (math.isfinite(e) and e > 0) for e in edges) or any(
-            b <= a for a, b in zip(edges, edges[1:])
+            b <= a for a, b in zip(edges, edges[1:], strict=False)
         ):
             raise CaseError(
                 f"speed_bands.edges_m_s = {list(edges)}: must be finite speeds > 0 [m/s], "

@@ -1,7 +1,8 @@
 """Controller files: a small JSON file per controller (format ``aeroservo-controller`` v1).
 
 Keys (docs/control.md, "Controller files"): ``format``, ``format_version``, ``kind``
-(``velocity`` | ``static`` | ``statespace`` | ``speed_bands``), ``sensors`` (canonical names, SI), ``units``
+(``velocity`` | ``static`` | ``statespace`` | ``speed_bands``), ``sensors`` (canonical
+names, SI), ``units``
 (informative), ``output`` (``aileron_command_rad``), ``gains`` (1 x n_sensors) or
 ``statespace`` {``A``, ``B``, ``C``, ``D``, ``dt_s`` (0 = continuous), ``states``}, optional
 ``gain_schedule`` {``speeds_m_s``, ``gains``}, ``bands`` (``speed_bands``: a list of

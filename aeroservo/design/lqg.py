@@ -34,6 +34,7 @@ exactly, and at other speeds the same continuous compensator.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import control as ct
 import numpy as np
@@ -87,7 +88,10 @@ def lqr_design(plant, *, control_weight: float = 1.0) -> LQRResult:
     plant : DesignPlant
         Usually the reduced plant (the full one has ~1100 states: minutes).
     control_weight : float
-        Factor on the aileron channels' part of ``R`` (1: Bryson as scaled), > 0.
+        Factor ``c`` on the aileron deflection and rate terms of the cost (1: Bryson as
+        scaled), > 0: their rows of ``z`` are multiplied by ``sqrt(c)``, so the cost stays a
+        sum of squares for any ``c`` (scaling ``R`` alone would make the cost indefinite
+        for ``c < 1``: the rate row couples the state and the input).
 
     Returns
     -------
@@ -96,8 +100,11 @@ def lqr_design(plant, *, control_weight: float = 1.0) -> LQRResult:
     if not control_weight > 0:
         raise CaseError(f"control_weight = {control_weight!r}: must be > 0")
     A, Bu, _, _, _, _, Cz, Dzu, _ = plant.matrices()
+    rows = np.ones(Cz.shape[0])
+    rows[-2:] = math.sqrt(control_weight)  # the aileron deflection and rate rows
+    Cz, Dzu = Cz * rows[:, None], Dzu * rows[:, None]
     Q = Cz.T @ Cz
-    R = control_weight * (Dzu.T @ Dzu)
+    R = Dzu.T @ Dzu
     N = Cz.T @ Dzu
     K, S, E = ct.dlqr(A, Bu, Q, R, N)
     K, S = np.asarray(K), np.asarray(S)

@@ -377,7 +377,10 @@ def dryden_filter(length_m: float, speed_m_s: float, dt_s: float, rms_m_s: float
 def _append_gust_filter(A, B, C, D, shaping, dt):
     """States ``[x, x_f]``: the filter's output drives the plant's (physical) gust column;
     the new gust input is the filter's white noise, scaled to unit intensity."""
-    Af, Bf, Cf, Df = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (shaping.A, shaping.B, shaping.C, shaping.D))
+    Af, Bf, Cf, Df = (
+        np.atleast_2d(np.asarray(M, dtype=float))
+        for M in (shaping.A, shaping.B, shaping.C, shaping.D)
+    )
     scale = math.sqrt(1.0 / dt)
     Bf, Df = Bf * scale, Df * scale
     n, nf = A.shape[0], Af.shape[0]

@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from aeroservo import signals
 from aeroservo.errors import CaseError
 
-__all__ = ["DesignSpec", "list_spec_presets", "load_spec"]
+__all__ = ["DesignSpec", "LQGPoint", "list_spec_presets", "load_spec"]
 
 _PRESETS = Path(__file__).parent / "presets"
 STRUCTURES = ("velocity", "static-output", "fixed-order", "lqr", "lqg")
@@ -71,6 +71,53 @@ class Objective(_Strict):
     max_root_bending_moment_N_m: float | None = Field(None, gt=0)
 
 
+class LQGPoint(_Strict):
+    """One LQG design point of a speed-banded LQG (``[[lqg_points]]``).
+
+    The point's compensator flies the band of speeds from the previous point's edge up to
+    this point's ``up_to_m_s`` / ``up_to_flutter_ratio`` (the last point: no edge). Unset
+    weights fall back to the spec's (``[objective]``, ``lqg_input_noise_rms``,
+    ``control_weight``).
+    """
+
+    #: design speed: explicit [m/s], or this ratio x the open-loop flutter speed
+    speed_m_s: float | None = Field(None, gt=0)
+    flutter_ratio: float | None = Field(None, gt=0)
+    #: upper edge of the band this compensator flies [m/s], or as a ratio x flutter speed
+    up_to_m_s: float | None = Field(None, gt=0)
+    up_to_flutter_ratio: float | None = Field(None, gt=0)
+    input_noise_rms: float | None = Field(None, ge=0)
+    control_weight: float | None = Field(None, gt=0)
+    max_tip_twist_deg: float | None = Field(None, gt=0)
+    max_root_bending_moment_N_m: float | None = Field(None, gt=0)
+    #: Dryden gust filter of this scale length [m] in the design plant (None: white gust)
+    gust_length_m: float | None = Field(None, gt=0)
+    gust_rms_m_s: float = Field(1.0, gt=0)
+    hankel_tol: float | None = Field(None, gt=0, lt=1)
+
+    @model_validator(mode="after")
+    def _one_speed(self):
+        if (self.speed_m_s is None) == (self.flutter_ratio is None):
+            raise ValueError("give exactly one of speed_m_s and flutter_ratio")
+        if self.up_to_m_s is not None and self.up_to_flutter_ratio is not None:
+            raise ValueError("give up_to_m_s or up_to_flutter_ratio, not both")
+        return self
+
+    def design_speed(self, flutter_m_s: float) -> float:
+        """The point's design speed [m/s] (ratios rounded to 0.1 m/s)."""
+        if self.speed_m_s is not None:
+            return float(self.speed_m_s)
+        return round(self.flutter_ratio * flutter_m_s, 1)
+
+    def band_edge(self, flutter_m_s: float) -> float | None:
+        """Upper edge of the point's band [m/s], or None."""
+        if self.up_to_m_s is not None:
+            return float(self.up_to_m_s)
+        if self.up_to_flutter_ratio is not None:
+            return round(self.up_to_flutter_ratio * flutter_m_s, 1)
+        return None
+
+
 class Requirements(_Strict):
     flutter_branch_min_damping_ratio: float = 0.03
     min_damping_ratio: float = 0.015
@@ -101,6 +148,8 @@ class DesignSpec(_Strict):
     #: LQG loop-transfer recovery at the actuator input: fictitious command noise [rad]
     lqg_input_noise_rms: float = Field(0.0, ge=0)
     control_weight: float = Field(1.0, gt=0)
+    #: a speed-banded LQG: one compensator per point, each flying its band of speeds
+    lqg_points: list[LQGPoint] | None = None
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -120,6 +169,21 @@ class DesignSpec(_Strict):
             raise ValueError("structure 'lqg' needs sensor_noise_rms, one value per sensor")
         if self.lqg_speed_m_s is not None and self.lqg_flutter_ratio is not None:
             raise ValueError("give lqg_speed_m_s or lqg_flutter_ratio, not both")
+        if self.lqg_points is not None:
+            if self.structure != "lqg":
+                raise ValueError("lqg_points needs structure = 'lqg'")
+            if not self.lqg_points:
+                raise ValueError("lqg_points is empty: give at least one point")
+            if self.lqg_speed_m_s is not None or self.lqg_flutter_ratio is not None:
+                raise ValueError("give lqg_points or lqg_speed_m_s / lqg_flutter_ratio, not both")
+            for i, point in enumerate(self.lqg_points):
+                last = i == len(self.lqg_points) - 1
+                has_edge = point.up_to_m_s is not None or point.up_to_flutter_ratio is not None
+                if has_edge == last:
+                    raise ValueError(
+                        f"lqg_points[{i}]: every point but the last needs up_to_m_s or "
+                        "up_to_flutter_ratio (its band's upper edge); the last has none"
+                    )
         if self.structure == "fixed-order" and self.order == 0:
             raise ValueError("structure 'fixed-order' needs order 1..4")
         return self

@@ -233,7 +233,8 @@ class ControllerSummary:
     Attributes
     ----------
     kind : str
-        ``"velocity"``, ``"static"`` or ``"statespace"`` (as in the controller file).
+        ``"velocity"``, ``"static"``, ``"statespace"`` or ``"speed_bands"`` (as in the
+        controller file).
     sensors : tuple of str
         Measured signals fed back (canonical names, SI).
     outputs : tuple of str
@@ -252,6 +253,10 @@ class ControllerSummary:
         Gain schedule in speed (linear interpolation).
     units : mapping of str to str
         Units of signals outside the project's vocabulary.
+    bands : tuple of ControllerSummary
+        ``speed_bands``: the law of each band, lowest first (none of them banded).
+    band_edges_m_s : ndarray, shape (n_bands - 1,) or None
+        ``speed_bands``: the band edges [m/s] (a speed on an edge flies the upper band).
     """
 
     kind: str
@@ -267,8 +272,10 @@ class ControllerSummary:
     schedule_speeds_m_s: Any = None
     schedule_gains: Any = None
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    bands: tuple = ()
+    band_edges_m_s: Any = None
 
-    KINDS = ("velocity", "static", "statespace")
+    KINDS = ("velocity", "static", "statespace", "speed_bands")
 
     def __post_init__(self):
         if self.kind not in self.KINDS:
@@ -282,6 +289,9 @@ class ControllerSummary:
             unit_of(sig, self.units)
         _strings(self, "states")
         _float(self, "dt_s", optional=False)
+        if self.kind == "speed_bands":
+            self._check_bands()
+            return
         if self.kind == "statespace":
             for name in "ABCD":
                 _array(self, name, ndim=2)
@@ -306,6 +316,23 @@ class ControllerSummary:
             )
         if sched is not None:
             _shape(self, "schedule_gains", (sched.size, n_o, n_s), "(n_schedule, n_o, n_s)")
+
+    def _check_bands(self):
+        bands = tuple(self.bands)
+        _set(self, "bands", bands)
+        if not bands or any(
+            not isinstance(b, ControllerSummary) or b.kind == "speed_bands" for b in bands
+        ):
+            raise ReportError(
+                "ControllerSummary.bands: a speed_bands law needs a non-empty tuple of "
+                "non-banded ControllerSummary"
+            )
+        edges = _array(self, "band_edges_m_s", ndim=1, optional=True)
+        n_edges = 0 if edges is None else edges.size
+        if n_edges != len(bands) - 1:
+            raise ReportError(
+                f"ControllerSummary.band_edges_m_s: {n_edges} edges for {len(bands)} bands"
+            )
 
     def gain_unit(self, output: str, sensor: str) -> str:
         """Unit of one gain entry, e.g. ``"rad/(m/s)"``."""

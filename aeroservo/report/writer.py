@@ -126,6 +126,7 @@ _LISTS = {
     (Report, "runs"): VerificationRun,
     (Report, "gust_rms"): GustRMS,
     (PlantSummary, "reductions"): Reduction,
+    (ControllerSummary, "bands"): ControllerSummary,
 }
 
 

@@ -27,6 +27,13 @@ def controller_summary(controller):
     d = controller.to_dict()
     kind = d["kind"]
     sensors = tuple(d["sensors"])
+    if kind == "speed_bands":
+        return ControllerSummary(
+            kind,
+            sensors,
+            bands=tuple(controller_summary(law) for law in controller.laws),
+            band_edges_m_s=np.asarray(controller.edges_m_s, dtype=float),
+        )
     if kind == "statespace":
         ss = d["statespace"]
         return ControllerSummary(

@@ -29,7 +29,7 @@ from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
 from aeroservo.design.reduce import reduce_plant
-from aeroservo.design.spec import DesignSpec, load_spec
+from aeroservo.design.spec import DesignSpec, LQGPoint, load_spec
 from aeroservo.errors import CaseError, DivergenceError
 
 __all__ = ["DesignResult", "design_controller"]
@@ -105,6 +105,7 @@ class DesignResult:
             "gains": self.controller.get("gains"),
             "statespace": self.controller.get("statespace"),
             "gain_schedule": self.controller.get("gain_schedule"),
+            "bands": self.controller.get("bands"),
             "design_speeds_m_s": self.design_speeds_m_s.tolist(),
             "open_loop_flutter_speed_m_s": self.open_loop_flutter_speed_m_s,
             "min_damping_ratio": min(c.min_damping_ratio for c in certs),
@@ -151,13 +152,27 @@ def _design_speeds(spec: DesignSpec, flutter_m_s: float) -> np.ndarray:
             )
         speeds = np.linspace(spec.speeds.min_m_s, top, spec.speeds.count)
     if spec.structure == "lqg":
-        explicit = spec.lqg_speed_m_s
-        if explicit is None and spec.lqg_flutter_ratio is not None:
-            explicit = round(spec.lqg_flutter_ratio * flutter_m_s, 1)
-        # a design speed within 2 % of it serves (one model and certificate fewer)
-        if explicit is not None and not np.any(np.abs(speeds - explicit) <= 0.02 * explicit):
-            speeds = np.sort(np.append(speeds, float(explicit)))
+        for point in lqg_points(spec):
+            if point is None:
+                continue
+            explicit = point.design_speed(flutter_m_s)
+            # a design speed within 2 % of it serves (one model and certificate fewer)
+            if not np.any(np.abs(speeds - explicit) <= 0.02 * explicit):
+                speeds = np.sort(np.append(speeds, float(explicit)))
     return speeds
+
+
+def lqg_points(spec: DesignSpec) -> list:
+    """The spec's LQG design points (:class:`~aeroservo.design.spec.LQGPoint`), lowest band
+    first; a single-point spec as one point, and None for the default point (the design
+    speed nearest 0.8 x the open-loop flutter speed)."""
+    if spec.lqg_points:
+        return list(spec.lqg_points)
+    if spec.lqg_speed_m_s is not None:
+        return [LQGPoint(speed_m_s=spec.lqg_speed_m_s)]
+    if spec.lqg_flutter_ratio is not None:
+        return [LQGPoint(flutter_ratio=spec.lqg_flutter_ratio)]
+    return [None]
 
 
 def _trim_kwargs(spec: DesignSpec, alpha_guess: float) -> dict:
@@ -292,33 +307,76 @@ def _open_loop_flutter(case, spec, alpha0):
     return sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s
 
 
-def _lqg_index(spec, speeds, v_f) -> int:
-    if spec.lqg_speed_m_s is not None:
-        target = spec.lqg_speed_m_s
-    elif spec.lqg_flutter_ratio is not None:
-        target = round(spec.lqg_flutter_ratio * v_f, 1)
-    else:
-        target = 0.8 * v_f
+def _lqg_index(point, speeds, v_f) -> int:
+    target = 0.8 * v_f if point is None else point.design_speed(v_f)
     return int(np.argmin(np.abs(np.asarray(speeds) - target)))
 
 
-def _design_law(spec, speeds, reds, v_f, say):
-    """The law: LQG at one speed, or the multi-model synthesis. Returns ``(law, synthesis)``."""
-    if spec.structure == "lqg":
-        from aeroservo.design.lqg import inverse_tustin, lqg_design
+def _point_plant_kwargs(spec, point, plant_kwargs, speed_m_s):
+    """The design plant's arguments at an LQG point: the spec's, with the point's weights."""
+    kw = dict(plant_kwargs)
+    if point is None:
+        return kw
+    perf = dict(kw["performance_max"])
+    if point.max_tip_twist_deg is not None:
+        perf[signals.TIP_TWIST] = math.radians(point.max_tip_twist_deg)
+    if point.max_root_bending_moment_N_m is not None:
+        perf[signals.ROOT_BENDING_MOMENT] = point.max_root_bending_moment_N_m
+    kw["performance_max"] = perf
+    if point.gust_length_m is not None:
+        kw["gust_length_m"] = point.gust_length_m
+        kw["gust_rms_m_s"] = point.gust_rms_m_s
+        kw["speed_m_s"] = float(speed_m_s)
+    return kw
 
-        i = _lqg_index(spec, speeds, v_f)
-        plant = reds[i].plant
+
+def _lqg_law(spec, speeds, models, plant_kwargs, v_f, say):
+    """One LQG per point on its own reduced plant, carried to continuous time; two or more
+    points fly as :class:`~aeroservo.controllers.SpeedBands`. Returns ``(law, LQG results,
+    reductions)``."""
+    from aeroservo.controllers import SpeedBands
+    from aeroservo.design.lqg import inverse_tustin, lqg_design
+
+    points = lqg_points(spec)
+    laws, results, reds, edges = [], [], [], []
+    for point in points:
+        i = _lqg_index(point, speeds, v_f)
+        kw = _point_plant_kwargs(spec, point, plant_kwargs, speeds[i])
+        kw.setdefault("speed_m_s", float(speeds[i]))
+        plant = design_plant(models[i].system, spec.sensors, **kw)
+
+        def own(name, default, point=point):
+            value = None if point is None else getattr(point, name)
+            return default if value is None else value
+
+        red = reduce_plant(plant, hankel_tol=own("hankel_tol", spec.objective.hankel_tol))
         lqg = lqg_design(
-            plant,
+            red.plant,
             spec.sensor_noise_rms,
-            control_weight=spec.control_weight,
-            input_noise_rms=spec.lqg_input_noise_rms,
+            control_weight=own("control_weight", spec.control_weight),
+            input_noise_rms=own("input_noise_rms", spec.lqg_input_noise_rms),
         )
-        Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, plant.dt_s)
+        Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, red.plant.dt_s)
         say(f"LQG at {speeds[i]:.1f} m/s: {Ac.shape[0]} compensator states")
-        law = StateSpaceController(A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0)
-        return law, lqg
+        laws.append(StateSpaceController(Ac, Bc, Cc, Dc, tuple(spec.sensors), dt_s=0.0))
+        results.append(lqg)
+        reds.append(red)
+        if point is not None and point.band_edge(v_f) is not None:
+            edges.append(point.band_edge(v_f))
+    if len(laws) == 1:
+        return laws[0], results[0], reds
+    designed = [p.design_speed(v_f) for p in points]
+    for k, edge in enumerate(edges):
+        if not designed[k] < edge <= designed[k + 1]:
+            raise CaseError(
+                f"lqg_points[{k}]: band edge {edge:g} m/s must lie above its design speed "
+                f"{designed[k]:g} m/s and at or below the next point's {designed[k + 1]:g} m/s"
+            )
+    return SpeedBands(tuple(laws), tuple(edges)), results, reds
+
+
+def _design_law(spec, speeds, reds, v_f, say):
+    """The multi-model synthesis of a fixed-structure law. Returns ``(law, synthesis)``."""
     structure = ControllerStructure(
         tuple(spec.sensors),
         tuple(spec.gain_bounds),
@@ -459,16 +517,17 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         "max_rate_rad_s": mr,
         "gust_intensity_m2_s": spec.objective.gust_intensity_m2_s,
     }
-    reduce_at = (
-        {_lqg_index(spec, speeds, v_f)} if spec.structure == "lqg" else set(range(len(speeds)))
-    )
+    reduce_at = set() if spec.structure == "lqg" else set(range(len(speeds)))
     cache = {} if linear_models is None else linear_models
     models, fulls, reds, refs, t_lin, t_red = _design_models(
         case, spec, speeds, alpha0, w_f, plant_kwargs, reduce_at, cache, say
     )
     times["linearise_s"], times["reduce_s"] = t_lin, t_red
     t2 = time.perf_counter()
-    law, synthesis = _design_law(spec, speeds, reds, v_f, say)
+    if spec.structure == "lqg":
+        law, synthesis, reds = _lqg_law(spec, speeds, models, plant_kwargs, v_f, say)
+    else:
+        law, synthesis = _design_law(spec, speeds, reds, v_f, say)
     times["synthesis_s"] = time.perf_counter() - t2
     t3 = time.perf_counter()
     certs = _certificates(case, law, models, fulls, refs, actuator)

@@ -33,7 +33,10 @@ def _bands():
     low = StateSpaceController([[-4.0]], [[0.3, -0.2]], [[0.05]], [[0.0, 0.01]], SENSORS)
     mid = StaticOutputFeedback(SENSORS, [[0.001, 0.03]])
     high = StateSpaceController(
-        [[-1.0, 2.0], [-2.0, -1.0]], [[1.0, 0.0], [0.0, 1.0]], [[0.01, 0.0]], [[0.0, 0.02]],
+        [[-1.0, 2.0], [-2.0, -1.0]],
+        [[1.0, 0.0], [0.0, 1.0]],
+        [[0.01, 0.0]],
+        [[0.0, 0.02]],
         SENSORS,
     )
     return SpeedBands((low, mid, high), (80.0, 120.0), on_time_s=0.1)

@@ -38,6 +38,26 @@ def test_lqr_gain_equals_the_direct_riccati_solution(plant):
     np.testing.assert_allclose(lqr.K, K, rtol=1e-8, atol=1e-8 * np.abs(K).max())
 
 
+@pytest.mark.parametrize("weight", [0.05, 4.0])
+def test_lqr_control_weight_scales_the_aileron_rows_of_the_cost(plant, weight):
+    """With ``control_weight = c`` the cost is ``|W z|^2`` with the aileron deflection and
+    rate rows of ``z`` times ``sqrt(c)``: a sum of squares (positive semidefinite) for any c,
+    and the gain is SciPy's Riccati solution of those weights."""
+    A, Bu, _, _, _, _, Cz, Dzu, _ = plant.matrices()
+    rows = np.ones(Cz.shape[0])
+    rows[-2:] = math.sqrt(weight)
+    Cw, Dw = Cz * rows[:, None], Dzu * rows[:, None]
+    Q, R, N = Cw.T @ Cw, Dw.T @ Dw, Cw.T @ Dw
+    lqr = lqr_design(plant, control_weight=weight)
+    np.testing.assert_allclose(lqr.Q, Q, rtol=1e-12, atol=1e-14 * np.abs(Q).max())
+    np.testing.assert_allclose(lqr.R, R, rtol=1e-12)
+    cost = np.block([[lqr.Q, lqr.N], [lqr.N.T, lqr.R]])
+    assert np.linalg.eigvalsh(cost).min() > -1e-10 * np.abs(cost).max()
+    S = scipy.linalg.solve_discrete_are(A, Bu, Q, R, s=N)
+    K = np.linalg.solve(R + Bu.T @ S @ Bu, Bu.T @ S @ A + N.T)
+    np.testing.assert_allclose(lqr.K, K, rtol=1e-8, atol=1e-8 * np.abs(K).max())
+
+
 def test_lqr_cost_equals_the_lyapunov_trace_and_a_long_simulation(plant):
     A, Bu, *_ = plant.matrices()
     lqr = lqr_design(plant)

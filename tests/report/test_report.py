@@ -214,6 +214,34 @@ def test_state_space_controller_tables(tmp_path):
     assert "xc2" in page and "bending_acceleration_m_s2" in page
 
 
+def test_speed_banded_controller_tables_and_json_round_trip(tmp_path):
+    """Each band's law is tabulated under its own speed range, and the JSON twin reads back
+    to the same nested summary."""
+    ss = ControllerSummary(
+        "statespace",
+        ("bending_acceleration_m_s2",),
+        A=[[-1.0]],
+        B=[[1.0]],
+        C=[[0.1]],
+        D=[[0.0]],
+        states=("xc1",),
+    )
+    gain = ControllerSummary("static", ("bending_acceleration_m_s2",), gains=[[0.002]])
+    c = ControllerSummary(
+        "speed_bands", ("bending_acceleration_m_s2",), bands=(ss, gain), band_edges_m_s=[92.6]
+    )
+    report = Report(controller=c)
+    page = render_html(report)
+    assert 'data-name="band1-controller-A"' in page and 'data-name="band2-gains"' in page
+    assert "Band 1: V &lt; 92.6 m/s" in page and "Band 2: 92.6 m/s ≤ V" in page
+    back = report_from_dict(json.loads(json.dumps(report_to_dict(report))))
+    assert back.controller.kind == "speed_bands"
+    assert [b.kind for b in back.controller.bands] == ["statespace", "static"]
+    np.testing.assert_array_equal(back.controller.band_edges_m_s, [92.6])
+    with pytest.raises(ReportError, match="1 edges for 1 bands"):
+        ControllerSummary("speed_bands", ("twist_rate_rad_s",), bands=(gain,), band_edges_m_s=[1.0])
+
+
 def test_built_from_sweep_and_locus_results_by_attribute():
     """Attributes as aeroservo's FlutterResult and RootLocus (its EigenBranches) name them."""
     from types import SimpleNamespace
