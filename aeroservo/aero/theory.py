@@ -60,6 +60,7 @@ __all__ = [
     "KUSSNER_TWO_TERM_COEFFS",
     "harmonic_section_loads",
     "kussner_approx",
+    "log_downwash_response",
     "sears",
     "section_load_coefficients",
     "theodorsen",
@@ -339,3 +340,24 @@ def harmonic_section_loads(
     if lift.ndim == 0:
         return complex(lift), complex(moment)
     return lift, moment
+
+
+def log_downwash_response() -> tuple[float, float]:
+    """Circulation and first moment of a unit-chord plate in a logarithmic downwash.
+
+    The downwash of a vortex sheet of unit strength that starts at the trailing edge is, on
+    the plate, ``w(x) = -ln(1 - x) / (2 pi)`` plus a smooth part (x the chord fraction from
+    the leading edge, upward for a sheet whose vorticity has the sense of lift). With
+    ``x = (1 - cos theta) / 2``, ``ln(1 - x) = 2 ln cos(theta / 2) = -2 ln 2 + 2 sum_n
+    (-1)^(n+1) cos(n theta) / n``, so Glauert's coefficients (``w / U = -A0 + sum A_n cos n
+    theta``) are ``A0 = -ln 2 / pi``, ``A1 = -1 / pi``, ``A2 = 1 / (2 pi)``, and thin-aerofoil
+    theory (with the Kutta condition) gives the bound circulation ``pi (A0 + A1 / 2)`` and
+    the first moment of the bound vorticity about the leading edge ``(pi / 4) (A0 + A1 -
+    A2 / 2)`` (unit chord, unit speed).
+
+    Returns
+    -------
+    circulation, first_moment : float
+        ``-ln 2 - 1/2`` and ``-(ln 2 + 5/4) / 4`` [-].
+    """
+    return -np.log(2.0) - 0.5, -(np.log(2.0) + 1.25) / 4.0

@@ -29,6 +29,7 @@ Frames and signs as in :mod:`aeroservo.aero.lattice`. SI units throughout.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass
 
@@ -50,11 +51,13 @@ from aeroservo.aero.lattice import (
     build_bound_geometry,
     surface_kinematics,
 )
+from aeroservo.aero.theory import log_downwash_response
 from aeroservo.errors import CaseError
 
 __all__ = [
     "CIRCULATION_RATES",
     "LOAD_MODELS",
+    "NEAR_WAKE_MODELS",
     "SHED_PLACEMENTS",
     "TRAILING_EDGE_DOWNWASH",
     "AeroOptions",
@@ -90,6 +93,16 @@ CIRCULATION_RATES = ("backward", "bdf2")
 #: thin-aerofoil weight sqrt(x / (c - x)), which integrates the logarithmic downwash of the
 #: shed vorticity just behind the trailing edge instead of sampling it (docs/aerodynamics.md).
 TRAILING_EDGE_DOWNWASH = ("point", "panel_average")
+#: The vorticity shed during the last step (the net spanwise vortex on the trailing edge's
+#: separation line), as the control points see it: ``"point"`` — a point vortex at the
+#: separation line (the thesis lattice, and ``step_fraction``'s f V dt); ``"sheet"`` — a
+#: uniform vortex sheet over the trailing edge's travel in that step, [0, V dt] behind it
+#: (its centroid, V dt / 2, is the separation line), with the logarithmic downwash that
+#: sheet induces near the trailing edge resolved by a two-point correction at the last two
+#: control points that makes the lattice's lift and moment response to it exact (2-D,
+#: :func:`aeroservo.aero.theory.log_downwash_response`). Older shed vorticity stays point
+#: vortices at the centres of the segments it was shed over. See docs/aerodynamics.md.
+NEAR_WAKE_MODELS = ("sheet", "point")
 #: Gauss points of the last-panel average (in u, x = c - dx u^2).
 _TE_GAUSS_POINTS = 12
 
@@ -129,13 +142,18 @@ class AeroOptions:
         See :data:`LOAD_MODELS`.
     shed_placement : {"step_fraction", "thesis"}
         See :data:`SHED_PLACEMENTS`.
-    shed_fraction : float
+    shed_fraction : float or None
         Fraction of the step's travel V dt behind the trailing edge at which the newest shed
-        vortex lies with ``shed_placement = "step_fraction"``, in (0, 1].
+        vortex lies with ``shed_placement = "step_fraction"``, in (0, 1]; None: 0.5 with the
+        sheet near wake (its centroid, the only value allowed there), else 0.25.
     circulation_rate : {"backward", "bdf2"}
         See :data:`CIRCULATION_RATES`.
     trailing_edge_downwash : {"point", "panel_average"}
         See :data:`TRAILING_EDGE_DOWNWASH`.
+    near_wake : {"sheet", "point"} or None
+        See :data:`NEAR_WAKE_MODELS`. None: ``"sheet"``, unless the options ask for a
+        point-vortex scheme (``shed_placement = "thesis"``, a ``shed_fraction`` or
+        ``trailing_edge_downwash = "panel_average"``), which then get ``"point"``.
     """
 
     free_wake: bool = True
@@ -146,9 +164,10 @@ class AeroOptions:
     free_wake_length_chords: float = math.inf
     load_model: str = "filament"
     shed_placement: str = "step_fraction"
-    shed_fraction: float = 0.25
+    shed_fraction: float | None = None
     circulation_rate: str = "backward"
     trailing_edge_downwash: str = "point"
+    near_wake: str | None = None
 
     def __post_init__(self):
         for name in ("free_wake", "tip_shedding"):
@@ -184,8 +203,41 @@ class AeroOptions:
                     f"aero.{name}={getattr(self, name)!r} is not known; allowed: {list(allowed)}"
                 )
         f = self.shed_fraction
-        if isinstance(f, bool) or not (isinstance(f, (int, float)) and 0.0 < f <= 1.0):
+        if f is not None and (
+            isinstance(f, bool) or not (isinstance(f, (int, float)) and 0.0 < f <= 1.0)
+        ):
             raise CaseError(f"aero.shed_fraction={f!r} must be a number in (0, 1]")
+        self._resolve_near_wake()
+
+    def _resolve_near_wake(self) -> None:
+        point_scheme = (
+            self.shed_placement == "thesis"
+            or self.shed_fraction is not None
+            or self.trailing_edge_downwash == "panel_average"
+        )
+        near = self.near_wake
+        if near is None:
+            near = "point" if point_scheme else "sheet"
+        if near not in NEAR_WAKE_MODELS:
+            raise CaseError(
+                f"aero.near_wake={near!r} is not known; allowed: {list(NEAR_WAKE_MODELS)}"
+            )
+        if near == "sheet" and (
+            self.shed_placement != "step_fraction"
+            or self.shed_fraction not in (None, 0.5)
+            or self.trailing_edge_downwash != "point"
+        ):
+            raise CaseError(
+                f"aero.near_wake='sheet' with shed_placement={self.shed_placement!r}, "
+                f"shed_fraction={self.shed_fraction!r}, trailing_edge_downwash="
+                f"{self.trailing_edge_downwash!r} is not allowed; the sheet needs "
+                "step_fraction, shed_fraction absent or 0.5, and point downwash"
+            )
+        fraction = self.shed_fraction
+        if fraction is None:
+            fraction = 0.5 if near == "sheet" else 0.25
+        object.__setattr__(self, "near_wake", near)
+        object.__setattr__(self, "shed_fraction", float(fraction))
 
     @classmethod
     def from_case(cls, case, **changes) -> AeroOptions:
@@ -216,6 +268,7 @@ class AeroOptions:
             "shed_fraction",
             "circulation_rate",
             "trailing_edge_downwash",
+            "near_wake",
         ):
             if hasattr(a, name):
                 base[name] = getattr(a, name)
@@ -414,6 +467,61 @@ def _separation_edges(planform: Planform, tip_shedding: bool) -> SeparationEdges
     return SeparationEdges(np.array(vj), np.array(vi), np.array(owner), np.array(kind))
 
 
+@functools.lru_cache(maxsize=32)
+def _log_correction(fractions: tuple) -> tuple[float, float]:
+    """Two-point correction of the lattice's response to a trailing-edge logarithm (2-D).
+
+    On a unit-chord plate with the lattice's chord fractions (vortex at each panel's quarter,
+    control point at its three-quarter chord), the lumped-vortex solve samples the downwash
+    ``-ln(1 - x) / (2 pi)`` of a unit sheet starting at the trailing edge at the control
+    points, which resolves its singular end to O(sqrt(dx)) only. Returns the values
+    ``(d_last, d_second)`` to add to the sampled downwash at the last and second-last control
+    point so that the lattice's circulation and first moment equal the exact ones
+    (:func:`~aeroservo.aero.theory.log_downwash_response`); with one panel, only the
+    circulation is matched (``d_second = 0``).
+    """
+    f = np.asarray(fractions, dtype=float)
+    xi = f[:-1] + 0.25 * np.diff(f)
+    xc = f[:-1] + 0.75 * np.diff(f)
+    a = 1.0 / (2.0 * np.pi * (xi[None, :] - xc[:, None]))  # upward velocity per unit vortex
+    n = xc.size
+    rhs = np.column_stack([-np.log(1.0 - xc) / (2.0 * np.pi), np.eye(n)[:, -min(n, 2) :][:, ::-1]])
+    g = np.linalg.solve(a, rhs)
+    circ, moment = g.sum(axis=0), xi @ g
+    exact_circ, exact_moment = log_downwash_response()
+    if n == 1:
+        return float((exact_circ - circ[0]) / circ[1]), 0.0
+    d = np.linalg.solve(
+        np.array([[circ[1], circ[2]], [moment[1], moment[2]]]),
+        np.array([exact_circ - circ[0], exact_moment - moment[0]]),
+    )
+    return float(d[0]), float(d[1])
+
+
+def _near_wake_coefficients(planform: Planform, travel_m: float) -> np.ndarray:
+    """Upward velocity at each control point per unit circulation of its strip's newest shed
+    vortex (lift sense, +y), sheet minus point vortex, shape (n_span, n_chord) [1/m].
+
+    The vorticity shed in the last step, ``Gamma0`` of strip j, is a uniform sheet over
+    [0, h] behind the trailing edge (h = V dt, the travel in one step) instead of a point
+    vortex at h / 2: at a control point s ahead of the trailing edge that adds
+    ``(ln(1 + h / s) / h - 1 / (s + h / 2)) / (2 pi)`` per unit ``Gamma0`` (2-D, the strip's
+    own chord), and ``d / h`` at the last two control points (:func:`_log_correction`, the
+    sheet's strength at the trailing edge being ``Gamma0 / h``).
+    """
+    f = planform.chord_fractions
+    xc = planform.control_fractions()
+    chord = planform.chord_m(planform.strip_centres_m)
+    s = chord[:, None] * (1.0 - xc[None, :])
+    h = float(travel_m)
+    coeff = (np.log1p(h / s) / h - 1.0 / (s + 0.5 * h)) / (2.0 * np.pi)
+    d_last, d_second = _log_correction(tuple(float(v) for v in f))
+    coeff[:, -1] += d_last / h
+    if planform.n_chord > 1:
+        coeff[:, -2] += d_second / h
+    return coeff
+
+
 def _bound_segments(rings: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Shared segments of the ring lattice and their incidence on the rings.
 
@@ -583,6 +691,10 @@ class UVLM:
         self.te_offset_m = (
             None if self.options.shed_placement == "thesis" else self.options.shed_fraction * travel
         )
+        self._near_wake_coeff = (
+            _near_wake_coefficients(planform, travel) if self.options.near_wake == "sheet" else None
+        )
+        self._near_wake_wake: np.ndarray | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -719,6 +831,11 @@ class UVLM:
                 **self.core_options(),
             ).reshape(ns, qp.shape[1], ns)
             un[np.ix_(rows, te_seg)] = np.einsum("jq,jqk->jk", qw, unq)
+        if name == "unsteady" and self._near_wake_coeff is not None:
+            # the last rings' aft edges (+y) are the bound part of the newest shed vortex
+            ns, nc = self.planform.n_span, self.planform.n_chord
+            te_seg = np.arange(ns) * (nc + 1) + nc
+            un[np.arange(ns * nc), np.repeat(te_seg, nc)] += self._near_wake_coeff.ravel()
         a = un @ inc
         if wake_points is not None:  # steady: unit wake rings attached to the edge owners
             n_e = self.separation_edges.owner.size
@@ -736,6 +853,34 @@ class UVLM:
             )
         self._lu_cache[name] = (key, lu)
         return lu
+
+    def near_wake_wake_influence(self) -> np.ndarray | None:
+        """The sheet near wake's normal velocity per unit circulation of the wake's first row.
+
+        With ``near_wake = "sheet"``, the velocity the solve adds at the control points for
+        the wake part of the newest shed vortex: column k is the first-row segment k of
+        :func:`wake_segments` (its own sense; trailing-edge segments only, tip ones are
+        zero). The bound part (the last rings' aft edges) is in the influence matrix. None
+        with ``"point"``.
+
+        Returns
+        -------
+        ndarray, shape (n_bound, n_edge), or None [1/m]
+        """
+        if self._near_wake_coeff is None:
+            return None
+        if self._near_wake_wake is not None:
+            return self._near_wake_wake
+        nc = self.planform.n_chord
+        e = self.separation_edges
+        out = np.zeros((self.planform.n_span * nc, e.owner.size))
+        for k in np.flatnonzero(e.kind == 1):
+            j = e.owner[k] // nc
+            sense = float(e.vertex_j[k + 1] - e.vertex_j[k])  # +1 along +y, -1 along -y
+            out[j * nc : (j + 1) * nc, k] = sense * self._near_wake_coeff[j]
+        out.flags.writeable = False
+        self._near_wake_wake = out
+        return out
 
     def trailing_edge_quadrature(self, geom: BoundGeometry) -> tuple[np.ndarray, np.ndarray]:
         """Points and weights of the last-panel average (``trailing_edge_downwash``).
@@ -911,6 +1056,9 @@ class UVLM:
             - geom.surface_velocity_m_s.reshape(-1, 3)
         )
         rhs = -np.einsum("ij,ij->i", onset, nrm)
+        near = self.near_wake_wake_influence()
+        if near is not None and wake_circ.shape[0] > 0:
+            rhs -= near @ wake_soup.circulation[: near.shape[1]]
         g = scipy.linalg.lu_solve(lu, rhs, check_finite=False)
         g = g.reshape(self.planform.n_span, self.planform.n_chord)
         loads = (

@@ -385,12 +385,19 @@ class AeroSettings(BaseModel):
     #: "thesis" a quarter of the last panel behind it (docs/aerodynamics.md; the two are the
     #: same lattice for uniform panels at one panel chord per step, as the thesis runs).
     shed_placement: Literal["step_fraction", "thesis"] = "step_fraction"
-    shed_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)] = 0.25
+    #: Absent: 0.5 with the sheet near wake (its centroid), 0.25 with the point one.
+    shed_fraction: (
+        Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)] | None
+    ) = None
     #: dGamma/dt in the unsteady Bernoulli term: first-order "backward" (thesis eq. 2.35) or
     #: second-order "bdf2".
     circulation_rate: Literal["backward", "bdf2"] = "backward"
     #: Wake downwash at the last control points: "point" (thesis) or "panel_average".
     trailing_edge_downwash: Literal["point", "panel_average"] = "point"
+    #: The vorticity shed in the last step: "sheet" over the step's travel with the trailing
+    #: edge's logarithmic downwash corrected, or "point" (the thesis). Absent: "sheet", unless
+    #: shed_placement = "thesis", a shed_fraction or panel_average asks for a point scheme.
+    near_wake: Literal["sheet", "point"] | None = None
 
 
 class WingCase(BaseModel):

@@ -128,7 +128,8 @@ def wake_evaluation_points(uvlm, geom) -> tuple[np.ndarray, np.ndarray]:
 def wake_normal_influence(uvlm, geom, soup: SegmentSoup) -> np.ndarray:
     """Normal velocity at the control points per unit circulation of each wake segment.
 
-    Sampled as :meth:`UVLM.solve` samples the wake (:func:`wake_evaluation_points`).
+    Sampled as :meth:`UVLM.solve` samples the wake (:func:`wake_evaluation_points`), with the
+    sheet near wake's correction on the first row (:meth:`UVLM.near_wake_wake_influence`).
 
     Returns
     -------
@@ -137,11 +138,15 @@ def wake_normal_influence(uvlm, geom, soup: SegmentSoup) -> np.ndarray:
     points, weights = wake_evaluation_points(uvlm, geom)
     nrm = geom.normals.reshape(-1, 3)
     if points.shape[0] == nrm.shape[0]:
-        return normal_influence(points, nrm, soup, **uvlm.core_options())
-    # each evaluation point with the normal of the control point it serves
-    owner = np.asarray(weights.tocsc().argmax(axis=0)).ravel()
-    un = normal_influence(points, nrm[owner], soup, **uvlm.core_options())
-    return np.asarray(weights @ un)
+        un = normal_influence(points, nrm, soup, **uvlm.core_options())
+    else:
+        # each evaluation point with the normal of the control point it serves
+        owner = np.asarray(weights.tocsc().argmax(axis=0)).ravel()
+        un = np.asarray(weights @ normal_influence(points, nrm[owner], soup, **uvlm.core_options()))
+    near = uvlm.near_wake_wake_influence()
+    if near is not None and soup.n_segments:
+        un[:, : near.shape[1]] += near  # the first row's segments come first in the soup
+    return un
 
 
 @functools.lru_cache(maxsize=8)
