@@ -75,12 +75,13 @@ def test_separation_edge_lies_a_fraction_of_the_step_behind_the_trailing_edge():
 
 
 def test_step_fraction_is_the_thesis_lattice_at_one_panel_chord_per_step():
-    # uniform panels, rectangular wing, one panel chord per step, f = 1/4: the two
-    # placements are the same lattice, so the unsteady solutions agree to round-off
+    # uniform panels, rectangular wing, one panel chord per step, f = 1/4, point near wake:
+    # the two placements are the same lattice, so the unsteady solutions agree to round-off
     pf = rectangular(4.0, 4, 6)
     sols = []
-    for placement in ("thesis", "step_fraction"):
-        model = uvlm(pf, 0.05, shed_placement=placement)
+    for options in (dict(shed_placement="thesis"), dict(near_wake="point")):
+        model = uvlm(pf, 0.05, **options)
+        assert model.options.near_wake == "point"
         _, s = model.run(model.rigid_kinematics(), 12)
         sols.append(np.array([x.loads.lift_N for x in s]))
     np.testing.assert_allclose(sols[1], sols[0], rtol=1e-12)
@@ -172,26 +173,37 @@ def test_indicial_responses_are_step_independent_at_a_fixed_lattice(kind):
 
 
 @pytest.mark.parametrize("speed", [50.0, 150.0])
-def test_thesis_wing_lattice_and_step_unchanged_by_the_new_defaults(speed):
+def test_thesis_option_reproduces_the_point_near_wake_on_the_thesis_wing(speed):
     # Chapter 5 runs at 50-150 m/s: there the automatic step is the aerodynamic one (one
-    # panel chord of travel) and the step-fraction lattice is the thesis lattice, so the
-    # thesis's results carry over; checked on the geometry and one unsteady solve
+    # panel chord of travel) and the step-fraction lattice with the point near wake (f = 1/4)
+    # is the thesis lattice, so `aero.shed_placement = "thesis"` (which selects the point
+    # near wake) reproduces the previous default exactly; checked on the geometry and three
+    # unsteady solves. The default (sheet near wake, separation line at V dt / 2) differs.
     from aeroservo.config import load_case, with_overrides
     from aeroservo.coupled.system import AeroelasticSystem
 
     case = load_case("luton1991", ["discretisation.n_span=8"])  # the defaults
     assert case.aero.shed_placement == "step_fraction"
     assert case.discretisation.time_step_rule == "auto"
+    point_case = with_overrides(case, ["aero.near_wake=point"])
     thesis_case = with_overrides(
         case, ["aero.shed_placement=thesis", "discretisation.time_step_rule=panel_chords"]
     )
-    new = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=0.02)
+    default = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=0.02)
+    new = AeroelasticSystem(point_case, speed_m_s=speed, alpha_rad=0.02)
     old = AeroelasticSystem(thesis_case, speed_m_s=speed, alpha_rad=0.02)
-    assert new.dt_s == old.dt_s == 0.25 / speed
+    assert default.uvlm.options.near_wake == "sheet"
+    assert old.uvlm.options.near_wake == "point"
+    assert default.dt_s == new.dt_s == old.dt_s == 0.25 / speed
     kin = new.kinematics(np.full(new.n_q, 1e-3), np.zeros(new.n_q), 0.01)
     g_new = new.uvlm.bound_geometry(kin)
     g_old = old.uvlm.bound_geometry(kin)
     np.testing.assert_allclose(g_new.ring_vertices_m, g_old.ring_vertices_m, rtol=0, atol=1e-14)
+    g_default = default.uvlm.bound_geometry(kin)
+    te_gap = g_default.ring_vertices_m[:, -1, 0] - g_old.ring_vertices_m[:, -1, 0]
+    # 1/2 - 1/4 of the step's travel, along the chord (twisted by the 1e-3 rad of kin: the
+    # x-gap is shorter by a factor cos(phi) ~ 1 - 1e-5 at most)
+    np.testing.assert_allclose(te_gap, 0.25 * speed * default.dt_s, rtol=1e-4)
     state_new, state_old = new.uvlm.initial_state(), old.uvlm.initial_state()
     for _ in range(3):
         s_new = new.uvlm.solve(state_new, kin, state_new.t_s)

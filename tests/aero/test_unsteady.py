@@ -66,9 +66,12 @@ def test_wagner_indicial_lift_matches_jones():
     levels = [_indicial_root_ratio(n, alpha_rad=0.01) for n in (4, 8, 16)]
     ref = wagner_jones(S_CHECK)
     order, extrapolated = richardson(levels)
-    # first order in the panel size (measured 0.93-0.96)
-    assert np.all((order > 0.8) & (order < 1.1))
-    # measured: extrapolated within 1.1 %, the 16-panel lattice within 2.7 %
+    # about first order in the panel size (measured 0.80-0.86 with the sheet near wake, the
+    # default; 0.93-0.96 with the point near wake, whose errors are larger: 4 panels +6.7 %
+    # at s = 2 against +4.5 %)
+    assert np.all((order > 0.7) & (order < 1.1))
+    # measured: extrapolated within 1.1 % (the same limit as the point near wake's to
+    # 0.05 %), the 16-panel lattice within 2.3 % (2.7 % with the point near wake)
     np.testing.assert_allclose(extrapolated, ref, rtol=0.03)
     np.testing.assert_allclose(levels[-1], ref, rtol=0.03)
     # errors shrink monotonically with the mesh (not a lucky crossing)
@@ -82,10 +85,13 @@ def test_kussner_sharp_edged_gust_matches_two_term_fit():
     levels = [_indicial_root_ratio(n, gust_m_s=0.01) for n in (4, 8, 16)]
     ref = kussner_approx(S_CHECK)
     order, extrapolated = richardson(levels)
-    # first order from s = 3 on (measured 0.98-0.99); at s = 2 the front has crossed only a few
-    # control points of the coarse lattice (measured 0.68)
-    assert np.all((order[1:] > 0.8) & (order[1:] < 1.2))
-    # measured: extrapolated within 1.1 %; 16 panels within 2.2 % for s >= 3 (9.9 % at s = 2)
+    # about first order from s = 4 on (measured 0.79-0.83 with the sheet near wake, the
+    # default; 0.98-0.99 with the point near wake, whose errors are about twice as large at
+    # s = 3-4: 4 panels +7.2 % / +4.5 % against +3.5 % / +2.7 %); at s = 3 the errors are
+    # already small and the order is 0.55; at s = 2 the front has crossed only a few
+    # control points of the coarse lattice (0.65)
+    assert np.all((order[2:] > 0.7) & (order[2:] < 1.2))
+    # measured: extrapolated within 1.1 %; 16 panels within 1.5 % for s >= 3 (10.4 % at s = 2)
     np.testing.assert_allclose(extrapolated, ref, rtol=0.05)
     np.testing.assert_allclose(levels[-1][1:], ref[1:], rtol=0.05)
 
