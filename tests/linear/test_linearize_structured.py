@@ -160,8 +160,9 @@ def test_rate_and_near_wake_columns_match_full_solves(case, model):
             res.append(stages.load_functional(system, q_s, sol.loads))
         fd = (res[0] - res[1]) / (2 * h)
         np.testing.assert_allclose(geo.d_phi[:, j], fd, rtol=0, atol=1e-7 * np.abs(fd).max())
-    # near-wake row 0, torsion coordinate: move the first shed row with the edge
-    from aeroservo.aero.lattice import build_bound_geometry
+    # near-wake row 0, torsion coordinate: move the first shed row with the edge (the march's
+    # separation edge: UVLM.bound_geometry applies the shed placement, V dt / 2 behind the
+    # trailing edge with the sheet near wake)
     from aeroservo.coupled.static import coordinate_fd_steps
 
     near = stages.near_wake_columns(system, ref.influence, ref.load_columns, q_s, 1, 1e-4)
@@ -172,7 +173,7 @@ def test_rate_and_near_wake_columns_match_full_solves(case, model):
 
     def edge(q):
         return uvlm.separation_edge_points(
-            build_bound_geometry(uvlm.planform, system.kinematics(q, np.zeros(n_q)))
+            uvlm.bound_geometry(system.kinematics(q, np.zeros(n_q)))
         )
 
     d_edge = (edge(q_s + dq) - edge(q_s - dq)) / (2 * h)
