@@ -35,9 +35,9 @@ def test_flutter_convergence_levels_match_direct_sweeps():
     # Thesis wing, 8 strips, modes B1, B2, C1, fixed 0 deg, chordwise 2 then 4 panels (the
     # step follows: one panel chord of travel). The finer level sweeps only a bracket around
     # the coarser level's flutter speed; it must find what a full sweep of that lattice finds
-    # (to the bisection tolerances). Measured: 96.54 and 91.63 m/s, and 86.47 m/s at 8 panels
-    # (differences 4.9 and 5.2 m/s: on this wing the flutter speed has not converged by 8
-    # chordwise panels, docs/flutter.md).
+    # (to the bisection tolerances). Measured with the sheet near wake (the default): 78.29
+    # and 79.30 m/s (the 2-panel lattice is 0.75/0.25 c, the hinge on a line: not of the
+    # uniform family of 4/8/16, docs/flutter.md); with the point near wake 96.54 and 91.63.
     from aeroservo.aeroelastic.flutter import flutter_sweep
     from aeroservo.config import with_overrides
 
@@ -46,8 +46,6 @@ def test_flutter_convergence_levels_match_direct_sweeps():
         [
             "discretisation.n_span=8",
             "discretisation.n_chord=2",
-            # the measured figures below are of the step-tied shed placement; with the
-            # thesis's quarter-panel offset the 2-panel lattice flutters at 84.4 m/s instead
             "aero.shed_placement=step_fraction",
             "structure.n_bending_modes=2",
             "structure.n_torsion_modes=1",
@@ -65,8 +63,8 @@ def test_flutter_convergence_levels_match_direct_sweeps():
     fine = result.levels[1]
     assert fine.flutter_speed_m_s == pytest.approx(direct.flutter_speed_m_s, abs=0.1)
     assert fine.flutter_frequency_rad_s == pytest.approx(direct.flutter_frequency_rad_s, rel=1e-3)
-    # the flutter speed falls as the lattice is refined
-    assert result.levels[0].flutter_speed_m_s > fine.flutter_speed_m_s
+    # the two lattices differ by about 1 m/s (not the 5 m/s of the point near wake)
+    assert abs(result.levels[0].flutter_speed_m_s - fine.flutter_speed_m_s) < 2.0
     # two levels: first order assumed, extrapolated beyond the finest level
     assert result.observed_order is None and result.assumed_order == 1.0
     v1, v2 = result.levels[0].flutter_speed_m_s, fine.flutter_speed_m_s

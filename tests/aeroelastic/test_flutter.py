@@ -11,8 +11,9 @@ from aeroservo.aeroelastic.flutter import flutter_sweep, march_growth_check, par
 from aeroservo.errors import ArgumentError
 from aeroservo.linear.linearize import linearize
 
-#: Nonlinear-march damping ratios of the preset (common brief, released +0.5 deg tip twist
-#: from the static equilibrium): 75 m/s / 2.4 deg: +0.011; 100 m/s / 1.2 deg: -0.005.
+#: Nonlinear-march damping ratios of the preset under the thesis option (the point near wake;
+#: released +0.5 deg tip twist from the static equilibrium): 75 m/s / 2.4 deg: +0.011;
+#: 100 m/s / 1.2 deg: -0.005.
 MARCH_ZETA = {(75.0, 2.4): 0.011, (100.0, 1.2): -0.005}
 
 
@@ -38,8 +39,11 @@ def test_linear_damping_agrees_with_the_march_on_both_sides():
     The march's damping ratios were fitted over ~2 s of decay/growth (resolution about
     0.002); the linear model must give the same sign and agree within 0.003.
     """
+    from aeroservo.config import load_case
+
+    thesis = load_case("luton1991", ["aero.shed_placement=thesis"])  # MARCH_ZETA's lattice
     for (speed, alpha_deg), zeta_march in MARCH_ZETA.items():
-        model = linearize("luton1991", speed_m_s=speed, alpha_rad=math.radians(alpha_deg))
+        model = linearize(thesis, speed_m_s=speed, alpha_rad=math.radians(alpha_deg))
         modes = model.aeroelastic_modes()
         torsion = min(modes, key=lambda m: abs(m["frequency_rad_s"] - 19.0))
         assert np.sign(torsion["damping_ratio"]) == np.sign(zeta_march)

@@ -26,11 +26,15 @@ OMEGA_T1 = math.pi / 20.0 * math.sqrt(0.2493e6 / 15.0)
 
 # Two bending modes and one torsion mode on 8 strips: the flutter mode is the first bending
 # and first torsion pair; measured damping ratios match the full preset's to 1e-3
-# (+0.011 at 75 m/s, -0.005 at 100, -0.021 at 125).
+# (+0.011 at 75 m/s, -0.005 at 100, -0.021 at 125). The figures are the thesis lattice's
+# (chapter 5), so the case is pinned to the thesis option; under the default sheet near wake
+# the same marches give growth rates -0.057, +0.247, +0.543 1/s (zeta +0.0029, -0.0130,
+# -0.0288; flutter at 79.6 m/s instead of 92.6, docs/thesis-chapter5.md).
 COARSE = [
     "discretisation.n_span=8",
     "structure.n_bending_modes=2",
     "structure.n_torsion_modes=1",
+    "aero.shed_placement=thesis",
 ]
 THESIS_ALPHA_DEG = {75.0: 2.4, 100.0: 1.2, 125.0: 0.65}
 TWIST_KICK = Disturbance(tip_twist_rad=math.radians(0.5))
