@@ -70,3 +70,33 @@ def test_flutter_convergence_levels_match_direct_sweeps():
     v1, v2 = result.levels[0].flutter_speed_m_s, fine.flutter_speed_m_s
     assert result.extrapolated_speed_m_s == pytest.approx(2.0 * v2 - v1)
     assert result.error_estimate_m_s == pytest.approx(abs(v2 - v1))
+
+
+@pytest.mark.slow
+def test_flutter_speed_converges_fast_with_the_sheet_near_wake():
+    # Issue 11's Richardson bullet on a coarse thesis wing: 8 strips, modes B1, B2, C1, fixed
+    # 0 deg, no aileron (so the 2-panel level is uniform too: one family 2/4/8), the step one
+    # panel chord of travel at each level. Measured with the sheet near wake (the default):
+    # 74.69, 79.30, 80.27 m/s, observed order 2.24, Richardson 80.53 m/s (error estimate
+    # 0.26 m/s); 4/8/16 with the aileron (docs/flutter.md): 79.30, 80.27, 80.36 m/s, order
+    # 3.5, Richardson 80.37. The 4-panel lattice (the preset's) is 1.5 % below the
+    # extrapolated value: the issue's 1 % is not met; 8 panels are within 0.32 %. With the
+    # point near wake the same wing's 4/8/16 flutter speeds were 91.63, 86.47, ~83.5 m/s
+    # (order ~0.8, 4 panels ~15 % high).
+    case = load_case(
+        "luton1991",
+        [
+            "discretisation.n_span=8",
+            "discretisation.n_chord=2",
+            "aileron.enabled=false",
+            "structure.n_bending_modes=2",
+            "structure.n_torsion_modes=1",
+        ],
+    )
+    result = flutter_convergence(case, [70.0, 80.0, 90.0], alpha_rad=0.0, n_levels=3)
+    speeds = [lv.flutter_speed_m_s for lv in result.levels]
+    assert result.note == "" and result.observed_order > 1.5
+    v_ext = result.extrapolated_speed_m_s
+    assert abs(speeds[1] / v_ext - 1.0) < 0.02  # the preset's 4 panels
+    assert abs(speeds[2] / v_ext - 1.0) < 0.005
+    assert result.error_estimate_m_s < 0.5
