@@ -8,10 +8,10 @@ by normalising with the same lattice's *steady* root load (the indicial tests) o
 are enough for the root strip (16 strips change the indicial ratios by < 1e-4). The wake is
 planar (``free_wake=False``, the linear theory's wake) and not truncated.
 
-The lattice error is first order in the panel size: the newest wake segment lies a quarter
-panel behind the trailing edge, and a plate whose wake starts there behaves like a slightly
-longer one. The time step stays tied to the panel chord (one panel chord of travel, the
-thesis's choice), so a mesh level refines both. Where the coarse lattice alone misses the bar,
+The lattice error is about first order in the panel size (with the default sheet near wake a
+smaller constant than the thesis's point near wake; the moment about an axis behind the
+quarter chord is tested in test_near_wake.py). The time step stays tied to the panel chord
+(one panel chord of travel, the thesis's choice), so a mesh level refines both. Where the coarse lattice alone misses the bar,
 the tests extrapolate with the observed (or, for two levels, the first) order and check that
 order.
 """
