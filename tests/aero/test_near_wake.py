@@ -59,11 +59,13 @@ def test_sheet_is_the_default_and_point_schemes_keep_the_point_near_wake():
         AeroOptions(near_wake="ring")
 
 
-def _harmonic_root_loads(n_chord: int, mode: str, **options) -> tuple[complex, complex]:
+def _harmonic_root_loads(
+    n_chord: int, mode: str, k: float = K_FLUTTER, periods: float = 2.5, **options
+) -> tuple[complex, complex]:
     """Root-strip lift and moment about the axis over Theodorsen's (phasors, last period)."""
     pf = rectangular(80.0, n_chord, 8, root="symmetry", ea=AXIS)
     model = uvlm(pf, 0.0, free_wake=False, wake_length_chords=1.0e3, **options)
-    omega = 2.0 * K_FLUTTER  # b = 0.5 m, U = 1 m/s
+    omega = 2.0 * k  # b = 0.5 m, U = 1 m/s
     amp = 0.01
     motion = BodyMotion.harmonic(
         omega,
@@ -72,9 +74,10 @@ def _harmonic_root_loads(n_chord: int, mode: str, **options) -> tuple[complex, c
         pitch_axis_x_m=AXIS,
     )
     period = 2.0 * math.pi / omega
-    # 2.5 periods from rest: the start transient has decayed to 1e-4 (test_unsteady)
+    # 2.5 periods from rest at k = 0.1, 6 at k = 0.5: the start transient has decayed to
+    # 1e-4 and 0.3 % of the step response (test_unsteady)
     _, sols = model.run(
-        surface_kinematics(pf, body_motion=motion), int(round(2.5 * period / model.dt_s))
+        surface_kinematics(pf, body_motion=motion), int(round(periods * period / model.dt_s))
     )
     t = np.array([s.t_s for s in sols])
     last = t >= t[-1] - period
@@ -88,7 +91,7 @@ def _harmonic_root_loads(n_chord: int, mode: str, **options) -> tuple[complex, c
     moment = phasor(np.array([s.loads.moment_ea_N[0] for s in sols]))
     # BodyMotion.harmonic moves as sin(w t): phasor -i amp
     ref_l, ref_m = harmonic_section_loads(
-        K_FLUTTER,
+        k,
         0.5,
         1.0,
         1.0,
@@ -118,3 +121,17 @@ def test_moment_about_the_elastic_axis_meets_theodorsen(mode):
     # the point near wake misses the moment by the first-order term the sheet removes
     point = _harmonic_root_loads(4, mode, near_wake="point")
     assert abs(point[1] - 1.0) > 0.1
+
+
+def test_sheet_with_second_order_rate_meets_theodorsen_at_k_05_on_four_panels():
+    # Issue 11: raw k = 0.5 plunge lift within 3 % at 4 chordwise panels. Measured: sheet
+    # near wake with the backward dG/dt +6.1 % (its half-step lag is what is left), with
+    # `bdf2` +0.09 % / +1.8 deg (8 panels +0.02 % / +0.6 deg); the point near wake with bdf2
+    # and panel_average (test_shed_placement.py) +1.67 % / 1.5 deg. bdf2 is march-only (the
+    # linear model refuses it).
+    coarse, _ = _harmonic_root_loads(4, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
+    fine, _ = _harmonic_root_loads(8, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
+    assert abs(coarse) == pytest.approx(1.0, abs=0.01)
+    assert abs(math.degrees(np.angle(coarse))) < 2.5
+    assert abs(fine) == pytest.approx(1.0, abs=0.005)
+    assert abs(np.angle(fine)) < 0.5 * abs(np.angle(coarse))  # the phase halves (first order)
