@@ -11,9 +11,9 @@ planar (``free_wake=False``, the linear theory's wake) and not truncated.
 The lattice error is about first order in the panel size (with the default sheet near wake a
 smaller constant than the thesis's point near wake; the moment about an axis behind the
 quarter chord is tested in test_near_wake.py). The time step stays tied to the panel chord
-(one panel chord of travel, the thesis's choice), so a mesh level refines both. Where the coarse lattice alone misses the bar,
-the tests extrapolate with the observed (or, for two levels, the first) order and check that
-order.
+(one panel chord of travel, the thesis's choice), so a mesh level refines both. Where the
+coarse lattice alone misses the bar, the tests extrapolate with the observed (or, for two
+levels, the first) order and check that order.
 """
 
 from __future__ import annotations

@@ -172,9 +172,7 @@ def test_rate_and_near_wake_columns_match_full_solves(case, model):
     dq[j] = h
 
     def edge(q):
-        return uvlm.separation_edge_points(
-            uvlm.bound_geometry(system.kinematics(q, np.zeros(n_q)))
-        )
+        return uvlm.separation_edge_points(uvlm.bound_geometry(system.kinematics(q, np.zeros(n_q))))
 
     d_edge = (edge(q_s + dq) - edge(q_s - dq)) / (2 * h)
     res = []
