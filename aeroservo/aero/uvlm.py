@@ -50,6 +50,7 @@ from aeroservo.aero.lattice import (
     build_bound_geometry,
     surface_kinematics,
 )
+from aeroservo.aero.wake_far_field import FarField, wake_velocity
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -1126,7 +1127,9 @@ class UVLM:
         )
 
     # ------------------------------------------------------------------ advance
-    def advance(self, state: WakeState, solution: AeroSolution) -> WakeState:
+    def advance(
+        self, state: WakeState, solution: AeroSolution, far_field: FarField | None = None
+    ) -> WakeState:
         """Shed the edge circulation and convect the wake one step (eq. 2.19).
 
         Parameters
@@ -1135,6 +1138,11 @@ class UVLM:
             The state ``solution`` was computed from.
         solution : AeroSolution
             The accepted solution at ``state.t_s``.
+        far_field : FarField, optional
+            Evaluate the wake's velocity on itself through the treecode of
+            :mod:`aeroservo.aero.wake_far_field` (an approximation with a bounded error);
+            None (default), an opening angle of 0 or a wake of fewer than ``min_rings``
+            rings: the exact kernel.
 
         Returns
         -------
@@ -1154,13 +1162,24 @@ class UVLM:
         if self.options.free_wake:
             n_free = min(pts.shape[0], self.free_wake_rows + 1)
             free = pts[:n_free].reshape(-1, 3)
-            wake_soup = wake_segments(
-                pts, state.circulation, state.tail, self.freestream_direction, self.far_length_m
-            )
-            soup = SegmentSoup.concatenate(
-                [self.bound_segment_soup(solution.geometry, solution.bound_circulation), wake_soup]
-            )
-            v_ind = induced_velocity(free, soup, **self.core_options())
+            bound_soup = self.bound_segment_soup(solution.geometry, solution.bound_circulation)
+            if (
+                far_field is None
+                or far_field.opening_angle == 0.0
+                or state.circulation.size < far_field.min_rings
+            ):
+                wake_soup = wake_segments(
+                    pts, state.circulation, state.tail, self.freestream_direction, self.far_length_m
+                )
+                soup = SegmentSoup.concatenate([bound_soup, wake_soup])
+                v_ind = induced_velocity(free, soup, **self.core_options())
+            else:
+                v_wake, _ = wake_velocity(
+                    free, pts, state.circulation, far_field, **self.core_options(),
+                    tail=state.tail, tail_direction=self.freestream_direction,
+                    far_length_m=self.far_length_m,
+                )  # fmt: skip
+                v_ind = induced_velocity(free, bound_soup, **self.core_options()) + v_wake
             vel[:n_free] += v_ind.reshape(n_free, -1, 3)
             vel += self._gust_velocity(pts, t)
         new_pts = pts + vel * self.dt_s

@@ -37,6 +37,7 @@ from aeroservo.aero.biot_savart import (
     induced_velocity,
     normal_influence,
 )
+from aeroservo.aero.wake_far_field import FarField
 from aeroservo.errors import SolverError
 
 __all__ = [
@@ -73,10 +74,14 @@ def load_functional(system, q, loads) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- stage 2
-def developed_wake(system, q):
+def developed_wake(system, q, far_field: FarField | None = None):
     """Hold the wing at ``q`` until the truncated wake is full (as the march's static start).
 
-    The hold needs only the circulations and the wake, so its solves skip the loads.
+    The hold needs only the circulations and the wake, so its solves skip the loads. With
+    ``far_field`` the wake's velocity on itself is the treecode of
+    :mod:`aeroservo.aero.wake_far_field`; the default (None) is the exact kernel, because
+    the torsion branch of the 16 x 32 benchmark moves by more than 1e-7 relative at every
+    opening angle that saves time (docs/linear-models.md, "The far-field treecode").
 
     Returns
     -------
@@ -89,7 +94,7 @@ def developed_wake(system, q):
     n_hold = int(uvlm.max_wake_rows)
     for k in range(n_hold):
         sol = uvlm.solve(wake, kin, -(n_hold - k) * system.dt_s, with_loads=False)
-        wake = uvlm.advance(wake, sol)
+        wake = uvlm.advance(wake, sol, far_field=far_field)
     return wake
 
 

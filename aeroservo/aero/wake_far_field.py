@@ -1,0 +1,650 @@
+r"""Far-field (treecode) velocity of a vortex-ring wake, with an error bound (issue 12).
+
+The free wake's convection (:meth:`aeroservo.aero.uvlm.UVLM.advance`) evaluates the velocity
+of every wake ring at every wake point: n_points x n_segments pairs per step, the cost that
+bounds the linearisation's developed wake at fine lattices. Far from a cluster of rings the
+velocity is smooth, and a truncated multipole expansion about the cluster's centre replaces
+the cluster's segments (Barnes & Hut 1986; Cartesian Taylor coefficients as in Lindsay &
+Krasny 2001, J. Comput. Phys. 172).
+
+**Tree.** The wake's rings (a structured grid, row = age, column = position along the
+separation edge) are split recursively in index space, along whichever direction of the
+block is longer in space, until a block holds at most :attr:`FarField.leaf_rings` rings.
+The grid's segments carry their *net* circulation (the difference of the two rings they
+separate, as in :func:`aeroservo.aero.uvlm.wake_segments`), and each segment belongs to one
+leaf. So a block's sources are the wake's vorticity (the trailing vortices and the
+shed-circulation changes), not its rings: inside a steady sheet the rings' circulations
+are large and nearly equal, and a block of rings would carry the strong vortex of its own
+boundary, cancelled only by its neighbours (its truncation error does not cancel; measured
+at 16 x 32 the ring form had 6x the rms error). Each block has the centre ``c`` of its
+vertices' bounding box and the radius ``rho`` of the smallest sphere about ``c`` holding its
+vertices (every point of its segments lies within).
+
+**Expansion.** With ``R = P - c`` and ``s = x - c`` for a point x of a segment,
+
+.. math::
+
+    \frac{1}{|R - s|} = \sum_k a_k(R) s^k,\qquad
+    a_k = \frac{1}{k!}\,\partial_s^k \frac{1}{|R - s|}\Big|_{s=0}
+
+(multi-indices k), and the Biot–Savart law of the block's segments becomes
+
+.. math::
+
+    v_i(P) = \frac{1}{4\pi} \sum_{k'} a_{k'}(R) \sum_{j,m} \epsilon_{ijm}\, k'_m\,
+        \mu_{j,\,k' - e_m},\qquad
+    \mu_{j,k} = \sum_{\rm segments} \Gamma \int s^k\, dl_j ,
+
+truncated at ``|k| <= ORDER`` (:data:`ORDER` = 3). The moments of a straight segment are
+exact by two-point Gauss quadrature (the integrand is a polynomial of degree <= 3 in the
+arc length); a parent's moments are its children's moved
+to its centre (binomial shift). The ``a_k`` follow from the recurrence
+``|k| r^2 a_k = (2|k| - 1) sum_i R_i a_{k-e_i} - (|k| - 1) sum_i a_{k-2e_i}``,
+``a_0 = 1/r``.
+
+**Opening criterion and error bound.** A block is used through its expansion when
+``rho <= theta |R|`` (``theta``: :attr:`FarField.opening_angle`); otherwise its children are
+visited, and a leaf's segments are summed exactly with the same formula as
+:func:`aeroservo.aero.biot_savart.induced_velocity` (net circulation of the shared segments,
+the same core model). The Legendre expansion of ``1/|R - s|`` bounds what the truncation
+drops: the degree-n term ``|s|^n r^-(n+1) P_n(cos g)`` has an R-gradient of at most
+``(n + 1) |s|^n / r^(n+2)`` (because ``(1 - x^2) P_n'^2 <= n (n + 1)(1 - P_n^2)``), so for a
+block
+
+.. math::
+
+    |\delta v| \le \frac{\sum_{\rm segments}|\Gamma| L}{4\pi r^2}
+        \sum_{n > p} (n + 1)\,\theta^n
+    = \frac{\sum|\Gamma| L}{4\pi r^2}\,
+      \frac{\theta^{p+1}\,((p + 2) - (p + 1)\theta)}{(1 - \theta)^2},
+    \qquad \theta = \rho / r ,
+
+(sums over the block's segments) plus the difference between the exact kernel's vortex
+core and the singular law the expansion represents, at most
+``sum|Gamma| (h + L h^2 / d^2) / (4 pi d^2)`` with h the core radius and ``d = r - rho``
+(a far point is inside a cut-off core only beyond a segment's end,
+where the singular velocity is below ``Gamma h / (4 pi d^2)``). :func:`wake_velocity` returns
+the sum of these bounds over the blocks it expanded, point by point: a rigorous a-posteriori
+bound of its difference from the exact kernel (pessimistic: it ignores the cancellation
+between segments; ``tests/aero/test_wake_far_field.py`` measures both).
+
+The image system of a symmetric wing (``symmetric=True``) is handled as in
+:mod:`aeroservo.aero.biot_savart`: the image's velocity at P is the mirror of the wake's
+velocity at the mirror point.
+
+**Measured** (16 x 32 developed wake of ``luton1991``, 160 rows, 7 889 points, one core): at
+``theta`` = 0.2 / 0.3 / 0.5 the wake-on-wake velocity costs 1/2.4, 1/4.5, 1/8.6 of the exact
+kernel with a largest error of 5e-6, 5e-5, 7e-4 of the largest velocity. That is not
+accurate enough for the linear model: the free-wake roll-up amplifies any change of the
+velocities (the oldest rows of the tip vortex moved by 0.15 m at theta = 0.3), and the
+torsion branch's damping ratio moves by 1e-5 (0.3), 5e-6 (0.2), 6e-7 (0.1, already slower
+than the exact kernel) relative. So nothing uses it by default (docs/linear-models.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from aeroservo.aero.biot_savart import CORE_MODELS, LatticeSoup, VortexGrid, induced_velocity
+from aeroservo.errors import AeroservoError
+
+__all__ = ["ORDER", "FarField", "FarFieldError", "wake_velocity"]
+
+#: Highest moment order |k| of the expansion (3: up to the octupole).
+ORDER = 3
+
+_FOUR_PI_INV = 1.0 / (4.0 * math.pi)
+_TINY = 1.0e-300
+_STACK = 256
+#: Evaluation points per parallel task.
+_BLOCK_POINTS = 8
+#: Two-point Gauss-Legendre nodes on [0, 1] (weights 1/2): exact for cubics.
+_GAUSS = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
+
+
+class FarFieldError(AeroservoError, ValueError):
+    """A far-field option is out of range (names the field, the value and what is allowed)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FarField:
+    """Accuracy of the wake's far-field approximation (see the module notes).
+
+    Parameters
+    ----------
+    opening_angle : float
+        theta in [0, 0.7]: a block of rings of radius rho is expanded at a point at distance
+        r from its centre when ``rho <= theta r``. 0 expands nothing (the exact kernel).
+    leaf_rings : int
+        Largest number of rings in a block that is not split further (>= 1).
+    min_rings : int
+        Wakes with fewer rings use the exact kernel (the tree does not pay there).
+    """
+
+    opening_angle: float = 0.3
+    leaf_rings: int = 16
+    min_rings: int = 512
+
+    def __post_init__(self):
+        t = self.opening_angle
+        if isinstance(t, bool) or not (isinstance(t, (int, float)) and 0.0 <= t <= 0.7):
+            raise FarFieldError(f"opening_angle={t!r} must be a number in [0, 0.7]")
+        for name in ("leaf_rings", "min_rings"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise FarFieldError(f"{name}={v!r} must be an integer >= 1")
+
+
+# ---------------------------------------------------------------------- multi-index tables
+def _multi_index_tables(order: int):
+    """Exponents of |k| <= order + 1, and the index tables the kernels use."""
+    ks = [
+        (a, b, n - a - b)
+        for n in range(order + 2)
+        for a in range(n, -1, -1)
+        for b in range(n - a, -1, -1)
+    ]
+    index = {k: i for i, k in enumerate(ks)}
+    n_q = len(ks)
+    n_p = sum(1 for k in ks if sum(k) <= order)
+    exps = np.array(ks, dtype=np.int64)
+    deg = exps.sum(axis=1)
+    minus1 = np.full((n_q, 3), -1, dtype=np.int64)
+    minus2 = np.full((n_q, 3), -1, dtype=np.int64)
+    for q, k in enumerate(ks):
+        for i in range(3):
+            if k[i] >= 1:
+                minus1[q, i] = index[tuple(k[m] - (m == i) for m in range(3))]
+            if k[i] >= 2:
+                minus2[q, i] = index[tuple(k[m] - 2 * (m == i) for m in range(3))]
+    # C[i, q'] = sum factor * mu[j, src]: (q', i, j, src, factor)
+    eps = np.zeros((3, 3, 3))
+    for i, j, m in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        eps[i, j, m], eps[i, m, j] = 1.0, -1.0
+    coef = []
+    for q, k in enumerate(ks):
+        if sum(k) == 0:
+            continue
+        for m in range(3):
+            if k[m] == 0:
+                continue
+            src = index[tuple(k[t] - (t == m) for t in range(3))]
+            for i in range(3):
+                for j in range(3):
+                    if eps[i, j, m] != 0.0:
+                        coef.append((q, i, j, src, eps[i, j, m] * k[m] * _FOUR_PI_INV))
+    c_int = np.array([c[:4] for c in coef], dtype=np.int64)
+    c_val = np.array([c[4] for c in coef])
+    # shift: mu'[j, k] = sum_{l <= k} binom(k, l) t^(k - l) mu[j, l]
+    shift = []
+    for q, k in enumerate(ks[:n_p]):
+        for l_idx, l in enumerate(ks[:n_p]):
+            if all(l[m] <= k[m] for m in range(3)):
+                b = math.comb(k[0], l[0]) * math.comb(k[1], l[1]) * math.comb(k[2], l[2])
+                shift.append((q, l_idx, k[0] - l[0], k[1] - l[1], k[2] - l[2], b))
+    s_arr = np.array(shift, dtype=np.int64)
+    return exps, deg, minus1, minus2, c_int, c_val, s_arr, n_p
+
+
+_EXPS, _DEG, _MINUS1, _MINUS2, _COEF_INT, _COEF_VAL, _SHIFT, _N_P = _multi_index_tables(ORDER)
+_N_Q = _EXPS.shape[0]
+
+
+# ---------------------------------------------------------------------- tree
+@njit(cache=True)
+def _build_tree(verts, leaf_rings):
+    """Blocks (r0, r1, k0, k1) of rings, half-open, and their children (-1: a leaf).
+
+    Breadth first, so every parent precedes its children."""
+    nr = verts.shape[0] - 1
+    ne = verts.shape[1] - 1
+    cap = 2 * nr * ne + 1
+    box = np.empty((cap, 4), dtype=np.int64)
+    child = np.full((cap, 2), -1, dtype=np.int64)
+    box[0, 0], box[0, 1], box[0, 2], box[0, 3] = 0, nr, 0, ne
+    n = 1
+    i = 0
+    while i < n:
+        r0, r1, k0, k1 = box[i, 0], box[i, 1], box[i, 2], box[i, 3]
+        if (r1 - r0) * (k1 - k0) > leaf_rings:
+            rm = (r0 + r1) // 2
+            km = (k0 + k1) // 2
+            er = 0.0
+            ek = 0.0
+            if r1 - r0 > 1:
+                er = np.sqrt(np.sum((verts[r1, km] - verts[r0, km]) ** 2))
+            if k1 - k0 > 1:
+                ek = np.sqrt(np.sum((verts[rm, k1] - verts[rm, k0]) ** 2))
+            box[n] = box[i]
+            box[n + 1] = box[i]
+            if er >= ek:
+                box[n, 1] = rm
+                box[n + 1, 0] = rm
+            else:
+                box[n, 3] = km
+                box[n + 1, 2] = km
+            child[i, 0] = n
+            child[i, 1] = n + 1
+            n += 2
+        i += 1
+    return box[:n].copy(), child[:n].copy()
+
+
+@njit(cache=True)
+def _add_segment_moments(mu, ax, ay, az, bx, by, bz, g, exps, n_p):
+    """mu[j, k] += g int s^k dl_j over the segment a -> b (a, b relative to the centre)."""
+    dx = bx - ax
+    dy = by - ay
+    dz = bz - az
+    pw = np.empty((3, 4))
+    for gi in range(2):
+        t = _GAUSS[gi]
+        x = ax + t * dx
+        y = ay + t * dy
+        z = az + t * dz
+        pw[0, 0] = pw[1, 0] = pw[2, 0] = 1.0
+        for e in range(1, 4):
+            pw[0, e] = pw[0, e - 1] * x
+            pw[1, e] = pw[1, e - 1] * y
+            pw[2, e] = pw[2, e - 1] * z
+        for q in range(n_p):
+            w = 0.5 * g * pw[0, exps[q, 0]] * pw[1, exps[q, 1]] * pw[2, exps[q, 2]]
+            mu[0, q] += w * dx
+            mu[1, q] += w * dy
+            mu[2, q] += w * dz
+
+
+@njit(cache=True)
+def _node_data(verts, box, child, off, seg, exps, shift, c_int, c_val, n_p, n_q):
+    """Centre, radius^2, far-field coefficients and error-bound sums of every block."""
+    n_nodes = box.shape[0]
+    center = np.empty((n_nodes, 3))
+    rho2 = np.empty(n_nodes)
+    mu = np.zeros((n_nodes, 3, n_p))
+    s_gl = np.zeros(n_nodes)  # sum |Gamma| L over the block's segments
+    s_g = np.zeros(n_nodes)  # sum |Gamma| over the block's segments
+    lmax = np.zeros(n_nodes)
+    for i in range(n_nodes):
+        r0, r1, k0, k1 = box[i, 0], box[i, 1], box[i, 2], box[i, 3]
+        lo = np.full(3, np.inf)
+        hi = np.full(3, -np.inf)
+        for r in range(r0, r1 + 1):
+            for k in range(k0, k1 + 1):
+                for d in range(3):
+                    lo[d] = min(lo[d], verts[r, k, d])
+                    hi[d] = max(hi[d], verts[r, k, d])
+        for d in range(3):
+            center[i, d] = 0.5 * (lo[d] + hi[d])
+        m2 = 0.0
+        for r in range(r0, r1 + 1):
+            for k in range(k0, k1 + 1):
+                e = 0.0
+                for d in range(3):
+                    e += (verts[r, k, d] - center[i, d]) ** 2
+                m2 = max(m2, e)
+        rho2[i] = m2
+    for i in range(n_nodes - 1, -1, -1):
+        cx, cy, cz = center[i, 0], center[i, 1], center[i, 2]
+        if child[i, 0] < 0:
+            for p in range(off[i], off[i + 1]):
+                g = seg[p, 6]
+                length = math.sqrt(
+                    (seg[p, 3] - seg[p, 0]) ** 2
+                    + (seg[p, 4] - seg[p, 1]) ** 2
+                    + (seg[p, 5] - seg[p, 2]) ** 2
+                )
+                s_gl[i] += abs(g) * length
+                s_g[i] += abs(g)
+                lmax[i] = max(lmax[i], length)
+                _add_segment_moments(
+                    mu[i], seg[p, 0] - cx, seg[p, 1] - cy, seg[p, 2] - cz,
+                    seg[p, 3] - cx, seg[p, 4] - cy, seg[p, 5] - cz, g, exps, n_p,
+                )  # fmt: skip
+        else:
+            for c in range(2):
+                ch = child[i, c]
+                tx = center[ch, 0] - cx
+                ty = center[ch, 1] - cy
+                tz = center[ch, 2] - cz
+                for row in range(shift.shape[0]):
+                    q, src = shift[row, 0], shift[row, 1]
+                    f = (
+                        shift[row, 5]
+                        * tx ** shift[row, 2]
+                        * ty ** shift[row, 3]
+                        * tz ** shift[row, 4]
+                    )
+                    for j in range(3):
+                        mu[i, j, q] += f * mu[ch, j, src]
+                s_gl[i] += s_gl[ch]
+                s_g[i] += s_g[ch]
+                lmax[i] = max(lmax[i], lmax[ch])
+    coef = np.zeros((n_nodes, n_q, 3))
+    for i in range(n_nodes):
+        for row in range(c_int.shape[0]):
+            coef[i, c_int[row, 0], c_int[row, 1]] += (
+                c_val[row] * mu[i, c_int[row, 2], c_int[row, 3]]
+            )
+    return center, rho2, coef, s_gl, s_g, lmax
+
+
+@njit(cache=True)
+def _leaf_segments(verts, gam, box, child, rc2):
+    """The grid's segments with their net circulations, each owned by one leaf.
+
+    Row segment ``V[r, k] -> V[r, k+1]`` (circulation ``Gamma(r-1, k) - Gamma(r, k)``) belongs
+    to the leaf of ring (min(r, n_rows - 1), k); column segment ``V[r, k] -> V[r+1, k]``
+    (``Gamma(r, k) - Gamma(r, k-1)``) to the leaf of ring (r, min(k, n_edge - 1)). Returns the
+    offsets of each block's segments (empty for inner blocks) and the segments (a, b, Gamma,
+    core threshold ``rc2 |b - a|^2``).
+    """
+    nr = gam.shape[0]
+    ne = gam.shape[1]
+    n_nodes = box.shape[0]
+    off = np.zeros(n_nodes + 1, dtype=np.int64)
+    for i in range(n_nodes):
+        n = 0
+        if child[i, 0] < 0:
+            rows = box[i, 1] - box[i, 0] + (1 if box[i, 1] == nr else 0)
+            cols = box[i, 3] - box[i, 2] + (1 if box[i, 3] == ne else 0)
+            n = rows * (box[i, 3] - box[i, 2]) + cols * (box[i, 1] - box[i, 0])
+        off[i + 1] = off[i] + n
+    seg = np.empty((off[-1], 8))
+    for i in range(n_nodes):
+        if child[i, 0] >= 0:
+            continue
+        r0, r1, k0, k1 = box[i, 0], box[i, 1], box[i, 2], box[i, 3]
+        p = off[i]
+        for r in range(r0, r1 + (1 if r1 == nr else 0)):
+            for k in range(k0, k1):
+                seg[p, 0:3] = verts[r, k]
+                seg[p, 3:6] = verts[r, k + 1]
+                seg[p, 6] = (gam[r - 1, k] if r > 0 else 0.0) - (gam[r, k] if r < nr else 0.0)
+                p += 1
+        for k in range(k0, k1 + (1 if k1 == ne else 0)):
+            for r in range(r0, r1):
+                seg[p, 0:3] = verts[r, k]
+                seg[p, 3:6] = verts[r + 1, k]
+                seg[p, 6] = (gam[r, k] if k < ne else 0.0) - (gam[r, k - 1] if k > 0 else 0.0)
+                p += 1
+    for p in range(seg.shape[0]):
+        seg[p, 7] = rc2 * (
+            (seg[p, 3] - seg[p, 0]) ** 2
+            + (seg[p, 4] - seg[p, 1]) ** 2
+            + (seg[p, 5] - seg[p, 2]) ** 2
+        )
+    return off, seg
+
+
+# ---------------------------------------------------------------------- evaluation
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _direct(x, y, z, seg, lo, hi, smooth):
+    """Exact velocity at (x, y, z) of segments lo..hi-1 (thesis eq. 2.4, core of eq. 2.5)."""
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    for p in range(lo, hi):
+        r1x = x - seg[p, 0]
+        r1y = y - seg[p, 1]
+        r1z = z - seg[p, 2]
+        r2x = x - seg[p, 3]
+        r2y = y - seg[p, 4]
+        r2z = z - seg[p, 5]
+        cx = r1y * r2z - r1z * r2y
+        cy = r1z * r2x - r1x * r2z
+        cz = r1x * r2y - r1y * r2x
+        c2 = cx * cx + cy * cy + cz * cz
+        n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
+        n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
+        n12 = n1 * n2
+        f = (
+            seg[p, 6]
+            * _FOUR_PI_INV
+            * (n1 + n2)
+            / (n12 * (n12 + r1x * r2x + r1y * r2y + r1z * r2z) + _TINY)
+        )
+        core = seg[p, 7]
+        if smooth:
+            f = f * c2 / (c2 + core + _TINY)
+            f = f if c2 > 0.0 else 0.0
+        else:
+            f = f if c2 > core else 0.0
+        ux += f * cx
+        uy += f * cy
+        uz += f * cz
+    return ux, uy, uz
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _far_velocity(rx, ry, rz, inv_r2, c, a):
+    """Velocity at R = (rx, ry, rz) from a block's coefficients ``c`` (n_q, 3); ``a``: scratch.
+
+    The recurrence of the module notes written out for ORDER = 3 (|k| <= 4, the order of
+    ``_EXPS``); ``tests/aero/test_wake_far_field.py`` checks it against the table-driven one.
+    """
+    a[0] = math.sqrt(inv_r2)
+    a[1] = (rx * a[0]) * inv_r2
+    a[2] = (ry * a[0]) * inv_r2
+    a[3] = (rz * a[0]) * inv_r2
+    a[4] = (3.0 * rx * a[1] - a[0]) * inv_r2 * 0.5
+    a[5] = (3.0 * (rx * a[2] + ry * a[1])) * inv_r2 * 0.5
+    a[6] = (3.0 * (rx * a[3] + rz * a[1])) * inv_r2 * 0.5
+    a[7] = (3.0 * ry * a[2] - a[0]) * inv_r2 * 0.5
+    a[8] = (3.0 * (ry * a[3] + rz * a[2])) * inv_r2 * 0.5
+    a[9] = (3.0 * rz * a[3] - a[0]) * inv_r2 * 0.5
+    a[10] = (5.0 * rx * a[4] - 2.0 * a[1]) * inv_r2 / 3.0
+    a[11] = (5.0 * (rx * a[5] + ry * a[4]) - 2.0 * a[2]) * inv_r2 / 3.0
+    a[12] = (5.0 * (rx * a[6] + rz * a[4]) - 2.0 * a[3]) * inv_r2 / 3.0
+    a[13] = (5.0 * (rx * a[7] + ry * a[5]) - 2.0 * a[1]) * inv_r2 / 3.0
+    a[14] = (5.0 * (rx * a[8] + ry * a[6] + rz * a[5])) * inv_r2 / 3.0
+    a[15] = (5.0 * (rx * a[9] + rz * a[6]) - 2.0 * a[1]) * inv_r2 / 3.0
+    a[16] = (5.0 * ry * a[7] - 2.0 * a[2]) * inv_r2 / 3.0
+    a[17] = (5.0 * (ry * a[8] + rz * a[7]) - 2.0 * a[3]) * inv_r2 / 3.0
+    a[18] = (5.0 * (ry * a[9] + rz * a[8]) - 2.0 * a[2]) * inv_r2 / 3.0
+    a[19] = (5.0 * rz * a[9] - 2.0 * a[3]) * inv_r2 / 3.0
+    a[20] = (7.0 * rx * a[10] - 3.0 * a[4]) * inv_r2 * 0.25
+    a[21] = (7.0 * (rx * a[11] + ry * a[10]) - 3.0 * a[5]) * inv_r2 * 0.25
+    a[22] = (7.0 * (rx * a[12] + rz * a[10]) - 3.0 * a[6]) * inv_r2 * 0.25
+    a[23] = (7.0 * (rx * a[13] + ry * a[11]) - 3.0 * (a[7] + a[4])) * inv_r2 * 0.25
+    a[24] = (7.0 * (rx * a[14] + ry * a[12] + rz * a[11]) - 3.0 * a[8]) * inv_r2 * 0.25
+    a[25] = (7.0 * (rx * a[15] + rz * a[12]) - 3.0 * (a[9] + a[4])) * inv_r2 * 0.25
+    a[26] = (7.0 * (rx * a[16] + ry * a[13]) - 3.0 * a[5]) * inv_r2 * 0.25
+    a[27] = (7.0 * (rx * a[17] + ry * a[14] + rz * a[13]) - 3.0 * a[6]) * inv_r2 * 0.25
+    a[28] = (7.0 * (rx * a[18] + ry * a[15] + rz * a[14]) - 3.0 * a[5]) * inv_r2 * 0.25
+    a[29] = (7.0 * (rx * a[19] + rz * a[15]) - 3.0 * a[6]) * inv_r2 * 0.25
+    a[30] = (7.0 * ry * a[16] - 3.0 * a[7]) * inv_r2 * 0.25
+    a[31] = (7.0 * (ry * a[17] + rz * a[16]) - 3.0 * a[8]) * inv_r2 * 0.25
+    a[32] = (7.0 * (ry * a[18] + rz * a[17]) - 3.0 * (a[9] + a[7])) * inv_r2 * 0.25
+    a[33] = (7.0 * (ry * a[19] + rz * a[18]) - 3.0 * a[8]) * inv_r2 * 0.25
+    a[34] = (7.0 * rz * a[19] - 3.0 * a[9]) * inv_r2 * 0.25
+
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    for q in range(1, a.shape[0]):
+        vx += c[q, 0] * a[q]
+        vy += c[q, 1] * a[q]
+        vz += c[q, 2] * a[q]
+    return vx, vy, vz
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _far_bound(r2, inv_r2, inv_r, rho2, s_gl, s_g, lmax, core_h):
+    """Bound of one expanded block's error (module notes), for ORDER = 3."""
+    th = math.sqrt(rho2) * inv_r
+    th2 = th * th
+    d = r2 * inv_r - math.sqrt(rho2)
+    d2 = d * d
+    trunc = s_gl * inv_r2 * th2 * th2 * ((ORDER + 2) - (ORDER + 1) * th) / ((1.0 - th) * (1.0 - th))
+    core = s_g * (core_h + lmax * core_h * core_h / d2) / d2
+    return _FOUR_PI_INV * (trunc + core)
+
+
+@njit(fastmath=True, error_model="numpy")
+def _tree_point(x, y, z, tree, theta2, core_h, smooth, a, stack):
+    """Velocity at one point of the whole tree, and the bound of its far-field error."""
+    center, rho2, coef, s_gl, s_g, lmax, child, off, seg = tree
+    ux = 0.0
+    uy = 0.0
+    uz = 0.0
+    err = 0.0
+    stack[0] = 0
+    top = 1
+    while top > 0:
+        top -= 1
+        node = stack[top]
+        rx = x - center[node, 0]
+        ry = y - center[node, 1]
+        rz = z - center[node, 2]
+        r2 = rx * rx + ry * ry + rz * rz
+        if rho2[node] <= theta2 * r2:
+            inv_r2 = 1.0 / r2
+            vx, vy, vz = _far_velocity(rx, ry, rz, inv_r2, coef[node], a)
+            ux += vx
+            uy += vy
+            uz += vz
+            err += _far_bound(
+                r2, inv_r2, a[0], rho2[node], s_gl[node], s_g[node], lmax[node], core_h
+            )
+        elif child[node, 0] < 0:
+            wx, wy, wz = _direct(x, y, z, seg, off[node], off[node + 1], smooth)
+            ux += wx
+            uy += wy
+            uz += wz
+        else:
+            stack[top] = child[node, 0]
+            stack[top + 1] = child[node, 1]
+            top += 2
+    return ux, uy, uz, err
+
+
+@njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
+def _tree_velocity(pts, tree, theta2, core_h, smooth, symmetric):
+    """Velocity and error bound at every point (parallel over blocks of points)."""
+    n_p = pts.shape[0]
+    out = np.zeros((n_p, 3))
+    err = np.zeros(n_p)
+    n_blocks = (n_p + _BLOCK_POINTS - 1) // _BLOCK_POINTS
+    for blk in prange(n_blocks):
+        a = np.empty(_N_Q)
+        stack = np.empty(_STACK, dtype=np.int64)
+        for i in range(blk * _BLOCK_POINTS, min(n_p, (blk + 1) * _BLOCK_POINTS)):
+            x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
+            ux, uy, uz, e = _tree_point(x, y, z, tree, theta2, core_h, smooth, a, stack)
+            if symmetric:
+                # the image's velocity at P is the mirror of the wake's at the mirror point
+                wx, wy, wz, e2 = _tree_point(x, -y, z, tree, theta2, core_h, smooth, a, stack)
+                ux += wx
+                uy -= wy
+                uz += wz
+                e += e2
+            out[i, 0] = ux
+            out[i, 1] = uy
+            out[i, 2] = uz
+            err[i] = e
+    return out, err
+
+
+# ---------------------------------------------------------------------- public
+def wake_velocity(
+    points: np.ndarray,
+    wake_points: np.ndarray,
+    circulation: np.ndarray,
+    far_field: FarField,
+    core_model: str = "cutoff",
+    core_radius_m: float = 1.0e-3,
+    symmetric: bool = False,
+    tail: bool = False,
+    tail_direction: np.ndarray | None = None,
+    far_length_m: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity induced at ``points`` by the vortex rings of a structured wake grid.
+
+    Parameters
+    ----------
+    points : ndarray, shape (n_points, 3)
+        Evaluation points [m].
+    wake_points : ndarray, shape (n_rows + 1, n_edge + 1, 3)
+        Grid vertices [m]; ring (r, k) runs ``V[r, k] -> V[r+1, k] -> V[r+1, k+1] ->
+        V[r, k+1]`` (the UVLM wake's rings, row 0 at the separation edge).
+    circulation : ndarray, shape (n_rows, n_edge)
+        Ring circulations [m^2/s].
+    far_field : FarField
+        Accuracy of the approximation.
+    core_model, core_radius_m, symmetric
+        As in :func:`aeroservo.aero.biot_savart.induced_velocity`.
+    tail, tail_direction, far_length_m
+        As in :func:`aeroservo.aero.uvlm.wake_segments`: with ``tail`` the last ring row
+        continues ``far_length_m`` along ``tail_direction`` without a closing segment. That
+        row (not a closed ring) is summed exactly, the others through the tree.
+
+    Returns
+    -------
+    velocity : ndarray, shape (n_points, 3)
+        Induced velocity [m/s].
+    error_bound : ndarray, shape (n_points,)
+        Bound of the difference from the exact kernel at each point [m/s] (module notes).
+    """
+    if core_model not in CORE_MODELS:
+        raise FarFieldError(
+            f"core_model={core_model!r} is not known; allowed: {sorted(CORE_MODELS)}"
+        )
+    verts = np.ascontiguousarray(np.asarray(wake_points, dtype=float))
+    gam = np.ascontiguousarray(np.asarray(circulation, dtype=float))
+    pts = np.ascontiguousarray(np.asarray(points, dtype=float).reshape(-1, 3))
+    if verts.ndim != 3 or gam.shape != (verts.shape[0] - 1, verts.shape[1] - 1):
+        raise FarFieldError(
+            f"circulation has shape {gam.shape}; expected (n_rows, n_edge) for wake points of "
+            f"shape {verts.shape}"
+        )
+    if gam.size == 0 or pts.shape[0] == 0:
+        return np.zeros((pts.shape[0], 3)), np.zeros(pts.shape[0])
+    extra = np.zeros((pts.shape[0], 3))
+    if tail:
+        extra = induced_velocity(
+            pts,
+            _tail_soup(verts[-2:], gam[-1], np.asarray(tail_direction, dtype=float), far_length_m),
+            core_model,
+            core_radius_m,
+            symmetric,
+        )
+        verts, gam = verts[:-1], gam[:-1]
+        if gam.shape[0] == 0:
+            return extra, np.zeros(pts.shape[0])
+    rc2 = float(core_radius_m) ** 2
+    box, child = _build_tree(verts, int(far_field.leaf_rings))
+    off, seg = _leaf_segments(verts, gam, box, child, rc2)
+    center, rho2, coef, s_gl, s_g, lmax = _node_data(
+        verts, box, child, off, seg, _EXPS, _SHIFT, _COEF_INT, _COEF_VAL, _N_P, _N_Q
+    )
+    tree = (center, rho2, coef, s_gl, s_g, lmax, child, off, seg)
+    velocity, bound = _tree_velocity(
+        pts,
+        tree,
+        float(far_field.opening_angle) ** 2,
+        math.sqrt(rc2),
+        CORE_MODELS[core_model] == 1,
+        bool(symmetric),
+    )
+    return velocity + extra, bound
+
+
+def _tail_soup(verts, gam, direction, far_length_m) -> LatticeSoup:
+    """The last ring row continued to infinity: its leading row, its sides and the tail."""
+    n_e = gam.shape[0]
+    far = verts[1] + far_length_m * direction
+    grid_v = np.concatenate([verts, far[None]])
+    side = np.zeros(n_e + 1)
+    side[:-1] += gam
+    side[1:] -= gam  # column k: Gamma(k) - Gamma(k - 1)
+    grid_a = np.stack([side, side])
+    grid_b = np.zeros((3, n_e))
+    grid_b[0] = -gam
+    starts = np.concatenate([grid_v[0, :-1], grid_v[0], grid_v[1]])
+    ends = np.concatenate([grid_v[0, 1:], grid_v[1], grid_v[2]])
+    circ = np.concatenate([-gam, side, side])
+    return LatticeSoup(starts, ends, circ, (VortexGrid(grid_v, grid_a, grid_b),))
