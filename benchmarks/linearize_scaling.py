@@ -27,12 +27,19 @@ Usage::
     python benchmarks/linearize_scaling.py --all      # and 16x32
     python benchmarks/linearize_scaling.py --lattice 4x16 --no-tracemalloc
     python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --repeats 3
+    python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --wake-far-field 0.3
+
+``--wake-far-field THETA`` runs the developed wake through the treecode of
+:mod:`aeroservo.aero.wake_far_field` (off by default: it moves the eigenvalues, see
+docs/linear-models.md). The JSON names the ``aeroservo`` package that ran: run from a
+worktree with ``PYTHONPATH`` set to it, or the installed (main) package is timed.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import math
 import os
@@ -87,10 +94,26 @@ def _case(lattice: str):
     )
 
 
-def run_one(lattice: str, trace_memory: bool) -> dict:
+def _use_wake_far_field(theta: float) -> None:
+    """Run the developed wake with the treecode (opening angle ``theta``), compiled first."""
+    import numpy as np
+
+    from aeroservo.aero.wake_far_field import FarField, wake_velocity
+    from aeroservo.linear import stages
+
+    far_field = FarField(opening_angle=theta)
+    grid = np.random.default_rng(0).random((9, 9, 3)) + np.arange(9)[:, None, None]
+    wake_velocity(grid.reshape(-1, 3), grid, np.ones((8, 8)), far_field, symmetric=True)
+    stages.developed_wake = functools.partial(stages.developed_wake, far_field=far_field)
+
+
+def run_one(lattice: str, trace_memory: bool, wake_far_field: float | None = None) -> dict:
     """One lattice in this process (after a coarse warm-up)."""
+    import aeroservo
     from aeroservo.linear.linearize import linearize
 
+    if wake_far_field:
+        _use_wake_far_field(wake_far_field)
     alpha = math.radians(ALPHA_DEG)
     warm = linearize(_case("2x4"), speed_m_s=SPEED_M_S, alpha_rad=alpha)
     warm.eigen()
@@ -110,6 +133,8 @@ def run_one(lattice: str, trace_memory: bool) -> dict:
     flutter = min(modes, key=lambda m: abs(m["frequency_rad_s"] - 19.0))
     return {
         "lattice": lattice,
+        "aeroservo": os.path.dirname(aeroservo.__file__),
+        "wake_far_field_opening_angle": wake_far_field,
         "n_states": model.n_states,
         "n_wake_rows": model.layout.n_rows,
         "stages": prof.stages,
@@ -168,11 +193,17 @@ def main(argv=None) -> int:
     parser.add_argument("--lattice", action="append", help="n_chord x n_span, e.g. 4x16")
     parser.add_argument("--no-tracemalloc", action="store_true", help="time without tracing")
     parser.add_argument("--repeats", type=int, default=1, help="runs per lattice (medians)")
+    parser.add_argument(
+        "--wake-far-field",
+        type=float,
+        metavar="THETA",
+        help="developed wake through the treecode with this opening angle (default: exact)",
+    )
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     trace = not args.no_tracemalloc
     if args.one:
-        print(json.dumps(run_one(args.one, trace)))
+        print(json.dumps(run_one(args.one, trace, args.wake_far_field)))
         return 0
     lattices = args.lattice or (ALL if args.all else SMALL)
     load_before = os.getloadavg()
@@ -181,6 +212,8 @@ def main(argv=None) -> int:
         cmd = [sys.executable, os.path.abspath(__file__), "--one", lattice]
         if not trace:
             cmd.append("--no-tracemalloc")
+        if args.wake_far_field:
+            cmd += ["--wake-far-field", str(args.wake_far_field)]
         runs = []
         for _ in range(max(1, args.repeats)):
             done = subprocess.run(cmd, capture_output=True, text=True, check=False)

@@ -25,7 +25,7 @@ import scipy.optimize
 import scipy.sparse
 import scipy.sparse.linalg
 
-__all__ = ["ShiftInvert", "StateLayout", "structural_modes"]
+__all__ = ["ARNOLDI_PASSES", "ShiftInvert", "StateLayout", "structural_modes"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -231,13 +231,22 @@ class ShiftInvert:
         return scipy.sparse.linalg.LinearOperator((n, n), matvec=solve, dtype=complex)
 
 
+#: Eigenvalues sought about each shift: (k, ncv) of the first pass, and of the second pass
+#: that runs when a branch was assigned the farthest of its shift's first-pass eigenvalues
+#: (a wider window could hold a better one). The wanted eigenvalue is the nearest to its
+#: shift in every model measured (16 x 32: the next one is 1.8-16x farther), so the first
+#: pass settles it; k = 2 halves the shift-invert solves of k = 6 (228 vs 480 at 16 x 32),
+#: with the same eigenvalues to 6e-11.
+ARNOLDI_PASSES = ((2, 8), (6, 24))
+
+
 def structural_modes(A, layout: StateLayout, dt_s: float, omegas_rad_s, weights, n_modes=None):
     """The aeroelastic eigenvalues: one branch per structural coordinate.
 
-    Shift-invert Arnoldi (6 eigenvalues) about ``exp(i omega dt)`` for each in-vacuo
-    frequency; the candidates are deduplicated, and one is assigned to each generalised
-    coordinate by the Hungarian method on the structural participation of the weighted
-    eigenvector.
+    Shift-invert Arnoldi about ``exp(i omega dt)`` for each in-vacuo frequency (the
+    eigenvalues nearest each shift, :data:`ARNOLDI_PASSES`); the candidates are
+    deduplicated, and one is assigned to each generalised coordinate by the Hungarian method
+    on the structural participation of the weighted eigenvector.
 
     Parameters
     ----------
@@ -264,8 +273,29 @@ def structural_modes(A, layout: StateLayout, dt_s: float, omegas_rad_s, weights,
     n_q = layout.n_q
     n_modes = n_q if n_modes is None else int(n_modes)
     solver = ShiftInvert(A, layout)
+    for k, ncv in ARNOLDI_PASSES:
+        z_arr, v_arr, edge = _shift_candidates(solver, A, n_q, dt_s, omegas_rad_s, k, ncv)
+        scaled = v_arr * np.asarray(weights)[:, None]
+        ys = np.linalg.norm(scaled[: layout.n_y], axis=0)
+        part = ys**2 / np.maximum(np.linalg.norm(scaled, axis=0) ** 2, 1e-300)
+        qpart = np.abs(scaled[:n_q]) / np.maximum(np.linalg.norm(scaled[:n_q], axis=0), 1e-300)
+        rows, cols = scipy.optimize.linear_sum_assignment(-(qpart * part[None, :]))
+        chosen = cols[np.argsort(rows)]
+        if chosen.size == n_q and not np.any(edge[chosen]):
+            break
+    z_sel, v_sel, p_sel = z_arr[chosen], v_arr[:, chosen], part[chosen]
+    s = np.log(z_sel.astype(complex)) / dt_s
+    order = np.argsort(np.abs(s))[:n_modes]
+    vecs = v_sel[:, order]
+    return z_sel[order], vecs / np.linalg.norm(vecs, axis=0), p_sel[order]
+
+
+def _shift_candidates(solver, A, n_q, dt_s, omegas_rad_s, k, ncv):
+    """The k eigenvalues nearest each shift, deduplicated: z, eigenvectors, and whether each
+    is the farthest of its shift's k (of every shift that found it)."""
     cand_z: list[complex] = []
     cand_v: list[np.ndarray] = []
+    cand_edge: list[bool] = []
     for j, omega in enumerate(np.asarray(omegas_rad_s, dtype=float)):
         sigma = complex(np.exp(1j * omega * dt_s))
         # start from the in-vacuo mode (q_j = 1, qdot_j = i omega): the wanted eigenvector
@@ -276,32 +306,25 @@ def structural_modes(A, layout: StateLayout, dt_s: float, omegas_rad_s, weights,
         v0[n_q + j % n_q] = 1j * omega
         v0 += 1e-3 * np.linalg.norm(v0) * _start_noise(A.shape[0])
         vals, vecs = scipy.sparse.linalg.eigs(
-            solver.operator(sigma), k=6, which="LM", tol=1e-12, ncv=24, maxiter=5000, v0=v0
+            solver.operator(sigma), k=k, which="LM", tol=1e-12, ncv=ncv, maxiter=5000, v0=v0
         )
-        for nu, v in zip(vals, vecs.T, strict=True):
+        far = np.argmin(np.abs(vals))  # |nu| = 1 / |z - sigma|: the smallest is the farthest
+        for i, (nu, v) in enumerate(zip(vals, vecs.T, strict=True)):
             cand_z.append(sigma + 1.0 / nu)
             cand_v.append(v)
+            cand_edge.append(i == far)
     z_arr = np.array(cand_z)
-    v_arr = np.array(cand_v).T
+    edge = np.array(cand_edge)
     keep: list[int] = []
     for i, z in enumerate(z_arr):
         if z.imag < -1e-12:
             continue
-        if any(abs(z - z_arr[j]) < 1e-9 * max(1.0, abs(z)) for j in keep):
+        same = [j for j in keep if abs(z - z_arr[j]) < 1e-9 * max(1.0, abs(z))]
+        if same:  # found again: an edge only if it was the farthest of every shift
+            edge[same[0]] &= edge[i]
             continue
         keep.append(i)
-    z_arr, v_arr = z_arr[keep], v_arr[:, keep]
-    scaled = v_arr * np.asarray(weights)[:, None]
-    ys = np.linalg.norm(scaled[: layout.n_y], axis=0)
-    part = ys**2 / np.maximum(np.linalg.norm(scaled, axis=0) ** 2, 1e-300)
-    qpart = np.abs(scaled[:n_q]) / np.maximum(np.linalg.norm(scaled[:n_q], axis=0), 1e-300)
-    rows, cols = scipy.optimize.linear_sum_assignment(-(qpart * part[None, :]))
-    chosen = cols[np.argsort(rows)]
-    z_sel, v_sel, p_sel = z_arr[chosen], v_arr[:, chosen], part[chosen]
-    s = np.log(z_sel.astype(complex)) / dt_s
-    order = np.argsort(np.abs(s))[:n_modes]
-    vecs = v_sel[:, order]
-    return z_sel[order], vecs / np.linalg.norm(vecs, axis=0), p_sel[order]
+    return z_arr[keep], np.array(cand_v).T[:, keep], edge[keep]
 
 
 def _start_noise(n: int) -> np.ndarray:
