@@ -78,7 +78,8 @@ kernel with a largest error of 5e-6, 5e-5, 7e-4 of the largest velocity. That is
 accurate enough for the linear model: the free-wake roll-up amplifies any change of the
 velocities (the oldest rows of the tip vortex moved by 0.15 m at theta = 0.3), and the
 torsion branch's damping ratio moves by 1e-5 (0.3), 5e-6 (0.2), 6e-7 (0.1, already slower
-than the exact kernel) relative. So nothing uses it by default (docs/linear-models.md).
+than the exact kernel) relative; a random relative noise of 1e-9 on the exact velocities
+already moves it 2.7e-7. So nothing uses it by default (docs/linear-models.md).
 """
 
 from __future__ import annotations
