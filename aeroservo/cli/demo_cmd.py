@@ -193,15 +193,6 @@ def run_chain(task: ChainTask) -> dict:
             recorder=recorder,
             root_locus_scales=LOCUS_SCALES,
         )
-    gusts = []
-    for gust, open_run, closed_run in result.verification.gust_pairs():
-        row = {"speed_m_s": gust.speed_m_s, "gust": gust.describe()}
-        for sig in (signals.ROOT_BENDING_MOMENT, signals.TIP_TWIST):
-            o, c = open_run.rms.get(sig), closed_run.rms.get(sig)
-            row[f"rms_{sig}"] = {"open": o, "closed": c}
-            if o and c is not None:
-                row[f"rms_{sig}"]["change"] = c / o - 1.0
-        gusts.append(row)
     return {
         "name": task.name,
         "controller_file": str(result.controller_file),
@@ -209,7 +200,8 @@ def run_chain(task: ChainTask) -> dict:
         "rerun": str(out / "runs.rrd"),
         "design": result.design.to_json(),
         "verification": result.verification.to_json(),
-        "gusts": gusts,
+        # per gust case, open vs closed loop RMS (march and linear model) and the ratios
+        "gusts": result.verification.gust_rms_json(),
         "seconds": result.seconds,
     }
 
@@ -241,12 +233,14 @@ def _print_chain(part: dict, console) -> None:
             + ("pass" if run["passed"] else "FAIL")
         )
     for row in part["gusts"]:
-        rbm, tw = row[f"rms_{signals.ROOT_BENDING_MOMENT}"], row[f"rms_{signals.TIP_TWIST}"]
+        march = row["nonlinear"]
+        rbm = signals.ROOT_BENDING_MOMENT
+        o, c = march["rms_open"].get(rbm, math.nan), march["rms_closed"].get(rbm, math.nan)
+        tw = march["ratio"].get(signals.TIP_TWIST)
         console.print(
             f"  gust {row['speed_m_s']:g} m/s ({row['gust']}): RMS root bending moment "
-            f"{rbm['open']:.1f} -> {rbm['closed']:.1f} N m "
-            f"({100 * rbm.get('change', math.nan):+.0f} %), "
-            f"RMS tip twist {100 * tw.get('change', math.nan):+.0f} %"
+            f"{o:.1f} -> {c:.1f} N m ({100 * (c / o - 1.0):+.0f} %), "
+            f"RMS tip twist {100 * ((tw if tw is not None else math.nan) - 1.0):+.0f} %"
         )
     console.print(f"  report: {part['report_html']}")
 
@@ -264,7 +258,9 @@ def _chains(out_dir: Path, flutter: dict, sweep, duration_s: float, workers, con
         intensity_m_s=1.0,
         length_m=100.0,
         seed=1,
-        duration_s=max(duration_s, 1.0),
+        # the field's correlation time is L/V ~ 1.5 s: three march durations (3 s by
+        # default) so that the RMS covers a couple of them
+        duration_s=max(3.0 * duration_s, 1.0),
         min_rbm_rms_reduction=0.2,
         max_tip_twist_rms_ratio=1.0,
     )

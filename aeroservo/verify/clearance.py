@@ -165,6 +165,10 @@ def clear_controller(
     )
     seconds["verify_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
+    sections = design_sections(design)
+    sections["extra_requirements"] = tuple(sections.get("extra_requirements", ())) + tuple(
+        _authority_rows(case, design, gusts)
+    )
     report = verification_report(
         verification,
         controller=design.law,
@@ -172,7 +176,7 @@ def clear_controller(
         closed_loop_flutter=design.closed_loop_sweep,
         title=f"{case.name}: {design.spec.name} ({design.spec.structure}) clearance",
         stage_seconds={f"design: {k}": v for k, v in design.seconds.items()},
-        **design_sections(design),
+        **sections,
     )
     files = write_report(report, out, screenshot=screenshot)
     seconds["report_s"] = time.perf_counter() - t2
@@ -184,3 +188,54 @@ def clear_controller(
         report=files,
         seconds=seconds,
     )
+
+
+def _authority_rows(case, design, gusts) -> list:
+    """Per gust case with a root-bending-moment requirement: the tip twist that a steady
+    cut of that size costs with this aileron (static gains of the linear model at the gust
+    speed, :mod:`aeroservo.design.authority`) -- a limit of the surface, beside the march's
+    RMS requirements."""
+    from aeroservo.design.authority import quasi_static_authority
+    from aeroservo.linear.linearize import linearize
+    from aeroservo.report import requirement
+
+    rows = []
+    for g in gusts:
+        if g.min_rbm_rms_reduction is None:
+            continue
+        auth = design.authority_at(g.speed_m_s, rtol=1e-6)
+        if auth is None:
+            trim = design.spec.trim
+            kw = (
+                {"trim_lift_N": trim.lift_N, "alpha_rad": _alpha_guess(design, g.speed_m_s)}
+                if trim.lift_N is not None
+                else {"alpha_rad": math.radians(trim.alpha_deg)}
+            )
+            model = linearize(case, speed_m_s=g.speed_m_s, **kw)
+            auth = quasi_static_authority(model.system, g.speed_m_s)
+        r = g.min_rbm_rms_reduction
+        allowed = 1.0 if g.max_tip_twist_rms_ratio is None else g.max_tip_twist_rms_ratio
+        rows.append(
+            requirement(
+                "quasi-static authority: tip twist ratio at the required root-bending-moment cut",
+                achieved=auth.twist_ratio(r),
+                required=allowed,
+                unit="1",
+                sense="<=",
+                where=f"static gains of the linear model at {g.speed_m_s:g} m/s (any law)",
+                note=(
+                    f"a steady {100 * r:.0f} % cut needs {auth.aileron_per_gust(r):.3g} rad of "
+                    f"aileron per m/s of gust; the largest cut with no twist rise is "
+                    f"{100 * auth.max_reduction_without_twist_rise:.0f} %"
+                ),
+            )
+        )
+    return rows
+
+
+def _alpha_guess(design, speed_m_s: float) -> float:
+    """Trim guess at a speed: the nearest design model's angle scaled by (V_d / V)^2."""
+    if not design.linear_models:
+        return math.radians(2.0)
+    v = min(design.linear_models, key=lambda s: abs(s - speed_m_s))
+    return design.linear_models[v].operating_point["alpha_rad"] * (v / speed_m_s) ** 2

@@ -25,6 +25,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.controllers import Actuator, StateSpaceController, StaticOutputFeedback
+from aeroservo.design.authority import quasi_static_authority
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
@@ -65,6 +66,9 @@ class DesignResult:
         The closed-loop sweep itself (V-g, V-omega).
     linear_models : dict
         ``{speed [m/s]: LinearModel}`` at the design speeds (reusable by another design).
+    authority : list of QuasiStaticAuthority
+        Static gains of the root bending moment and tip twist per design speed: what the
+        aileron can do against a slow gust (:mod:`aeroservo.design.authority`).
     """
 
     spec: DesignSpec
@@ -82,6 +86,15 @@ class DesignResult:
     closed_loop_searched_to_m_s: float | None = None
     closed_loop_sweep: object = None
     linear_models: dict = dataclasses.field(default_factory=dict)
+    authority: list = dataclasses.field(default_factory=list)
+
+    def authority_at(self, speed_m_s: float, rtol: float = 0.02):
+        """The :class:`~aeroservo.design.authority.QuasiStaticAuthority` of the design speed
+        within ``rtol`` of ``speed_m_s`` [m/s], or None."""
+        for a in self.authority:
+            if abs(a.speed_m_s - speed_m_s) <= rtol * speed_m_s:
+                return a
+        return None
 
     def file_record(self) -> dict:
         """The ``design`` entry of the controller file: the spec and the headline numbers."""
@@ -127,6 +140,7 @@ class DesignResult:
             "closed_loop_searched_to_m_s": self.closed_loop_searched_to_m_s,
             "certificates": [c.to_json() for c in certs],
             "reductions": [r.to_json() for r in self.reductions],
+            "quasi_static_authority": [a.to_json() for a in self.authority],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
             "synthesis": None
@@ -554,6 +568,9 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         closed_loop_searched_to_m_s=boundary[2],
         closed_loop_sweep=boundary[3],
         linear_models=cache,
+        authority=[
+            quasi_static_authority(m.system, float(v)) for m, v in zip(models, speeds, strict=True)
+        ],
     )
 
 

@@ -39,7 +39,9 @@ def test_demo_writes_designs_reports_recording_and_summary(tmp_path, capsys):
     for name in ("velocity", "lqg"):
         design = summary[name]["design"]
         assert design["open_loop_flutter_speed_m_s"] == pytest.approx(v_f)
-        assert len(design["design_speeds_m_s"]) == 4
+        # the demo's 4 design speeds; the LQG adds its design points (0.8 and 1.28 V_f)
+        # unless a design speed lies within 2 % of them
+        assert 4 <= len(design["design_speeds_m_s"]) <= 6
         # the actuator limits are active in the march: no run exceeds the case's 15 deg
         for run in summary[name]["verification"]["runs"]:
             assert run["completed"], run["name"]
@@ -52,5 +54,8 @@ def test_demo_writes_designs_reports_recording_and_summary(tmp_path, capsys):
     # the LQG's gust pair: open and closed loop in the same seeded field at 0.8 V_f
     (gust,) = summary["lqg"]["gusts"]
     assert gust["speed_m_s"] == pytest.approx(round(0.8 * v_f, 1))
-    rbm = gust["rms_root_bending_moment_N_m"]
-    assert rbm["open"] > 0 and math.isfinite(rbm["closed"])
+    march = gust["nonlinear"]
+    assert march["rms_open"]["root_bending_moment_N_m"] > 0
+    assert math.isfinite(march["rms_closed"]["root_bending_moment_N_m"])
+    # the LQG flies two bands: gust alleviation below V_f, flutter suppression above
+    assert [b["up_to_m_s"] is None for b in summary["lqg"]["design"]["bands"]] == [False, True]

@@ -100,19 +100,49 @@ def test_velocity_design_closed_loop_flutter_speed_by_direct_eigenvalues(
     assert sorted(result.linear_models) == pytest.approx(list(result.design_speeds_m_s))
 
 
-def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case, open_loop):
+def _flies_the_lqg_of(law, red, spec, point=None):
+    """``law`` flown at the reduction's speed is the discrete LQG designed on that reduced
+    plant (frequency responses of the two compensators), and that LQG's loop on its own
+    reduced plant is stable (separation principle)."""
+    from aeroservo.design.closed_loop import closed_loop_matrices
     from aeroservo.design.lqg import lqg_design
 
+    def own(name, default):
+        value = None if point is None else getattr(point, name)
+        return default if value is None else value
+
+    lqg = lqg_design(
+        red.plant,
+        spec.sensor_noise_rms,
+        control_weight=own("control_weight", spec.control_weight),
+        input_noise_rms=own("input_noise_rms", spec.lqg_input_noise_rms),
+    )
+    dt = red.plant.dt_s
+    flown = law.for_march(speed_m_s=red.plant.speed_m_s, dt_s=dt).realisation()
+    for w in (1.0, 19.0, 120.0):
+        z = np.exp(1j * w * dt)
+        Ad, Bd, Cd, Dd = lqg.controller
+        ref = Cd @ np.linalg.solve(z * np.eye(Ad.shape[0]) - Ad, Bd) + Dd
+        ours = flown[2] @ np.linalg.solve(z * np.eye(flown[0].shape[0]) - flown[0], flown[1])
+        ours = ours + flown[3]
+        # Tustin(inverse Tustin) = identity up to the round-off of two ~20-state solves
+        np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
+    A_cl = closed_loop_matrices(red.plant.matrices(), *lqg.controller)[0]
+    assert np.max(np.abs(np.linalg.eigvals(A_cl))) < 1.0
+
+
+def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case, open_loop):
     spec = load_spec("lqg-accelerometers")
     speeds = spec.speeds.model_copy(
         update={"count": 3, "closed_loop_max_flutter_ratio": 0.0, **open_loop}
     )
-    spec = spec.model_copy(update={"speeds": speeds})
+    # the single-point form: one LQG at 1.28 x the open-loop flutter speed
+    spec = spec.model_copy(update={"speeds": speeds, "lqg_points": None, "lqg_flutter_ratio": 1.28})
     result = design_controller(coarse_case, spec)
     assert result.closed_loop_flutter_speed_m_s is None
     assert result.closed_loop_searched_to_m_s is None
-    # the LQG speed: the preset's 1.28 x the open-loop flutter speed, added to the design
-    # speeds (3 from the range) unless one of them is within 2 % of it, so it is certified
+    # the LQG speed, added to the design speeds (3 from the range) unless one of them is
+    # within 2 % of it, so it is certified
     speeds = result.design_speeds_m_s
     target = round(spec.lqg_flutter_ratio * result.open_loop_flutter_speed_m_s, 1)
     i = int(np.argmin(np.abs(speeds - target)))
@@ -120,33 +150,38 @@ def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case,
     assert len(speeds) == (3 if abs(speeds[i] - target) > 1e-9 else 4)
     (red,) = result.reductions
     assert red.plant.speed_m_s == pytest.approx(speeds[i])
-    lqg = lqg_design(
-        red.plant,
-        spec.sensor_noise_rms,
-        control_weight=spec.control_weight,
-        input_noise_rms=spec.lqg_input_noise_rms,
-    )
-    flown = result.law.for_march(speed_m_s=speeds[i], dt_s=red.plant.dt_s).realisation()
-    # frequency responses of the two discrete compensators (1 output, n_y inputs)
-    dt = red.plant.dt_s
-    for w in (1.0, 19.0, 120.0):
-        z = np.exp(1j * w * dt)
-        ref = (
-            lqg.controller[2]
-            @ np.linalg.solve(
-                z * np.eye(lqg.controller[0].shape[0]) - lqg.controller[0], lqg.controller[1]
-            )
-            + lqg.controller[3]
-        )
-        ours = flown[2] @ np.linalg.solve(z * np.eye(flown[0].shape[0]) - flown[0], flown[1])
-        ours = ours + flown[3]
-        # Tustin(inverse Tustin) = identity up to the round-off of two 20-state solves
-        np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
+    _flies_the_lqg_of(result.law, red, spec)
     # certified at every design speed on the full-order plants
     assert [c.speed_m_s for c in result.certificates] == pytest.approx(list(speeds))
-    # on its own (reduced) plant the LQG loop is stable: regulator and estimator are
-    # (separation principle), whatever the full-order certificate finds
-    from aeroservo.design.closed_loop import closed_loop_matrices
+    assert [a.speed_m_s for a in result.authority] == pytest.approx(list(speeds))
 
-    A_cl = closed_loop_matrices(red.plant.matrices(), *lqg.controller)[0]
-    assert np.max(np.abs(np.linalg.eigvals(A_cl))) < 1.0
+
+def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_loop):
+    """The preset's two points: below the band edge (1.0 x V_f) the law is the gust LQG
+    designed at 0.8 x V_f (Dryden gust, moment weight, its own reduction tolerance), from
+    the edge up the flutter LQG designed at 1.28 x V_f."""
+    from aeroservo.controllers import SpeedBands
+
+    spec = load_spec("lqg-accelerometers")
+    speeds = spec.speeds.model_copy(
+        update={"count": 3, "closed_loop_max_flutter_ratio": 0.0, **open_loop}
+    )
+    spec = spec.model_copy(update={"speeds": speeds})
+    result = design_controller(coarse_case, spec)
+    v_f = result.open_loop_flutter_speed_m_s
+    assert isinstance(result.law, SpeedBands)
+    assert result.law.edges_m_s == pytest.approx((round(1.0 * v_f, 1),))
+    low, high = spec.lqg_points
+    red_low, red_high = result.reductions
+    assert red_low.plant.speed_m_s == pytest.approx(round(0.8 * v_f, 1), abs=0.02 * v_f)
+    assert red_high.plant.speed_m_s == pytest.approx(round(1.28 * v_f, 1), abs=0.03 * v_f)
+    assert red_low.plant.gust_filter == {"kind": "dryden", "length_m": 100.0, "rms_m_s": 1.0}
+    assert red_high.plant.gust_filter is None
+    assert "root_bending_moment_N_m" in red_low.plant.performance
+    assert "root_bending_moment_N_m" not in red_high.plant.performance
+    assert result.law.band_index(red_low.plant.speed_m_s) == 0
+    assert result.law.band_index(red_high.plant.speed_m_s) == 1
+    _flies_the_lqg_of(result.law, red_low, spec, low)
+    _flies_the_lqg_of(result.law, red_high, spec, high)
+    rec = result.to_json()
+    assert [b["up_to_m_s"] for b in rec["bands"]] == [result.law.edges_m_s[0], None]
