@@ -211,8 +211,9 @@ def test_dryden_filter_variance_is_sigma_squared_to_second_order_in_the_step(dt_
 
 
 def test_dryden_filter_follows_the_dryden_spectrum_below_nyquist():
-    """|H(e^{j omega dt})|^2 / dt = pi * Phi(omega) (one-sided Dryden PSD, closed form) at
-    frequencies well below Nyquist; the ZOH error there is O(omega dt)."""
+    """|H(e^{j omega dt})|^2 = pi * Phi(omega) (one-sided Dryden PSD, closed form) at
+    frequencies well below Nyquist; the ZOH's magnitude error there is second order,
+    ~(omega dt)^2 / 12 (measured 1.3e-4 at omega dt = 0.04)."""
     from aeroservo.design.plant import dryden_filter
 
     sigma, L, V, dt = 1.0, 100.0, 74.0, 0.004
@@ -221,7 +222,8 @@ def test_dryden_filter_follows_the_dryden_spectrum_below_nyquist():
     H = np.asarray(ct.frequency_response(f, omega).complex).ravel()
     x = L * omega / V
     phi = sigma**2 * L / (math.pi * V) * (1 + 3 * x**2) / (1 + x**2) ** 2
-    np.testing.assert_allclose(np.abs(H) ** 2, math.pi * phi, rtol=5.0 * omega.max() * dt)
+    error = np.abs(np.abs(H) ** 2 / (math.pi * phi) - 1.0)
+    assert np.all(error <= (omega * dt) ** 2), error
 
 
 def test_shaped_gust_plant_is_the_white_gust_plant_times_the_filter(toy):
