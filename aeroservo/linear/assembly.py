@@ -3,7 +3,8 @@ r"""Assembly of the linear model from the stages' columns (see docs/linear-model
 :func:`step_maps` writes the bound circulation ``G_k`` and the load functional ``phi_k`` at
 step k as ``C x_k + D u_k``; :func:`output_equation` forms the measured outputs;
 :func:`assemble` forms the state update — the aerodynamic rows (wake shift, shed row, previous
-bound, held load, q history) as sparse rows, and the structural rows as the exact step of
+bound, the bound two steps back under ``bdf2``, held load, q history) as sparse rows, and
+the structural rows as the exact step of
 ``M qdd + D qd + K_t q = Q`` with the non-instantaneous load on a quadratic hold — and the
 first-order-hold input shift.
 """
@@ -61,14 +62,15 @@ def step_maps(layout: StateLayout, geo, near, loads, wake_dG, dt_s: float) -> St
     out = []
     for d_var, d_wake, d_prev, d_hist in (
         (geo.d_bound, wake_dG, None, near.d_bound),
-        (geo.d_phi, loads.d_wake, loads.d_bound_prev, near.d_phi),
+        (geo.d_phi, loads.d_wake, (loads.d_bound_prev, loads.d_bound_prev2), near.d_phi),
     ):
         C = np.zeros((d_var.shape[0], n_x))
         D = np.zeros((d_var.shape[0], n_u))
         C[:, :n_y] = d_var[:, : 2 * n_q]
         C[:, layout.wake] = d_wake
         if d_prev is not None:
-            C[:, layout.bound] = d_prev
+            C[:, layout.bound] = d_prev[0]
+            C[:, layout.bound2] = d_prev[1]
         C[:, layout.q_hist] = d_hist
         if layout.n_beta:
             jb, jbd = names.index("beta"), names.index("betadot")
@@ -197,10 +199,13 @@ def _aero_rows(layout: StateLayout, maps: StepMaps, owner: np.ndarray, CH, DH):
         :n_h
     ]
     hist = _shift(n_h, n_x, np.arange(n_h), hist_src)
+    n_b2 = layout.n_bound2
+    bound2_shift = _shift(n_b2, n_x, np.arange(n_b2), layout.bound.start + np.arange(n_b2))
     blocks = [
         scipy.sparse.csr_array(maps.CG[owner]),  # shed row: the edge owners' new circulation
         wake_shift,
         scipy.sparse.csr_array(maps.CG),  # G_prev of the next step
+        bound2_shift,  # G_(k-2) of the next step <- G_prev (bdf2 only)
         scipy.sparse.csr_array((layout.n_beta, n_x)),  # beta_prev <- u
         scipy.sparse.csr_array(CH),  # the held load h_k
         hist,

@@ -9,8 +9,10 @@ with the wake **geometry frozen** at its developed equilibrium shape: the wing i
 States (deviations from the operating point)
     ``q`` (n_q, generalised coordinates [m, rad]) and ``qdot``; the wake ring circulations
     ``wake_r{r}_e{e}`` (n_rows x n_edge, youngest row first [m^2/s]); the bound ring
-    circulations of the previous step ``bound_j{j}_i{i}`` (for dG/dt [m^2/s]); the aileron
-    deflection of the previous step ``beta_prev_rad`` (absent without an aileron).
+    circulations of the previous step ``bound_j{j}_i{i}`` (for dG/dt [m^2/s]), and with
+    ``aero.circulation_rate = "bdf2"`` those of the step before ``bound2_j{j}_i{i}``
+    (G_(k-2), for the second-order dG/dt); the aileron deflection of the previous step
+    ``beta_prev_rad`` (absent without an aileron).
 Inputs
     ``aileron_deflection_rad`` (trailing edge down; absent for a wing without an aileron),
     ``gust_velocity_m_s`` (uniform vertical gust); names from :mod:`aeroservo.signals`. The
@@ -24,15 +26,16 @@ Outputs
 Construction (see docs/linear-models.md)
     At a step the bound circulation ``G`` solves the no-penetration system
     ``A(q) G = -(V + w + V_wake(q) Gamma_w - V_surf(q, qdot, beta, betadot)) . n(q)``, and
-    the loads follow from ``G``, ``G_prev`` and ``Gamma_w``. With frozen wake geometry the
-    circulation columns are formed exactly: ``dG/dGamma_w = -A^{-1} N_w`` from the normal
-    influence matrix of the wake rings; the loads' derivatives with respect to the bound and
-    wake circulations by one adjoint Biot-Savart pass for all outputs. The structural and
-    aileron columns are central differences of the full UVLM solve (the geometric
-    nonlinearity: normals and positions move with q); the rate and gust columns are exact
-    (they change only the onset velocity). The stages are the functions of
-    :mod:`aeroservo.linear.stages` and :mod:`aeroservo.linear.assembly`; the state matrix is
-    kept sparse (:mod:`aeroservo.linear.state_matrix`), the dense ``control.StateSpace`` built on
+    the loads follow from ``G``, ``G_prev`` (and ``G_(k-2)`` under ``bdf2``) and
+    ``Gamma_w``. With frozen wake geometry the circulation columns are formed exactly:
+    ``dG/dGamma_w = -A^{-1} N_w`` from the normal influence matrix of the wake rings; the
+    loads' derivatives with respect to the bound and wake circulations by one adjoint
+    Biot-Savart pass for all outputs. The structural and aileron columns are central
+    differences of the full UVLM solve (the geometric nonlinearity: normals and positions
+    move with q); the rate and gust columns are exact (they change only the onset velocity).
+    The stages are the functions of :mod:`aeroservo.linear.stages` and
+    :mod:`aeroservo.linear.assembly`; the state matrix is kept sparse
+    (:mod:`aeroservo.linear.state_matrix`), the dense ``control.StateSpace`` built on
     request (:attr:`LinearModel.system`).
     The wake update ``Gamma_w <- [G(owner); shift(Gamma_w)]`` is exact.
 
@@ -217,7 +220,8 @@ class LinearModel:
     operating_point : dict
         ``speed_m_s``, ``alpha_rad``, ``q_static`` (list), ``CL``, ``lift_N``,
         ``tip_bending_m``, ``tip_twist_rad``, ``n_q``, ``labels``, ``n_wake_rows``,
-        ``n_edge``, ``n_bound``, ``aileron``, ``natural_frequencies_rad_s``, ``case_toml``.
+        ``n_edge``, ``n_bound``, ``n_bound2``, ``aileron``, ``natural_frequencies_rad_s``,
+        ``case_toml``.
     reference : LinearisationPoint or None
         The linearisation point (None for a model read from a file).
     """
@@ -232,6 +236,7 @@ class LinearModel:
             int(op["n_bound"]),
             int(op.get("near_wake_rows", 0)),
             1 if op.get("aileron", True) else 0,
+            int(op.get("n_bound2", 0)),
         )
         self.reference = parts.get("reference")
         self._system = system
@@ -451,11 +456,6 @@ def linearize(
         raise CaseError(
             f"load_model = {system.uvlm.options.load_model!r}: linearize supports 'filament'"
         )
-    if system.uvlm.options.circulation_rate != "backward":
-        raise CaseError(
-            f"aero.circulation_rate = {system.uvlm.options.circulation_rate!r}: linearize "
-            "supports 'backward' (the linear model has no G_(k-2) state)"
-        )
     if near_wake_rows is None:
         travel = system.speed_m_s * system.dt_s
         near_wake_rows = int(
@@ -487,6 +487,7 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         pf.n_span * pf.n_chord,
         n_hist,
         1 if pf.aileron_enabled else 0,
+        pf.n_span * pf.n_chord if system.uvlm.options.circulation_rate == "bdf2" else 0,
     )
     with prof.stage("geometric_columns"):
         geo = stages.geometric_columns(system, infl, loads, q_s, gust, fd_tip_step)
@@ -515,6 +516,7 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         "n_wake_rows": int(layout.n_rows),
         "n_edge": int(layout.n_edge),
         "n_bound": int(layout.n_bound),
+        "n_bound2": int(layout.n_bound2),
         "near_wake_rows": int(n_hist),
         "aileron": bool(layout.n_beta),
         "dt_s": float(system.dt_s),
@@ -546,6 +548,8 @@ def _labels(system, layout: StateLayout):
     states = [f"q_{lab}" for lab in labels] + [f"qdot_{lab}" for lab in labels]
     states += [f"wake_r{r}_e{e}" for r in range(layout.n_rows) for e in range(layout.n_edge)]
     states += [f"bound_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
+    if layout.n_bound2:
+        states += [f"bound2_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
     states += ["beta_prev_rad"] * layout.n_beta + [f"load_prev_{lab}" for lab in labels]
     states += [f"q_hist{r + 1}_{lab}" for r in range(layout.n_hist) for lab in labels]
     inputs = list(INPUT_NAMES) if layout.n_beta else [signals.GUST_VELOCITY]

@@ -8,8 +8,9 @@ the aeroelastic system and the earlier stages' results, returning a small frozen
 2. :func:`developed_wake` — the wing held at ``q_s`` until the truncated wake is full;
 3. :func:`wake_influence` — the frozen wake's segment incidence, ``dG/dGamma_w = -A^-1 N_w``
    and the reference circulation (the fixed point of the frozen-wake map);
-4. :func:`load_columns` — the loads' derivatives with respect to the bound, previous-bound and
-   wake circulations at fixed geometry (exact: the loads are quadratic in them);
+4. :func:`load_columns` — the loads' derivatives with respect to the bound, previous-bound
+   (G_(k-1), and G_(k-2) with the second-order dG/dt) and wake circulations at fixed
+   geometry (exact: the loads are quadratic in them);
 5. :func:`geometric_columns` — central differences of the full UVLM solve in ``q``, ``qdot``,
    the aileron and the gust; :func:`near_wake_columns` — the youngest wake rows following the
    trailing edge (chain rule through the wake-induced velocities).
@@ -206,7 +207,8 @@ class WakeInfluence:
     ----------
     wake : WakeState
         The linearisation's wake: developed geometry (truncated regime, ``tail=True``), ring
-        circulations of the frozen-wake fixed point, previous bound circulation = the bound.
+        circulations of the frozen-wake fixed point, the previous two steps' bound
+        circulations = the bound.
     kinematics : SurfaceKinematics
         The wing held at ``q_s`` (no rates, no aileron, no gust).
     geometry : BoundGeometry
@@ -274,8 +276,13 @@ def wake_influence(system, developed, q_s) -> WakeInfluence:
     np.add.at(fixed.T, owner, -per_edge.T)
     g_ref = np.linalg.solve(fixed, sol_free.bound_circulation.ravel())
     circ_ref = np.ascontiguousarray(np.broadcast_to(g_ref[owner], (n_rows, n_e)))
+    # at the equilibrium every earlier step's bound circulation is the reference (dG/dt = 0
+    # to either order)
     wake_ref = dataclasses.replace(
-        wake, circulation=circ_ref, bound_circulation=g_ref.reshape(ns, nc)
+        wake,
+        circulation=circ_ref,
+        bound_circulation=g_ref.reshape(ns, nc),
+        bound_circulation_prev=g_ref.reshape(ns, nc),
     )
     check = wake_segments(pts, circ_ref, True, uvlm.freestream_direction, uvlm.far_length_m)
     if check.n_segments != inc.shape[0] or not np.allclose(
@@ -431,28 +438,42 @@ def _force_weights(system, uvlm, geom, q, strip_map) -> np.ndarray:
     return np.concatenate([w_span.reshape(n_phi, -1, 3), w_chord.reshape(n_phi, -1, 3)], axis=1)
 
 
-def _previous_bound_columns(system, uvlm, geom, q, strip_map, n_edge) -> np.ndarray:
-    """d phi / d G_prev, shape (n_phi, n_bound), from ``UVLM.loads`` (affine in G_prev).
+def _previous_bound_columns(system, uvlm, geom, q, strip_map, n_edge):
+    """d phi / d G_(k-1) and d phi / d G_(k-2), each (n_phi, n_bound), from ``UVLM.loads``.
 
-    With G = 0 and no wake the filament forces vanish and the load is the unsteady term
-    alone, which is strip-local: one call per chordwise index gives every strip's column.
+    The load is affine in both (the unsteady term only). With G = 0 and no wake the filament
+    forces vanish and the load is that term alone, which is strip-local: one call per
+    chordwise index gives every strip's column. With the backward dG/dt the second block has
+    no columns (shape (n_phi, 0)); with ``bdf2`` the loads are called with a G_(k-2), so they
+    take the (3, -4, 1) / (2 dt) weights as the march does from its third step on.
     """
     pf = uvlm.planform
     ns, nc = pf.n_span, pf.n_chord
     empty = SegmentSoup(np.zeros((0, 3)), np.zeros((0, 3)))
     no_rows = np.zeros((0, n_edge))
     g0 = np.zeros((ns, nc))
+    bdf2 = uvlm.options.circulation_rate == "bdf2"
 
-    def strips(gprev):
-        return _strips(uvlm.loads(geom, g0, gprev, empty, no_rows, 0.0, steady=False))
+    def strips(gprev, gprev2):
+        loads = uvlm.loads(
+            geom, g0, gprev, empty, no_rows, 0.0, steady=False, g_prev2=gprev2 if bdf2 else None
+        )
+        return _strips(loads)
 
-    base = strips(g0)
-    out = np.zeros((strip_map.shape[0], ns, nc))
-    for i in range(nc):
-        gp = np.zeros((ns, nc))
-        gp[:, i] = 1.0
-        out[:, :, i] = np.einsum("ptj,tj->pj", strip_map, strips(gp) - base)
-    return out.reshape(strip_map.shape[0], ns * nc)
+    base = strips(g0, g0)
+    n_phi = strip_map.shape[0]
+    blocks = []
+    for which in (0, 1) if bdf2 else (0,):
+        out = np.zeros((n_phi, ns, nc))
+        for i in range(nc):
+            unit = np.zeros((ns, nc))
+            unit[:, i] = 1.0
+            d = strips(unit, g0) if which == 0 else strips(g0, unit)
+            out[:, :, i] = np.einsum("ptj,tj->pj", strip_map, d - base)
+        blocks.append(out.reshape(n_phi, ns * nc))
+    if not bdf2:
+        blocks.append(np.zeros((n_phi, 0)))
+    return blocks[0], blocks[1]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -463,6 +484,8 @@ class LoadColumns:
     ----------
     d_bound, d_bound_prev : ndarray, shape (n_phi, n_bound)
         d phi / d G and d phi / d G_prev (the wake held) [phi units per m^2/s].
+    d_bound_prev2 : ndarray, shape (n_phi, n_bound) or (n_phi, 0)
+        d phi / d G_(k-2) with ``circulation_rate = "bdf2"``; no columns with "backward".
     d_wake_direct : ndarray, shape (n_phi, n_wake)
         d phi / d Gamma_w through the velocity the wake induces on the bound filaments.
     d_wake : ndarray, shape (n_phi, n_wake)
@@ -474,6 +497,7 @@ class LoadColumns:
 
     d_bound: np.ndarray
     d_bound_prev: np.ndarray
+    d_bound_prev2: np.ndarray
     d_wake_direct: np.ndarray
     d_wake: np.ndarray
     velocity_weights: np.ndarray
@@ -524,17 +548,22 @@ def load_columns(system, infl: WakeInfluence, q_s) -> LoadColumns:
         binc @ g0.ravel(), bound_soup.circulation, rtol=0.0, atol=1e-12 * np.abs(g0).max()
     ):
         raise SolverError("linearize: the bound segment layout changed (update stages.py)")
-    d_prev = _previous_bound_columns(system, uvlm, geom, q_s, smap, n_e)
+    d_prev, d_prev2 = _previous_bound_columns(system, uvlm, geom, q_s, smap, n_e)
+    # the rate's weights sum to zero ((1, -1) or (3, -4, 1) / 2): its G column is minus the
+    # sum of the earlier ones
     d_bound = (
         np.asarray((gamma_map.T @ d_gamma.T).T)
         + np.asarray((binc.T @ adj[:, :n_bseg].T).T)
         - d_prev
     )
+    if d_prev2.shape[1]:
+        d_bound = d_bound - d_prev2
     d_wake_direct = np.asarray((infl.incidence.T @ adj[:, n_bseg:].T).T)
-    _check_load_columns(system, infl, q_s, d_bound, d_prev)
+    _check_load_columns(system, infl, q_s, d_bound, d_prev, d_prev2)
     return LoadColumns(
         d_bound=d_bound,
         d_bound_prev=d_prev,
+        d_bound_prev2=d_prev2,
         d_wake_direct=d_wake_direct,
         d_wake=d_bound @ infl.dG_dwake + d_wake_direct,
         velocity_weights=m,
@@ -542,13 +571,15 @@ def load_columns(system, infl: WakeInfluence, q_s) -> LoadColumns:
     )
 
 
-def _check_load_columns(system, infl, q_s, d_bound, d_prev) -> None:
+def _check_load_columns(system, infl, q_s, d_bound, d_prev, d_prev2) -> None:
     """Compare with a central difference of ``UVLM.loads`` (exact for a quadratic)."""
     from aeroservo.aero.uvlm import wake_segments
 
     uvlm = system.uvlm
     g0 = infl.solution.bound_circulation
     gp0 = infl.wake.bound_circulation
+    gpp0 = infl.wake.bound_circulation_prev
+    bdf2 = d_prev2.shape[1] > 0
     circ = infl.wake.circulation
     soup = wake_segments(
         infl.wake_points_m, circ, True, uvlm.freestream_direction, uvlm.far_length_m
@@ -557,15 +588,19 @@ def _check_load_columns(system, infl, q_s, d_bound, d_prev) -> None:
     scale = 1e-3 * max(float(np.abs(g0).max()), 1e-12)
     dg = scale * rng.standard_normal(g0.shape)
     dp = scale * rng.standard_normal(g0.shape)
+    dpp = scale * rng.standard_normal(g0.shape)
 
     def phi(sign):
         loads = uvlm.loads(
-            infl.geometry, g0 + sign * dg, gp0 + sign * dp, soup, circ, 0.0, steady=False
-        )
+            infl.geometry, g0 + sign * dg, gp0 + sign * dp, soup, circ, 0.0, steady=False,
+            g_prev2=gpp0 + sign * dpp if bdf2 else None,
+        )  # fmt: skip
         return load_functional(system, q_s, loads)
 
     direct = 0.5 * (phi(1.0) - phi(-1.0))
     model = d_bound @ dg.ravel() + d_prev @ dp.ravel()
+    if bdf2:
+        model = model + d_prev2 @ dpp.ravel()
     tol = _SELF_CHECK_RTOL * (np.abs(d_bound) @ np.abs(dg.ravel()) + 1e-300)
     if not np.all(np.abs(direct - model) <= tol):
         worst = float(np.max(np.abs(direct - model) / tol)) * _SELF_CHECK_RTOL

@@ -1,11 +1,12 @@
 r"""The linear model's state matrix as a sparse operator, and its aeroelastic eigenvalues.
 
 The state of the finite-difference model (:mod:`aeroservo.linear.linearize`) is mostly a
-shift register: the wake rows r >= 1 copy row r - 1 at each step, and the near-wake history
-copies the previous coordinates. Only the rows of the structure, of the shed row, of the
-bound circulation and of the held load are dense, so ``A`` is stored as a
-``scipy.sparse.csr_array`` (about (n_q + n_edge + n_bound) x n_states entries instead of
-n_states^2: at a 16 x 32 lattice with a 10-chord wake 4.9e6 instead of 7.1e7).
+shift register: the wake rows r >= 1 copy row r - 1 at each step, the near-wake history
+copies the previous coordinates, and (second-order dG/dt) G_(k-2) copies G_(k-1). Only the
+rows of the structure, of the shed row, of the bound circulation and of the held load are
+dense, so ``A`` is stored as a ``scipy.sparse.csr_array`` (about (n_q + n_edge + n_bound) x
+n_states entries instead of n_states^2: at a 16 x 32 lattice with a 10-chord wake 4.9e6
+instead of 7.1e7).
 
 The aeroelastic eigenvalues are found by shift-invert Arnoldi (ARPACK through
 ``scipy.sparse.linalg.eigs``) about ``exp(i omega dt)`` for each in-vacuo frequency ``omega``.
@@ -33,7 +34,8 @@ class StateLayout:
     """Where each group of states sits in the state vector.
 
     ``x = [q, qdot, wake rings (row-major, youngest row first), bound rings of the previous
-    step, beta_prev (absent without an aileron), load_prev, q_hist rows]``.
+    step, bound rings two steps back (``circulation_rate = "bdf2"`` only), beta_prev (absent
+    without an aileron), load_prev, q_hist rows]``.
     """
 
     n_q: int
@@ -42,6 +44,9 @@ class StateLayout:
     n_bound: int
     n_hist: int = 0
     n_beta: int = 1
+    #: Bound circulations two steps back, G_(k-2): n_bound with the second-order dG/dt
+    #: (``bdf2``), 0 with the backward difference.
+    n_bound2: int = 0
 
     @property
     def n_y(self) -> int:
@@ -63,9 +68,15 @@ class StateLayout:
         return slice(s, s + self.n_bound)
 
     @property
+    def bound2(self) -> slice:
+        """G_(k-2) (empty slice with the backward dG/dt); a copy of ``bound`` one step on."""
+        s = self.bound.stop
+        return slice(s, s + self.n_bound2)
+
+    @property
     def beta_prev(self) -> slice:
         """The previous aileron deflection (empty slice for a wing without an aileron)."""
-        s = self.bound.stop
+        s = self.bound2.stop
         return slice(s, s + self.n_beta)
 
     @property
@@ -106,8 +117,9 @@ class _Chain:
 class ShiftInvert:
     """Solves ``(A - sigma I) x = b`` for a sparse ``A`` whose copy rows are shift registers.
 
-    The wake rows r >= 1 copy row r - 1 and the near-wake history copies the previous
-    coordinates: each such chain's block of ``A - sigma I`` is block lower-bidiagonal
+    The wake rows r >= 1 copy row r - 1, the near-wake history copies the previous
+    coordinates and G_(k-2) copies G_(k-1) (``bdf2``): each such chain's block of
+    ``A - sigma I`` is block lower-bidiagonal
     (``-sigma`` on the diagonal, the identity below it) and is eliminated by a forward
     recurrence; what remains is a dense Schur complement on the other states (structure, shed
     row, bound circulation, beta_prev, held load). If no chain is an exact shift (a model read
@@ -132,6 +144,11 @@ class ShiftInvert:
         if layout.n_hist:
             hist = np.arange(layout.q_hist.start, layout.q_hist.stop)
             chains.append(_Chain(np.arange(layout.n_q), hist, layout.n_q))
+        if layout.n_bound2:
+            # G_(k-2) copies G_(k-1): a one-block chain headed by the (dense) bound rows
+            head = np.arange(layout.bound.start, layout.bound.stop)
+            bound2 = np.arange(layout.bound2.start, layout.bound2.stop)
+            chains.append(_Chain(head, bound2, layout.n_bound))
         self.chains = [c for c in chains if self._is_shift(A, c)]
         self.structured = bool(self.chains)
         if not self.structured:
@@ -347,6 +364,7 @@ def state_weights(layout: StateLayout, op: dict) -> np.ndarray:
     )
     w[layout.n_y :] = 1.0 / (math.pi * float(op["speed_m_s"]) * chord)
     w[layout.beta_prev] = 1.0
+    w[layout.bound2] = 0.0  # G_(k-2), a copy of the bound block one step on
     w[layout.load_prev] = 0.0
     w[layout.q_hist] = 0.0
     return w

@@ -127,8 +127,8 @@ def test_sheet_with_second_order_rate_meets_theodorsen_at_k_05_on_four_panels():
     # Issue 11: raw k = 0.5 plunge lift within 3 % at 4 chordwise panels. Measured: sheet
     # near wake with the backward dG/dt +6.1 % (its half-step lag is what is left), with
     # `bdf2` +0.09 % / +1.8 deg (8 panels +0.02 % / +0.6 deg); the point near wake with bdf2
-    # and panel_average (test_shed_placement.py) +1.67 % / 1.5 deg. bdf2 is march-only (the
-    # linear model refuses it).
+    # and panel_average (test_shed_placement.py) +1.67 % / 1.5 deg. bdf2 is linearised too
+    # (G_(k-2) states) but not the default: docs/aerodynamics.md.
     coarse, _ = _harmonic_root_loads(4, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
     fine, _ = _harmonic_root_loads(8, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
     assert abs(coarse) == pytest.approx(1.0, abs=0.01)

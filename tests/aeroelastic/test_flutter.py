@@ -50,14 +50,19 @@ def test_linear_damping_agrees_with_the_march_on_both_sides():
         assert torsion["damping_ratio"] == pytest.approx(zeta_march, abs=3e-3)
 
 
-def test_march_growth_rates_bracket_the_linear_flutter_speed(coarse_case_3):
+@pytest.mark.parametrize("rate", ["backward", "bdf2"])
+def test_march_growth_rates_bracket_the_linear_flutter_speed(coarse_case_3, rate):
     """Built-in cross-check on a coarse lattice: the march decays below the linear flutter
     speed and grows above it, with the linear model's growth rates.
 
     The fitted growth rate over a 1.2 s window of a 19 rad/s mode resolves about 0.02 1/s;
-    0.04 1/s is allowed between the march and the linear eigenvalue.
+    0.04 1/s is allowed between the march and the linear eigenvalue. Both dGamma/dt
+    formulas: under ``bdf2`` the linear model carries G_(k-2) as states.
     """
-    case = coarse_case_3  # the 8 x 3 lattice (tests/conftest.py)
+    from aeroservo.config import with_overrides
+
+    # the 8 x 3 lattice (tests/conftest.py)
+    case = with_overrides(coarse_case_3, [f"aero.circulation_rate={rate}"])
     alpha = math.radians(1.5)
     checks = march_growth_check(
         case, [75.0, 100.0], alpha_rad=alpha, duration_s=1.5, tip_twist_rad=math.radians(0.2)

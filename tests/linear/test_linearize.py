@@ -12,7 +12,6 @@ import pytest
 from aeroservo.coupled.march import Disturbance, MarchSettings, simulate
 from aeroservo.coupled.static import aeroelastic_stiffness, solve_static
 from aeroservo.coupled.system import AeroelasticSystem
-from aeroservo.errors import CaseError
 from aeroservo.linear.linearize import LinearModel, linearize
 
 #: The coarse 8 x 3 case (tests/conftest.py) so the marches stay short; the physics is the
@@ -117,6 +116,60 @@ def test_linear_model_reproduces_the_march(case, model):
     assert errors[worst] <= 0.02, (worst, errors)
 
 
+@pytest.fixture(scope="module")
+def model_bdf2(case):
+    from aeroservo.config import with_overrides
+
+    bdf2 = with_overrides(case, ["aero.circulation_rate=bdf2"])
+    return bdf2, linearize(bdf2, speed_m_s=SPEED, alpha_rad=ALPHA)
+
+
+def test_linear_model_reproduces_the_march_under_bdf2(model_bdf2):
+    """``circulation_rate = "bdf2"``: the model with its G_(k-2) states against the march.
+
+    The smooth aileron pulse of the backward test above, same window and 2 % bar (the bar of
+    this comparison since it was set; the nonlinear terms are ~1e-3 of the linear ones).
+    Measured (2026-12-20): tip bending 0.52 %, root moment 0.49 %, CL 0.45 %, tip twist
+    0.35 % (the other channels not recorded; the bar holds). The released tip twist is not
+    asserted here: its error is 2.4 % (CL; 2.1-2.4 % on every channel, 1.0 % under
+    "backward"), unchanged at a quarter and 4x the amplitude and at half the step, at the
+    torsion frequency and present from the first 0.1 s: the release is a jump of q, whose
+    one-step dG/dt spike the bdf2 weights make 1.5x larger and alternating (3/2, -1/2), and
+    the march's start (Taylor formulas and Hamming) carries that spike differently from the
+    model's exact step (step 1's CL: march 5.5e-4, model 1.5e-4). The released mode's
+    eigenvalue agrees as under "backward" (march fit vs eigenvalue at 90 m/s: growth rate
+    +0.1426 vs +0.1393 1/s, frequency 19.1155 vs 19.1161 rad/s; backward +0.1246 vs
+    +0.1213, 19.1466 vs 19.1472), which tests/aeroelastic/test_flutter.py asserts.
+    """
+    case, model = model_bdf2
+    errors = _march_errors(case, model, _SmoothPulse(math.radians(0.2), 0.05, 0.15))
+    pulse = {key: value for key, value in errors.items() if key[0] == "pulse"}
+    worst = max(pulse, key=pulse.get)
+    assert pulse[worst] <= 0.02, (worst, errors)
+
+
+def test_bdf2_model_carries_g_k_minus_2_as_a_shift_of_the_bound_block(model, model_bdf2):
+    """The G_(k-2) block: named states, rows copying the G_(k-1) block exactly, and the
+    direct-solve check of its load columns; the backward model has no such block.
+
+    Its exact 0/1 copy rows are what the march does (``WakeState.bound_circulation_prev``
+    is the previous step's ``bound_circulation``); the direct-solve check is exact to
+    round-off as in ``test_circulation_columns_match_a_direct_solve``.
+    """
+    _, bdf2 = model_bdf2
+    lay = bdf2.layout
+    assert lay.n_bound2 == lay.n_bound and model.layout.n_bound2 == 0
+    assert bdf2.n_states == model.n_states + lay.n_bound
+    labels = list(bdf2.system.state_labels)
+    assert labels[lay.bound2.start] == "bound2_j0_i0"
+    assert not any(name.startswith("bound2_") for name in model.system.state_labels)
+    A = bdf2.state_matrix.toarray()
+    expected = np.zeros((lay.n_bound, bdf2.n_states))
+    expected[np.arange(lay.n_bound), lay.bound.start + np.arange(lay.n_bound)] = 1.0
+    assert np.array_equal(A[lay.bound2], expected)
+    _check_circulation_columns(bdf2)
+
+
 @pytest.mark.slow
 def test_linear_model_reproduces_the_march_with_a_rectangular_pulse_thesis_placement(case):
     """Rectangular aileron pulse, thesis placement: normalised RMS error <= 2 % over 2 s.
@@ -208,10 +261,6 @@ def test_panel_average_downwash_is_linearised(case):
     averaged = with_overrides(case, ["aero.trailing_edge_downwash=panel_average"])
     model = linearize(averaged, speed_m_s=SPEED, alpha_rad=ALPHA)
     _check_circulation_columns(model)
-    with pytest.raises(CaseError, match="circulation_rate"):
-        linearize(
-            with_overrides(case, ["aero.circulation_rate=bdf2"]), speed_m_s=SPEED, alpha_rad=ALPHA
-        )
 
 
 def _check_circulation_columns(model):
@@ -225,14 +274,16 @@ def _check_circulation_columns(model):
     q = np.array(model.operating_point["q_static"])
     span_q = ref.solution
     assert span_q.CL == pytest.approx(uvlm.solve(wake, kin, 0.0).CL, rel=1e-12)
-    for block in ("wake", "bound"):
+    fields = {"wake": "circulation", "bound": "bound_circulation"}
+    if lay.n_bound2:
+        fields["bound2"] = "bound_circulation_prev"  # G_(k-2) of the second-order dG/dt
+    for block, field in fields.items():
         x = np.zeros(model.n_states)
-        base = wake.circulation if block == "wake" else wake.bound_circulation
+        base = getattr(wake, field)
         d = 1e-2 * np.abs(base).max() * rng.standard_normal(base.shape)
-        x[lay.wake if block == "wake" else lay.bound] = d.ravel()
+        x[getattr(lay, block)] = d.ravel()
         results = []
         for sign in (1.0, -1.0):
-            field = "circulation" if block == "wake" else "bound_circulation"
             state = dataclasses.replace(wake, **{field: base + sign * d})
             sol = uvlm.solve(state, kin, 0.0)
             results.append(

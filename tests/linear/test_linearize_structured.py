@@ -37,22 +37,29 @@ def model(case):
     return linearize(case, speed_m_s=SPEED, alpha_rad=ALPHA)
 
 
-def test_structured_eigenvalues_match_a_dense_solve():
+@pytest.mark.parametrize("rate", ["backward", "bdf2"])
+def test_structured_eigenvalues_match_a_dense_solve(rate):
     """Shift-invert Arnoldi on the sparse structure against numpy.linalg.eig of dense A.
 
     Small lattice (2 x 6, 4-chord wake: a few hundred states) so the dense solve is cheap.
     Both are backward stable: the eigenvalues agree to ~1e-12 (1e-9 allowed), and each
-    returned vector is an eigenvector of the dense matrix to round-off.
+    returned vector is an eigenvector of the dense matrix to round-off. Under ``bdf2`` the
+    G_(k-2) block must be eliminated as a shift chain (not left in the dense Schur part).
     """
+    from aeroservo.linear.state_matrix import ShiftInvert
+
     small = with_overrides(
         load_case("luton1991"),
         [
             "discretisation.n_span=6",
             "discretisation.n_chord=2",
             "discretisation.wake_length_chords=4",
+            f"aero.circulation_rate={rate}",
         ],
     )
     m = linearize(small, speed_m_s=SPEED, alpha_rad=ALPHA)
+    solver = ShiftInvert(m.state_matrix, m.layout)
+    assert len(solver.chains) == (3 if rate == "bdf2" else 2)  # wake, q history (, G_(k-2))
     z, vecs, part = m.eigen()
     A = np.asarray(m.system.A)
     dense, _ = np.linalg.eig(A)
@@ -124,6 +131,53 @@ def test_load_columns_match_central_differences_of_the_load_routine(model):
         np.testing.assert_allclose(
             cols.d_bound_prev[:, ring], fd_p, rtol=0, atol=1e-8 * scale.max()
         )
+
+
+def test_bdf2_load_columns_are_the_backward_ones_times_the_bdf2_weights(case, model):
+    """Under ``bdf2`` d phi/dG_(k-1) and d phi/dG_(k-2), against the backward model's column.
+
+    The rate enters the load only as rho dG/dt times the plate area, so with the backward
+    difference d phi/dG_(k-1) = -U / dt, and with (3 G_k - 4 G_(k-1) + G_(k-2)) / (2 dt)
+    d phi/dG_(k-1) = -4 U / (2 dt) = 2x and d phi/dG_(k-2) = U / (2 dt) = -1/2x the backward
+    column; d phi/dG_k moves by the difference of the G_k weights (3/2 - 1) U / dt. Same
+    lattice and geometry: equal to round-off (1e-12 of the column scale). The G_(k-2) column
+    also equals a central difference of ``UVLM.loads`` given a G_(k-2) (exact: affine).
+    """
+    bdf2 = linearize(
+        with_overrides(case, ["aero.circulation_rate=bdf2"]), speed_m_s=SPEED, alpha_rad=ALPHA
+    )
+    back, new = model.reference.load_columns, bdf2.reference.load_columns
+    scale = np.abs(back.d_bound_prev).max()
+    atol = 1e-12 * scale
+    assert back.d_bound_prev2.shape[1] == 0
+    np.testing.assert_allclose(new.d_bound_prev, 2.0 * back.d_bound_prev, rtol=0, atol=atol)
+    np.testing.assert_allclose(new.d_bound_prev2, -0.5 * back.d_bound_prev, rtol=0, atol=atol)
+    np.testing.assert_allclose(
+        new.d_bound - back.d_bound, -0.5 * back.d_bound_prev, rtol=0, atol=1e-9 * scale
+    )
+    ref = bdf2.reference
+    q = np.array(bdf2.operating_point["q_static"])
+    uvlm = ref.system.uvlm
+    circ = ref.wake.circulation
+    soup = wake_segments(
+        ref.influence.wake_points_m, circ, True, uvlm.freestream_direction, uvlm.far_length_m
+    )
+    g0, gp0 = ref.solution.bound_circulation, ref.wake.bound_circulation
+    gpp0 = ref.wake.bound_circulation_prev
+
+    def phi(gpp):
+        loads = uvlm.loads(
+            ref.influence.geometry, g0, gp0, soup, circ, 0.0, steady=False, g_prev2=gpp
+        )
+        return stages.load_functional(ref.system, q, loads)
+
+    h = 1e-3 * np.abs(g0).max()
+    for ring in (0, 5, g0.size - 1):
+        d = np.zeros(g0.size)
+        d[ring] = h
+        d = d.reshape(g0.shape)
+        fd = (phi(gpp0 + d) - phi(gpp0 - d)) / (2 * h)
+        np.testing.assert_allclose(new.d_bound_prev2[:, ring], fd, rtol=0, atol=1e-8 * scale)
 
 
 def test_rate_and_near_wake_columns_match_full_solves(case, model):
