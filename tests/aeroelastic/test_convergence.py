@@ -6,6 +6,7 @@ form), and the flutter speed's own convergence on refined lattices of a coarse t
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from aeroservo.aeroelastic.convergence import flutter_convergence, richardson
@@ -100,3 +101,42 @@ def test_flutter_speed_converges_fast_with_the_sheet_near_wake():
     assert abs(speeds[1] / v_ext - 1.0) < 0.02  # the preset's 4 panels
     assert abs(speeds[2] / v_ext - 1.0) < 0.005
     assert result.error_estimate_m_s < 0.5
+
+
+def test_backward_rate_adds_a_first_order_term_that_bdf2_removes():
+    # The coarse wing of the test above under both dGamma/dt formulas (the linear model
+    # carries G_(k-2) under bdf2). Measured 2026-12-20: bdf2 72.93, 78.20, 79.68 m/s at
+    # 2/4/8 panels (order 1.83, Richardson 80.26 +- 0.58); backward 74.69, 79.30, 80.27.
+    # The backward rate lags half a step, an O(dt) error with dt = panel chord / V, so the
+    # difference backward - bdf2 is first order in the panel size (ratio 2 per halving; 1.60
+    # then 1.87 measured, the higher-order remainder fading): the finest ratio is asserted
+    # within +-0.4 of 2. Without that term the bdf2 sequence is second order (1.5-2.5). Fitting
+    # the backward levels with both known orders (V* + a h + b h^2 through three levels)
+    # must give the bdf2 limit within the bdf2 error estimate (measured 80.35 vs 80.26).
+    base = [
+        "discretisation.n_span=8",
+        "discretisation.n_chord=2",
+        "aileron.enabled=false",
+        "structure.n_bending_modes=2",
+        "structure.n_torsion_modes=1",
+    ]
+    results = {
+        rate: flutter_convergence(
+            load_case("luton1991", [*base, f"aero.circulation_rate={rate}"]),
+            [70.0, 80.0, 90.0],
+            alpha_rad=0.0,
+            n_levels=3,
+        )
+        for rate in ("backward", "bdf2")
+    }
+    speeds = {
+        rate: np.array([lv.flutter_speed_m_s for lv in r.levels]) for rate, r in results.items()
+    }
+    bdf2 = results["bdf2"]
+    assert bdf2.note == "" and 1.5 < bdf2.observed_order < 2.5
+    lag = speeds["backward"] - speeds["bdf2"]
+    assert np.all(lag > 0.0)
+    assert lag[1] / lag[2] == pytest.approx(2.0, abs=0.4)
+    h = np.array([1.0, 0.5, 0.25])
+    v_limit = np.linalg.solve(np.column_stack([np.ones(3), h, h**2]), speeds["backward"])[0]
+    assert abs(v_limit - bdf2.extrapolated_speed_m_s) < bdf2.error_estimate_m_s

@@ -148,7 +148,7 @@ def test_linear_model_reproduces_the_march_under_bdf2(model_bdf2):
     assert pulse[worst] <= 0.02, (worst, errors)
 
 
-def test_bdf2_model_carries_g_k_minus_2_as_a_shift_of_the_bound_block(model, model_bdf2):
+def test_bdf2_model_carries_g_k_minus_2_as_a_shift_of_the_bound_block(model, model_bdf2, tmp_path):
     """The G_(k-2) block: named states, rows copying the G_(k-1) block exactly, and the
     direct-solve check of its load columns; the backward model has no such block.
 
@@ -168,6 +168,8 @@ def test_bdf2_model_carries_g_k_minus_2_as_a_shift_of_the_bound_block(model, mod
     expected[np.arange(lay.n_bound), lay.bound.start + np.arange(lay.n_bound)] = 1.0
     assert np.array_equal(A[lay.bound2], expected)
     _check_circulation_columns(bdf2)
+    # a saved model keeps the block (its layout comes from the operating point)
+    assert LinearModel.load(bdf2.save(tmp_path / "bdf2.npz")).layout == lay
 
 
 @pytest.mark.slow
