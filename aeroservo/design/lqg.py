@@ -80,7 +80,7 @@ class LQGResult:
     dt_s: float
 
 
-def lqr_design(plant, *, control_weight: float = 1.0) -> LQRResult:
+def lqr_design(plant, *, control_weight: float = 1.0, region=None) -> LQRResult:
     """Full-state LQR of a design plant (see the module notes).
 
     Parameters
@@ -92,6 +92,11 @@ def lqr_design(plant, *, control_weight: float = 1.0) -> LQRResult:
         scaled), > 0: their rows of ``z`` are multiplied by ``sqrt(c)``, so the cost stays a
         sum of squares for any ``c`` (scaling ``R`` alone would make the cost indefinite
         for ``c < 1``: the rate row couples the state and the input).
+    region : DampingDisk, optional
+        Place every closed-loop pole in this disk (:mod:`aeroservo.design.region`): the
+        Riccati equation is solved for ``((A - c I) / r, B / r)`` with the same weights, whose
+        stabilising gain puts the eigenvalues of ``A - B K`` inside ``|z - c| < r``
+        (prescribed degree of stability; the cost is then that of the mapped system).
 
     Returns
     -------
@@ -106,10 +111,11 @@ def lqr_design(plant, *, control_weight: float = 1.0) -> LQRResult:
     Q = Cz.T @ Cz
     R = Dzu.T @ Dzu
     N = Cz.T @ Dzu
-    K, S, E = ct.dlqr(A, Bu, Q, R, N)
+    Am, Bm = (A, Bu) if region is None else (region.map(A), Bu / region.radius)
+    K, S, E = ct.dlqr(Am, Bm, Q, R, N)
     K, S = np.asarray(K), np.asarray(S)
     for _ in range(_NEWTON_STEPS):
-        K, S = _newton_step(A, Bu, Q, R, N, K)
+        K, S = _newton_step(Am, Bm, Q, R, N, K)
     E = np.linalg.eigvals(A - Bu @ K)
     return LQRResult(K, S, E, Q, R, N)
 
@@ -131,7 +137,12 @@ def _newton_step(A, B, Q, R, N, K):
 
 
 def lqg_design(
-    plant, sensor_noise_rms, *, control_weight: float = 1.0, input_noise_rms: float = 0.0
+    plant,
+    sensor_noise_rms,
+    *,
+    control_weight: float = 1.0,
+    input_noise_rms: float = 0.0,
+    region=None,
 ) -> LQGResult:
     """LQG compensator from the plant's sensors (see the module notes).
 
@@ -146,6 +157,11 @@ def lqg_design(
         Fictitious noise at the aileron command [rad per sample], >= 0: loop-transfer
         recovery at the plant input (Doyle-Stein). As it grows the loop broken at the
         actuator approaches the full-state LQR loop, recovering its margins there.
+    region : DampingDisk, optional
+        Place the regulator's and the estimator's poles (hence, by separation, every
+        closed-loop pole of this plant's loop) in the disk: as :func:`lqr_design`, and the
+        filter Riccati for ``(A - c I) / r`` with the process noise scaled by ``1 / r``
+        (``L = r L_mapped`` puts the eigenvalues of ``A - L C`` inside the disk).
 
     Returns
     -------
@@ -157,10 +173,14 @@ def lqg_design(
             f"sensor_noise_rms = {noise.tolist()}: one value > 0 per sensor "
             f"({list(plant.sensors)}) is required"
         )
-    lqr = lqr_design(plant, control_weight=control_weight)
+    lqr = lqr_design(plant, control_weight=control_weight, region=region)
     if not (np.isfinite(input_noise_rms) and input_noise_rms >= 0):
         raise CaseError(f"input_noise_rms = {input_noise_rms!r}: must be finite and >= 0")
-    A, Bu, Bw, Cy, Dyu, Dyw, *_ = plant.matrices()
+    A_plant, Bu, Bw, Cy, Dyu, Dyw, *_ = plant.matrices()
+    r = 1.0 if region is None else region.radius
+    A = A_plant if region is None else region.map(A_plant)
+    Bu = Bu / r  # the mapped system (identity without a region): L below is r L_mapped
+    Bw = Bw / r
     # the process noise: the gust, and the fictitious input noise of the recovery, which
     # reaches the sensors through their feedthrough of the command as well
     Bw = np.hstack([Bw, input_noise_rms * Bu])
@@ -180,8 +200,9 @@ def lqg_design(
     for _ in range(_NEWTON_STEPS):
         Lt, P = _newton_step(A.T, Cy.T, Qw, R, S, L.T)
         L = Lt.T
+    L, Bu = r * L, Bu * r
     K = lqr.K
-    Ad = A - Bu @ K - L @ (Cy - Dyu @ K)
+    Ad = A_plant - Bu @ K - L @ (Cy - Dyu @ K)
     controller = (Ad, L, -K, np.zeros((1, plant.n_y)))
     return LQGResult(lqr=lqr, L=L, P=np.asarray(P), controller=controller, dt_s=plant.dt_s)
 

@@ -40,6 +40,7 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 
@@ -47,7 +48,11 @@ import numpy as np
 import scipy.linalg
 
 from aeroservo.design.closed_loop import closed_loop_matrices, tustin
+from aeroservo.design.region import damping_disk
 from aeroservo.errors import CaseError, SolverError
+
+#: the disks depend only on (dt, sigma, zeta): computed once per model, not per evaluation
+_damping_disk = functools.lru_cache(maxsize=1024)(damping_disk)
 
 __all__ = [
     "ControllerStructure",
@@ -61,6 +66,13 @@ SCHEDULES = {"none": 1, "linear": 2, "quadratic": 3}
 #: B B^T at the initial point: large enough to make the right-hand side definite, small
 #: enough (1e-6) not to move the objective beyond IPOPT's tolerance.
 _EPS_REL = 1e-6
+
+
+#: Weight of the damping disk's Gramian in the objective (``tr(C P_2 C^T)``, the H2 norm
+#: of the disk-mapped loop): a barrier that grows without bound as a pole reaches the disk,
+#: so the exact-eigenvalue search of the damping stage stays strictly inside; 1 % moves the
+#: optimum's H2 little.
+_DISK_WEIGHT = 0.01
 
 
 @dataclasses.dataclass(frozen=True)
@@ -242,7 +254,17 @@ def _loop(plant, structure, theta):
     return closed_loop_matrices(plant.matrices(), *ctrl)
 
 
-def evaluate_objective(plants, structure: ControllerStructure, theta, decay_rate_1_s=0.0):
+def _disks(plants, sigma, zeta):
+    """One damping disk per plant, or None when ``zeta`` adds nothing to the decay circle."""
+    if zeta <= 0:
+        return None
+    disks = [_damping_disk(p.dt_s, sigma, zeta) for p in plants]
+    return None if all(d.center == 0.0 for d in disks) else disks
+
+
+def evaluate_objective(
+    plants, structure: ControllerStructure, theta, decay_rate_1_s=0.0, damping_ratio=0.0
+):
     """The synthesis objective evaluated with NumPy/SciPy (``inf`` where infeasible).
 
     Parameters
@@ -253,23 +275,32 @@ def evaluate_objective(plants, structure: ControllerStructure, theta, decay_rate
         Scaled parameters.
     decay_rate_1_s : float
         Required decay rate ``sigma`` [1/s].
+    damping_ratio : float
+        Required damping ratio of every pole (through the damping disk), 0: none.
 
     Returns
     -------
     float
         Mean over models of ``tr(C P C^T) + ||D||_F^2`` with ``P`` the Gramian of
         ``A_cl / rho`` (without the ``epsilon`` slack); ``inf`` when some model's loop has
-        ``|z| >= rho = exp(-sigma dt)``.
+        ``|z| >= rho = exp(-sigma dt)`` or, with ``damping_ratio``, a pole outside the disk;
+        with ``damping_ratio``, plus ``0.01 tr(C P_2 C^T)``, ``P_2`` the Gramian of the
+        disk-mapped loop ``(A_cl - c I) / r`` (it keeps the optimum inside the disks).
     """
     theta = np.asarray(theta, dtype=float)
+    disks = _disks(plants, decay_rate_1_s, damping_ratio)
     total = 0.0
-    for plant in plants:
+    for i, plant in enumerate(plants):
         A, B, C, D = _loop(plant, structure, theta)
         rho = math.exp(-decay_rate_1_s * plant.dt_s)
-        if np.max(np.abs(np.linalg.eigvals(A))) >= rho:
+        z = np.linalg.eigvals(A)
+        if np.max(np.abs(z)) >= rho or (disks is not None and disks[i].margin(z) >= 1.0):
             return math.inf
         P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T)
         total += float(np.trace(C @ P @ C.T) + np.sum(D * D))
+        if disks is not None:
+            P2 = scipy.linalg.solve_discrete_lyapunov(disks[i].map(A), B @ B.T)
+            total += _DISK_WEIGHT * float(np.trace(C @ P2 @ C.T))
     return total / len(plants)
 
 
@@ -287,12 +318,48 @@ def _h2_and_radius(plants, structure, theta):
     return np.array(h2), np.array(radii)
 
 
-def _feasible(plants, structure, theta, sigma) -> bool:
-    for plant in plants:
-        A = _loop(plant, structure, theta)[0]
-        if np.max(np.abs(np.linalg.eigvals(A))) >= math.exp(-sigma * plant.dt_s):
+def _feasible(plants, structure, theta, sigma, disks=None) -> bool:
+    for i, plant in enumerate(plants):
+        z = np.linalg.eigvals(_loop(plant, structure, theta)[0])
+        if np.max(np.abs(z)) >= math.exp(-sigma * plant.dt_s):
+            return False
+        if disks is not None and disks[i].margin(z) >= 1.0:
             return False
     return True
+
+
+def _damping_stage(plants, structure, candidates, sigma, zeta):
+    """The damping disks by an exact-eigenvalue search: Nelder-Mead on
+    :func:`evaluate_objective` (with the disk-Gramian barrier, infinite outside a disk or
+    the box) from the best candidate inside every disk. Returns ``(theta, objective,
+    evaluations)``; ``(best candidate, inf, 0)`` when no candidate is inside.
+
+    Why not a Lyapunov constraint for the disk in the NLP as for the decay rate: tried, IPOPT
+    hit its iteration limit on every start (luton1991, 60 and 129 m/s, zeta 0.016) — the
+    disk's Gramian reaches 1e7 near the slow real poles and the equality constraint became
+    too ill-conditioned."""
+    import scipy.optimize
+
+    def f(th):
+        if np.max(np.abs(th)) > 1.0:
+            return math.inf
+        return evaluate_objective(plants, structure, th, sigma, zeta)
+
+    values = [f(th) for th in candidates]
+    k = int(np.argmin(values))
+    if not math.isfinite(values[k]):
+        return candidates[0], math.inf, 0
+    res = scipy.optimize.minimize(
+        lambda th: min(f(th), 1e300),
+        candidates[k],
+        method="Nelder-Mead",
+        options={"xatol": 1e-7, "fatol": 1e-9 * values[k], "maxfev": 200 * structure.n_params},
+    )
+    th = np.asarray(res.x, dtype=float)
+    value = f(th)
+    if not value <= values[k]:
+        return candidates[k], values[k], int(res.nfev)
+    return th, value, int(res.nfev)
 
 
 def _lower(n):
@@ -405,6 +472,7 @@ def synthesize(
     structure: ControllerStructure,
     *,
     decay_rate_1_s: float = 0.0,
+    damping_ratio: float = 0.0,
     n_starts: int = 5,
     seed: int = 0,
     initial_theta=None,
@@ -420,6 +488,13 @@ def synthesize(
     structure : ControllerStructure
     decay_rate_1_s : float
         Required decay rate of every closed-loop eigenvalue at every model [1/s], >= 0.
+    damping_ratio : float
+        Required damping ratio of every closed-loop eigenvalue at every model, in [0, 1):
+        enforced through the damping disk of each model's step
+        (:func:`aeroservo.design.region.damping_disk`): after IPOPT (decay rate), each
+        start is carried into the disks by an exact-eigenvalue search
+        (:func:`_damping_stage`). Starts are drawn inside the disks where the box has such
+        points, otherwise meeting the decay rate only.
     n_starts : int
         Number of IPOPT starts (seeded samples of the box meeting the decay rate).
     seed : int
@@ -447,10 +522,13 @@ def synthesize(
             )
     if not (math.isfinite(decay_rate_1_s) and decay_rate_1_s >= 0):
         raise CaseError(f"decay_rate_1_s = {decay_rate_1_s!r}: must be >= 0 [1/s]")
+    if not (math.isfinite(damping_ratio) and 0 <= damping_ratio < 1):
+        raise CaseError(f"damping_ratio = {damping_ratio!r}: must be in [0, 1)")
     if not (isinstance(n_starts, int) and n_starts >= 1):
         raise CaseError(f"n_starts = {n_starts!r}: must be an integer >= 1")
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
+    disks = _disks(plants, sigma, float(damping_ratio))
     rng = np.random.default_rng(seed)
     starts_theta = []
     if initial_theta is not None:
@@ -461,13 +539,17 @@ def synthesize(
             )
         if _feasible(plants, structure, th, sigma):
             starts_theta.append(th)
-    drawn = 0
+    drawn, decay_only = 0, []
     while len(starts_theta) < n_starts and drawn < max_samples:
         # samples at all scales of the box: uniform direction, log-uniform size
         th = rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
         drawn += 1
-        if _feasible(plants, structure, th, sigma):
+        if _feasible(plants, structure, th, sigma, disks):
             starts_theta.append(th)
+        elif disks is not None and _feasible(plants, structure, th, sigma):
+            decay_only.append(th)
+    # too few starts inside the damping disks: fill up with starts meeting the decay rate
+    starts_theta += decay_only[: n_starts - len(starts_theta)]
     if not starts_theta:
         raise SolverError(
             f"no parameters in the box meet the decay rate {sigma} 1/s at every model "
@@ -497,21 +579,26 @@ def synthesize(
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
         status = solver.stats().get("return_status", "")
         th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
-        f = evaluate_objective(plants, structure, th, sigma)
+        f = evaluate_objective(plants, structure, th, sigma, damping_ratio)
+        polished = None
+        if disks is not None:
+            th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, damping_ratio)
         records.append(
             {
                 "theta0": th0.tolist(),
                 "theta": th.tolist(),
                 "objective": f if math.isfinite(f) else None,
                 "ipopt_status": status,
+                "damping_stage_evaluations": polished,
                 "seconds": time.perf_counter() - ts,
             }
         )
         if f < best_f:
             best, best_f = th, f
     if best is None:
+        what = "the decay rate" if disks is None else f"the decay rate and damping {damping_ratio}"
         raise SolverError(
-            "no IPOPT start ended at parameters meeting the decay rate at every model "
+            f"no start ended at parameters meeting {what} at every model "
             f"(statuses: {sorted({r['ipopt_status'] for r in records})})"
         )
     h2, radii = _h2_and_radius(plants, structure, best)

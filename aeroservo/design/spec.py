@@ -63,6 +63,9 @@ class Objective(_Strict):
     max_tip_twist_deg: float = Field(1.0, gt=0)
     gust_intensity_m2_s: float = Field(1.0, gt=0)
     decay_rate_1_s: float = Field(0.2, ge=0)
+    #: damping ratio every pole of each reduced loop must have (through the damping disk,
+    #: aeroservo.design.region); 0: the decay rate alone
+    damping_ratio: float = Field(0.0, ge=0, lt=1)
     n_starts: int = Field(10, ge=1, le=100)
     seed: int = 0
     hankel_tol: float = Field(1e-2, gt=0, lt=1)
@@ -94,6 +97,11 @@ class LQGPoint(_Strict):
     gust_length_m: float | None = Field(None, gt=0)
     gust_rms_m_s: float = Field(1.0, gt=0)
     hankel_tol: float | None = Field(None, gt=0, lt=1)
+    #: pole region of the point's regulator and estimator (aeroservo.design.region): every
+    #: pole of its reduced loop decays at this rate [1/s] with this damping ratio or more;
+    #: unset: the spec's [objective] values (a damping ratio of 0 designs without a region)
+    decay_rate_1_s: float | None = Field(None, ge=0)
+    damping_ratio: float | None = Field(None, ge=0, lt=1)
 
     @model_validator(mode="after")
     def _one_speed(self):

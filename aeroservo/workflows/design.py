@@ -350,6 +350,7 @@ def _lqg_law(spec, speeds, models, plant_kwargs, v_f, say):
     reductions)``."""
     from aeroservo.controllers import SpeedBands
     from aeroservo.design.lqg import inverse_tustin, lqg_design
+    from aeroservo.design.region import damping_disk
 
     points = lqg_points(spec)
     laws, results, reds, edges = [], [], [], []
@@ -364,11 +365,17 @@ def _lqg_law(spec, speeds, models, plant_kwargs, v_f, say):
             return default if value is None else value
 
         red = reduce_plant(plant, hankel_tol=own("hankel_tol", spec.objective.hankel_tol))
+        zeta = own("damping_ratio", spec.objective.damping_ratio)
+        region = None
+        if zeta > 0:
+            sigma = own("decay_rate_1_s", spec.objective.decay_rate_1_s)
+            region = damping_disk(red.plant.dt_s, sigma, zeta)
         lqg = lqg_design(
             red.plant,
             spec.sensor_noise_rms,
             control_weight=own("control_weight", spec.control_weight),
             input_noise_rms=own("input_noise_rms", spec.lqg_input_noise_rms),
+            region=region,
         )
         Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, red.plant.dt_s)
         say(f"LQG at {speeds[i]:.1f} m/s: {Ac.shape[0]} compensator states")
@@ -402,6 +409,7 @@ def _design_law(spec, speeds, reds, v_f, say):
         [r.plant for r in reds],
         structure,
         decay_rate_1_s=spec.objective.decay_rate_1_s,
+        damping_ratio=spec.objective.damping_ratio,
         n_starts=spec.objective.n_starts,
         seed=spec.objective.seed,
     )

@@ -121,3 +121,31 @@ def test_inverse_tustin_round_trip(plant):
     back = tustin(*cont, plant.dt_s)
     for a, b in zip(back, lqg.controller, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-9 * max(1.0, np.abs(b).max()))
+
+
+def test_lqr_and_lqg_in_a_damping_disk_place_every_pole_inside_it(plant):
+    """With a region the regulator's and the estimator's poles -- and by separation the
+    loop's -- lie in the disk; without it the plain design leaves some pole outside (so the
+    check can fail). References: exact eigenvalues; the mapped Riccati solved by SciPy."""
+    from aeroservo.design.region import damping_disk
+
+    A, Bu, *_ = plant.matrices()
+    # decay >= 1 1/s and zeta >= 0.05: the plain LQG leaves the 20 rad/s torsion at zeta
+    # 0.038 and the 5 rad/s bending at 0.25 1/s; this disk (c 0.35 < r 0.64) contains the
+    # origin, where the plant's delay states sit and no gain can move them
+    disk = damping_disk(plant.dt_s, 1.0, 0.05)
+    plain = lqg_design(plant, [0.5, 0.5, 50.0])
+    A_cl = closed_loop_matrices(plant.matrices(), *plain.controller)[0]
+    assert disk.margin(np.linalg.eigvals(A_cl)) > 1.0
+    lqr = lqr_design(plant, region=disk)
+    assert disk.margin(lqr.E) < 1.0
+    Am, Bm = disk.map(A), Bu / disk.radius
+    S = scipy.linalg.solve_discrete_are(Am, Bm, lqr.Q, lqr.R, s=lqr.N)
+    K = np.linalg.solve(lqr.R + Bm.T @ S @ Bm, Bm.T @ S @ Am + lqr.N.T)
+    # two Riccati solvers on the mapped problem (as the unmapped test above)
+    np.testing.assert_allclose(lqr.K, K, rtol=1e-8, atol=1e-8 * np.abs(K).max())
+    lqg = lqg_design(plant, [0.5, 0.5, 50.0], region=disk)
+    Cy = plant.matrices()[3]
+    assert disk.margin(np.linalg.eigvals(A - lqg.L @ Cy)) < 1.0
+    A_cl = closed_loop_matrices(plant.matrices(), *lqg.controller)[0]
+    assert disk.margin(np.linalg.eigvals(A_cl)) < 1.0

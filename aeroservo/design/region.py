@@ -1,0 +1,139 @@
+r"""A pole region for decay rate *and* damping ratio that Lyapunov and Riccati equations can
+enforce: a disk in the z-plane.
+
+A requirement "every pole decays at ``sigma`` [1/s] or faster **and** has damping ratio
+``zeta`` or more" is the region ``{z = exp(s dt): -Re s >= sigma, -Re s >= zeta |s|}``. It
+is not convex in z, and CasADi has no nonsymmetric eigenvalues; but the eigenvalues of a
+matrix ``A`` lie in the open disk ``|z - c| < r`` exactly when ``(A - c I) / r`` is Schur
+stable, i.e. when a Lyapunov equation for it has a positive definite solution — the same
+certificate the synthesis already uses for ``sigma`` alone (``c = 0``, ``r = exp(-sigma dt)``).
+So the region is replaced by the largest disk inside it that touches the decay circle on the
+positive real axis, ``c + r = exp(-sigma dt)``:
+
+- with ``zeta = 0`` the disk is the decay circle (``c = 0``);
+- with ``zeta > 0`` the centre moves right until every boundary point has damping ``zeta``
+  or more (bisection on ``c``; the damping of the boundary, as a function of the angle,
+  is evaluated exactly through ``s = log(z) / dt`` on a fine grid).
+
+Near ``z = 1`` the disk is the s-plane region ``-Re s >= sigma + omega^2 / (2 R)`` with
+``R = r / (c dt)``: decay ``sigma`` at low frequency, a damping floor that the parabola
+touches near ``omega* = 2 sigma / zeta``, and more than ``zeta`` above and below it (the
+conservatism of one disk, printed by :meth:`DampingDisk.required_damping`). The same disk
+serves the synthesis (a Lyapunov constraint) and LQR/LQG (Riccati on ``(A - c I)/r``,
+whose stabilising solution places ``A - B K`` in the disk: Anderson & Moore's prescribed
+degree of stability, generalised from a circle about the origin to a disk).
+
+The disk contains the origin only while ``c < r``; poles at ``z = 0`` that no gain moves
+(pure delays: the actuator's hold, the wake's shift register) then stay inside. For the
+wing's steps and ``zeta`` of a few per cent it does (luton1991, 60 m/s, zeta 0.016:
+``c = 0.049``, ``r = 0.949``); a demanding region on a coarse step may not, and the Riccati
+or the synthesis then reports that no design meets it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from aeroservo.errors import CaseError
+
+__all__ = ["DampingDisk", "damping_disk"]
+
+#: Angle samples of the disk boundary in (0, pi]: the damping of the boundary is smooth in
+#: the angle, and 4000 samples resolve its minimum to ~1e-6 in zeta.
+_N_ANGLES = 4000
+
+
+@dataclasses.dataclass(frozen=True)
+class DampingDisk:
+    """The disk ``|z - center| < radius`` at one step.
+
+    Attributes
+    ----------
+    center, radius : float
+        Of the disk in the z-plane (dimensionless), ``center + radius = exp(-sigma dt)``.
+    dt_s : float
+        The step it is for [s].
+    decay_rate_1_s, damping_ratio : float
+        The requirement it enforces (sufficient, not necessary).
+    """
+
+    center: float
+    radius: float
+    dt_s: float
+    decay_rate_1_s: float
+    damping_ratio: float
+
+    def contains(self, z) -> np.ndarray:
+        """Bool mask: the eigenvalues ``z`` strictly inside the disk."""
+        return np.abs(np.asarray(z) - self.center) < self.radius
+
+    def margin(self, z) -> float:
+        """``max |z - c| / r`` over the eigenvalues ``z``: < 1 when all lie inside."""
+        z = np.asarray(z)
+        return float(np.max(np.abs(z - self.center))) / self.radius if z.size else 0.0
+
+    def map(self, A: np.ndarray) -> np.ndarray:
+        """``(A - c I) / r``: Schur stable exactly when every eigenvalue of ``A`` is inside."""
+        return (A - self.center * np.eye(A.shape[0])) / self.radius
+
+    def required_damping(self, omega_rad_s) -> np.ndarray:
+        """Damping ratio of the disk's boundary at the frequencies ``omega`` [rad/s] (what a
+        pole at that frequency needs, at least, to lie inside), shape of ``omega``."""
+        zeta, s = _boundary(self.center, self.radius, self.dt_s)
+        om = np.asarray(omega_rad_s, dtype=float)
+        order = np.argsort(s.imag)
+        return np.interp(om, s.imag[order], zeta[order])
+
+
+def _boundary(c: float, r: float, dt: float):
+    phi = np.linspace(1e-6, math.pi, _N_ANGLES)
+    s = np.log(c + r * np.exp(1j * phi)) / dt
+    return -s.real / np.abs(s), s
+
+
+def damping_disk(dt_s: float, decay_rate_1_s: float, damping_ratio: float = 0.0) -> DampingDisk:
+    """The largest disk inside the decay-and-damping region that touches ``exp(-sigma dt)``.
+
+    Parameters
+    ----------
+    dt_s : float
+        Sample time [s], > 0.
+    decay_rate_1_s : float
+        ``sigma`` [1/s], >= 0 (0 with ``zeta > 0`` still gives a disk inside the unit circle
+        except at z = 1).
+    damping_ratio : float
+        ``zeta`` in [0, 1).
+
+    Returns
+    -------
+    DampingDisk
+    """
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise CaseError(f"dt_s = {dt_s!r}: must be > 0 [s]")
+    if not (math.isfinite(decay_rate_1_s) and decay_rate_1_s >= 0):
+        raise CaseError(f"decay_rate_1_s = {decay_rate_1_s!r}: must be >= 0 [1/s]")
+    if not (math.isfinite(damping_ratio) and 0 <= damping_ratio < 1):
+        raise CaseError(f"damping_ratio = {damping_ratio!r}: must be in [0, 1)")
+    rho0 = math.exp(-decay_rate_1_s * dt_s)
+
+    def ok(c):
+        return float(np.min(_boundary(c, rho0 - c, dt_s)[0])) >= damping_ratio
+
+    if ok(0.0):
+        c = 0.0
+    else:
+        lo, hi = 0.0, rho0 * (1 - 1e-9)
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if ok(mid) else (mid, hi)
+        c = hi
+    return DampingDisk(
+        center=c,
+        radius=rho0 - c,
+        dt_s=float(dt_s),
+        decay_rate_1_s=float(decay_rate_1_s),
+        damping_ratio=float(damping_ratio),
+    )
