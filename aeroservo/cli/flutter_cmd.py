@@ -82,9 +82,20 @@ def flutter(
         typer.Option(
             "--converge",
             help="Sweep on 2-3 lattices refined 2x chordwise (the step follows) and report "
-            "each flutter speed [m/s], the observed order and the Richardson value [m/s].",
+            "each flutter speed [m/s], the one-order fit (observed order, Richardson value) "
+            "and the known-order extrapolation (--orders) with its estimated error [m/s], "
+            "and the case's lattice's error against the latter, which the 1 % bar uses.",
         ),
     ] = False,
+    orders: Annotated[
+        str | None,
+        typer.Option(
+            "--orders",
+            help="Known error orders of --converge's extrapolation, increasing, e.g. 1,2 [-]; "
+            "default 1,2 under aero.circulation_rate = backward (its O(dt) lag, the step "
+            "following the lattice, and the lattice's O(h^2)), 2,3 under bdf2.",
+        ),
+    ] = None,
     levels: Annotated[
         int, typer.Option("--levels", help="Lattices of --converge (2 or 3) [-].")
     ] = 3,
@@ -134,7 +145,10 @@ def flutter(
         if method != "uvlm":
             raise ArgumentError("--converge refines the vortex lattice: use it with --method uvlm")
         with options.session() as session:
-            _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json, session)
+            known = _parse_orders(orders, levels)
+            _converge(
+                wing, values, alpha_deg, trim_lift_N, levels, refine_span, known, as_json, session
+            )
         return
     law = None
     if controller_file is not None:
@@ -218,7 +232,30 @@ def _open_loop(wing, values, kwargs, *, show_bar: bool):
         )
 
 
-def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json, session):
+_ORDERS_FROM = {"backward": "backward dGamma/dt", "bdf2": "bdf2 dGamma/dt", "given": "--orders"}
+
+
+def _parse_orders(text, levels):
+    """``--orders`` as a tuple of floats (None: the case's default)."""
+    if text is None:
+        return None
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        values = ()
+    if (
+        len(values) < levels - 1
+        or not all(math.isfinite(p) and p > 0 for p in values)
+        or any(b <= a for a, b in zip(values, values[1:], strict=False))
+    ):
+        raise ArgumentError(
+            f"--orders = {text!r}: give {max(levels - 1, 1)} positive increasing orders "
+            "(one fewer than --levels), e.g. 1,2"
+        )
+    return values
+
+
+def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, known, as_json, session):
     from aeroservo.aeroelastic.convergence import flutter_convergence
 
     def show(k, n, level):
@@ -237,6 +274,7 @@ def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json
         trim_lift_N=trim_lift_N,
         n_levels=levels,
         refine_span=refine_span,
+        known_orders=known,
         progress=show,
         executor=session,  # passed on to each level's flutter_sweep
     )
@@ -245,21 +283,51 @@ def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, as_json
     if as_json:
         emit_json(payload)
         return
+    for line in _convergence_lines(result):
+        typer.echo(line)
+
+
+def _convergence_lines(result) -> list[str]:
+    """The printed table of a ``ConvergenceResult``: levels, both extrapolations, the bar."""
+    from aeroservo.aeroelastic.convergence import BAR_REL
+
+    v_known = result.known_order_speed_m_s
+    lines = []
     for lv in result.levels:
         v = lv.flutter_speed_m_s
-        typer.echo(
-            f"{lv.n_chord:4d} x {lv.n_span:<4d} flutter {'none' if v is None else f'{v:8.2f} m/s'}"
+        rel = "" if v is None or v_known is None else f"  {100 * (v / v_known - 1):+6.2f} %"
+        lines.append(
+            f"{lv.n_chord:4d} x {lv.n_span:<4d} flutter "
+            + ("none" if v is None else f"{v:8.2f} m/s")
+            + rel
         )
+    if v_known is not None:
+        lines[0] += " vs the known-order value"
     order = result.observed_order
-    typer.echo(
-        "observed order "
-        + ("n/a" if order is None else f"{order:.2f}")
-        + (
-            ""
-            if result.extrapolated_speed_m_s is None
-            else f"; Richardson {result.extrapolated_speed_m_s:.2f} m/s "
-            f"(estimated error of the finest lattice {result.error_estimate_m_s:.2f} m/s)"
+    line = "one-order fit: observed order " + ("n/a" if order is None else f"{order:.2f}")
+    if result.extrapolated_speed_m_s is not None:
+        line += (
+            f"; Richardson {result.extrapolated_speed_m_s:.2f} m/s (estimated error of the "
+            f"finest lattice {result.error_estimate_m_s:.2f} m/s); coarsest lattice "
+            f"{100 * result.coarsest_error_one_order_rel:+.2f} %"
         )
-    )
+    lines.append(line)
+    if v_known is not None:
+        orders = ", ".join(f"{p:g}" for p in result.known_orders)
+        coarse = result.levels[0]
+        lines.append(
+            f"known orders {orders} ({_ORDERS_FROM.get(result.orders_source, 'given')}): "
+            f"{v_known:.2f} +- "
+            f"{result.known_order_error_m_s:.2f} m/s; coarsest lattice "
+            f"{100 * result.coarsest_error_rel:+.2f} %"
+        )
+        lines.append(
+            f"{100 * BAR_REL:g} % bar: {coarse.n_chord} x {coarse.n_span} "
+            f"{'within' if result.meets_bar else 'outside'} "
+            f"({100 * result.coarsest_error_rel:+.2f} % +- "
+            f"{100 * result.known_order_error_m_s / v_known:.2f} %), judged against the "
+            f"known-order value ({result.bar_reason})"
+        )
     if result.note:
-        typer.echo(f"note: {result.note}")
+        lines.append(f"note: {result.note}")
+    return lines

@@ -1,7 +1,8 @@
 """Lattice convergence of the flutter speed (issue 11, item 4).
 
-References: Richardson extrapolation of a sequence with a known limit and order (closed
-form), and the flutter speed's own convergence on refined lattices of a coarse thesis wing.
+References: Richardson and known-order extrapolation of sequences with a known limit and
+known terms (closed forms), and the flutter speed's own convergence on refined lattices of a
+coarse thesis wing, whose backward-rate levels are extrapolated against bdf2's own limit.
 """
 
 from __future__ import annotations
@@ -9,7 +10,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from aeroservo.aeroelastic.convergence import flutter_convergence, richardson
+from aeroservo.aeroelastic.convergence import (
+    BAR_REL,
+    ConvergenceLevel,
+    convergence_from_levels,
+    flutter_convergence,
+    known_order_extrapolation,
+    richardson,
+)
 from aeroservo.config import load_case
 from aeroservo.errors import CaseError
 
@@ -29,6 +37,82 @@ def test_richardson_recovers_a_known_limit_and_order():
     assert observed is None and "monoton" in note
     with pytest.raises(CaseError):
         richardson([1.0], 2.0)
+
+
+H = np.array([1.0, 0.5, 0.25])  # mesh sizes of three levels refined 2x
+
+
+def test_known_orders_recover_the_limit_of_two_terms_exactly():
+    # V(h) = V* + a h + b h^2 (the backward rate's lag and the lattice's second-order term,
+    # with the coarse wing's fitted sizes a = 1.2, b = -2.1): orders 1 and 2 give V* exactly;
+    # the error estimate is the last elimination's correction, in closed form 2 |b| h_3^2
+    # (the finer two levels with order 1 alone: V* - 2 b h_3^2), and it is at least the
+    # difference to the one-order value.
+    v_star, a, b = 80.0, 1.2, -2.1
+    values = v_star + a * H + b * H**2
+    extrapolated, change = known_order_extrapolation(values, 2.0, (1.0, 2.0))
+    assert extrapolated == pytest.approx(v_star, rel=1e-14)
+    assert change == pytest.approx(2.0 * abs(b) * H[2] ** 2, rel=1e-12)
+    # one fitted power is biased: apparent order ~3.4 (neither 1 nor 2) and the limit
+    # V_3 - d2^2 / (d1 - d2) in closed form (d = successive differences), 0.18 above V*
+    observed, _, one_order, _ = richardson(values, 2.0)
+    d1, d2 = values[0] - values[1], values[1] - values[2]
+    assert one_order == pytest.approx(values[2] - d2**2 / (d1 - d2), rel=1e-14)
+    assert observed > 3.0 and one_order - v_star > 0.15
+    # bdf2's orders 2 and 3 on V* + b h^2 + c h^3, and one order on two levels: exact
+    values = v_star + b * H**2 + 0.7 * H**3
+    assert known_order_extrapolation(values, 2.0, (2.0, 3.0))[0] == pytest.approx(v_star)
+    extrapolated, change = known_order_extrapolation(v_star + a * H[:2], 2.0, (1.0,))
+    assert extrapolated == pytest.approx(v_star, rel=1e-14)
+    assert change == pytest.approx(abs(a) * H[1], rel=1e-12)  # |V_ext - V_finest|
+
+
+def test_known_order_error_estimate_bounds_a_higher_order_remainder():
+    # A remainder c h^3 left by orders 1 and 2 (ratio 2, h = 1, 1/2, 1/4): eliminating h
+    # leaves -6 c h^3 on the pairs, eliminating h^2 then leaves c/8 (closed form); the
+    # estimate, the change when the coarsest level is dropped, is 7 c/32: it bounds the error.
+    c = 0.8
+    extrapolated, change = known_order_extrapolation(5.0 + c * H**3, 2.0, (1.0, 2.0))
+    assert extrapolated - 5.0 == pytest.approx(c / 8.0, rel=1e-12)
+    assert change == pytest.approx(7.0 * c / 32.0, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("values", "orders", "needle"),
+    [
+        ([1.0, 2.0, 3.0], (2.0, 1.0), "increasing"),
+        ([1.0, 2.0, 3.0], (1.0,), "need 2"),
+        ([1.0, 2.0, 3.0], (0.0, 1.0), "> 0"),
+        ([1.0], (), ">= 2 finite values"),
+        ([1.0, float("nan")], (1.0,), ">= 2 finite values"),
+    ],
+)
+def test_known_order_extrapolation_refuses_bad_input_in_one_line(values, orders, needle):
+    with pytest.raises(CaseError, match=needle):
+        known_order_extrapolation(values, 2.0, orders)
+
+
+def test_bar_is_judged_against_the_known_order_value_of_the_measured_levels():
+    # The thesis wing's measured default-lattice levels (docs/flutter.md: 79.60, 80.48,
+    # 80.55 m/s at 4/8/16 x 16, backward rate). By hand: order 1 eliminated, 2 x 80.48 -
+    # 79.60 = 81.36 and 2 x 80.55 - 80.48 = 80.62; then order 2, (4 x 80.62 - 81.36) / 3 =
+    # 80.3733 m/s. The 4-panel lattice is 79.60 / 80.3733 - 1 = -0.962 % from it (within the
+    # 1 % bar) and 79.60 / 80.556 - 1 = -1.19 % from the one-order value (outside).
+    levels = [
+        ConvergenceLevel(4 * 2**k, 16, v, 19.2, None, None, 1.0)
+        for k, v in enumerate([79.60, 80.48, 80.55])
+    ]
+    result = convergence_from_levels(levels, 2.0, known_orders=(1.0, 2.0), orders_source="backward")
+    assert result.known_order_speed_m_s == pytest.approx(241.12 / 3.0, rel=1e-12)
+    assert result.coarsest_error_rel == pytest.approx(79.60 / (241.12 / 3.0) - 1.0, rel=1e-12)
+    assert result.bar_reference == "known_orders" and result.meets_bar
+    assert abs(result.coarsest_error_rel) <= BAR_REL < abs(result.coarsest_error_one_order_rel)
+    # the estimate: the larger of the dropped-level change |80.3733 - 80.62| and the
+    # difference to the one-order value (80.556 - 80.373)
+    assert result.known_order_error_m_s == pytest.approx(80.62 - 241.12 / 3.0, rel=1e-9)
+    payload = result.to_json()
+    assert payload["bar"]["reference"] == "known_orders" and payload["bar"]["meets"] is True
+    assert payload["known_orders"] == [1.0, 2.0] and "half-step lag" in payload["bar"]["reason"]
 
 
 @pytest.mark.slow
@@ -113,6 +197,7 @@ def test_backward_rate_adds_a_first_order_term_that_bdf2_removes():
     # within +-0.4 of 2. Without that term the bdf2 sequence is second order (1.5-2.5). Fitting
     # the backward levels with both known orders (V* + a h + b h^2 through three levels)
     # must give the bdf2 limit within the bdf2 error estimate (measured 80.35 vs 80.26).
+    # That fit is the result's known-order value (no extra sweep).
     base = [
         "discretisation.n_span=8",
         "discretisation.n_chord=2",
@@ -137,6 +222,14 @@ def test_backward_rate_adds_a_first_order_term_that_bdf2_removes():
     lag = speeds["backward"] - speeds["bdf2"]
     assert np.all(lag > 0.0)
     assert lag[1] / lag[2] == pytest.approx(2.0, abs=0.4)
-    h = np.array([1.0, 0.5, 0.25])
-    v_limit = np.linalg.solve(np.column_stack([np.ones(3), h, h**2]), speeds["backward"])[0]
+    # the result's known-order value (orders 1, 2 by default under backward) is that fit,
+    # checked against a direct solve of the 3 x 3 system
+    backward = results["backward"]
+    assert backward.known_orders == (1.0, 2.0) and bdf2.known_orders == (2.0, 3.0)
+    v_limit = np.linalg.solve(np.column_stack([np.ones(3), H, H**2]), speeds["backward"])[0]
+    assert backward.known_order_speed_m_s == pytest.approx(v_limit, rel=1e-12)
     assert abs(v_limit - bdf2.extrapolated_speed_m_s) < bdf2.error_estimate_m_s
+    # its error estimate (measured 0.89 m/s: the 2-panel level is far from asymptotic) covers
+    # the distance to both bdf2 limits (80.26 one-order, 80.20 with orders 2 and 3)
+    for v_bdf2 in (bdf2.extrapolated_speed_m_s, bdf2.known_order_speed_m_s):
+        assert abs(backward.known_order_speed_m_s - v_bdf2) < backward.known_order_error_m_s
