@@ -83,8 +83,10 @@ def flutter(
             "--converge",
             help="Sweep on 2-3 lattices refined 2x chordwise (the step follows) and report "
             "each flutter speed [m/s], the one-order fit (observed order, Richardson value) "
-            "and the known-order extrapolation (--orders) with its estimated error [m/s], "
-            "and the case's lattice's error against the latter, which the 1 % bar uses.",
+            "and the known-order extrapolation (--orders) with its estimated error [m/s]; "
+            "the case's lattice's error [%] against both. The 1 % bar uses the known-order "
+            "value: one fitted power folds the levels' two terms (the rate's O(dt) lag, the "
+            "lattice's O(h^2)) into an apparent order that biases its limit.",
         ),
     ] = False,
     orders: Annotated[
