@@ -16,7 +16,7 @@ import pytest
 
 from aeroservo import signals
 from aeroservo.design.certificate import certify
-from aeroservo.design.closed_loop import tustin
+from aeroservo.design.closed_loop import closed_loop_matrices, tustin
 from aeroservo.design.output_feedback import (
     ControllerStructure,
     evaluate_objective,
@@ -55,6 +55,43 @@ def test_two_gain_optimum_beats_the_best_point_of_a_dense_grid(toy):
     # the result meets the decay-rate constraint on the exact eigenvalues
     for plant, radius in zip(plants, result.spectral_radii, strict=True):
         assert radius < math.exp(-sigma * plant.dt_s)
+
+
+def test_damping_requirement_optimum_beats_the_grid_and_meets_zeta_on_exact_poles(toy):
+    """With ``damping_ratio`` the optimum lies in every model's damping disk: each complex
+    pole of each loop has zeta >= 0.022 and decays at >= 0.2 1/s (exact eigenvalues), while
+    the decay-only optimum does not (zeta 0.021 at 60 m/s: the requirement binds); and it is
+    at least as good as the best feasible point of an 81 x 81 grid of the same objective
+    (within 1 %, as the test above)."""
+    plants = plants_at(toy, (60.0, 90.0, 120.0))
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    sigma, zeta = 0.2, 0.022
+
+    def worst(theta):
+        zs, decay = [], []
+        for p in plants:
+            A = closed_loop_matrices(p.matrices(), *structure.discrete(theta, p.speed_m_s, p.dt_s))[
+                0
+            ]
+            z = np.linalg.eigvals(A)
+            s = np.log(z[np.abs(z) > 1e-12].astype(complex)) / p.dt_s
+            decay.append(np.min(-s.real))
+            zs.append(np.min(-s.real[s.imag > 1e-6] / np.abs(s[s.imag > 1e-6])))
+        return min(zs), min(decay)
+
+    plain = synthesize(plants, structure, decay_rate_1_s=sigma, n_starts=3, seed=1)
+    assert worst(plain.theta)[0] < zeta
+    result = synthesize(
+        plants, structure, decay_rate_1_s=sigma, damping_ratio=zeta, n_starts=3, seed=1
+    )
+    z_min, decay_min = worst(result.theta)
+    assert z_min >= zeta and decay_min >= sigma
+    grid = np.linspace(-1.0, 1.0, 81)
+    best = min(
+        evaluate_objective(plants, structure, [a, b], sigma, zeta) for a in grid for b in grid
+    )
+    assert math.isfinite(best)
+    assert result.objective <= 1.01 * best
 
 
 def test_tustin_inside_the_synthesis_equals_python_control():
