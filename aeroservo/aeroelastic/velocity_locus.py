@@ -148,7 +148,12 @@ def aeroelastic_selector(max_frequency_rad_s: float, dt_s: float | None, max_dam
 
 
 def structural_mode_mask(
-    eigenvalues, eigenvectors, state_labels, n_modes: int, circulation_scale: float
+    eigenvalues,
+    eigenvectors,
+    state_labels,
+    n_modes: int,
+    circulation_scale: float,
+    min_share: float | None = None,
 ) -> np.ndarray:
     """The ``n_modes`` eigenvalues of a wing model with the largest structural share.
 
@@ -164,6 +169,10 @@ def structural_mode_mask(
     circulation_scale : float
         Circulation per unit incidence, ``pi V c`` [m^2/s]: circulations divided by it are
         comparable with the coordinates.
+    min_share : float, optional
+        Also choose every eigenvalue whose structural share is at least this: a closed loop
+        adds poles of large structural share (the controller's and actuator's, slow and
+        real), which can push a structural mode out of the ``n_modes`` largest shares.
 
     Returns
     -------
@@ -195,6 +204,8 @@ def structural_mode_mask(
     chosen = candidates[np.argsort(-share[candidates], kind="stable")[:n_modes]]
     mask = np.zeros(values.size, dtype=bool)
     mask[chosen] = True
+    if min_share is not None:
+        mask[candidates[share[candidates] >= min_share]] = True
     return mask
 
 

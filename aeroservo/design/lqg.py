@@ -143,6 +143,7 @@ def lqg_design(
     control_weight: float = 1.0,
     input_noise_rms: float = 0.0,
     region=None,
+    estimator_region="same",
 ) -> LQGResult:
     """LQG compensator from the plant's sensors (see the module notes).
 
@@ -162,6 +163,8 @@ def lqg_design(
         closed-loop pole of this plant's loop) in the disk: as :func:`lqr_design`, and the
         filter Riccati for ``(A - c I) / r`` with the process noise scaled by ``1 / r``
         (``L = r L_mapped`` puts the eigenvalues of ``A - L C`` inside the disk).
+    estimator_region : DampingDisk or None or "same"
+        The estimator's own region (None: the plain Kalman predictor); default: ``region``.
 
     Returns
     -------
@@ -177,8 +180,10 @@ def lqg_design(
     if not (np.isfinite(input_noise_rms) and input_noise_rms >= 0):
         raise CaseError(f"input_noise_rms = {input_noise_rms!r}: must be finite and >= 0")
     A_plant, Bu, Bw, Cy, Dyu, Dyw, *_ = plant.matrices()
-    r = 1.0 if region is None else region.radius
-    A = A_plant if region is None else region.map(A_plant)
+    same = isinstance(estimator_region, str) and estimator_region == "same"
+    est = region if same else estimator_region
+    r = 1.0 if est is None else est.radius
+    A = A_plant if est is None else est.map(A_plant)
     Bu = Bu / r  # the mapped system (identity without a region): L below is r L_mapped
     Bw = Bw / r
     # the process noise: the gust, and the fictitious input noise of the recovery, which

@@ -40,7 +40,6 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import time
 
@@ -48,11 +47,8 @@ import numpy as np
 import scipy.linalg
 
 from aeroservo.design.closed_loop import closed_loop_matrices, tustin
-from aeroservo.design.region import damping_disk
+from aeroservo.design.region import region_shortfall
 from aeroservo.errors import CaseError, SolverError
-
-#: the disks depend only on (dt, sigma, zeta): computed once per model, not per evaluation
-_damping_disk = functools.lru_cache(maxsize=1024)(damping_disk)
 
 __all__ = [
     "ControllerStructure",
@@ -66,13 +62,6 @@ SCHEDULES = {"none": 1, "linear": 2, "quadratic": 3}
 #: B B^T at the initial point: large enough to make the right-hand side definite, small
 #: enough (1e-6) not to move the objective beyond IPOPT's tolerance.
 _EPS_REL = 1e-6
-
-
-#: Weight of the damping disk's Gramian in the objective (``tr(C P_2 C^T)``, the H2 norm
-#: of the disk-mapped loop): a barrier that grows without bound as a pole reaches the disk,
-#: so the exact-eigenvalue search of the damping stage stays strictly inside; 1 % moves the
-#: optimum's H2 little.
-_DISK_WEIGHT = 0.01
 
 
 @dataclasses.dataclass(frozen=True)
@@ -254,14 +243,6 @@ def _loop(plant, structure, theta):
     return closed_loop_matrices(plant.matrices(), *ctrl)
 
 
-def _disks(plants, sigma, zeta):
-    """One damping disk per plant, or None when ``zeta`` adds nothing to the decay circle."""
-    if zeta <= 0:
-        return None
-    disks = [_damping_disk(p.dt_s, sigma, zeta) for p in plants]
-    return None if all(d.center == 0.0 for d in disks) else disks
-
-
 def evaluate_objective(
     plants, structure: ControllerStructure, theta, decay_rate_1_s=0.0, damping_ratio=0.0
 ):
@@ -276,31 +257,29 @@ def evaluate_objective(
     decay_rate_1_s : float
         Required decay rate ``sigma`` [1/s].
     damping_ratio : float
-        Required damping ratio of every pole (through the damping disk), 0: none.
+        Required damping ratio of every complex pole, 0: none (exact eigenvalues,
+        :func:`aeroservo.design.region.region_shortfall`).
 
     Returns
     -------
     float
         Mean over models of ``tr(C P C^T) + ||D||_F^2`` with ``P`` the Gramian of
         ``A_cl / rho`` (without the ``epsilon`` slack); ``inf`` when some model's loop has
-        ``|z| >= rho = exp(-sigma dt)`` or, with ``damping_ratio``, a pole outside the disk;
-        with ``damping_ratio``, plus ``0.01 tr(C P_2 C^T)``, ``P_2`` the Gramian of the
-        disk-mapped loop ``(A_cl - c I) / r`` (it keeps the optimum inside the disks).
+        ``|z| >= rho = exp(-sigma dt)`` or, with ``damping_ratio``, a complex pole of lower
+        damping.
     """
     theta = np.asarray(theta, dtype=float)
-    disks = _disks(plants, decay_rate_1_s, damping_ratio)
     total = 0.0
-    for i, plant in enumerate(plants):
+    for plant in plants:
         A, B, C, D = _loop(plant, structure, theta)
         rho = math.exp(-decay_rate_1_s * plant.dt_s)
         z = np.linalg.eigvals(A)
-        if np.max(np.abs(z)) >= rho or (disks is not None and disks[i].margin(z) >= 1.0):
+        if np.max(np.abs(z)) >= rho:
+            return math.inf
+        if damping_ratio > 0 and region_shortfall(z, plant.dt_s, 0.0, damping_ratio) >= 0:
             return math.inf
         P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T)
         total += float(np.trace(C @ P @ C.T) + np.sum(D * D))
-        if disks is not None:
-            P2 = scipy.linalg.solve_discrete_lyapunov(disks[i].map(A), B @ B.T)
-            total += _DISK_WEIGHT * float(np.trace(C @ P2 @ C.T))
     return total / len(plants)
 
 
@@ -318,26 +297,28 @@ def _h2_and_radius(plants, structure, theta):
     return np.array(h2), np.array(radii)
 
 
-def _feasible(plants, structure, theta, sigma, disks=None) -> bool:
-    for i, plant in enumerate(plants):
+def _feasible(plants, structure, theta, sigma, zeta=0.0) -> bool:
+    for plant in plants:
         z = np.linalg.eigvals(_loop(plant, structure, theta)[0])
         if np.max(np.abs(z)) >= math.exp(-sigma * plant.dt_s):
             return False
-        if disks is not None and disks[i].margin(z) >= 1.0:
+        if zeta > 0 and region_shortfall(z, plant.dt_s, 0.0, zeta) >= 0:
             return False
     return True
 
 
 def _damping_stage(plants, structure, candidates, sigma, zeta):
-    """The damping disks by an exact-eigenvalue search: Nelder-Mead on
-    :func:`evaluate_objective` (with the disk-Gramian barrier, infinite outside a disk or
-    the box) from the best candidate inside every disk. Returns ``(theta, objective,
-    evaluations)``; ``(best candidate, inf, 0)`` when no candidate is inside.
+    """The damping requirement by an exact-eigenvalue search: Nelder-Mead on
+    :func:`evaluate_objective` (infinite where a complex pole has less damping, or outside
+    the box) from the best candidate that meets it. Returns ``(theta, objective,
+    evaluations)``; ``(first candidate, inf, 0)`` when no candidate meets it.
 
-    Why not a Lyapunov constraint for the disk in the NLP as for the decay rate: tried, IPOPT
-    hit its iteration limit on every start (luton1991, 60 and 129 m/s, zeta 0.016) — the
-    disk's Gramian reaches 1e7 near the slow real poles and the equality constraint became
-    too ill-conditioned."""
+    Why not a Lyapunov constraint in the NLP as for the decay rate: one for the damping disk
+    (:mod:`aeroservo.design.region`) was tried, and IPOPT hit its iteration limit on every
+    start (luton1991, 60 and 129 m/s, zeta 0.016) -- the disk's Gramian reaches 1e7 near
+    the slow real poles and the equality became too ill-conditioned; and the disk is
+    conservative away from its tangency (zeta 0.025 needed at 226 rad/s for 0.016), which
+    bought damping with phase margin (demo: PM 40 deg). The exact region has neither."""
     import scipy.optimize
 
     def f(th):
@@ -490,11 +471,9 @@ def synthesize(
         Required decay rate of every closed-loop eigenvalue at every model [1/s], >= 0.
     damping_ratio : float
         Required damping ratio of every closed-loop eigenvalue at every model, in [0, 1):
-        enforced through the damping disk of each model's step
-        (:func:`aeroservo.design.region.damping_disk`): after IPOPT (decay rate), each
-        start is carried into the disks by an exact-eigenvalue search
-        (:func:`_damping_stage`). Starts are drawn inside the disks where the box has such
-        points, otherwise meeting the decay rate only.
+        enforced on exact eigenvalues: after IPOPT (decay rate), each start is carried into
+        the region by an exact-eigenvalue search (:func:`_damping_stage`). Starts are drawn
+        meeting it where the box has such points, otherwise meeting the decay rate only.
     n_starts : int
         Number of IPOPT starts (seeded samples of the box meeting the decay rate).
     seed : int
@@ -528,7 +507,7 @@ def synthesize(
         raise CaseError(f"n_starts = {n_starts!r}: must be an integer >= 1")
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
-    disks = _disks(plants, sigma, float(damping_ratio))
+    zeta = float(damping_ratio)
     rng = np.random.default_rng(seed)
     starts_theta = []
     if initial_theta is not None:
@@ -544,11 +523,11 @@ def synthesize(
         # samples at all scales of the box: uniform direction, log-uniform size
         th = rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
         drawn += 1
-        if _feasible(plants, structure, th, sigma, disks):
+        if _feasible(plants, structure, th, sigma, zeta):
             starts_theta.append(th)
-        elif disks is not None and _feasible(plants, structure, th, sigma):
+        elif zeta > 0 and _feasible(plants, structure, th, sigma):
             decay_only.append(th)
-    # too few starts inside the damping disks: fill up with starts meeting the decay rate
+    # too few starts meeting the damping ratio: fill up with starts meeting the decay rate
     starts_theta += decay_only[: n_starts - len(starts_theta)]
     if not starts_theta:
         raise SolverError(
@@ -581,8 +560,8 @@ def synthesize(
         th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
         f = evaluate_objective(plants, structure, th, sigma, damping_ratio)
         polished = None
-        if disks is not None:
-            th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, damping_ratio)
+        if zeta > 0:
+            th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
         records.append(
             {
                 "theta0": th0.tolist(),
@@ -596,7 +575,7 @@ def synthesize(
         if f < best_f:
             best, best_f = th, f
     if best is None:
-        what = "the decay rate" if disks is None else f"the decay rate and damping {damping_ratio}"
+        what = "the decay rate" if zeta == 0 else f"the decay rate and damping {zeta}"
         raise SolverError(
             f"no start ended at parameters meeting {what} at every model "
             f"(statuses: {sorted({r['ipopt_status'] for r in records})})"

@@ -1,33 +1,31 @@
-r"""A pole region for decay rate *and* damping ratio that Lyapunov and Riccati equations can
-enforce: a disk in the z-plane.
+r"""Pole regions for decay rate *and* damping ratio: the exact region on eigenvalues, and a
+z-plane disk inside it that Lyapunov and Riccati equations can enforce.
 
 A requirement "every pole decays at ``sigma`` [1/s] or faster **and** has damping ratio
-``zeta`` or more" is the region ``{z = exp(s dt): -Re s >= sigma, -Re s >= zeta |s|}``. It
-is not convex in z, and CasADi has no nonsymmetric eigenvalues; but the eigenvalues of a
-matrix ``A`` lie in the open disk ``|z - c| < r`` exactly when ``(A - c I) / r`` is Schur
-stable, i.e. when a Lyapunov equation for it has a positive definite solution — the same
-certificate the synthesis already uses for ``sigma`` alone (``c = 0``, ``r = exp(-sigma dt)``).
-So the region is replaced by the largest disk inside it that touches the decay circle on the
-positive real axis, ``c + r = exp(-sigma dt)``:
+``zeta`` or more" is the region ``{z = exp(s dt): -Re s >= sigma, -Re s >= zeta |s|}``.
 
-- with ``zeta = 0`` the disk is the decay circle (``c = 0``);
-- with ``zeta > 0`` the centre moves right until every boundary point has damping ``zeta``
-  or more (bisection on ``c``; the damping of the boundary, as a function of the angle,
-  is evaluated exactly through ``s = log(z) / dt`` on a fine grid).
+- :func:`region_shortfall` measures it on eigenvalues (exact; what the synthesis's
+  exact-eigenvalue stage uses).
+- It is not convex in z and has no Lyapunov certificate; but the eigenvalues of a matrix
+  ``A`` lie in the open disk ``|z - c| < r`` exactly when ``(A - c I) / r`` is Schur stable.
+  :func:`damping_disk` is the largest disk inside the region that touches the decay circle
+  on the positive real axis, ``c + r = exp(-sigma dt)`` (with ``zeta = 0`` the decay circle
+  itself; with ``zeta > 0`` the centre moves right until every boundary point has damping
+  ``zeta`` or more: bisection on ``c``, the boundary's damping evaluated exactly through
+  ``s = log(z) / dt`` on a fine grid). LQR/LQG use it (Riccati on ``(A - c I)/r``, whose
+  stabilising solution places ``A - B K`` in the disk: Anderson & Moore's prescribed degree
+  of stability, generalised from a circle about the origin to a disk).
 
 Near ``z = 1`` the disk is the s-plane region ``-Re s >= sigma + omega^2 / (2 R)`` with
 ``R = r / (c dt)``: decay ``sigma`` at low frequency, a damping floor that the parabola
 touches near ``omega* = 2 sigma / zeta``, and more than ``zeta`` above and below it (the
-conservatism of one disk, printed by :meth:`DampingDisk.required_damping`). The same disk
-serves the synthesis (a Lyapunov constraint) and LQR/LQG (Riccati on ``(A - c I)/r``,
-whose stabilising solution places ``A - B K`` in the disk: Anderson & Moore's prescribed
-degree of stability, generalised from a circle about the origin to a disk).
+conservatism of one disk, printed by :meth:`DampingDisk.required_damping`).
 
 The disk contains the origin only while ``c < r``; poles at ``z = 0`` that no gain moves
 (pure delays: the actuator's hold, the wake's shift register) then stay inside. For the
 wing's steps and ``zeta`` of a few per cent it does (luton1991, 60 m/s, zeta 0.016:
 ``c = 0.049``, ``r = 0.949``); a demanding region on a coarse step may not, and the Riccati
-or the synthesis then reports that no design meets it.
+then reports that no design meets it.
 """
 
 from __future__ import annotations
@@ -39,7 +37,7 @@ import numpy as np
 
 from aeroservo.errors import CaseError
 
-__all__ = ["DampingDisk", "damping_disk"]
+__all__ = ["DampingDisk", "damping_disk", "region_shortfall"]
 
 #: Angle samples of the disk boundary in (0, pi]: the damping of the boundary is smooth in
 #: the angle, and 4000 samples resolve its minimum to ~1e-6 in zeta.
@@ -86,6 +84,28 @@ class DampingDisk:
         om = np.asarray(omega_rad_s, dtype=float)
         order = np.argsort(s.imag)
         return np.interp(om, s.imag[order], zeta[order])
+
+
+def region_shortfall(z, dt_s: float, decay_rate_1_s: float, damping_ratio: float) -> float:
+    """How far the worst pole is from the exact decay-and-damping region, ``>= 0`` outside.
+
+    For each eigenvalue ``z`` with ``s = log(z) / dt``: the decay shortfall ``sigma + Re s``
+    and, for complex poles, the damping shortfall ``zeta - (-Re s / |s|)`` (poles at the
+    origin -- pure delays -- meet both). Returns the largest, negative when every pole lies
+    strictly inside. This is the requirement itself, not the disk: the exact-eigenvalue
+    search of the synthesis uses it (no Lyapunov certificate needed there).
+    """
+    z = np.asarray(z, dtype=complex).ravel()
+    z = z[np.abs(z) > 1e-300]
+    if z.size == 0:
+        return -math.inf
+    s = np.log(z) / dt_s
+    worst = float(np.max(decay_rate_1_s + s.real))
+    osc = np.abs(s.imag) > 1e-9 * np.maximum(np.abs(s), 1e-300)
+    if np.any(osc) and damping_ratio > 0:
+        zeta = -s.real[osc] / np.abs(s[osc])
+        worst = max(worst, float(np.max(damping_ratio - zeta)))
+    return worst
 
 
 def _boundary(c: float, r: float, dt: float):

@@ -417,6 +417,15 @@ def _design_law(spec, speeds, reds, v_f, say):
     return _controller(spec, structure, synthesis, speeds), synthesis
 
 
+#: Structural share above which a closed-loop pole counts as an aeroelastic mode besides the
+#: n_q largest (velocity_locus.structural_mode_mask). Measured on luton1991, two-gain loop at
+#: 60 m/s: the 7 structural modes have shares 1.6e-3 (100.5 rad/s) .. 6e-2, the loop's two
+#: slow real poles 4e-2 and 0.27, the next (aerodynamic) poles 1e-5 and less; the slow poles
+#: pushed the 100.5 rad/s mode (zeta 0.016) out of the 7 largest, and "every mode" read
+#: 0.030 without this.
+_MIN_SHARE = 1e-3
+
+
 def _certificates(case, law, models, fulls, refs, actuator):
     """The law on each full-order plant, flown as the march flies it."""
     from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
@@ -428,7 +437,7 @@ def _certificates(case, law, models, fulls, refs, actuator):
         circ = math.pi * model.operating_point["speed_m_s"] * case.geometry.root_chord_m
 
         def select(zv, V, labels=labels, n_q=model.n_q, circ=circ):
-            return structural_mode_mask(zv, V, labels, n_q, circ)
+            return structural_mode_mask(zv, V, labels, n_q, circ, min_share=_MIN_SHARE)
 
         flown = law.for_march(speed_m_s=full.speed_m_s, dt_s=full.dt_s)
         loop = close_loop(model.system, law, speed_m_s=full.speed_m_s, actuator=actuator)

@@ -83,3 +83,23 @@ def test_map_is_schur_exactly_for_eigenvalues_inside():
 def test_bad_arguments_are_one_line_errors(args, field):
     with pytest.raises(CaseError, match=field):
         damping_disk(*args)
+
+
+def test_region_shortfall_is_the_exact_requirement_on_poles():
+    """Closed forms: a pole s = -zeta w + i w sqrt(1 - zeta^2) has damping zeta and decay
+    zeta w; the shortfall is the worst of sigma + Re s and zeta_req - zeta; poles at the
+    origin (delays) meet any requirement."""
+    dt, w = 0.004, 100.0
+
+    def z_of(zeta):
+        s = complex(-zeta * w, w * math.sqrt(1 - zeta**2))
+        return np.exp(s * dt)
+
+    z = np.array([z_of(0.02), np.conj(z_of(0.02)), 0.0, np.exp(-3.0 * dt)])
+    from aeroservo.design.region import region_shortfall
+
+    # damping 0.02 against 0.015: -0.005; decay: 2 1/s and 3 1/s against 0.6: -1.4
+    assert region_shortfall(z, dt, 0.6, 0.015) == pytest.approx(-0.005, abs=1e-12)
+    assert region_shortfall(z, dt, 0.6, 0.03) == pytest.approx(0.01, abs=1e-12)
+    assert region_shortfall(z, dt, 2.5, 0.0) == pytest.approx(0.5, rel=1e-9)
+    assert region_shortfall(np.zeros(3), dt, 0.6, 0.5) == -math.inf
