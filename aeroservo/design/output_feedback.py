@@ -221,8 +221,12 @@ class SynthesisResult:
     spectral_radii : ndarray, shape (n_models,)
         Of each reduced loop.
     starts : list of dict
-        Per start: ``objective`` (NaN if infeasible), ``ipopt_status``, ``seconds``.
+        Per start: ``objective`` (NaN if infeasible), ``ipopt_status``,
+        ``damping_stage_evaluations``, ``seconds``.
     seconds : float
+    damping_met : bool
+        False when a ``damping_ratio`` was asked and no start reached it: ``theta`` is then
+        the decay-rate optimum (the certificate reports the shortfall).
     """
 
     structure: ControllerStructure
@@ -232,6 +236,7 @@ class SynthesisResult:
     spectral_radii: np.ndarray
     starts: list
     seconds: float
+    damping_met: bool = True
 
     def controller(self, speed_m_s: float, dt_s: float):
         """The discrete controller ``(A_d, B_d, C_d, D_d)`` at a speed and step."""
@@ -552,15 +557,18 @@ def synthesize(
     lbx = np.concatenate([-np.ones(n_th), -np.inf * np.ones(n_l)])
     ubx = np.concatenate([np.ones(n_th), np.inf * np.ones(n_l)])
     best, best_f, records = None, math.inf, []
+    fallback, fallback_f = None, math.inf
     for th0 in starts_theta:
         ts = time.perf_counter()
         x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
         sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
         status = solver.stats().get("return_status", "")
         th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
-        f = evaluate_objective(plants, structure, th, sigma, damping_ratio)
+        f = evaluate_objective(plants, structure, th, sigma)
         polished = None
         if zeta > 0:
+            if f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
+                fallback, fallback_f = th, f
             th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
         records.append(
             {
@@ -574,10 +582,14 @@ def synthesize(
         )
         if f < best_f:
             best, best_f = th, f
+    damping_met = True
+    if best is None and fallback is not None:
+        # the damping ratio is out of reach of this structure: the decay-rate optimum is
+        # returned and the certificate reports the shortfall (not an error)
+        best, best_f, damping_met = fallback, fallback_f, False
     if best is None:
-        what = "the decay rate" if zeta == 0 else f"the decay rate and damping {zeta}"
         raise SolverError(
-            f"no start ended at parameters meeting {what} at every model "
+            "no start ended at parameters meeting the decay rate at every model "
             f"(statuses: {sorted({r['ipopt_status'] for r in records})})"
         )
     h2, radii = _h2_and_radius(plants, structure, best)
@@ -589,4 +601,5 @@ def synthesize(
         spectral_radii=radii,
         starts=records,
         seconds=time.perf_counter() - t0,
+        damping_met=damping_met,
     )

@@ -414,6 +414,11 @@ def _design_law(spec, speeds, reds, v_f, say):
         seed=spec.objective.seed,
     )
     say(f"synthesis objective {synthesis.objective:.4g}")
+    if not synthesis.damping_met:
+        say(
+            f"damping ratio {spec.objective.damping_ratio:g} out of reach of this structure "
+            "at some design speed: the decay-rate optimum is certified instead"
+        )
     return _controller(spec, structure, synthesis, speeds), synthesis
 
 

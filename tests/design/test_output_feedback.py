@@ -94,6 +94,26 @@ def test_damping_requirement_optimum_beats_the_grid_and_meets_zeta_on_exact_pole
     assert result.objective <= 1.01 * best
 
 
+def test_unreachable_damping_returns_the_decay_rate_optimum_flagged(toy):
+    """zeta 0.05 is out of reach on the toy (no point of an 81 x 81 grid meets it): the
+    result is the decay-rate optimum, flagged, not an error (the certificate reports it)."""
+    plants = plants_at(toy, (60.0, 90.0, 120.0))
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    grid = np.linspace(-1.0, 1.0, 81)
+    assert all(
+        not math.isfinite(evaluate_objective(plants, structure, [a, b], 0.2, 0.05))
+        for a in grid[::4]
+        for b in grid[::4]
+    )
+    plain = synthesize(plants, structure, decay_rate_1_s=0.2, n_starts=2, seed=1)
+    result = synthesize(
+        plants, structure, decay_rate_1_s=0.2, damping_ratio=0.05, n_starts=2, seed=1
+    )
+    assert plain.damping_met and not result.damping_met
+    # same starts, same IPOPT runs: the same decay-rate optimum (IPOPT tolerance 1e-8)
+    assert result.objective == pytest.approx(plain.objective, rel=1e-6)
+
+
 def test_tustin_inside_the_synthesis_equals_python_control():
     rng = np.random.default_rng(3)
     Ac = -np.diag([5.0, 40.0]) + rng.standard_normal((2, 2))
