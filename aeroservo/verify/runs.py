@@ -884,6 +884,9 @@ def _cached_point(task: VerifyTask, case):
     return _POINT_CACHE[key]
 
 
+_NO_EQUILIBRIUM = "no static equilibrium"
+
+
 def run_verify_task(task: VerifyTask) -> VerifyTaskResult:
     """Fly one verification task (the function :func:`aeroservo.sweeps.run_tasks` maps)."""
     import tomllib
@@ -895,20 +898,23 @@ def run_verify_task(task: VerifyTask) -> VerifyTaskResult:
     try:
         point = _cached_point(task, case)
     except (DivergenceError, SolverError) as exc:  # no equilibrium: a failed run, listed
-        return VerifyTaskResult(task.index, None, failure=f"no static equilibrium: {exc}")
+        return VerifyTaskResult(task.index, None, failure=f"{_NO_EQUILIBRIUM}: {exc}")
     kick = None if task.gust is not None else Disturbance(tip_twist_rad=task.kick_tip_twist_rad)
-    run, ds = _run(
-        point,
-        case,
-        name=task.name,
-        controller=task.controller if task.loop == "closed" else None,
-        actuator=task.actuator,
-        disturbance=kick,
-        gust=task.gust,
-        duration_s=task.duration_s,
-        fit_window=task.fit_window,
-        out_dir=None,
-    )
+    try:
+        run, ds = _run(
+            point,
+            case,
+            name=task.name,
+            controller=task.controller if task.loop == "closed" else None,
+            actuator=task.actuator,
+            disturbance=kick,
+            gust=task.gust,
+            duration_s=task.duration_s,
+            fit_window=task.fit_window,
+            out_dir=None,
+        )
+    except DivergenceError as exc:  # the march could not take its first step: a failed run
+        return VerifyTaskResult(task.index, None, failure=f"the march could not start: {exc}")
     locus = None
     if task.root_locus_scales is not None and task.loop == "closed":
         from aeroservo.verify.locus import designed_loop_locus
@@ -1156,7 +1162,7 @@ def verify_controller(
         task = tasks[result.index]
         if result.run is None:
             result = dataclasses.replace(
-                result, run=_failed_run(task.name, task.speed_m_s, result.failure)
+                result, run=_failed_run(task.name, task.speed_m_s, result.failure, task.loop)
             )
         elif out is not None:
             from aeroservo.results.dataset import write_dataset_atomic
@@ -1171,11 +1177,12 @@ def verify_controller(
 
     run_tasks(run_verify_task, tasks, options, on_result=take)
     ordered = [arrived[t.index] for t in tasks]
-    # a speed without equilibrium is listed once, as its closed-loop run
+    # a speed without equilibrium is listed once, as its closed-loop run (a run whose march
+    # could not start is listed as itself)
     keep = [
         i
         for i, (t, r) in enumerate(zip(tasks, ordered, strict=True))
-        if r.failure == "" or t.loop == "closed"
+        if r.failure == "" or t.loop == "closed" or not r.failure.startswith(_NO_EQUILIBRIUM)
     ]
     tasks = [tasks[i] for i in keep]
     ordered = [ordered[i] for i in keep]
@@ -1207,7 +1214,7 @@ def verify_controller(
     )
 
 
-def _failed_run(name: str, speed: float, reason: str) -> RunResult:
+def _failed_run(name: str, speed: float, reason: str, loop: str = "closed") -> RunResult:
     """A run that could not be flown (listed as failed with the reason, never raised)."""
     empty = np.zeros(0)
     return RunResult(
@@ -1215,7 +1222,7 @@ def _failed_run(name: str, speed: float, reason: str) -> RunResult:
         speed_m_s=speed,
         alpha_rad=math.nan,
         dt_s=math.nan,
-        loop="closed",
+        loop=loop,
         disturbance="none",
         time_s=empty,
         nonlinear={},

@@ -116,17 +116,24 @@ def main() -> None:
             gusts=[gust],
             open_loop=False,
         )
-        ((_, o, c),) = ver.gust_pairs()
+        pairs = ver.gust_pairs()  # empty when a gust run could not be flown (listed failed)
+        o, c = (pairs[0][1], pairs[0][2]) if pairs else (None, None)
         summary["laws"][name] = {
             "controller": law.describe(),
             "closed_loop_flutter_speed_m_s": closed.flutter_speed_m_s,
             "closed_loop_flutter_frequency_rad_s": closed.flutter_frequency_rad_s,
             "least_damped_vs_speed": _least_damped(closed).tolist(),
             "runs": [r.to_json() for r in ver.closed_loop_runs],
-            "gust_rms_open": o.rms,
-            "gust_rms_closed": c.rms,
-            "rbm_rms_reduction": 1
-            - c.rms["root_bending_moment_N_m"] / o.rms["root_bending_moment_N_m"],
+            "gust_rms_open": None if o is None else o.rms,
+            "gust_rms_closed": None if c is None else c.rms,
+            "rbm_rms_reduction": None
+            if o is None
+            else 1 - c.rms["root_bending_moment_N_m"] / o.rms["root_bending_moment_N_m"],
+            "failed_runs": [
+                {"name": r.name, "loop": r.loop, "reason": r.stop_reason}
+                for r in ver.runs
+                if not r.completed
+            ],
             "seconds": time.perf_counter() - t0,
         }
         print(f"{name}: closed-loop flutter {closed.flutter_speed_m_s} m/s", flush=True)
@@ -180,7 +187,11 @@ def _figures(out: Path, speeds, open_loop, sweeps, summary) -> None:
     sig = ("root_bending_moment_N_m", "tip_twist_rad", "tip_bending_m")
     for j, s in enumerate(sig):
         ratio = [
-            100 * summary["laws"][n]["gust_rms_closed"][s] / summary["laws"][n]["gust_rms_open"][s]
+            math.nan  # a gust run that could not be flown: no bar
+            if summary["laws"][n]["gust_rms_open"] is None
+            else 100
+            * summary["laws"][n]["gust_rms_closed"][s]
+            / summary["laws"][n]["gust_rms_open"][s]
             for n in names
         ]
         ax.bar(x + 0.27 * j, ratio, 0.27, label=s)

@@ -221,3 +221,34 @@ def test_a_speed_without_equilibrium_is_a_failed_run_not_an_exception(case, thes
     report = verification_report(res, controller=thesis_law)
     assert report.verdict == "FAIL"
     assert [q.passed for q in report.requirements] == [False]
+
+
+def test_a_march_that_cannot_start_is_a_failed_run_not_an_exception(case, thesis_law):
+    """The march refuses its first step (a step too coarse for the Hamming start, as on the
+    2 x 8 study lattice at 63.5 m/s): that run is listed failed with the march's reason, the
+    other runs are flown. The march is replaced by one that refuses the open-loop run with
+    the march's own error type, so the refusal needs no special lattice here."""
+    from aeroservo.coupled import march
+
+    original = march.simulate
+    calls = []
+
+    def refuse_open_loop(system, settings):
+        calls.append(settings.controller is None)
+        if settings.controller is None:
+            raise march.DivergenceError(
+                "the run stopped before its first step: Hamming start did not converge", step=0
+            )
+        return original(system, settings)
+
+    march.simulate = refuse_open_loop
+    try:
+        res = verify_controller(
+            case, thesis_law, speeds_m_s=[100.0], alpha_rad=ALPHA_RAD, duration_s=0.05
+        )
+    finally:
+        march.simulate = original
+    assert sorted(calls) == [False, True]
+    runs = {r.loop: r for r in res.runs}
+    assert runs["closed"].completed
+    assert runs["open"].passed is False and "the march could not start" in runs["open"].reasons[0]
