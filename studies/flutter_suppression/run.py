@@ -116,7 +116,8 @@ def main() -> None:
             gusts=[gust],
             open_loop=False,
         )
-        pairs = ver.gust_pairs()  # empty when a gust run could not be flown (listed failed)
+        # a gust run that could not be flown is listed failed with its reason (no RMS)
+        pairs = [p for p in ver.gust_pairs() if p[1].completed and p[2].completed]
         o, c = (pairs[0][1], pairs[0][2]) if pairs else (None, None)
         summary["laws"][name] = {
             "controller": law.describe(),
