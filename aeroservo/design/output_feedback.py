@@ -32,6 +32,10 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 - **Multi-start**: seeded uniform samples of the box, kept when every model's loop meets
   the decay rate (exact eigenvalues of the reduced loops); each start initialises
   ``L_i = chol(P_i)`` from SciPy's Lyapunov solution. IPOPT (MUMPS) with box bounds.
+- **Damping ratio** (optional, ``damping_ratio``): every complex pole of every reduced loop
+  with damping ``>= zeta``, enforced after IPOPT by an exact-eigenvalue search per start
+  (:func:`_damping_stage`; why not a Lyapunov form: there); unreachable, the decay-rate
+  optimum is returned with ``damping_met = False``.
 - Every start's result is re-evaluated with NumPy/SciPy (exact eigenvalues, Lyapunov
   solve); the best feasible one is returned. :func:`evaluate_objective` is that NumPy
   evaluation, the reference of the grid-search test.
