@@ -40,7 +40,7 @@ import control as ct
 import numpy as np
 import scipy.linalg
 
-from aeroservo.errors import CaseError
+from aeroservo.errors import CaseError, SolverError
 
 __all__ = ["LQGResult", "LQRResult", "inverse_tustin", "lqg_design", "lqr_design"]
 
@@ -112,12 +112,28 @@ def lqr_design(plant, *, control_weight: float = 1.0, region=None) -> LQRResult:
     R = Dzu.T @ Dzu
     N = Cz.T @ Dzu
     Am, Bm = (A, Bu) if region is None else (region.map(A), Bu / region.radius)
-    K, S, E = ct.dlqr(Am, Bm, Q, R, N)
+    K, S, E = _riccati(ct.dlqr, "LQR", region, Am, Bm, Q, R, N)
     K, S = np.asarray(K), np.asarray(S)
     for _ in range(_NEWTON_STEPS):
         K, S = _newton_step(Am, Bm, Q, R, N, K)
     E = np.linalg.eigvals(A - Bu @ K)
     return LQRResult(K, S, E, Q, R, N)
+
+
+def _riccati(solver, what: str, region, *args):
+    """``solver(*args)`` (python-control's dlqr/dlqe, SLICOT), its failure a one-line
+    :class:`SolverError` (e.g. a disk touching the unit circle at z = 1 leaves the mapped
+    plant's slow poles on the stability boundary)."""
+    import slycot
+
+    try:
+        return solver(*args)
+    except (slycot.exceptions.SlycotArithmeticError, np.linalg.LinAlgError) as exc:
+        where = "" if region is None else " in the damping disk (raise its decay rate)"
+        first = " ".join(str(exc).split())
+        raise SolverError(
+            f"the {what} Riccati equation has no stabilising solution{where}: {first}"
+        ) from None
 
 
 #: Newton (Hewer) refinement steps after SLICOT's Riccati solution. On plants whose Riccati
@@ -196,7 +212,7 @@ def lqg_design(
     Qg = Bw @ Bw.T - Rinv_S @ S.T
     Qg = 0.5 * (Qg + Qg.T)
     n = A.shape[0]
-    L0, P, _ = ct.dlqe(A - Rinv_S @ Cy, np.eye(n), Cy, Qg, R)
+    L0, P, _ = _riccati(ct.dlqe, "Kalman", est, A - Rinv_S @ Cy, np.eye(n), Cy, Qg, R)
     L = np.asarray(L0) + Rinv_S
     # the filter Riccati is the regulator Riccati of (A^T, C^T, Bw Bw^T, R, S): the same
     # Newton refinement (with C P C^T + R conditioned ~1e5 on the accelerometer plants, the

@@ -149,3 +149,18 @@ def test_lqr_and_lqg_in_a_damping_disk_place_every_pole_inside_it(plant):
     assert disk.margin(np.linalg.eigvals(A - lqg.L @ Cy)) < 1.0
     A_cl = closed_loop_matrices(plant.matrices(), *lqg.controller)[0]
     assert disk.margin(np.linalg.eigvals(A_cl)) < 1.0
+
+
+def test_a_disk_touching_the_unit_circle_is_a_one_line_solver_error(plant):
+    """Decay rate 0 with a damping ratio: the disk touches |z| = 1 at z = 1, the mapped
+    plant's slow poles sit on the stability boundary and SLICOT refuses; the user gets one
+    line naming the cause, not SLICOT's traceback."""
+    from aeroservo.design.region import damping_disk
+    from aeroservo.errors import SolverError
+
+    disk = damping_disk(plant.dt_s, 0.0, 0.05)
+    with pytest.raises(
+        SolverError, match="Riccati equation has no stabilising solution in the damping disk"
+    ) as info:
+        lqg_design(plant, [0.5, 0.5, 50.0], region=disk)
+    assert "\n" not in str(info.value)
