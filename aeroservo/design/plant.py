@@ -44,7 +44,7 @@ from aeroservo import signals
 from aeroservo.controllers import DELAYED_SENSORS, Actuator
 from aeroservo.errors import CaseError
 
-__all__ = ["DesignPlant", "design_plant", "dryden_filter"]
+__all__ = ["DesignPlant", "ModalWeighting", "design_plant", "dryden_filter"]
 
 #: Sensors a design may feed back (the march's sensor channels).
 ALLOWED_SENSORS = (
@@ -135,6 +135,96 @@ class DesignPlant:
         )
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class ModalWeighting:
+    """Modal terms of an LQG design plant: kinetic-energy weights and fictitious modal noise.
+
+    A flutter-suppression LQG weighs the tip twist, which the higher torsion modes barely
+    move, so nothing in its cost asks it to damp them, and its Kalman predictor, driven by the
+    gust alone, estimates them with the open-loop damping they have; both kinds of pole then
+    sit at the modes' own (light) damping. Naming a mode here adds, for each mode ``k``
+    (mass-normalised in-vacuo shape ``phi_k``, modal velocity ``eta_dot_k = phi_k^T M qdot``):
+
+    - a performance output ``eta_dot_k / sqrt(2 E_k)`` (Bryson: the mode's kinetic energy
+      ``eta_dot_k^2 / 2`` at ``E_k`` costs as much as the tip twist at its limit), placed
+      before the aileron rows, which the regulator damps;
+    - a disturbance input ``sqrt(2 N_k) phi_k`` on ``qdot`` (a modal velocity jump of kinetic
+      energy ``N_k`` per sample), which the Kalman predictor, whose process noise is every
+      disturbance column, then tracks faster (the dual of the weight).
+
+    Both act only through the design: the full-order plants the law is certified on carry
+    neither.
+
+    Attributes
+    ----------
+    mode_shapes : ndarray, shape (n_q, n_m)
+        Mass-normalised shapes of the weighted modes, in the wing model's ``q`` [-].
+    mass_matrix : ndarray, shape (n_q, n_q)
+        Generalised mass of ``q`` (``phi^T M phi = I``).
+    energy_J : ndarray, shape (n_m,)
+        ``E_k`` [J], > 0, or ``inf`` (no weight on that mode).
+    noise_energy_J : ndarray, shape (n_m,)
+        ``N_k`` [J per sample], >= 0 (0: no noise on that mode).
+    labels : tuple of str
+        Names of the modes (e.g. ``"mode4"``), for the signal names.
+    """
+
+    mode_shapes: np.ndarray
+    mass_matrix: np.ndarray
+    energy_J: np.ndarray
+    noise_energy_J: np.ndarray
+    labels: tuple
+
+    def __post_init__(self):
+        phi = np.atleast_2d(np.asarray(self.mode_shapes, dtype=float))
+        n_m = phi.shape[1]
+        for name in ("energy_J", "noise_energy_J"):
+            v = np.broadcast_to(np.asarray(getattr(self, name), dtype=float), (n_m,))
+            object.__setattr__(self, name, v.copy())
+        object.__setattr__(self, "mode_shapes", phi)
+        if not np.all(self.energy_J > 0) or np.any(np.isnan(self.energy_J)):
+            raise CaseError(
+                f"modal energy_J = {self.energy_J.tolist()}: each must be > 0 (inf: no weight)"
+            )
+        if not (np.all(np.isfinite(self.noise_energy_J)) and np.all(self.noise_energy_J >= 0)):
+            raise CaseError(
+                f"modal noise_energy_J = {self.noise_energy_J.tolist()}: each must be finite, >= 0"
+            )
+        if len(self.labels) != n_m:
+            raise CaseError(f"modal labels {list(self.labels)}: one per mode shape ({n_m})")
+
+    def velocity_rows(self) -> np.ndarray:
+        """``(n_m, n_q)``: ``eta_dot = rows @ qdot``."""
+        return self.mode_shapes.T @ np.asarray(self.mass_matrix, dtype=float)
+
+
+def _modal_terms(weighting, state_labels, n_all):
+    """Rows ``(n_w, n_all)`` of the weighted modal velocities (scaled), their names and maxima,
+    and the noise columns ``(n_all, n_n)`` with their names."""
+    labels = list(state_labels)
+    qdot = [i for i, s in enumerate(labels) if s.startswith("qdot_")]
+    n_q = weighting.mode_shapes.shape[0]
+    if len(qdot) != n_q:
+        raise CaseError(
+            f"modal weighting: the model has {len(qdot)} qdot_ states, the mode shapes {n_q} rows"
+        )
+    V = weighting.velocity_rows()
+    rows, names, maxima, cols, col_names = [], [], [], [], []
+    for k, label in enumerate(weighting.labels):
+        if np.isfinite(weighting.energy_J[k]):
+            r = np.zeros(n_all)
+            r[qdot] = V[k]
+            rows.append(r)
+            names.append(f"{label}_velocity")
+            maxima.append(math.sqrt(2.0 * weighting.energy_J[k]))
+        if weighting.noise_energy_J[k] > 0:
+            c = np.zeros(n_all)
+            c[qdot] = weighting.mode_shapes[:, k] * math.sqrt(2.0 * weighting.noise_energy_J[k])
+            cols.append(c)
+            col_names.append(f"{label}_noise")
+    return rows, names, maxima, cols, col_names
+
+
 def _index(labels, name, what):
     labels = list(labels)
     if name not in labels:
@@ -181,6 +271,7 @@ def design_plant(
     speed_m_s: float = math.nan,
     gust_length_m: float | None = None,
     gust_rms_m_s: float = 1.0,
+    modal_weighting: ModalWeighting | None = None,
 ) -> DesignPlant:
     """Build the design plant of a discrete wing model (see the module notes).
 
@@ -209,6 +300,9 @@ def design_plant(
         not used).
     gust_rms_m_s : float
         RMS ``sigma`` of the Dryden turbulence [m/s].
+    modal_weighting : ModalWeighting, optional
+        Modal velocity weights (performance outputs before the aileron rows) and modal noise
+        (disturbance inputs after the gust) for an LQG (see :class:`ModalWeighting`).
 
     Returns
     -------
@@ -311,13 +405,28 @@ def design_plant(
         Ad, Bd, Call, Dall = _append_gust_filter(Ad, Bd, Call, Dall, shaping, dt)
         states += [f"gust_filter_{i}" for i in range(shaping.nstates)]
         gust_scale = math.sqrt(1.0 / dt)
+    inputs = [signals.AILERON_COMMAND, signals.GUST_VELOCITY]
+    if modal_weighting is not None:
+        rows_m, names_m, max_m, cols_m, inputs_m = _modal_terms(
+            modal_weighting, sys.state_labels, Ad.shape[0]
+        )
+        at = Call.shape[0] - 2  # before the aileron deflection and rate rows
+        if rows_m:
+            Call = np.vstack([Call[:at], np.array(rows_m) / np.array(max_m)[:, None], Call[at:]])
+            Dall = np.vstack([Dall[:at], np.zeros((len(rows_m), Dall.shape[1])), Dall[at:]])
+            perf_names[-2:-2] = names_m
+            perf_max = np.concatenate([perf_max[:-2], max_m, perf_max[-2:]])
+        if cols_m:
+            Bd = np.hstack([Bd, np.array(cols_m).T])
+            Dall = np.hstack([Dall, np.zeros((Dall.shape[0], len(cols_m)))])
+            inputs += inputs_m
     system = ct.ss(
         Ad,
         Bd,
         Call,
         Dall,
         dt,
-        inputs=[signals.AILERON_COMMAND, signals.GUST_VELOCITY],
+        inputs=inputs,
         outputs=[*sensors, *[f"{p}_scaled" for p in perf_names]],
         states=states,
         name="design_plant",

@@ -7,6 +7,7 @@ naming the field, the value and what is allowed (:class:`aeroservo.errors.CaseEr
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Literal
@@ -102,6 +103,43 @@ class LQGPoint(_Strict):
     #: unset: the spec's [objective] values (a damping ratio of 0 designs without a region)
     decay_rate_1_s: float | None = Field(None, ge=0)
     damping_ratio: float | None = Field(None, ge=0, lt=1)
+    #: modal weighting of this point's LQG (aeroservo.design.plant.ModalWeighting; modes by
+    #: in-vacuo number, 1 = the lowest frequency): the kinetic energy of each of
+    #: weighted_modes in the regulator's cost with the Bryson scale modal_energy_J [J] (one
+    #: value, or one per mode), and fictitious modal noise of modal_noise_energy_J [J per
+    #: sample] on each of noise_modes in the Kalman predictor
+    weighted_modes: list[int] | None = None
+    modal_energy_J: float | list[float] | None = None
+    noise_modes: list[int] | None = None
+    modal_noise_energy_J: float | list[float] | None = None
+
+    @model_validator(mode="after")
+    def _modal(self):
+        for modes_name, value_name, positive in (
+            ("weighted_modes", "modal_energy_J", True),
+            ("noise_modes", "modal_noise_energy_J", False),
+        ):
+            modes, value = getattr(self, modes_name), getattr(self, value_name)
+            if (modes is None) != (value is None):
+                raise ValueError(f"give {modes_name} and {value_name} together, or neither")
+            if modes is None:
+                continue
+            if not modes or len(set(modes)) != len(modes) or min(modes) < 1:
+                raise ValueError(f"{modes_name} = {modes}: distinct mode numbers >= 1")
+            values = value if isinstance(value, list) else [value]
+            if len(values) not in (1, len(modes)):
+                raise ValueError(
+                    f"{value_name} = {value}: one value, or one per mode ({len(modes)})"
+                )
+            ok = all(math.isfinite(v) and (v > 0 if positive else v >= 0) for v in values)
+            if not ok:
+                bound = "> 0" if positive else ">= 0"
+                raise ValueError(f"{value_name} = {value}: each must be finite and {bound}")
+        return self
+
+    def modal_modes(self) -> list[int]:
+        """The modes of the point's modal weighting, ascending (empty: none)."""
+        return sorted(set(self.weighted_modes or []) | set(self.noise_modes or []))
 
     @model_validator(mode="after")
     def _one_speed(self):

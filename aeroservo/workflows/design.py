@@ -344,7 +344,47 @@ def _point_plant_kwargs(spec, point, plant_kwargs, speed_m_s):
     return kw
 
 
-def _lqg_law(spec, speeds, models, plant_kwargs, v_f, say):
+def _check_damped_modes(case, spec) -> None:
+    """Every LQG point's weighted and noise modes are structural modes of the case (1..n_q)."""
+    n_q = case.structure.n_bending_modes + case.structure.n_torsion_modes
+    for k, point in enumerate(spec.lqg_points or []):
+        for name in ("weighted_modes", "noise_modes"):
+            modes = getattr(point, name)
+            if modes and max(modes) > n_q:
+                raise CaseError(
+                    f"lqg_points[{k}].{name} = {modes}: the case has {n_q} structural "
+                    f"modes (numbers 1..{n_q}, ascending in-vacuo frequency)"
+                )
+
+
+def _modal_weighting(case, point):
+    """The point's :class:`~aeroservo.design.plant.ModalWeighting` (None without weighted or
+    noise modes): the case's mass-normalised in-vacuo modes by number (1 = lowest)."""
+    from aeroservo.design.plant import ModalWeighting
+    from aeroservo.structure.modal import build_modal_model
+
+    modes = [] if point is None else point.modal_modes()
+    if not modes:
+        return None
+
+    def per_mode(listed, value, empty):
+        values = dict.fromkeys(modes, empty)
+        if listed:
+            each = value if isinstance(value, list) else [value] * len(listed)
+            values.update(zip(listed, each, strict=True))
+        return np.array([values[m] for m in modes], dtype=float)
+
+    modal = build_modal_model(case)
+    return ModalWeighting(
+        mode_shapes=modal.mode_vectors[:, [m - 1 for m in modes]],
+        mass_matrix=modal.mass_matrix,
+        energy_J=per_mode(point.weighted_modes, point.modal_energy_J, math.inf),
+        noise_energy_J=per_mode(point.noise_modes, point.modal_noise_energy_J, 0.0),
+        labels=tuple(f"mode{m}" for m in modes),
+    )
+
+
+def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
     """One LQG per point on its own reduced plant, carried to continuous time; two or more
     points fly as :class:`~aeroservo.controllers.SpeedBands`. Returns ``(law, LQG results,
     reductions)``."""
@@ -358,6 +398,7 @@ def _lqg_law(spec, speeds, models, plant_kwargs, v_f, say):
         i = _lqg_index(point, speeds, v_f)
         kw = _point_plant_kwargs(spec, point, plant_kwargs, speeds[i])
         kw.setdefault("speed_m_s", float(speeds[i]))
+        kw["modal_weighting"] = _modal_weighting(case, point)
         plant = design_plant(models[i].system, spec.sensors, **kw)
 
         def own(name, default, point=point):
@@ -534,6 +575,7 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         )
     if not case.aileron.enabled:
         raise CaseError("aileron.enabled = false: a design needs the aileron")
+    _check_damped_modes(case, spec)
     times = {}
     t0 = time.perf_counter()
     alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
@@ -561,7 +603,7 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
     times["linearise_s"], times["reduce_s"] = t_lin, t_red
     t2 = time.perf_counter()
     if spec.structure == "lqg":
-        law, synthesis, reds = _lqg_law(spec, speeds, models, plant_kwargs, v_f, say)
+        law, synthesis, reds = _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say)
     else:
         law, synthesis = _design_law(spec, speeds, reds, v_f, say)
     times["synthesis_s"] = time.perf_counter() - t2

@@ -179,6 +179,19 @@ def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_lo
     assert red_high.plant.gust_filter is None
     assert "root_bending_moment_N_m" in red_low.plant.performance
     assert "root_bending_moment_N_m" not in red_high.plant.performance
+    # the points' modal weighting reached their plants: torsion modes 4, 5 weighted in both,
+    # modal noise on modes 2, 4, 5 (gust point) and 4, 5 (flutter point)
+    for red in (red_low, red_high):
+        assert {"mode4_velocity", "mode5_velocity"} <= set(red.plant.performance)
+    assert [s for s in red_low.plant.system.input_labels if s.endswith("_noise")] == [
+        "mode2_noise",
+        "mode4_noise",
+        "mode5_noise",
+    ]
+    assert [s for s in red_high.plant.system.input_labels if s.endswith("_noise")] == [
+        "mode4_noise",
+        "mode5_noise",
+    ]
     assert result.law.band_index(red_low.plant.speed_m_s) == 0
     assert result.law.band_index(red_high.plant.speed_m_s) == 1
     _flies_the_lqg_of(result.law, red_low, spec, low)
