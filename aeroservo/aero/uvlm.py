@@ -52,7 +52,7 @@ from aeroservo.aero.lattice import (
     surface_kinematics,
 )
 from aeroservo.aero.theory import log_downwash_response
-from aeroservo.aero.wake_far_field import FarField, wake_velocity
+from aeroservo.aero.wake_far_field import FarField, FarFieldError, far_field_for_wake, wake_velocity
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -155,6 +155,14 @@ class AeroOptions:
         See :data:`NEAR_WAKE_MODELS`. None: ``"sheet"``, unless the options ask for a
         point-vortex scheme (``shed_placement = "thesis"``, a ``shed_fraction`` or
         ``trailing_edge_downwash = "panel_average"``), which then get ``"point"``.
+    wake_far_field_opening_angle : float, "auto" or None
+        The wake's velocity on itself in :meth:`UVLM.advance`: None (default) or 0 the exact
+        kernel; a number in (0, 0.7] the treecode of :mod:`aeroservo.aero.wake_far_field` at
+        that opening angle; ``"auto"`` the treecode only for large wakes
+        (:func:`~aeroservo.aero.wake_far_field.far_field_for_wake`). The case's default is
+        ``"auto"`` (``aero.wake_far_field_opening_angle``).
+    wake_far_field_min_rings : int
+        With the treecode, a step whose wake holds fewer rings uses the exact kernel.
     """
 
     free_wake: bool = True
@@ -169,6 +177,8 @@ class AeroOptions:
     circulation_rate: str = "backward"
     trailing_edge_downwash: str = "point"
     near_wake: str | None = None
+    wake_far_field_opening_angle: float | str | None = None
+    wake_far_field_min_rings: int = FarField.min_rings
 
     def __post_init__(self):
         for name in ("free_wake", "tip_shedding"):
@@ -209,6 +219,25 @@ class AeroOptions:
         ):
             raise CaseError(f"aero.shed_fraction={f!r} must be a number in (0, 1]")
         self._resolve_near_wake()
+        self._check_far_field()
+
+    def _check_far_field(self) -> None:
+        theta = self.wake_far_field_opening_angle
+        if theta is not None and theta != "auto":
+            try:
+                FarField(opening_angle=theta)
+            except FarFieldError:
+                raise CaseError(
+                    f"aero.wake_far_field_opening_angle={theta!r} is not allowed; allowed: "
+                    "'auto', None or 0 (exact kernel) or a number in (0, 0.7]"
+                ) from None
+        try:
+            FarField(min_rings=self.wake_far_field_min_rings)
+        except FarFieldError:
+            raise CaseError(
+                f"aero.wake_far_field_min_rings={self.wake_far_field_min_rings!r} "
+                "must be an integer >= 1"
+            ) from None
 
     def _resolve_near_wake(self) -> None:
         point_scheme = (
@@ -270,6 +299,8 @@ class AeroOptions:
             "circulation_rate",
             "trailing_edge_downwash",
             "near_wake",
+            "wake_far_field_opening_angle",
+            "wake_far_field_min_rings",
         ):
             if hasattr(a, name):
                 base[name] = getattr(a, name)
@@ -680,6 +711,13 @@ class UVLM:
         self.max_wake_rows = max(
             1,
             int(math.ceil(self.options.wake_length_chords * planform.root_chord_m / travel - 1e-9)),
+        )
+        #: The treecode of the wake on itself in :meth:`advance` (None: the exact kernel at
+        #: every step), resolved from the options for this wake's full size.
+        self.far_field = far_field_for_wake(
+            self.options.wake_far_field_opening_angle,
+            self.options.wake_far_field_min_rings,
+            self.max_wake_rows * int(self.separation_edges.owner.size),
         )
         fw = self.options.free_wake_length_chords
         self.free_wake_rows = (
@@ -1288,9 +1326,10 @@ class UVLM:
             The accepted solution at ``state.t_s``.
         far_field : FarField, optional
             Evaluate the wake's velocity on itself through the treecode of
-            :mod:`aeroservo.aero.wake_far_field` (an approximation with a bounded error);
-            None (default), an opening angle of 0 or a wake of fewer than ``min_rings``
-            rings: the exact kernel.
+            :mod:`aeroservo.aero.wake_far_field` (an approximation with a bounded error)
+            with these settings; None (default): :attr:`far_field`, the options' setting.
+            An opening angle of 0 or a wake of fewer than ``min_rings`` rings: the exact
+            kernel.
 
         Returns
         -------
@@ -1306,6 +1345,8 @@ class UVLM:
             )
         pts = solution.wake_points_m  # (n_rows + 1, n_e + 1, 3), row 0 = edge
         t = solution.t_s
+        if far_field is None:
+            far_field = self.far_field
         vel = np.broadcast_to(self.freestream_m_s, pts.shape).copy()
         if self.options.free_wake:
             n_free = min(pts.shape[0], self.free_wake_rows + 1)

@@ -79,7 +79,12 @@ accurate enough for the linear model: the free-wake roll-up amplifies any change
 velocities (the oldest rows of the tip vortex moved by 0.15 m at theta = 0.3), and the
 torsion branch's damping ratio moves by 1e-5 (0.3), 5e-6 (0.2), 6e-7 (0.1, already slower
 than the exact kernel) relative; a random relative noise of 1e-9 on the exact velocities
-already moves it 2.7e-7. So nothing uses it by default (docs/linear-models.md).
+already moves it 2.7e-7. What users read moves far less than the lattice's own error:
+at theta = 0.3 the 16 x 32 flutter speed changes by 3e-6 relative, against a
+discretisation error of ~0.2 % (docs/linear-models.md, "The treecode as a case setting").
+So a case's ``aero.wake_far_field_opening_angle = "auto"`` (the default) runs the treecode at
+:data:`AUTO_OPENING_ANGLE` for wakes of at least :data:`AUTO_MIN_WAKE_RINGS` rings
+(:func:`far_field_for_wake`; ``UVLM.far_field``), and the exact kernel below.
 """
 
 from __future__ import annotations
@@ -93,10 +98,29 @@ from numba import njit, prange
 from aeroservo.aero.biot_savart import CORE_MODELS, LatticeSoup, VortexGrid, induced_velocity
 from aeroservo.errors import AeroservoError
 
-__all__ = ["ORDER", "FarField", "FarFieldError", "wake_velocity"]
+__all__ = [
+    "AUTO_MIN_WAKE_RINGS",
+    "AUTO_OPENING_ANGLE",
+    "ORDER",
+    "FarField",
+    "FarFieldError",
+    "far_field_for_wake",
+    "kernel_summary",
+    "wake_velocity",
+]
 
 #: Highest moment order |k| of the expansion (3: up to the octupole).
 ORDER = 3
+#: Opening angle of the setting ``"auto"`` (``aero.wake_far_field_opening_angle``): measured
+#: at 16 x 32, it moves the flutter speed of ``luton1991`` far less than the lattice's own
+#: discretisation error (docs/linear-models.md, "The treecode as a case setting").
+AUTO_OPENING_ANGLE = 0.3
+#: ``"auto"`` uses the treecode only for wakes that hold at least this many rings when full:
+#: above every wake the test suite builds from a case (largest ~2 500) and the default
+#: 4 x 16 lattice of ``luton1991`` at every speed above 10 m/s (960 rings at 47 m/s and
+#: above, 4 780 at 10 m/s, where Hamming's step limit adds rows), so those stay exact bit for
+#: bit; the 16 x 32 benchmark (7 680) and 16 x 16 (6 144) use the tree.
+AUTO_MIN_WAKE_RINGS = 5000
 
 _FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1.0e-300
@@ -138,6 +162,65 @@ class FarField:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise FarFieldError(f"{name}={v!r} must be an integer >= 1")
+
+
+def far_field_for_wake(
+    opening_angle: float | str | None, min_rings: int, wake_rings: int
+) -> FarField | None:
+    """The far field a setting gives a wake of ``wake_rings`` rings when full (None: exact).
+
+    Parameters
+    ----------
+    opening_angle : float, "auto" or None
+        ``aero.wake_far_field_opening_angle``: None or 0 the exact kernel; a number in
+        (0, 0.7] the treecode at that angle; ``"auto"`` the treecode at
+        :data:`AUTO_OPENING_ANGLE` when ``wake_rings >= AUTO_MIN_WAKE_RINGS``, else exact.
+    min_rings : int
+        :attr:`FarField.min_rings`: a step whose wake holds fewer rings uses the exact kernel.
+    wake_rings : int
+        Rings of the full (truncated) wake: rows x separation-edge segments.
+
+    Returns
+    -------
+    FarField or None
+        None when no step of this wake would use the tree (the exact kernel, bit for bit).
+    """
+    theta = opening_angle
+    if theta == "auto":
+        theta = AUTO_OPENING_ANGLE if wake_rings >= AUTO_MIN_WAKE_RINGS else None
+    elif isinstance(theta, str):
+        raise FarFieldError(
+            f"opening_angle={theta!r} is not known; allowed: 'auto', None or a number in [0, 0.7]"
+        )
+    if theta is None:
+        FarField(min_rings=min_rings)  # still check min_rings
+        return None
+    far_field = FarField(opening_angle=theta, min_rings=min_rings)
+    if far_field.opening_angle == 0.0 or wake_rings < far_field.min_rings:
+        return None
+    return far_field
+
+
+def kernel_summary(far_field: FarField | None) -> dict:
+    """Which kernel convects a wake, for metadata and ``--json``.
+
+    Returns
+    -------
+    dict
+        ``wake_kernel`` ("exact" or "treecode"), ``wake_far_field_opening_angle`` (theta, or
+        None for the exact kernel) and ``wake_far_field_min_rings`` (None when exact).
+    """
+    if far_field is None or far_field.opening_angle == 0.0:
+        return {
+            "wake_kernel": "exact",
+            "wake_far_field_opening_angle": None,
+            "wake_far_field_min_rings": None,
+        }
+    return {
+        "wake_kernel": "treecode",
+        "wake_far_field_opening_angle": float(far_field.opening_angle),
+        "wake_far_field_min_rings": int(far_field.min_rings),
+    }
 
 
 # ---------------------------------------------------------------------- multi-index tables

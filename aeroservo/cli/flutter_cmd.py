@@ -176,6 +176,8 @@ def flutter(
     payload = result.to_json()
     payload["case"] = wing.name
     payload["executor"] = session.info.description
+    if method == "uvlm":
+        payload["wake_kernel"] = _wake_kernels(wing, values)
     if closed is not None:
         payload["closed_loop"] = closed.to_json()
     if out is not None:
@@ -257,6 +259,27 @@ def _parse_orders(text, levels):
     return values
 
 
+def _wake_kernels(wing, speeds) -> list[dict]:
+    """The wake's kernel at each speed (``--json``: exact, or the treecode and its angle)."""
+    from aeroservo.coupled.system import wake_kernel_for_case
+
+    return [{"speed_m_s": float(v), **wake_kernel_for_case(wing, float(v))} for v in speeds]
+
+
+def _level_kernel(wing, level, speeds) -> dict:
+    """The wake's kernel of one ``--converge`` level at its flutter speed (or first speed)."""
+    from aeroservo.config import with_overrides
+    from aeroservo.coupled.system import wake_kernel_for_case
+
+    case = with_overrides(
+        wing, [f"discretisation.n_chord={level.n_chord}", f"discretisation.n_span={level.n_span}"]
+    )
+    v = level.flutter_speed_m_s if level.flutter_speed_m_s is not None else float(speeds[0])
+    return {"n_chord": level.n_chord, "n_span": level.n_span, "speed_m_s": float(v)} | (
+        wake_kernel_for_case(case, float(v))
+    )
+
+
 def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, known, as_json, session):
     from aeroservo.aeroelastic.convergence import flutter_convergence
 
@@ -282,6 +305,7 @@ def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, known, 
     )
     payload = result.to_json()
     payload["case"] = wing.name
+    payload["wake_kernel"] = [_level_kernel(wing, lv, values) for lv in result.levels]
     if as_json:
         emit_json(payload)
         return

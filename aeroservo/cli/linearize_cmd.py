@@ -51,6 +51,8 @@ def linearize_summary(
         "inputs": list(model.system.input_labels),
         "outputs": list(model.system.output_labels),
         "CL": op["CL"],
+        "wake_kernel": op["wake_kernel"],
+        "wake_far_field_opening_angle": op["wake_far_field_opening_angle"],
         "eigenvalues": [
             {
                 "frequency_rad_s": m["frequency_rad_s"],

@@ -398,6 +398,27 @@ class AeroSettings(BaseModel):
     #: edge's logarithmic downwash corrected, or "point" (the thesis). Absent: "sheet", unless
     #: shed_placement = "thesis", a shed_fraction or panel_average asks for a point scheme.
     near_wake: Literal["sheet", "point"] | None = None
+    #: The wake's velocity on itself (the free wake's convection, in the march and the linear
+    #: model's developed wake): "auto" the treecode of aeroservo.aero.wake_far_field at its
+    #: AUTO_OPENING_ANGLE for wakes of at least AUTO_MIN_WAKE_RINGS rings, else exact; 0
+    #: (or None) the exact kernel; a number in (0, 0.7] the treecode at that opening angle.
+    wake_far_field_opening_angle: float | Literal["auto"] | None = "auto"
+    #: With the treecode, a step whose wake holds fewer rings uses the exact kernel (512:
+    #: aeroservo.aero.wake_far_field.FarField's default, below which the tree does not pay).
+    wake_far_field_min_rings: _count(10**9) = 512
+
+    @field_validator("wake_far_field_opening_angle", mode="before")
+    @classmethod
+    def _auto_or_angle(cls, value: Any) -> Any:
+        if value is None or (isinstance(value, str) and value == "auto"):
+            return value
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (math.isfinite(value) and 0.0 <= value <= 0.7)
+        ):
+            raise _custom("must be 'auto', 0 (exact kernel) or a number in (0, 0.7]")
+        return float(value)
 
 
 class WingCase(BaseModel):

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroservo.aero import UVLM, AeroOptions, Planform, case_panel_chord_m, surface_kinematics
+from aeroservo.aero.wake_far_field import kernel_summary
 from aeroservo.errors import CaseError
 from aeroservo.structure import build_modal_model
 
@@ -29,6 +30,7 @@ __all__ = [
     "TimeStep",
     "choose_time_step",
     "time_step_for_case",
+    "wake_kernel_for_case",
 ]
 
 #: Span station of the sensors (accelerometers/rate gyros) as a fraction of the semi-span;
@@ -168,6 +170,28 @@ def time_step_for_case(case, speed_m_s: float) -> TimeStep:
         _check_positive("speed_m_s", speed_m_s),
         float(np.max(model.natural_frequencies_rad_s)),
     )
+
+
+def wake_kernel_for_case(case, speed_m_s: float) -> dict:
+    """The kernel that convects the wake of a system of this case at this speed.
+
+    The case's ``aero.wake_far_field_opening_angle`` resolved for the wake's full size, which
+    depends on the speed through the time step (:func:`time_step_for_case`).
+
+    Returns
+    -------
+    dict
+        :func:`aeroservo.aero.wake_far_field.kernel_summary` of ``UVLM.far_field``.
+    """
+    uvlm = UVLM(
+        Planform.from_case(case),
+        speed_m_s=_check_positive("speed_m_s", speed_m_s),
+        alpha_rad=0.0,
+        air_density_kg_m3=case.flight.air_density_kg_m3,
+        dt_s=time_step_for_case(case, speed_m_s).dt_s,
+        options=AeroOptions.from_case(case),
+    )
+    return kernel_summary(uvlm.far_field)
 
 
 class AeroelasticSystem:

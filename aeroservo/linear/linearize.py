@@ -61,6 +61,7 @@ import numpy as np
 import scipy.sparse
 
 from aeroservo import signals
+from aeroservo.aero.wake_far_field import kernel_summary
 from aeroservo.errors import CaseError
 from aeroservo.linear import stages
 from aeroservo.linear.assembly import assemble, output_equation, step_maps
@@ -527,6 +528,8 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         "input_shift_B1": mats.input_shift_B1.tolist(),
         "case_toml": case_to_toml(system.case),
     }
+    # the kernel of the developed wake (the case's setting, resolved for this wake's size)
+    op.update(kernel_summary(system.uvlm.far_field))
     reference = LinearisationPoint(
         system=system,
         wake=infl.wake,

@@ -78,11 +78,12 @@ def load_functional(system, q, loads) -> np.ndarray:
 def developed_wake(system, q, far_field: FarField | None = None):
     """Hold the wing at ``q`` until the truncated wake is full (as the march's static start).
 
-    The hold needs only the circulations and the wake, so its solves skip the loads. With
-    ``far_field`` the wake's velocity on itself is the treecode of
-    :mod:`aeroservo.aero.wake_far_field`; the default (None) is the exact kernel, because
-    the torsion branch of the 16 x 32 benchmark moves by more than 1e-7 relative at every
-    opening angle that saves time (docs/linear-models.md, "The far-field treecode").
+    The hold needs only the circulations and the wake, so its solves skip the loads. The
+    wake's velocity on itself is the case's kernel (``system.uvlm.far_field``, from
+    ``aero.wake_far_field_opening_angle``: exact, or the treecode of
+    :mod:`aeroservo.aero.wake_far_field` for large wakes); ``far_field`` overrides it
+    (``FarField(opening_angle=0.0)``: exact). docs/linear-models.md, "The treecode as a case
+    setting", measures what it does to the flutter speed.
 
     Returns
     -------
