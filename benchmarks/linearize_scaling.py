@@ -27,19 +27,22 @@ Usage::
     python benchmarks/linearize_scaling.py --all      # and 16x32
     python benchmarks/linearize_scaling.py --lattice 4x16 --no-tracemalloc
     python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --repeats 3
-    python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --wake-far-field 0.3
+    python benchmarks/linearize_scaling.py --lattice 16x32 --no-tracemalloc --wake-far-field 0
 
-``--wake-far-field THETA`` runs the developed wake through the treecode of
-:mod:`aeroservo.aero.wake_far_field` (off by default: it moves the eigenvalues, see
-docs/linear-models.md). The JSON names the ``aeroservo`` package that ran: run from a
-worktree with ``PYTHONPATH`` set to it, or the installed (main) package is timed.
+The wake's kernel is the case's ``aero.wake_far_field_opening_angle``: its default
+``"auto"`` runs the treecode of :mod:`aeroservo.aero.wake_far_field` for wakes of at least
+``AUTO_MIN_WAKE_RINGS`` rings (the 16 x 32 lattice's 7 680), the exact kernel for the
+smaller ones (docs/linear-models.md, "The treecode as a case setting").
+``--wake-far-field THETA`` overrides it (0: the exact kernel everywhere); each result names
+the kernel that ran (``wake_kernel``, ``wake_far_field_opening_angle``). The JSON names the
+``aeroservo`` package that ran: run from a worktree with ``PYTHONPATH`` set to it, or the
+installed (main) package is timed.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import functools
 import json
 import math
 import os
@@ -80,44 +83,43 @@ class StageProfiler:
             self.stages[name] = entry
 
 
-def _case(lattice: str):
+def _case(lattice: str, wake_far_field: float | None = None):
+    """The benchmark's case; ``wake_far_field`` overrides the kernel setting (0: exact)."""
     from aeroservo.config import load_case, with_overrides
 
     n_chord, n_span = (int(v) for v in lattice.split("x"))
-    return with_overrides(
-        load_case("luton1991"),
-        [
-            f"discretisation.n_chord={n_chord}",
-            f"discretisation.n_span={n_span}",
-            f"discretisation.wake_length_chords={WAKE_CHORDS}",
-        ],
-    )
+    overrides = [
+        f"discretisation.n_chord={n_chord}",
+        f"discretisation.n_span={n_span}",
+        f"discretisation.wake_length_chords={WAKE_CHORDS}",
+    ]
+    if wake_far_field is not None:
+        overrides.append(f"aero.wake_far_field_opening_angle={wake_far_field}")
+    return with_overrides(load_case("luton1991"), overrides)
 
 
-def _use_wake_far_field(theta: float) -> None:
-    """Run the developed wake with the treecode (opening angle ``theta``), compiled first."""
+def _compile_treecode() -> None:
+    """Compile the treecode's kernels on a small grid (numba), outside the timed run."""
     import numpy as np
 
     from aeroservo.aero.wake_far_field import FarField, wake_velocity
-    from aeroservo.linear import stages
 
-    far_field = FarField(opening_angle=theta)
     grid = np.random.default_rng(0).random((9, 9, 3)) + np.arange(9)[:, None, None]
-    wake_velocity(grid.reshape(-1, 3), grid, np.ones((8, 8)), far_field, symmetric=True)
-    stages.developed_wake = functools.partial(stages.developed_wake, far_field=far_field)
+    wake_velocity(grid.reshape(-1, 3), grid, np.ones((8, 8)), FarField(), symmetric=True)
 
 
 def run_one(lattice: str, trace_memory: bool, wake_far_field: float | None = None) -> dict:
     """One lattice in this process (after a coarse warm-up)."""
     import aeroservo
+    from aeroservo.coupled.system import wake_kernel_for_case
     from aeroservo.linear.linearize import linearize
 
-    if wake_far_field:
-        _use_wake_far_field(wake_far_field)
     alpha = math.radians(ALPHA_DEG)
+    case = _case(lattice, wake_far_field)
+    if wake_kernel_for_case(case, SPEED_M_S)["wake_kernel"] == "treecode":
+        _compile_treecode()
     warm = linearize(_case("2x4"), speed_m_s=SPEED_M_S, alpha_rad=alpha)
     warm.eigen()
-    case = _case(lattice)
     prof = StageProfiler(trace_memory)
     if trace_memory:
         tracemalloc.start()
@@ -134,7 +136,8 @@ def run_one(lattice: str, trace_memory: bool, wake_far_field: float | None = Non
     return {
         "lattice": lattice,
         "aeroservo": os.path.dirname(aeroservo.__file__),
-        "wake_far_field_opening_angle": wake_far_field,
+        "wake_kernel": model.operating_point["wake_kernel"],
+        "wake_far_field_opening_angle": model.operating_point["wake_far_field_opening_angle"],
         "n_states": model.n_states,
         "n_wake_rows": model.layout.n_rows,
         "stages": prof.stages,
@@ -197,7 +200,8 @@ def main(argv=None) -> int:
         "--wake-far-field",
         type=float,
         metavar="THETA",
-        help="developed wake through the treecode with this opening angle (default: exact)",
+        help="the wake's kernel: treecode at this opening angle, 0 exact (default: the "
+        "case's 'auto')",
     )
     parser.add_argument("--one", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -212,7 +216,7 @@ def main(argv=None) -> int:
         cmd = [sys.executable, os.path.abspath(__file__), "--one", lattice]
         if not trace:
             cmd.append("--no-tracemalloc")
-        if args.wake_far_field:
+        if args.wake_far_field is not None:
             cmd += ["--wake-far-field", str(args.wake_far_field)]
         runs = []
         for _ in range(max(1, args.repeats)):
@@ -222,7 +226,12 @@ def main(argv=None) -> int:
                 return done.returncode
             runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
             runs[-1]["load_average_1min"] = os.getloadavg()[0]
-            print(f"# {lattice}: {runs[-1]['total_s']:.1f} s", file=sys.stderr)
+            kernel = runs[-1]["wake_kernel"]
+            if kernel == "treecode":
+                kernel += f" theta={runs[-1]['wake_far_field_opening_angle']:g}"
+            print(
+                f"# {lattice}: {runs[-1]['total_s']:.1f} s, wake kernel {kernel}", file=sys.stderr
+            )
         results.append(median_of_runs(runs))
     print(
         json.dumps(

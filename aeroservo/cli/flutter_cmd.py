@@ -305,8 +305,8 @@ def _converge(wing, values, alpha_deg, trim_lift_N, levels, refine_span, known, 
     )
     payload = result.to_json()
     payload["case"] = wing.name
-    payload["wake_kernel"] = [_level_kernel(wing, lv, values) for lv in result.levels]
     if as_json:
+        payload["wake_kernel"] = [_level_kernel(wing, lv, values) for lv in result.levels]
         emit_json(payload)
         return
     for line in _convergence_lines(result):
