@@ -713,11 +713,16 @@ class UVLM:
             int(math.ceil(self.options.wake_length_chords * planform.root_chord_m / travel - 1e-9)),
         )
         #: The treecode of the wake on itself in :meth:`advance` (None: the exact kernel at
-        #: every step), resolved from the options for this wake's full size.
-        self.far_field = far_field_for_wake(
-            self.options.wake_far_field_opening_angle,
-            self.options.wake_far_field_min_rings,
-            self.max_wake_rows * int(self.separation_edges.owner.size),
+        #: every step), resolved from the options for this wake's full size (a prescribed
+        #: wake, ``free_wake = False``, evaluates no velocities: None).
+        self.far_field = (
+            far_field_for_wake(
+                self.options.wake_far_field_opening_angle,
+                self.options.wake_far_field_min_rings,
+                self.max_wake_rows * int(self.separation_edges.owner.size),
+            )
+            if self.options.free_wake
+            else None
         )
         fw = self.options.free_wake_length_chords
         self.free_wake_rows = (

@@ -176,8 +176,11 @@ def flutter(
     payload = result.to_json()
     payload["case"] = wing.name
     payload["executor"] = session.info.description
-    if method == "uvlm":
-        payload["wake_kernel"] = _wake_kernels(wing, values)
+    kernels = _wake_kernels(wing, values) if method == "uvlm" else []
+    if any(k["wake_kernel"] != "exact" for k in kernels):
+        # only when the treecode ran (absent: the exact kernel at every speed, the JSON of
+        # FlutterResult.to_json() plus case and executor, as before)
+        payload["wake_kernel"] = kernels
     if closed is not None:
         payload["closed_loop"] = closed.to_json()
     if out is not None:

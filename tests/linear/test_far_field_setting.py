@@ -35,6 +35,14 @@ from aeroservo.linear.linearize import linearize
 KEY = "aero.wake_far_field_opening_angle"
 #: 8 x 3 panels (tests/conftest.py's default-placement lattice): a 36-row, 396-ring wake.
 COARSE = ["discretisation.n_span=8", "discretisation.n_chord=3"]
+#: The 16 x 32 benchmark lattice with its 10-chord wake (benchmarks/linearize_scaling.py).
+FINE = [
+    "discretisation.n_chord=16",
+    "discretisation.n_span=32",
+    "discretisation.wake_length_chords=10",
+]
+#: The 8 x 3 lattice with a 4-chord wake (12 rows) for the marches and the command line.
+SHORT = [*COARSE, "discretisation.wake_length_chords=4"]
 SPEED_M_S, ALPHA_RAD = 100.0, math.radians(1.2)
 
 
@@ -91,15 +99,14 @@ def test_auto_is_exact_for_the_default_lattice_and_the_tree_for_the_benchmark_la
     for speed in (10.0, 50.0, 100.0):
         assert wake_kernel_for_case(default, speed)["wake_kernel"] == "exact"
     # the 16 x 32 benchmark lattice with its 10-chord wake: 160 rows x 48 (7 680 rings)
-    fine = load_case(
-        "luton1991",
-        ["discretisation.n_chord=16", "discretisation.n_span=32",
-         "discretisation.wake_length_chords=10"],
-    )  # fmt: skip
+    fine = load_case("luton1991", FINE)
     kernel = wake_kernel_for_case(fine, 81.0)
     assert kernel["wake_kernel"] == "treecode"
     assert kernel["wake_far_field_opening_angle"] == AUTO_OPENING_ANGLE
     assert wake_kernel_for_case(with_angle(fine, 0), 81.0)["wake_kernel"] == "exact"
+    # a prescribed wake evaluates no velocities: no kernel to approximate
+    prescribed = load_case("luton1991", [*FINE, "aero.free_wake=false"])
+    assert wake_kernel_for_case(prescribed, 81.0)["wake_kernel"] == "exact"
 
 
 def with_angle(case, theta):
@@ -155,3 +162,49 @@ def test_an_opening_angle_flows_through_linearize_within_the_kernel_bound():
     # the kernel's actual error (tests/aero/test_wake_far_field.py), which leaves room for the
     # amplification over this 36-step wake; measured, the wake moved 0.035 of the sum.
     assert 0.0 < moved_m < bound_sum_m
+
+
+def test_the_march_convects_its_wake_with_the_cases_kernel():
+    from aeroservo.coupled.march import MarchSettings, simulate
+    from aeroservo.coupled.system import AeroelasticSystem
+
+    def lift(case, far_field=None):
+        system = AeroelasticSystem(case, speed_m_s=SPEED_M_S, alpha_rad=ALPHA_RAD)
+        if far_field is not None:
+            system.uvlm.far_field = far_field  # the kernel set on the UVLM directly
+        return simulate(system, MarchSettings(n_steps=3)).dataset["lift_N"].values
+
+    exact_case = load_case("luton1991", [*SHORT, f"{KEY}=0"])
+    tree_case = load_case("luton1991", [*SHORT, f"{KEY}=0.3", "aero.wake_far_field_min_rings=1"])
+    exact = lift(exact_case)
+    tree = lift(tree_case)
+    # the march (its static start's hold and its steps) reads the kernel from UVLM.far_field
+    assert np.array_equal(tree, lift(exact_case, FarField(opening_angle=0.3, min_rings=1)))
+    # ... and ran the tree: a different lift, by little. The tree's velocity error is below
+    # 5e-5 of the largest wake velocity (module notes, 16 x 32) and the wing feels the wake
+    # only through its induced velocity, a fraction of the freestream (measured 6e-8 here).
+    assert not np.array_equal(tree, exact)
+    assert np.max(np.abs(tree - exact)) < 1e-4 * np.max(np.abs(exact))
+
+
+def test_linearize_and_flutter_json_name_the_kernel(capsys):
+    import json
+
+    from aeroservo.cli import main
+
+    def run(*argv):
+        assert main(list(argv)) == 0
+        return json.loads(capsys.readouterr().out)
+
+    sets = [a for o in SHORT for a in ("--set", o)]
+    tree = ["--set", f"{KEY}=0.3", "--set", "aero.wake_far_field_min_rings=1"]
+    lin = ["linearize", "luton1991", *sets, "--speed", "100", "--alpha-deg", "1.2", "--json"]
+    assert run(*lin)["wake_kernel"] == "exact"
+    data = run(*lin, *tree)
+    assert (data["wake_kernel"], data["wake_far_field_opening_angle"]) == ("treecode", 0.3)
+    sweep = run(
+        "flutter", "luton1991", *sets, *tree, "--speeds", "90,100", "--alpha-deg", "1.2",
+        "--speed-tol-m-s", "5", "--json",
+    )  # fmt: skip
+    assert [k["speed_m_s"] for k in sweep["wake_kernel"]] == [90.0, 100.0]
+    assert {k["wake_kernel"] for k in sweep["wake_kernel"]} == {"treecode"}
