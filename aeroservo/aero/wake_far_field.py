@@ -80,8 +80,8 @@ velocities (the oldest rows of the tip vortex moved by 0.15 m at theta = 0.3), a
 torsion branch's damping ratio moves by 1e-5 (0.3), 5e-6 (0.2), 6e-7 (0.1, already slower
 than the exact kernel) relative; a random relative noise of 1e-9 on the exact velocities
 already moves it 2.7e-7. What users read moves far less than the lattice's own error:
-at theta = 0.3 the 16 x 32 flutter speed changes by 3e-6 relative, against a
-discretisation error of ~0.2 % (docs/linear-models.md, "The treecode as a case setting").
+the 16 x 32 flutter speed changes by 5e-7 relative at theta = 0.3 (3e-6 at 0.2), against
+a discretisation error of ~0.2 % (docs/linear-models.md, "The treecode as a case setting").
 So a case's ``aero.wake_far_field_opening_angle = "auto"`` (the default) runs the treecode at
 :data:`AUTO_OPENING_ANGLE` for wakes of at least :data:`AUTO_MIN_WAKE_RINGS` rings
 (:func:`far_field_for_wake`; ``UVLM.far_field``), and the exact kernel below.
