@@ -26,7 +26,9 @@ the march (docs/development/briefs-2026-12-15.md, "how the march applies a contr
 - **The actuator**: :meth:`aeroservo.controllers.Actuator.linear_model` at the step with
   the march's first-order hold (ideal by default: deflection = command).
 
-The scaled performance vector is ``z = [p_1/p_1max, ..., delta/delta_max, rate/rate_max]``;
+The scaled performance vector is ``z = [p_1/p_1max, ..., delta/delta_max, rate/rate_max]``
+(with a :class:`ModalWeighting`, the weighted modal velocities come before the aileron rows
+and the modal noise inputs after the gust);
 the gust channel is scaled so that the discrete white noise ``w_k`` of unit variance is a
 continuous white gust of intensity ``W`` [m^2/s] (variance ``W / dt`` per sample), which
 makes the H2 norms of models with different time steps comparable.
