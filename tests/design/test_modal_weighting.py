@@ -24,6 +24,21 @@ from aeroservo.design.spec import load_spec
 from aeroservo.errors import CaseError
 
 
+def _sampled(A, B, C, dt_s, states):
+    """ZOH model with the wing's signal names (inputs aileron, gust; outputs twist, rate)."""
+    sys = ct.sample_system(ct.ss(A, B, C, np.zeros((C.shape[0], 2))), dt_s, method="zoh")
+    return ct.ss(
+        sys.A,
+        sys.B,
+        sys.C,
+        sys.D,
+        dt_s,
+        inputs=[signals.AILERON_DEFLECTION, signals.GUST_VELOCITY],
+        outputs=[signals.TIP_TWIST, signals.TWIST_RATE],
+        states=states,
+    )
+
+
 def _two_mode_model(dt_s: float = 0.01):
     """A 2-DOF structure with a full mass matrix (coupled modes), discretised by ZOH."""
     M = np.array([[2.0, 0.3], [0.3, 0.5]])
@@ -32,17 +47,7 @@ def _two_mode_model(dt_s: float = 0.01):
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, K), np.zeros((2, 2))]])
     B = np.vstack([np.zeros((2, 2)), np.linalg.solve(M, np.array([[1.0, 0.2], [0.4, 1.0]]))])
     C = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
-    sys = ct.sample_system(ct.ss(A, B, C, np.zeros((2, 2))), dt_s, method="zoh")
-    sys = ct.ss(
-        sys.A,
-        sys.B,
-        sys.C,
-        sys.D,
-        dt_s,
-        inputs=[signals.AILERON_DEFLECTION, signals.GUST_VELOCITY],
-        outputs=[signals.TIP_TWIST, signals.TWIST_RATE],
-        states=["q_a", "q_b", "qdot_a", "qdot_b"],
-    )
+    sys = _sampled(A, B, C, dt_s, ["q_a", "q_b", "qdot_a", "qdot_b"])
     return sys, M, phi, np.sqrt(w2)
 
 
@@ -88,17 +93,7 @@ def _oscillator(omega, b, dt_s):
     A = np.array([[0.0, 1.0], [-(omega**2), 0.0]])
     B = np.array([[0.0, 0.0], [b, 0.0]])
     C = np.array([[1.0, 0.0], [0.0, 1.0]])
-    sys = ct.sample_system(ct.ss(A, B, C, np.zeros((2, 2))), dt_s, method="zoh")
-    return ct.ss(
-        sys.A,
-        sys.B,
-        sys.C,
-        sys.D,
-        dt_s,
-        inputs=[signals.AILERON_DEFLECTION, signals.GUST_VELOCITY],
-        outputs=[signals.TIP_TWIST, signals.TWIST_RATE],
-        states=["q_a", "qdot_a"],
-    )
+    return _sampled(A, B, C, dt_s, ["q_a", "qdot_a"])
 
 
 @pytest.mark.parametrize("zeta_target", [0.05, 0.2])
