@@ -227,6 +227,24 @@ def _modal_terms(weighting, state_labels, n_all):
     return rows, names, maxima, cols, col_names
 
 
+def _with_modal_terms(weighting, state_labels, B, C, D, perf_names, perf_max, inputs):
+    """The plant's matrices and signal lists with the modal rows inserted before the two
+    aileron rows and the noise columns appended after the gust (:class:`ModalWeighting`)."""
+    rows, names, maxima, cols, col_names = _modal_terms(weighting, state_labels, B.shape[0])
+    perf_names, inputs = list(perf_names), list(inputs)
+    at = C.shape[0] - 2  # before the aileron deflection and rate rows
+    if rows:
+        C = np.vstack([C[:at], np.array(rows) / np.array(maxima)[:, None], C[at:]])
+        D = np.vstack([D[:at], np.zeros((len(rows), D.shape[1])), D[at:]])
+        perf_names[-2:-2] = names
+        perf_max = np.concatenate([perf_max[:-2], maxima, perf_max[-2:]])
+    if cols:
+        B = np.hstack([B, np.array(cols).T])
+        D = np.hstack([D, np.zeros((D.shape[0], len(cols)))])
+        inputs += col_names
+    return B, C, D, perf_names, perf_max, inputs
+
+
 def _index(labels, name, what):
     labels = list(labels)
     if name not in labels:
@@ -409,30 +427,12 @@ def design_plant(
         gust_scale = math.sqrt(1.0 / dt)
     inputs = [signals.AILERON_COMMAND, signals.GUST_VELOCITY]
     if modal_weighting is not None:
-        rows_m, names_m, max_m, cols_m, inputs_m = _modal_terms(
-            modal_weighting, sys.state_labels, Ad.shape[0]
+        Bd, Call, Dall, perf_names, perf_max, inputs = _with_modal_terms(
+            modal_weighting, sys.state_labels, Bd, Call, Dall, perf_names, perf_max, inputs
         )
-        at = Call.shape[0] - 2  # before the aileron deflection and rate rows
-        if rows_m:
-            Call = np.vstack([Call[:at], np.array(rows_m) / np.array(max_m)[:, None], Call[at:]])
-            Dall = np.vstack([Dall[:at], np.zeros((len(rows_m), Dall.shape[1])), Dall[at:]])
-            perf_names[-2:-2] = names_m
-            perf_max = np.concatenate([perf_max[:-2], max_m, perf_max[-2:]])
-        if cols_m:
-            Bd = np.hstack([Bd, np.array(cols_m).T])
-            Dall = np.hstack([Dall, np.zeros((Dall.shape[0], len(cols_m)))])
-            inputs += inputs_m
-    system = ct.ss(
-        Ad,
-        Bd,
-        Call,
-        Dall,
-        dt,
-        inputs=inputs,
-        outputs=[*sensors, *[f"{p}_scaled" for p in perf_names]],
-        states=states,
-        name="design_plant",
-    )
+    outputs = [*sensors, *[f"{p}_scaled" for p in perf_names]]
+    system = ct.ss(Ad, Bd, Call, Dall, dt, inputs=inputs, outputs=outputs, states=states)
+    system.name = "design_plant"
     return DesignPlant(
         system=system,
         sensors=sensors,
