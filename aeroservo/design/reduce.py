@@ -20,11 +20,22 @@ per-mode bound ``sum ||c_i|| ||b_i|| / (1 - |lambda_i|)`` is 1e5-1e9 times the H
 (115) -- no mode can be discarded with a bound that means anything.
 
 Every design is certified on the full-order model anyway (:mod:`aeroservo.design.certificate`).
+
+**Compensators** (:func:`reduce_controller`): the same route on a discrete compensator
+``K(z) = C_d (zI - A_d)^-1 B_d + D_d`` (an LQG compensator has the order of its design plant):
+its unstable and marginal part (``|z| >= 1``; an LQG compensator of a fluttering plant is
+often unstable itself) kept exactly, its stable part balanced and truncated, ``D_d`` kept,
+with the same bound ``||K - K_r||_inf <= 2 sum sigma_discarded``. The bilinear map takes the
+unit circle onto the imaginary axis, so the bound holds unchanged for the compensator's
+continuous form (inverse Tustin) at every frequency. slycot 0.7.1 wraps AB09AD/BD/MD/ND
+only: no frequency-weighted (AB09ID) or closed-loop-aware method is available, and every
+reduced compensator is certified on the full-order loops instead.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 import warnings
 
@@ -35,7 +46,13 @@ import slycot
 from aeroservo.design.plant import DesignPlant
 from aeroservo.errors import CaseError, SolverError
 
-__all__ = ["DesignReduction", "order_for_bound", "reduce_plant"]
+__all__ = [
+    "ControllerReduction",
+    "DesignReduction",
+    "order_for_bound",
+    "reduce_controller",
+    "reduce_plant",
+]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -166,11 +183,12 @@ def reduce_plant(
     )
 
 
-def _ab09md(A, B, C, nr: int):
+def _ab09md(A, B, C, nr: int, full: bool = False):
     """One SLICOT AB09MD call (discrete, balancing square-root, stability boundary |z| = 1).
 
     Returns the reduced ``Ar, Br, Cr`` (unstable part exact) and the Hankel singular values
-    of the stable part. SLICOT lowers ``nr`` to the minimal order when it is larger.
+    of the stable part (``full``: and the stable part's order). SLICOT lowers ``nr`` to the
+    minimal order when it is larger.
     """
     n, m, p = A.shape[0], B.shape[1], C.shape[0]
     args = [np.array(M, dtype=float, order="F") for M in (A, B, C)]
@@ -183,7 +201,8 @@ def _ab09md(A, B, C, nr: int):
         except slycot.exceptions.SlycotArithmeticError as exc:
             raise SolverError(f"SLICOT balanced truncation (AB09MD) failed: {exc}") from None
     k = int(nr_out)
-    return Ar[:k, :k].copy(), Br[:k].copy(), Cr[:, :k].copy(), np.asarray(hsv[: int(ns)])
+    out = Ar[:k, :k].copy(), Br[:k].copy(), Cr[:, :k].copy(), np.asarray(hsv[: int(ns)])
+    return (*out, int(ns)) if full else out
 
 
 def _truncate_balanced(Ar, Br, Cr, n_unstable: int, r_s: int):
@@ -195,3 +214,123 @@ def _truncate_balanced(Ar, Br, Cr, n_unstable: int, r_s: int):
     """
     keep = np.r_[np.arange(n_unstable), n_unstable + np.arange(r_s)]
     return Ar[np.ix_(keep, keep)].copy(), Br[keep].copy(), Cr[:, keep].copy()
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ControllerReduction:
+    """A reduced discrete compensator and its error bound.
+
+    Attributes
+    ----------
+    controller : tuple
+        Reduced discrete ``(A_d, B_d, C_d, D_d)``: the unstable block first, then the
+        balanced stable states; ``D_d`` unchanged.
+    dt_s : float
+        The compensator's step [s].
+    full_order, order : int
+        States of the full and of the reduced compensator.
+    n_unstable : int
+        Unstable or marginal states (``|z| >= 1``) kept exactly.
+    error_bound : float
+        ``2 sum`` of the discarded Hankel singular values: bound on ``||K - K_r||_inf``
+        (compensator units: command per sensor unit, largest singular value).
+    hankel_singular_values : ndarray
+        Of the stable part, decreasing.
+    seconds : float
+        Wall time [s].
+    """
+
+    controller: tuple
+    dt_s: float
+    full_order: int
+    order: int
+    n_unstable: int
+    error_bound: float
+    hankel_singular_values: np.ndarray
+    seconds: float
+
+    @property
+    def relative_error_bound(self) -> float:
+        """``error_bound / sigma_1``."""
+        hsv = self.hankel_singular_values
+        return self.error_bound / hsv[0] if hsv.size else 0.0
+
+    def to_json(self) -> dict:
+        hsv = self.hankel_singular_values
+        return {
+            "full_order": self.full_order,
+            "order": self.order,
+            "n_unstable": self.n_unstable,
+            "error_bound": self.error_bound,
+            "hankel_norm": float(hsv[0]) if hsv.size else None,
+            "relative_error_bound": self.relative_error_bound,
+            "hankel_singular_values": hsv.tolist(),
+            "seconds": self.seconds,
+        }
+
+
+def reduce_controller(
+    Ad, Bd, Cd, Dd, dt_s: float, hankel_tol: float | None = None, order: int | None = None
+) -> ControllerReduction:
+    """Balanced truncation of a discrete compensator, its unstable part exact.
+
+    Parameters
+    ----------
+    Ad, Bd, Cd, Dd : array_like
+        The discrete compensator (``n x n``, ``n x n_y``, ``n_u x n``, ``n_u x n_y``).
+    dt_s : float
+        Its step [s], > 0.
+    hankel_tol : float, optional
+        The order is the smallest whose bound ``2 sum sigma_discarded`` is at most
+        ``hankel_tol * sigma_1``, in (0, 1).
+    order : int, optional
+        Or the order itself (unstable states included), ``n_unstable <= order <= n``.
+        Give exactly one of ``hankel_tol`` and ``order``.
+
+    Returns
+    -------
+    ControllerReduction
+    """
+    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (Ad, Bd, Cd, Dd))
+    n = Ad.shape[0]
+    if Ad.shape != (n, n) or Bd.shape[0] != n or Cd.shape[1] != n:
+        raise CaseError(
+            f"controller shapes A {Ad.shape}, B {Bd.shape}, C {Cd.shape}: need A (n, n), "
+            "B (n, n_y), C (n_u, n)"
+        )
+    if Dd.shape != (Cd.shape[0], Bd.shape[1]):
+        raise CaseError(f"controller D shape {Dd.shape}: must be {(Cd.shape[0], Bd.shape[1])}")
+    if not all(np.all(np.isfinite(M)) for M in (Ad, Bd, Cd, Dd)):
+        raise CaseError("controller matrices: must be finite")
+    if not (isinstance(dt_s, float | int) and math.isfinite(dt_s) and dt_s > 0):
+        raise CaseError(f"dt_s = {dt_s!r}: must be a finite number > 0")
+    if (hankel_tol is None) == (order is None):
+        raise CaseError(f"hankel_tol = {hankel_tol!r}, order = {order!r}: give exactly one of them")
+    if hankel_tol is not None and not (isinstance(hankel_tol, float) and 0.0 < hankel_tol < 1.0):
+        raise CaseError(f"hankel_tol = {hankel_tol!r}: must be a float in (0, 1)")
+    if order is not None and not (isinstance(order, int) and 0 <= order <= n):
+        raise CaseError(f"order = {order!r}: must be an int in [0, {n}]")
+    t0 = time.perf_counter()
+    _, _, _, hsv, ns = _ab09md(Ad, Bd, Cd, n, full=True)
+    n_unstable = n - ns
+    if order is None:
+        target = order_for_bound(hsv, hankel_tol, n_unstable)
+    elif order < n_unstable:
+        raise CaseError(
+            f"order = {order}: the compensator has {n_unstable} unstable or marginal states, "
+            f"all kept; allowed {n_unstable}..{n}"
+        )
+    else:
+        target = order
+    Ar, Br, Cr, hsv, _ = _ab09md(Ad, Bd, Cd, target, full=True)
+    r_s = Ar.shape[0] - n_unstable
+    return ControllerReduction(
+        controller=(Ar, Br, Cr, Dd.copy()),
+        dt_s=float(dt_s),
+        full_order=n,
+        order=Ar.shape[0],
+        n_unstable=n_unstable,
+        error_bound=2.0 * float(np.sum(hsv[r_s:])),
+        hankel_singular_values=np.asarray(hsv, dtype=float),
+        seconds=time.perf_counter() - t0,
+    )

@@ -112,6 +112,18 @@ class LQGPoint(_Strict):
     modal_energy_J: float | list[float] | None = None
     noise_modes: list[int] | None = None
     modal_noise_energy_J: float | list[float] | None = None
+    #: controller-order reduction (aeroservo.design.reduce.reduce_controller): the point's
+    #: discrete compensator balanced and truncated, its unstable part kept, to the smallest
+    #: order whose bound 2 sum sigma_discarded is at most controller_hankel_tol x sigma_1,
+    #: or to controller_order states; unset: the full compensator (the reduced plant's order)
+    controller_hankel_tol: float | None = Field(None, gt=0, lt=1)
+    controller_order: int | None = Field(None, ge=1)
+
+    @model_validator(mode="after")
+    def _controller_reduction(self):
+        if self.controller_hankel_tol is not None and self.controller_order is not None:
+            raise ValueError("give controller_hankel_tol or controller_order, not both")
+        return self
 
     @model_validator(mode="after")
     def _modal(self):

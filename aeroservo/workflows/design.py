@@ -29,7 +29,7 @@ from aeroservo.design.authority import quasi_static_authority
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
-from aeroservo.design.reduce import reduce_plant
+from aeroservo.design.reduce import reduce_controller, reduce_plant
 from aeroservo.design.spec import DesignSpec, LQGPoint, load_spec
 from aeroservo.errors import CaseError, DivergenceError
 
@@ -69,6 +69,9 @@ class DesignResult:
     authority : list of QuasiStaticAuthority
         Static gains of the root bending moment and tip twist per design speed: what the
         aileron can do against a slow gust (:mod:`aeroservo.design.authority`).
+    controller_reductions : list
+        LQG: per point, its :class:`~aeroservo.design.reduce.ControllerReduction` (the
+        point's ``controller_hankel_tol`` / ``controller_order``), or None (full compensator).
     """
 
     spec: DesignSpec
@@ -87,6 +90,7 @@ class DesignResult:
     closed_loop_sweep: object = None
     linear_models: dict = dataclasses.field(default_factory=dict)
     authority: list = dataclasses.field(default_factory=list)
+    controller_reductions: list = dataclasses.field(default_factory=list)
 
     def authority_at(self, speed_m_s: float, rtol: float = 0.02):
         """The :class:`~aeroservo.design.authority.QuasiStaticAuthority` of the design speed
@@ -140,6 +144,9 @@ class DesignResult:
             "closed_loop_searched_to_m_s": self.closed_loop_searched_to_m_s,
             "certificates": [c.to_json() for c in certs],
             "reductions": [r.to_json() for r in self.reductions],
+            "controller_reductions": [
+                None if r is None else r.to_json() for r in self.controller_reductions
+            ],
             "quasi_static_authority": [a.to_json() for a in self.authority],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
@@ -387,13 +394,13 @@ def _modal_weighting(case, point):
 def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
     """One LQG per point on its own reduced plant, carried to continuous time; two or more
     points fly as :class:`~aeroservo.controllers.SpeedBands`. Returns ``(law, LQG results,
-    reductions)``."""
+    reductions, controller reductions)`` (per point; None: the full compensator)."""
     from aeroservo.controllers import SpeedBands
     from aeroservo.design.lqg import inverse_tustin, lqg_design
     from aeroservo.design.region import damping_disk
 
     points = lqg_points(spec)
-    laws, results, reds, edges = [], [], [], []
+    laws, results, reds, edges, creds = [], [], [], [], []
     for point in points:
         i = _lqg_index(point, speeds, v_f)
         kw = _point_plant_kwargs(spec, point, plant_kwargs, speeds[i])
@@ -418,7 +425,19 @@ def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
             input_noise_rms=own("input_noise_rms", spec.lqg_input_noise_rms),
             region=region,
         )
-        Ac, Bc, Cc, Dc = inverse_tustin(*lqg.controller, red.plant.dt_s)
+        compensator = lqg.controller
+        c_tol, c_order = own("controller_hankel_tol", None), own("controller_order", None)
+        if c_tol is not None or c_order is not None:
+            cred = reduce_controller(*compensator, red.plant.dt_s, hankel_tol=c_tol, order=c_order)
+            compensator = cred.controller
+            say(
+                f"LQG at {speeds[i]:.1f} m/s: compensator {cred.full_order} -> {cred.order} "
+                f"states (bound {cred.relative_error_bound:.2g} x Hankel norm)"
+            )
+            creds.append(cred)
+        else:
+            creds.append(None)
+        Ac, Bc, Cc, Dc = inverse_tustin(*compensator, red.plant.dt_s)
         say(f"LQG at {speeds[i]:.1f} m/s: {Ac.shape[0]} compensator states")
         laws.append(StateSpaceController(Ac, Bc, Cc, Dc, tuple(spec.sensors), dt_s=0.0))
         results.append(lqg)
@@ -426,7 +445,7 @@ def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
         if point is not None and point.band_edge(v_f) is not None:
             edges.append(point.band_edge(v_f))
     if len(laws) == 1:
-        return laws[0], results[0], reds
+        return laws[0], results[0], reds, creds
     designed = [p.design_speed(v_f) for p in points]
     for k, edge in enumerate(edges):
         if not designed[k] < edge <= designed[k + 1]:
@@ -434,7 +453,7 @@ def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
                 f"lqg_points[{k}]: band edge {edge:g} m/s must lie above its design speed "
                 f"{designed[k]:g} m/s and at or below the next point's {designed[k + 1]:g} m/s"
             )
-    return SpeedBands(tuple(laws), tuple(edges)), results, reds
+    return SpeedBands(tuple(laws), tuple(edges)), results, reds, creds
 
 
 def _design_law(spec, speeds, reds, v_f, say):
@@ -603,8 +622,9 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
     times["linearise_s"], times["reduce_s"] = t_lin, t_red
     t2 = time.perf_counter()
     if spec.structure == "lqg":
-        law, synthesis, reds = _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say)
+        law, synthesis, reds, creds = _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say)
     else:
+        creds = []
         law, synthesis = _design_law(spec, speeds, reds, v_f, say)
     times["synthesis_s"] = time.perf_counter() - t2
     t3 = time.perf_counter()
@@ -632,6 +652,7 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         closed_loop_searched_to_m_s=boundary[2],
         closed_loop_sweep=boundary[3],
         linear_models=cache,
+        controller_reductions=creds,
         authority=[
             quasi_static_authority(m.system, float(v)) for m, v in zip(models, speeds, strict=True)
         ],
