@@ -23,13 +23,14 @@ Every design is certified on the full-order model anyway (:mod:`aeroservo.design
 
 **Compensators** (:func:`reduce_controller`): the same route on a discrete compensator
 ``K(z) = C_d (zI - A_d)^-1 B_d + D_d`` (an LQG compensator has the order of its design plant):
-its unstable and marginal part (``|z| >= 1``; an LQG compensator of a fluttering plant is
-often unstable itself) kept exactly, its stable part balanced and truncated, ``D_d`` kept,
-with the same bound ``||K - K_r||_inf <= 2 sum sigma_discarded``. The bilinear map takes the
-unit circle onto the imaginary axis, so the bound holds unchanged for the compensator's
-continuous form (inverse Tustin) at every frequency. slycot 0.7.1 wraps AB09AD/BD/MD/ND
-only: no frequency-weighted (AB09ID) or closed-loop-aware method is available, and every
-reduced compensator is certified on the full-order loops instead.
+its unstable and marginal part (``|z| >= 1``; an LQG compensator of a fluttering plant may
+be unstable itself) kept exactly, its stable part balanced and truncated, ``D_d`` kept,
+with the same bound ``||(K - K_r) W||_inf <= 2 sum sigma_discarded``, the inputs weighed by
+their typical sizes ``W = diag(input_scale)`` (the LQG workflow: the sensor noise rms). The
+bilinear map takes the unit circle onto the imaginary axis, so the bound holds unchanged for
+the compensator's continuous form (inverse Tustin) at every frequency. slycot 0.7.1 wraps
+AB09AD/BD/MD/ND only: no frequency-weighted (AB09ID) or closed-loop-aware method is
+available, and every reduced compensator is certified on the full-order loops instead.
 """
 
 from __future__ import annotations
@@ -232,12 +233,14 @@ class ControllerReduction:
     n_unstable : int
         Unstable or marginal states (``|z| >= 1``) kept exactly.
     error_bound : float
-        ``2 sum`` of the discarded Hankel singular values: bound on ``||K - K_r||_inf``
-        (compensator units: command per sensor unit, largest singular value).
+        ``2 sum`` of the discarded Hankel singular values: bound on ``||(K - K_r) W||_inf``
+        (largest singular value; ``W = diag(input_scale)``, the identity without one).
     hankel_singular_values : ndarray
         Of the stable part, decreasing.
     seconds : float
         Wall time [s].
+    input_scale : tuple
+        ``W``'s diagonal (sensor units).
     """
 
     controller: tuple
@@ -248,6 +251,7 @@ class ControllerReduction:
     error_bound: float
     hankel_singular_values: np.ndarray
     seconds: float
+    input_scale: tuple = ()
 
     @property
     def relative_error_bound(self) -> float:
@@ -265,12 +269,20 @@ class ControllerReduction:
             "hankel_norm": float(hsv[0]) if hsv.size else None,
             "relative_error_bound": self.relative_error_bound,
             "hankel_singular_values": hsv.tolist(),
+            "input_scale": list(self.input_scale),
             "seconds": self.seconds,
         }
 
 
 def reduce_controller(
-    Ad, Bd, Cd, Dd, dt_s: float, hankel_tol: float | None = None, order: int | None = None
+    Ad,
+    Bd,
+    Cd,
+    Dd,
+    dt_s: float,
+    hankel_tol: float | None = None,
+    order: int | None = None,
+    input_scale=None,
 ) -> ControllerReduction:
     """Balanced truncation of a discrete compensator, its unstable part exact.
 
@@ -286,6 +298,12 @@ def reduce_controller(
     order : int, optional
         Or the order itself (unstable states included), ``n_unstable <= order <= n``.
         Give exactly one of ``hankel_tol`` and ``order``.
+    input_scale : array_like, optional
+        A typical size of each input (sensor units), > 0: the compensator reduced is
+        ``K(z) W``, ``W = diag(input_scale)``, and the bound holds for
+        ``||(K - K_r) W||_inf``. Without it inputs of different units are weighed by their
+        units (a root bending moment in N m beside accelerations: its channel looks
+        1e4 times smaller than it acts).
 
     Returns
     -------
@@ -310,7 +328,13 @@ def reduce_controller(
         raise CaseError(f"hankel_tol = {hankel_tol!r}: must be a float in (0, 1)")
     if order is not None and not (isinstance(order, int) and 0 <= order <= n):
         raise CaseError(f"order = {order!r}: must be an int in [0, {n}]")
+    w = np.ones(Bd.shape[1]) if input_scale is None else np.asarray(input_scale, dtype=float)
+    if w.shape != (Bd.shape[1],) or not np.all(np.isfinite(w) & (w > 0)):
+        raise CaseError(
+            f"input_scale = {np.ravel(w).tolist()}: one finite value > 0 per input ({Bd.shape[1]})"
+        )
     t0 = time.perf_counter()
+    Bd = Bd * w  # K W: the inputs in their typical sizes; undone on the reduced B below
     _, _, _, hsv, ns = _ab09md(Ad, Bd, Cd, n, full=True)
     n_unstable = n - ns
     if order is None:
@@ -325,7 +349,7 @@ def reduce_controller(
     Ar, Br, Cr, hsv, _ = _ab09md(Ad, Bd, Cd, target, full=True)
     r_s = Ar.shape[0] - n_unstable
     return ControllerReduction(
-        controller=(Ar, Br, Cr, Dd.copy()),
+        controller=(Ar, Br / w, Cr, Dd.copy()),
         dt_s=float(dt_s),
         full_order=n,
         order=Ar.shape[0],
@@ -333,4 +357,5 @@ def reduce_controller(
         error_bound=2.0 * float(np.sum(hsv[r_s:])),
         hankel_singular_values=np.asarray(hsv, dtype=float),
         seconds=time.perf_counter() - t0,
+        input_scale=tuple(float(x) for x in w),
     )

@@ -428,7 +428,15 @@ def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
         compensator = lqg.controller
         c_tol, c_order = own("controller_hankel_tol", None), own("controller_order", None)
         if c_tol is not None or c_order is not None:
-            cred = reduce_controller(*compensator, red.plant.dt_s, hankel_tol=c_tol, order=c_order)
+            # the sensors weighed by their noise rms: the sizes the predictor itself weighs
+            # them by (in their units the root bending moment's channel looks 1e4 x smaller)
+            cred = reduce_controller(
+                *compensator,
+                red.plant.dt_s,
+                hankel_tol=c_tol,
+                order=c_order,
+                input_scale=spec.sensor_noise_rms,
+            )
             compensator = cred.controller
             say(
                 f"LQG at {speeds[i]:.1f} m/s: compensator {cred.full_order} -> {cred.order} "

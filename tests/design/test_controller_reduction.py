@@ -57,15 +57,20 @@ def _hsv_by_gramians(As, Bs, Cs):
     return np.sort(np.sqrt(np.abs(np.linalg.eigvals(P @ Q))))[::-1]
 
 
-@pytest.mark.parametrize("tol", [1e-1, 1e-2, 1e-3])
-def test_error_on_a_dense_frequency_grid_is_within_the_bound(tol):
+@pytest.mark.parametrize(
+    "tol, scale", [(1e-1, None), (1e-2, None), (1e-3, None), (1e-2, [0.05, 0.5, 50.0])]
+)
+def test_error_on_a_dense_frequency_grid_is_within_the_bound(tol, scale):
+    """With ``input_scale`` the bound is on ``(K - K_r) W``, ``W = diag(scale)`` (here the
+    preset's sensor noise rms)."""
     full, _ = _compensator()
-    red = reduce_controller(*full, 0.01, hankel_tol=tol)
+    red = reduce_controller(*full, 0.01, hankel_tol=tol, input_scale=scale)
     assert red.n_unstable == 3 and red.order < red.full_order
+    W = np.eye(3) if scale is None else np.diag(scale)
     # 8001 points on [1e-3, pi] (not z = 1: the integrator's pole; the poles' angles >= 0.05
     # rad, moduli <= 0.97: the peaks are ~0.03 rad wide, each sampled by ~70 points)
     worst = max(
-        np.linalg.svd(_response(full, z) - _response(red.controller, z), compute_uv=False)[0]
+        np.linalg.svd((_response(full, z) - _response(red.controller, z)) @ W, compute_uv=False)[0]
         for z in np.exp(1j * np.linspace(1e-3, math.pi, 8001))
     )
     # the theorem, with room for the round-off of the two 27-state solves per point
@@ -122,6 +127,8 @@ def test_reduction_errors_name_the_argument():
         (dict(order=2), "order = 2: the compensator has 3 unstable"),
         (dict(order=99), "order = 99"),
         (dict(order=4.0), "order = 4.0"),
+        (dict(order=5, input_scale=[1.0, 0.0, 1.0]), "input_scale = \\[1.0, 0.0, 1.0\\]"),
+        (dict(order=5, input_scale=[1.0, 1.0]), "one finite value > 0 per input \\(3\\)"),
     ]
     for kwargs, message in cases:
         with pytest.raises(CaseError, match=message):
@@ -200,7 +207,10 @@ def test_workflow_flies_the_reduced_compensator(coarse_case):
     full = result.synthesis.controller
     assert cred.full_order == full[0].shape[0] == red.order
     assert cred.order < cred.full_order
-    mine = reduce_controller(*full, red.plant.dt_s, hankel_tol=1e-3)
+    # the workflow weighs the sensors by their noise rms
+    mine = reduce_controller(
+        *full, red.plant.dt_s, hankel_tol=1e-3, input_scale=spec.sensor_noise_rms
+    )
     assert mine.order == cred.order
     dt = red.plant.dt_s
     flown = result.law.for_march(speed_m_s=red.plant.speed_m_s, dt_s=dt).realisation()
@@ -210,7 +220,9 @@ def test_workflow_flies_the_reduced_compensator(coarse_case):
         ours, ref = _response(flown, z), _response(mine.controller, z)
         # Tustin(inverse Tustin) = identity up to the round-off of the solves
         np.testing.assert_allclose(ours, ref, rtol=1e-7, atol=1e-9 * np.abs(ref).max())
-        err = np.linalg.svd(ours - _response(full, z), compute_uv=False)[0]
-        assert err <= cred.error_bound * (1 + 1e-6) + 1e-12 * np.abs(ref).max()
+        W = np.diag(spec.sensor_noise_rms)
+        err = np.linalg.svd((ours - _response(full, z)) @ W, compute_uv=False)[0]
+        assert err <= cred.error_bound * (1 + 1e-6) + 1e-12 * np.abs(ref @ W).max()
     rec = result.to_json()["controller_reductions"]
     assert rec[0]["order"] == cred.order and rec[0]["full_order"] == cred.full_order
+    assert rec[0]["input_scale"] == list(spec.sensor_noise_rms)
