@@ -302,8 +302,8 @@ def reduce_controller(
         A typical size of each input (sensor units), > 0: the compensator reduced is
         ``K(z) W``, ``W = diag(input_scale)``, and the bound holds for
         ``||(K - K_r) W||_inf``. Without it inputs of different units are weighed by their
-        units (a root bending moment in N m beside accelerations: its channel looks
-        1e4 times smaller than it acts).
+        units (a root bending moment in N m beside accelerations: its gains are ~1e3
+        times smaller than theirs, and its channel is truncated first).
 
     Returns
     -------

@@ -429,7 +429,7 @@ def _lqg_law(case, spec, speeds, models, plant_kwargs, v_f, say):
         c_tol, c_order = own("controller_hankel_tol", None), own("controller_order", None)
         if c_tol is not None or c_order is not None:
             # the sensors weighed by their noise rms: the sizes the predictor itself weighs
-            # them by (in their units the root bending moment's channel looks 1e4 x smaller)
+            # them by (in their units the root bending moment's channel looks 1e3 x smaller)
             cred = reduce_controller(
                 *compensator,
                 red.plant.dt_s,
