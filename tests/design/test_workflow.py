@@ -106,6 +106,7 @@ def _flies_the_lqg_of(law, red, spec, point=None):
     reduced plant is stable (separation principle)."""
     from aeroservo.design.closed_loop import closed_loop_matrices
     from aeroservo.design.lqg import lqg_design
+    from aeroservo.design.reduce import reduce_controller
 
     def own(name, default):
         value = None if point is None else getattr(point, name)
@@ -119,9 +120,22 @@ def _flies_the_lqg_of(law, red, spec, point=None):
     )
     dt = red.plant.dt_s
     flown = law.for_march(speed_m_s=red.plant.speed_m_s, dt_s=dt).realisation()
+    Ad, Bd, Cd, Dd = lqg.controller
+    c_tol, c_order = own("controller_hankel_tol", None), own("controller_order", None)
+    if c_tol is not None or c_order is not None:
+        # the point's order reduction, sensors weighed by their noise rms (as the workflow)
+        Ad, Bd, Cd, Dd = reduce_controller(
+            Ad,
+            Bd,
+            Cd,
+            Dd,
+            dt,
+            hankel_tol=c_tol,
+            order=c_order,
+            input_scale=spec.sensor_noise_rms,
+        ).controller
     for w in (1.0, 19.0, 120.0):
         z = np.exp(1j * w * dt)
-        Ad, Bd, Cd, Dd = lqg.controller
         ref = Cd @ np.linalg.solve(z * np.eye(Ad.shape[0]) - Ad, Bd) + Dd
         ours = flown[2] @ np.linalg.solve(z * np.eye(flown[0].shape[0]) - flown[0], flown[1])
         ours = ours + flown[3]
