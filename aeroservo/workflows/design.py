@@ -156,6 +156,9 @@ class DesignResult:
                 "objective": self.synthesis.objective,
                 "h2_norms_reduced": self.synthesis.h2_norms.tolist(),
                 "starts": self.synthesis.starts,
+                # False: the spec's damping ratio was out of reach at some design speed and
+                # the decay-rate optimum was certified instead (the requirements say by how much)
+                "damping_met": bool(getattr(self.synthesis, "damping_met", True)),
             },
             "seconds": self.seconds,
         }

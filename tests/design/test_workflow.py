@@ -78,6 +78,7 @@ def test_velocity_design_closed_loop_flutter_speed_by_direct_eigenvalues(
     assert 60.0 < v_f < 120.0
     out = result.to_json()
     assert out["closed_loop_flutter_speed_m_s"] == result.closed_loop_flutter_speed_m_s
+    assert out["synthesis"]["damping_met"] is result.synthesis.damping_met
     v_cl = result.closed_loop_flutter_speed_m_s
     row = [r for r in result.requirements if r["name"].startswith("closed_loop_flutter_ratio")]
     assert len(row) == 1
