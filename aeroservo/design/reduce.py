@@ -56,8 +56,31 @@ __all__ = [
 ]
 
 
+class _HankelBound:
+    """What a balanced truncation's result reports of its bound (shared by the plant's and the
+    compensator's reductions: ``full_order``, ``order``, ``n_unstable``, ``error_bound``,
+    ``hankel_singular_values``)."""
+
+    @property
+    def relative_error_bound(self) -> float:
+        """``error_bound / sigma_1``."""
+        hsv = self.hankel_singular_values
+        return self.error_bound / hsv[0] if hsv.size else 0.0
+
+    def _bound_json(self) -> dict:
+        hsv = self.hankel_singular_values
+        return {
+            "full_order": self.full_order,
+            "order": self.order,
+            "n_unstable": self.n_unstable,
+            "error_bound": self.error_bound,
+            "hankel_norm": float(hsv[0]) if hsv.size else None,
+            "relative_error_bound": self.relative_error_bound,
+        }
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
-class DesignReduction:
+class DesignReduction(_HankelBound):
     """A reduced design plant and its error bound.
 
     Attributes
@@ -85,23 +108,8 @@ class DesignReduction:
     hankel_singular_values: np.ndarray
     seconds: float
 
-    @property
-    def relative_error_bound(self) -> float:
-        """``error_bound / sigma_1``."""
-        hsv = self.hankel_singular_values
-        return self.error_bound / hsv[0] if hsv.size else 0.0
-
     def to_json(self) -> dict:
-        hsv = self.hankel_singular_values
-        return {
-            "full_order": self.full_order,
-            "order": self.order,
-            "n_unstable": self.n_unstable,
-            "error_bound": self.error_bound,
-            "hankel_norm": float(hsv[0]) if hsv.size else None,
-            "relative_error_bound": self.relative_error_bound,
-            "seconds": self.seconds,
-        }
+        return {**self._bound_json(), "seconds": self.seconds}
 
 
 def order_for_bound(hsv, tol: float, n_unstable: int = 0) -> int:
@@ -218,7 +226,7 @@ def _truncate_balanced(Ar, Br, Cr, n_unstable: int, r_s: int):
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class ControllerReduction:
+class ControllerReduction(_HankelBound):
     """A reduced discrete compensator and its error bound.
 
     Attributes
@@ -253,22 +261,10 @@ class ControllerReduction:
     seconds: float
     input_scale: tuple = ()
 
-    @property
-    def relative_error_bound(self) -> float:
-        """``error_bound / sigma_1``."""
-        hsv = self.hankel_singular_values
-        return self.error_bound / hsv[0] if hsv.size else 0.0
-
     def to_json(self) -> dict:
-        hsv = self.hankel_singular_values
         return {
-            "full_order": self.full_order,
-            "order": self.order,
-            "n_unstable": self.n_unstable,
-            "error_bound": self.error_bound,
-            "hankel_norm": float(hsv[0]) if hsv.size else None,
-            "relative_error_bound": self.relative_error_bound,
-            "hankel_singular_values": hsv.tolist(),
+            **self._bound_json(),
+            "hankel_singular_values": self.hankel_singular_values.tolist(),
             "input_scale": list(self.input_scale),
             "seconds": self.seconds,
         }
