@@ -15,18 +15,26 @@ from aeroservo.design.output_feedback import (
     evaluate_objective,
     synthesize,
 )
-from aeroservo.design.plant import DesignPlant, design_plant
-from aeroservo.design.reduce import DesignReduction, order_for_bound, reduce_plant
+from aeroservo.design.plant import DesignPlant, ModalWeighting, design_plant
+from aeroservo.design.reduce import (
+    ControllerReduction,
+    DesignReduction,
+    order_for_bound,
+    reduce_controller,
+    reduce_plant,
+)
 from aeroservo.design.spec import DesignSpec, list_spec_presets, load_spec
 
 __all__ = [
     "Certificate",
+    "ControllerReduction",
     "ControllerStructure",
     "DesignPlant",
     "DesignReduction",
     "DesignSpec",
     "LQGResult",
     "LQRResult",
+    "ModalWeighting",
     "SynthesisResult",
     "certify",
     "closed_loop_matrices",
@@ -38,6 +46,7 @@ __all__ = [
     "lqg_design",
     "lqr_design",
     "order_for_bound",
+    "reduce_controller",
     "reduce_plant",
     "synthesize",
     "tustin",
