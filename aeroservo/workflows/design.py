@@ -354,7 +354,7 @@ def _point_plant_kwargs(spec, point, plant_kwargs, speed_m_s):
     return kw
 
 
-def _check_damped_modes(case, spec) -> None:
+def _check_modal_modes(case, spec) -> None:
     """Every LQG point's weighted and noise modes are structural modes of the case (1..n_q)."""
     n_q = case.structure.n_bending_modes + case.structure.n_torsion_modes
     for k, point in enumerate(spec.lqg_points or []):
@@ -605,7 +605,7 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         )
     if not case.aileron.enabled:
         raise CaseError("aileron.enabled = false: a design needs the aileron")
-    _check_damped_modes(case, spec)
+    _check_modal_modes(case, spec)
     times = {}
     t0 = time.perf_counter()
     alpha0 = math.radians(2.0) if spec.trim.alpha_deg is None else math.radians(spec.trim.alpha_deg)
