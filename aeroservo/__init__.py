@@ -82,6 +82,8 @@ _EXPORTS: dict[str, str] = {
     "PKResult": "aeroservo.aeroelastic.pk",
     "pk_sweep": "aeroservo.aeroelastic.pk",
     "wing_pk": "aeroservo.aeroelastic.pk",
+    "FlutterSensitivity": "aeroservo.aeroelastic.sensitivity",
+    "flutter_sensitivity": "aeroservo.aeroelastic.sensitivity",
     "velocity_feedback_locus": "aeroservo.aeroelastic.velocity_locus",
     "velocity_feedback_plant": "aeroservo.aeroelastic.velocity_locus",
     "WingGainLocus": "aeroservo.aeroelastic.wing_loci",
@@ -144,6 +146,7 @@ __all__ = [
     "EigenBranches",
     "ExecutorOptions",
     "FlutterResult",
+    "FlutterSensitivity",
     "LinearModel",
     "MarchResult",
     "MarchSettings",
@@ -183,6 +186,7 @@ __all__ = [
     "design_controller",
     "era",
     "flutter_convergence",
+    "flutter_sensitivity",
     "flutter_sweep",
     "gain_root_locus",
     "hankel_singular_values",
@@ -241,6 +245,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports
     from aeroservo.aeroelastic.convergence import flutter_convergence
     from aeroservo.aeroelastic.flutter import FlutterResult, flutter_sweep
     from aeroservo.aeroelastic.pk import PKResult, pk_sweep, wing_pk
+    from aeroservo.aeroelastic.sensitivity import FlutterSensitivity, flutter_sensitivity
     from aeroservo.aeroelastic.velocity_locus import (
         velocity_feedback_locus,
         velocity_feedback_plant,

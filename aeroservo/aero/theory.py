@@ -60,10 +60,12 @@ __all__ = [
     "KUSSNER_TWO_TERM_COEFFS",
     "harmonic_section_loads",
     "kussner_approx",
+    "log_downwash_moments",
     "log_downwash_response",
     "sears",
     "section_load_coefficients",
     "theodorsen",
+    "thin_aerofoil_moments",
     "wagner_jones",
 ]
 
@@ -361,3 +363,42 @@ def log_downwash_response() -> tuple[float, float]:
         ``-ln 2 - 1/2`` and ``-(ln 2 + 5/4) / 4`` [-].
     """
     return -np.log(2.0) - 0.5, -(np.log(2.0) + 1.25) / 4.0
+
+
+def thin_aerofoil_moments(a0: float, a1: float, a2: float, a3: float) -> tuple[float, float, float]:
+    """Circulation and first and second moments of a thin aerofoil's bound vorticity.
+
+    Unit chord, unit speed, Glauert's coefficients as in :func:`log_downwash_response`
+    (``w / U = -A0 + sum A_n cos n theta``, ``x = (1 - cos theta) / 2`` from the leading edge,
+    bound vorticity ``2 (A0 cot(theta / 2) + sum A_n sin n theta)``). With
+    ``cot(theta / 2) sin theta = 1 + cos theta`` and ``sin n theta sin theta =
+    (cos (n - 1) theta - cos (n + 1) theta) / 2`` the moments ``int gamma x^k dx`` close on
+    the first coefficients: ``pi (A0 + A1 / 2)``, ``(pi / 4) (A0 + A1 - A2 / 2)`` and
+    ``(pi / 32) (4 A0 + 5 A1 - 4 A2 + A3)``; no higher coefficient enters (k <= 2).
+
+    Returns
+    -------
+    circulation, first_moment, second_moment : float
+        About the leading edge [-].
+    """
+    return (
+        float(np.pi * (a0 + 0.5 * a1)),
+        float(0.25 * np.pi * (a0 + a1 - 0.5 * a2)),
+        float(np.pi / 32.0 * (4.0 * a0 + 5.0 * a1 - 4.0 * a2 + a3)),
+    )
+
+
+def log_downwash_moments() -> tuple[float, float, float]:
+    """:func:`log_downwash_response` with the second moment of the bound vorticity.
+
+    Glauert's coefficients of ``w = -ln(1 - x) / (2 pi)`` are ``A0 = -ln 2 / pi`` and
+    ``A_n = (-1)^n / (n pi)``; :func:`thin_aerofoil_moments` gives the second moment
+    ``-ln 2 / 8 - 11 / 48``.
+
+    Returns
+    -------
+    circulation, first_moment, second_moment : float
+    """
+    return thin_aerofoil_moments(
+        -np.log(2.0) / np.pi, -1.0 / np.pi, 0.5 / np.pi, -1.0 / (3.0 * np.pi)
+    )

@@ -51,7 +51,7 @@ from aeroservo.aero.lattice import (
     build_bound_geometry,
     surface_kinematics,
 )
-from aeroservo.aero.theory import log_downwash_response
+from aeroservo.aero.theory import log_downwash_moments, log_downwash_response, thin_aerofoil_moments
 from aeroservo.aero.wake_far_field import FarField, FarFieldError, far_field_for_wake, wake_velocity
 from aeroservo.errors import CaseError
 
@@ -61,6 +61,7 @@ __all__ = [
     "NEAR_WAKE_MODELS",
     "SHED_PLACEMENTS",
     "TRAILING_EDGE_DOWNWASH",
+    "VORTICITY_MOMENTS",
     "AeroOptions",
     "AeroSolution",
     "SectionLoads",
@@ -104,6 +105,17 @@ TRAILING_EDGE_DOWNWASH = ("point", "panel_average")
 #: :func:`aeroservo.aero.theory.log_downwash_response`). Older shed vorticity stays point
 #: vortices at the centres of the segments it was shed over. See docs/aerodynamics.md.
 NEAR_WAKE_MODELS = ("sheet", "point")
+#: The bound vorticity's first and second moments about each strip's leading edge, which set
+#: the quasi-steady moment and the unsteady (dGamma/dt) lift and moment: ``"lattice"`` — the
+#: lumped vortices' own (exact for a uniform downwash's circulation and first moment only;
+#: second order, but the flutter speed amplifies the 0.5-0.7 % moment errors at 4 chordwise
+#: panels about 1.5-fold); ``"calibrated"`` — each strip's moments corrected by a combination
+#: of its circulation and its lattice moments, ``M_k + c_k . (Gamma, M1 / c, M2 / c^2)``,
+#: with constants of the chord fractions chosen so that both moments are exact (2-D) for the
+#: three downwash shapes of an unsteady section: uniform (angle, plunge rate), linear (pitch
+#: rate) and the trailing-edge logarithm of the shed sheet (needs the sheet near wake and at
+#: least 3 chordwise panels). See docs/aerodynamics.md.
+VORTICITY_MOMENTS = ("calibrated", "lattice")
 #: Gauss points of the last-panel average (in u, x = c - dx u^2).
 _TE_GAUSS_POINTS = 12
 
@@ -147,14 +159,19 @@ class AeroOptions:
         Fraction of the step's travel V dt behind the trailing edge at which the newest shed
         vortex lies with ``shed_placement = "step_fraction"``, in (0, 1]; None: 0.5 with the
         sheet near wake (its centroid, the only value allowed there), else 0.25.
-    circulation_rate : {"backward", "bdf2"}
-        See :data:`CIRCULATION_RATES`.
+    circulation_rate : {"backward", "bdf2"} or None
+        See :data:`CIRCULATION_RATES`. None: ``"bdf2"``, unless ``shed_placement =
+        "thesis"`` (the thesis lattice keeps its first-order rate, eq. 2.35).
     trailing_edge_downwash : {"point", "panel_average"}
         See :data:`TRAILING_EDGE_DOWNWASH`.
     near_wake : {"sheet", "point"} or None
         See :data:`NEAR_WAKE_MODELS`. None: ``"sheet"``, unless the options ask for a
         point-vortex scheme (``shed_placement = "thesis"``, a ``shed_fraction`` or
         ``trailing_edge_downwash = "panel_average"``), which then get ``"point"``.
+    vorticity_moments : {"calibrated", "lattice"} or None
+        See :data:`VORTICITY_MOMENTS`. None: ``"calibrated"`` with the sheet near wake and the
+        filament load model, else ``"lattice"``. Lattices of fewer than 3 chordwise panels
+        keep the lattice's moments (the three-shape calibration needs three vortices).
     wake_far_field_opening_angle : float, "auto" or None
         The wake's velocity on itself in :meth:`UVLM.advance`: None (default) or 0 the exact
         kernel; a number in (0, 0.7] the treecode of :mod:`aeroservo.aero.wake_far_field` at
@@ -174,9 +191,10 @@ class AeroOptions:
     load_model: str = "filament"
     shed_placement: str = "step_fraction"
     shed_fraction: float | None = None
-    circulation_rate: str = "backward"
+    circulation_rate: str | None = None
     trailing_edge_downwash: str = "point"
     near_wake: str | None = None
+    vorticity_moments: str | None = None
     wake_far_field_opening_angle: float | str | None = None
     wake_far_field_min_rings: int = FarField.min_rings
 
@@ -204,6 +222,9 @@ class AeroOptions:
             raise CaseError(
                 f"load_model={self.load_model!r} is not known; allowed: {list(LOAD_MODELS)}"
             )
+        if self.circulation_rate is None:
+            rate = "backward" if self.shed_placement == "thesis" else "bdf2"
+            object.__setattr__(self, "circulation_rate", rate)
         for name, allowed in (
             ("shed_placement", SHED_PLACEMENTS),
             ("circulation_rate", CIRCULATION_RATES),
@@ -219,7 +240,26 @@ class AeroOptions:
         ):
             raise CaseError(f"aero.shed_fraction={f!r} must be a number in (0, 1]")
         self._resolve_near_wake()
+        self._resolve_vorticity_moments()
         self._check_far_field()
+
+    def _resolve_vorticity_moments(self) -> None:
+        moments = self.vorticity_moments
+        if moments is None:
+            sheet = self.near_wake == "sheet" and self.load_model == "filament"
+            moments = "calibrated" if sheet else "lattice"
+        if moments not in VORTICITY_MOMENTS:
+            raise CaseError(
+                f"aero.vorticity_moments={moments!r} is not known; allowed: "
+                f"{list(VORTICITY_MOMENTS)}"
+            )
+        if moments == "calibrated" and (self.near_wake != "sheet" or self.load_model != "filament"):
+            raise CaseError(
+                f"aero.vorticity_moments='calibrated' with near_wake={self.near_wake!r}, "
+                f"load_model={self.load_model!r} is not allowed; the calibration needs the sheet "
+                "near wake and the filament load model"
+            )
+        object.__setattr__(self, "vorticity_moments", moments)
 
     def _check_far_field(self) -> None:
         theta = self.wake_far_field_opening_angle
@@ -299,6 +339,7 @@ class AeroOptions:
             "circulation_rate",
             "trailing_edge_downwash",
             "near_wake",
+            "vorticity_moments",
             "wake_far_field_opening_angle",
             "wake_far_field_min_rings",
         ):
@@ -530,6 +571,82 @@ def _log_correction(fractions: tuple) -> tuple[float, float]:
     return float(d[0]), float(d[1])
 
 
+@functools.lru_cache(maxsize=32)
+def _moment_calibration(fractions: tuple) -> np.ndarray | None:
+    """Constants of the calibrated vorticity moments (2-D, unit chord), shape (2, 3).
+
+    Row k - 1 holds ``c_k`` with ``M_k (calibrated) = M_k + c_k . (Gamma, M1, M2)``, the
+    moments ``M_k = sum Gamma_j x_j^k`` of the lumped vortices about the leading edge. For
+    each of three downwash shapes — uniform, linear ``x`` and the trailing-edge logarithm
+    ``-ln(1 - x) / (2 pi)`` with the sheet's two-point correction (:func:`_log_correction`)
+    — the lattice's (Gamma, M1, M2) are solved; ``c_k`` solves the 3 x 3 system that makes
+    M_k exact for all three (:func:`~aeroservo.aero.theory.thin_aerofoil_moments`; the
+    lattice's circulation is already exact for them, and its first moment for the first and
+    the last). None below 3 panels (the three moments of two vortices are dependent).
+    """
+    f = np.asarray(fractions, dtype=float)
+    n = f.size - 1
+    if n < 3:
+        return None
+    xi = f[:-1] + 0.25 * np.diff(f)
+    xc = f[:-1] + 0.75 * np.diff(f)
+    a = 1.0 / (2.0 * np.pi * (xi[None, :] - xc[:, None]))  # upward velocity per unit vortex
+    log_w = -np.log(1.0 - xc) / (2.0 * np.pi)
+    d_last, d_second = _log_correction(tuple(float(v) for v in f))
+    log_w[-1] += d_last
+    log_w[-2] += d_second
+    g = np.linalg.solve(a, np.column_stack([np.ones(n), xc, log_w]))
+    lattice = np.stack([g.sum(axis=0), xi @ g, xi**2 @ g], axis=1)  # (shape, moment)
+    exact = np.array(
+        [
+            thin_aerofoil_moments(-1.0, 0.0, 0.0, 0.0),  # w = 1: A0 = -1
+            thin_aerofoil_moments(-0.5, -0.5, 0.0, 0.0),  # w = x = (1 - cos t) / 2
+            log_downwash_moments(),
+        ]
+    )
+    return np.linalg.solve(lattice, exact[:, 1:] - lattice[:, 1:]).T
+
+
+@dataclass(frozen=True)
+class _MomentTerms:
+    """Per-strip constants of the calibrated vorticity moments (undeformed planform).
+
+    ``coeffs`` (2, 3): :func:`_moment_calibration`; ``chord_m`` (n_span,); ``vortex_x_m``
+    (n_span, n_chord): the lumped vortices' distance behind the leading edge; ``shift_m``
+    (n_span, n_chord): where each spanwise filament's quasi-steady force acts, ahead (< 0)
+    or behind its mid-point along the chord, so that the strip's first moment is the
+    calibrated one; ``first_x_m``, ``last_x_m`` (n_span,): the first ring's centroid and the
+    last ring's plate centroid, where the unsteady correction's two forces act.
+    """
+
+    coeffs: np.ndarray
+    chord_m: np.ndarray
+    vortex_x_m: np.ndarray
+    shift_m: np.ndarray
+    first_x_m: np.ndarray
+    last_x_m: np.ndarray
+
+
+def _moment_terms(planform: Planform, options: AeroOptions) -> _MomentTerms | None:
+    if options.vorticity_moments != "calibrated":
+        return None
+    coeffs = _moment_calibration(tuple(float(v) for v in planform.chord_fractions))
+    if coeffs is None:
+        return None
+    chord = planform.chord_m(planform.strip_centres_m)
+    ring = planform.ring_fractions()
+    xi = ring[:-1]
+    c1 = coeffs[0]
+    return _MomentTerms(
+        coeffs=coeffs,
+        chord_m=chord,
+        vortex_x_m=chord[:, None] * xi[None, :],
+        shift_m=chord[:, None] * (c1[0] + c1[1] * xi + c1[2] * xi**2)[None, :],
+        first_x_m=chord * 0.5 * (ring[0] + ring[1]),
+        last_x_m=chord * 0.5 * (ring[-2] + 1.0),
+    )
+
+
 def _near_wake_coefficients(planform: Planform, travel_m: float) -> np.ndarray:
     """Upward velocity at each control point per unit circulation of its strip's newest shed
     vortex (lift sense, +y), sheet minus point vortex, shape (n_span, n_chord) [1/m].
@@ -735,6 +852,7 @@ class UVLM:
         self.te_offset_m = (
             None if self.options.shed_placement == "thesis" else self.options.shed_fraction * travel
         )
+        self._moment_terms = _moment_terms(planform, self.options)
         self._near_wake_coeff = (
             _near_wake_coefficients(planform, travel) if self.options.near_wake == "sheet" else None
         )
@@ -1213,10 +1331,39 @@ class UVLM:
             plate_areas = areas.copy()
             plate_areas[:, -1] *= geom.last_ring_plate_fraction
             unsteady_forces = (unsteady * plate_areas)[..., None] * nrm
+            if self._moment_terms is not None and not steady:
+                unsteady_forces = unsteady_forces + self._unsteady_moment_forces(dgdt, nrm)
             forces = forces + unsteady_forces
             dp = dp + unsteady
             points = filaments + (unsteady_forces,)
         return self.integrate_loads(geom, forces, dp, points)
+
+    def _unsteady_moment_forces(self, dgdt: np.ndarray, nrm: np.ndarray) -> np.ndarray:
+        """The calibrated moments' change of the unsteady load, two forces per strip [N].
+
+        The dGamma/dt term's lift is ``rho (c dGamma/dt - dM1/dt)`` per span and its moment
+        about the leading edge ``rho (c^2 dGamma/dt - dM2/dt) / 2`` (the ring quadrature is
+        exactly this for the lumped vortices); the calibration changes M1 and M2 by
+        ``c c1 . b`` and ``c^2 c2 . b`` with ``b = (Gamma, M1 / c, M2 / c^2)``. The change is
+        a force and a moment per strip, carried by two forces along the panel normals at the
+        first ring's centroid and the last ring's plate centroid; shape (n_span, n_chord, 3).
+        """
+        t = self._moment_terms
+        xv, chord = t.vortex_x_m, t.chord_m
+        gam = np.concatenate([dgdt[:, :1], np.diff(dgdt, axis=1)], axis=1)
+        basis = np.stack(
+            [gam.sum(axis=1), (gam * xv).sum(axis=1) / chord, (gam * xv**2).sum(axis=1) / chord**2],
+            axis=1,
+        )
+        width = self.planform.strip_widths_m
+        rho = self.air_density_kg_m3
+        d_force = -rho * chord * (basis @ t.coeffs[0]) * width
+        d_moment_le = -0.5 * rho * chord**2 * (basis @ t.coeffs[1]) * width
+        f_last = (d_moment_le - d_force * t.first_x_m) / (t.last_x_m - t.first_x_m)
+        out = np.zeros_like(nrm)
+        out[:, 0] += (d_force - f_last)[:, None] * nrm[:, 0]
+        out[:, -1] += f_last[:, None] * nrm[:, -1]
+        return out
 
     def _filament_forces(self, geom, g, soup, t_s):
         """Kutta–Joukowski force on every bound filament (quasi-steady part of the load)."""
@@ -1276,6 +1423,12 @@ class UVLM:
             back = 0.5 * (r[:-1, -1] + r[1:, -1])
             frac = 0.5 * geom.last_ring_plate_fraction[:, None]
             cpp[:, -1] = front + frac * (back - front)
+
+            if self._moment_terms is not None:
+                # calibrated first moment: each spanwise filament's force moved along the chord
+                ahead = np.concatenate([s_mid[:, 1:], back[:, None]], axis=1) - s_mid
+                ahead /= np.linalg.norm(ahead, axis=2, keepdims=True)
+                s_mid = s_mid + self._moment_terms.shift_m[..., None] * ahead
 
             def moments(ref):
                 m = np.cross(s_mid - ref, f_span) + np.cross(cpp - ref, unst)

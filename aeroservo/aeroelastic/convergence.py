@@ -288,7 +288,9 @@ def known_order_extrapolation(values, ratio: float, orders) -> tuple[float, floa
 
 def _orders_for(case, n_levels: int, known_orders) -> tuple[tuple, str]:
     if known_orders is None:
-        rate = case.aero.circulation_rate
+        from aeroservo.aero import AeroOptions
+
+        rate = AeroOptions.from_case(case).circulation_rate  # absent resolves by placement
         return KNOWN_ORDERS[rate][: n_levels - 1], rate
     orders = tuple(float(p) for p in known_orders)
     if len(orders) < n_levels - 1:

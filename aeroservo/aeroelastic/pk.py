@@ -48,6 +48,7 @@ __all__ = [
     "divergence_speed",
     "flutter_point",
     "pk_sweep",
+    "refine_flutter_point",
     "typical_section_pk",
     "typical_section_system",
     "wing_pk",
@@ -420,6 +421,59 @@ def flutter_point(
     ).flutter
 
 
+def refine_flutter_point(
+    system: PKSystem,
+    point: FlutterPoint,
+    *,
+    search_rel: float = 0.05,
+    speed_tol_m_s: float = 1.0e-6,
+) -> FlutterPoint:
+    """The crossing of the root through ``point`` on a (slightly) changed system.
+
+    Follows the root that is neutral at ``point`` (``p = i omega``) locally, without
+    tracking from zero speed: its damping ``Re p`` is found at speeds within
+    ``(1 +- search_rel) point.speed_m_s`` and its zero by Brent's method. For perturbation
+    studies of one system (:mod:`aeroservo.aeroelastic.sensitivity`), whose other roots may
+    behave badly far from the flutter point.
+
+    Parameters
+    ----------
+    system : PKSystem
+    point : FlutterPoint
+        A crossing of a nearby system (its ``root`` index is kept).
+    search_rel : float
+        Half-width of the speed bracket, relative [-].
+    speed_tol_m_s : float
+        Brent's tolerance on the speed [m/s].
+
+    Returns
+    -------
+    FlutterPoint
+    """
+    import scipy.optimize
+
+    guess = complex(0.0, point.frequency_rad_s)
+    lo, hi = (1.0 - search_rel) * point.speed_m_s, (1.0 + search_rel) * point.speed_m_s
+
+    def growth(speed):
+        return _converge_root(system, speed, guess).real
+
+    g_lo, g_hi = growth(lo), growth(hi)
+    if not (g_lo < 0.0 < g_hi):
+        raise SolverError(
+            f"refine_flutter_point: the root at {point.frequency_rad_s:.4g} rad/s does not "
+            f"cross between {lo:.5g} and {hi:.5g} m/s (growth {g_lo:.3g}, {g_hi:.3g} 1/s)"
+        )
+    speed = scipy.optimize.brentq(growth, lo, hi, xtol=speed_tol_m_s)
+    omega = _converge_root(system, speed, guess).imag
+    return FlutterPoint(
+        speed_m_s=float(speed),
+        frequency_rad_s=float(omega),
+        root=point.root,
+        reduced_frequency=float(omega * system.reference_semichord_m / speed),
+    )
+
+
 # -- typical section --------------------------------------------------------------------------
 
 
@@ -521,7 +575,7 @@ def typical_section_pk(
 # -- wing by strip theory ---------------------------------------------------------------------
 
 
-def wing_system(model, case, n_gauss: int = 40) -> PKSystem:
+def wing_system(model, case, n_gauss: int = 40, coefficient_scale=None) -> PKSystem:
     """Strip-theory p-k system of a cantilevered wing on its modal basis.
 
     At Gauss-Legendre stations ``y_k`` over the semi-span, the section loads of Theodorsen's
@@ -544,11 +598,23 @@ def wing_system(model, case, n_gauss: int = 40) -> PKSystem:
         Case giving the planform and the air density.
     n_gauss : int
         Number of Gauss-Legendre stations over the semi-span (>= 4).
+    coefficient_scale : sequence of 4 complex, optional
+        Factors on the section coefficients ``(L_h, L_alpha, M_h, M_alpha)`` at every station
+        (default 1): a relative error ``eps`` of one of them is the factor ``1 + eps``
+        (:func:`aeroservo.aeroelastic.sensitivity.flutter_sensitivity`).
 
     Returns
     -------
     PKSystem
     """
+    scale = np.ones(4, dtype=complex)
+    if coefficient_scale is not None:
+        scale = np.asarray(coefficient_scale, dtype=complex)
+        if scale.shape != (4,) or not np.all(np.isfinite(scale)):
+            raise CaseError(
+                f"coefficient_scale={coefficient_scale!r} must be 4 finite (complex) factors "
+                "on (L_h, L_alpha, M_h, M_alpha)"
+            )
     if isinstance(n_gauss, bool) or not isinstance(n_gauss, int | np.integer) or n_gauss < 4:
         raise CaseError(f"n_gauss={n_gauss!r} is not allowed; must be an integer >= 4")
     geometry = case.geometry
@@ -569,7 +635,12 @@ def wing_system(model, case, n_gauss: int = 40) -> PKSystem:
     n_b = psi.shape[1]
 
     def aero_matrix(omega: float, speed: float) -> np.ndarray:
-        l_h, l_a, m_h, m_a = section_load_coefficients(omega, speed, semichord, rho, axis_a)
+        l_h, l_a, m_h, m_a = (
+            c * f
+            for c, f in zip(
+                section_load_coefficients(omega, speed, semichord, rho, axis_a), scale, strict=True
+            )
+        )
         a_bb = psi.T @ ((w * l_h)[:, None] * psi)
         a_bc = psi.T @ ((w * l_a)[:, None] * chi)
         a_cb = chi.T @ ((w * m_h)[:, None] * psi)

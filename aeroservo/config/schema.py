@@ -390,14 +390,18 @@ class AeroSettings(BaseModel):
         Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=1.0)] | None
     ) = None
     #: dGamma/dt in the unsteady Bernoulli term: first-order "backward" (thesis eq. 2.35) or
-    #: second-order "bdf2".
-    circulation_rate: Literal["backward", "bdf2"] = "backward"
+    #: second-order "bdf2". Absent: "bdf2", unless shed_placement = "thesis" (then "backward").
+    circulation_rate: Literal["backward", "bdf2"] | None = None
     #: Wake downwash at the last control points: "point" (thesis) or "panel_average".
     trailing_edge_downwash: Literal["point", "panel_average"] = "point"
     #: The vorticity shed in the last step: "sheet" over the step's travel with the trailing
     #: edge's logarithmic downwash corrected, or "point" (the thesis). Absent: "sheet", unless
     #: shed_placement = "thesis", a shed_fraction or panel_average asks for a point scheme.
     near_wake: Literal["sheet", "point"] | None = None
+    #: The bound vorticity's first and second moments in the loads: "calibrated" (exact in 2-D
+    #: for uniform, linear and trailing-edge-logarithm downwash) or "lattice" (the lumped
+    #: vortices' own, the thesis). Absent: "calibrated" with the sheet near wake, else "lattice".
+    vorticity_moments: Literal["calibrated", "lattice"] | None = None
     #: The wake's velocity on itself (the free wake's convection, in the march and the linear
     #: model's developed wake): "auto" the treecode of aeroservo.aero.wake_far_field at its
     #: AUTO_OPENING_ANGLE for wakes of at least AUTO_MIN_WAKE_RINGS rings, else exact; 0

@@ -104,34 +104,46 @@ def _harmonic_root_loads(
 
 @pytest.mark.parametrize("mode", ["pitch", "plunge"])
 def test_moment_about_the_elastic_axis_meets_theodorsen(mode):
-    # Measured |M / M_Theodorsen - 1| (root strip, k = 0.106, axis 0.305 c):
-    #   point near wake, 4 panels: 13.1 % (pitch), 16.1 % (plunge); 8 panels 6.9 %, 8.0 %
-    #   sheet near wake, 4 panels:  2.1 % (pitch),  1.9 % (plunge); 8 panels 0.86 %, 0.93 %
-    # lift within 0.35 % and 0.1 deg with the sheet (0.6 % / 0.7 deg with the point).
+    # Measured |M / M_Theodorsen - 1| (root strip, k = 0.106, axis 0.305 c), 4 / 8 panels:
+    #   point near wake, backward rate, lattice moments: 13.1 / 6.9 % (pitch), 16.1 / 8.0 %
+    #   sheet near wake, backward, lattice moments: 2.1 / 0.86 %, 1.9 / 0.93 %
+    #   sheet, bdf2, lattice moments: 0.79 / 0.03 %, 0.79 / 0.42 %
+    #   default (sheet, bdf2, calibrated moments): 0.51 / 0.30 %, 0.59 / 0.35 % — the 8-panel
+    #   values are at this wide wing's 3-D floor (16 panels, bdf2: 0.16 %, 0.28 %)
+    # lift within 0.3 % and 0.15 deg in all sheet schemes.
     coarse = _harmonic_root_loads(4, mode)
     fine = _harmonic_root_loads(8, mode)
     err = [abs(coarse[1] - 1.0), abs(fine[1] - 1.0)]
-    assert err[0] < 0.025 and err[1] < 0.0125
-    # converging, about first order with a small constant (ratios measured 2.47 pitch,
-    # 2.09 plunge: observed orders 1.3 and 1.1)
-    assert err[0] / err[1] > 1.8
+    assert err[0] < 0.007 and err[1] < 0.004
     for lift in (coarse[0], fine[0]):
         assert abs(lift) == pytest.approx(1.0, abs=0.005)
         assert abs(math.degrees(np.angle(lift))) < 0.2
-    # the point near wake misses the moment by the first-order term the sheet removes
-    point = _harmonic_root_loads(4, mode, near_wake="point")
+    # the first-order scheme misses the moment by its rate's lag (4 panels 2.1 / 1.9 %), the
+    # point near wake by the first-order term the sheet removes
+    first_order = _harmonic_root_loads(
+        4, mode, circulation_rate="backward", vorticity_moments="lattice"
+    )
+    assert abs(first_order[1] - 1.0) > 0.015
+    point = _harmonic_root_loads(
+        4, mode, near_wake="point", circulation_rate="backward", vorticity_moments="lattice"
+    )
     assert abs(point[1] - 1.0) > 0.1
 
 
 def test_sheet_with_second_order_rate_meets_theodorsen_at_k_05_on_four_panels():
     # Issue 11: raw k = 0.5 plunge lift within 3 % at 4 chordwise panels. Measured: sheet
     # near wake with the backward dG/dt +6.1 % (its half-step lag is what is left), with
-    # `bdf2` +0.09 % / +1.8 deg (8 panels +0.02 % / +0.6 deg); the point near wake with bdf2
-    # and panel_average (test_shed_placement.py) +1.67 % / 1.5 deg. bdf2 is linearised too
-    # (G_(k-2) states) but not the default: docs/aerodynamics.md.
-    coarse, _ = _harmonic_root_loads(4, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
-    fine, _ = _harmonic_root_loads(8, "plunge", k=0.5, periods=6.0, circulation_rate="bdf2")
+    # `bdf2` +0.09 % / +1.8 deg (8 panels +0.02 % / +0.6 deg), and with the calibrated
+    # moments as well (the default) +0.23 % / +1.77 deg (test_unsteady.py); the point near
+    # wake with bdf2 and panel_average (test_shed_placement.py) +1.67 % / 1.5 deg.
+    lattice = dict(circulation_rate="bdf2", vorticity_moments="lattice")
+    coarse, _ = _harmonic_root_loads(4, "plunge", k=0.5, periods=6.0, **lattice)
+    fine, _ = _harmonic_root_loads(8, "plunge", k=0.5, periods=6.0, **lattice)
     assert abs(coarse) == pytest.approx(1.0, abs=0.01)
     assert abs(math.degrees(np.angle(coarse))) < 2.5
     assert abs(fine) == pytest.approx(1.0, abs=0.005)
     assert abs(np.angle(fine)) < 0.5 * abs(np.angle(coarse))  # the phase halves (first order)
+    backward, _ = _harmonic_root_loads(
+        4, "plunge", k=0.5, periods=6.0, circulation_rate="backward", vorticity_moments="lattice"
+    )
+    assert abs(backward) > 1.03  # the first-order rate misses the bar (+6.1 %)

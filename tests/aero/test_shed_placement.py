@@ -79,7 +79,11 @@ def test_step_fraction_is_the_thesis_lattice_at_one_panel_chord_per_step():
     # the two placements are the same lattice, so the unsteady solutions agree to round-off
     pf = rectangular(4.0, 4, 6)
     sols = []
-    for options in (dict(shed_placement="thesis"), dict(near_wake="point")):
+    # (the thesis placement keeps the backward rate; the step fraction is given it too)
+    for options in (
+        dict(shed_placement="thesis"),
+        dict(near_wake="point", circulation_rate="backward"),
+    ):
         model = uvlm(pf, 0.05, **options)
         assert model.options.near_wake == "point"
         _, s = model.run(model.rigid_kinematics(), 12)
@@ -185,7 +189,7 @@ def test_thesis_option_reproduces_the_point_near_wake_on_the_thesis_wing(speed):
     case = load_case("luton1991", ["discretisation.n_span=8"])  # the defaults
     assert case.aero.shed_placement == "step_fraction"
     assert case.discretisation.time_step_rule == "auto"
-    point_case = with_overrides(case, ["aero.near_wake=point"])
+    point_case = with_overrides(case, ["aero.near_wake=point", "aero.circulation_rate=backward"])
     thesis_case = with_overrides(
         case, ["aero.shed_placement=thesis", "discretisation.time_step_rule=panel_chords"]
     )

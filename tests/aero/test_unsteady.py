@@ -47,12 +47,12 @@ def _wide(n_chord: int, **aileron):
     return rectangular(WIDE_SEMISPAN_M, n_chord, WIDE_N_SPAN, root="symmetry", **aileron)
 
 
-def _indicial_root_ratio(n_chord: int, gust_m_s: float = 0.0, alpha_rad: float = 0.0):
+def _indicial_root_ratio(n_chord: int, gust_m_s: float = 0.0, alpha_rad: float = 0.0, **options):
     """Root-strip lift over its steady value, at S_CHECK semichords (U = 1, c = 1)."""
     pf = _wide(n_chord)
     gust = SharpEdgedGust(amplitude_m_s=gust_m_s, speed_m_s=1.0) if gust_m_s else None
-    model = uvlm(pf, alpha_rad, free_wake=False, wake_length_chords=1.0e3, gust=gust)
-    steady = uvlm(pf, alpha_rad + gust_m_s, free_wake=False).solve_steady()
+    model = uvlm(pf, alpha_rad, free_wake=False, wake_length_chords=1.0e3, gust=gust, **options)
+    steady = uvlm(pf, alpha_rad + gust_m_s, free_wake=False, **options).solve_steady()
     n_steps = int(round(6.0 / model.dt_s)) + 1  # 12 semichords
     _, sols = model.run(model.rigid_kinematics(), n_steps)
     s = np.array([2.0 * sol.t_s for sol in sols])  # U t / b with U = 1 m/s, b = 0.5 m
@@ -65,18 +65,33 @@ def test_wagner_indicial_lift_matches_jones():
     # 0.5 % of the exact function for s >= 1, so the issue's 3 % bar is about the lattice.
     levels = [_indicial_root_ratio(n, alpha_rad=0.01) for n in (4, 8, 16)]
     ref = wagner_jones(S_CHECK)
-    order, extrapolated = richardson(levels)
-    # about first order in the panel size (measured 0.80-0.86 with the sheet near wake, the
-    # default; 0.93-0.96 with the point near wake, whose errors are larger: 4 panels +6.7 %
-    # at s = 2 against +4.5 %)
-    assert np.all((order > 0.7) & (order < 1.1))
-    # measured: extrapolated within 1.1 % (the same limit as the point near wake's to
-    # 0.05 %), the 16-panel lattice within 2.3 % (2.7 % with the point near wake)
-    np.testing.assert_allclose(extrapolated, ref, rtol=0.03)
-    np.testing.assert_allclose(levels[-1], ref, rtol=0.03)
-    # errors shrink monotonically with the mesh (not a lucky crossing)
     err = [np.abs(v / ref - 1.0) for v in levels]
+    # default (bdf2, calibrated moments), measured at s = 2, 3, 4, 6, 8, 12: 4 panels
+    # +2.69, +1.77, +1.08, +0.43, +0.35, +0.72 %; 16 panels +1.78, +1.01, +0.48, +0.03,
+    # +0.08, +0.57 % (what is left late is the fit's 0.5 % and the 3-D wing's). The raw
+    # 4-panel lattice meets the issue's 3 % at every s (the first-order scheme below does
+    # not: +4.5 % at s = 2).
+    assert np.all(err[0] < 0.03)
+    np.testing.assert_allclose(levels[-1], ref, rtol=0.02)
+    # errors shrink monotonically with the mesh (not a lucky crossing)
     assert np.all(err[0] > err[1]) and np.all(err[1] > err[2])
+    # the extrapolated values within 1 % (measured 0.69 %); observed orders 0.44-0.80 (the
+    # errors approach the reference's own accuracy, so the order is not asserted here)
+    _, extrapolated = richardson(levels)
+    np.testing.assert_allclose(extrapolated, ref, rtol=0.01)
+
+
+def test_wagner_first_order_scheme_converges_at_order_about_one():
+    # The thesis's first-order rate (backward dGamma/dt) with the lumped vortices' own
+    # moments (the default before issue 11's calibration): about first order in the panel
+    # size (measured 0.80-0.86; 4 panels +4.5 % at s = 2), extrapolated within 1.1 %.
+    old = dict(circulation_rate="backward", vorticity_moments="lattice")
+    levels = [_indicial_root_ratio(n, alpha_rad=0.01, **old) for n in (4, 8, 16)]
+    ref = wagner_jones(S_CHECK)
+    order, extrapolated = richardson(levels)
+    assert np.all((order > 0.7) & (order < 1.1))
+    np.testing.assert_allclose(extrapolated, ref, rtol=0.03)
+    assert abs(levels[0][0] / ref[0] - 1.0) > 0.03  # misses the bar the default meets
 
 
 def test_kussner_sharp_edged_gust_matches_two_term_fit():
@@ -84,16 +99,17 @@ def test_kussner_sharp_edged_gust_matches_two_term_fit():
     # The two-exponential fit is within 0.005 of Küssner's exact function for s >= 2.
     levels = [_indicial_root_ratio(n, gust_m_s=0.01) for n in (4, 8, 16)]
     ref = kussner_approx(S_CHECK)
-    order, extrapolated = richardson(levels)
-    # about first order from s = 4 on (measured 0.79-0.83 with the sheet near wake, the
-    # default; 0.98-0.99 with the point near wake, whose errors are about twice as large at
-    # s = 3-4: 4 panels +7.2 % / +4.5 % against +3.5 % / +2.7 %); at s = 3 the errors are
-    # already small and the order is 0.55; at s = 2 the front has crossed only a few
-    # control points of the coarse lattice (0.65)
-    assert np.all((order[2:] > 0.7) & (order[2:] < 1.2))
-    # measured: extrapolated within 1.1 %; 16 panels within 1.5 % for s >= 3 (10.4 % at s = 2)
-    np.testing.assert_allclose(extrapolated, ref, rtol=0.05)
-    np.testing.assert_allclose(levels[-1][1:], ref[1:], rtol=0.05)
+    err = [np.abs(v / ref - 1.0) for v in levels]
+    # measured (default scheme), s = 3, 4, 6, 8, 12: 4 panels +0.63, +1.21, +1.46, +0.81,
+    # -0.90 %; 16 panels +0.74, +1.04, +1.26, +0.67, -0.98 % — at the fit's own accuracy
+    # (0.005 of a value near 0.8-0.95, 0.5-0.6 %) plus the 3-D wing's, so the levels no
+    # longer order themselves; at s = 2 the front has crossed only a few control points of
+    # the coarse lattice (+22.9 % at 4 panels, +13.7 % at 8, +8.7 % at 16: first order,
+    # observed 0.88)
+    assert np.all(err[0][1:] < 0.02) and np.all(err[2][1:] < 0.015)
+    assert err[0][0] > err[1][0] > err[2][0]
+    order, _ = richardson(levels)
+    assert 0.7 < order[0] < 1.1
 
 
 def _harmonic_root_lift(
@@ -144,18 +160,19 @@ def test_theodorsen_low_reduced_frequency(plunge_m, pitch_rad):
 @pytest.mark.parametrize("plunge_m, pitch_rad", [(0.01, 0.0), (0.0, 0.01)], ids=["plunge", "pitch"])
 def test_theodorsen_high_reduced_frequency(plunge_m, pitch_rad):
     # k = 0.5, 6 periods (s = 75): start transient below 0.3 % of the step response.
-    # Amplitude errors: 4 panels +10.3 % / +8.5 % (plunge / pitch), 8 panels +5.3 % / +4.6 %:
-    # first order (ratio 1.9), so the two-level extrapolation 2 f(8) - f(4) is used.
+    # Default scheme (bdf2, calibrated moments), measured: 4 panels +0.23 % / +1.77 deg
+    # (plunge), +0.20 % / +1.58 deg (pitch); 8 panels +0.06 % / +0.64 deg, +0.04 % / +0.58 deg:
+    # the raw 4-panel lattice meets issue 11's 3 % with a margin of 10, and the error falls by
+    # 2.8 per doubling. (The first-order scheme, backward dGamma/dt: +10.3 % / +8.5 % at 4
+    # panels before the sheet near wake, +6.1 % with it; test_near_wake.py.)
     ref = _theodorsen_root_lift(0.5, plunge_m, pitch_rad)
     coarse = _harmonic_root_lift(0.5, 4, plunge_m, pitch_rad, periods=6.0) / ref
     fine = _harmonic_root_lift(0.5, 8, plunge_m, pitch_rad, periods=6.0) / ref
-    ratio = abs(coarse - 1.0) / abs(fine - 1.0)
-    assert 1.6 < ratio < 2.4  # first order
-    extrapolated = 2.0 * fine - coarse
-    # measured: amplitude +0.4 % / +0.6 %, phase within 0.2 deg
-    assert abs(extrapolated) == pytest.approx(1.0, abs=0.05)
-    assert abs(math.degrees(np.angle(extrapolated))) < 5.0
-    assert abs(math.degrees(np.angle(fine))) < 5.0
+    assert abs(coarse) == pytest.approx(1.0, abs=0.01)
+    assert abs(math.degrees(np.angle(coarse))) < 2.5
+    assert abs(fine) == pytest.approx(1.0, abs=0.005)
+    assert abs(math.degrees(np.angle(fine))) < 1.0
+    assert abs(coarse - 1.0) / abs(fine - 1.0) > 2.0  # converging at order > 1
 
 
 def test_flap_effectiveness_matches_thin_aerofoil_theory():
@@ -190,21 +207,24 @@ def test_flap_effectiveness_matches_thin_aerofoil_theory():
 
 def test_impulsive_start_converges_with_panels_and_time_step():
     # CL of an AR 6 wing (both tips free) 2 chords after an impulsive start; each level halves
-    # the panel chord, the strip width and the time step (one panel chord of travel).
+    # the panel chord, the strip width and the time step (one panel chord of travel). From 4
+    # chordwise panels: the calibrated moments need 3 or more, so 2/4/8 would mix two schemes.
     values = []
     for level in range(3):
-        n_chord, n_span = 2 * 2**level, 8 * 2**level
+        n_chord, n_span = 4 * 2**level, 8 * 2**level
         model = uvlm(rectangular(6.0, n_chord, n_span), 0.05, free_wake=False)
         n_steps = int(round(2.0 / model.dt_s))
         _, sols = model.run(model.rigid_kinematics(), n_steps + 1)
         assert sols[-1].t_s == pytest.approx(2.0)
         values.append(sols[-1].CL)
     order, extrapolated = richardson(values)
-    # first order, as the steady lift slope and the indicial responses (measured 0.83 from
-    # 2/4/8 chordwise panels, 1.01 from 4/8/16)
-    assert 0.7 < order < 1.3
-    # the finest level is within its own Richardson error estimate of the limit
-    assert abs(values[-1] - extrapolated) < 1.5 * abs(values[-1] - values[-2])
+    # about first order, as the steady lift slope and the indicial responses (measured 0.70;
+    # 0.76 with the first-order scheme, 0.74 from 2/4/8 with it): the start's impulse and the
+    # free tips, not the rate or the moments, set it
+    assert 0.6 < order < 1.3
+    # the finest level is within its own Richardson error estimate of the limit: for an
+    # order p >= 0.6 the distance is d / (2^p - 1) <= 1.94 d (d the last difference)
+    assert abs(values[-1] - extrapolated) < 2.0 * abs(values[-1] - values[-2])
 
 
 def _indicial_from_transfer(transfer, s: float) -> float:

@@ -132,6 +132,8 @@ def test_flutter_convergence_levels_match_direct_sweeps():
             "discretisation.n_span=8",
             "discretisation.n_chord=2",
             "aero.shed_placement=step_fraction",
+            "aero.circulation_rate=backward",  # the scheme the figures were measured with
+            "aero.vorticity_moments=lattice",
             "structure.n_bending_modes=2",
             "structure.n_torsion_modes=1",
         ],
@@ -158,33 +160,33 @@ def test_flutter_convergence_levels_match_direct_sweeps():
 
 
 @pytest.mark.slow
-def test_flutter_speed_converges_fast_with_the_sheet_near_wake():
+def test_flutter_speed_converges_fast_with_the_calibrated_moments():
     # Issue 11's Richardson bullet on a coarse thesis wing: 8 strips, modes B1, B2, C1, fixed
-    # 0 deg, no aileron (so the 2-panel level is uniform too: one family 2/4/8), the step one
-    # panel chord of travel at each level. Measured with the sheet near wake (the default):
-    # 74.69, 79.30, 80.27 m/s, observed order 2.24, Richardson 80.53 m/s (error estimate
-    # 0.26 m/s); 4/8/16 with the aileron (docs/flutter.md): 79.30, 80.27, 80.36 m/s, order
-    # 3.5, Richardson 80.37. The 4-panel lattice (the preset's) is 1.5 % below the
-    # extrapolated value: the issue's 1 % is not met; 8 panels are within 0.32 %. With the
-    # point near wake the same wing's 4/8/16 flutter speeds were 91.63, 86.47, ~83.5 m/s
-    # (order ~0.8, 4 panels ~15 % high).
+    # 0 deg, no aileron (uniform lattices), the step one panel chord of travel at each level,
+    # the default scheme (bdf2, calibrated vorticity moments). Measured: 4 and 8 panels 79.96,
+    # 80.14 m/s; with order 2 (bdf2 leaves no first-order term; the 3/6/12 family gives
+    # 79.82, 80.09, 80.17, observed order 1.7, known-order value 80.197 +- 0.006) the limit
+    # is 80.20 and the preset's 4 panels are -0.30 % from it (the issue's bar is 1 %), 8 panels
+    # -0.08 %. Before the calibration (backward rate, lattice moments) the 4-panel lattice was
+    # -1.31 % from its limit; with the point near wake ~15 % above (order ~0.8).
     case = load_case(
         "luton1991",
         [
             "discretisation.n_span=8",
-            "discretisation.n_chord=2",
+            "discretisation.n_chord=4",
             "aileron.enabled=false",
             "structure.n_bending_modes=2",
             "structure.n_torsion_modes=1",
         ],
     )
-    result = flutter_convergence(case, [70.0, 80.0, 90.0], alpha_rad=0.0, n_levels=3)
-    speeds = [lv.flutter_speed_m_s for lv in result.levels]
-    assert result.note == "" and result.observed_order > 1.5
-    v_ext = result.extrapolated_speed_m_s
-    assert abs(speeds[1] / v_ext - 1.0) < 0.02  # the preset's 4 panels
-    assert abs(speeds[2] / v_ext - 1.0) < 0.005
-    assert result.error_estimate_m_s < 0.5
+    result = flutter_convergence(case, [70.0, 80.0, 90.0], alpha_rad=0.0, n_levels=2)
+    assert [lv.n_chord for lv in result.levels] == [4, 8]
+    assert result.known_orders == (2.0,) and result.orders_source == "bdf2"
+    v4, v8 = (lv.flutter_speed_m_s for lv in result.levels)
+    assert result.known_order_speed_m_s == pytest.approx(v8 + (v8 - v4) / 3.0, rel=1e-12)
+    assert abs(result.coarsest_error_rel) < BAR_REL and result.meets_bar
+    assert abs(v8 / result.known_order_speed_m_s - 1.0) < 0.0025
+    assert 0.0 < v8 - v4 < 0.5  # from below, by a fraction of the 1 m/s of the old scheme
 
 
 def test_backward_rate_adds_a_first_order_term_that_bdf2_removes():
@@ -197,10 +199,12 @@ def test_backward_rate_adds_a_first_order_term_that_bdf2_removes():
     # within +-0.4 of 2. Without that term the bdf2 sequence is second order (1.5-2.5). Fitting
     # the backward levels with both known orders (V* + a h + b h^2 through three levels)
     # must give the bdf2 limit within the bdf2 error estimate (measured 80.35 vs 80.26).
-    # That fit is the result's known-order value (no extra sweep).
+    # That fit is the result's known-order value (no extra sweep). Both with the lattice's
+    # vorticity moments (the 2-panel level has no calibration; docs/aerodynamics.md).
     base = [
         "discretisation.n_span=8",
         "discretisation.n_chord=2",
+        "aero.vorticity_moments=lattice",
         "aileron.enabled=false",
         "structure.n_bending_modes=2",
         "structure.n_torsion_modes=1",

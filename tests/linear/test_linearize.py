@@ -21,7 +21,14 @@ SPEED, ALPHA = 90.0, math.radians(1.5)  # near flutter, where a small error show
 
 @pytest.fixture(scope="module")
 def case(coarse_case_3):
-    return coarse_case_3
+    # the default before issue 11's calibration (backward dGamma/dt, the lattice's vorticity
+    # moments), with which this file's figures were measured; the default (bdf2, calibrated
+    # moments) is model_bdf2 below
+    from aeroservo.config import with_overrides
+
+    return with_overrides(
+        coarse_case_3, ["aero.circulation_rate=backward", "aero.vorticity_moments=lattice"]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -120,12 +127,15 @@ def test_linear_model_reproduces_the_march(case, model):
 def model_bdf2(case):
     from aeroservo.config import with_overrides
 
-    bdf2 = with_overrides(case, ["aero.circulation_rate=bdf2"])
+    bdf2 = with_overrides(
+        case, ["aero.circulation_rate=bdf2", "aero.vorticity_moments=calibrated"]
+    )  # the default
     return bdf2, linearize(bdf2, speed_m_s=SPEED, alpha_rad=ALPHA)
 
 
 def test_linear_model_reproduces_the_march_under_bdf2(model_bdf2):
-    """``circulation_rate = "bdf2"``: the model with its G_(k-2) states against the march.
+    """The default (``bdf2``, calibrated moments): the model with its G_(k-2) states and the
+    calibrated loads against the march.
 
     The smooth aileron pulse of the backward test above, same window and 2 % bar (the bar of
     this comparison since it was set; the nonlinear terms are ~1e-3 of the linear ones).

@@ -29,7 +29,9 @@ SPEED, ALPHA = 90.0, math.radians(1.5)
 
 @pytest.fixture(scope="module")
 def case():
-    return with_overrides(load_case("luton1991"), COARSE)
+    # the first-order rate, explicitly (the default is bdf2 since issue 11's calibration):
+    # the bdf2 test below compares its columns with these; the calibrated moments stay on
+    return with_overrides(load_case("luton1991"), [*COARSE, "aero.circulation_rate=backward"])
 
 
 @pytest.fixture(scope="module")
