@@ -39,6 +39,12 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 - Every start's result is re-evaluated with NumPy/SciPy (exact eigenvalues, Lyapunov
   solve); the best feasible one is returned. :func:`evaluate_objective` is that NumPy
   evaluation, the reference of the grid-search test.
+- **Margins** (optional, ``margins = (gain_margin_db, phase_margin_deg)``): the margins are
+  not in the NLP (a loop's margin is not smooth in the gains), but the starts end at
+  different local optima: each one's two-sided gain margin and phase margin at the actuator
+  are evaluated on the reduced loops (:func:`aeroservo.design.certificate.loop_margins`),
+  and the best objective among the starts that meet both at every model is returned;
+  when none does, the best objective with ``margins_met = False``.
 """
 
 from __future__ import annotations
@@ -231,6 +237,9 @@ class SynthesisResult:
     damping_met : bool
         False when a ``damping_ratio`` was asked and no start reached it: ``theta`` is then
         the decay-rate optimum (the certificate reports the shortfall).
+    margins_met : bool or None
+        With ``margins``: whether the returned start meets them on every reduced loop (False:
+        no start did, the best objective is returned); None without.
     """
 
     structure: ControllerStructure
@@ -241,10 +250,93 @@ class SynthesisResult:
     starts: list
     seconds: float
     damping_met: bool = True
+    margins_met: bool | None = None
 
     def controller(self, speed_m_s: float, dt_s: float):
         """The discrete controller ``(A_d, B_d, C_d, D_d)`` at a speed and step."""
         return self.structure.discrete(self.theta, speed_m_s, dt_s)
+
+
+def _worst_margins(plants, structure, theta, responses) -> tuple[float, float]:
+    """Worst two-sided gain margin [dB] and phase margin [deg] of the loops at ``theta``."""
+    from aeroservo.design.certificate import frequency_grid, loop_margins, loop_response
+
+    gm, pm = math.inf, math.inf
+    for plant, response in zip(plants, responses, strict=True):
+        ctrl = structure.discrete(theta, plant.speed_m_s, plant.dt_s)
+        omega = frequency_grid(plant.dt_s)
+
+        def evaluate(om, response=response, ctrl=ctrl):
+            return loop_response(response, ctrl, om)
+
+        low, high, phase = loop_margins(evaluate(omega), omega, evaluate)
+        gm, pm = min(gm, -low, high), min(pm, phase)
+    return float(gm), float(pm)
+
+
+#: Weight of the relative margin shortfall in the margin stage's penalised objective
+#: ``f (1 + w s)``: 3.6 % short of 45 deg (43.4 deg) multiplies f by 4.6.
+_MARGIN_PENALTY = 100.0
+
+
+def _margin_stage(plants, structure, theta, sigma, zeta, margins, responses):
+    """Nelder-Mead on the objective times ``1 + w x`` the relative margin shortfall, from the
+    best start (decay rate and damping as in :func:`_damping_stage`: infinite where missed).
+    Returns ``(theta, objective, evaluations)``, ``theta`` None when the end point still
+    misses a margin."""
+    import scipy.optimize
+
+    def shortfall(th):
+        gm, pm = _worst_margins(plants, structure, th, responses)
+        # relative shortfalls (a zero requirement can only be met: its term is 0)
+        pairs = zip(margins, (gm, pm), strict=True)
+        return sum(max(0.0, req - got) / max(req, 1e-9) for req, got in pairs)
+
+    def f(th):
+        if np.max(np.abs(th)) > 1.0:
+            return math.inf
+        value = evaluate_objective(plants, structure, th, sigma, zeta)
+        return value * (1.0 + _MARGIN_PENALTY * shortfall(th)) if math.isfinite(value) else value
+
+    f0 = f(theta)
+    res = scipy.optimize.minimize(
+        lambda th: min(f(th), 1e300),
+        theta,
+        method="Nelder-Mead",
+        options={"xatol": 1e-6, "fatol": 1e-9 * f0, "maxfev": 100 * structure.n_params},
+    )
+    th = np.clip(np.asarray(res.x, dtype=float), -1.0, 1.0)
+    if not (math.isfinite(f(th)) and shortfall(th) == 0.0):
+        return None, math.inf, int(res.nfev)
+    return th, evaluate_objective(plants, structure, th, sigma, zeta), int(res.nfev)
+
+
+def _select_with_margins(plants, structure, records, margins, sigma, zeta):
+    """``(theta, objective, met)`` of the best start meeting ``margins`` (each start's
+    reduced-loop margins recorded); when none does, the margin stage from the best start;
+    ``(None, inf, False)`` when that misses them too."""
+    from aeroservo.design.certificate import sensor_response
+
+    responses = [sensor_response(p) for p in plants]
+    best, best_f, first, first_f = None, math.inf, None, math.inf
+    for rec in records:
+        if rec["objective"] is None:
+            continue
+        theta = np.asarray(rec["theta"], dtype=float)
+        gm, pm = _worst_margins(plants, structure, theta, responses)
+        rec["gain_margin_db"], rec["phase_margin_deg"] = gm, pm
+        if rec["objective"] < first_f:
+            first, first_f = theta, rec["objective"]
+        if gm >= margins[0] and pm >= margins[1] and rec["objective"] < best_f:
+            best, best_f = theta, rec["objective"]
+    if best is None and first is not None:
+        best, best_f, evaluations = _margin_stage(
+            plants, structure, first, sigma, zeta, margins, responses
+        )
+        records.append({"margin_stage_evaluations": evaluations, "objective": None})
+        if best is not None:
+            records[-1].update(objective=best_f, theta=best.tolist())
+    return best, best_f, best is not None
 
 
 def _loop(plant, structure, theta):
@@ -468,6 +560,7 @@ def synthesize(
     initial_theta=None,
     max_iter: int = 200,
     max_samples: int = 2000,
+    margins: tuple[float, float] | None = None,
 ) -> SynthesisResult:
     """Optimise a fixed structure over several design plants (see the module notes).
 
@@ -493,6 +586,10 @@ def synthesize(
         IPOPT iteration limit per start.
     max_samples : int
         Box samples drawn at most in search of feasible starts.
+    margins : (float, float), optional
+        ``(gain_margin_db, phase_margin_deg)`` every reduced loop should have: the best start
+        meeting them is returned (see the module notes; the certificate judges the
+        full-order loops).
 
     Returns
     -------
@@ -514,6 +611,10 @@ def synthesize(
         raise CaseError(f"damping_ratio = {damping_ratio!r}: must be in [0, 1)")
     if not (isinstance(n_starts, int) and n_starts >= 1):
         raise CaseError(f"n_starts = {n_starts!r}: must be an integer >= 1")
+    if margins is not None and not (
+        len(margins) == 2 and all(isinstance(m, (int, float)) and math.isfinite(m) for m in margins)
+    ):
+        raise CaseError(f"margins = {margins!r}: must be (gain_margin_db, phase_margin_deg)")
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
     zeta = float(damping_ratio)
@@ -596,6 +697,13 @@ def synthesize(
             "no start ended at parameters meeting the decay rate at every model "
             f"(statuses: {sorted({r['ipopt_status'] for r in records})})"
         )
+    margins_met = None
+    if margins is not None and damping_met:
+        chosen, chosen_f, margins_met = _select_with_margins(
+            plants, structure, records, margins, sigma, zeta
+        )
+        if margins_met:
+            best, best_f = chosen, chosen_f
     h2, radii = _h2_and_radius(plants, structure, best)
     return SynthesisResult(
         structure=structure,
@@ -606,4 +714,5 @@ def synthesize(
         starts=records,
         seconds=time.perf_counter() - t0,
         damping_met=damping_met,
+        margins_met=margins_met,
     )

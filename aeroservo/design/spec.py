@@ -73,6 +73,11 @@ class Objective(_Strict):
     #: optional Bryson scale of the root bending moment in the performance output [N m]
     #: (gust load alleviation: the LQG weighs it beside the tip twist)
     max_root_bending_moment_N_m: float | None = Field(None, gt=0)
+    #: fixed-structure synthesis: the margins each reduced loop must have are the
+    #: requirements plus these allowances for the reduction's error (the best start meeting
+    #: them is kept, else a margin stage; docs/design.md) [dB], [deg]
+    gain_margin_allowance_db: float = Field(0.5, ge=0)
+    phase_margin_allowance_deg: float = Field(1.0, ge=0)
 
 
 class LQGPoint(_Strict):

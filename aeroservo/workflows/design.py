@@ -159,6 +159,7 @@ class DesignResult:
                 # False: the spec's damping ratio was out of reach at some design speed and
                 # the decay-rate optimum was certified instead (the requirements say by how much)
                 "damping_met": bool(getattr(self.synthesis, "damping_met", True)),
+                "margins_met": getattr(self.synthesis, "margins_met", None),
             },
             "seconds": self.seconds,
         }
@@ -476,6 +477,10 @@ def _design_law(spec, speeds, reds, v_f, say):
         schedule=spec.schedule,
         reference_speed_m_s=float(np.mean(speeds)),
     )
+    margins = (
+        spec.requirements.gain_margin_db + spec.objective.gain_margin_allowance_db,
+        spec.requirements.phase_margin_deg + spec.objective.phase_margin_allowance_deg,
+    )
     synthesis = synthesize(
         [r.plant for r in reds],
         structure,
@@ -483,8 +488,14 @@ def _design_law(spec, speeds, reds, v_f, say):
         damping_ratio=spec.objective.damping_ratio,
         n_starts=spec.objective.n_starts,
         seed=spec.objective.seed,
+        margins=margins,
     )
     say(f"synthesis objective {synthesis.objective:.4g}")
+    if synthesis.margins_met is False:
+        say(
+            f"no start meets {margins[0]:g} dB / {margins[1]:g} deg on the reduced loops: the "
+            "best objective is certified instead"
+        )
     if not synthesis.damping_met:
         say(
             f"damping ratio {spec.objective.damping_ratio:g} out of reach of this structure "

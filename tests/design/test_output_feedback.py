@@ -174,3 +174,51 @@ def test_gain_margin_equals_the_stable_gain_range_of_an_eigenvalue_scan(toy):
     # grid refined by nested grids at each crossing: agree within 2 % in gain (0.17 dB)
     assert 20 * math.log10(scales[lo]) == pytest.approx(cert.gain_margin_low_db, abs=0.17)
     assert 20 * math.log10(scales[hi]) == pytest.approx(cert.gain_margin_high_db, abs=0.17)
+
+
+def _worst_phase_margin(plants, structure, theta) -> float:
+    """Smallest phase margin at the actuator over the models: python-control's frequency
+    response of the discrete loop ``L = -K G`` on a dense grid (2e5 points to Nyquist),
+    every ``|L| = 1`` crossing interpolated linearly. (``control.stability_margins`` itself
+    falls back to an interpolated FRD on these loops and was 1-5 deg off the dense values.)"""
+    from aeroservo.design.certificate import loop_at_actuator
+
+    worst = math.inf
+    for p in plants:
+        loop = loop_at_actuator(p, structure.discrete(theta, p.speed_m_s, p.dt_s))
+        w = np.linspace(1e-3, math.pi / p.dt_s, 200_000)
+        L = np.asarray(loop(np.exp(1j * w * p.dt_s))).ravel()
+        m = np.abs(L) - 1.0
+        for i in np.flatnonzero(np.sign(m[:-1]) * np.sign(m[1:]) < 0):
+            Lc = L[i] + m[i] / (m[i] - m[i + 1]) * (L[i + 1] - L[i])
+            pm = abs((math.degrees(math.atan2(Lc.imag, Lc.real)) + 360.0) % 360.0 - 180.0)
+            worst = min(worst, pm)
+    return worst
+
+
+def test_margin_requirement_is_met_on_the_loops_or_flagged(toy):
+    """A phase margin 1 deg above the unconstrained optimum's worst one binds (every start
+    ends at 74.14 deg, 120 m/s): the margin stage meets it on every model (a dense grid of
+    python-control's loop response, an independent computation; measured 75.14 deg) at an
+    objective no better than the unconstrained one (38.36 against 38.16); an unreachable
+    89 deg is flagged and leaves the unconstrained optimum. (3 deg more was out of reach of
+    the stage on this toy: flagged too.)"""
+    plants = plants_at(toy, (60.0, 90.0, 120.0))
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    plain = synthesize(plants, structure, decay_rate_1_s=0.1, n_starts=3, seed=1)
+    pm_plain = _worst_phase_margin(plants, structure, plain.theta)
+    assert math.isfinite(pm_plain)
+    required = pm_plain + 1.0
+    result = synthesize(
+        plants, structure, decay_rate_1_s=0.1, n_starts=3, seed=1, margins=(0.0, required)
+    )
+    assert result.margins_met is True and plain.margins_met is None
+    # the synthesis's margins (the certificate's nested-grid crossings) and the dense grid
+    # agree to the grid's resolution (measured 0.06 deg at 120 m/s); 0.1 deg allowed
+    assert _worst_phase_margin(plants, structure, result.theta) >= required - 0.1
+    assert result.objective >= plain.objective * (1.0 - 1e-9)
+    flagged = synthesize(
+        plants, structure, decay_rate_1_s=0.1, n_starts=3, seed=1, margins=(0.0, 89.0)
+    )
+    assert flagged.margins_met is False
+    assert flagged.objective == pytest.approx(plain.objective, rel=1e-9)
