@@ -311,6 +311,13 @@ def _margin_stage(plants, structure, theta, sigma, zeta, margins, responses):
     return th, evaluate_objective(plants, structure, th, sigma, zeta), int(res.nfev)
 
 
+def _check_margins(margins) -> None:
+    if margins is not None and not (
+        len(margins) == 2 and all(isinstance(m, (int, float)) and math.isfinite(m) for m in margins)
+    ):
+        raise CaseError(f"margins = {margins!r}: must be (gain_margin_db, phase_margin_deg)")
+
+
 def _select_with_margins(plants, structure, records, margins, sigma, zeta):
     """``(theta, objective, met)`` of the best start meeting ``margins`` (each start's
     reduced-loop margins recorded); when none does, the margin stage from the best start;
@@ -611,10 +618,7 @@ def synthesize(
         raise CaseError(f"damping_ratio = {damping_ratio!r}: must be in [0, 1)")
     if not (isinstance(n_starts, int) and n_starts >= 1):
         raise CaseError(f"n_starts = {n_starts!r}: must be an integer >= 1")
-    if margins is not None and not (
-        len(margins) == 2 and all(isinstance(m, (int, float)) and math.isfinite(m) for m in margins)
-    ):
-        raise CaseError(f"margins = {margins!r}: must be (gain_margin_db, phase_margin_deg)")
+    _check_margins(margins)
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
     zeta = float(damping_ratio)

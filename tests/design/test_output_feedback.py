@@ -222,3 +222,7 @@ def test_margin_requirement_is_met_on_the_loops_or_flagged(toy):
     )
     assert flagged.margins_met is False
     assert flagged.objective == pytest.approx(plain.objective, rel=1e-9)
+    from aeroservo.errors import CaseError
+
+    with pytest.raises(CaseError, match="margins"):
+        synthesize(plants, structure, n_starts=1, margins=(6.0,))
