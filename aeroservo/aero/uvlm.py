@@ -615,8 +615,10 @@ class _MomentTerms:
     (n_span, n_chord): the lumped vortices' distance behind the leading edge; ``shift_m``
     (n_span, n_chord): where each spanwise filament's quasi-steady force acts, ahead (< 0)
     or behind its mid-point along the chord, so that the strip's first moment is the
-    calibrated one; ``first_x_m``, ``last_x_m`` (n_span,): the first ring's centroid and the
-    last ring's plate centroid, where the unsteady correction's two forces act.
+    calibrated one; ``first_x_m``, ``last_x_m`` (n_span,): where :meth:`UVLM.integrate_loads`
+    applies the first ring's unsteady force (its control point; the ring's centroid for
+    uniform panels) and the last ring's (its plate part's centroid), which carry the
+    unsteady correction's two forces.
     """
 
     coeffs: np.ndarray
@@ -642,7 +644,7 @@ def _moment_terms(planform: Planform, options: AeroOptions) -> _MomentTerms | No
         chord_m=chord,
         vortex_x_m=chord[:, None] * xi[None, :],
         shift_m=chord[:, None] * (c1[0] + c1[1] * xi + c1[2] * xi**2)[None, :],
-        first_x_m=chord * 0.5 * (ring[0] + ring[1]),
+        first_x_m=chord * planform.control_fractions()[0],  # where integrate_loads puts it
         last_x_m=chord * 0.5 * (ring[-2] + 1.0),
     )
 

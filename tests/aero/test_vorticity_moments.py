@@ -15,7 +15,7 @@ import pytest
 from conftest import rectangular, uvlm
 from scipy.integrate import quad
 
-from aeroservo.aero import AeroOptions
+from aeroservo.aero import AeroOptions, Planform
 from aeroservo.aero.theory import log_downwash_moments, thin_aerofoil_moments
 from aeroservo.aero.uvlm import _moment_calibration
 from aeroservo.errors import CaseError
@@ -124,3 +124,46 @@ def test_option_resolution_and_errors():
         AeroOptions(vorticity_moments="calibrated", near_wake="point")
     with pytest.raises(CaseError, match="vorticity_moments"):
         AeroOptions(vorticity_moments="exact")
+
+
+def test_unsteady_correction_is_the_calibrated_moments_change_on_any_lattice():
+    # The dGamma/dt term alone (G = 0, a given G_prev, no wake): calibrated minus lattice
+    # strip loads must be the calibration's change of the unsteady lift, -rho dDM1/dt, and of
+    # its moment about the leading edge, -rho dDM2/dt / 2 (per span), computed here from the
+    # constants directly — on cosine panels, whose ring centroids are not their control points
+    from aeroservo.aero.biot_savart import SegmentSoup
+
+    pf = Planform(
+        semispan_m=80.0,
+        root_chord_m=1.0,
+        tip_chord_m=1.0,
+        elastic_axis_chord_frac=0.305,
+        n_chord=5,
+        n_span=4,
+        root="symmetry",
+        chord_spacing="cosine",
+    )
+    rng = np.random.default_rng(5)
+    g_prev = rng.standard_normal((pf.n_span, pf.n_chord))
+    zero = np.zeros_like(g_prev)
+    out = {}
+    for moments in ("calibrated", "lattice"):
+        model = uvlm(pf, 0.0, free_wake=False, vorticity_moments=moments)
+        geom = model.bound_geometry(model.rigid_kinematics())
+        empty = SegmentSoup(np.zeros((0, 3)), np.zeros((0, 3)))
+        n_e = model.separation_edges.owner.size
+        loads = model.loads(geom, zero, g_prev, empty, np.zeros((0, n_e)), 0.0, steady=False)
+        out[moments] = loads
+    dt = uvlm(pf, 0.0).dt_s
+    dgdt = -g_prev / dt  # backward rate on the first call (no G_(k-2))
+    gam = np.concatenate([dgdt[:, :1], np.diff(dgdt, axis=1)], axis=1)
+    xi = pf.ring_fractions()[:-1]  # unit chord
+    b = np.stack([gam.sum(1), gam @ xi, gam @ xi**2], axis=1)
+    c = _moment_calibration(tuple(pf.chord_fractions))
+    d_lift = -(b @ c[0])  # rho = 1, chord 1
+    d_moment_le = -0.5 * (b @ c[1])
+    got_lift = out["calibrated"].lift_N_per_m - out["lattice"].lift_N_per_m
+    # moment about the elastic axis, nose-up: -(moment about the LE) + x_ea * lift
+    got_m_ea = out["calibrated"].moment_ea_N - out["lattice"].moment_ea_N
+    np.testing.assert_allclose(got_lift, d_lift, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(got_m_ea, -d_moment_le + 0.305 * d_lift, rtol=1e-9, atol=1e-12)
