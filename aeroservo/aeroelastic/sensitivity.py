@@ -42,7 +42,7 @@ class FlutterSensitivity:
         The unperturbed p-k flutter point.
     in_phase, quadrature : ndarray, shape (4,)
         ``d ln V_f / d eps`` for ``eps`` real and imaginary, per coefficient of
-        :data:`COEFFICIENTS` [-] (0.0114 means +1.14 % of flutter speed per +1 % error).
+        :data:`COEFFICIENTS` [-] (1.14 means +1.14 % of flutter speed per +1 % error).
     relative_step : float
         The central difference's ``|eps|`` [-].
     """
@@ -109,7 +109,7 @@ def flutter_sensitivity(
     --------
     >>> import numpy as np, aeroservo as asv
     >>> s = asv.flutter_sensitivity("luton1991", np.arange(66.0, 90.0, 3.0))  # doctest: +SKIP
-    >>> round(100 * s.quadrature[3], 2)  # % of V_f per % error of M_alpha in quadrature
+    >>> round(s.quadrature[3], 2)  # doctest: +SKIP
     -1.74
     """
     from aeroservo.aeroelastic.pk import pk_sweep, refine_flutter_point, wing_system

@@ -15,7 +15,7 @@ import pytest
 from conftest import rectangular, uvlm
 from scipy.integrate import quad
 
-from aeroservo.aero import AeroOptions, Planform
+from aeroservo.aero import AeroOptions
 from aeroservo.aero.theory import log_downwash_moments, thin_aerofoil_moments
 from aeroservo.aero.uvlm import _moment_calibration
 from aeroservo.errors import CaseError
@@ -133,16 +133,7 @@ def test_unsteady_correction_is_the_calibrated_moments_change_on_any_lattice():
     # constants directly — on cosine panels, whose ring centroids are not their control points
     from aeroservo.aero.biot_savart import SegmentSoup
 
-    pf = Planform(
-        semispan_m=80.0,
-        root_chord_m=1.0,
-        tip_chord_m=1.0,
-        elastic_axis_chord_frac=0.305,
-        n_chord=5,
-        n_span=4,
-        root="symmetry",
-        chord_spacing="cosine",
-    )
+    pf = rectangular(80.0, 5, 4, root="symmetry", ea=0.305, chord_spacing="cosine")
     rng = np.random.default_rng(5)
     g_prev = rng.standard_normal((pf.n_span, pf.n_chord))
     zero = np.zeros_like(g_prev)
