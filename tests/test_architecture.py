@@ -60,6 +60,8 @@ LAYERS: dict[str, set[str]] = {
     "controllers": {*_BASE, "config"},
     "lti": set(_BASE),
     "coupled": {"config", "structure", "aero", "controllers", "results", *_BASE},
+    # the cached numba kernels (of aero and lti), compiled ahead by ``aeroservo compile``
+    "kernels": {"aero", "lti", *_BASE},
     "linear": {*_WING, "lti", *_BASE},
     "aeroelastic": {*_WING, "lti", "linear", *_BASE},
     # control design on state-space models only (never the simulator or the wing's models)

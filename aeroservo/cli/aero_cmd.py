@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, SpeedOpt, emit_json, load_case
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_or_show
 from aeroservo.errors import ArgumentError
 from aeroservo.progress import progress_display, stage_callback
 
@@ -17,6 +17,11 @@ __all__ = ["aero", "aero_summary"]
 #: O(alpha^2) relative on a flat plate, so the central difference is exact to ~1e-8.
 _ALPHA_STEP_RAD = 1.0e-4
 
+RigidAlphaDegOpt = opt.option(float, "--alpha-deg", "Angle of attack of the rigid wing [deg].")
+ImpulsiveStepsOpt = opt.option(
+    int, "--steps", "Unsteady steps after an impulsive start [-] (0: steady)."
+)
+
 
 def aero_summary(case, speed_m_s: float, alpha_deg: float, n_steps: int = 0, progress=None) -> dict:
     """Steady loads of the rigid wing and, with ``n_steps > 0``, an impulsive-start history.
@@ -24,10 +29,8 @@ def aero_summary(case, speed_m_s: float, alpha_deg: float, n_steps: int = 0, pro
     Parameters
     ----------
     case : WingCase
-    speed_m_s : float
-        Freestream speed [m/s].
-    alpha_deg : float
-        Angle of attack of the undeformed wing [deg].
+    speed_m_s, alpha_deg : float
+        Freestream speed [m/s] and angle of attack of the undeformed wing [deg].
     n_steps : int
         Unsteady steps after an impulsive start (0: steady only).
     progress : ProgressCallback, optional
@@ -78,29 +81,25 @@ def aero_summary(case, speed_m_s: float, alpha_deg: float, n_steps: int = 0, pro
     return out
 
 
+@opt.case_command
 def aero(
-    case: CaseArg,
-    speed: SpeedOpt,
-    alpha_deg: Annotated[
-        float, typer.Option("--alpha-deg", help="Angle of attack of the rigid wing [deg].")
-    ] = 0.0,
-    steps: Annotated[
-        int,
-        typer.Option("--steps", help="Unsteady steps after an impulsive start [-] (0: steady)."),
-    ] = 0,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    speed: opt.SpeedOpt,
+    alpha_deg: RigidAlphaDegOpt = 0.0,
+    steps: ImpulsiveStepsOpt = 0,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Rigid-wing vortex-lattice loads: CL [-], lift slope [1/rad], CM about the elastic axis."""
-    wing = load_case(case, overrides)
     with progress_display(json_output=as_json) as progress:
-        summary = aero_summary(wing, speed, alpha_deg, steps, progress=progress)
-    if as_json:
-        emit_json(summary)
-        return
+        summary = aero_summary(case.load(), speed, alpha_deg, steps, progress=progress)
+    emit_or_show(summary, as_json, _show)
+
+
+def _show(summary: dict) -> None:
     typer.echo(
-        f"{summary['case']} rigid wing ({summary['root']} root) at {speed:g} m/s, "
-        f"alpha {alpha_deg:g} deg: CL {summary['CL']:.4f}, CL_alpha "
+        f"{summary['case']} rigid wing ({summary['root']} root) at {summary['speed_m_s']:g} m/s, "
+        f"alpha {summary['alpha_deg']:g} deg: CL {summary['CL']:.4f}, CL_alpha "
         f"{summary['CL_alpha_per_rad']:.4f} /rad, CM_ea {summary['CM_ea']:.4f}, "
         f"lift {summary['lift_N']:.1f} N"
     )

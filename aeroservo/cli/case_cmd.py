@@ -6,12 +6,13 @@ import json
 
 import typer
 
-from aeroservo.cli.common import CaseArg, SetOpt, load_case
+from aeroservo.cli import options as opt
 
 __all__ = ["list_cases", "show"]
 
 
-def show(case: CaseArg, overrides: SetOpt = None) -> None:
+@opt.case_command
+def show(case: opt.CaseRef) -> None:
     """Print the resolved case (preset or file, with --set overrides applied) as TOML.
 
     All values are SI (lengths m, masses kg, stiffnesses N m^2, density kg/m^3); the only
@@ -20,12 +21,10 @@ def show(case: CaseArg, overrides: SetOpt = None) -> None:
     # imported here, not at the top: the CLI's start (every command registered) stays fast
     from aeroservo.config import case_to_toml
 
-    typer.echo(case_to_toml(load_case(case, overrides)), nl=False)
+    typer.echo(case_to_toml(case.load()), nl=False)
 
 
-def list_cases(
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
-) -> None:
+def list_cases(as_json: opt.JsonOpt = False) -> None:
     """List the built-in presets: name, semi-span [m], root chord [m], air density [kg/m^3],
     gravity, aileron, and the first line of the preset's description (its source)."""
     from aeroservo.config import list_presets, preset_path

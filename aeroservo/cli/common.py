@@ -1,12 +1,13 @@
-"""Options and output helpers shared by the CLI commands."""
+"""Checks and output helpers shared by the CLI commands (the options: :mod:`.options`)."""
 
 from __future__ import annotations
 
 import contextlib
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
 import typer
@@ -14,68 +15,15 @@ import typer
 from aeroservo.errors import ArgumentError
 
 __all__ = [
-    "AlphaDegOpt",
-    "CaseArg",
-    "GainConventionOpt",
-    "JsonOpt",
-    "NonlinearOpt",
-    "SetOpt",
-    "SpeedOpt",
-    "TrimLiftOpt",
-    "TrimStartAlphaDegOpt",
+    "check_alpha_or_trim",
     "check_angle_deg",
     "check_out_folder",
     "check_speed",
     "emit_json",
-    "load_case",
+    "emit_or_show",
+    "executor_options",
     "parse_gains",
     "rerun_recorder",
-]
-
-CaseArg = Annotated[
-    str,
-    typer.Argument(help="Case: a preset name (e.g. luton1991) or the path of a TOML case file."),
-]
-SetOpt = Annotated[
-    list[str] | None,
-    typer.Option(
-        "--set",
-        help="Override a case field, dotted.key=value "
-        "(e.g. --set flight.air_density_kg_m3=1.225). Repeatable.",
-    ),
-]
-JsonOpt = Annotated[
-    bool, typer.Option("--json", help="Print one JSON object on stdout (for scripts).")
-]
-SpeedOpt = Annotated[float, typer.Option("--speed", help="Freestream speed [m/s].")]
-AlphaDegOpt = Annotated[float, typer.Option("--alpha-deg", help="Root angle of attack [deg].")]
-#: ``--alpha-deg`` beside ``--trim-lift-N`` (static, linearize): the trim's start value.
-TrimStartAlphaDegOpt = Annotated[
-    float,
-    typer.Option(
-        "--alpha-deg", help="Root angle of attack [deg] (start value with --trim-lift-N)."
-    ),
-]
-TrimLiftOpt = Annotated[
-    float | None,
-    typer.Option(
-        "--trim-lift-N",
-        help="Trim the angle of attack to this lift of the modelled wing [N].",
-    ),
-]
-NonlinearOpt = Annotated[
-    bool,
-    typer.Option(
-        "--nonlinear/--linear",
-        help="Large-curvature bending terms (thesis eq. 3.12) or the linear beam.",
-    ),
-]
-GainConventionOpt = Annotated[
-    str,
-    typer.Option(
-        "--gain-convention",
-        help="si | thesis (non-dimensional rates, beta in rad) | thesis-deg (beta in deg).",
-    ),
 ]
 
 
@@ -124,6 +72,26 @@ def check_angle_deg(angle_deg: float, option: str = "--alpha-deg") -> float:
     return angle_deg
 
 
+def check_alpha_or_trim(alpha_deg: float | None, trim_lift_N: float | None) -> None:
+    """A speed sweep flies at a fixed ``--alpha-deg`` (|alpha| < 30 deg) or ``--trim-lift-N``.
+
+    One-line ArgumentError when both are given or the angle is out of range; neither given
+    is the command's to decide.
+
+    Examples
+    --------
+    >>> check_alpha_or_trim(2.0, None)
+    >>> check_alpha_or_trim(2.0, 500.0)
+    Traceback (most recent call last):
+    ...
+    aeroservo.errors.ArgumentError: --alpha-deg and --trim-lift-N exclude each other; give one
+    """
+    if alpha_deg is not None and trim_lift_N is not None:
+        raise ArgumentError("--alpha-deg and --trim-lift-N exclude each other; give one")
+    if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
+        raise ArgumentError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
+
+
 def check_out_folder(out, option: str = "--out"):
     """``out`` (None or a path) if its folder exists, else a one-line ArgumentError.
 
@@ -141,14 +109,6 @@ def check_out_folder(out, option: str = "--out"):
             f"{option} = {str(out)!r}: folder {str(Path(out).parent)!r} does not exist"
         )
     return out
-
-
-def load_case(case: str, overrides: list[str] | None):
-    """Resolve a CASE argument and ``--set`` overrides into a validated case."""
-    # imported here, not at the top: the CLI's start (every command registered) stays fast
-    from aeroservo.config import load_case as _load
-
-    return _load(case, overrides or [])
 
 
 def rerun_recorder(rerun, *, spawn: bool = False):
@@ -188,3 +148,36 @@ def _plain(obj: Any) -> Any:
 def emit_json(payload: dict) -> None:
     """Print ``payload`` as one JSON object (numpy values converted, non-finite -> null)."""
     typer.echo(json.dumps(_plain(payload), indent=2))
+
+
+def emit_or_show(summary: dict, as_json: bool, show: Callable[[dict], None]) -> None:
+    """``summary`` as one JSON object under ``--json`` (:func:`emit_json`), else ``show(summary)``.
+
+    Examples
+    --------
+    >>> emit_or_show({"speed_m_s": 60.0}, False, lambda s: print(f"{s['speed_m_s']:g} m/s"))
+    60 m/s
+    >>> emit_or_show({"speed_m_s": float("nan")}, True, print)
+    {
+      "speed_m_s": null
+    }
+    """
+    if as_json:
+        emit_json(summary)
+    else:
+        show(summary)
+
+
+def executor_options(workers: int | None, scheduler: str | None, *, serial: bool = True):
+    """``--workers``/``--scheduler`` as :class:`aeroservo.sweeps.ExecutorOptions`.
+
+    Neither given: serial in this process when ``serial`` (a cluster costs seconds to start
+    and warm, more than a short run gains), else the executor's own default (one worker per
+    core). Both given, or a bad value: the executor's one-line CaseError.
+    """
+    # imported here, not at the top: the CLI's start (every command registered) stays fast
+    from aeroservo.sweeps import ExecutorOptions
+
+    if serial and workers is None and scheduler is None:
+        workers = 0
+    return ExecutorOptions(workers=workers, scheduler=scheduler)

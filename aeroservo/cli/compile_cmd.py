@@ -1,45 +1,24 @@
 """``aeroservo compile``: compile the numba kernels ahead, and the first run's one-line notice.
 
-The aerodynamic and frequency-response kernels are numba functions cached on disk
-(``cache=True``: beside the sources in ``__pycache__``, or in ``NUMBA_CACHE_DIR``). The first
-call of each after an install compiles it (seconds per kernel, tens of seconds in all:
-docs/linear-models.md, "First run: compiling the kernels"); later processes load it from the
-cache in milliseconds. ``aeroservo compile`` compiles every kernel of :data:`KERNEL_MODULES`
-for the argument types its module lists (``KERNELS``), naming each as it goes, so that the
-wait happens once, when the user chooses. Without it the first command compiles what it
-uses and says so in one line on stderr (:func:`announce_first_compile`, installed by
-:func:`aeroservo.cli.main` for the command line; silent under ``--json``).
+The kernels and their compilation are the library's (:mod:`aeroservo.kernels`:
+``kernel_table``, ``compile_kernels``); this command calls it under a progress display and
+prints one row per kernel. Without it the first command compiles what it uses and says so in
+one line on stderr (:func:`announce_first_compile`, installed by :func:`aeroservo.cli.main`
+for the command line; silent under ``--json``).
 """
 
 from __future__ import annotations
 
-import importlib
 import importlib.abc
 import importlib.util
 import json
 import sys
-import time
-from typing import Any
 
-from aeroservo.cli.common import JsonOpt
-from aeroservo.progress import ProgressCallback, notify, progress_display
+from aeroservo.cli import options as opt
+from aeroservo.kernels import compile_kernels
+from aeroservo.progress import progress_display
 
-__all__ = [
-    "FIRST_COMPILE_NOTICE",
-    "KERNEL_MODULES",
-    "announce_first_compile",
-    "compile_command",
-    "compile_kernels",
-    "kernel_table",
-]
-
-#: The modules whose ``KERNELS`` table lists their cached numba kernels: name ->
-#: (dispatcher, argument-type tuples the library calls it with).
-KERNEL_MODULES = (
-    "aeroservo.aero.biot_savart",
-    "aeroservo.aero.wake_far_field",
-    "aeroservo.lti.frequency",
-)
+__all__ = ["FIRST_COMPILE_NOTICE", "announce_first_compile", "compile_command"]
 
 #: The line the first command on a cold cache prints on stderr (once per process).
 FIRST_COMPILE_NOTICE = (
@@ -48,66 +27,7 @@ FIRST_COMPILE_NOTICE = (
 )
 
 
-def kernel_table() -> list[tuple[str, Any, tuple]]:
-    """``(qualified name, dispatcher, signatures)`` of every kernel of :data:`KERNEL_MODULES`.
-
-    Returns
-    -------
-    list of tuple
-        ``("biot_savart.grid_velocity_parallel", dispatcher, (argument types, ...))``, in the
-        modules' order.
-    """
-    rows = []
-    for module_name in KERNEL_MODULES:
-        module = importlib.import_module(module_name)
-        short = module_name.rpartition(".")[2]
-        for name, (dispatcher, signatures) in module.KERNELS.items():
-            rows.append((f"{short}.{name}", dispatcher, tuple(signatures)))
-    return rows
-
-
-def _misses(dispatcher) -> int:
-    return sum(dispatcher.stats.cache_misses.values())
-
-
-def compile_kernels(progress: ProgressCallback | None = None) -> list[dict]:
-    """Compile (or load from the cache) every kernel for every signature its module lists.
-
-    Parameters
-    ----------
-    progress : ProgressCallback, optional
-        Called as ``progress(name, 0, 1)`` before and ``progress(name, 1, 1)`` after each
-        kernel (``name`` as in :func:`kernel_table`).
-
-    Returns
-    -------
-    list of dict
-        Per kernel: ``name``, ``signatures`` (count), ``seconds`` and ``cpu_seconds`` (wall
-        and CPU time of this call; on a loaded machine the CPU time is the kernel's cost),
-        ``compiled`` (True when at least one signature was compiled, False when all were
-        loaded from the disk cache or already in memory).
-    """
-    rows = []
-    for name, dispatcher, signatures in kernel_table():
-        notify(progress, name, 0, 1)
-        before = _misses(dispatcher)
-        t0, c0 = time.perf_counter(), time.process_time()
-        for signature in signatures:
-            dispatcher.compile(signature)
-        rows.append(
-            {
-                "name": name,
-                "signatures": len(signatures),
-                "seconds": time.perf_counter() - t0,
-                "cpu_seconds": time.process_time() - c0,
-                "compiled": _misses(dispatcher) > before,
-            }
-        )
-        notify(progress, name, 1, 1)
-    return rows
-
-
-def compile_command(json_output: JsonOpt = False) -> None:
+def compile_command(json_output: opt.JsonOpt = False) -> None:
     """Compile the numba kernels ahead (once per installation and cache), naming each."""
     with progress_display(json_output=json_output) as progress:
         rows = compile_kernels(progress)

@@ -11,19 +11,24 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
 from aeroservo import signals
-from aeroservo.cli.common import JsonOpt, emit_json
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_json
 
 __all__ = ["demo", "print_demo"]
 
-OutOpt = Annotated[Path, typer.Option("--out", help="Directory for the demo's results (created).")]
-DurationOpt = Annotated[
-    float, typer.Option("--duration-s", help="Simulated time of each march [s].", min=0.2)
-]
+OutOpt = opt.option(Path, "--out", "Directory for the demo's results (created).")
+DurationOpt = opt.option(float, "--duration-s", "Simulated time of each march [s].", min=0.2)
+ChainWorkersOpt = opt.option(
+    int | None,
+    "--workers",
+    "Worker processes for the two laws' chains (default: one per core, at most 2; 0: one "
+    "after the other in this process).",
+    min=0,
+)
 
 
 def _fmt(v, unit):
@@ -133,16 +138,8 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
 def demo(
     out: OutOpt = Path("demo_out"),
     duration_s: DurationOpt = 1.0,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            "--workers",
-            help="Worker processes for the two laws' chains (default: one per core, at "
-            "most 2; 0: one after the other in this process).",
-            min=0,
-        ),
-    ] = None,
-    json_output: JsonOpt = False,
+    workers: ChainWorkersOpt = None,
+    json_output: opt.JsonOpt = False,
 ) -> None:
     """The whole chain on the built-in thesis wing (luton1991), in a few minutes.
 

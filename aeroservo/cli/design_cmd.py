@@ -3,45 +3,43 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import check_out_folder, emit_or_show
 
 __all__ = ["design"]
 
+SpecOpt = opt.option(
+    str,
+    "--spec",
+    "Design spec: preset (velocity-multipoint, lqg-accelerometers, static-two-sensor) or TOML "
+    "path.",
+)
+ControllerOutOpt = opt.option(Path | None, "--out", "Controller file to write (JSON, SI gains).")
 
+
+@opt.case_command
 def design(
-    case: CaseArg,
-    spec: Annotated[
-        str,
-        typer.Option(
-            "--spec",
-            help="Design spec: preset (velocity-multipoint, lqg-accelerometers, static-two-sensor) "
-            "or TOML path.",
-        ),
-    ] = "velocity-multipoint",
-    out: Annotated[
-        Path | None, typer.Option("--out", help="Controller file to write (JSON, SI gains).")
-    ] = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    spec: SpecOpt = "velocity-multipoint",
+    out: ControllerOutOpt = None,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Optimise the spec's controller over its design speeds [m/s] and certify it on the
     full-order linear models: damping ratios, spectral radius, gain margin [dB], phase
     margin [deg] and disk margins at the actuator input, pass/fail per requirement."""
-    from aeroservo.errors import CaseError
     from aeroservo.workflows.design import design_controller
 
-    if out is not None and not out.parent.is_dir():
-        raise CaseError(f"--out = {str(out)!r}: folder {str(out.parent)!r} does not exist")
+    check_out_folder(out)
     from aeroservo.config import case_to_toml
     from aeroservo.controllers import save_controller
     from aeroservo.design.spec import load_spec
     from aeroservo.progress import progress_display
 
-    wing = load_case(case, overrides)
+    wing = case.load()
     spec_model = load_spec(spec)
     with progress_display(json_output=as_json) as progress:
         result = design_controller(wing, spec_model, progress=progress)
@@ -49,10 +47,11 @@ def design(
     if out is not None:
         save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())
         payload["controller_file"] = str(out)
-    if as_json:
-        emit_json(payload)
-        return
-    for note in result.notes:
+    emit_or_show(payload, as_json, lambda payload: _show(payload, result.notes))
+
+
+def _show(payload: dict, notes) -> None:
+    for note in notes:
         typer.echo(note)
     typer.echo(f"structure {payload['structure']}, gains {payload['gains']}")
     typer.echo(f"design speeds [m/s]: {[round(v, 1) for v in payload['design_speeds_m_s']]}")

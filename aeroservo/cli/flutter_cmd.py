@@ -4,46 +4,56 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import check_alpha_or_trim, emit_json, executor_options
 from aeroservo.errors import ArgumentError, CaseError
 from aeroservo.fileio import atomic_write
 from aeroservo.progress import progress_display, stage_callback
 
 __all__ = ["flutter"]
 
-FlutterWorkersOpt = Annotated[
-    int | None,
-    typer.Option(
-        "--workers",
-        help="Run the speeds (and each bisection round) on N local dask worker processes, "
-        "numba/BLAS threads = cores // N each [-]; 0 or absent: serially, in this process.",
-    ),
-]
-FlutterSchedulerOpt = Annotated[
+FlutterWorkersOpt = opt.workers_option(
+    "the speeds (and each bisection round)", "0 or absent: serially, in this process"
+)
+FlutterSchedulerOpt = opt.scheduler_option("the speeds")
+FlutterMethodOpt = opt.option(str, "--method", "uvlm (linearised vortex lattice) or pk (strip).")
+PlotsOutOpt = opt.option(
+    Path | None, "--out", "Folder for the V-g / V-omega PNGs and the table (JSON)."
+)
+ConvergeOpt = opt.option(
+    bool,
+    "--converge",
+    "Sweep on 2-3 lattices refined 2x chordwise (the step follows) and report each flutter "
+    "speed [m/s], the one-order fit (observed order, Richardson value) and the known-order "
+    "extrapolation (--orders) with its estimated error [m/s]; the case's lattice's error [%] "
+    "against both. The 1 % bar uses the known-order value: one fitted power folds the levels' "
+    "two terms (the rate's O(dt) lag, the lattice's O(h^2)) into an apparent order that biases "
+    "its limit.",
+)
+OrdersOpt = opt.option(
     str | None,
-    typer.Option(
-        "--scheduler",
-        help="Run the speeds on a running dask cluster, e.g. tcp://127.0.0.1:8786 "
-        "(excludes --workers).",
-    ),
-]
+    "--orders",
+    "Known error orders of --converge's extrapolation, increasing, e.g. 1,2 [-]; default 1,2 "
+    "under aero.circulation_rate = backward (its O(dt) lag, the step following the lattice, "
+    "and the lattice's O(h^2)), 2,3 under bdf2.",
+)
+LevelsOpt = opt.option(int, "--levels", "Lattices of --converge (2 or 3) [-].")
+RefineSpanOpt = opt.option(bool, "--refine-span", "--converge also refines the strips 2x.")
+LoopControllerOpt = opt.option(
+    Path | None,
+    "--controller",
+    "Also sweep with this controller in the loop (aeroservo-controller JSON): closed-loop "
+    "flutter speed [m/s] and frequency [rad/s] under 'closed_loop'.",
+)
 
 
 def _executor(workers, scheduler, method):
-    """The sweep's ExecutorOptions; absent options mean serial (a cluster costs seconds to
-    start and warm, more than a short sweep gains)."""
-    from aeroservo.sweeps import ExecutorOptions
-
-    if workers is not None and scheduler is not None:
-        raise ArgumentError("--workers and --scheduler exclude each other; give one")
-    if workers is None and scheduler is None:
-        workers = 0
+    """The sweep's ExecutorOptions (serial when neither option is given), as ArgumentErrors."""
     try:
-        options = ExecutorOptions(workers=workers, scheduler=scheduler)
+        options = executor_options(workers, scheduler)
     except CaseError as exc:
         raise ArgumentError(str(exc)) from None
     if method == "pk" and not options.serial:
@@ -54,70 +64,24 @@ def _executor(workers, scheduler, method):
     return options
 
 
+@opt.case_command
 def flutter(
-    case: CaseArg,
-    speeds: Annotated[
-        str,
-        typer.Option("--speeds", help="Speeds start:stop:step or a comma list [m/s]."),
-    ] = "40:160:5",
-    alpha_deg: Annotated[
-        float | None,
-        typer.Option("--alpha-deg", help="Fixed root angle of attack [deg]."),
-    ] = None,
-    trim_lift_N: Annotated[
-        float | None,
-        typer.Option("--trim-lift-N", help="Re-trim the angle at every speed to this lift [N]."),
-    ] = None,
-    method: Annotated[
-        str, typer.Option("--method", help="uvlm (linearised vortex lattice) or pk (strip).")
-    ] = "uvlm",
-    speed_tol_m_s: Annotated[
-        float,
-        typer.Option("--speed-tol-m-s", help="Width of the final bisection bracket (UVLM) [m/s]."),
-    ] = 0.1,
-    out: Annotated[
-        Path | None,
-        typer.Option("--out", help="Folder for the V-g / V-omega PNGs and the table (JSON)."),
-    ] = None,
-    converge: Annotated[
-        bool,
-        typer.Option(
-            "--converge",
-            help="Sweep on 2-3 lattices refined 2x chordwise (the step follows) and report "
-            "each flutter speed [m/s], the one-order fit (observed order, Richardson value) "
-            "and the known-order extrapolation (--orders) with its estimated error [m/s]; "
-            "the case's lattice's error [%] against both. The 1 % bar uses the known-order "
-            "value: one fitted power folds the levels' two terms (the rate's O(dt) lag, the "
-            "lattice's O(h^2)) into an apparent order that biases its limit.",
-        ),
-    ] = False,
-    orders: Annotated[
-        str | None,
-        typer.Option(
-            "--orders",
-            help="Known error orders of --converge's extrapolation, increasing, e.g. 1,2 [-]; "
-            "default 1,2 under aero.circulation_rate = backward (its O(dt) lag, the step "
-            "following the lattice, and the lattice's O(h^2)), 2,3 under bdf2.",
-        ),
-    ] = None,
-    levels: Annotated[
-        int, typer.Option("--levels", help="Lattices of --converge (2 or 3) [-].")
-    ] = 3,
-    refine_span: Annotated[
-        bool, typer.Option("--refine-span", help="--converge also refines the strips 2x.")
-    ] = False,
-    controller_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--controller",
-            help="Also sweep with this controller in the loop (aeroservo-controller JSON): "
-            "closed-loop flutter speed [m/s] and frequency [rad/s] under 'closed_loop'.",
-        ),
-    ] = None,
+    case: opt.CaseRef,
+    speeds: opt.SpeedsOpt = "40:160:5",
+    alpha_deg: opt.FixedAlphaDegOpt = None,
+    trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
+    method: FlutterMethodOpt = "uvlm",
+    speed_tol_m_s: opt.SpeedTolOpt = 0.1,
+    out: PlotsOutOpt = None,
+    converge: ConvergeOpt = False,
+    orders: OrdersOpt = None,
+    levels: LevelsOpt = 3,
+    refine_span: RefineSpanOpt = False,
+    controller_file: LoopControllerOpt = None,
     workers: FlutterWorkersOpt = None,
     scheduler: FlutterSchedulerOpt = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Flutter speed [m/s] and frequency [rad/s], divergence speed [m/s], V-g table.
 
@@ -132,19 +96,16 @@ def flutter(
 
     if method not in FLUTTER_METHODS:
         raise ArgumentError(f"--method = {method!r}: choose from {list(FLUTTER_METHODS)}")
-    if alpha_deg is not None and trim_lift_N is not None:
-        raise ArgumentError("--alpha-deg and --trim-lift-N exclude each other; give one")
+    check_alpha_or_trim(alpha_deg, trim_lift_N)
     if method == "uvlm" and alpha_deg is None and trim_lift_N is None:
         raise ArgumentError("--alpha-deg or --trim-lift-N is required with --method uvlm")
-    if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
-        raise ArgumentError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
     values = parse_speeds(speeds)
     if not (math.isfinite(speed_tol_m_s) and speed_tol_m_s > 0):
         raise ArgumentError(f"--speed-tol-m-s = {speed_tol_m_s!r}: must be > 0 [m/s]")
     options = _executor(workers, scheduler, method)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-    wing = load_case(case, overrides)
+    wing = case.load()
     if converge:
         if method != "uvlm":
             raise ArgumentError("--converge refines the vortex lattice: use it with --method uvlm")

@@ -4,23 +4,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
 import typer
 
-from aeroservo.cli.common import (
-    AlphaDegOpt,
-    CaseArg,
-    JsonOpt,
-    NonlinearOpt,
-    SetOpt,
-    SpeedOpt,
-    check_angle_deg,
-    check_speed,
-    emit_json,
-    load_case,
-)
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import check_angle_deg, check_speed, emit_or_show
 from aeroservo.errors import ArgumentError
 from aeroservo.progress import progress_display
 
@@ -28,6 +17,20 @@ __all__ = ["identify", "identify_summary"]
 
 #: Hankel singular values reported in the JSON (the order is read off the first ones).
 N_REPORTED_SV = 20
+
+IdentifiedOrderOpt = opt.option(
+    int | None,
+    "--order",
+    "Model order [states]; default: Hankel singular values above 1e-3 of the largest.",
+)
+RunLengthOpt = opt.option(float, "--duration-s", "Length of each identification run [s].")
+ExcitationsOpt = opt.option(
+    str,
+    "--excitations",
+    "Comma list of tip_twist (0.2 deg release), tip_bending (5 cm release), aileron_pulse "
+    "(0.2 deg, one step).",
+)
+IdentifiedOutOpt = opt.option(Path | None, "--out", "Save the identified model (.npz).")
 
 
 def _parse_excitations(text: str) -> tuple[str, ...]:
@@ -123,37 +126,21 @@ def identify_summary(
     }
 
 
+@opt.case_command
 def identify(
-    case: CaseArg,
-    speed: SpeedOpt,
-    alpha_deg: AlphaDegOpt = 0.0,
-    order: Annotated[
-        int | None,
-        typer.Option(
-            "--order",
-            help="Model order [states]; default: Hankel singular values above 1e-3 of the largest.",
-        ),
-    ] = None,
-    duration_s: Annotated[
-        float, typer.Option("--duration-s", help="Length of each identification run [s].")
-    ] = 2.0,
-    excitations: Annotated[
-        str,
-        typer.Option(
-            "--excitations",
-            help="Comma list of tip_twist (0.2 deg release), tip_bending (5 cm release), "
-            "aileron_pulse (0.2 deg, one step).",
-        ),
-    ] = "tip_twist,tip_bending,aileron_pulse",
-    nonlinear: NonlinearOpt = False,
-    out: Annotated[
-        Path | None, typer.Option("--out", help="Save the identified model (.npz).")
-    ] = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    speed: opt.SpeedOpt,
+    alpha_deg: opt.AlphaDegOpt = 0.0,
+    order: IdentifiedOrderOpt = None,
+    duration_s: RunLengthOpt = 2.0,
+    excitations: ExcitationsOpt = "tip_twist,tip_bending,aileron_pulse",
+    nonlinear: opt.NonlinearOpt = False,
+    out: IdentifiedOutOpt = None,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Identify a discrete linear model from released and aileron-pulsed marches (ERA)."""
-    wing = load_case(case, overrides)
+    wing = case.load()
     with progress_display(json_output=as_json) as progress:
         summary = identify_summary(
             wing,
@@ -166,11 +153,12 @@ def identify(
             out=out,
             progress=progress,
         )
-    if as_json:
-        emit_json(summary)
-        return
+    emit_or_show(summary, as_json, _show)
+
+
+def _show(summary: dict) -> None:
     typer.echo(
-        f"{summary['case']} at {speed:g} m/s, alpha {alpha_deg:g} deg: "
+        f"{summary['case']} at {summary['speed_m_s']:g} m/s, alpha {summary['alpha_deg']:g} deg: "
         f"{summary['n_states']} states, dt {1e3 * summary['dt_s']:.3f} ms, "
         f"{summary['n_runs']} marches in {summary['wall_s']:.1f} s"
     )

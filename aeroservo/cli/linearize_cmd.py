@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, SpeedOpt, emit_json, load_case
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import check_out_folder, emit_or_show
 from aeroservo.errors import ArgumentError
 from aeroservo.progress import ProgressCallback, StageProfiler, notify, progress_display
 
@@ -19,6 +19,11 @@ __all__ = ["linearize", "linearize_summary"]
 #: (static_equilibrium, developed_wake, wake_influence, circulation_columns,
 #: geometric_columns, output_equation, assembly); the summary adds the modes.
 LINEARIZE_STAGES = 7
+
+ReducedOrderOpt = opt.option(
+    int | None, "--order", "Reduce by discrete balanced truncation to this order [-]."
+)
+ModelOutOpt = opt.option(Path | None, "--out", "Write the model (.npz) with its metadata.")
 
 
 def linearize_summary(
@@ -40,10 +45,7 @@ def linearize_summary(
 
     if order is not None and order < 1:
         raise ArgumentError(f"--order = {order!r}: must be an integer >= 1")
-    if out is not None and not Path(out).parent.resolve().is_dir():
-        raise ArgumentError(
-            f"--out = {str(out)!r}: folder {str(Path(out).parent)!r} does not exist"
-        )
+    check_out_folder(out)
     n_stages = LINEARIZE_STAGES + 1 + (order is not None) + (out is not None)
     stages = StageProfiler(progress, "linearize", n_stages)
     stages.start()
@@ -120,48 +122,29 @@ def _time_step_json(case, speed_m_s: float, dt_s: float) -> dict:
     return step
 
 
+@opt.case_command
 def linearize(
-    case: CaseArg,
-    speed: SpeedOpt,
-    alpha_deg: Annotated[
-        float,
-        typer.Option(
-            "--alpha-deg", help="Root angle of attack [deg] (start value with --trim-lift-N)."
-        ),
-    ] = 0.0,
-    trim_lift_N: Annotated[
-        float | None,
-        typer.Option(
-            "--trim-lift-N", help="Trim the angle of attack to this lift of the modelled wing [N]."
-        ),
-    ] = None,
-    order: Annotated[
-        int | None,
-        typer.Option("--order", help="Reduce by discrete balanced truncation to this order [-]."),
-    ] = None,
-    out: Annotated[
-        Path | None, typer.Option("--out", help="Write the model (.npz) with its metadata.")
-    ] = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    speed: opt.SpeedOpt,
+    alpha_deg: opt.TrimStartAlphaDegOpt = 0.0,
+    trim_lift_N: opt.TrimLiftOpt = None,
+    order: ReducedOrderOpt = None,
+    out: ModelOutOpt = None,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Frozen-wake linear model (one UVLM step per sample): states, sample time [s], modes."""
-    wing = load_case(case, overrides)
+    wing = case.load()
     with progress_display(json_output=as_json) as progress:
         summary = linearize_summary(
-            wing,
-            speed,
-            alpha_deg,
-            trim_lift_N=trim_lift_N,
-            order=order,
-            out=out,
-            progress=progress,
+            wing, speed, alpha_deg, trim_lift_N=trim_lift_N, order=order, out=out, progress=progress
         )
-    if as_json:
-        emit_json(summary)
-        return
+    emit_or_show(summary, as_json, _show)
+
+
+def _show(summary: dict) -> None:
     typer.echo(
-        f"{summary['case']} at {speed:g} m/s, alpha {summary['alpha_deg']:.4g} deg: "
+        f"{summary['case']} at {summary['speed_m_s']:g} m/s, alpha {summary['alpha_deg']:.4g} deg: "
         f"{summary['n_states']} states, dt {summary['dt_s'] * 1e3:.4g} ms"
     )
     typer.echo(f"time step: {summary['time_step']['reason']}")

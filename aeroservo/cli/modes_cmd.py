@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_or_show
 
 __all__ = ["modal_summary", "modes", "print_modes_table"]
 
@@ -84,15 +85,12 @@ def print_modes_table(summary: dict) -> None:
     )
 
 
-def modes(case: CaseArg, overrides: SetOpt = None, json_output: JsonOpt = False) -> None:
+@opt.case_command
+def modes(case: opt.CaseRef, *, as_json: bool = False) -> None:
     """Natural frequencies of the wing structure, in rad/s.
 
     Lists the uncoupled bending and torsion frequencies of the modal basis (closed forms for a
     uniform wing), the coupled Rayleigh-Ritz frequencies (eigenvalues of the modal M, K) and
     the beam finite-element frequencies (structure.n_elements elements) as a cross-check.
     """
-    summary = modal_summary(load_case(case, overrides))
-    if json_output:
-        emit_json(summary)
-    else:
-        print_modes_table(summary)
+    emit_or_show(modal_summary(case.load()), as_json, print_modes_table)

@@ -11,29 +11,38 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
 import typer
 
+from aeroservo.cli import options as opt
 from aeroservo.cli.common import (
-    AlphaDegOpt,
-    CaseArg,
-    GainConventionOpt,
-    JsonOpt,
-    NonlinearOpt,
-    SetOpt,
     check_angle_deg,
     check_out_folder,
     check_speed,
-    emit_json,
-    load_case,
+    emit_or_show,
     parse_gains,
 )
 from aeroservo.errors import ArgumentError
 from aeroservo.progress import progress_display, stage_callback
 
 __all__ = ["parse_grid", "rootlocus", "rootlocus_summary", "speed_locus_summary"]
+
+LoopGainsOpt = opt.option(
+    str,
+    "--gains",
+    "G1,G2 of beta = k (G1 vdot + G2 phidot) at 0.95 L; SI: G1 [rad/(m/s)], G2 [s] "
+    "(see --gain-convention).",
+)
+GainLocusSpeedOpt = opt.option(float | None, "--speed", "Freestream speed [m/s] (gain locus).")
+ScaleOpt = opt.option(str, "--scale", "Gain scales k [-]: start:stop:step or a comma list.")
+SpeedLocusOpt = opt.option(
+    str | None,
+    "--speeds",
+    "Speed locus instead [m/s]: start:stop:step or a comma list (gains fixed, k = 1).",
+)
+FullOpt = opt.option(bool, "--full", "Gain locus on the full model (no balanced truncation).")
+FigureOutOpt = opt.option(Path | None, "--out", "Write the root-locus figure (PNG) here.")
 
 
 def parse_grid(text: str, name: str, *, positive: bool = False) -> np.ndarray:
@@ -113,52 +122,24 @@ def speed_locus_summary(
     return _payload(result, alpha_deg, out, plot_wing_speed_locus)
 
 
+@opt.case_command
 def rootlocus(
-    case: CaseArg,
-    gains: Annotated[
-        str,
-        typer.Option(
-            "--gains",
-            help="G1,G2 of beta = k (G1 vdot + G2 phidot) at 0.95 L; SI: G1 [rad/(m/s)], "
-            "G2 [s] (see --gain-convention).",
-        ),
-    ],
-    speed: Annotated[
-        float | None, typer.Option("--speed", help="Freestream speed [m/s] (gain locus).")
-    ] = None,
-    alpha_deg: AlphaDegOpt = 0.0,
-    gain_convention: GainConventionOpt = "si",
-    scale: Annotated[
-        str, typer.Option("--scale", help="Gain scales k [-]: start:stop:step or a comma list.")
-    ] = "0:10:0.1",
-    speeds: Annotated[
-        str | None,
-        typer.Option(
-            "--speeds",
-            help="Speed locus instead [m/s]: start:stop:step or a comma list (gains fixed, k = 1).",
-        ),
-    ] = None,
-    full: Annotated[
-        bool,
-        typer.Option("--full", help="Gain locus on the full model (no balanced truncation)."),
-    ] = False,
-    actuator_tau_s: Annotated[
-        float,
-        typer.Option(
-            "--actuator-tau-s",
-            help="First-order actuator lag between command and aileron [s]; 0 = ideal.",
-            min=0.0,
-        ),
-    ] = 0.0,
-    nonlinear: NonlinearOpt = False,
-    out: Annotated[
-        Path | None, typer.Option("--out", help="Write the root-locus figure (PNG) here.")
-    ] = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    gains: LoopGainsOpt,
+    speed: GainLocusSpeedOpt = None,
+    alpha_deg: opt.AlphaDegOpt = 0.0,
+    gain_convention: opt.GainConventionOpt = "si",
+    scale: ScaleOpt = "0:10:0.1",
+    speeds: SpeedLocusOpt = None,
+    full: FullOpt = False,
+    actuator_tau_s: opt.ActuatorTauOpt = 0.0,
+    nonlinear: opt.NonlinearOpt = False,
+    out: FigureOutOpt = None,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Root locus of the thesis's velocity feedback on the linear model (gain scale or speed)."""
-    wing = load_case(case, overrides)
+    wing = case.load()
     g = parse_gains(gains)
     # imported here, not at the top: the CLI's start (every command registered) stays fast
     from aeroservo.controllers.laws import GAIN_CONVENTIONS
@@ -182,16 +163,7 @@ def rootlocus(
                 progress=stage_callback(progress, "linearise"),
                 actuator_time_constant_s=actuator_tau_s,
             )
-        if as_json:
-            emit_json(summary)
-            return
-        typer.echo(
-            f"{summary['case']}, G = {gains} ({gain_convention}): min damping ratio per speed "
-            + ", ".join(
-                f"{v:g}: {z:+.4f}"
-                for v, z in zip(summary["speeds_m_s"], summary["min_damping_ratio"], strict=True)
-            )
-        )
+        emit_or_show(summary, as_json, lambda s: _show_speed_locus(s, gains, gain_convention))
         return
     if speed is None:
         raise ArgumentError("give --speed V (gain locus) or --speeds a:b:c (speed locus)")
@@ -208,12 +180,24 @@ def rootlocus(
         out=out,
         actuator_time_constant_s=actuator_tau_s,
     )
-    if as_json:
-        emit_json(summary)
-        return
+    emit_or_show(summary, as_json, lambda s: _show_gain_locus(s, gains, gain_convention))
+
+
+def _show_speed_locus(summary: dict, gains: str, gain_convention: str) -> None:
+    typer.echo(
+        f"{summary['case']}, G = {gains} ({gain_convention}): min damping ratio per speed "
+        + ", ".join(
+            f"{v:g}: {z:+.4f}"
+            for v, z in zip(summary["speeds_m_s"], summary["min_damping_ratio"], strict=True)
+        )
+    )
+
+
+def _show_gain_locus(summary: dict, gains: str, gain_convention: str) -> None:
     ranges = summary["stabilising_scale_range"]
     typer.echo(
-        f"{summary['case']} at {speed:g} m/s, G = {gains} ({gain_convention}): open-loop min "
+        f"{summary['case']} at {summary['speed_m_s']:g} m/s, G = {gains} ({gain_convention}): "
+        "open-loop min "
         f"damping {summary['min_damping_ratio'][0]:+.4f}; stable for k in "
         + (", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in ranges) if ranges else "none of the grid")
     )

@@ -4,24 +4,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import (
-    AlphaDegOpt,
-    CaseArg,
-    GainConventionOpt,
-    JsonOpt,
-    NonlinearOpt,
-    SetOpt,
-    SpeedOpt,
-    TrimLiftOpt,
-    emit_json,
-    load_case,
-    parse_gains,
-    rerun_recorder,
-)
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_or_show, parse_gains, rerun_recorder
 from aeroservo.errors import ArgumentError
 from aeroservo.progress import progress_display, stage_callback
 
@@ -35,6 +22,43 @@ GUST_NAMES = {
     "von-karman": "von_karman",
     "sharp-edged": "sharp_edged",
 }
+
+MarchTimeOpt = opt.option(float | None, "--duration-s", "Simulated time [s] (or --steps).")
+StepsOpt = opt.option(int | None, "--steps", "Number of time steps (one UVLM step each).")
+StartOpt = opt.option(
+    str,
+    "--start",
+    "'static' (from the static equilibrium, developed wake) or 'rest' (impulsive start).",
+)
+ControlOpt = opt.option(
+    str | None,
+    "--control",
+    "Control law: 'velocity' = thesis eq. 5.1, beta = G1 vdot + G2 phidot at 0.95 L.",
+)
+ControlOnOpt = opt.option(float, "--control-on-s", "Time at which the loop closes [s].")
+ActuatorOmegaOpt = opt.option(
+    float,
+    "--actuator-omega-rad-s",
+    "Second-order actuator natural frequency [rad/s]; 0 = none.",
+)
+ActuatorZetaOpt = opt.option(float, "--actuator-zeta", "Second-order actuator damping ratio [-].")
+FlyControllerOpt = opt.option(
+    Path | None,
+    "--controller",
+    "Fly the controller in this JSON file (aeroservo-controller; SI gains, sensors at 0.95 L); "
+    "not with --control/--gains.",
+)
+GustStartOpt = opt.option(
+    float, "--gust-start-s", "Time at which the gust reaches the root leading edge [s]."
+)
+MarchOutOpt = opt.option(
+    Path | None,
+    "--out",
+    "Write the results (netCDF) here, atomically; checkpoints beside it.",
+)
+SpawnOpt = opt.option(bool, "--spawn", "Also open the Rerun viewer.")
+ResumeMarchOpt = opt.option(bool, "--resume", "Continue from the checkpoint beside --out.")
+CheckpointOpt = opt.option(int, "--checkpoint-every", "Steps between checkpoints (with --out).")
 
 
 def _gust_factory(kind, speed_m_s, amplitude, length_m, seed, start_s):
@@ -208,125 +232,40 @@ def run_simulation(
     }
 
 
+@opt.case_command
 def simulate(
-    case: CaseArg,
-    speed: SpeedOpt,
-    alpha_deg: AlphaDegOpt = 0.0,
-    trim_lift_N: TrimLiftOpt = None,
-    duration_s: Annotated[
-        float | None, typer.Option("--duration-s", help="Simulated time [s] (or --steps).")
-    ] = None,
-    steps: Annotated[
-        int | None, typer.Option("--steps", help="Number of time steps (one UVLM step each).")
-    ] = None,
-    start: Annotated[
-        str,
-        typer.Option(
-            "--start",
-            help="'static' (from the static equilibrium, developed wake) or 'rest' "
-            "(impulsive start).",
-        ),
-    ] = "static",
-    disturb_twist_deg: Annotated[
-        float,
-        typer.Option(
-            "--disturb-twist-deg",
-            help="Initial extra tip twist through the first torsion mode [deg].",
-        ),
-    ] = 0.5,
-    control: Annotated[
-        str | None,
-        typer.Option(
-            "--control",
-            help="Control law: 'velocity' = thesis eq. 5.1, beta = G1 vdot + G2 phidot at 0.95 L.",
-        ),
-    ] = None,
-    gains: Annotated[
-        str | None,
-        typer.Option(
-            "--gains",
-            help="G1,G2 of the velocity law; SI: G1 [rad/(m/s)], G2 [s] (see --gain-convention).",
-        ),
-    ] = None,
-    gain_convention: GainConventionOpt = "si",
-    control_on_s: Annotated[
-        float, typer.Option("--control-on-s", help="Time at which the loop closes [s].")
-    ] = 0.0,
-    actuator_tau_s: Annotated[
-        float, typer.Option("--actuator-tau-s", help="First-order actuator lag [s]; 0 = ideal.")
-    ] = 0.0,
-    actuator_omega_rad_s: Annotated[
-        float,
-        typer.Option(
-            "--actuator-omega-rad-s",
-            help="Second-order actuator natural frequency [rad/s]; 0 = none.",
-        ),
-    ] = 0.0,
-    actuator_zeta: Annotated[
-        float,
-        typer.Option("--actuator-zeta", help="Second-order actuator damping ratio [-]."),
-    ] = 0.7,
-    controller_file: Annotated[
-        Path | None,
-        typer.Option(
-            "--controller",
-            help="Fly the controller in this JSON file (aeroservo-controller; SI gains, "
-            "sensors at 0.95 L); not with --control/--gains.",
-        ),
-    ] = None,
-    gust: Annotated[
-        str | None,
-        typer.Option("--gust", help="random | 1-cos | dryden | von-karman | sharp-edged."),
-    ] = None,
-    gust_amplitude_m_s: Annotated[
-        float,
-        typer.Option(
-            "--gust-amplitude-m-s",
-            help="random: max |w| [m/s]; 1-cos/sharp-edged: peak [m/s]; "
-            "dryden/von-karman: sigma [m/s].",
-        ),
-    ] = 2.5,
-    gust_length_m: Annotated[
-        float,
-        typer.Option(
-            "--gust-length-m",
-            help="1-cos: gradient length H [m]; dryden/von-karman: turbulence scale L [m].",
-        ),
-    ] = 10.0,
-    gust_seed: Annotated[
-        int, typer.Option("--gust-seed", help="Seed of random gusts and turbulence.")
-    ] = 0,
-    gust_start_s: Annotated[
-        float,
-        typer.Option(
-            "--gust-start-s", help="Time at which the gust reaches the root leading edge [s]."
-        ),
-    ] = 0.0,
-    nonlinear: NonlinearOpt = False,
-    out: Annotated[
-        Path | None,
-        typer.Option(
-            "--out", help="Write the results (netCDF) here, atomically; checkpoints beside it."
-        ),
-    ] = None,
-    rerun: Annotated[
-        Path | None,
-        typer.Option(
-            "--rerun", help="Write a Rerun recording (.rrd) of the wing, wake and series."
-        ),
-    ] = None,
-    spawn: Annotated[bool, typer.Option("--spawn", help="Also open the Rerun viewer.")] = False,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Continue from the checkpoint beside --out.")
-    ] = False,
-    checkpoint_every: Annotated[
-        int, typer.Option("--checkpoint-every", help="Steps between checkpoints (with --out).")
-    ] = 200,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    speed: opt.SpeedOpt,
+    alpha_deg: opt.AlphaDegOpt = 0.0,
+    trim_lift_N: opt.TrimLiftOpt = None,
+    duration_s: MarchTimeOpt = None,
+    steps: StepsOpt = None,
+    start: StartOpt = "static",
+    disturb_twist_deg: opt.DisturbTwistOpt = 0.5,
+    control: ControlOpt = None,
+    gains: opt.GainsOpt = None,
+    gain_convention: opt.GainConventionOpt = "si",
+    control_on_s: ControlOnOpt = 0.0,
+    actuator_tau_s: opt.ActuatorTauOpt = 0.0,
+    actuator_omega_rad_s: ActuatorOmegaOpt = 0.0,
+    actuator_zeta: ActuatorZetaOpt = 0.7,
+    controller_file: FlyControllerOpt = None,
+    gust: opt.GustOpt = None,
+    gust_amplitude_m_s: opt.GustAmplitudeOpt = 2.5,
+    gust_length_m: opt.GustLengthOpt = 10.0,
+    gust_seed: opt.GustSeedOpt = 0,
+    gust_start_s: GustStartOpt = 0.0,
+    nonlinear: opt.NonlinearOpt = False,
+    out: MarchOutOpt = None,
+    rerun: opt.RerunOpt = None,
+    spawn: SpawnOpt = False,
+    resume: ResumeMarchOpt = False,
+    checkpoint_every: CheckpointOpt = 200,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Coupled aeroelastic time march: growth rate [1/s] and frequency [rad/s] of tip twist."""
-    wing = load_case(case, overrides)
+    wing = case.load()
     with progress_display(json_output=as_json) as progress:
         summary = run_simulation(
             wing,
@@ -358,16 +297,18 @@ def simulate(
             checkpoint_every=checkpoint_every,
             progress=progress,
         )
-    if as_json:
-        emit_json(summary)
-        return
+    emit_or_show(summary, as_json, _show)
+
+
+def _show(summary: dict) -> None:
+    trim_lift_N = summary["trim_lift_N"]
     growth = summary["growth_rate_1_s"]
     verdict = (
         "n/a" if growth is None else ("unstable (growing)" if growth > 0 else "stable (decaying)")
     )
     ending = "completed" if summary["completed"] else "STOPPED: " + summary["stop_reason"]
     typer.echo(
-        f"{summary['case']} at {speed:g} m/s, alpha {summary['alpha_deg']:.4g} deg"
+        f"{summary['case']} at {summary['speed_m_s']:g} m/s, alpha {summary['alpha_deg']:.4g} deg"
         + ("" if trim_lift_N is None else f" (trimmed to {trim_lift_N:g} N)")
         + f": {summary['steps']} "
         f"steps of {summary['dt_s'] * 1e3:.3f} ms, {ending}"

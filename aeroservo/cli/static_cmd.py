@@ -3,23 +3,15 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import (
-    CaseArg,
-    JsonOpt,
-    NonlinearOpt,
-    SetOpt,
-    SpeedOpt,
-    TrimLiftOpt,
-    TrimStartAlphaDegOpt,
-    emit_json,
-    load_case,
-)
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_or_show
 
 __all__ = ["static", "static_summary"]
+
+StaticMethodOpt = opt.option(str, "--method", "Iteration: newton or fixed-point (the thesis's).")
 
 
 def static_summary(
@@ -70,29 +62,28 @@ def static_summary(
     }
 
 
+@opt.case_command
 def static(
-    case: CaseArg,
-    speed: SpeedOpt,
-    alpha_deg: TrimStartAlphaDegOpt = 0.0,
-    nonlinear: NonlinearOpt = False,
-    method: Annotated[
-        str, typer.Option("--method", help="Iteration: newton or fixed-point (the thesis's).")
-    ] = "newton",
-    trim_lift_N: TrimLiftOpt = None,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    speed: opt.SpeedOpt,
+    alpha_deg: opt.TrimStartAlphaDegOpt = 0.0,
+    nonlinear: opt.NonlinearOpt = False,
+    method: StaticMethodOpt = "newton",
+    trim_lift_N: opt.TrimLiftOpt = None,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Static aeroelastic equilibrium: tip bending [% span], tip twist [deg], CL."""
-    wing = load_case(case, overrides)
     summary = static_summary(
-        wing, speed, alpha_deg, nonlinear=nonlinear, method=method, trim_lift_N=trim_lift_N
+        case.load(), speed, alpha_deg, nonlinear=nonlinear, method=method, trim_lift_N=trim_lift_N
     )
-    if as_json:
-        emit_json(summary)
-        return
+    emit_or_show(summary, as_json, _show)
+
+
+def _show(summary: dict) -> None:
     state = "converged" if summary["converged"] else "NOT converged"
     typer.echo(
-        f"{summary['case']} at {speed:g} m/s, alpha {summary['alpha_deg']:.4g} deg "
+        f"{summary['case']} at {summary['speed_m_s']:g} m/s, alpha {summary['alpha_deg']:.4g} deg "
         f"({summary['curvature']}): tip bending {summary['tip_bending_pct']:.3f} % span, "
         f"tip twist {summary['tip_twist_deg']:.4f} deg, CL {summary['CL']:.4f}, "
         f"lift {summary['lift_N']:.1f} N ({state} in {summary['iterations']} iterations)"

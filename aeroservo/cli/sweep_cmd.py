@@ -4,30 +4,53 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, parse_gains
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_json, executor_options, parse_gains
 from aeroservo.errors import CaseError
 from aeroservo.progress import progress_display, stage_callback
 
 __all__ = ["sweep", "WorkersOpt", "SchedulerOpt"]
 
-WorkersOpt = Annotated[
-    int | None,
-    typer.Option(
-        "--workers",
-        help="Local worker processes, one task at a time each, numba/BLAS threads = cores // N "
-        "(default: one per core; 0: serial, in this process).",
-    ),
-]
-SchedulerOpt = Annotated[
+WorkersOpt = opt.workers_option(
+    "the grid's tasks, one at a time each,", "absent: one per core; 0: serially, in this process"
+)
+SchedulerOpt = opt.scheduler_option("the grid's tasks")
+GridOpt = opt.option(
+    list[str],
+    "--grid",
+    "A swept case key and its values, KEY=start:stop:step (stop included) or KEY=v1,v2,... "
+    "with the dotted keys of --set and their SI units (e.g. "
+    "sections.cg_offset_m=-0.05:0.10:0.05). Repeatable: the grid is the product.",
+)
+ResultsOpt = opt.option(Path, "--out", "Results file (netCDF); finished tasks go to OUT.parts/.")
+AnalysisOpt = opt.option(
+    str,
+    "--analysis",
+    "flutter, static or march (per grid point); march alone reads --seeds, --duration-s, "
+    "--gust*, --disturb-twist-deg, --gains and --gain-convention.",
+)
+SweepAlphaDegOpt = opt.option(
+    float | None, "--alpha-deg", "Root angle of attack [deg] (march default 1)."
+)
+SweepTrimLiftOpt = opt.option(
+    float | None, "--trim-lift-N", "Flutter/static: re-trim to this lift per speed [N]."
+)
+SweepMethodOpt = opt.option(
     str | None,
-    typer.Option(
-        "--scheduler", help="Address of a running dask scheduler, e.g. tcp://127.0.0.1:8786."
-    ),
-]
+    "--method",
+    "flutter: uvlm (default) or pk; static: newton (default) or fixed-point.",
+)
+CaseCurvatureOpt = opt.option(
+    bool | None,
+    "--nonlinear/--linear",
+    "Large-curvature bending terms or the linear beam (default: the case's structure.curvature).",
+)
+SeedsOpt = opt.option(str, "--seeds", "March: gust seeds, start:stop:step or a comma list.")
+RunTimeOpt = opt.option(float, "--duration-s", "March: simulated time per run [s].")
+ReuseOpt = opt.option(bool, "--resume", "Reuse the finished tasks in OUT.parts/.")
 _MAX_TABLE_ROWS = 20
 
 
@@ -119,90 +142,34 @@ def _table(result) -> None:
         typer.echo(f"... {len(rows) - _MAX_TABLE_ROWS} more rows in {result.out}")
 
 
+@opt.case_command
 def sweep(
-    case: CaseArg,
-    grid: Annotated[
-        list[str],
-        typer.Option(
-            "--grid",
-            help="A swept case key and its values, KEY=start:stop:step (stop included) or "
-            "KEY=v1,v2,... with the dotted keys of --set and their SI units "
-            "(e.g. sections.cg_offset_m=-0.05:0.10:0.05). Repeatable: the grid is the product.",
-        ),
-    ],
-    out: Annotated[
-        Path, typer.Option("--out", help="Results file (netCDF); finished tasks go to OUT.parts/.")
-    ],
-    analysis: Annotated[
-        str, typer.Option("--analysis", help="flutter, static or march (per grid point).")
-    ] = "flutter",
-    speeds: Annotated[
-        str, typer.Option("--speeds", help="Speeds start:stop:step or a comma list [m/s].")
-    ] = "40:160:5",
-    alpha_deg: Annotated[
-        float | None,
-        typer.Option("--alpha-deg", help="Root angle of attack [deg] (march default 1)."),
-    ] = None,
-    trim_lift_N: Annotated[
-        float | None,
-        typer.Option("--trim-lift-N", help="Flutter/static: re-trim to this lift per speed [N]."),
-    ] = None,
-    method: Annotated[
-        str | None,
-        typer.Option(
-            "--method",
-            help="flutter: uvlm (default) or pk; static: newton (default) or fixed-point.",
-        ),
-    ] = None,
-    speed_tol_m_s: Annotated[
-        float,
-        typer.Option("--speed-tol-m-s", help="Flutter/static: bisection bracket [m/s]."),
-    ] = 0.1,
-    nonlinear: Annotated[
-        bool | None,
-        typer.Option(
-            "--nonlinear/--linear",
-            help="Large-curvature bending terms or the linear beam (default: the case's "
-            "structure.curvature).",
-        ),
-    ] = None,
-    seeds: Annotated[
-        str, typer.Option("--seeds", help="March: gust seeds, start:stop:step or a comma list.")
-    ] = "0",
-    duration_s: Annotated[
-        float, typer.Option("--duration-s", help="March: simulated time per run [s].")
-    ] = 1.0,
-    gust: Annotated[
-        str | None,
-        typer.Option("--gust", help="March: random, 1-cos, dryden, von-karman or sharp-edged."),
-    ] = None,
-    gust_amplitude_m_s: Annotated[
-        float,
-        typer.Option("--gust-amplitude-m-s", help="March: gust amplitude (sigma) [m/s]."),
-    ] = 2.5,
-    gust_length_m: Annotated[
-        float, typer.Option("--gust-length-m", help="March: gust length or scale [m].")
-    ] = 10.0,
-    disturb_twist_deg: Annotated[
-        float, typer.Option("--disturb-twist-deg", help="March: initial tip twist [deg].")
-    ] = 0.5,
-    gains: Annotated[
-        str | None,
-        typer.Option("--gains", help="March: velocity feedback G1,G2 (thesis eq. 5.1)."),
-    ] = None,
-    gain_convention: Annotated[
-        str, typer.Option("--gain-convention", help="March: si | thesis | thesis-deg.")
-    ] = "si",
+    case: opt.CaseRef,
+    grid: GridOpt,
+    out: ResultsOpt,
+    analysis: AnalysisOpt = "flutter",
+    speeds: opt.SpeedsOpt = "40:160:5",
+    alpha_deg: SweepAlphaDegOpt = None,
+    trim_lift_N: SweepTrimLiftOpt = None,
+    method: SweepMethodOpt = None,
+    speed_tol_m_s: opt.SpeedTolOpt = 0.1,
+    nonlinear: CaseCurvatureOpt = None,
+    seeds: SeedsOpt = "0",
+    duration_s: RunTimeOpt = 1.0,
+    gust: opt.GustOpt = None,
+    gust_amplitude_m_s: opt.GustAmplitudeOpt = 2.5,
+    gust_length_m: opt.GustLengthOpt = 10.0,
+    disturb_twist_deg: opt.DisturbTwistOpt = 0.5,
+    gains: opt.GainsOpt = None,
+    gain_convention: opt.GainConventionOpt = "si",
     workers: WorkersOpt = None,
     scheduler: SchedulerOpt = None,
-    resume: Annotated[
-        bool, typer.Option("--resume", help="Reuse the finished tasks in OUT.parts/.")
-    ] = False,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    resume: ReuseOpt = False,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Flutter [m/s, rad/s], static or march results at every grid point, in one netCDF."""
-    from aeroservo.sweeps import ExecutorOptions, run_sweep
+    from aeroservo.sweeps import run_sweep
 
     march_options = dict(
         seeds=_seeds(seeds),
@@ -217,10 +184,10 @@ def sweep(
     settings = _analysis(
         analysis, speeds, alpha_deg, trim_lift_N, method, nonlinear, speed_tol_m_s, march_options
     )
-    executor = ExecutorOptions(workers=workers, scheduler=scheduler)
-    kwargs = dict(out=out, executor=executor, resume=resume, overrides=overrides or [])
+    executor = executor_options(workers, scheduler, serial=False)
+    kwargs = dict(out=out, executor=executor, resume=resume, overrides=list(case.overrides))
     if as_json:
-        result = run_sweep(case, grid, settings, **kwargs)
+        result = run_sweep(case.source, grid, settings, **kwargs)
         emit_json(result.to_json())
         return
 
@@ -231,7 +198,7 @@ def sweep(
 
     with progress_display() as progress:
         result = run_sweep(
-            case,
+            case.source,
             grid,
             settings,
             progress=stage_callback(progress, "grid points"),

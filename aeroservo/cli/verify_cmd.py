@@ -4,108 +4,78 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
-from aeroservo.cli.common import CaseArg, JsonOpt, SetOpt, emit_json, load_case, rerun_recorder
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import check_alpha_or_trim, emit_json, executor_options, rerun_recorder
 from aeroservo.errors import CaseError
 
 __all__ = ["verify"]
 
+ControllerFileOpt = opt.option(
+    Path,
+    "--controller",
+    "Controller file (aeroservo-controller JSON, e.g. from 'aeroservo design').",
+)
+ReportDirOpt = opt.option(
+    Path, "--out", "Folder for the runs (netCDF), report.html, report.json and the screenshot."
+)
+VerifySpeedsOpt = opt.option(
+    str, "--speeds", "Verification speeds, comma list or start:stop:step [m/s]."
+)
+KickRunOpt = opt.option(float, "--duration-s", "Length of each kick run [s].")
+KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
+GustSpeedOpt = opt.option(
+    float | None, "--gust-speed", "Add a seeded von Karman gust run at this speed [m/s]."
+)
+GustSigmaOpt = opt.option(float, "--gust-sigma-m-s", "RMS gust velocity [m/s].")
+RbmReductionOpt = opt.option(
+    float | None,
+    "--min-rbm-reduction",
+    "Required RMS root-bending-moment reduction in the gust run (0.2 = 20 %).",
+)
+DecayToOpt = opt.option(
+    float | None,
+    "--require-decay-to",
+    "Speeds above this need not decay (past the closed-loop flutter speed) [m/s].",
+)
+NoOpenLoopOpt = opt.option(bool, "--no-open-loop", "Skip the open-loop kick runs.")
+LocusScalesOpt = opt.option(
+    str,
+    "--locus-scales",
+    "Gain scales of the designed loop's root locus at each speed, start:stop:step or a comma "
+    "list containing 1 (full-order models); 'none' skips it.",
+)
+MarchWorkersOpt = opt.workers_option("the marches", "0 or absent: serially, in this process")
+MarchSchedulerOpt = opt.scheduler_option("the marches")
+NoScreenshotOpt = opt.option(bool, "--no-screenshot", "Do not run Chromium for the screenshot.")
 
+
+@opt.case_command
 def verify(
-    case: CaseArg,
-    controller_file: Annotated[
-        Path,
-        typer.Option(
-            "--controller",
-            help="Controller file (aeroservo-controller JSON, e.g. from 'aeroservo design').",
-        ),
-    ],
-    out: Annotated[
-        Path,
-        typer.Option(
-            "--out",
-            help="Folder for the runs (netCDF), report.html, report.json and the screenshot.",
-        ),
-    ],
-    speeds: Annotated[
-        str,
-        typer.Option("--speeds", help="Verification speeds, comma list or start:stop:step [m/s]."),
-    ] = "100,125,150",
-    alpha_deg: Annotated[
-        float | None, typer.Option("--alpha-deg", help="Fixed root angle of attack [deg].")
-    ] = None,
-    trim_lift_N: Annotated[
-        float | None,
-        typer.Option("--trim-lift-N", help="Trim the angle at every speed to this lift [N]."),
-    ] = None,
-    duration_s: Annotated[
-        float, typer.Option("--duration-s", help="Length of each kick run [s].")
-    ] = 1.5,
-    kick_deg: Annotated[
-        float, typer.Option("--kick-deg", help="Tip-twist kick at release [deg].")
-    ] = 0.2,
-    gust_speed: Annotated[
-        float | None,
-        typer.Option("--gust-speed", help="Add a seeded von Karman gust run at this speed [m/s]."),
-    ] = None,
-    gust_sigma: Annotated[
-        float, typer.Option("--gust-sigma-m-s", help="RMS gust velocity [m/s].")
-    ] = 1.0,
-    gust_length: Annotated[
-        float, typer.Option("--gust-length-m", help="Turbulence length scale [m].")
-    ] = 100.0,
-    gust_seed: Annotated[int, typer.Option("--gust-seed", help="Seed of the turbulence.")] = 1,
-    rbm_reduction: Annotated[
-        float | None,
-        typer.Option(
-            "--min-rbm-reduction",
-            help="Required RMS root-bending-moment reduction in the gust run (0.2 = 20 %).",
-        ),
-    ] = None,
-    require_decay_to: Annotated[
-        float | None,
-        typer.Option(
-            "--require-decay-to",
-            help="Speeds above this need not decay (past the closed-loop flutter speed) [m/s].",
-        ),
-    ] = None,
-    no_open_loop: Annotated[
-        bool, typer.Option("--no-open-loop", help="Skip the open-loop kick runs.")
-    ] = False,
-    locus_scales: Annotated[
-        str,
-        typer.Option(
-            "--locus-scales",
-            help="Gain scales of the designed loop's root locus at each speed, start:stop:step "
-            "or a comma list containing 1 (full-order models); 'none' skips it.",
-        ),
-    ] = "0:1.5:0.25",
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            "--workers",
-            help="Run the marches on N local worker processes (dask; numba/BLAS threads = "
-            "cores // N). Default: serially in this process.",
-        ),
-    ] = None,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler", help="Run the marches on a running dask scheduler (tcp://host:port)."
-        ),
-    ] = None,
-    rerun: Annotated[
-        Path | None,
-        typer.Option("--rerun", help="Log every run to this Rerun recording (.rrd)."),
-    ] = None,
-    no_screenshot: Annotated[
-        bool, typer.Option("--no-screenshot", help="Do not run Chromium for the screenshot.")
-    ] = False,
-    overrides: SetOpt = None,
-    as_json: JsonOpt = False,
+    case: opt.CaseRef,
+    controller_file: ControllerFileOpt,
+    out: ReportDirOpt,
+    speeds: VerifySpeedsOpt = "100,125,150",
+    alpha_deg: opt.FixedAlphaDegOpt = None,
+    trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
+    duration_s: KickRunOpt = 1.5,
+    kick_deg: KickOpt = 0.2,
+    gust_speed: GustSpeedOpt = None,
+    gust_sigma: GustSigmaOpt = 1.0,
+    gust_length: opt.GustLengthOpt = 100.0,
+    gust_seed: opt.GustSeedOpt = 1,
+    rbm_reduction: RbmReductionOpt = None,
+    require_decay_to: DecayToOpt = None,
+    no_open_loop: NoOpenLoopOpt = False,
+    locus_scales: LocusScalesOpt = "0:1.5:0.25",
+    workers: MarchWorkersOpt = None,
+    scheduler: MarchSchedulerOpt = None,
+    rerun: opt.RerunOpt = None,
+    no_screenshot: NoScreenshotOpt = False,
+    *,
+    as_json: bool = False,
 ) -> None:
     """Verify a controller in the nonlinear march beside its linear closed loop.
 
@@ -119,25 +89,19 @@ def verify(
     from aeroservo.config import case_to_toml
     from aeroservo.controllers import load_controller
     from aeroservo.report import write_report
-    from aeroservo.sweeps import ExecutorOptions
     from aeroservo.verify import GustCase, verification_report, verify_controller
 
-    if alpha_deg is not None and trim_lift_N is not None:
-        raise CaseError("--alpha-deg and --trim-lift-N exclude each other; give one")
+    check_alpha_or_trim(alpha_deg, trim_lift_N)
     if alpha_deg is None and trim_lift_N is None:
         alpha_deg = 1.2
-    if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
-        raise CaseError(f"--alpha-deg = {alpha_deg!r}: allowed |alpha| < 30 deg")
     if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
         raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
     values = _speeds(speeds, parse_speeds)
     scales = _scales(locus_scales)
-    executor = ExecutorOptions(
-        workers=0 if workers is None and scheduler is None else workers, scheduler=scheduler
-    )
+    executor = executor_options(workers, scheduler)
     if not controller_file.is_file():
         raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
-    wing = load_case(case, overrides)
+    wing = case.load()
     law = load_controller(controller_file, case=case_to_toml(wing))
     gusts = ()
     if gust_speed is not None:

@@ -1,10 +1,11 @@
 """``aeroservo compile`` and the first run's notice (issue 24 item 7).
 
-The kernel tables are checked against what numba itself records: after the public functions
-run on small inputs, each kernel's dispatcher holds exactly the signatures its module's
-``KERNELS`` lists (so ``aeroservo compile`` compiles what the library calls, and no extra
-variant). The notice is checked in fresh processes, where the listener is installed by
-importing numba after :func:`announce_first_compile`.
+The kernel tables (:mod:`aeroservo.kernels`, which the command calls) are checked against
+what numba itself records: after the public functions run on small inputs, each kernel's
+dispatcher holds exactly the signatures its module's ``KERNELS`` lists (so ``aeroservo
+compile`` compiles what the library calls, and no extra variant). The notice is checked in
+fresh processes, where the listener is installed by importing numba after
+:func:`announce_first_compile`.
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from numba.core.dispatcher import Dispatcher
 
 from aeroservo.aero import biot_savart, wake_far_field
 from aeroservo.cli import main
-from aeroservo.cli.compile_cmd import FIRST_COMPILE_NOTICE, compile_kernels, kernel_table
+from aeroservo.cli.compile_cmd import FIRST_COMPILE_NOTICE
+from aeroservo.kernels import compile_kernels, kernel_table
 from aeroservo.lti import frequency
 
 ROOT = Path(__file__).resolve().parents[2]
