@@ -54,18 +54,21 @@ def _exercise_public_functions() -> None:
     r = np.arange(9)[:, None] * 0.1 + 0 * np.arange(6)[None, :]
     k = 0 * np.arange(9)[:, None] + 0.2 * np.arange(6)[None, :]
     verts = np.stack([r, k, 0.0 * r], axis=-1)
-    wake_far_field.wake_velocity(
-        np.array([[3.0, 1.0, 0.5]]),
-        verts,
-        np.ones((8, 5)),
-        wake_far_field.FarField(opening_angle=0.5, leaf_rings=4),
-    )
+    far = wake_far_field.FarField(opening_angle=0.5, leaf_rings=4)
+    wake_far_field.wake_velocity(np.array([[3.0, 1.0, 0.5]]), verts, np.ones((8, 5)), far)
+    # the library's wakes are frozen (read-only) arrays: the same signatures
+    frozen_verts, frozen_gam = verts.copy(), np.ones((8, 5))
+    frozen_verts.flags.writeable = frozen_gam.flags.writeable = False
+    wake_far_field.wake_velocity(np.array([[3.0, 1.0, 0.5]]), frozen_verts, frozen_gam, far)
+    frozen_pts = pts.copy()
+    frozen_pts.flags.writeable = False
+    biot_savart.induced_velocity(frozen_pts, soup)
+    biot_savart.induced_velocity(frozen_pts, lattice, symmetric=True)
     resp = frequency.SchurResponse(np.diag([0.5, 0.2]), np.ones((2, 1)), np.ones((1, 2)), 0, 0.1)
     resp(np.array([0.0, 1.0]))
 
 
-@pytest.mark.slow
-def test_the_kernel_tables_are_the_signatures_the_library_calls():
+def _check_tables() -> None:
     _exercise_public_functions()
     rows = kernel_table()
     assert len(rows) == sum(len(m.KERNELS) for m in (biot_savart, wake_far_field, frequency)), (
@@ -75,6 +78,21 @@ def test_the_kernel_tables_are_the_signatures_the_library_calls():
         used = set(dispatcher.signatures)
         listed = {tuple(s) for s in signatures}
         assert used == listed, f"{name}: the library called {used}, the table lists {listed}"
+
+
+@pytest.mark.slow
+def test_the_kernel_tables_are_the_signatures_the_library_calls():
+    # in a fresh interpreter: other tests call kernels directly with arrays of their own
+    # (layouts, read-only views), which adds signatures to the process's dispatchers that no
+    # library path asks for; only the public functions' own calls may be in the table
+    code = (
+        "import runpy; "
+        f"runpy.run_path({str(Path(__file__).resolve())!r}, run_name='tables')['_check_tables']()"
+    )
+    try:
+        _fresh_process(code)
+    except subprocess.CalledProcessError as failed:
+        pytest.fail(failed.stderr.strip().splitlines()[-1])
 
 
 def test_every_cached_kernel_of_the_modules_is_in_a_table():
@@ -89,6 +107,7 @@ def test_every_cached_kernel_of_the_modules_is_in_a_table():
             assert id(obj) in tabled, f"{module.__name__}.{name} is cached but not in KERNELS"
 
 
+@pytest.mark.slow  # fresh processes that compile or load every kernel (5-16 s each)
 def test_compile_command_names_every_kernel_and_loads_them(capsys):
     assert main(["compile", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
@@ -121,6 +140,7 @@ _PROBE = (
 )
 
 
+@pytest.mark.slow  # fresh processes that compile or load every kernel (5-16 s each)
 def test_a_compile_prints_one_line_once_and_nothing_under_json():
     shown = _fresh_process(_PROBE.replace("sys.argv[1:]", "['linearize', 'luton1991']"))
     assert shown.stderr.splitlines() == [FIRST_COMPILE_NOTICE]
@@ -129,6 +149,7 @@ def test_a_compile_prints_one_line_once_and_nothing_under_json():
         assert quiet.stderr == "", argv
 
 
+@pytest.mark.slow  # fresh processes that compile or load every kernel (5-16 s each)
 def test_a_warm_cache_prints_nothing(tmp_path):
     code = (
         "import numpy as np\n"
