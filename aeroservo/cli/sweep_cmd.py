@@ -15,7 +15,8 @@ from aeroservo.progress import progress_display, stage_callback
 __all__ = ["sweep", "WorkersOpt", "SchedulerOpt"]
 
 WorkersOpt = opt.workers_option(
-    "the grid's tasks, one at a time each,", "absent: one per core; 0: serially, in this process"
+    "the grid's tasks (one at a time per worker)",
+    "absent: one per core; 0: serially, in this process",
 )
 SchedulerOpt = opt.scheduler_option("the grid's tasks")
 GridOpt = opt.option(

@@ -97,6 +97,15 @@ def test_the_kernel_tables_are_the_signatures_the_library_calls():
         pytest.fail(failed.stderr.strip().splitlines()[-1])
 
 
+def test_the_kernel_tables_examples_run():
+    import doctest
+
+    import aeroservo.kernels
+
+    result = doctest.testmod(aeroservo.kernels)
+    assert result.failed == 0 and result.attempted > 0
+
+
 def test_every_cached_kernel_of_the_modules_is_in_a_table():
     """A new ``cache=True`` entry point called from Python must be compiled ahead too."""
     tabled = {id(d) for _, d, _ in kernel_table()}
