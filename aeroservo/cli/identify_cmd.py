@@ -23,7 +23,6 @@ IdentifiedOrderOpt = opt.option(
     "--order",
     "Model order [states]; default: Hankel singular values above 1e-3 of the largest.",
 )
-RunLengthOpt = opt.option(float, "--duration-s", "Length of each identification run [s].")
 ExcitationsOpt = opt.option(
     str,
     "--excitations",
@@ -132,7 +131,7 @@ def identify(
     speed: opt.SpeedOpt,
     alpha_deg: opt.AlphaDegOpt = 0.0,
     order: IdentifiedOrderOpt = None,
-    duration_s: RunLengthOpt = 2.0,
+    duration_s: opt.MarchDurationOpt = 2.0,
     excitations: ExcitationsOpt = "tip_twist,tip_bending,aileron_pulse",
     nonlinear: opt.NonlinearOpt = False,
     out: IdentifiedOutOpt = None,

@@ -39,6 +39,7 @@ __all__ = [
     "GustOpt",
     "GustSeedOpt",
     "JsonOpt",
+    "MarchDurationOpt",
     "NonlinearOpt",
     "RerunOpt",
     "SetOpt",
@@ -136,6 +137,8 @@ DisturbTwistOpt = option(
     "Initial extra tip twist through the first torsion mode [deg].",
 )
 
+#: ``--duration-s`` of the commands that run one march or more of a set length
+MarchDurationOpt = option(float, "--duration-s", "Simulated time of each march [s].")
 GustOpt = option(str | None, "--gust", "random | 1-cos | dryden | von-karman | sharp-edged.")
 GustAmplitudeOpt = option(
     float,

@@ -30,14 +30,12 @@ ResultsOpt = opt.option(Path, "--out", "Results file (netCDF); finished tasks go
 AnalysisOpt = opt.option(
     str,
     "--analysis",
-    "flutter, static or march (per grid point); march alone reads --seeds, --duration-s, "
-    "--gust*, --disturb-twist-deg, --gains and --gain-convention.",
+    "flutter, static or march (per grid point); --trim-lift-N, --method and --speed-tol-m-s "
+    "apply to flutter and static, --seeds, --duration-s, --gust*, --disturb-twist-deg, --gains "
+    "and --gain-convention to march.",
 )
 SweepAlphaDegOpt = opt.option(
     float | None, "--alpha-deg", "Root angle of attack [deg] (march default 1)."
-)
-SweepTrimLiftOpt = opt.option(
-    float | None, "--trim-lift-N", "Flutter/static: re-trim to this lift per speed [N]."
 )
 SweepMethodOpt = opt.option(
     str | None,
@@ -50,7 +48,6 @@ CaseCurvatureOpt = opt.option(
     "Large-curvature bending terms or the linear beam (default: the case's structure.curvature).",
 )
 SeedsOpt = opt.option(str, "--seeds", "March: gust seeds, start:stop:step or a comma list.")
-RunTimeOpt = opt.option(float, "--duration-s", "March: simulated time per run [s].")
 ReuseOpt = opt.option(bool, "--resume", "Reuse the finished tasks in OUT.parts/.")
 _MAX_TABLE_ROWS = 20
 
@@ -151,12 +148,12 @@ def sweep(
     analysis: AnalysisOpt = "flutter",
     speeds: opt.SpeedsOpt = "40:160:5",
     alpha_deg: SweepAlphaDegOpt = None,
-    trim_lift_N: SweepTrimLiftOpt = None,
+    trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
     method: SweepMethodOpt = None,
     speed_tol_m_s: opt.SpeedTolOpt = 0.1,
     nonlinear: CaseCurvatureOpt = None,
     seeds: SeedsOpt = "0",
-    duration_s: RunTimeOpt = 1.0,
+    duration_s: opt.MarchDurationOpt = 1.0,
     gust: opt.GustOpt = None,
     gust_amplitude_m_s: opt.GustAmplitudeOpt = 2.5,
     gust_length_m: opt.GustLengthOpt = 10.0,

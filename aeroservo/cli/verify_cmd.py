@@ -24,7 +24,6 @@ ReportDirOpt = opt.option(
 VerifySpeedsOpt = opt.option(
     str, "--speeds", "Verification speeds, comma list or start:stop:step [m/s]."
 )
-KickRunOpt = opt.option(float, "--duration-s", "Length of each kick run [s].")
 KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
 GustSpeedOpt = opt.option(
     float | None, "--gust-speed", "Add a seeded von Karman gust run at this speed [m/s]."
@@ -60,7 +59,7 @@ def verify(
     speeds: VerifySpeedsOpt = "100,125,150",
     alpha_deg: opt.FixedAlphaDegOpt = None,
     trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
-    duration_s: KickRunOpt = 1.5,
+    duration_s: opt.MarchDurationOpt = 1.5,
     kick_deg: KickOpt = 0.2,
     gust_speed: GustSpeedOpt = None,
     gust_sigma: GustSigmaOpt = 1.0,
