@@ -78,41 +78,73 @@ PARALLEL_MIN_PAIRS = 4_000_000
 
 
 @njit(fastmath=True, error_model="numpy", inline="always")
-def _segment(px, py, pz, ax, ay, az, bx, by, bz, smooth, rc2):
-    """Unit-circulation velocity at P of the segment A -> B (branch-free, returns a 3-tuple).
+def _arm_velocity(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, gamma, core, smooth):
+    """Velocity at P of a segment from its arms r1 = P - A, r2 = P - B (a 3-tuple).
 
-    Uses the identity ``r0 . (r1/|r1| - r2/|r2|) / |r1 x r2|^2 =
-    (|r1| + |r2|) / (|r1||r2| (|r1||r2| + r1 . r2))`` (two square roots, one division).
-    Degenerate cases give exactly zero without a branch: a zero-length segment or a point on
-    the segment's line has r1 x r2 = 0 and is cut off (or multiplied by 0); ``_TINY`` keeps
-    the quotient finite there.
+    ``n1``, ``n2`` are the arms' lengths, ``gamma`` the circulation and ``core`` the core
+    threshold ``rc2 |B - A|^2``. Uses the identity ``r0 . (r1/|r1| - r2/|r2|) / |r1 x r2|^2 =
+    (|r1| + |r2|) / (|r1||r2| (|r1||r2| + r1 . r2))`` (one division). Degenerate cases give
+    exactly zero without a branch: a zero-length segment or a point on the segment's line has
+    r1 x r2 = 0 and is cut off, or selected away; ``_TINY`` keeps the quotient finite there.
     """
+    cx = r1y * r2z - r1z * r2y
+    cy = r1z * r2x - r1x * r2z
+    cz = r1x * r2y - r1y * r2x
+    # |r1 x r2|^2 = h^2 |r0|^2 with h the distance from the segment's line.
+    c2 = cx * cx + cy * cy + cz * cz
+    n12 = n1 * n2
+    d12 = r1x * r2x + r1y * r2y + r1z * r2z
+    f = gamma * _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
+    if smooth:
+        # a point on a vertex has f ~ 1/_TINY; the select (not the product with c2 = 0,
+        # which fastmath may fold into an underflowing quotient) zeroes it
+        f = f * c2 / (c2 + core + _TINY)
+        f = f if c2 > 0.0 else 0.0
+    else:
+        f = f if c2 > core else 0.0
+    return f * cx, f * cy, f * cz
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _segment(px, py, pz, ax, ay, az, bx, by, bz, smooth, rc2):
+    """Unit-circulation velocity at P of the segment A -> B (branch-free, returns a 3-tuple)."""
     r1x = px - ax
     r1y = py - ay
     r1z = pz - az
     r2x = px - bx
     r2y = py - by
     r2z = pz - bz
-    cx = r1y * r2z - r1z * r2y
-    cy = r1z * r2x - r1x * r2z
-    cz = r1x * r2y - r1y * r2x
-    c2 = cx * cx + cy * cy + cz * cz
     r0x = bx - ax
     r0y = by - ay
     r0z = bz - az
-    l2 = r0x * r0x + r0y * r0y + r0z * r0z
     n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
     n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
-    n12 = n1 * n2
-    d12 = r1x * r2x + r1y * r2y + r1z * r2z
-    f = _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
-    # |r1 x r2|^2 = h^2 |r0|^2 with h the distance from the segment's line.
-    core = rc2 * l2
-    if smooth:
-        f = f * c2 / (c2 + core + _TINY)
-    else:
-        f = f if c2 > core else 0.0
-    return f * cx, f * cy, f * cz
+    core = rc2 * (r0x * r0x + r0y * r0y + r0z * r0z)
+    return _arm_velocity(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, 1.0, core, smooth)
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _segment_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2):
+    """:func:`_segment` of the soup's segment ``j``."""
+    return _segment(x, y, z, sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2)
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _image_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2):
+    """:func:`_segment` of the image of segment ``j`` in y = 0: A -> B mirrors to B' -> A'."""
+    return _segment(x, y, z, ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2)
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _segment_sym(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2, symmetric):
+    """:func:`_segment_of` plus, when ``symmetric``, :func:`_image_of` (a 3-tuple)."""
+    ux, uy, uz = _segment_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
+    if symmetric:
+        wx, wy, wz = _image_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
+        ux += wx
+        uy += wy
+        uz += wz
+    return ux, uy, uz
 
 
 @njit(fastmath=True, error_model="numpy", cache=True)
@@ -126,29 +158,33 @@ def _point_velocity(x, y, z, sx, sy, sz, ex, ey, ez, gam, smooth, rc2, symmetric
     vz = 0.0
     for j in range(sx.shape[0]):
         g = gam[j]
-        ux, uy, uz = _segment(x, y, z, sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2)
+        ux, uy, uz = _segment_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
         vx += g * ux
         vy += g * uy
         vz += g * uz
     if symmetric:
-        # image of A -> B in y = 0 is B' -> A' (primes: y negated)
         for j in range(sx.shape[0]):
             g = gam[j]
-            ux, uy, uz = _segment(x, y, z, ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2)
+            ux, uy, uz = _image_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
             vx += g * ux
             vy += g * uy
             vz += g * uz
     return vx, vy, vz
 
 
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _points_velocity(out, i, px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code, rc2, symmetric):
+    """Row ``i`` of :func:`_induced_velocity_kernel`'s output (and of its serial twin's)."""
+    out[i, 0], out[i, 1], out[i, 2] = _point_velocity(
+        px[i], py[i], pz[i], sx, sy, sz, ex, ey, ez, gam, core_code == 1, rc2, symmetric
+    )
+
+
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def _induced_velocity_kernel(px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code, rc2, symmetric):
     out = np.zeros((px.shape[0], 3))
-    smooth = core_code == 1
     for i in prange(px.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = _point_velocity(
-            px[i], py[i], pz[i], sx, sy, sz, ex, ey, ez, gam, smooth, rc2, symmetric
-        )
+        _points_velocity(out, i, px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code, rc2, symmetric)
     return out
 
 
@@ -156,11 +192,8 @@ def _induced_velocity_kernel(px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code,
 def _induced_velocity_serial(px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code, rc2, symmetric):
     """Serial twin of :func:`_induced_velocity_kernel` (same per-point arithmetic)."""
     out = np.zeros((px.shape[0], 3))
-    smooth = core_code == 1
     for i in range(px.shape[0]):
-        out[i, 0], out[i, 1], out[i, 2] = _point_velocity(
-            px[i], py[i], pz[i], sx, sy, sz, ex, ey, ez, gam, smooth, rc2, symmetric
-        )
+        _points_velocity(out, i, px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code, rc2, symmetric)
     return out
 
 
@@ -168,71 +201,47 @@ def _induced_velocity_serial(px, py, pz, sx, sy, sz, ex, ey, ez, gam, core_code,
 def _normal_influence_kernel(
     px, py, pz, nx, ny, nz, sx, sy, sz, ex, ey, ez, core_code, rc2, symmetric
 ):
-    n_p = px.shape[0]
     n_s = sx.shape[0]
-    out = np.empty((n_p, n_s))
+    out = np.empty((px.shape[0], n_s))
     smooth = core_code == 1
-    for i in prange(n_p):
+    for i in prange(px.shape[0]):
         x = px[i]
         y = py[i]
         z = pz[i]
         for j in range(n_s):
-            ux, uy, uz = _segment(x, y, z, sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2)
+            ux, uy, uz = _segment_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
             out[i, j] = ux * nx[i] + uy * ny[i] + uz * nz[i]
         if symmetric:
             for j in range(n_s):
-                ux, uy, uz = _segment(
-                    x, y, z, ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2
-                )
+                ux, uy, uz = _image_of(x, y, z, sx, sy, sz, ex, ey, ez, j, smooth, rc2)
                 out[i, j] += ux * nx[i] + uy * ny[i] + uz * nz[i]
     return out
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def _dense_kernel(px, py, pz, sx, sy, sz, ex, ey, ez, core_code, rc2, symmetric):
-    n_p = px.shape[0]
     n_s = sx.shape[0]
-    out = np.empty((n_p, n_s, 3))
+    out = np.empty((px.shape[0], n_s, 3))
     smooth = core_code == 1
-    for i in prange(n_p):
-        x = px[i]
-        y = py[i]
-        z = pz[i]
+    for i in prange(px.shape[0]):
         for j in range(n_s):
-            ux, uy, uz = _segment(x, y, z, sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2)
-            if symmetric:
-                wx, wy, wz = _segment(
-                    x, y, z, ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2
-                )
-                ux += wx
-                uy += wy
-                uz += wz
-            out[i, j, 0] = ux
-            out[i, j, 1] = uy
-            out[i, j, 2] = uz
+            out[i, j, 0], out[i, j, 1], out[i, j, 2] = _segment_sym(
+                px[i], py[i], pz[i], sx, sy, sz, ex, ey, ez, j, smooth, rc2, symmetric
+            )
     return out
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
 def _adjoint_kernel(px, py, pz, wts, sx, sy, sz, ex, ey, ez, core_code, rc2, symmetric):
     """out[k, j] = sum_i wts[i, k, :] . u(P_i, segment j); parallel over segments (no races)."""
-    n_p = px.shape[0]
     n_w = wts.shape[1]
-    n_s = sx.shape[0]
-    out = np.zeros((n_w, n_s))
+    out = np.zeros((n_w, sx.shape[0]))
     smooth = core_code == 1
-    for j in prange(n_s):
-        for i in range(n_p):
-            ux, uy, uz = _segment(
-                px[i], py[i], pz[i], sx[j], sy[j], sz[j], ex[j], ey[j], ez[j], smooth, rc2
+    for j in prange(sx.shape[0]):
+        for i in range(px.shape[0]):
+            ux, uy, uz = _segment_sym(
+                px[i], py[i], pz[i], sx, sy, sz, ex, ey, ez, j, smooth, rc2, symmetric
             )
-            if symmetric:
-                wx, wy, wz = _segment(
-                    px[i], py[i], pz[i], ex[j], -ey[j], ez[j], sx[j], -sy[j], sz[j], smooth, rc2
-                )
-                ux += wx
-                uy += wy
-                uz += wz
             for k in range(n_w):
                 out[k, j] += wts[i, k, 0] * ux + wts[i, k, 1] * uy + wts[i, k, 2] * uz
     return out
@@ -273,32 +282,12 @@ def _grid_point_velocity(x, y, z, vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, sm
         gk = gam[c0 : c0 + n]
         tk = thr[c0 : c0 + n]
         for t in range(n):
-            r1x = rxa[t]
-            r1y = rya[t]
-            r1z = rza[t]
-            r2x = rxb[t]
-            r2y = ryb[t]
-            r2z = rzb[t]
-            cx = r1y * r2z - r1z * r2y
-            cy = r1z * r2x - r1x * r2z
-            cz = r1x * r2y - r1y * r2x
-            c2 = cx * cx + cy * cy + cz * cz
-            n1 = rna[t]
-            n2 = rnb[t]
-            n12 = n1 * n2
-            d12 = r1x * r2x + r1y * r2y + r1z * r2z
-            f = gk[t] * _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
-            core = tk[t]
-            if smooth:
-                # a point on a vertex has f ~ 1/_TINY; the select (not the product with
-                # c2 = 0, which fastmath may fold into an underflowing quotient) zeroes it
-                f = f * c2 / (c2 + core + _TINY)
-                f = f if c2 > 0.0 else 0.0
-            else:
-                f = f if c2 > core else 0.0
-            ux += f * cx
-            uy += f * cy
-            uz += f * cz
+            wx, wy, wz = _arm_velocity(
+                rxa[t], rya[t], rza[t], rxb[t], ryb[t], rzb[t], rna[t], rnb[t], gk[t], tk[t], smooth
+            )
+            ux += wx
+            uy += wy
+            uz += wz
     return ux, uy, uz
 
 
@@ -492,6 +481,11 @@ class SegmentSoup:
         """Number of segments."""
         return self.sx.shape[0]
 
+    @property
+    def end_points(self) -> tuple[np.ndarray, ...]:
+        """``(sx, sy, sz, ex, ey, ez)``, the kernels' segment arguments [m]."""
+        return self.sx, self.sy, self.sz, self.ex, self.ey, self.ez
+
     @staticmethod
     def concatenate(soups: list[SegmentSoup]) -> SegmentSoup:
         """Join several soups into one (order kept; a :class:`LatticeSoup` if all parts are)."""
@@ -597,21 +591,7 @@ def induced_velocity(
         kernel = _grid_velocity_kernel if pairs >= PARALLEL_MIN_PAIRS else _grid_velocity_serial
         return kernel(px, py, pz, vx, vy, vz, runs, gam, thr, code, bool(symmetric))
     kernel = _induced_velocity_kernel if pairs >= PARALLEL_MIN_PAIRS else _induced_velocity_serial
-    return kernel(
-        px,
-        py,
-        pz,
-        soup.sx,
-        soup.sy,
-        soup.sz,
-        soup.ex,
-        soup.ey,
-        soup.ez,
-        soup.circulation,
-        code,
-        rc2,
-        bool(symmetric),
-    )
+    return kernel(px, py, pz, *soup.end_points, soup.circulation, code, rc2, bool(symmetric))
 
 
 def normal_influence(
@@ -642,21 +622,7 @@ def normal_influence(
     px, py, pz = _split(points)
     nx, ny, nz = _split(normals)
     return _normal_influence_kernel(
-        px,
-        py,
-        pz,
-        nx,
-        ny,
-        nz,
-        soup.sx,
-        soup.sy,
-        soup.sz,
-        soup.ex,
-        soup.ey,
-        soup.ez,
-        code,
-        rc2,
-        bool(symmetric),
+        px, py, pz, nx, ny, nz, *soup.end_points, code, rc2, bool(symmetric)
     )
 
 
@@ -685,9 +651,7 @@ def segment_velocity_dense(
     """
     code, rc2 = _core(core_model, core_radius_m)
     px, py, pz = _split(points)
-    return _dense_kernel(
-        px, py, pz, soup.sx, soup.sy, soup.sz, soup.ex, soup.ey, soup.ez, code, rc2, bool(symmetric)
-    )
+    return _dense_kernel(px, py, pz, *soup.end_points, code, rc2, bool(symmetric))
 
 
 def adjoint_normal_influence(
@@ -732,18 +696,4 @@ def adjoint_normal_influence(
             f"weights has shape {w.shape}; expected (n_weights, {px.shape[0]}, 3) for the points"
         )
     wts = np.ascontiguousarray(np.transpose(w, (1, 0, 2)))
-    return _adjoint_kernel(
-        px,
-        py,
-        pz,
-        wts,
-        soup.sx,
-        soup.sy,
-        soup.sz,
-        soup.ex,
-        soup.ey,
-        soup.ez,
-        code,
-        rc2,
-        bool(symmetric),
-    )
+    return _adjoint_kernel(px, py, pz, wts, *soup.end_points, code, rc2, bool(symmetric))

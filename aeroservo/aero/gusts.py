@@ -33,11 +33,11 @@ from __future__ import annotations
 import abc
 import dataclasses
 import functools
-import math
 from typing import Any, ClassVar
 
 import numpy as np
 
+from aeroservo.config.checks import finite_number
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -65,17 +65,7 @@ _CELL_EDGE_SLACK = 1e-9
 
 
 def _check_finite(kind: str, field: str, value, *, positive=False, nonnegative=False) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise CaseError(f"{kind}.{field}={value!r} is not allowed; must be a number") from None
-    if not math.isfinite(number):
-        raise CaseError(f"{kind}.{field}={value!r} is not allowed; must be finite")
-    if positive and number <= 0.0:
-        raise CaseError(f"{kind}.{field}={value!r} is not allowed; must be > 0")
-    if nonnegative and number < 0.0:
-        raise CaseError(f"{kind}.{field}={value!r} is not allowed; must be >= 0")
-    return number
+    return finite_number(value, f"{kind}.{field}", positive=positive, nonnegative=nonnegative)
 
 
 def _check_seed(kind: str, seed) -> int:

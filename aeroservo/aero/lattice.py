@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from aeroservo.config.schema import TaperedSemispan
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -130,8 +131,10 @@ def _piecewise(breaks_u: np.ndarray, n_total: int, what: str) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Planform:
+class Planform(TaperedSemispan):
     """Wing planform and its lattice resolution (frozen; derived grids set on creation).
+
+    Chords, edges, elastic axis and area are :class:`~aeroservo.config.TaperedSemispan`'s.
 
     Parameters
     ----------
@@ -370,25 +373,6 @@ class Planform:
         """True when the root is a symmetry plane."""
         return self.root == "symmetry"
 
-    def chord_m(self, y_m) -> np.ndarray:
-        """Local chord, linear between root and tip, shape like ``y_m`` [m]."""
-        xi = np.asarray(y_m, dtype=float) / self.semispan_m
-        return self.root_chord_m + (self.tip_chord_m - self.root_chord_m) * xi
-
-    def leading_edge_x_m(self, y_m) -> np.ndarray:
-        """Leading-edge x (aft positive), keeping the elastic axis straight [m]."""
-        return self.elastic_axis_chord_frac * (self.root_chord_m - self.chord_m(y_m))
-
-    @property
-    def elastic_axis_x_m(self) -> float:
-        """x of the straight elastic axis [m]."""
-        return self.elastic_axis_chord_frac * self.root_chord_m
-
-    @property
-    def area_m2(self) -> float:
-        """Planform area of the modelled wing (the semi-span for a symmetry root) [m^2]."""
-        return 0.5 * (self.root_chord_m + self.tip_chord_m) * self.semispan_m
-
     @property
     def mean_aerodynamic_chord_m(self) -> float:
         """Mean aerodynamic chord of the linearly tapered planform [m]."""
@@ -589,9 +573,13 @@ def surface_kinematics(
 ) -> SurfaceKinematics:
     """Validated kinematics of the lifting surface at ``planform.span_stations_m``.
 
+    Scalars are spread over the span stations, arrays checked against them, and the copies
+    frozen; a non-zero aileron angle or rate needs a planform with an aileron.
+
     Parameters
     ----------
     planform : Planform
+        Gives the span stations (``n_span + 1``) and whether there is an aileron.
     v_m, phi_rad, vdot_m_s, phidot_rad_s : float or array_like, shape (n_span + 1,)
         Bending deflection (up) [m], twist (nose-up) [rad], and rates [m/s], [rad/s] at the
         span stations; scalars are broadcast.

@@ -75,71 +75,54 @@ VORTICITY_MOMENTS = ("calibrated", "lattice")
 
 @dataclass(frozen=True)
 class AeroOptions:
-    """UVLM options (frozen, validated).
+    """UVLM options (frozen, validated)."""
 
-    Parameters
-    ----------
-    free_wake : bool
-        Convect wake points with the local velocity (True, thesis) or with the freestream only
-        (a prescribed, frozen wake).
-    tip_shedding : bool
-        Shed from the tip edge(s) as well as the trailing edge (thesis 2.6.7).
-    core_model : {"cutoff", "smooth"}
-        Filament core treatment (see :mod:`aeroservo.aero.biot_savart`).
-    core_radius_m : float
-        Cut-off distance h0 (thesis eq. 2.5) or smooth-core radius [m].
-    wake_length_chords : float
-        The wake is truncated beyond this many root chords of rows (the last ring row then
-        continues to infinity along the freestream, so no spurious starting vortex remains).
-    free_wake_length_chords : float
-        Only wake rows younger than this many root chords of travel are convected with the
-        induced velocity; older rows move with the freestream (their influence is still
-        computed exactly). ``inf`` (default) gives the full free wake.
-    load_model : {"filament", "thesis"}
-        See :data:`LOAD_MODELS`.
-    shed_placement : {"step_fraction", "thesis"}
-        See :data:`SHED_PLACEMENTS`.
-    shed_fraction : float or None
-        Fraction of the step's travel V dt behind the trailing edge at which the newest shed
-        vortex lies with ``shed_placement = "step_fraction"``, in (0, 1]; None: 0.5 with the
-        sheet near wake (its centroid, the only value allowed there), else 0.25.
-    circulation_rate : {"backward", "bdf2"} or None
-        See :data:`CIRCULATION_RATES`. None: ``"bdf2"``, unless ``shed_placement =
-        "thesis"`` (the thesis lattice keeps its first-order rate, eq. 2.35).
-    trailing_edge_downwash : {"point", "panel_average"}
-        See :data:`TRAILING_EDGE_DOWNWASH`.
-    near_wake : {"sheet", "point"} or None
-        See :data:`NEAR_WAKE_MODELS`. None: ``"sheet"``, unless the options ask for a
-        point-vortex scheme (``shed_placement = "thesis"``, a ``shed_fraction`` or
-        ``trailing_edge_downwash = "panel_average"``), which then get ``"point"``.
-    vorticity_moments : {"calibrated", "lattice"} or None
-        See :data:`VORTICITY_MOMENTS`. None: ``"calibrated"`` with the sheet near wake and the
-        filament load model, else ``"lattice"``. Lattices of fewer than 3 chordwise panels
-        keep the lattice's moments (the three-shape calibration needs three vortices).
-    wake_far_field_opening_angle : float, "auto" or None
-        The wake's velocity on itself in :meth:`UVLM.advance`: None (default) or 0 the exact
-        kernel; a number in (0, 0.7] the treecode of :mod:`aeroservo.aero.wake_far_field` at
-        that opening angle; ``"auto"`` the treecode only for large wakes
-        (:func:`~aeroservo.aero.wake_far_field.far_field_for_wake`). The case's default is
-        ``"auto"`` (``aero.wake_far_field_opening_angle``).
-    wake_far_field_min_rings : int
-        With the treecode, a step whose wake holds fewer rings uses the exact kernel.
-    """
-
+    #: Convect wake points with the local velocity (True, thesis) or with the freestream
+    #: only (a prescribed, frozen wake).
     free_wake: bool = True
+    #: Shed from the tip edge(s) as well as the trailing edge (thesis 2.6.7).
     tip_shedding: bool = True
+    #: Filament core treatment, ``"cutoff"`` or ``"smooth"`` (see
+    #: :mod:`aeroservo.aero.biot_savart`).
     core_model: str = "cutoff"
+    #: Cut-off distance h0 (thesis eq. 2.5) or smooth-core radius [m].
     core_radius_m: float = 1.0e-3
+    #: The wake is truncated beyond this many root chords of rows (the last ring row then
+    #: continues to infinity along the freestream, so no spurious starting vortex remains).
     wake_length_chords: float = 12.0
+    #: Only wake rows younger than this many root chords of travel are convected with the
+    #: induced velocity; older rows move with the freestream (their influence is still
+    #: computed exactly). ``inf`` (default) gives the full free wake.
     free_wake_length_chords: float = math.inf
+    #: One of :data:`LOAD_MODELS` (``"filament"`` or ``"thesis"``).
     load_model: str = "filament"
+    #: One of :data:`SHED_PLACEMENTS` (``"step_fraction"`` or ``"thesis"``).
     shed_placement: str = "step_fraction"
+    #: Fraction of the step's travel V dt behind the trailing edge at which the newest shed
+    #: vortex lies with ``shed_placement = "step_fraction"``, in (0, 1]; None: 0.5 with the
+    #: sheet near wake (its centroid, the only value allowed there), else 0.25.
     shed_fraction: float | None = None
+    #: One of :data:`CIRCULATION_RATES` (``"backward"``, ``"bdf2"``). None: ``"bdf2"``, unless
+    #: ``shed_placement = "thesis"`` (the thesis lattice keeps its first-order rate, eq. 2.35).
     circulation_rate: str | None = None
+    #: One of :data:`TRAILING_EDGE_DOWNWASH` (``"point"`` or ``"panel_average"``).
     trailing_edge_downwash: str = "point"
+    #: One of :data:`NEAR_WAKE_MODELS` (``"sheet"``, ``"point"``). None: ``"sheet"``, unless the
+    #: options ask for a point-vortex scheme (``shed_placement = "thesis"``, a ``shed_fraction`` or
+    #: ``trailing_edge_downwash = "panel_average"``), which then get ``"point"``.
     near_wake: str | None = None
+    #: One of :data:`VORTICITY_MOMENTS` (``"calibrated"``, ``"lattice"``). None: ``"calibrated"``
+    #: with the sheet near wake and the filament load model, else ``"lattice"``. Lattices of fewer
+    #: than 3 chordwise panels keep the lattice's moments (the three-shape calibration needs three
+    #: vortices).
     vorticity_moments: str | None = None
+    #: The wake's velocity on itself in :meth:`UVLM.advance`: None (default) or 0 the exact
+    #: kernel; a number in (0, 0.7] the treecode of :mod:`aeroservo.aero.wake_far_field` at
+    #: that opening angle; ``"auto"`` the treecode only for large wakes
+    #: (:func:`~aeroservo.aero.wake_far_field.far_field_for_wake`). The case's default is
+    #: ``"auto"`` (``aero.wake_far_field_opening_angle``).
     wake_far_field_opening_angle: float | str | None = None
+    #: With the treecode, a step whose wake holds fewer rings uses the exact kernel.
     wake_far_field_min_rings: int = FarField.min_rings
 
     def __post_init__(self):

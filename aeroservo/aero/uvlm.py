@@ -96,35 +96,24 @@ _MAX_CORE_FRACTION = 0.05
 
 @dataclass(frozen=True)
 class AeroSolution:
-    """Bound circulation, wake attachment and loads at one instant.
+    """Bound circulation, wake attachment and loads at one instant."""
 
-    Attributes
-    ----------
-    t_s : float
-        Time [s].
-    bound_circulation : ndarray, shape (n_span, n_chord)
-        Ring circulations G [m^2/s].
-    geometry : BoundGeometry
-        Bound lattice used.
-    loads : SectionLoads or None
-        None when solved with ``with_loads=False``.
-    wake_points_m : ndarray, shape (n_rows + 1, n_edge + 1, 3)
-        Wake grid including its first row (the separation edge) [m].
-    wake_circulation : ndarray, shape (n_rows, n_edge)
-        Wake ring circulations [m^2/s].
-    wake_tail : bool
-        Whether the wake's last row extends to infinity.
-    steady : bool
-        True for :meth:`UVLM.solve_steady`.
-    """
-
+    #: Time [s].
     t_s: float
+    #: Ring circulations G, shape (n_span, n_chord) [m^2/s].
     bound_circulation: np.ndarray
+    #: Bound lattice used.
     geometry: BoundGeometry
+    #: None when solved with ``with_loads=False``.
     loads: SectionLoads | None
+    #: Wake grid including its first row (the separation edge), shape
+    #: (n_rows + 1, n_edge + 1, 3) [m].
     wake_points_m: np.ndarray
+    #: Wake ring circulations, shape (n_rows, n_edge) [m^2/s].
     wake_circulation: np.ndarray
+    #: Whether the wake's last row extends to infinity.
     wake_tail: bool
+    #: True for :meth:`UVLM.solve_steady`.
     steady: bool = False
 
     @property
@@ -277,11 +266,9 @@ class UVLM:
         Parameters
         ----------
         case : WingCase
-        speed_m_s : float
-            Freestream speed [m/s].
-        alpha_rad : float
-            Freestream angle to the undeformed wing [rad].
-        gust : GustField, optional
+            Gives the air density, the time step and, unless given, the planform and options.
+        speed_m_s, alpha_rad, gust
+            As for :class:`UVLM`.
         planform : Planform, optional
             Defaults to ``Planform.from_case(case)``.
         options : AeroOptions, optional

@@ -60,51 +60,47 @@ LABEL_MIN_FRACTION = 0.10
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class FlutterResult:
-    """A speed sweep's tracked branches and the boundaries found.
+    """A speed sweep's tracked branches and the boundaries found."""
 
-    Attributes
-    ----------
-    method : str
-    speeds_m_s : ndarray, shape (n_speeds,)
-    alpha_rad : ndarray, shape (n_speeds,)
-        Angle of attack at each speed (constant, or the trim angle) [rad]; NaN for p-k.
-    frequencies_rad_s : ndarray, shape (n_speeds, n_branches)
-        Natural frequency |s| of each branch [rad/s] (NaN where no equilibrium exists).
-    damping_ratio : ndarray, shape (n_speeds, n_branches)
-        -Re s / |s| (positive: decaying) [-].
-    branch_labels : tuple of str
-    flutter_speed_m_s, flutter_frequency_rad_s : float or None
-    flutter_branch : int or None
-    divergence_speed_m_s : float or None
-    seconds : float
-        Wall time of the sweep (with the refinements) [s].
-    row_status : tuple of str, length n_speeds
-        ``"solved"``, or why a speed has no modes (no equilibrium: the solver's one-line
-        reason; ``"after static divergence at ... m/s"``).
-    nyquist_rad_s : ndarray, shape (n_speeds,)
-        Sampling Nyquist frequency pi / dt of each speed's model (NaN where unsolved)
-        [rad/s]; branches at or above 0.9 of it are flagged ``near_nyquist`` in the table
-        and take no part in the flutter search (their damping is the sampling's, not the
-        wing's).
-    branch_energy : tuple of dict
-        Per branch, the energy fractions of its dominant structural coordinates at the first
-        solved speed (``{"C1": 0.77, "B1": 0.23}``); the branch labels are built from them.
-    """
-
+    #: ``"uvlm"`` (linearised UVLM at each speed) or ``"pk"`` (strip-theory p-k).
     method: str
+    #: The sweep's speeds (the bisections' speeds are not added), shape (n_speeds,) [m/s].
     speeds_m_s: np.ndarray
+    #: Angle of attack at each speed (constant, or the trim angle), NaN for p-k, shape
+    #: (n_speeds,) [rad].
     alpha_rad: np.ndarray
+    #: Natural frequency |s| of each branch (NaN where no equilibrium exists), shape
+    #: (n_speeds, n_branches) [rad/s].
     frequencies_rad_s: np.ndarray
+    #: -Re s / |s| (positive: decaying), shape (n_speeds, n_branches) [-].
     damping_ratio: np.ndarray
+    #: Name of each branch from its energy fractions (:func:`branch_names`,
+    #: ``"C1 (B1 23 %)"``).
     branch_labels: tuple
+    #: First downward zero crossing of a branch's damping ratio, bisected to
+    #: ``speed_tol_m_s``; None when no branch crosses [m/s].
     flutter_speed_m_s: float | None
+    #: Frequency of that branch at the flutter speed, or None [rad/s].
     flutter_frequency_rad_s: float | None
+    #: Index into ``branch_labels`` of the fluttering branch, or None.
     flutter_branch: int | None
+    #: Where a real eigenvalue of the static aeroelastic stiffness passes zero (or the
+    #: equilibrium is lost), bisected the same way; None when the sweep finds none [m/s].
     divergence_speed_m_s: float | None
+    #: Wall time of the sweep (with the refinements) [s].
     seconds: float = 0.0
+    #: Linearisations the sweep solved, the refinements' included.
     n_linearisations: int = 0
+    #: ``"solved"``, or why a speed has no modes (no equilibrium: the solver's one-line
+    #: reason; ``"after static divergence at ... m/s"``); length n_speeds.
     row_status: tuple = ()
+    #: Sampling Nyquist frequency pi / dt of each speed's model (NaN where unsolved), shape
+    #: (n_speeds,) [rad/s]; branches at or above 0.9 of it are flagged ``near_nyquist`` in
+    #: the table and take no part in the flutter search (their damping is the sampling's,
+    #: not the wing's).
     nyquist_rad_s: np.ndarray | None = None
+    #: Per branch, the energy fractions of its dominant structural coordinates at the first
+    #: solved speed (``{"C1": 0.77, "B1": 0.23}``); the branch labels are built from them.
     branch_energy: tuple = ()
 
     def table(self) -> list[dict]:
@@ -529,20 +525,18 @@ def _flutter_bisection(br: _Branches, speeds, crossing, tol_m_s):
 def _divergence_bisection(points: list, speeds, tol_m_s):
     """Bisection of the static stiffness indicator through zero (a generator as
     :func:`_flutter_bisection`, requesting static-only points); returns the speed or None."""
+    from aeroservo.lti.tracking import sign_change_search
+
     ind = np.array([p.stiffness_min for p in points])
     for k in range(speeds.size - 1):
         if ind[k] > 0 and ind[k + 1] <= 0:  # NaN (no equilibrium, not divergence) skips
-            lo, hi, i_lo, i_hi = speeds[k], speeds[k + 1], ind[k], ind[k + 1]
-            while hi - lo > tol_m_s:
-                mid = 0.5 * (lo + hi)
-                p = (yield mid, False).stiffness_min
-                if not np.isfinite(p):
-                    break
-                if p > 0:
-                    lo, i_lo = mid, p
-                else:
-                    hi, i_hi = mid, p
-            return float(lo + (i_lo / (i_lo - i_hi) if i_lo != i_hi else 0.5) * (hi - lo))
+            search = sign_change_search(speeds[k], speeds[k + 1], ind[k], ind[k + 1], tol_m_s)
+            try:
+                mid = next(search)
+                while True:
+                    mid = search.send((yield mid, False).stiffness_min)
+            except StopIteration as stop:
+                return stop.value
     return None
 
 
@@ -613,9 +607,14 @@ def flutter_sweep(
 ) -> FlutterResult:
     """Flutter and divergence speeds from a sweep (see the module notes).
 
+    Every speed is one linearisation and eigen-analysis (``method="uvlm"``) or one strip-theory
+    p-k solution (``"pk"``); the first downward zero crossing of a branch's damping and the
+    first loss of static stiffness are then bisected to ``speed_tol_m_s``.
+
     Parameters
     ----------
     case : WingCase or str
+        The wing, or a preset name or TOML path (:func:`aeroservo.config.load_case`).
     speeds_m_s : array_like, shape (n_speeds,)
         Strictly increasing speeds > 0 [m/s].
     alpha_rad : float, optional

@@ -96,23 +96,15 @@ class PKSystem:
 
 @dataclasses.dataclass(frozen=True)
 class FlutterPoint:
-    """A zero-damping crossing of one root (``zeta`` from positive to negative).
+    """A zero-damping crossing of one root (``zeta`` from positive to negative)."""
 
-    Attributes
-    ----------
-    speed_m_s : float
-        Flutter speed [m/s].
-    frequency_rad_s : float
-        Frequency of the neutral oscillation [rad/s].
-    root : int
-        Index of the root (column of :attr:`PKResult.frequencies_rad_s`).
-    reduced_frequency : float
-        ``omega b_ref / U`` at the flutter point [-].
-    """
-
+    #: Flutter speed [m/s].
     speed_m_s: float
+    #: Frequency of the neutral oscillation [rad/s].
     frequency_rad_s: float
+    #: Index of the root (column of :attr:`PKResult.frequencies_rad_s`).
     root: int
+    #: ``omega b_ref / U`` at the flutter point [-].
     reduced_frequency: float
 
 
@@ -671,10 +663,15 @@ def wing_pk(
 ) -> PKResult:
     """Strip-theory p-k sweep of a wing; flutter refined by bisection to ``speed_tol_m_s``.
 
+    :func:`wing_system` (the modal model's shapes with Theodorsen's strip loads at
+    ``n_gauss`` stations) swept by :func:`pk_sweep`.
+
     Parameters
     ----------
     model : aeroservo.structure.ModalModel
+        The wing's modal model (:func:`aeroservo.structure.build_modal_model`).
     case : aeroservo.config.WingCase
+        Gives the strips' planform and the air density.
     speeds_m_s : array_like, shape (n_speeds,)
         Airspeeds, strictly increasing, >= 0 [m/s].
     n_gauss : int

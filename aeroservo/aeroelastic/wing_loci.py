@@ -51,50 +51,38 @@ REDUCTION_HANKEL_TOL = 1e-6
 
 @dataclasses.dataclass(frozen=True)
 class WingGainLocus:
-    """Gain-scale root locus of the velocity feedback at one speed (:func:`wing_gain_locus`).
+    """Gain-scale root locus of the velocity feedback at one speed (:func:`wing_gain_locus`)."""
 
-    Attributes
-    ----------
-    case_name : str
-    speed_m_s, alpha_rad : float
-        Operating point [m/s], [rad].
-    gains : tuple of float
-        ``(G1, G2)`` as given, in ``gain_convention``.
-    gain_convention : str
-        ``"si"``, ``"thesis"`` or ``"thesis-deg"`` (:mod:`aeroservo.controllers.laws`).
-    actuator_time_constant_s : float
-        First-order actuator lag [s]; 0 = ideal.
-    g1_rad_per_m_s, g2_s : float
-        The gains in SI: [rad/(m/s)], [s].
-    dt_s : float
-        Sample time of the model (one UVLM step) [s].
-    n_states_full, n_states_locus : int
-        States of the full channel and of the model the locus was computed on.
-    reduction_error_bound : float
-        A-priori H-inf bound of the truncation (0 without reduction) [-].
-    full_model_check_rel : float
-        Largest relative distance of a tracked eigenvalue at the largest scale from the
-        eigenvalues of the full closed loop [-].
-    locus : RootLocus
-        The tracked structural branches (``locus.scales`` = the grid of ``k``).
-    natural_frequencies_rad_s : ndarray, shape (n_q,)
-        In-vacuo coupled frequencies of the wing (the figure's window) [rad/s].
-    """
-
+    #: Name of the wing case the locus was computed for.
     case_name: str
+    #: Speed of the operating point [m/s].
     speed_m_s: float
+    #: Angle of attack of the operating point [rad].
     alpha_rad: float
+    #: ``(G1, G2)`` as given, in ``gain_convention``.
     gains: tuple[float, float]
+    #: ``"si"``, ``"thesis"`` or ``"thesis-deg"`` (:mod:`aeroservo.controllers.laws`).
     gain_convention: str
+    #: First-order actuator lag [s]; 0 = ideal.
     actuator_time_constant_s: float
+    #: ``G1`` in SI [rad/(m/s)].
     g1_rad_per_m_s: float
+    #: ``G2`` in SI [s].
     g2_s: float
+    #: Sample time of the model (one UVLM step) [s].
     dt_s: float
+    #: States of the full channel.
     n_states_full: int
+    #: States of the (reduced) model the locus was computed on.
     n_states_locus: int
+    #: A-priori H-inf bound of the truncation (0 without reduction) [-].
     reduction_error_bound: float
+    #: Largest relative distance of a tracked eigenvalue at the largest scale from the
+    #: eigenvalues of the full closed loop [-].
     full_model_check_rel: float
+    #: The tracked structural branches (``locus.scales`` = the grid of ``k``).
     locus: RootLocus
+    #: In-vacuo coupled frequencies of the wing (the figure's window), shape (n_q,) [rad/s].
     natural_frequencies_rad_s: np.ndarray
 
     @property
@@ -306,8 +294,9 @@ def wing_gain_locus(
     Parameters
     ----------
     case : WingCase
+        The wing, linearised at ``speed_m_s`` [m/s] and ``alpha_rad``.
     speed_m_s : float
-        Freestream speed [m/s].
+        Freestream speed of the locus [m/s].
     gains : (float, float)
         ``(G1, G2)`` in ``gain_convention``; SI: G1 [rad/(m/s)], G2 [s].
     scales : array_like, shape (n_scales,)

@@ -22,6 +22,7 @@ from aeroservo.config.schema import (
     Sections,
     SpanTable,
     StructureSettings,
+    TaperedSemispan,
     WingCase,
 )
 
@@ -37,6 +38,7 @@ __all__ = [
     "parse_range",
     "WingCase",
     "Geometry",
+    "TaperedSemispan",
     "Aileron",
     "Sections",
     "SpanTable",

@@ -23,6 +23,7 @@ __all__ = [
     "SECTION_PROPERTY_NAMES",
     "POSITIVE_SECTION_PROPERTIES",
     "SpanTable",
+    "TaperedSemispan",
     "Geometry",
     "Aileron",
     "Sections",
@@ -117,29 +118,15 @@ SECTION_PROPERTY_NAMES: tuple[str, ...] = (
 POSITIVE_SECTION_PROPERTIES: frozenset[str] = frozenset(SECTION_PROPERTY_NAMES) - {"cg_offset_m"}
 
 
-class Geometry(BaseModel):
-    """Planform of the semi-span wing (straight elastic axis along +y, linear taper).
+class TaperedSemispan:
+    """Shape of a linearly tapered semi-span whose elastic axis is straight along +y.
 
-    The elastic axis is the straight line ``x = elastic_axis_chord_frac * root_chord_m``; with
-    taper the leading edge is placed so that the elastic axis stays at the same chord fraction
-    at every station (see ``docs/conventions.md``).
+    The one home of these formulas, for any class with ``semispan_m``, ``root_chord_m``,
+    ``tip_chord_m`` [m] and ``elastic_axis_chord_frac`` [-] (:class:`Geometry`, the UVLM's
+    :class:`~aeroservo.aero.lattice.Planform`). The elastic axis is the line ``x =
+    elastic_axis_chord_frac * root_chord_m``; with taper the leading edge is placed so that the
+    elastic axis stays at the same chord fraction at every station (``docs/conventions.md``).
     """
-
-    model_config = _MODEL_CONFIG
-
-    semispan_m: PositiveFloat
-    root_chord_m: PositiveFloat
-    tip_chord_m: PositiveFloat
-    elastic_axis_chord_frac: OpenFraction
-    root: Literal["symmetry", "isolated"] = "symmetry"
-
-    @model_validator(mode="before")
-    @classmethod
-    def _default_tip_chord(cls, data: Any) -> Any:
-        # A rectangular wing needs only the root chord; the tip chord then equals it.
-        if isinstance(data, dict) and "tip_chord_m" not in data and "root_chord_m" in data:
-            data = {**data, "tip_chord_m": data["root_chord_m"]}
-        return data
 
     @property
     def elastic_axis_x_m(self) -> float:
@@ -148,7 +135,7 @@ class Geometry(BaseModel):
 
     @property
     def area_m2(self) -> float:
-        """Planform area of the semi-span [m^2]."""
+        """Planform area ``(root + tip chord) / 2 * semispan_m`` of the modelled wing [m^2]."""
         return 0.5 * (self.root_chord_m + self.tip_chord_m) * self.semispan_m
 
     @property
@@ -189,6 +176,29 @@ class Geometry(BaseModel):
     def trailing_edge_x_m(self, y_m: np.ndarray | float) -> np.ndarray:
         """Trailing-edge position (body x, aft positive) at span stations [m]."""
         return self.leading_edge_x_m(y_m) + self.chord_m(y_m)
+
+
+class Geometry(TaperedSemispan, BaseModel):
+    """Planform of the semi-span wing (straight elastic axis along +y, linear taper).
+
+    Its shape (chords, edges, elastic axis, area) is :class:`TaperedSemispan`'s.
+    """
+
+    model_config = _MODEL_CONFIG
+
+    semispan_m: PositiveFloat
+    root_chord_m: PositiveFloat
+    tip_chord_m: PositiveFloat
+    elastic_axis_chord_frac: OpenFraction
+    root: Literal["symmetry", "isolated"] = "symmetry"
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_tip_chord(cls, data: Any) -> Any:
+        # A rectangular wing needs only the root chord; the tip chord then equals it.
+        if isinstance(data, dict) and "tip_chord_m" not in data and "root_chord_m" in data:
+            data = {**data, "tip_chord_m": data["root_chord_m"]}
+        return data
 
 
 class Aileron(BaseModel):

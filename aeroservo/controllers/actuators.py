@@ -33,21 +33,6 @@ ACTUATOR_HOLDS = ("foh", "zoh")
 class Actuator:
     """Aileron actuator: ideal, first-order lag or second order, with deflection and rate limits.
 
-    Parameters
-    ----------
-    time_constant_s : float
-        First-order lag time constant [s]; 0 (and no natural frequency) means an ideal
-        actuator, as in the thesis.
-    max_deflection_rad : float
-        Deflection limit, symmetric [rad].
-    max_rate_rad_s : float
-        Rate limit, symmetric [rad/s].
-    natural_frequency_rad_s : float
-        Second-order actuator: natural frequency [rad/s] (> 0 selects it; then
-        ``time_constant_s`` must be 0).
-    damping_ratio : float
-        Second-order actuator: damping ratio (> 0).
-
     Notes
     -----
     First-order lag: ``beta_dot = clip((sat(cmd) - beta) / tau, -rate, rate)``, held at zero
@@ -58,10 +43,17 @@ class Actuator:
     ``beta' = clip(r, -rate, rate)``, zero on a deflection stop when pushed further.
     """
 
+    #: First-order lag time constant [s]; 0 (and no natural frequency) means an ideal
+    #: actuator, as in the thesis.
     time_constant_s: float = 0.0
+    #: Deflection limit, symmetric [rad].
     max_deflection_rad: float = math.radians(15.0)
+    #: Rate limit, symmetric [rad/s].
     max_rate_rad_s: float = math.radians(200.0)
+    #: Second-order actuator: natural frequency [rad/s] (> 0 selects it; then
+    #: ``time_constant_s`` must be 0).
     natural_frequency_rad_s: float = 0.0
+    #: Second-order actuator: damping ratio (> 0).
     damping_ratio: float = 0.7
 
     def __post_init__(self):

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroservo import signals
+from aeroservo.config.checks import finite_number
 from aeroservo.controllers.base import Controller, check_sensors, finite_matrix, tustin
 from aeroservo.errors import CaseError
 
@@ -161,16 +162,6 @@ class VelocityFeedback(Controller):
         }
 
 
-def _finite(value, field_name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise CaseError(f"{field_name} = {value!r}: must be a finite number") from None
-    if not math.isfinite(value):
-        raise CaseError(f"{field_name} = {value!r}: must be a finite number")
-    return value
-
-
 @dataclass(frozen=True, eq=False)
 class StaticOutputFeedback(Controller):
     """``u = K y``: one gain row on any set of sensors, optionally scheduled in speed.
@@ -204,7 +195,7 @@ class StaticOutputFeedback(Controller):
         object.__setattr__(self, "sensors", names)
         m = len(names)
         object.__setattr__(self, "gains", finite_matrix(self.gains, "gains", (1, m)))
-        object.__setattr__(self, "on_time_s", _finite(self.on_time_s, "on_time_s"))
+        object.__setattr__(self, "on_time_s", finite_number(self.on_time_s, "on_time_s"))
         if (self.schedule_speeds_m_s is None) != (self.schedule_gains is None):
             raise CaseError("gain_schedule needs both speeds_m_s and gains")
         if self.schedule_speeds_m_s is not None:
@@ -230,7 +221,7 @@ class StaticOutputFeedback(Controller):
         """The unscheduled law at ``speed_m_s`` [m/s] (gains linear in speed)."""
         if not self.scheduled:
             return self
-        speed = _finite(speed_m_s, "speed_m_s")
+        speed = finite_number(speed_m_s, "speed_m_s")
         row = [
             np.interp(speed, self.schedule_speeds_m_s, self.schedule_gains[:, j])
             for j in range(len(self.sensors))
@@ -312,7 +303,7 @@ class StateSpaceController(Controller):
         object.__setattr__(self, "B", finite_matrix(self.B, "statespace.B", (n, m)))
         object.__setattr__(self, "C", finite_matrix(self.C, "statespace.C", (1, n)))
         object.__setattr__(self, "D", finite_matrix(self.D, "statespace.D", (1, m)))
-        dt = _finite(self.dt_s, "statespace.dt_s")
+        dt = finite_number(self.dt_s, "statespace.dt_s")
         if dt < 0:
             raise CaseError(f"statespace.dt_s = {dt!r}: must be 0 (continuous) or > 0 [s]")
         object.__setattr__(self, "dt_s", dt)
@@ -320,7 +311,7 @@ class StateSpaceController(Controller):
         if len(states) != n:
             raise CaseError(f"statespace.states has {len(states)} names; A has {n} states")
         object.__setattr__(self, "states", states)
-        object.__setattr__(self, "on_time_s", _finite(self.on_time_s, "on_time_s"))
+        object.__setattr__(self, "on_time_s", finite_number(self.on_time_s, "on_time_s"))
 
     @property
     def continuous(self) -> bool:
@@ -335,7 +326,7 @@ class StateSpaceController(Controller):
         if not self.continuous:
             self.check_sample_time(dt_s)
             return self
-        dt = _finite(dt_s, "dt_s")
+        dt = finite_number(dt_s, "dt_s")
         if dt <= 0:
             raise CaseError(f"dt_s = {dt!r}: a sample time must be > 0 [s]")
         Ad, Bd, Cd, Dd = tustin(self.A, self.B, self.C, self.D, dt)

@@ -62,24 +62,17 @@ Rhs = Callable[[float, np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class StepState:
-    """The solution at one whole time step.
+    """The solution at one whole time step."""
 
-    Attributes
-    ----------
-    t : float
-        Time [s].
-    y : ndarray, shape (n_states,)
-        State vector.
-    ydot : ndarray, shape (n_states,)
-        ``f(t, y)`` evaluated at this very state (for Hamming: the final evaluation).
-    carried : object
-        Hidden, non-integrated state returned by a :class:`CarriedRhs` at its evaluation at
-        ``(t, y)`` (e.g. the UVLM wake after shedding with these loads); ``None`` otherwise.
-    """
-
+    #: Time [s].
     t: float
+    #: State vector, shape (n_states,).
     y: np.ndarray
+    #: ``f(t, y)`` evaluated at this very state (for Hamming: the final evaluation), shape
+    #: (n_states,).
     ydot: np.ndarray
+    #: Hidden, non-integrated state returned by a :class:`CarriedRhs` at its evaluation at
+    #: ``(t, y)`` (e.g. the UVLM wake after shedding with these loads); ``None`` otherwise.
     carried: Any = None
 
 

@@ -241,23 +241,19 @@ class AeroStep:
         return self.law.update(self.t_s, self.sensed, self.controller_state)
 
 
-@dataclass
-class _Channels:
-    """Per-step records, appended only for accepted steps."""
+#: The per-step records of a march, one list each.
+_CHANNEL_NAMES = (
+    *("t", "q", "qdot", "qddot", "beta_cmd", "beta", "beta_rate"),
+    *("CL", "lift", "rbm", "gust", "sensors", "corrector_iterations"),
+)
 
-    t: list = field(default_factory=list)
-    q: list = field(default_factory=list)
-    qdot: list = field(default_factory=list)
-    qddot: list = field(default_factory=list)
-    beta_cmd: list = field(default_factory=list)
-    beta: list = field(default_factory=list)
-    beta_rate: list = field(default_factory=list)
-    CL: list = field(default_factory=list)
-    lift: list = field(default_factory=list)
-    rbm: list = field(default_factory=list)
-    gust: list = field(default_factory=list)
-    sensors: list = field(default_factory=list)
-    corrector_iterations: list = field(default_factory=list)
+
+class _Channels:
+    """Per-step records (a list per :data:`_CHANNEL_NAMES`), appended only for accepted steps."""
+
+    def __init__(self):
+        for name in _CHANNEL_NAMES:
+            setattr(self, name, [])
 
 
 @dataclass(frozen=True)
@@ -449,6 +445,16 @@ def _record(system, ch: _Channels, coupled: _Coupled, state, report) -> None:
     ch.corrector_iterations.append(report.corrector_iterations)
 
 
+#: The march's signals whose description says more than the vocabulary's
+#: (:data:`aeroservo.signals.DESCRIPTIONS`): how the march computes them.
+_MARCH_DESCRIPTIONS = {
+    signals.ACTUATOR_RATE: "aileron (surface) rate: the backward difference over the step "
+    "(ideal actuator) or the actuator state's derivative",
+    signals.ROOT_BENDING_MOMENT: "root bending moment by force summation (aero - weight - inertia)",
+    signals.GUST_VELOCITY: "vertical gust velocity at the root leading edge",
+}
+
+
 def _dataset(
     system, ch: _Channels, settings: MarchSettings, completed: bool, stop_reason: str, passes: int
 ):
@@ -461,47 +467,31 @@ def _dataset(
     tip_b = q[:, : system.n_bending] @ system.tip.bending[0]
     tip_t = q[:, system.n_bending :] @ system.tip.torsion[0]
     sens = {k: np.array([s[k] for s in ch.sensors]) for k in (ch.sensors[0] if ch.sensors else {})}
+    histories = {
+        signals.TIP_TWIST: tip_t,
+        signals.AILERON_COMMAND: np.array(ch.beta_cmd),
+        signals.AILERON_DEFLECTION: np.array(ch.beta),
+        signals.ACTUATOR_RATE: np.array(ch.beta_rate),
+        signals.CL: np.array(ch.CL),
+        signals.LIFT: np.array(ch.lift),
+        signals.ROOT_BENDING_MOMENT: np.array(ch.rbm),
+        signals.GUST_VELOCITY: np.array(ch.gust),
+    }
     channels = {
         "tip_bending_pct": (
             100.0 * tip_b / span,
             "%",
             "tip deflection as a percentage of the semi-span",
         ),
-        "tip_twist_rad": (tip_t, "rad", "tip twist, nose-up positive"),
-        "aileron_command_rad": (
-            np.array(ch.beta_cmd),
-            "rad",
-            "aileron command, trailing edge down positive",
-        ),
-        "aileron_deflection_rad": (
-            np.array(ch.beta),
-            "rad",
-            "aileron deflection, trailing edge down positive",
-        ),
-        signals.ACTUATOR_RATE: (
-            np.array(ch.beta_rate),
-            "rad/s",
-            "aileron (surface) rate: the backward difference over the step (ideal actuator) "
-            "or the actuator state's derivative",
-        ),
-        "CL": (np.array(ch.CL), "1", "lift coefficient of the modelled wing"),
-        "lift_N": (np.array(ch.lift), "N", "lift of the modelled wing"),
-        "root_bending_moment_N_m": (
-            np.array(ch.rbm),
-            "N m",
-            "root bending moment by force summation (aero - weight - inertia)",
-        ),
-        "gust_velocity_m_s": (
-            np.array(ch.gust),
-            "m/s",
-            "vertical gust velocity at the root leading edge",
-        ),
-        "corrector_iterations": (
-            np.array(ch.corrector_iterations),
-            "1",
-            "Hamming corrector passes",
-        ),
     }
+    for key, values in histories.items():
+        description = _MARCH_DESCRIPTIONS.get(key, signals.DESCRIPTIONS[key])
+        channels[key] = (values, signals.UNITS[key], description)
+    channels["corrector_iterations"] = (
+        np.array(ch.corrector_iterations),
+        "1",
+        "Hamming corrector passes",
+    )
     for key in (*signals.VELOCITY_SENSORS, *signals.ACCELERATION_SENSORS):
         if key in sens:
             channels[key] = (
@@ -552,20 +542,23 @@ def _check_limits(system, settings: MarchSettings, state, step: int) -> None:
         raise DivergenceError(f"step {step}: the state became NaN/inf", step=step, cause="nan")
     frac = system.tip_bending_m(q) / system.case.geometry.semispan_m
     if abs(frac) > settings.max_tip_bending_frac:
-        raise ModelRangeError(
-            f"step {step} (t = {state.t:.4f} s): tip deflection {100 * frac:.1f} % of the "
-            f"semi-span exceeds the model's range ({100 * settings.max_tip_bending_frac:.0f} %)",
-            step=step,
-            cause="deflection beyond validity",
-        )
+        what = f"tip deflection {100 * frac:.1f} % of the semi-span"
+        allowed = f"{100 * settings.max_tip_bending_frac:.0f} %"
+        raise _beyond_range(step, state, what, allowed, "deflection")
     twist = system.tip_twist_rad(q)
     if abs(twist) > settings.max_tip_twist_rad:
-        raise ModelRangeError(
-            f"step {step} (t = {state.t:.4f} s): tip twist {math.degrees(twist):.1f} deg exceeds "
-            f"the model's range ({math.degrees(settings.max_tip_twist_rad):.0f} deg)",
-            step=step,
-            cause="twist beyond validity",
-        )
+        what = f"tip twist {math.degrees(twist):.1f} deg"
+        allowed = f"{math.degrees(settings.max_tip_twist_rad):.0f} deg"
+        raise _beyond_range(step, state, what, allowed, "twist")
+
+
+def _beyond_range(step: int, state, what: str, allowed: str, quantity: str) -> ModelRangeError:
+    """The error of a step whose ``what`` exceeds the model's range ``allowed``."""
+    return ModelRangeError(
+        f"step {step} (t = {state.t:.4f} s): {what} exceeds the model's range ({allowed})",
+        step=step,
+        cause=f"{quantity} beyond validity",
+    )
 
 
 def _save_checkpoint(
@@ -738,7 +731,7 @@ def simulate(
         raise DivergenceError(f"the run stopped before its first step: {stop_reason}", step=0)
     # trim to n_steps + 1 samples (the start produces 4 states)
     n_keep = min(len(ch.t), settings.n_steps + 1)
-    for name in ch.__dataclass_fields__:
+    for name in _CHANNEL_NAMES:
         setattr(ch, name, getattr(ch, name)[:n_keep])
     dataset = _dataset(system, ch, settings, completed, stop_reason, passes)
     return MarchResult(dataset, completed, stop_reason, n_keep - 1, last_history=history)

@@ -20,21 +20,14 @@ __all__ = ["CaseRun", "run_march"]
 
 @dataclasses.dataclass(frozen=True)
 class CaseRun:
-    """A march of a case and the system it ran on.
+    """A march of a case and the system it ran on."""
 
-    Attributes
-    ----------
-    system : AeroelasticSystem
-        The coupled system (``system.dt_s`` is the step [s]).
-    result : MarchResult
-        Dataset, ``completed``, ``stop_reason``, ``steps``.
-    settings : MarchSettings
-        The settings it ran with (``settings.n_steps`` the steps requested,
-        ``settings.controller`` the law flown).
-    """
-
+    #: The coupled system (``system.dt_s`` is the step [s]).
     system: AeroelasticSystem
+    #: The march's outcome: dataset, ``completed``, ``stop_reason``, ``steps``.
     result: MarchResult
+    #: The settings it ran with (``settings.n_steps`` the steps requested,
+    #: ``settings.controller`` the law flown).
     settings: MarchSettings
 
 
@@ -79,11 +72,9 @@ def run_march(
 
     Parameters
     ----------
-    case : WingCase
-    speed_m_s : float
-        Freestream speed [m/s].
-    alpha_rad : float
-        Root angle of attack [rad] (not used with ``trim_lift_N``).
+    case, speed_m_s, alpha_rad
+        As for :class:`~aeroservo.coupled.system.AeroelasticSystem` (``alpha_rad`` is not
+        used with ``trim_lift_N``).
     trim_lift_N : float, optional
         Fly at the root angle whose static equilibrium carries this lift [N]
         (:func:`aeroservo.coupled.trim.trim_alpha` from :func:`~aeroservo.coupled.trim.

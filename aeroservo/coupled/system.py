@@ -90,8 +90,9 @@ def choose_time_step(case, speed_m_s: float, omega_max_rad_s: float) -> TimeStep
     Parameters
     ----------
     case : WingCase
+        Its ``discretisation`` (the rule, an explicit step) and lattice (the panel chord).
     speed_m_s : float
-        Freestream speed [m/s].
+        Freestream speed: one panel chord of travel takes ``panel_chord / speed_m_s`` [m/s].
     omega_max_rad_s : float
         Highest in-vacuo natural frequency of the modal model [rad/s].
 

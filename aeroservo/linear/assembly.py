@@ -31,19 +31,15 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True)
 class StepMaps:
-    """``G_k = CG x_k + DG u_k`` and ``phi_k = CP x_k + DP u_k`` (dense rows).
+    """``G_k = CG x_k + DG u_k`` and ``phi_k = CP x_k + DP u_k`` (dense rows)."""
 
-    Attributes
-    ----------
-    CG : ndarray, shape (n_bound, n_states)
-    DG : ndarray, shape (n_bound, n_inputs)
-    CP : ndarray, shape (n_phi, n_states)
-    DP : ndarray, shape (n_phi, n_inputs)
-    """
-
+    #: Bound circulations G_k from the state, shape (n_bound, n_states).
     CG: np.ndarray
+    #: Bound circulations G_k from the inputs, shape (n_bound, n_inputs).
     DG: np.ndarray
+    #: The load functional phi_k from the state, shape (n_phi, n_states).
     CP: np.ndarray
+    #: The load functional phi_k from the inputs, shape (n_phi, n_inputs).
     DP: np.ndarray
 
 

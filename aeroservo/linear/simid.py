@@ -492,15 +492,10 @@ def identify_from_simulator(
 
     Parameters
     ----------
-    case : WingCase
-        Validated case.
-    speed_m_s : float
-        Freestream speed [m/s].
-    alpha_rad : float
-        Root angle of attack [rad].
+    case, speed_m_s, alpha_rad, curvature
+        The flight condition marched, as for :class:`~aeroservo.coupled.AeroelasticSystem`.
     settings : SimIdSettings, optional
-    curvature : {"linear", "nonlinear"}, optional
-        Overrides ``case.structure.curvature``.
+        Excitations, their sizes and the record length (default: ``SimIdSettings()``).
     progress : callable, optional
         ``progress(run, n_runs, step, n_steps)`` during the marches.
 

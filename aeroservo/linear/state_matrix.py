@@ -35,7 +35,10 @@ class StateLayout:
 
     ``x = [q, qdot, wake rings (row-major, youngest row first), bound rings of the previous
     step, bound rings two steps back (``circulation_rate = "bdf2"`` only), beta_prev (absent
-    without an aileron), load_prev, q_hist rows]``.
+    without an aileron), load_prev, q_hist rows]``. Each group after ``q, qdot`` is an
+    attribute holding its slice of ``x`` (set on creation): ``wake``, ``bound``, ``bound2``
+    (G_(k-2), a copy of ``bound`` one step on; empty with the backward dG/dt), ``beta_prev``
+    (the previous aileron deflection; empty without an aileron), ``load_prev`` and ``q_hist``.
     """
 
     n_q: int
@@ -48,6 +51,19 @@ class StateLayout:
     #: (``bdf2``), 0 with the backward difference.
     n_bound2: int = 0
 
+    def __post_init__(self):
+        start = self.n_y
+        for name, size in (
+            ("wake", self.n_wake),
+            ("bound", self.n_bound),
+            ("bound2", self.n_bound2),
+            ("beta_prev", self.n_beta),
+            ("load_prev", self.n_q),
+            ("q_hist", self.n_hist * self.n_q),
+        ):
+            object.__setattr__(self, name, slice(start, start + size))
+            start += size
+
     @property
     def n_y(self) -> int:
         """Structural states ``q, qdot``."""
@@ -59,38 +75,8 @@ class StateLayout:
         return self.n_rows * self.n_edge
 
     @property
-    def wake(self) -> slice:
-        return slice(self.n_y, self.n_y + self.n_wake)
-
-    @property
-    def bound(self) -> slice:
-        s = self.n_y + self.n_wake
-        return slice(s, s + self.n_bound)
-
-    @property
-    def bound2(self) -> slice:
-        """G_(k-2) (empty slice with the backward dG/dt); a copy of ``bound`` one step on."""
-        s = self.bound.stop
-        return slice(s, s + self.n_bound2)
-
-    @property
-    def beta_prev(self) -> slice:
-        """The previous aileron deflection (empty slice for a wing without an aileron)."""
-        s = self.bound2.stop
-        return slice(s, s + self.n_beta)
-
-    @property
-    def load_prev(self) -> slice:
-        s = self.beta_prev.stop
-        return slice(s, s + self.n_q)
-
-    @property
-    def q_hist(self) -> slice:
-        s = self.load_prev.stop
-        return slice(s, s + self.n_hist * self.n_q)
-
-    @property
     def n_states(self) -> int:
+        """Length of the state vector."""
         return self.q_hist.stop
 
     def shifted_wake(self) -> np.ndarray:

@@ -98,24 +98,17 @@ _SVD_FLOOR = 1e-14
 
 @dataclasses.dataclass(frozen=True)
 class IdentificationResult:
-    """An identified discrete model with its Hankel singular values.
+    """An identified discrete model with its Hankel singular values."""
 
-    Attributes
-    ----------
-    system : control.StateSpace
-        Identified model with sample time ``dt`` (for :func:`free_response_modes`, ``B`` is
-        the identified initial state ``x_0`` and ``D = 0``).
-    singular_values : ndarray, shape (n_sv,)
-        Singular values of the block Hankel matrix ``H_0``, decreasing.
-    order : int
-        Chosen model order.
-    markov : ndarray, shape (n_markov, n_outputs, n_inputs)
-        Markov parameters used (``Y_0 = D``, ``Y_k = C A^{k-1} B``).
-    """
-
+    #: Identified model with sample time ``dt`` (for :func:`free_response_modes`, ``B`` is the
+    #: identified initial state ``x_0`` and ``D = 0``).
     system: ct.StateSpace
+    #: Singular values of the block Hankel matrix ``H_0``, decreasing, shape (n_sv,).
     singular_values: np.ndarray
+    #: Chosen model order.
     order: int
+    #: Markov parameters used (``Y_0 = D``, ``Y_k = C A^{k-1} B``), shape
+    #: (n_markov, n_outputs, n_inputs).
     markov: np.ndarray
 
     @property
@@ -554,6 +547,9 @@ def free_response_modes(
     n_cols: int | None = None,
 ) -> IdentificationResult:
     """Identify eigenvalues from a free (initial-condition) response ``y_k = C A^k x_0``.
+
+    The free response is the pulse response of the system ``(A, B = x_0, C)`` one step
+    late (``y_k = Y_{k+1}``), so the realisation of :func:`era` identifies ``A`` and ``C``.
 
     Parameters
     ----------

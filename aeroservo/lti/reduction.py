@@ -85,32 +85,22 @@ _TIE_RTOL = 1e-10
 
 @dataclasses.dataclass(frozen=True)
 class ReductionResult:
-    """A reduced model and what is known about its error.
+    """A reduced model and what is known about its error."""
 
-    Attributes
-    ----------
-    system : control.StateSpace
-        The reduced model: same sample time and input/output labels as the original.
-    method : str
-        ``"balanced"`` or ``"modal"``.
-    hankel_singular_values : ndarray, shape (n_stable,)
-        Hankel singular values of the stable part of the original system, decreasing
-        (balanced truncation; empty for modal truncation).
-    error_bound : float
-        A-priori bound on the H-infinity norm of the error, ``2 sum of the discarded
-        sigma_i`` (balanced truncation); NaN for modal truncation, which has none.
-    n_unstable : int
-        Number of unstable (or marginal) eigenvalues kept exactly.
-    discarded_eigenvalues : ndarray, complex
-        Eigenvalues removed (modal truncation; empty for balanced truncation, whose reduced
-        eigenvalues are not a subset of the original ones).
-    """
-
+    #: The reduced model: same sample time and input/output labels as the original.
     system: ct.StateSpace
+    #: ``"balanced"`` or ``"modal"``.
     method: str
+    #: Hankel singular values of the stable part of the original system, decreasing, shape
+    #: (n_stable,) (balanced truncation; empty for modal truncation).
     hankel_singular_values: np.ndarray
+    #: A-priori bound on the H-infinity norm of the error, ``2 sum of the discarded sigma_i``
+    #: (balanced truncation); NaN for modal truncation, which has none.
     error_bound: float
+    #: Number of unstable (or marginal) eigenvalues kept exactly.
     n_unstable: int
+    #: Eigenvalues removed, complex (modal truncation; empty for balanced truncation, whose
+    #: reduced eigenvalues are not a subset of the original ones).
     discarded_eigenvalues: np.ndarray
 
     @property

@@ -50,8 +50,10 @@ __all__ = [
     "crossing",
     "damping_ratio",
     "discrete_to_continuous",
+    "drive_search",
     "growth_rate_indicator",
     "natural_frequency_rad_s",
+    "sign_change_search",
     "track_eigenvalues",
 ]
 
@@ -541,6 +543,65 @@ def crossing(speeds, values, level: float = 0.0, direction: str = "any") -> floa
                 return float(x[i + 1])
             return float(x[i] + (x[i + 1] - x[i]) * a / (a - b))
     return None
+
+
+def sign_change_search(lo: float, hi: float, f_lo: float, f_hi: float, tol: float):
+    """Bisect a bracket of a downward sign change, each value supplied by the caller.
+
+    A generator, so that the caller decides how a value is computed (directly, or in rounds of
+    a parallel map): it yields each midpoint and takes the function's value there through
+    ``send``; a non-finite value ends the bisection. Its return value is the zero of the
+    straight line through the final bracket's ends (their midpoint when the two values are
+    equal). :func:`drive_search` runs it with a function.
+
+    Parameters
+    ----------
+    lo, hi : float
+        Bracket, ``lo < hi``, in the units of the parameter.
+    f_lo, f_hi : float
+        The function at ``lo`` (> 0) and at ``hi`` (<= 0).
+    tol : float
+        Bracket width at which the bisection stops, in the units of the parameter.
+
+    Returns
+    -------
+    generator
+        Yields floats, returns a float.
+
+    Examples
+    --------
+    >>> from aeroservo.lti.tracking import drive_search, sign_change_search
+    >>> search = sign_change_search(0.0, 2.0, 1.0, -3.0, tol=1e-9)
+    >>> round(drive_search(search, lambda x: 1.0 - x * x), 6)
+    1.0
+    """
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        value = yield mid
+        if not math.isfinite(value):
+            break
+        if value > 0:
+            lo, f_lo = mid, value
+        else:
+            hi, f_hi = mid, value
+    return float(lo + (f_lo / (f_lo - f_hi) if f_lo != f_hi else 0.5) * (hi - lo))
+
+
+def drive_search(search, fn: Callable[[float], float]):
+    """Run a search generator (:func:`sign_change_search`) with ``fn``; its return value.
+
+    Examples
+    --------
+    >>> from aeroservo.lti.tracking import drive_search, sign_change_search
+    >>> drive_search(sign_change_search(0.0, 1.0, 1.0, -1.0, tol=2.0), abs)
+    0.5
+    """
+    try:
+        x = next(search)
+        while True:
+            x = search.send(fn(x))
+    except StopIteration as stop:
+        return stop.value
 
 
 @dataclasses.dataclass(frozen=True)

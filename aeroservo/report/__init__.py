@@ -16,62 +16,10 @@ Examples
 ('report.html', 'PASS')
 """
 
-from aeroservo.report.browser import (
-    BrowserCheck,
-    BrowserError,
-    check_in_browser,
-    find_chromium,
-    screenshot,
-)
-from aeroservo.report.model import (
-    ActuatorUsage,
-    ControllerSummary,
-    FlutterBranches,
-    GustRMS,
-    MarginsVsSpeed,
-    PlantSummary,
-    Reduction,
-    Report,
-    ReportError,
-    Requirement,
-    RootLocusData,
-    VerificationRun,
-    requirement,
-    unit_of,
-)
-from aeroservo.report.writer import (
-    ReportFiles,
-    read_report,
-    render_html,
-    report_from_dict,
-    report_to_dict,
-    write_report,
-)
+# The package exports what its modules export (each module's ``__all__`` is the one list).
+from aeroservo.report import browser, model, writer
+from aeroservo.report.browser import *  # noqa: F403
+from aeroservo.report.model import *  # noqa: F403
+from aeroservo.report.writer import *  # noqa: F403
 
-__all__ = [
-    "ActuatorUsage",
-    "BrowserCheck",
-    "BrowserError",
-    "ControllerSummary",
-    "FlutterBranches",
-    "GustRMS",
-    "MarginsVsSpeed",
-    "PlantSummary",
-    "Reduction",
-    "Report",
-    "ReportError",
-    "ReportFiles",
-    "Requirement",
-    "RootLocusData",
-    "VerificationRun",
-    "check_in_browser",
-    "find_chromium",
-    "read_report",
-    "render_html",
-    "report_from_dict",
-    "report_to_dict",
-    "requirement",
-    "screenshot",
-    "unit_of",
-    "write_report",
-]
+__all__ = [*browser.__all__, *model.__all__, *writer.__all__]

@@ -287,6 +287,9 @@ def time_history_figure(run: VerificationRun) -> bytes:
 def gust_rms_figure(gust: GustRMS) -> bytes:
     """Closed-loop RMS as a percentage of open-loop RMS, per signal (100 % = no change).
 
+    One bar per signal, green at or below 100 %, red above; a signal whose open-loop RMS
+    is 0 has no ratio and says so.
+
     Examples
     --------
     >>> from aeroservo.report.figures import gust_rms_figure, png_size
@@ -317,6 +320,8 @@ def gust_rms_figure(gust: GustRMS) -> bytes:
 
 def actuator_figure(actuator: ActuatorUsage) -> bytes:
     """Peak deflection and rate per run as a percentage of their limits.
+
+    Two panels (deflection, rate) of one bar per run, red past the limit's dotted line.
 
     Examples
     --------

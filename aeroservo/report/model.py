@@ -627,38 +627,30 @@ class MarginsVsSpeed:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class VerificationRun:
-    """One nonlinear verification march beside the linear closed-loop prediction.
+    """One nonlinear verification march beside the linear closed-loop prediction."""
 
-    Attributes
-    ----------
-    name : str
-        Run label (``"125 m/s, 1-cos gust"``).
-    speed_m_s : float
-    disturbance : str
-        What excited the run (``"tip twist kick 0.5 deg"``, ``"von Karman, sigma 1 m/s"``).
-    time_s : ndarray, shape (n_steps,)
-    linear, nonlinear : mapping of str to ndarray, shape (n_steps,)
-        Signal name -> history, SI; a signal may be in one of them only.
-    linear_damping_ratio, nonlinear_damping_ratio : float or None
-        Predicted and fitted damping of the dominant mode [1].
-    frequency_rad_s : float or None
-        Fitted frequency of the dominant mode [rad/s].
-    passed : bool or None
-        Whether the run met its requirements (None: not judged).
-    units : mapping of str to str
-        Units of signals outside the project's vocabulary.
-    """
-
+    #: Run label (``"125 m/s, 1-cos gust"``).
     name: str
+    #: Freestream speed of the march [m/s].
     speed_m_s: float
+    #: Sample times of every history, shape (n_steps,) [s].
     time_s: Any
+    #: Signal name -> linear closed-loop prediction, SI, each shape (n_steps,); a signal may
+    #: be in one of ``linear`` and ``nonlinear`` only.
     linear: Mapping[str, Any]
+    #: Signal name -> history of the nonlinear march, SI, each shape (n_steps,).
     nonlinear: Mapping[str, Any]
+    #: What excited the run (``"tip twist kick 0.5 deg"``, ``"von Karman, sigma 1 m/s"``).
     disturbance: str = ""
+    #: Damping of the dominant mode predicted by the linear model [1].
     linear_damping_ratio: float | None = None
+    #: Damping of the dominant mode fitted to the march [1].
     nonlinear_damping_ratio: float | None = None
+    #: Fitted frequency of the dominant mode [rad/s].
     frequency_rad_s: float | None = None
+    #: Whether the run met its requirements (None: not judged).
     passed: bool | None = None
+    #: Units of signals outside the project's vocabulary.
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
@@ -704,27 +696,21 @@ class VerificationRun:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class GustRMS:
-    """RMS responses to one gust case, open loop beside closed loop.
+    """RMS responses to one gust case, open loop beside closed loop."""
 
-    Attributes
-    ----------
-    case : str
-        The gust (``"von Karman, sigma 1 m/s, L 762 m, seed 3"``).
-    speed_m_s : float
-    signals : tuple of str, length n_signals
-    open_loop_rms, closed_loop_rms : ndarray, shape (n_signals,)
-        RMS about the equilibrium, SI.
-    source : str
-        ``"nonlinear march"`` or ``"linear model"``.
-    units : mapping of str to str
-    """
-
+    #: The gust (``"von Karman, sigma 1 m/s, L 762 m, seed 3"``).
     case: str
+    #: Freestream speed of the gust runs [m/s].
     speed_m_s: float
+    #: Names of the signals compared (tuple of str, length n_signals).
     signals: tuple
+    #: Open-loop RMS about the equilibrium, SI, shape (n_signals,).
     open_loop_rms: Any
+    #: Closed-loop RMS about the equilibrium, SI, shape (n_signals,).
     closed_loop_rms: Any
+    #: ``"nonlinear march"`` or ``"linear model"``.
     source: str = "nonlinear march"
+    #: Units of signals outside the project's vocabulary.
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
@@ -820,49 +806,41 @@ class ActuatorUsage:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Report:
-    """Everything the clearance report shows; every section optional.
+    """Everything the clearance report shows; every section optional."""
 
-    Attributes
-    ----------
-    title : str
-    case_name : str
-    created_utc : str
-        ISO 8601 time stamp (the writer does not invent one).
-    summary : str
-        A paragraph written by the workflow (what was designed, how).
-    spec : mapping or None
-        The design spec as loaded (JSON-compatible values).
-    plant : PlantSummary or None
-    controller : ControllerSummary or None
-    requirements : tuple of Requirement
-    open_loop_flutter, closed_loop_flutter : FlutterBranches or None
-    root_loci : tuple of RootLocusData
-    margins : MarginsVsSpeed or None
-    runs : tuple of VerificationRun
-    gust_rms : tuple of GustRMS
-    actuator : ActuatorUsage or None
-    stage_seconds : mapping of str to float
-        Wall time per stage, in order (``{"design": 41.2, "verify": 95.0}``) [s].
-    notes : tuple of str
-        Findings the workflow wants in the summary (``"aileron authority: ..."``).
-    """
-
+    #: Heading of the report.
     title: str = "Clearance report"
+    #: Name of the wing case the report is about.
     case_name: str = ""
+    #: ISO 8601 time stamp (the writer does not invent one).
     created_utc: str = ""
+    #: A paragraph written by the workflow (what was designed, how).
     summary: str = ""
+    #: The design spec as loaded (JSON-compatible values).
     spec: Mapping[str, Any] | None = None
+    #: The design plant's section (signals, sample time, reductions).
     plant: PlantSummary | None = None
+    #: The designed law's section.
     controller: ControllerSummary | None = None
+    #: The requirement table, tuple of :class:`Requirement`.
     requirements: tuple = ()
+    #: V-g and V-omega branches of the open loop.
     open_loop_flutter: FlutterBranches | None = None
+    #: V-g and V-omega branches with the designed law closed.
     closed_loop_flutter: FlutterBranches | None = None
+    #: Gain-scaled root loci, tuple of :class:`RootLocusData`.
     root_loci: tuple = ()
+    #: Stability margins versus speed.
     margins: MarginsVsSpeed | None = None
+    #: Nonlinear verification marches, tuple of :class:`VerificationRun`.
     runs: tuple = ()
+    #: Gust RMS comparisons, tuple of :class:`GustRMS`.
     gust_rms: tuple = ()
+    #: Peak aileron deflection and rate against the limits.
     actuator: ActuatorUsage | None = None
+    #: Wall time per stage, in order (``{"design": 41.2, "verify": 95.0}``) [s].
     stage_seconds: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    #: Findings the workflow wants in the summary (``"aileron authority: ..."``).
     notes: tuple = ()
 
     def __post_init__(self):

@@ -20,22 +20,8 @@ import jinja2
 import numpy as np
 
 from aeroservo.fileio import atomic_write
-from aeroservo.report import figures
-from aeroservo.report.model import (
-    ActuatorUsage,
-    ControllerSummary,
-    FlutterBranches,
-    GustRMS,
-    MarginsVsSpeed,
-    PlantSummary,
-    Reduction,
-    Report,
-    ReportError,
-    Requirement,
-    RootLocusData,
-    VerificationRun,
-    unit_of,
-)
+from aeroservo.report import figures, model
+from aeroservo.report.model import Report, ReportError, unit_of
 
 __all__ = [
     "FORMAT",
@@ -123,21 +109,23 @@ def report_to_dict(report: Report) -> dict:
     return data
 
 
+#: Report fields holding one section, and the section's class.
 _SECTIONS = {
-    "plant": PlantSummary,
-    "controller": ControllerSummary,
-    "open_loop_flutter": FlutterBranches,
-    "closed_loop_flutter": FlutterBranches,
-    "margins": MarginsVsSpeed,
-    "actuator": ActuatorUsage,
+    "plant": model.PlantSummary,
+    "controller": model.ControllerSummary,
+    "open_loop_flutter": model.FlutterBranches,
+    "closed_loop_flutter": model.FlutterBranches,
+    "margins": model.MarginsVsSpeed,
+    "actuator": model.ActuatorUsage,
 }
+#: (class, field) holding a tuple of sections, and the class of each.
 _LISTS = {
-    (Report, "requirements"): Requirement,
-    (Report, "root_loci"): RootLocusData,
-    (Report, "runs"): VerificationRun,
-    (Report, "gust_rms"): GustRMS,
-    (PlantSummary, "reductions"): Reduction,
-    (ControllerSummary, "bands"): ControllerSummary,
+    (Report, "requirements"): model.Requirement,
+    (Report, "root_loci"): model.RootLocusData,
+    (Report, "runs"): model.VerificationRun,
+    (Report, "gust_rms"): model.GustRMS,
+    (model.PlantSummary, "reductions"): model.Reduction,
+    (model.ControllerSummary, "bands"): model.ControllerSummary,
 }
 
 
@@ -157,7 +145,7 @@ def _section(cls, data, where: str):
         elif isinstance(value, Mapping) and set(value) == {"real", "imag"}:
             value = np.array(value["real"], dtype=float) + 1j * np.array(value["imag"], float)
         kwargs[key] = value
-    if cls is RootLocusData and kwargs.get("speed_m_s", 0.0) is None:
+    if cls is model.RootLocusData and kwargs.get("speed_m_s", 0.0) is None:
         kwargs["speed_m_s"] = math.nan
     try:
         return cls(**kwargs)
@@ -170,13 +158,15 @@ def report_from_dict(data: Mapping) -> Report:
 
     Examples
     --------
-    >>> from aeroservo.report.model import Report, requirement
-    >>> report = Report(title="toy", case_name="luton1991",
-    ...     requirements=(requirement("gain margin", achieved=7.0, required=6.0, unit="dB"),))
+    >>> import math
+    >>> from aeroservo.report.model import GustRMS, Report
+    >>> gust = GustRMS("1-cos", 74.0, ("tip_twist_rad",), [0.01], [math.nan])
     >>> from aeroservo.report.writer import report_from_dict, report_to_dict
-    >>> again = report_from_dict(report_to_dict(report))
-    >>> again.title, again.requirements[0].achieved
-    ('toy', 7.0)
+    >>> data = report_to_dict(Report(title="toy", gust_rms=(gust,)))
+    >>> data["gust_rms"][0]["closed_loop_rms"]
+    [None]
+    >>> report_from_dict(data).gust_rms[0].closed_loop_rms
+    array([nan])
     """
     if not isinstance(data, Mapping) or data.get("format") != FORMAT:
         raise ReportError(f"report JSON: 'format' is not {FORMAT!r}")
@@ -206,9 +196,8 @@ def read_report(path: str | os.PathLike) -> Report:
 
     Examples
     --------
-    >>> from aeroservo.report.model import Report, requirement
-    >>> report = Report(title="toy", case_name="luton1991",
-    ...     requirements=(requirement("gain margin", achieved=7.0, required=6.0, unit="dB"),))
+    >>> from aeroservo.report.model import Report
+    >>> report = Report(title="toy", case_name="luton1991")
     >>> import tempfile
     >>> from aeroservo.report.writer import read_report, write_report
     >>> with tempfile.TemporaryDirectory() as folder:
@@ -351,12 +340,11 @@ def render_html(report: Report) -> str:
 
     Examples
     --------
-    >>> from aeroservo.report.model import Report, requirement
-    >>> report = Report(title="toy", case_name="luton1991",
-    ...     requirements=(requirement("gain margin", achieved=7.0, required=6.0, unit="dB"),))
+    >>> from aeroservo.report.model import Report
+    >>> report = Report(title="toy", notes=("aileron authority: enough at 120 m/s",))
     >>> from aeroservo.report.writer import render_html
     >>> page = render_html(report)
-    >>> page.lstrip().lower().startswith("<!doctype html>"), "gain margin" in page
+    >>> page.lstrip().lower().startswith("<!doctype html>"), "aileron authority" in page
     (True, True)
     """
     if not isinstance(report, Report):
@@ -396,9 +384,8 @@ def write_report(
 
     Examples
     --------
-    >>> from aeroservo.report.model import Report, requirement
-    >>> report = Report(title="toy", case_name="luton1991",
-    ...     requirements=(requirement("gain margin", achieved=7.0, required=6.0, unit="dB"),))
+    >>> from aeroservo.report.model import Report
+    >>> report = Report(title="toy")
     >>> import tempfile
     >>> from pathlib import Path
     >>> from aeroservo.report.writer import write_report

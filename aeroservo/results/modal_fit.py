@@ -40,41 +40,28 @@ _MIN_SAMPLES = 12
 
 @dataclass(frozen=True)
 class ModeFit:
-    """The dominant mode of a signal.
+    """The dominant mode of a signal."""
 
-    Attributes
-    ----------
-    growth_rate_1_s : float
-        Real part ``sigma`` of the continuous pole; > 0 grows (unstable) [1/s].
-    frequency_rad_s : float
-        Damped frequency ``|omega|`` >= 0; 0 for a non-oscillatory mode [rad/s].
-    damping_ratio : float
-        ``-sigma / |s|`` (positive for a decaying mode; +-1 for a real pole) [-].
-    amplitude : float
-        Amplitude of the mode at ``t_ref_s`` (units of the signal).
-    phase_rad : float
-        Phase at ``t_ref_s``: the mode is ``amplitude e^{sigma t} cos(omega t + phase)`` [rad].
-    residual : float
-        RMS of the fit residual over the RMS of the mean-removed signal in the window [-].
-    model_order : int
-        Number of pencil poles (signal-space dimension chosen from the singular values).
-    t_ref_s : float
-        Start of the fit window, the time origin of ``amplitude`` and ``phase_rad`` [s].
-    poles_1_s : ndarray, shape (model_order,), complex
-        All fitted continuous poles ``s_k`` [1/s].
-    refined : bool
-        Whether the nonlinear least-squares refinement was applied and accepted.
-    """
-
+    #: Real part ``sigma`` of the continuous pole; > 0 grows (unstable) [1/s].
     growth_rate_1_s: float
+    #: Damped frequency ``|omega|`` >= 0; 0 for a non-oscillatory mode [rad/s].
     frequency_rad_s: float
+    #: ``-sigma / |s|`` (positive for a decaying mode; +-1 for a real pole) [-].
     damping_ratio: float
+    #: Amplitude of the mode at ``t_ref_s`` (units of the signal).
     amplitude: float
+    #: Phase at ``t_ref_s``: the mode is ``amplitude e^{sigma t} cos(omega t + phase)``
+    #: [rad].
     phase_rad: float
+    #: RMS of the fit residual over the RMS of the mean-removed signal in the window [-].
     residual: float
+    #: Number of pencil poles (signal-space dimension chosen from the singular values).
     model_order: int
+    #: Start of the fit window, the time origin of ``amplitude`` and ``phase_rad`` [s].
     t_ref_s: float
+    #: All fitted continuous poles ``s_k``, complex, shape (model_order,) [1/s].
     poles_1_s: np.ndarray
+    #: Whether the nonlinear least-squares refinement was applied and accepted.
     refined: bool
 
     @property

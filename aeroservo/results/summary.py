@@ -16,30 +16,23 @@ MIN_FIT_SAMPLES = 16
 
 @dataclasses.dataclass(frozen=True)
 class MarchSummary:
-    """What a march did, in numbers.
+    """What a march did, in numbers."""
 
-    Attributes
-    ----------
-    fit : ModeFit or None
-        Dominant mode of the tip twist (None when the record is too short or the fit failed).
-    max_tip_bending_pct : float
-        Largest ``|tip bending|`` [% of the semi-span].
-    max_tip_twist_deg, max_aileron_deg : float
-        Largest ``|tip twist|``, ``|aileron deflection|`` [deg].
-    max_aileron_rate_deg_s : float or None
-        Largest ``|aileron rate|`` [deg/s] (None when the run did not record it).
-    steps : int
-    completed : bool
-    stop_reason : str
-    """
-
+    #: Dominant mode of the tip twist (None when the record is too short or the fit failed).
     fit: ModeFit | None
+    #: Largest ``|tip bending|`` [% of the semi-span].
     max_tip_bending_pct: float
+    #: Largest ``|tip twist|`` [deg].
     max_tip_twist_deg: float
+    #: Largest ``|aileron deflection|`` [deg].
     max_aileron_deg: float
+    #: Largest ``|aileron rate|`` [deg/s] (None when the run did not record it).
     max_aileron_rate_deg_s: float | None
+    #: Steps marched (:attr:`MarchResult.steps <aeroservo.coupled.march.MarchResult>`).
     steps: int
+    #: Whether the march ran all its steps.
     completed: bool
+    #: ``"completed"``, or why the march stopped early (the error's message).
     stop_reason: str
 
     @property

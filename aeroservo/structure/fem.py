@@ -22,6 +22,7 @@ import numpy as np
 import scipy.linalg
 
 from aeroservo.config import WingCase
+from aeroservo.config.checks import integer_in_range
 from aeroservo.errors import CaseError
 
 __all__ = ["BeamMesh", "FEModes", "FEStatic", "assemble_beam", "fem_modes", "fem_static"]
@@ -30,6 +31,8 @@ __all__ = ["BeamMesh", "FEModes", "FEStatic", "assemble_beam", "fem_modes", "fem
 # (piecewise-)linear section properties, and 4 points integrate degree 7 exactly.
 _ELEMENT_GAUSS = 4
 _DOF_PER_NODE = 3
+#: Most beam elements, the bound of ``structure.n_elements`` in the case schema.
+_MAX_ELEMENTS = 2000
 
 Load = float | Callable[[np.ndarray], np.ndarray]
 
@@ -105,16 +108,6 @@ class FEStatic:
     twist_rad: np.ndarray
 
 
-def _check_elements(n_elements: int) -> int:
-    if (
-        isinstance(n_elements, bool)
-        or not isinstance(n_elements, int | np.integer)
-        or not 1 <= n_elements <= 2000
-    ):
-        raise CaseError(f"n_elements = {n_elements!r}: expected an integer from 1 to 2000")
-    return int(n_elements)
-
-
 def _element_quadrature(
     node_y_m: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -186,7 +179,8 @@ def assemble_beam(case: WingCase, n_elements: int | None = None) -> BeamMesh:
     BeamMesh
         Mass and stiffness matrices of the free degrees of freedom.
     """
-    n_el = _check_elements(case.structure.n_elements if n_elements is None else n_elements)
+    n_el = case.structure.n_elements if n_elements is None else n_elements
+    n_el = integer_in_range(n_el, "n_elements", 1, _MAX_ELEMENTS)
     nodes = np.linspace(0.0, case.geometry.semispan_m, n_el + 1)
     s, weight, length, y = _element_quadrature(nodes)
     xi = y / case.geometry.semispan_m
@@ -297,10 +291,13 @@ def fem_static(
 ) -> FEStatic:
     """Static response of the beam to distributed loads (consistent load vector).
 
+    The loads are integrated against the element shape functions (Hermite in bending, linear
+    in twist) and the clamped-root stiffness system is solved.
+
     Parameters
     ----------
     case : WingCase
-        Validated case.
+        Validated case: the beam's sections and, by default, its mesh.
     force_z_N_per_m : float or callable
         Distributed force along +z, a number or a function of ``y_m`` (vectorised) [N/m].
     moment_ea_N : float or callable

@@ -33,7 +33,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.optimize import brentq
 
-from aeroservo.errors import CaseError
+from aeroservo.config.checks import integer_in_range
 
 __all__ = [
     "bending_roots",
@@ -45,11 +45,8 @@ __all__ = [
     "gauss_legendre_span",
 ]
 
-
-def _check_count(name: str, n: int, upper: int = 60) -> int:
-    if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 1 <= int(n) <= upper:
-        raise CaseError(f"{name} = {n!r}: expected an integer from 1 to {upper}")
-    return int(n)
+#: Most analytic modes of one family a call may ask for.
+_MAX_MODES = 60
 
 
 @lru_cache(maxsize=8)
@@ -69,12 +66,12 @@ def _bending_roots_cached(n_modes: int) -> tuple[float, ...]:
 
 def bending_roots(n_modes: int) -> np.ndarray:
     """Roots ``a_n`` of ``cosh a cos a + 1 = 0`` (thesis A.33), shape (n_modes,) [-]."""
-    return np.array(_bending_roots_cached(_check_count("n_modes", n_modes)))
+    return np.array(_bending_roots_cached(integer_in_range(n_modes, "n_modes", 1, _MAX_MODES)))
 
 
 def torsion_wavenumbers(n_modes: int) -> np.ndarray:
     """``g_n = (2n - 1) pi / 2`` of the clamped-free torsion modes (A.15), shape (n_modes,) [-]."""
-    n = np.arange(1, _check_count("n_modes", n_modes) + 1)
+    n = np.arange(1, integer_in_range(n_modes, "n_modes", 1, _MAX_MODES) + 1)
     return (2 * n - 1) * np.pi / 2.0
 
 
@@ -95,9 +92,7 @@ def bending_shape_xi(xi: np.ndarray, roots: np.ndarray, derivative: int = 0) -> 
     ndarray, shape (n_xi, n_modes)
         ``d^k psi_n / d xi^k`` [-].
     """
-    k = _check_derivative(derivative)
-    xi = np.atleast_1d(np.asarray(xi, dtype=float))[:, None]
-    a = np.asarray(roots, dtype=float)[None, :]
+    k, xi, a = _grid(xi, roots, derivative)
     em = np.exp(-a)
     denom = 1.0 - em * em + 2.0 * em * np.sin(a)
     gain = (1.0 + em * em + 2.0 * em * np.cos(a)) / denom  # K_n, corrected A.37
@@ -117,32 +112,25 @@ def torsion_shape_xi(xi: np.ndarray, wavenumbers: np.ndarray, derivative: int = 
 
     Parameters
     ----------
-    xi : array_like, shape (n_xi,)
-        Span fractions ``y / L`` [-].
+    xi, derivative
+        As in :func:`bending_shape_xi`.
     wavenumbers : array_like, shape (n_modes,)
         ``g_n`` from :func:`torsion_wavenumbers` [-].
-    derivative : int
-        Order of the derivative with respect to ``xi``, 0 to 4.
 
     Returns
     -------
     ndarray, shape (n_xi, n_modes)
         ``d^k chi_n / d xi^k`` [-].
     """
-    k = _check_derivative(derivative)
-    xi = np.atleast_1d(np.asarray(xi, dtype=float))[:, None]
-    g = np.asarray(wavenumbers, dtype=float)[None, :]
+    k, xi, g = _grid(xi, wavenumbers, derivative)
     return math.sqrt(2.0) * g**k * np.sin(g * xi + k * np.pi / 2.0)
 
 
-def _check_derivative(derivative: int) -> int:
-    if (
-        isinstance(derivative, bool)
-        or not isinstance(derivative, int | np.integer)
-        or not 0 <= derivative <= 4
-    ):
-        raise CaseError(f"derivative = {derivative!r}: expected an integer from 0 to 4")
-    return int(derivative)
+def _grid(xi, per_mode, derivative: int) -> tuple[int, np.ndarray, np.ndarray]:
+    """The checked derivative order, ``xi`` as a column and the per-mode values as a row."""
+    k = integer_in_range(derivative, "derivative", 0, 4)
+    column = np.atleast_1d(np.asarray(xi, dtype=float))[:, None]
+    return k, column, np.asarray(per_mode, dtype=float)[None, :]
 
 
 def uniform_bending_frequencies_rad_s(

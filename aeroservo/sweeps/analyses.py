@@ -35,6 +35,7 @@ from aeroservo.coupled.static import STATIC_METHODS, aeroelastic_stiffness, solv
 from aeroservo.coupled.system import AeroelasticSystem
 from aeroservo.coupled.trim import trim_alpha
 from aeroservo.errors import AeroservoError, CaseError, DivergenceError, SolverError
+from aeroservo.lti.tracking import drive_search, sign_change_search
 from aeroservo.results import dominant_mode
 
 __all__ = [
@@ -311,17 +312,10 @@ class StaticAnalysis(_Analysis):
         speeds = self.speeds_m_s
         for k in range(len(speeds) - 1):
             if ratio[k] > 0 and ratio[k + 1] <= 0:  # NaN (out of range, not divergence) skips
-                lo, hi, r_lo, r_hi = speeds[k], speeds[k + 1], ratio[k], ratio[k + 1]
-                while hi - lo > self.speed_tol_m_s:
-                    mid = 0.5 * (lo + hi)
-                    r = self._ratio(case, mid, guess)
-                    if not math.isfinite(r):
-                        break
-                    if r > 0:
-                        lo, r_lo = mid, r
-                    else:
-                        hi, r_hi = mid, r
-                return float(lo + (r_lo / (r_lo - r_hi) if r_lo != r_hi else 0.5) * (hi - lo))
+                search = sign_change_search(
+                    speeds[k], speeds[k + 1], ratio[k], ratio[k + 1], self.speed_tol_m_s
+                )
+                return drive_search(search, lambda v: self._ratio(case, v, guess))
         return float("nan")
 
 
