@@ -78,31 +78,23 @@ PARALLEL_MIN_PAIRS = 4_000_000
 
 
 @njit(fastmath=True, error_model="numpy", inline="always")
-def _arm_velocity(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, gamma, core, smooth):
-    """Velocity at P of a segment from its arms r1 = P - A, r2 = P - B (a 3-tuple).
+def _arms(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, gamma):
+    """``r1 x r2``, ``|r1 x r2|^2`` and the singular law's factor of a segment from its arms.
 
-    ``n1``, ``n2`` are the arms' lengths, ``gamma`` the circulation and ``core`` the core
-    threshold ``rc2 |B - A|^2``. Uses the identity ``r0 . (r1/|r1| - r2/|r2|) / |r1 x r2|^2 =
-    (|r1| + |r2|) / (|r1||r2| (|r1||r2| + r1 . r2))`` (one division). Degenerate cases give
-    exactly zero without a branch: a zero-length segment or a point on the segment's line has
-    r1 x r2 = 0 and is cut off, or selected away; ``_TINY`` keeps the quotient finite there.
+    The arms are r1 = P - A and r2 = P - B, ``n1``, ``n2`` their lengths and ``gamma`` the
+    circulation; the velocity is ``factor * (r1 x r2)`` before the core model. Uses the
+    identity ``r0 . (r1/|r1| - r2/|r2|) / |r1 x r2|^2 = (|r1| + |r2|) / (|r1||r2| (|r1||r2| +
+    r1 . r2))`` (one division). Degenerate cases need no branch: a zero-length segment or a
+    point on the segment's line has r1 x r2 = 0, which the core model cuts off or multiplies
+    by 0; ``_TINY`` keeps the quotient finite there. Returns ``(cx, cy, cz, c2, factor)``.
     """
     cx = r1y * r2z - r1z * r2y
     cy = r1z * r2x - r1x * r2z
     cz = r1x * r2y - r1y * r2x
-    # |r1 x r2|^2 = h^2 |r0|^2 with h the distance from the segment's line.
     c2 = cx * cx + cy * cy + cz * cz
     n12 = n1 * n2
     d12 = r1x * r2x + r1y * r2y + r1z * r2z
-    f = gamma * _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
-    if smooth:
-        # a point on a vertex has f ~ 1/_TINY; the select (not the product with c2 = 0,
-        # which fastmath may fold into an underflowing quotient) zeroes it
-        f = f * c2 / (c2 + core + _TINY)
-        f = f if c2 > 0.0 else 0.0
-    else:
-        f = f if c2 > core else 0.0
-    return f * cx, f * cy, f * cz
+    return cx, cy, cz, c2, gamma * _FOUR_PI_INV * (n1 + n2) / (n12 * (n12 + d12) + _TINY)
 
 
 @njit(fastmath=True, error_model="numpy", inline="always")
@@ -119,8 +111,14 @@ def _segment(px, py, pz, ax, ay, az, bx, by, bz, smooth, rc2):
     r0z = bz - az
     n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
     n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
+    cx, cy, cz, c2, f = _arms(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, 1.0)
+    # |r1 x r2|^2 = h^2 |r0|^2 with h the distance from the segment's line.
     core = rc2 * (r0x * r0x + r0y * r0y + r0z * r0z)
-    return _arm_velocity(r1x, r1y, r1z, r2x, r2y, r2z, n1, n2, 1.0, core, smooth)
+    if smooth:
+        f = f * c2 / (c2 + core + _TINY)
+    else:
+        f = f if c2 > core else 0.0
+    return f * cx, f * cy, f * cz
 
 
 @njit(fastmath=True, error_model="numpy", inline="always")
@@ -282,12 +280,20 @@ def _grid_point_velocity(x, y, z, vx, vy, vz, rx, ry, rz, rn, runs, gam, thr, sm
         gk = gam[c0 : c0 + n]
         tk = thr[c0 : c0 + n]
         for t in range(n):
-            wx, wy, wz = _arm_velocity(
-                rxa[t], rya[t], rza[t], rxb[t], ryb[t], rzb[t], rna[t], rnb[t], gk[t], tk[t], smooth
+            cx, cy, cz, c2, f = _arms(
+                rxa[t], rya[t], rza[t], rxb[t], ryb[t], rzb[t], rna[t], rnb[t], gk[t]
             )
-            ux += wx
-            uy += wy
-            uz += wz
+            core = tk[t]
+            if smooth:
+                # a point on a vertex has f ~ 1/_TINY; the select (not the product with
+                # c2 = 0, which fastmath may fold into an underflowing quotient) zeroes it
+                f = f * c2 / (c2 + core + _TINY)
+                f = f if c2 > 0.0 else 0.0
+            else:
+                f = f if c2 > core else 0.0
+            ux += f * cx
+            uy += f * cy
+            uz += f * cz
     return ux, uy, uz
 
 

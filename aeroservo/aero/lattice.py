@@ -346,20 +346,15 @@ class Planform(TaperedSemispan):
         Planform
         """
         g, a, d = case.geometry, case.aileron, case.discretisation
+        aileron = ("enabled", "span_start_frac", "span_end_frac", "chord_frac")
         return cls(
-            semispan_m=g.semispan_m,
-            root_chord_m=g.root_chord_m,
-            tip_chord_m=g.tip_chord_m,
-            elastic_axis_chord_frac=g.elastic_axis_chord_frac,
+            **{name: getattr(g, name) for name in TaperedSemispan.SHAPE_FIELDS},
             n_chord=d.n_chord,
             n_span=d.n_span,
             root=g.root,
             chord_spacing=d.chord_spacing,
             span_spacing=span_spacing,
-            aileron_enabled=a.enabled,
-            aileron_span_start_frac=a.span_start_frac,
-            aileron_span_end_frac=a.span_end_frac,
-            aileron_chord_frac=a.chord_frac,
+            **{f"aileron_{name}": getattr(a, name) for name in aileron},
         )
 
     # ------------------------------------------------------------------ geometry helpers

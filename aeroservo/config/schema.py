@@ -128,6 +128,9 @@ class TaperedSemispan:
     elastic axis stays at the same chord fraction at every station (``docs/conventions.md``).
     """
 
+    #: The attributes the formulas read.
+    SHAPE_FIELDS = ("semispan_m", "root_chord_m", "tip_chord_m", "elastic_axis_chord_frac")
+
     @property
     def elastic_axis_x_m(self) -> float:
         """Chordwise position of the (straight) elastic axis in body axes [m]."""

@@ -70,6 +70,11 @@ def run_march(
 ) -> CaseRun:
     """Build the coupled system of ``case`` and march it in time.
 
+    The system is built first without a gust, so that its time step is known; then the
+    number of steps, the gust field and the control law follow from that step (a gust
+    changes the system, which is then built again with it), and
+    :func:`~aeroservo.coupled.march.simulate` marches.
+
     Parameters
     ----------
     case, speed_m_s, alpha_rad

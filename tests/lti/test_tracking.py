@@ -9,6 +9,8 @@ without any eigenvalue, and compared with the tracked eigenvalues of the sampled
 expm(A dt).
 """
 
+import math
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -22,8 +24,10 @@ from aeroservo.lti.tracking import (
     crossing,
     damping_ratio,
     discrete_to_continuous,
+    drive_search,
     growth_rate_indicator,
     natural_frequency_rad_s,
+    sign_change_search,
     track_eigenvalues,
 )
 
@@ -289,3 +293,27 @@ def test_design_region_reads_the_lti_damping_ratio():
     assert region_shortfall(z, dt, 0.0, 0.05) == pytest.approx(0.02, abs=1e-12)
     with_real = np.concatenate([z, [np.exp(-5.0 * dt), 1.0]])
     assert region_shortfall(with_real, dt, 0.0, 0.05) == pytest.approx(0.02, abs=1e-12)
+
+
+def test_sign_change_search_ends_on_the_secant_of_its_last_bracket():
+    # f(x) = 2 - x^2 on [0, 2]: the zero is sqrt(2). After bisection to a bracket of width
+    # <= tol the secant's error is bounded by |f''| w^2 / (8 min |f'|) = 2 w^2 / (8 * 2.8)
+    # (f'' = -2, |f'| >= 2.8 near the root), far inside tol itself.
+    tol = 1e-3
+    calls = []
+
+    def f(x):
+        calls.append(x)
+        return 2.0 - x * x
+
+    x0 = drive_search(sign_change_search(0.0, 2.0, f(0.0), f(2.0), tol), f)
+    assert abs(x0 - math.sqrt(2.0)) < 2.0 * tol**2 / (8.0 * 2.8)
+    # bisection halves 2 to <= 1e-3 in ceil(log2(2 / 1e-3)) = 11 midpoints (plus the 2 ends)
+    assert len(calls) == 2 + math.ceil(math.log2(2.0 / tol))
+
+
+def test_sign_change_search_stops_at_a_non_finite_value():
+    # a NaN at the first midpoint ends the search on the secant of the original bracket
+    search = sign_change_search(1.0, 3.0, 4.0, -4.0, 1e-6)
+    x0 = drive_search(search, lambda x: math.nan)
+    assert x0 == pytest.approx(2.0, abs=0.0)
