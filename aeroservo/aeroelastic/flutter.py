@@ -89,7 +89,7 @@ class FlutterResult:
     divergence_speed_m_s: float | None
     #: Wall time of the sweep (with the refinements) [s].
     seconds: float = 0.0
-    #: Linearisations the sweep solved, the refinements' included.
+    #: Linear models built and solved, the flutter bisection's included (0 for p-k).
     n_linearisations: int = 0
     #: ``"solved"``, or why a speed has no modes (no equilibrium: the solver's one-line
     #: reason; ``"after static divergence at ... m/s"``); length n_speeds.
