@@ -17,6 +17,22 @@ needs ``delta = -r (g_M / a_M) w`` and leaves the twist ``(g_theta - r c) w`` wi
 the controller: no law, however designed, alleviates the slow part of the root bending
 moment without the twist this formula gives. The design report states it beside the gust
 requirements (docs/design.md, "Gust alleviation").
+
+What the aileron can do to one mode: the modal authority. For a discrete design plant
+``x+ = A x + B_u u``, ``y = C_y x + D_yu u`` and a static gain row ``u = K y``, an open-loop
+eigenvalue ``z`` (right and left eigenvectors ``v``, ``w``) moves to first order by
+
+.. math::
+
+    \delta z = \sum_j K_j \frac{(w^H B_u)(C_{y,j} v)}{w^H v}, \qquad
+    \delta s = \delta z / (z\,\Delta t)
+
+so ``r_j = ds/dK_j`` [1/s per unit gain] is the authority of the aileron through sensor ``j``
+on that mode: its magnitude how far a unit gain moves the pole, its phase which way (180 deg:
+a positive gain moves it straight to the left, more damping; +-90 deg: only its frequency
+moves, the sensor sees the mode in the wrong phase). Within ``|K_j| <= b_j`` the pole moves
+left by at most ``sum_j b_j |Re r_j|`` to first order: when a damping requirement needs more
+than that, no gain of the box meets it (:func:`explain_shortfalls` says so per requirement).
 """
 
 from __future__ import annotations
@@ -25,11 +41,19 @@ import dataclasses
 import math
 
 import numpy as np
+import scipy.linalg
 
 from aeroservo import signals
 from aeroservo.errors import CaseError
 
-__all__ = ["QuasiStaticAuthority", "quasi_static_authority"]
+__all__ = [
+    "ModalAuthority",
+    "QuasiStaticAuthority",
+    "design_verdict",
+    "explain_shortfalls",
+    "modal_authority",
+    "quasi_static_authority",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -174,3 +198,256 @@ def quasi_static_authority(system, speed_m_s: float = math.nan) -> QuasiStaticAu
         twist_per_rad=float(G[it, ia]),
         twist_per_gust=float(G[it, ig]),
     )
+
+
+@dataclasses.dataclass(frozen=True)
+class ModalAuthority:
+    """First-order authority of the aileron on one open-loop mode of a design plant (SI).
+
+    Attributes
+    ----------
+    speed_m_s : float
+    pole_s : complex
+        The open-loop pole ``ln z / dt`` [1/s].
+    sensors : tuple of str
+    sensitivity_1_s : ndarray, complex, shape (n_sensors,)
+        ``ds / dK_j`` per sensor [1/s per (rad of aileron per sensor unit)] (module notes).
+    """
+
+    speed_m_s: float
+    pole_s: complex
+    sensors: tuple
+    sensitivity_1_s: np.ndarray
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Direction of each sensor's pole shift per positive gain [deg] (180: leftwards).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aeroservo.design.authority import ModalAuthority
+        >>> ModalAuthority(80.0, -1 + 20j, ("twist_rate_rad_s",), np.array([-1.5 + 0j])).phase_deg
+        array([180.])
+        """
+        return np.degrees(np.angle(self.sensitivity_1_s)) % 360.0
+
+    def max_left_shift_1_s(self, gain_bounds) -> float:
+        """The largest first-order leftward shift of the pole within ``|K_j| <= b_j`` [1/s].
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aeroservo.design.authority import ModalAuthority
+        >>> auth = ModalAuthority(80.0, -1 + 20j, ("a", "b"), np.array([-1.5 + 0j, 2j]))
+        >>> round(auth.max_left_shift_1_s([0.2, 0.5]), 9)   # the second only turns the pole
+        0.3
+        """
+        bounds = np.asarray(gain_bounds, dtype=float)
+        return float(np.sum(bounds * np.abs(self.sensitivity_1_s.real)))
+
+    def needed_left_shift_1_s(self, damping_ratio: float) -> float:
+        """How far left the pole must move (at its frequency) to reach ``damping_ratio``
+        [1/s] (0 or less: it already has it).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aeroservo.design.authority import ModalAuthority
+        >>> auth = ModalAuthority(80.0, 1 + 20j, ("a",), np.array([-1.5 + 0j]))
+        >>> round(auth.needed_left_shift_1_s(0.05), 4)   # to Re s = -0.05 x 20 / sqrt(1 - 0.05^2)
+        2.0013
+        """
+        w = abs(self.pole_s.imag)
+        target = -damping_ratio * w / math.sqrt(1.0 - damping_ratio**2)
+        return float(self.pole_s.real - target)
+
+    def describe(self, gain_bounds=None, damping_ratio: float | None = None) -> str:
+        """One line: the mode, each sensor's authority and phase, and (with bounds and a
+        damping ratio) whether the gain box can reach it to first order.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aeroservo.design.authority import ModalAuthority
+        >>> auth = ModalAuthority(80.0, 1 + 20j, ("twist_rate_rad_s",), np.array([-1.5 + 0j]))
+        >>> auth.describe([0.5], 0.05)  # doctest: +NORMALIZE_WHITESPACE
+        'mode 20 rad/s (zeta -0.0499) at 80 m/s: aileron authority |ds/dK| 1.5 1/s at 180 deg
+         via twist_rate_rad_s; zeta 0.05 needs 2 1/s leftwards, the gain bounds give at most
+         0.75 1/s (first order)'
+        """
+        zeta = -self.pole_s.real / max(abs(self.pole_s), 1e-300)
+        parts = ", ".join(
+            f"{abs(r):.3g} 1/s at {ph:.0f} deg via {name}"
+            for r, ph, name in zip(self.sensitivity_1_s, self.phase_deg, self.sensors, strict=True)
+        )
+        line = (
+            f"mode {abs(self.pole_s.imag):.3g} rad/s (zeta {zeta:.3g}) at {self.speed_m_s:g} m/s: "
+            f"aileron authority |ds/dK| {parts}"
+        )
+        if gain_bounds is not None and damping_ratio is not None:
+            need = self.needed_left_shift_1_s(damping_ratio)
+            have = self.max_left_shift_1_s(gain_bounds)
+            line += (
+                f"; zeta {damping_ratio:g} needs {need:.3g} 1/s leftwards, the gain bounds give "
+                f"at most {have:.3g} 1/s (first order)"
+            )
+        return line
+
+
+def modal_authority(plant, pole_s: complex) -> ModalAuthority:
+    """The aileron's first-order authority on the open-loop mode of ``plant`` nearest
+    ``pole_s`` (see the module notes).
+
+    Parameters
+    ----------
+    plant : DesignPlant
+        A design plant (:func:`aeroservo.design.plant.design_plant`): the aileron command
+        in, the sensors out.
+    pole_s : complex
+        Where to look [1/s]: the open-loop pole nearest it is taken.
+
+    Returns
+    -------
+    ModalAuthority
+
+    Examples
+    --------
+    The toy wing's torsion mode: ``theta'' + 1.2 theta' + 400 theta = -3 delta`` with
+    ``delta = K theta'`` has ``Re s = -(1.2 + 3 K) / 2``, so ``ds/dK = -1.5`` 1/s per s; the
+    plant's actuator and one-step delay turn it by a few degrees.
+
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> from aeroservo.design.authority import modal_authority
+    >>> auth = modal_authority(torsion_mode_plant(), -0.6 + 20j)
+    >>> round(float(abs(auth.sensitivity_1_s[0])), 1), bool(150 < auth.phase_deg[0] < 210)
+    (1.5, True)
+    """
+    A, Bu, _, Cy, _, _, _, _, _ = plant.matrices()
+    z, W, V = scipy.linalg.eig(A, left=True, right=True)
+    with np.errstate(divide="ignore", invalid="ignore"):  # delay states: z = 0, s = -inf
+        s = np.log(z.astype(complex)) / plant.dt_s
+    s = np.where(np.isfinite(s), s, -np.inf)
+    k = int(np.argmin(np.abs(s - complex(pole_s))))
+    v, w = V[:, k], W[:, k]
+    dz = (w.conj() @ Bu[:, 0]) * (Cy @ v) / (w.conj() @ v)
+    return ModalAuthority(
+        speed_m_s=float(plant.speed_m_s),
+        pole_s=complex(s[k]),
+        sensors=tuple(plant.sensors),
+        sensitivity_1_s=np.asarray(dz / (z[k] * plant.dt_s), dtype=complex),
+    )
+
+
+#: Which certificate is worst for a requirement (the smallest value, the spectral radius the
+#: largest), by the row's name.
+_WORST_BY = (
+    ("flutter_branch", lambda c: c.flutter_branch_damping_ratio),
+    ("min_damping", lambda c: c.min_damping_ratio),
+    ("all design speeds stable", lambda c: -c.spectral_radius),
+    ("gain_margin", lambda c: c.gain_margin_db),
+    ("phase_margin", lambda c: abs(c.phase_margin_deg)),
+)
+
+
+def _finite(poles) -> np.ndarray:
+    poles = np.asarray(poles, dtype=complex)
+    return poles[np.isfinite(poles) & (np.abs(poles) > 0)]
+
+
+def _worst_pole(name: str, certificates):
+    """``(certificate, pole s)`` where the requirement ``name`` is worst, or None: the
+    flutter branch's pole, the fastest-growing pole for stability, else the least damped
+    aeroelastic pole (margins: the mode the loop crosses near is the lightly damped one)."""
+    key = next((k for prefix, k in _WORST_BY if name.startswith(prefix)), None)
+    if key is None:
+        return None
+    c = min(certificates, key=key)
+    if name.startswith("all design speeds stable"):
+        z = np.asarray(c.eigenvalues_z, dtype=complex)
+        z = z[np.argmax(np.abs(z))]
+        return c, complex(np.log(z) / c.dt_s)
+    poles = _finite(c.aeroelastic_s)
+    if not poles.size:
+        return None
+    if name.startswith("flutter_branch") and math.isfinite(c.flutter_branch_frequency_rad_s):
+        k = int(np.argmin(np.abs(np.abs(poles) - c.flutter_branch_frequency_rad_s)))
+        return c, complex(poles[k])
+    return c, complex(poles[int(np.argmin(-poles.real / np.abs(poles)))])
+
+
+def explain_shortfalls(requirements, certificates, plants, gain_bounds=None) -> list[str]:
+    """Why each failed requirement failed, as far as the aileron can say: one line per
+    failed row (``requirements`` as the design gives them), naming the requirement, the
+    worst speed and the aileron's modal authority and phase on the worst mode there
+    (:func:`modal_authority` on the full-order design plant of that speed).
+
+    Parameters
+    ----------
+    requirements : list of dict
+        ``name``, ``required``, ``measured``, ``passed`` (and optionally ``reason``).
+    certificates : list of Certificate
+        One per design speed, the same order as ``plants``.
+    plants : list of DesignPlant
+        The full-order design plants.
+    gain_bounds : sequence of float, optional
+        A static law's box (SI): the line then says whether it can reach the damping.
+
+    Returns
+    -------
+    list of str
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> import numpy as np
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> from aeroservo.design.authority import explain_shortfalls
+    >>> cert = SimpleNamespace(speed_m_s=80.0, min_damping_ratio=0.01,
+    ...                        aeroelastic_s=np.array([-0.2 + 20j, -0.2 - 20j]))
+    >>> row = {"name": "min_damping_ratio", "required": 0.05, "measured": 0.01, "passed": False}
+    >>> explain_shortfalls([row], [cert], [torsion_mode_plant()], [0.2])[0][:60]
+    'min_damping_ratio: required 0.05, measured 0.01 (worst at 80'
+    """
+    lines = []
+    for row in requirements:
+        if row["passed"]:
+            continue
+        measured = row["measured"]
+        shown = f"{measured:.6g}" if isinstance(measured, (int, float)) else str(measured)
+        head = f"{row['name']}: required {row['required']:g}, measured {shown}"
+        if row.get("reason"):
+            lines.append(f"{head}: {row['reason']}")
+            continue
+        worst = _worst_pole(row["name"], certificates) if certificates else None
+        if worst is None:
+            lines.append(head)
+            continue
+        cert, pole = worst
+        plant = plants[[c is cert for c in certificates].index(True)]
+        zeta = row["required"] if "damping" in row["name"] else 0.0
+        auth = modal_authority(plant, pole)
+        lines.append(
+            f"{head} (worst at {cert.speed_m_s:g} m/s, closed-loop pole {pole:.3g} 1/s); "
+            + auth.describe(gain_bounds, zeta if gain_bounds is not None else None)
+        )
+    return lines
+
+
+def design_verdict(requirements, reasons=()) -> str:
+    """``PASS``, or ``FAIL`` with every failed requirement and why (one line each).
+
+    Examples
+    --------
+    >>> from aeroservo.design.authority import design_verdict
+    >>> design_verdict([{"name": "gain_margin_db", "passed": True}])
+    'PASS'
+    >>> rows = [{"name": "gain_margin_db", "passed": False}]
+    >>> print(design_verdict(rows, ["gain_margin_db: why"]))
+    FAIL (gain_margin_db)
+      gain_margin_db: why
+    """
+    failed = [r["name"] for r in requirements if not r["passed"]]
+    if not failed:
+        return "PASS"
+    return "\n".join([f"FAIL ({', '.join(failed)})", *(f"  {line}" for line in reasons)])

@@ -282,8 +282,12 @@ class SynthesisResult:
     spectral_radii : ndarray, shape (n_models,)
         Of each reduced loop.
     starts : list of dict
-        Per start: ``objective`` (NaN if infeasible), ``ipopt_status``,
-        ``damping_stage_evaluations``, ``seconds``.
+        Per start: ``objective`` (None if infeasible), IPOPT's ``ipopt_status``,
+        ``ipopt_iterations`` and ``constraint_violation`` (the Lyapunov residual against its
+        slack: below 1 the solve's Gramian proves the decay rate), ``converged`` (a
+        converged status and a violation below 1), ``from_start`` (IPOPT's end point missed
+        the decay rate: the start itself was kept), ``damping_stage_evaluations``,
+        ``seconds``.
     seconds : float
     damping_met : bool
         False when a ``damping_ratio`` was asked and no start reached it: ``theta`` is then
@@ -291,6 +295,10 @@ class SynthesisResult:
     margins_met : bool or None
         With ``margins``: whether the returned start meets them on every reduced loop (False:
         no start did, the best objective is returned); None without.
+    solver : dict
+        IPOPT's account of ``theta``: ``start`` (its index in ``starts``), ``status``,
+        ``iterations``, ``constraint_violation``, ``converged``, ``from_start``, and
+        ``converged_starts`` of ``starts``.
     """
 
     structure: ControllerStructure
@@ -302,6 +310,89 @@ class SynthesisResult:
     seconds: float
     damping_met: bool = True
     margins_met: bool | None = None
+    solver: dict = dataclasses.field(default_factory=dict)
+
+    @property
+    def converged(self) -> bool:
+        """IPOPT converged at the start the returned parameters come from.
+
+        Examples
+        --------
+        One IPOPT iteration is not a converged solve:
+
+        >>> from aeroservo.design import output_feedback as of
+        >>> from aeroservo.design.plant import torsion_mode_plant
+        >>> structure = of.ControllerStructure(("twist_rate_rad_s",), (0.2,))
+        >>> of.synthesize([torsion_mode_plant()], structure, n_starts=1, max_iter=1).converged
+        False
+        """
+        return bool(self.solver.get("converged", False))
+
+    @property
+    def failure(self) -> str | None:
+        """One line naming a failed or infeasible solve (None when IPOPT converged).
+
+        Examples
+        --------
+        >>> from aeroservo.design.plant import torsion_mode_plant
+        >>> from aeroservo.design.output_feedback import ControllerStructure, synthesize
+        >>> best = synthesize([torsion_mode_plant()],
+        ...                   ControllerStructure(("twist_rate_rad_s",), (0.2,)), n_starts=1,
+        ...                   max_iter=1)
+        >>> best.failure  # doctest: +ELLIPSIS
+        'synthesis: IPOPT Maximum_Iterations_Exceeded after 1 iterations...'
+        """
+        if self.converged:
+            return None
+        s = self.solver
+        if not s:
+            return "synthesis: no IPOPT record"
+        if s.get("status") == "no feasible start":
+            return (
+                f"synthesis: no parameters in the box meet the decay rate "
+                f"{s['required_decay_rate_1_s']:g} 1/s at every model ({s['samples']} seeded "
+                f"samples); the least unstable law decays at {s['best_decay_rate_1_s']:.3g} 1/s "
+                f"(worst at {s['worst_speed_m_s']:g} m/s) and is certified instead (widen "
+                "gain_bounds, lower the decay rate or drop speeds)"
+            )
+        violation = s.get("constraint_violation")
+        how = f"IPOPT {s['status']} after {s['iterations']} iterations" + (
+            "" if violation is None else f", constraint violation {violation:.3g} x slack"
+        )
+        kept = (
+            "its end point missed the decay rate, the start itself was kept"
+            if s.get("from_start")
+            else "its end point was kept"
+        )
+        return (
+            f"synthesis: {how} at start {s['start']} ({s['converged_starts']} of "
+            f"{s['starts']} starts converged); {kept}: not an optimum (raise n_starts, "
+            "widen gain_bounds or lower the decay rate)"
+        )
+
+    def requirement_row(self) -> dict:
+        """The synthesis as a requirement row (``name``, ``required``, ``measured``,
+        ``passed``, ``shortfall``): measured 1 when IPOPT converged, else 0.
+
+        Examples
+        --------
+        >>> from aeroservo.design.plant import torsion_mode_plant
+        >>> from aeroservo.design.output_feedback import ControllerStructure, synthesize
+        >>> best = synthesize([torsion_mode_plant()],
+        ...                   ControllerStructure(("twist_rate_rad_s",), (0.2,)), n_starts=1)
+        >>> row = best.requirement_row()
+        >>> row["name"], row["passed"]
+        ('synthesis_converged (IPOPT Solve_Succeeded)', True)
+        """
+        met = self.converged
+        return {
+            "name": f"synthesis_converged (IPOPT {self.solver.get('status', 'no start')})",
+            "required": 1.0,
+            "measured": 1.0 if met else 0.0,
+            "passed": met,
+            "shortfall": None if met else 1.0,
+            "reason": self.failure,
+        }
 
     def controller(self, speed_m_s: float, dt_s: float):
         """The discrete controller ``(A_d, B_d, C_d, D_d)`` at a speed and step.
@@ -623,6 +714,209 @@ def _initial_l(plants, structure, theta, sigma, eps, n):
     return np.concatenate(out)
 
 
+#: IPOPT's return statuses of a converged solve (``Solved_To_Acceptable_Level``: within
+#: its ``acceptable_*`` tolerances, which the constraint check below then judges).
+_CONVERGED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+def _ipopt(nlp, max_iter):
+    return ca.nlpsol(
+        "synth",
+        "ipopt",
+        nlp,
+        {
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "print_time": False,
+            "ipopt.max_iter": int(max_iter),
+            "ipopt.tol": 1e-8,
+        },
+    )
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class _Problem:
+    """What every start of one synthesis shares (the NLP's layout and the models)."""
+
+    plants: list
+    structure: ControllerStructure
+    sigma: float
+    zeta: float
+    sizes: list
+    eps: list
+    n_pad: int
+
+    def bounds(self):
+        n_th = self.structure.n_params
+        n_l = sum(k * (k + 1) // 2 for k in self.sizes)
+        lbx = np.concatenate([-np.ones(n_th), -np.inf * np.ones(n_l)])
+        return lbx, np.concatenate([np.ones(n_th), np.inf * np.ones(n_l)])
+
+    def constraint_violation(self, g) -> float:
+        """The Lyapunov residual ``R`` of the solve against its slack, ``max_i n_i
+        max|R_i| / eps_i`` (below 1: ``B B^T + eps I + R`` stays positive definite, since
+        ``||R||_2 <= n max|R_ij|``, so the solve's Gramian still proves the decay rate)."""
+        g = np.abs(np.asarray(g, dtype=float).ravel())
+        worst, i = 0.0, 0
+        for m, e in zip(self.sizes, self.eps, strict=True):
+            k = m * (m + 1) // 2
+            worst = max(worst, m * float(np.max(g[i : i + k], initial=0.0)) / e)
+            i += k
+        return worst
+
+
+def _run_start(solver, problem: _Problem, th0):
+    """One IPOPT start and what is kept of it: ``(record, theta, objective, decay_theta,
+    decay_objective)``. When IPOPT's end point misses the decay rate (a failed solve), the
+    start itself (feasible by construction) stands in for it, so a failed solve is
+    reported, never the reason a design stops."""
+    plants, structure, sigma, zeta = problem.plants, problem.structure, problem.sigma, problem.zeta
+    ts = time.perf_counter()
+    eps, n_pad = problem.eps, problem.n_pad
+    x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
+    lbx, ubx = problem.bounds()
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+    stats = solver.stats()
+    status = str(stats.get("return_status", ""))
+    violation = problem.constraint_violation(sol["g"])
+    th = np.clip(np.asarray(sol["x"]).ravel()[: structure.n_params], -1, 1)
+    f = evaluate_objective(plants, structure, th, sigma)
+    from_start = not math.isfinite(f)
+    if from_start:
+        th, f = np.asarray(th0, dtype=float), evaluate_objective(plants, structure, th0, sigma)
+    decay_th, decay_f = th, f
+    polished = None
+    if zeta > 0:
+        th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
+    record = {
+        "theta0": np.asarray(th0).tolist(),
+        "theta": th.tolist(),
+        "objective": f if math.isfinite(f) else None,
+        "ipopt_status": status,
+        "ipopt_iterations": int(stats.get("iter_count", -1)),
+        "constraint_violation": violation,
+        "converged": status in _CONVERGED and violation < 1.0,
+        "from_start": from_start,
+        "decay_theta": decay_th.tolist(),
+        "damping_stage_evaluations": polished,
+        "seconds": time.perf_counter() - ts,
+    }
+    return record, th, f, decay_th, decay_f
+
+
+def _solver_summary(records, theta) -> dict:
+    """IPOPT's account of the returned parameters: the start they came from (its status,
+    iterations, constraint violation) and how many starts converged."""
+    ipopt = [r for r in records if "ipopt_status" in r]
+    source = None
+    for k, rec in enumerate(ipopt):
+        kept = (rec["theta"], rec["decay_theta"])
+        if theta is not None and any(np.array_equal(np.asarray(t), theta) for t in kept):
+            source = k
+    if source is None and theta is not None:
+        # a margin stage moved the best start: it began from the best objective's start
+        finite = [(r["objective"], k) for k, r in enumerate(ipopt) if r["objective"] is not None]
+        source = min(finite)[1] if finite else None
+    rec = ipopt[source] if source is not None else {}
+    return {
+        "start": source,
+        "status": rec.get("ipopt_status", "no start"),
+        "iterations": rec.get("ipopt_iterations"),
+        "constraint_violation": rec.get("constraint_violation"),
+        "converged": bool(rec.get("converged", False)),
+        "from_start": bool(rec.get("from_start", False)),
+        "converged_starts": sum(bool(r["converged"]) for r in ipopt),
+        "starts": len(ipopt),
+    }
+
+
+def _draw_starts(plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples):
+    """IPOPT's starts: ``initial_theta`` if feasible, then seeded samples of the box
+    meeting the decay rate (and the damping ratio where the box has such points). Returns
+    ``(starts, samples drawn)``."""
+    starts = []
+    if initial_theta is not None:
+        th = np.clip(np.asarray(initial_theta, dtype=float).ravel(), -1, 1)
+        if th.size != structure.n_params:
+            raise CaseError(
+                f"initial_theta has {th.size} entries; {structure.n_params} are required"
+            )
+        if _feasible(plants, structure, th, sigma):
+            starts.append(th)
+    drawn, decay_only = 0, []
+    for th in _box_samples(structure, seed, max_samples):
+        if len(starts) >= n_starts:
+            break
+        drawn += 1
+        if _feasible(plants, structure, th, sigma, zeta):
+            starts.append(th)
+        elif zeta > 0 and _feasible(plants, structure, th, sigma):
+            decay_only.append(th)
+    # too few starts meeting the damping ratio: fill up with starts meeting the decay rate
+    return starts + decay_only[: n_starts - len(starts)], drawn
+
+
+def _box_samples(structure, seed, count):
+    """The seeded samples of the box, at all scales: uniform direction, log-uniform size."""
+    rng = np.random.default_rng(seed)
+    for _ in range(count):
+        yield rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
+
+
+def _worst_decay_rate(plants, structure, theta) -> float:
+    """The slowest decay rate of the loops at ``theta``, ``min_i -ln(rho_i) / dt_i`` [1/s]
+    (negative: a loop grows)."""
+    rates = []
+    for plant in plants:
+        radius = np.max(np.abs(np.linalg.eigvals(_loop(plant, structure, theta)[0])))
+        rates.append(-math.log(max(float(radius), 1e-300)) / plant.dt_s)
+    return float(min(rates))
+
+
+def _infeasible_result(plants, structure, sigma, seed, drawn, t0) -> SynthesisResult:
+    """No start meets the decay rate: the law of the box with the fastest worst decay
+    (the best of the same seeded samples, then Nelder-Mead on it), flagged infeasible."""
+    samples = [np.zeros(structure.n_params), *_box_samples(structure, seed, drawn)]
+    rates = [_worst_decay_rate(plants, structure, th) for th in samples]
+    k = int(np.argmax(rates))
+
+    def f(th):
+        inside = np.max(np.abs(th)) <= 1.0
+        return -_worst_decay_rate(plants, structure, th) if inside else math.inf
+
+    res = scipy.optimize.minimize(
+        f, samples[k], method="Nelder-Mead", options={"maxfev": 100 * structure.n_params}
+    )
+    theta = np.asarray(res.x) if f(res.x) < -rates[k] else samples[k]
+    reached = _worst_decay_rate(plants, structure, theta)
+    h2, radii = _h2_and_radius(plants, structure, theta)
+    worst = int(np.argmax([math.log(r) / p.dt_s for r, p in zip(radii, plants, strict=True)]))
+    return SynthesisResult(
+        structure=structure,
+        theta=theta,
+        objective=math.inf,
+        h2_norms=h2,
+        spectral_radii=radii,
+        starts=[],
+        seconds=time.perf_counter() - t0,
+        damping_met=False,
+        solver={
+            "start": None,
+            "status": "no feasible start",
+            "iterations": 0,
+            "constraint_violation": None,
+            "converged": False,
+            "from_start": False,
+            "converged_starts": 0,
+            "starts": 0,
+            "samples": drawn,
+            "required_decay_rate_1_s": sigma,
+            "best_decay_rate_1_s": reached,
+            "worst_speed_m_s": float(plants[worst].speed_m_s),
+        },
+    )
+
+
 def synthesize(
     plants,
     structure: ControllerStructure,
@@ -702,77 +996,26 @@ def synthesize(
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
     zeta = float(damping_ratio)
-    rng = np.random.default_rng(seed)
-    starts_theta = []
-    if initial_theta is not None:
-        th = np.clip(np.asarray(initial_theta, dtype=float).ravel(), -1, 1)
-        if th.size != structure.n_params:
-            raise CaseError(
-                f"initial_theta has {th.size} entries; {structure.n_params} are required"
-            )
-        if _feasible(plants, structure, th, sigma):
-            starts_theta.append(th)
-    drawn, decay_only = 0, []
-    while len(starts_theta) < n_starts and drawn < max_samples:
-        # samples at all scales of the box: uniform direction, log-uniform size
-        th = rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
-        drawn += 1
-        if _feasible(plants, structure, th, sigma, zeta):
-            starts_theta.append(th)
-        elif zeta > 0 and _feasible(plants, structure, th, sigma):
-            decay_only.append(th)
-    # too few starts meeting the damping ratio: fill up with starts meeting the decay rate
-    starts_theta += decay_only[: n_starts - len(starts_theta)]
-    if not starts_theta:
-        raise SolverError(
-            f"no parameters in the box meet the decay rate {sigma} 1/s at every model "
-            f"({drawn} seeded samples): widen gain_bounds, lower the decay rate or drop speeds"
-        )
-    nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
-    solver = ca.nlpsol(
-        "synth",
-        "ipopt",
-        nlp,
-        {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": int(max_iter),
-            "ipopt.tol": 1e-8,
-        },
+    starts_theta, drawn = _draw_starts(
+        plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples
     )
-    n_th = structure.n_params
-    n_l = sum(k * (k + 1) // 2 for k in sizes)
-    lbx = np.concatenate([-np.ones(n_th), -np.inf * np.ones(n_l)])
-    ubx = np.concatenate([np.ones(n_th), np.inf * np.ones(n_l)])
-    best, best_f, records = None, math.inf, []
-    fallback, fallback_f = None, math.inf
+    if not starts_theta:
+        # nothing in the box meets the decay rate: the least unstable law is returned,
+        # flagged, so the design certifies it and says why (never a bare stop)
+        return _infeasible_result(plants, structure, sigma, seed, drawn, t0)
+    nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
+    solver = _ipopt(nlp, max_iter)
+    problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
+    records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
     for th0 in starts_theta:
-        ts = time.perf_counter()
-        x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
-        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
-        status = solver.stats().get("return_status", "")
-        th = np.clip(np.asarray(sol["x"]).ravel()[:n_th], -1, 1)
-        f = evaluate_objective(plants, structure, th, sigma)
-        polished = None
-        if zeta > 0:
-            if f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
-                fallback, fallback_f = th, f
-            th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
-        records.append(
-            {
-                "theta0": th0.tolist(),
-                "theta": th.tolist(),
-                "objective": f if math.isfinite(f) else None,
-                "ipopt_status": status,
-                "damping_stage_evaluations": polished,
-                "seconds": time.perf_counter() - ts,
-            }
-        )
+        record, th, f, decay_th, decay_f = _run_start(solver, problem, th0)
+        records.append(record)
+        if decay_f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
+            fallback, fallback_f = decay_th, decay_f
         if f < best_f:
             best, best_f = th, f
     damping_met = True
-    if best is None and fallback is not None:
+    if best is None and zeta > 0 and fallback is not None:
         # the damping ratio is out of reach of this structure: the decay-rate optimum is
         # returned and the certificate reports the shortfall (not an error)
         best, best_f, damping_met = fallback, fallback_f, False
@@ -799,4 +1042,5 @@ def synthesize(
         seconds=time.perf_counter() - t0,
         damping_met=damping_met,
         margins_met=margins_met,
+        solver=_solver_summary(records, best),
     )

@@ -237,3 +237,60 @@ def test_margin_requirement_is_met_on_the_loops_or_flagged(toy):
 
     with pytest.raises(CaseError, match="margins"):
         synthesize(plants, structure, n_starts=1, margins=(6.0,))
+
+
+# --------------------------------------------------------------------------- IPOPT's account
+def test_ipopt_status_iterations_and_violation_are_carried(toy):
+    """Issue 20 item 5: each start records IPOPT's status, iterations and the Lyapunov
+    residual against its slack; an iteration limit of 1 is a named failure, not a silent
+    optimum (the limit itself is the independent reference of the iteration count)."""
+    plants = plants_at(toy, [60.0, 100.0])
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    good = synthesize(plants, structure, decay_rate_1_s=0.1, n_starts=2, seed=1)
+    # the returned start converged (the Gramian proves the decay rate: violation < 1); the
+    # other start of this seed stops at the iteration limit and is recorded as such
+    assert good.converged and good.failure is None
+    assert good.solver["status"] == "Solve_Succeeded"
+    assert 1 <= good.solver["iterations"] < 200
+    assert good.solver["constraint_violation"] < 1.0
+    for start in good.starts:
+        converged = start["ipopt_status"] == "Solve_Succeeded" and start["constraint_violation"] < 1
+        assert start["converged"] == converged
+        assert start["ipopt_iterations"] <= 200
+    assert good.solver["converged_starts"] == sum(s["converged"] for s in good.starts) >= 1
+    assert good.requirement_row()["passed"]
+
+    cut = synthesize(plants, structure, decay_rate_1_s=0.1, n_starts=2, seed=1, max_iter=1)
+    assert not cut.converged
+    assert [s["ipopt_iterations"] for s in cut.starts] == [1, 1]
+    assert {s["ipopt_status"] for s in cut.starts} == {"Maximum_Iterations_Exceeded"}
+    assert "Maximum_Iterations_Exceeded" in cut.failure
+    row = cut.requirement_row()
+    assert not row["passed"] and row["reason"] == cut.failure
+    # what is returned still meets the decay rate on exact eigenvalues
+    for plant, radius in zip(plants, cut.spectral_radii, strict=True):
+        assert radius < math.exp(-0.1 * plant.dt_s)
+
+
+def test_unreachable_decay_rate_returns_the_least_unstable_law_flagged(toy):
+    """No gain of the box gives every loop 40 1/s of decay (the toy's bending mode has
+    0.25 1/s open loop and the aileron barely reaches it): the synthesis returns the law of
+    fastest worst decay, flagged, instead of stopping the design."""
+    plants = plants_at(toy, [60.0, 100.0])
+    structure = ControllerStructure(SENSORS, (0.2, 0.5))
+    result = synthesize(plants, structure, decay_rate_1_s=40.0, n_starts=1, max_samples=50)
+    assert result.solver["status"] == "no feasible start"
+    assert not result.converged and "decay rate 40 1/s" in result.failure
+    assert not result.requirement_row()["passed"]
+    # the reported decay is the exact eigenvalues' at the returned gains
+    rates = []
+    for plant in plants:
+        K = structure.discrete(result.theta, plant.speed_m_s, plant.dt_s)
+        z = np.linalg.eigvals(closed_loop_matrices(plant.matrices(), *K)[0])
+        rates.append(-math.log(np.max(np.abs(z))) / plant.dt_s)
+    assert result.solver["best_decay_rate_1_s"] == pytest.approx(min(rates), rel=1e-9)
+    # and it is no worse than no feedback at all (theta = 0 is among the samples)
+    open_rates = [
+        -math.log(np.max(np.abs(np.linalg.eigvals(p.matrices()[0])))) / p.dt_s for p in plants
+    ]
+    assert min(rates) >= min(open_rates) - 1e-12
