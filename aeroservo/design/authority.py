@@ -271,10 +271,10 @@ class ModalAuthority:
         >>> import numpy as np
         >>> from aeroservo.design.authority import ModalAuthority
         >>> auth = ModalAuthority(80.0, 1 + 20j, ("twist_rate_rad_s",), np.array([-1.5 + 0j]))
-        >>> auth.describe([0.5], 0.05)  # doctest: +NORMALIZE_WHITESPACE
-        'mode 20 rad/s (zeta -0.0499) at 80 m/s: aileron authority |ds/dK| 1.5 1/s at 180 deg
-         via twist_rate_rad_s; zeta 0.05 needs 2 1/s leftwards, the gain bounds give at most
-         0.75 1/s (first order)'
+        >>> print(auth.describe([0.5], 0.05))  # doctest: +NORMALIZE_WHITESPACE
+        mode 20 rad/s (zeta -0.0499) at 80 m/s: aileron authority |ds/dK| 1.5 1/s at 180 deg
+        via twist_rate_rad_s; zeta 0.05 needs 2 1/s leftwards, the gain bounds give at most
+        0.75 1/s (first order: beyond the aileron's reach inside the gain bounds)
         """
         zeta = -self.pole_s.real / max(abs(self.pole_s), 1e-300)
         parts = ", ".join(
@@ -288,9 +288,14 @@ class ModalAuthority:
         if gain_bounds is not None and damping_ratio is not None:
             need = self.needed_left_shift_1_s(damping_ratio)
             have = self.max_left_shift_1_s(gain_bounds)
+            verdict = (
+                "within the aileron's reach: the synthesis fell short, not the surface"
+                if have >= need
+                else "beyond the aileron's reach inside the gain bounds"
+            )
             line += (
                 f"; zeta {damping_ratio:g} needs {need:.3g} 1/s leftwards, the gain bounds give "
-                f"at most {have:.3g} 1/s (first order)"
+                f"at most {have:.3g} 1/s (first order: {verdict})"
             )
         return line
 
@@ -376,6 +381,22 @@ def _worst_pole(name: str, certificates):
     return c, complex(poles[int(np.argmin(-poles.real / np.abs(poles)))])
 
 
+def _slowest_mode(row, certificates, plants) -> str:
+    """``"; <authority line>"`` of the slowest closed-loop pole at the row's
+    ``worst_speed_m_s`` (a synthesis that found no feasible start), else ``""``."""
+    speed = row.get("worst_speed_m_s")
+    at = [k for k, c in enumerate(certificates) if speed is not None and c.speed_m_s == speed]
+    if not at:
+        return ""
+    cert = certificates[at[0]]
+    z = np.asarray(cert.eigenvalues_z, dtype=complex)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.log(z[np.abs(z) > 0]) / cert.dt_s
+    pole = complex(s[np.argmax(s.real)])
+    auth = modal_authority(plants[at[0]], pole)
+    return f"; slowest pole there {pole:.3g} 1/s, " + auth.describe()
+
+
 def explain_shortfalls(requirements, certificates, plants, gain_bounds=None) -> list[str]:
     """Why each failed requirement failed, as far as the aileron can say: one line per
     failed row (``requirements`` as the design gives them), naming the requirement, the
@@ -417,7 +438,7 @@ def explain_shortfalls(requirements, certificates, plants, gain_bounds=None) -> 
         shown = f"{measured:.6g}" if isinstance(measured, (int, float)) else str(measured)
         head = f"{row['name']}: required {row['required']:g}, measured {shown}"
         if row.get("reason"):
-            lines.append(f"{head}: {row['reason']}")
+            lines.append(f"{head}: {row['reason']}" + _slowest_mode(row, certificates, plants))
             continue
         worst = _worst_pole(row["name"], certificates) if certificates else None
         if worst is None:
@@ -425,11 +446,12 @@ def explain_shortfalls(requirements, certificates, plants, gain_bounds=None) -> 
             continue
         cert, pole = worst
         plant = plants[[c is cert for c in certificates].index(True)]
-        zeta = row["required"] if "damping" in row["name"] else 0.0
+        # the damping rows: how far the mode must move; the other rows: authority and phase
+        zeta = row["required"] if "damping" in row["name"] else None
         auth = modal_authority(plant, pole)
         lines.append(
             f"{head} (worst at {cert.speed_m_s:g} m/s, closed-loop pole {pole:.3g} 1/s); "
-            + auth.describe(gain_bounds, zeta if gain_bounds is not None else None)
+            + auth.describe(gain_bounds, zeta)
         )
     return lines
 

@@ -392,6 +392,8 @@ class SynthesisResult:
             "passed": met,
             "shortfall": None if met else 1.0,
             "reason": self.failure,
+            # no feasible start: where the slowest loop was (explain_shortfalls looks there)
+            "worst_speed_m_s": self.solver.get("worst_speed_m_s"),
         }
 
     def controller(self, speed_m_s: float, dt_s: float):

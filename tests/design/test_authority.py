@@ -153,3 +153,28 @@ def test_explain_and_verdict_name_each_failed_requirement():
     verdict = design_verdict(rows, lines)
     assert verdict.splitlines()[0] == "FAIL (min_damping_ratio, synthesis_converged (IPOPT x))"
     assert design_verdict(rows[1:2]) == "PASS"
+
+
+def test_a_synthesis_without_feasible_start_is_explained_at_its_slowest_pole():
+    from types import SimpleNamespace
+
+    from aeroservo.design.authority import explain_shortfalls, modal_authority
+    from aeroservo.design.plant import torsion_mode_plant
+
+    plant = torsion_mode_plant()
+    z = np.linalg.eigvals(plant.matrices()[0])
+    cert = SimpleNamespace(speed_m_s=80.0, dt_s=plant.dt_s, eigenvalues_z=z)
+    row = {
+        "name": "synthesis_converged (IPOPT no feasible start)",
+        "required": 1.0,
+        "measured": 0.0,
+        "passed": False,
+        "reason": "synthesis: no parameters ...",
+        "worst_speed_m_s": 80.0,
+    }
+    (line,) = explain_shortfalls([row], [cert], [plant])
+    # the slowest pole of the (here open) loop is the torsion mode, -0.6 +- 20j
+    s = np.log(z[np.abs(z) > 0].astype(complex)) / plant.dt_s
+    slowest = s[np.argmax(s.real)]
+    assert slowest.real == pytest.approx(-0.6, rel=0.05)
+    assert line.endswith(modal_authority(plant, slowest).describe())

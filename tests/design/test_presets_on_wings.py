@@ -4,15 +4,18 @@ item 5): PASS, or FAIL naming each failed requirement and why the aileron cannot
 
 Coarse settings that keep the physics of each wing (the flutter mechanism, its speed within
 a few per cent, the aileron): 8 x 4 panels (the aileron one chordwise panel, two spanwise), a
-wake of 4 chords, 3 bending + 2 torsion modes (the LQG preset weighs in-vacuo modes 4 and 5).
-Measured on these settings (strip of speeds, alpha 0, linear UVLM sweep): Goland flutters at
-166.3 m/s, 69.2 rad/s (the default lattice: 168.0; published UVLM about 166), divergence
-323 m/s; the Patil HALE wing at 33.2 m/s, 22.4 rad/s (published 32.2), divergence 39.6 m/s
-(1.19 x flutter). The open-loop point is given to the spec (its search is a stage of its own,
-tested in tests/design/test_workflow.py), the trim is the wing's own: no gravity on either
-benchmark, so the undeformed wing at alpha 0 is the equilibrium. Design speeds: below and
-above flutter, the top below 0.95 x divergence (the HALE wing's envelope is cut there). One
-start per synthesis, no closed-loop flutter search: each test is one small design.
+wake of 4 chords, 3 bending + 2 torsion modes (the LQG preset weighs in-vacuo modes 4 and 5);
+Goland's fixed-structure designs 2 + 2 modes (a third bending mode makes the auto step
+Hamming-limited: 1096 states at 80 m/s, against 317 at 133 m/s with 2 + 2, and the same
+flutter point). Measured on these
+settings (linear UVLM sweep at alpha 0): Goland flutters at 166.3 m/s, 69.2 rad/s with 3 + 2
+modes and 166.4 m/s, 69.1 rad/s with 2 + 2 (the default lattice: 168.0; published UVLM about
+166), divergence 323 m/s; the Patil HALE wing at 33.2 m/s, 22.4 rad/s (published 32.2),
+divergence 39.6 m/s (1.19 x flutter). The open-loop point is given to the spec (its search
+is a stage of its own, tested in tests/design/test_workflow.py); the trim is the wing's own:
+no gravity on either benchmark, so the undeformed wing at alpha 0 is the equilibrium. Design
+speeds: below and above flutter, the top below 0.95 x divergence (the HALE wing's envelope is
+cut there). One start per synthesis, no closed-loop flutter search: each test is one small design.
 
 The check that can disagree: the closed loop of each full-order linear model with the
 designed law is built here by python-control's ``feedback`` (plant, actuator, one-step sensor
@@ -29,6 +32,7 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
+import slycot.exceptions
 
 import aeroservo.design.spec as spec_module
 from aeroservo.config import load_case
@@ -36,6 +40,7 @@ from aeroservo.controllers import DELAYED_SENSORS
 from aeroservo.design.authority import design_verdict, explain_shortfalls
 from aeroservo.design.plant import design_plant
 from aeroservo.design.spec import parse_spec
+from aeroservo.errors import DivergenceError
 from aeroservo.workflows.design import design_controller
 from aeroservo.workflows.stages import plant_options
 
@@ -45,9 +50,16 @@ COARSE = (
     "discretisation.n_span=8",
     "discretisation.n_chord=4",
     "discretisation.wake_length_chords=4",
-    "structure.n_bending_modes=3",
     "structure.n_torsion_modes=2",
 )
+
+
+def overrides(wing: str, preset: str) -> list[str]:
+    """COARSE and the bending modes: 2 for Goland's fixed-structure designs, else 3."""
+    bending = 2 if wing == "goland" and preset != "lqg-accelerometers" else 3
+    return [*COARSE, f"structure.n_bending_modes={bending}"]
+
+
 #: Per wing: the open-loop flutter point on COARSE [m/s], [rad/s] (measured, module notes)
 #: and the design speeds [m/s] (0.8 and 1.2 x flutter for Goland; 0.6 and 0.93 x flutter,
 #: below 0.95 x divergence, for the HALE wing).
@@ -72,12 +84,19 @@ BROKEN = {
     ),
 }
 
+#: What each of BROKEN raises today.
+BROKEN_RAISES = {
+    ("patil-hale", "lqg-accelerometers"): DivergenceError,
+    ("goland", "lqg-accelerometers"): slycot.exceptions.SlycotResultWarning,
+}
+
 
 def cases():
     for wing in sorted(WINGS):
         for preset in PRESETS:
             reason = BROKEN.get((wing, preset))
-            marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+            raises = BROKEN_RAISES.get((wing, preset))
+            marks = [pytest.mark.xfail(strict=True, raises=raises, reason=reason)] if reason else []
             yield pytest.param(wing, preset, marks=marks, id=f"{wing}-{preset}")
 
 
@@ -124,7 +143,7 @@ def feedback_radius(model, law, speed_m_s, actuator) -> float:
 
 @pytest.mark.parametrize(("wing", "preset"), list(cases()))
 def test_preset_ends_in_a_report_that_agrees_with_the_loop(wing, preset):
-    case = load_case(wing, COARSE)
+    case = load_case(wing, overrides(wing, preset))
     spec = preset_spec(preset, wing)
     result = design_controller(case, spec)
     options = plant_options(case, spec)
