@@ -37,7 +37,16 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
   (:func:`_damping_stage`; why not a Lyapunov form: there); unreachable, the decay-rate
   optimum is returned with ``damping_met = False``.
 - Every start's result is re-evaluated with NumPy/SciPy (exact eigenvalues, Lyapunov
-  solve); the best feasible one is returned. :func:`evaluate_objective` is that NumPy
+  solve); the best feasible one is returned.
+- **IPOPT's account** (issue 20 item 5): each start records its return status, iteration
+  count and constraint violation (the Lyapunov residual against the slack ``eps``: below 1
+  the solve's own Gramian proves the decay rate); ``SynthesisResult.converged``,
+  ``.failure`` and ``.requirement_row()`` say whether the returned parameters come from a
+  converged solve. A failed solve is reported, never a stop: an end point that misses the
+  decay rate gives way to its (feasible) start, and when no sample of the box meets the
+  decay rate the least unstable law (fastest worst decay, Nelder-Mead from the best
+  sample) is returned flagged ``"no feasible start"``, so the design certifies it and says
+  why. :func:`evaluate_objective` is that NumPy
   evaluation, the reference of the grid-search test.
 - **Margins** (optional, ``margins = (gain_margin_db, phase_margin_deg)``): the margins are
   not in the NLP (a loop's margin is not smooth in the gains), but the starts end at
