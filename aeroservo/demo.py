@@ -28,14 +28,14 @@ from pathlib import Path
 
 import numpy as np
 
+from aeroservo.errors import CaseError
 from aeroservo.progress import ProgressCallback, notify, stage_callback
 
 __all__ = [
     "DEMO_DESIGN_SPEEDS",
     "DEMO_STARTS",
-    "FLUTTER_SPEEDS_M_S",
+    "FLUTTER_SWEEP_RATIOS",
     "LOCUS_SCALES",
-    "VERIFY_SPEEDS_M_S",
     "ChainTask",
     "DemoResult",
     "demo_chains",
@@ -46,12 +46,12 @@ __all__ = [
     "run_demo",
 ]
 
-#: Speeds of the demo's linear flutter sweep [m/s] (the boundary is bisected to 0.1 m/s).
-FLUTTER_SPEEDS_M_S = tuple(float(v) for v in np.arange(50.0, 141.0, 10.0))
+#: Speeds of the demo's linear flutter sweep, x the wing's strip-theory p-k flutter speed
+#: (10 speeds, 0.66 to 1.85 x: 50 to 140 m/s on the thesis wing's 75.8 m/s), rounded to
+#: 0.1 m/s; the boundary is bisected to 0.1 m/s.
+FLUTTER_SWEEP_RATIOS = tuple(float(r) for r in np.linspace(0.66, 1.85, 10))
 #: Design speeds and starts of the demo's designs (the presets use 8 speeds, 10 starts).
 DEMO_DESIGN_SPEEDS, DEMO_STARTS = 4, 2
-#: Verification speeds of the two-gain law [m/s] (issue 8's 100, 125, 150 m/s).
-VERIFY_SPEEDS_M_S = (100.0, 125.0, 150.0)
 #: Gain scales of the designed loops' root loci in the reports.
 LOCUS_SCALES = (0.0, 0.5, 1.0, 1.5)
 #: The demo's laws: spec preset -> the summary's key.
@@ -129,22 +129,28 @@ def demo_open_loop(case, trim_lift_N: float, out_dir, *, progress=None):
     (Ten linearisations: run by tests/cli/test_demo.py.)
     """
     from aeroservo.aeroelastic.flutter import flutter_sweep
-    from aeroservo.aeroelastic.pk import wing_pk
     from aeroservo.figures.flutter import plot_flutter
-    from aeroservo.structure import build_modal_model
+    from aeroservo.workflows.envelope import wing_estimate
 
-    pk = wing_pk(build_modal_model(case), case, np.arange(20.0, 201.0, 5.0))
+    pk = wing_estimate(case)
     part: dict = {
         "pk": {
-            "flutter_speed_m_s": pk.flutter_speed_m_s,
-            "flutter_frequency_rad_s": pk.flutter_frequency_rad_s,
-            "divergence_speed_m_s": pk.divergence_speed_m_s,
-        }
+            "flutter_speed_m_s": pk.pk_flutter_speed_m_s,
+            "flutter_frequency_rad_s": pk.pk_flutter_frequency_rad_s,
+            "divergence_speed_m_s": pk.pk_divergence_speed_m_s,
+        },
+        "lattice_divergence_speed_m_s": pk.divergence_speed_m_s,
     }
-    notify(progress, "open-loop flutter", 0, len(FLUTTER_SPEEDS_M_S))
+    if pk.pk_flutter_speed_m_s is None:
+        raise CaseError(
+            f"open-loop flutter: {pk.describe()}: the demo's sweep is relative to the p-k "
+            "flutter speed"
+        )
+    speeds = [round(r * pk.pk_flutter_speed_m_s, 1) for r in FLUTTER_SWEEP_RATIOS]
+    notify(progress, "open-loop flutter", 0, len(speeds))
     sweep = flutter_sweep(
         case,
-        FLUTTER_SPEEDS_M_S,
+        speeds,
         trim_lift_N=trim_lift_N,
         alpha_rad=math.radians(5.9),
         progress=stage_callback(progress, "open-loop flutter"),
@@ -212,8 +218,8 @@ class ChainTask:
         The open-loop flutter point (``demo_spec``).
     sweep : FlutterResult
         The open-loop sweep (the report's figure).
-    verify_speeds_m_s : tuple of float
-        Kick runs [m/s].
+    verify_speeds_m_s : tuple of float or None
+        Kick runs [m/s]; None: the spec's verification speeds at the wing's flutter speed.
     gusts : tuple of GustCase
     duration_s : float
         Length of each kick run [s].
@@ -301,7 +307,7 @@ def _chain_tasks(out_dir: Path, flutter: dict, sweep, duration_s: float) -> list
             str(out_dir / "velocity"),
             flutter,
             sweep,
-            VERIFY_SPEEDS_M_S,
+            None,
             (),
             duration_s,
         ),
@@ -389,6 +395,23 @@ class DemoResult:
     open_loop_sweep: object
     gust_speed_m_s: float | None
     seconds: float
+
+    @property
+    def verify_speeds_m_s(self) -> tuple:
+        """The two-gain law's kick speeds [m/s]: its spec's verification speeds at the wing's
+        flutter speed (empty when no flutter speed was found).
+
+        Examples
+        --------
+        >>> from aeroservo.demo import DemoResult
+        >>> summary = {"velocity": {"design": {"verification_speeds_m_s": [99.9, 125.0]}}}
+        >>> DemoResult(".", summary, None, [], None, None, 0.0).verify_speeds_m_s
+        (99.9, 125.0)
+        """
+        part = self.summary.get("velocity")
+        if not part:
+            return ()
+        return tuple(part["design"]["verification_speeds_m_s"])
 
     @property
     def laws(self) -> dict:

@@ -104,7 +104,6 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
         Print the structure's modes table (closed forms beside the beam FE) to stdout.
     """
     from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
-    from aeroservo.demo import VERIFY_SPEEDS_M_S
 
     summary = result.summary
     console.rule("1. structure")
@@ -119,7 +118,7 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
     console.rule("4-6. two laws: design, certify, closed-loop flutter, verify, report")
     console.print(
         "two-gain law: verified at "
-        + ", ".join(f"{v:g}" for v in VERIFY_SPEEDS_M_S)
+        + ", ".join(f"{v:g}" for v in result.verify_speeds_m_s)
         + f" m/s; LQG: verified at {result.gust_speed_m_s:g} m/s and in a von Karman gust there"
     )
     for part in result.laws.values():

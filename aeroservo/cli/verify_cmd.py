@@ -31,9 +31,14 @@ def verify(
         ),
     ],
     speeds: Annotated[
-        str,
-        typer.Option("--speeds", help="Verification speeds, comma list or start:stop:step [m/s]."),
-    ] = "100,125,150",
+        str | None,
+        typer.Option(
+            "--speeds",
+            help="Verification speeds, comma list or start:stop:step [m/s]. Default: the "
+            "design's (its spec's ratios x the wing's flutter speed, in the controller file), "
+            "else 100,125,150.",
+        ),
+    ] = None,
     alpha_deg: Annotated[
         float | None, typer.Option("--alpha-deg", help="Fixed root angle of attack [deg].")
     ] = None,
@@ -124,6 +129,13 @@ def verify(
 
     if alpha_deg is not None and trim_lift_N is not None:
         raise CaseError("--alpha-deg and --trim-lift-N exclude each other; give one")
+    design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
+    if speeds is None:
+        speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s", [100, 125, 150]))
+    if require_decay_to is None:
+        require_decay_to = design.get("require_decay_m_s")
+    if alpha_deg is None and trim_lift_N is None:
+        alpha_deg, trim_lift_N = design.get("alpha_deg"), design.get("trim_lift_N")
     if alpha_deg is None and trim_lift_N is None:
         alpha_deg = 1.2
     if alpha_deg is not None and not (math.isfinite(alpha_deg) and abs(alpha_deg) < 30):
@@ -205,6 +217,14 @@ def verify(
             + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
         )
     typer.echo(f"all passed: {payload['all_passed']}; report {files.html}")
+
+
+def _design_defaults(path: Path) -> dict:
+    """The controller file's design defaults (``verification_defaults``), or {}."""
+    from aeroservo.controllers import read_controller_file
+    from aeroservo.workflows.envelope import verification_defaults
+
+    return verification_defaults(read_controller_file(path).design) if path.is_file() else {}
 
 
 def _f(x):

@@ -358,6 +358,9 @@ class Flight(BaseModel):
     air_density_kg_m3: PositiveFloat = 1.225
     gravity: StrictBool = True
     gravity_m_s2: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)] = 9.80665
+    #: the wing's lift requirement [N] (e.g. the weight it carries): the design chain trims
+    #: every speed to it unless the design spec says otherwise; absent: a fixed root angle
+    trim_lift_N: PositiveFloat | None = None
 
     @property
     def effective_gravity_m_s2(self) -> float:

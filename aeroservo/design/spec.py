@@ -19,6 +19,7 @@ from aeroservo import signals
 from aeroservo.errors import CaseError
 
 __all__ = [
+    "DEFAULT_ALPHA_DEG",
     "STRUCTURES",
     "AnyDesignSpec",
     "DesignSpec",
@@ -27,7 +28,9 @@ __all__ = [
     "LQGPoint",
     "LQGSpec",
     "StaticOutputSpec",
+    "Speeds",
     "SynthesisObjective",
+    "Trim",
     "VelocitySpec",
     "list_spec_presets",
     "load_spec",
@@ -42,9 +45,16 @@ class _Strict(BaseModel):
 
 
 class Speeds(_Strict):
-    #: explicit design speeds [m/s]; or a range as a fraction of the open-loop flutter speed
+    """``[speeds]``: the design speeds, relative to the wing's own open-loop flutter speed
+    (explicit speeds [m/s] override), and the open-loop point when it is known."""
+
+    #: explicit design speeds [m/s]; or count speeds over a range relative to the flutter speed
     speeds_m_s: list[float] | None = None
-    min_m_s: float = Field(60.0, gt=0)
+    #: lowest design speed as a ratio x the open-loop flutter speed; 0.739 keeps the thesis
+    #: wing's 60 m/s (60 / 81.2 m/s), where its 101 rad/s mode is hardest to damp
+    min_flutter_ratio: float = Field(0.739, gt=0)
+    #: or the lowest design speed given explicitly [m/s] (replaces min_flutter_ratio)
+    min_m_s: float | None = Field(None, gt=0)
     max_flutter_ratio: float = Field(1.6, gt=0)
     count: int = Field(8, ge=1, le=15)
     #: known open-loop flutter speed [m/s] and frequency [rad/s]: skips the flutter sweep
@@ -53,6 +63,10 @@ class Speeds(_Strict):
     #: the closed-loop flutter search (full-order models) goes up to this x open-loop flutter
     #: speed; 0 skips it
     closed_loop_max_flutter_ratio: float = Field(2.0, ge=0)
+    #: every design, verification and closed-loop search speed stays at or below this x the
+    #: wing's static divergence speed (the trim of issue 21 item 3 holds to 0.95 x); a cut is
+    #: reported
+    max_divergence_ratio: float = Field(0.95, gt=0, le=1)
 
     @model_validator(mode="after")
     def _both(self):
@@ -62,23 +76,81 @@ class Speeds(_Strict):
             )
         return self
 
+    def lowest_m_s(self, flutter_m_s: float) -> float:
+        """The lowest design speed of the range [m/s]: ``min_m_s``, else ``min_flutter_ratio``
+        x ``flutter_m_s`` rounded to 0.1 m/s.
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import Speeds
+        >>> Speeds().lowest_m_s(81.2), Speeds(min_m_s=50.0).lowest_m_s(81.2)
+        (60.0, 50.0)
+        """
+        if self.min_m_s is not None:
+            return float(self.min_m_s)
+        return round(self.min_flutter_ratio * flutter_m_s, 1)
+
+
+#: The lift the design chain trims to when neither the spec nor the case gives one: none, a
+#: fixed root angle of this many degrees (the undeformed, unloaded wing: the condition of the
+#: classical linear flutter benchmarks, e.g. Goland's, and the one angle every wing has).
+DEFAULT_ALPHA_DEG = 0.0
+
 
 class Trim(_Strict):
     """The design's trim: a constant lift [N] (the root angle found at each speed) or a
-    fixed root angle [deg]; exactly one."""
+    fixed root angle [deg], at most one; neither: the case's (:meth:`for_case`)."""
 
-    lift_N: float | None = 7819.0
+    lift_N: float | None = Field(None, gt=0)
     alpha_deg: float | None = None
 
     @model_validator(mode="after")
     def _one(self):
-        if (self.lift_N is None) == (self.alpha_deg is None):
-            raise ValueError("give exactly one of lift_N and alpha_deg")
+        if self.lift_N is not None and self.alpha_deg is not None:
+            raise ValueError("give exactly one of lift_N and alpha_deg (or neither: the case's)")
         return self
 
+    def for_case(self, case) -> Trim:
+        """The trim the chain flies on ``case``: the spec's, else the case's lift requirement
+        (``flight.trim_lift_N``), else the fixed angle :data:`DEFAULT_ALPHA_DEG`.
+
+        Examples
+        --------
+        >>> from aeroservo.config import load_case
+        >>> from aeroservo.design.spec import Trim
+        >>> Trim().for_case(load_case("luton1991")).lift_N   # its case file's lift
+        7819.0
+        >>> Trim().for_case(load_case("goland")).alpha_deg   # none in the case: 0 deg
+        0.0
+        >>> Trim(alpha_deg=2.0).for_case(load_case("luton1991")).alpha_deg
+        2.0
+        """
+        if self.lift_N is not None or self.alpha_deg is not None:
+            return self
+        lift = getattr(case.flight, "trim_lift_N", None)
+        if lift is not None:
+            return Trim(lift_N=float(lift))
+        return Trim(alpha_deg=DEFAULT_ALPHA_DEG)
+
+    def describe(self) -> str:
+        """The trim in words (for notes and reports).
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import Trim
+        >>> Trim(lift_N=7819.0).describe(), Trim(alpha_deg=0.0).describe()
+        ('constant lift 7819 N', 'fixed root angle 0 deg')
+        """
+        if self.lift_N is not None:
+            return f"constant lift {self.lift_N:g} N"
+        if self.alpha_deg is not None:
+            return f"fixed root angle {self.alpha_deg:g} deg"
+        return "the case's trim"
+
     def first_guess_rad(self) -> float:
-        """The root angle the design's first trim starts from [rad]: 2 deg at a constant
-        lift, else the fixed angle.
+        """The root angle the design's first trim starts from when nothing better is known
+        [rad]: 2 deg at a constant lift, else the fixed angle (the workflow starts a lift
+        trim from the rigid wing's angle, :func:`aeroservo.coupled.trim.trim_guess_rad`).
 
         Examples
         --------
@@ -97,9 +169,17 @@ class Trim(_Strict):
         >>> from aeroservo.design.spec import Trim
         >>> Trim(lift_N=7819.0).trim_kwargs(0.03)
         {'trim_lift_N': 7819.0, 'alpha_rad': 0.03}
+        >>> Trim().trim_kwargs(0.03)
+        Traceback (most recent call last):
+        ...
+        aeroservo.errors.CaseError: trim: neither lift_N nor alpha_deg; resolve it with Trim.for_case(case) first
         """
         if self.lift_N is not None:
             return {"trim_lift_N": self.lift_N, "alpha_rad": alpha_guess_rad}
+        if self.alpha_deg is None:
+            raise CaseError(
+                "trim: neither lift_N nor alpha_deg; resolve it with Trim.for_case(case) first"
+            )
         return {"alpha_rad": math.radians(self.alpha_deg)}
 
 
@@ -303,7 +383,10 @@ class DesignSpec(_Strict):
     trim: Trim = Trim()
     objective: Objective = Objective()
     requirements: Requirements = Requirements()
-    verification_speeds_m_s: list[float] = [100.0, 125.0, 150.0]
+    #: verification speeds as ratios x the open-loop flutter speed (1.23, 1.54, 1.85: issue
+    #: 8's 100, 125, 150 m/s on the thesis wing's 81.2 m/s), or explicit speeds [m/s]
+    verification_flutter_ratios: list[float] = [1.23, 1.54, 1.85]
+    verification_speeds_m_s: list[float] | None = None
 
     @model_validator(mode="after")
     def _sensors_known(self):
@@ -313,7 +396,29 @@ class DesignSpec(_Strict):
                 "FixedOrderSpec or LQGSpec (or parse_spec / load_spec)"
             )
         _check_sensors(self.sensors)
+        ratios = self.verification_flutter_ratios
+        if not ratios or min(ratios) <= 0:
+            raise ValueError(f"verification_flutter_ratios = {ratios}: one or more ratios > 0")
+        speeds = self.verification_speeds_m_s
+        if speeds is not None and (not speeds or min(speeds) <= 0):
+            raise ValueError(f"verification_speeds_m_s = {speeds}: one or more speeds > 0 [m/s]")
         return self
+
+    def verification_speeds(self, flutter_m_s: float) -> list[float]:
+        """The verification speeds [m/s]: ``verification_speeds_m_s``, else the ratios x
+        ``flutter_m_s`` rounded to 0.1 m/s.
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import parse_spec
+        >>> parse_spec({}).verification_speeds(81.2)
+        [99.9, 125.0, 150.2]
+        >>> parse_spec({"verification_speeds_m_s": [90.0]}).verification_speeds(81.2)
+        [90.0]
+        """
+        if self.verification_speeds_m_s is not None:
+            return [float(v) for v in self.verification_speeds_m_s]
+        return [round(r * flutter_m_s, 1) for r in self.verification_flutter_ratios]
 
 
 class FixedStructureSpec(DesignSpec):

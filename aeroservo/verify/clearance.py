@@ -94,7 +94,8 @@ def clear_controller(
         Folder (created): ``controller.json``, the runs' netCDF files, ``report.html``,
         ``report.json``.
     verify_speeds_m_s : sequence of float, optional
-        Default: the spec's ``verification_speeds_m_s``.
+        Default: the spec's verification speeds at the wing's own flutter speed, cut at the
+        divergence-bounded limit (``DesignResult.verification_speeds_m_s``).
     gusts : sequence of GustCase
         Gust runs (open and closed loop in the same seeded field).
     duration_s : float
@@ -159,7 +160,7 @@ def clear_controller(
         out / "controller.json", design.law, case=case_to_toml(case), design=design.file_record()
     )
     speeds = (
-        list(design.spec.verification_speeds_m_s)
+        list(design.verification_speeds_m_s)
         if verify_speeds_m_s is None
         else [float(v) for v in verify_speeds_m_s]
     )
@@ -194,6 +195,7 @@ def clear_controller(
         closed_loop_flutter=design.closed_loop_sweep,
         title=f"{case.name}: {design.spec.name} ({design.spec.structure}) clearance",
         stage_seconds={f"design: {k}": v for k, v in design.seconds.items()},
+        notes=tuple(design.envelope_notes),
         **sections,
     )
     files = write_report(report, out, screenshot=screenshot)

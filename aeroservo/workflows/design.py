@@ -25,7 +25,7 @@ import numpy as np
 
 from aeroservo.design.authority import quasi_static_authority
 from aeroservo.design.spec import DesignSpec, load_spec
-from aeroservo.errors import CaseError
+from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
 from aeroservo.workflows.lqg_points import check_modal_modes
 from aeroservo.workflows.stages import (
     certify_law,
@@ -78,7 +78,17 @@ class DesignResult:
         LQG: per point, its :class:`~aeroservo.design.reduce.ControllerReduction` (the
         point's ``controller_hankel_tol`` / ``controller_order``), or None (full compensator).
     notes : tuple of str
-        What the synthesis settled for and the compensators' orders (for a log).
+        What the synthesis settled for and the compensators' orders (for a log), after the
+        envelope's notes.
+    estimate : WingEstimate or None
+        The wing's p-k flutter and divergence estimates (:mod:`aeroservo.workflows.envelope`).
+    speed_limit_m_s : float or None
+        The divergence-bounded limit no design, verification or closed-loop speed exceeds
+        [m/s] (``speeds.max_divergence_ratio`` x the divergence speed); None: no divergence.
+    verification_speeds_m_s : tuple of float
+        The spec's verification speeds at this wing's flutter speed, cut at the limit [m/s].
+    envelope_notes : tuple of str
+        The trim flown, the estimate and every speed cut (said in the output and the report).
     """
 
     spec: DesignSpec
@@ -99,6 +109,10 @@ class DesignResult:
     authority: list = dataclasses.field(default_factory=list)
     controller_reductions: list = dataclasses.field(default_factory=list)
     notes: tuple = ()
+    estimate: object = None
+    speed_limit_m_s: float | None = None
+    verification_speeds_m_s: tuple = ()
+    envelope_notes: tuple = ()
 
     def authority_at(self, speed_m_s: float, rtol: float = 0.02):
         """The :class:`~aeroservo.design.authority.QuasiStaticAuthority` of the design speed
@@ -136,6 +150,10 @@ class DesignResult:
             "closed_loop_flutter_speed_m_s",
             "requirements",
             "design_speeds_m_s",
+            "open_loop_flutter_speed_m_s",
+            "verification_speeds_m_s",
+            "speed_limit_m_s",
+            "envelope_notes",
         )
         return {"spec": self.spec.model_dump(), "results": {k: payload[k] for k in keys}}
 
@@ -157,6 +175,15 @@ class DesignResult:
             "bands": self.controller.get("bands"),
             "design_speeds_m_s": self.design_speeds_m_s.tolist(),
             "open_loop_flutter_speed_m_s": self.open_loop_flutter_speed_m_s,
+            "verification_speeds_m_s": list(self.verification_speeds_m_s),
+            "speed_limit_m_s": self.speed_limit_m_s,
+            "divergence_speed_m_s": None
+            if self.estimate is None
+            else self.estimate.divergence_speed_m_s,
+            "wing_estimate": None
+            if self.estimate is None
+            else dataclasses.asdict(self.estimate),
+            "envelope_notes": list(self.envelope_notes),
             "min_damping_ratio": min(c.min_damping_ratio for c in certs),
             "flutter_branch_min_damping_ratio": min(c.flutter_branch_damping_ratio for c in certs),
             "spectral_radius_max": max(c.spectral_radius for c in certs),
@@ -197,6 +224,32 @@ class DesignResult:
         }
 
 
+@dataclasses.dataclass(frozen=True)
+class _Feasible:
+    estimate: object
+    limit_m_s: float | None
+    notes: tuple
+    seconds: float
+
+
+def _envelope(case, spec) -> _Feasible:
+    """The checks that cost seconds, before any stage that costs minutes."""
+    t0 = time.perf_counter()
+    check_modal_modes(case, spec)
+    known = spec.speeds.open_loop_flutter_m_s is not None
+    estimate = wing_estimate(case, flutter=not known)
+    check_feasible(case, spec, estimate, flutter_m_s=spec.speeds.open_loop_flutter_m_s)
+    limit = speed_limit(spec, estimate.divergence_speed_m_s)
+    notes = (f"trim: {spec.trim.describe()}", estimate.describe())
+    if limit is not None:
+        notes = (
+            *notes,
+            f"envelope: every speed at or below {limit:.1f} m/s "
+            f"({spec.speeds.max_divergence_ratio:g} x divergence)",
+        )
+    return _Feasible(estimate, limit, notes, time.perf_counter() - t0)
+
+
 def design_controller(case, spec, *, progress=None, linear_models=None) -> DesignResult:
     """Design, then certify on the full-order models (see the module notes).
 
@@ -234,12 +287,17 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         case = load_case(case)
     if not isinstance(spec, DesignSpec):
         spec = load_spec(spec)
-    if not case.aileron.enabled:
-        raise CaseError("aileron.enabled = false: a design needs the aileron")
-    check_modal_modes(case, spec)
+    spec = spec.model_copy(update={"trim": spec.trim.for_case(case)})
     t0 = time.perf_counter()
-    open_loop = open_loop_flutter(case, spec, progress=progress)
-    speeds = design_speeds(spec, open_loop)
+    envelope = _envelope(case, spec)
+    open_loop = open_loop_flutter(case, spec, progress=progress, estimate=envelope.estimate)
+    speeds = design_speeds(spec, open_loop, limit_m_s=envelope.limit_m_s)
+    verify_speeds, verify_cut = cut_speeds(
+        spec.verification_speeds(open_loop.speed_m_s),
+        envelope.limit_m_s,
+        "verification speeds",
+        "verification_speeds_m_s / verification_flutter_ratios",
+    )
     plants = design_plants(
         case, spec, speeds, open_loop, linear_models=linear_models, progress=progress
     )
@@ -247,9 +305,19 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
     synthesis = synthesize_law(case, spec, plants, reductions, open_loop, progress=progress)
     certification = certify_law(case, synthesis.law, plants, progress=progress)
     closed = closed_loop_flutter(
-        case, spec, synthesis.law, plants, certification, open_loop, progress=progress
+        case,
+        spec,
+        synthesis.law,
+        plants,
+        certification,
+        open_loop,
+        progress=progress,
+        limit_m_s=envelope.limit_m_s,
     )
+    cuts = [*speeds.cuts, *([verify_cut] if verify_cut else []), *([closed.cut] if closed.cut else [])]
+    envelope_notes = (*envelope.notes, *cuts)
     times = {
+        "feasibility_s": envelope.seconds,
         "open_loop_flutter_s": open_loop.seconds,
         "linearise_s": plants.seconds,
         "reduce_s": reductions.seconds,
@@ -275,7 +343,11 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         closed_loop_sweep=closed.sweep,
         linear_models=plants.linear_models,
         controller_reductions=list(synthesis.controller_reductions),
-        notes=synthesis.notes,
+        notes=(*envelope_notes, *synthesis.notes),
+        estimate=envelope.estimate,
+        speed_limit_m_s=envelope.limit_m_s,
+        verification_speeds_m_s=tuple(verify_speeds),
+        envelope_notes=envelope_notes,
         authority=[
             quasi_static_authority(m.system, float(v))
             for m, v in zip(plants.models, plants.speeds_m_s, strict=True)

@@ -73,29 +73,96 @@ class OpenLoopFlutter:
     frequency_rad_s : float
         Flutter frequency [rad/s] (labels the certificates' flutter branch).
     sweep : FlutterResult or None
-        The sweep that found it; None when the spec gave the point.
+        The sweep that found it (its last bracket); None when the spec gave the point.
     seconds : float
         Wall time [s].
+    estimate : WingEstimate or None
+        The wing's p-k and divergence estimates the search bracketed from
+        (:func:`aeroservo.workflows.envelope.wing_estimate`).
+    searched_m_s : tuple of float
+        Every speed the UVLM search linearised at before the bisection [m/s].
     """
 
     speed_m_s: float
     frequency_rad_s: float
     sweep: object = None
     seconds: float = 0.0
+    estimate: object = None
+    searched_m_s: tuple = ()
+
+
+#: The UVLM search's first speeds, x the p-k flutter estimate (strip theory and the lattice
+#: differ by 5-15 % on the benchmark wings: luton1991 75.8 / 81.2 m/s, Goland 146.7 / 168
+#: m/s), then steps of x 1.25 (or / 1.25) while the bracket is open; at most this many steps.
+UVLM_BRACKET = (0.8, 1.0, 1.25)
+_BRACKET_STEP, _BRACKET_STEPS = 1.25, 4
+
+
+def _first_unstable(sweep) -> bool:
+    """The sweep's first speed already has an undamped branch (the bracket lies lower)."""
+    zeta = np.asarray(sweep.damping_ratio, dtype=float)
+    return bool(zeta.size and np.nanmin(zeta[0]) < 0.0)
+
+
+def _uvlm_grids(centre_m_s: float, limit_m_s: float | None):
+    """The first UVLM grid around the estimate, capped below the envelope's limit."""
+    grid = [r * centre_m_s for r in UVLM_BRACKET]
+    if limit_m_s is not None:
+        grid = [min(v, limit_m_s) for v in grid]
+    return sorted(set(round(v, 1) for v in grid))
+
+
+def _search_open_loop(case, trim, estimate, limit_m_s, say):
+    """The UVLM flutter sweep bracketed from the p-k estimate, widened until it brackets."""
+    from aeroservo.aeroelastic.flutter import flutter_sweep
+
+    centre = estimate.pk_flutter_speed_m_s
+    if centre is None and limit_m_s is None:
+        return None, ()
+    if centre is None:  # no p-k flutter below divergence: search the whole envelope
+        grid = [round(f * limit_m_s, 1) for f in (0.3, 0.5, 0.7, 0.85, 1.0)]
+    else:
+        grid = _uvlm_grids(centre, limit_m_s)
+    searched: list[float] = []
+    for _ in range(_BRACKET_STEPS + 1):
+        searched.extend(grid)
+        kwargs = trim.trim_kwargs(math.radians(2.0))
+        if trim.lift_N is not None:
+            kwargs["alpha_rad"] = None  # each speed's trim from the rigid wing's angle
+        sweep = flutter_sweep(case, grid, speed_tol_m_s=1.0, progress=say, **kwargs)
+        if sweep.flutter_speed_m_s is not None:
+            return sweep, tuple(sorted(set(searched)))
+        if _first_unstable(sweep) and grid[0] > 1.0:
+            grid = [round(grid[0] / _BRACKET_STEP, 1), grid[0]]
+        else:
+            nxt = grid[-1] * _BRACKET_STEP
+            if limit_m_s is not None and grid[-1] >= limit_m_s - 1e-9:
+                break
+            grid = [grid[-1], round(min(nxt, limit_m_s or nxt), 1)]
+    return None, tuple(sorted(set(searched)))
 
 
 def open_loop_flutter(
-    case, spec: DesignSpec, *, progress: ProgressCallback | None = None
+    case,
+    spec: DesignSpec,
+    *,
+    progress: ProgressCallback | None = None,
+    estimate=None,
 ) -> OpenLoopFlutter:
-    """The open-loop flutter point: the spec's, or a linear sweep at 60, 90, 120 m/s
-    trimmed as the spec says, bisected to 1 m/s.
+    """The open-loop flutter point: the spec's, or the UVLM linear models' bracketed from
+    the wing's own p-k estimate (:data:`UVLM_BRACKET` x its flutter speed, capped below the
+    divergence-bounded limit, widened by x 1.25 until it brackets), trimmed as the spec or
+    the case says, bisected to 1 m/s.
 
     Parameters
     ----------
     case : WingCase
     spec : DesignSpec
     progress : ProgressCallback, optional
-        ``progress("open-loop flutter", done, total)`` per speed of the sweep.
+        ``progress("open-loop flutter", done, total)`` per speed of each sweep.
+    estimate : WingEstimate, optional
+        The wing's estimates (:func:`aeroservo.workflows.envelope.wing_estimate`; computed
+        here when not given).
 
     Returns
     -------
@@ -104,7 +171,8 @@ def open_loop_flutter(
     Raises
     ------
     CaseError
-        No flutter speed in 60-120 m/s.
+        No flutter below the divergence-bounded limit: names the speeds searched and the
+        fields to change.
 
     Examples
     --------
@@ -115,25 +183,37 @@ def open_loop_flutter(
     >>> open_loop_flutter(None, spec).speed_m_s   # given: no sweep, no case needed
     120.0
     """
-    from aeroservo.aeroelastic.flutter import flutter_sweep
+    from aeroservo.workflows.envelope import speed_limit, wing_estimate
 
     if spec.speeds.open_loop_flutter_m_s is not None:
         return OpenLoopFlutter(
-            spec.speeds.open_loop_flutter_m_s, spec.speeds.open_loop_flutter_frequency_rad_s
+            spec.speeds.open_loop_flutter_m_s,
+            spec.speeds.open_loop_flutter_frequency_rad_s,
+            estimate=estimate,
         )
     t0 = time.perf_counter()
-    notify(progress, "open-loop flutter", 0, 3)
-    sweep = flutter_sweep(
-        case,
-        [60.0, 90.0, 120.0],
-        speed_tol_m_s=1.0,
-        progress=stage_callback(progress, "open-loop flutter"),
-        **spec.trim.trim_kwargs(spec.trim.first_guess_rad()),
+    estimate = wing_estimate(case) if estimate is None else estimate
+    limit = speed_limit(spec, estimate.divergence_speed_m_s)
+    trim = spec.trim.for_case(case)
+    notify(progress, "open-loop flutter", 0, len(UVLM_BRACKET))
+    sweep, searched = _search_open_loop(
+        case, trim, estimate, limit, stage_callback(progress, "open-loop flutter")
     )
-    if sweep.flutter_speed_m_s is None:
-        raise CaseError("no open-loop flutter speed in 60-120 m/s: nothing to suppress here")
+    if sweep is None:
+        below = "" if limit is None else f" (the divergence-bounded limit {limit:.1f} m/s)"
+        raise CaseError(
+            f"open-loop flutter: no flutter of the UVLM models at {list(searched)} m/s{below}, "
+            f"{trim.describe()}; {estimate.describe()}: nothing to suppress below divergence "
+            "(give speeds.open_loop_flutter_m_s and speeds.open_loop_flutter_frequency_rad_s "
+            "if the point is known, or change the case)"
+        )
     return OpenLoopFlutter(
-        sweep.flutter_speed_m_s, sweep.flutter_frequency_rad_s, sweep, time.perf_counter() - t0
+        sweep.flutter_speed_m_s,
+        sweep.flutter_frequency_rad_s,
+        sweep,
+        time.perf_counter() - t0,
+        estimate,
+        searched,
     )
 
 
@@ -147,59 +227,108 @@ class DesignSpeeds:
         Ascending [m/s].
     added_m_s : tuple of float
         The LQG points' own speeds added to the spec's (none within 2 % of them) [m/s].
+    cuts : tuple of str
+        What the divergence-bounded limit cut from the requested speeds (one sentence each).
     """
 
     speeds_m_s: np.ndarray
     added_m_s: tuple = ()
+    cuts: tuple = ()
 
 
-def design_speeds(spec: DesignSpec, open_loop: OpenLoopFlutter) -> DesignSpeeds:
-    """The spec's design speeds, or ``count`` from ``min_m_s`` to ``max_flutter_ratio`` x
-    the flutter speed; an LQG point's own speed is added unless one is within 2 % of it.
+def _requested_speeds(spec, flutter_m_s, limit_m_s):
+    """The spec's speeds (explicit or the relative range), cut at the limit, and the cuts."""
+    from aeroservo.workflows.envelope import cut_speeds
+
+    if spec.speeds.speeds_m_s:
+        kept, cut = cut_speeds(
+            sorted(spec.speeds.speeds_m_s), limit_m_s, "design speeds", "speeds.speeds_m_s"
+        )
+        if not kept:
+            raise CaseError(f"design speeds: {cut}; lower speeds.speeds_m_s")
+        return np.array(kept, dtype=float), () if cut is None else (cut,)
+    low = spec.speeds.lowest_m_s(flutter_m_s)
+    field = "speeds.min_m_s" if spec.speeds.min_m_s is not None else "speeds.min_flutter_ratio"
+    top = spec.speeds.max_flutter_ratio * flutter_m_s
+    cuts = ()
+    if limit_m_s is not None and top > limit_m_s:
+        cuts = (
+            f"design speeds: the top {top:.1f} m/s (speeds.max_flutter_ratio = "
+            f"{spec.speeds.max_flutter_ratio:g} x flutter {flutter_m_s:.1f} m/s) cut to the "
+            f"divergence-bounded limit {limit_m_s:.1f} m/s (speeds.max_divergence_ratio = "
+            f"{spec.speeds.max_divergence_ratio:g} x divergence)",
+        )
+        top = limit_m_s
+    if top <= low:
+        raise CaseError(
+            f"design speeds: the top speed {top:.1f} m/s "
+            + ("(divergence-bounded) " if cuts else "(speeds.max_flutter_ratio) ")
+            + f"is not above the lowest {low:.1f} m/s ({field}): lower {field}"
+            + ("" if cuts else " or raise speeds.max_flutter_ratio")
+        )
+    return np.linspace(low, top, spec.speeds.count), cuts
+
+
+def design_speeds(
+    spec: DesignSpec, open_loop: OpenLoopFlutter, *, limit_m_s: float | None = None
+) -> DesignSpeeds:
+    """The spec's design speeds, or ``count`` from the lowest (``min_flutter_ratio`` x the
+    flutter speed, or ``min_m_s``) to ``max_flutter_ratio`` x the flutter speed, cut at
+    ``limit_m_s``; an LQG point's own speed is added unless one is within 2 % of it.
 
     Parameters
     ----------
     spec : DesignSpec
     open_loop : OpenLoopFlutter
+    limit_m_s : float, optional
+        The divergence-bounded limit (:func:`aeroservo.workflows.envelope.speed_limit`) [m/s]:
+        no design speed above it (a cut is said in ``cuts``).
 
     Returns
     -------
     DesignSpeeds
 
+    Raises
+    ------
+    CaseError
+        No design speed left: names the speeds and the field to change.
+
     Examples
     --------
     >>> from aeroservo.design.spec import parse_spec
     >>> from aeroservo.workflows.stages import OpenLoopFlutter, design_speeds
-    >>> spec = parse_spec({"speeds": {"min_m_s": 60.0, "max_flutter_ratio": 1.5, "count": 4}})
+    >>> spec = parse_spec({"speeds": {"min_flutter_ratio": 0.6, "max_flutter_ratio": 1.5,
+    ...                               "count": 4}})
     >>> design_speeds(spec, OpenLoopFlutter(100.0, 19.0)).speeds_m_s
     array([ 60.,  90., 120., 150.])
+    >>> cut = design_speeds(spec, OpenLoopFlutter(100.0, 19.0), limit_m_s=120.0)
+    >>> cut.speeds_m_s, len(cut.cuts)
+    (array([ 60.,  80., 100., 120.]), 1)
     >>> lqg = parse_spec({"structure": "lqg", "sensor_noise_rms": [0.1, 0.1],
     ...                   "lqg_flutter_ratio": 1.28, "speeds": {"speeds_m_s": [60.0, 90.0]}})
     >>> design_speeds(lqg, OpenLoopFlutter(100.0, 19.0)).added_m_s
     (128.0,)
     """
     flutter_m_s = open_loop.speed_m_s
-    if spec.speeds.speeds_m_s:
-        speeds = np.array(sorted(spec.speeds.speeds_m_s), dtype=float)
-    else:
-        top = spec.speeds.max_flutter_ratio * flutter_m_s
-        if top <= spec.speeds.min_m_s:
-            raise CaseError(
-                f"speeds.max_flutter_ratio = {spec.speeds.max_flutter_ratio}: the top speed "
-                f"{top:.1f} m/s is below speeds.min_m_s = {spec.speeds.min_m_s}"
-            )
-        speeds = np.linspace(spec.speeds.min_m_s, top, spec.speeds.count)
+    speeds, cuts = _requested_speeds(spec, flutter_m_s, limit_m_s)
     added = []
     points = spec.design_points() if isinstance(spec, LQGSpec) else []
     for point in points:
         if point is None:
             continue
         explicit = point.design_speed(flutter_m_s)
+        if limit_m_s is not None and explicit > limit_m_s:
+            cuts = (
+                *cuts,
+                f"LQG design point {explicit:.1f} m/s not added: above the divergence-bounded "
+                f"limit {limit_m_s:.1f} m/s",
+            )
+            continue
         # a design speed within 2 % of it serves (one model and certificate fewer)
         if not np.any(np.abs(speeds - explicit) <= 0.02 * explicit):
             speeds = np.sort(np.append(speeds, float(explicit)))
             added.append(float(explicit))
-    return DesignSpeeds(speeds, tuple(added))
+    return DesignSpeeds(speeds, tuple(added), tuple(cuts))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -318,12 +447,13 @@ class DesignPlants:
 def _linear_model(case, spec, v, guess):
     from aeroservo.linear.linearize import linearize
 
+    trim = spec.trim.for_case(case)
     try:
-        return linearize(case, speed_m_s=float(v), **spec.trim.trim_kwargs(guess))
+        return linearize(case, speed_m_s=float(v), **trim.trim_kwargs(guess))
     except DivergenceError:
         # the trim's second probe is 0.5 deg above the guess, which at high speed can
         # leave the model's range: start 0.5 deg lower (as the flutter sweep does)
-        lower = spec.trim.trim_kwargs(guess - math.radians(0.5))
+        lower = trim.trim_kwargs(guess - math.radians(0.5))
         return linearize(case, speed_m_s=float(v), **lower)
 
 
@@ -370,7 +500,9 @@ def design_plants(
     say("linear models", 0, len(grid))
     for v in grid:
         guess = (
-            spec.trim.first_guess_rad() if alpha_prev is None else alpha_prev * (v_prev / v) ** 2
+            spec.trim.for_case(case).first_guess_rad()
+            if alpha_prev is None
+            else alpha_prev * (v_prev / v) ** 2
         )
         model = cache.get(float(v))
         if model is None:
@@ -620,11 +752,15 @@ class Certification:
 
 
 #: Structural share above which a closed-loop pole counts as an aeroelastic mode besides the
-#: n_q largest (velocity_locus.structural_mode_mask). Measured on luton1991, two-gain loop at
-#: 60 m/s: the 7 structural modes have shares 1.6e-3 (100.5 rad/s) .. 6e-2, the loop's two
-#: slow real poles 4e-2 and 0.27, the next (aerodynamic) poles 1e-5 and less; the slow poles
-#: pushed the 100.5 rad/s mode (zeta 0.016) out of the 7 largest, and "every mode" read
-#: 0.030 without this.
+#: n_q largest (velocity_locus.structural_mode_mask). The share is non-dimensional: the
+#: eigenvector's squared norm in the modal coordinates over that norm plus the circulations'
+#: per unit incidence (divided by pi V c), so it reads the same on any wing and speed. 1e-3
+#: counts a pole whose structural amplitude is at least sqrt(1e-3) ~ 3 % of its circulation
+#: amplitude per unit incidence: a mode the wing visibly moves in. The lattice's own lag
+#: poles (a wake convecting past a wing that hardly moves) lie below it: measured at 60 m/s
+#: on luton1991 1e-5 and less, while its 7 structural modes have 1.6e-3 .. 6e-2 and the
+#: two-gain loop's slow real poles 4e-2 and 0.27 (those pushed the 100.5 rad/s mode, zeta
+#: 0.016, out of the 7 largest: "every mode" read 0.030 without this threshold).
 MIN_STRUCTURAL_SHARE = 1e-3
 
 
@@ -706,6 +842,8 @@ class ClosedLoopFlutter:
     searched_to_m_s: float | None = None
     sweep: object = None
     seconds: float = 0.0
+    #: the search's top cut to the divergence-bounded limit (a sentence), or ""
+    cut: str = ""
 
 
 def closed_loop_flutter(
@@ -717,9 +855,11 @@ def closed_loop_flutter(
     open_loop: OpenLoopFlutter,
     *,
     progress: ProgressCallback | None = None,
+    limit_m_s: float | None = None,
 ) -> ClosedLoopFlutter:
     """Bisect between the last stable and the first unstable design speed, or sweep above
-    the design speeds up to ``closed_loop_max_flutter_ratio`` x the open-loop flutter speed.
+    the design speeds up to ``closed_loop_max_flutter_ratio`` x the open-loop flutter speed
+    (or the divergence-bounded ``limit_m_s``, said in ``cut``).
 
     Parameters
     ----------
@@ -731,6 +871,8 @@ def closed_loop_flutter(
     open_loop : OpenLoopFlutter
     progress : ProgressCallback, optional
         ``progress("closed-loop flutter", done, total)`` per speed of the sweep.
+    limit_m_s : float, optional
+        No speed of the search above this [m/s] (the divergence-bounded limit).
 
     Returns
     -------
@@ -751,17 +893,24 @@ def closed_loop_flutter(
     t0 = time.perf_counter()
     speeds, models = plants.speeds_m_s, plants.models
     top = spec.speeds.closed_loop_max_flutter_ratio * open_loop.speed_m_s
+    cut = ""
+    if limit_m_s is not None and top > limit_m_s:
+        cut = (
+            f"closed-loop flutter search: its top {top:.1f} m/s (speeds."
+            f"closed_loop_max_flutter_ratio) cut to the divergence-bounded limit {limit_m_s:.1f} m/s"
+        )
+        top = limit_m_s
     stable = [c.spectral_radius < 1.0 for c in certification.certificates]
     if not stable[0]:
         return ClosedLoopFlutter(float(speeds[0]), None, float(speeds[0]), None, 0.0)
     if all(stable):
         if top <= speeds[-1]:
-            return ClosedLoopFlutter(None, None, float(speeds[-1]), None, 0.0)
+            return ClosedLoopFlutter(None, None, float(speeds[-1]), None, 0.0, cut)
         grid, start = np.linspace(speeds[-1], top, 4), len(speeds) - 1
     else:
         start = stable.index(False) - 1
         grid = np.array([speeds[start], speeds[start + 1]])
-    trim = spec.trim.trim_kwargs(models[start].operating_point["alpha_rad"])
+    trim = spec.trim.for_case(case).trim_kwargs(models[start].operating_point["alpha_rad"])
     notify(progress, "closed-loop flutter", 0, len(grid))
     sweep = flutter_sweep(
         case,
@@ -774,13 +923,14 @@ def closed_loop_flutter(
     )
     seconds = time.perf_counter() - t0
     if sweep.flutter_speed_m_s is None:
-        return ClosedLoopFlutter(None, None, float(grid[-1]), sweep, seconds)
+        return ClosedLoopFlutter(None, None, float(grid[-1]), sweep, seconds, cut)
     return ClosedLoopFlutter(
         float(sweep.flutter_speed_m_s),
         sweep.flutter_frequency_rad_s,
         float(grid[-1]),
         sweep,
         seconds,
+        cut,
     )
 
 
