@@ -25,6 +25,14 @@ def design(
     out: Annotated[
         Path | None, typer.Option("--out", help="Controller file to write (JSON, SI gains).")
     ] = None,
+    work_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--work-dir",
+            help="Keep each stage's results here (open-loop point, linear models, law, the "
+            "failed stage); a rerun resumes. Default with --out: OUT's name + '.design'.",
+        ),
+    ] = None,
     overrides: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -44,7 +52,9 @@ def design(
     wing = load_case(case, overrides)
     spec_model = load_spec(spec)
     with progress_display(json_output=as_json) as progress:
-        result = design_controller(wing, spec_model, progress=progress)
+        if work_dir is None and out is not None:
+            work_dir = out.with_name(out.stem + ".design")
+        result = design_controller(wing, spec_model, progress=progress, work_dir=work_dir)
     payload = result.to_json()
     if out is not None:
         save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())

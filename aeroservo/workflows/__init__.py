@@ -1,10 +1,13 @@
 """Workflows: one layer above the analyses, chaining them for a user task.
 
 :func:`design_controller` composes the design's stages (:mod:`aeroservo.workflows.stages`,
-each a function with a named result).
+each a function with a named result), after the wing's own estimates and the feasibility
+checks (:mod:`aeroservo.workflows.envelope`), keeping each stage's results in a work folder
+when asked (:mod:`aeroservo.workflows.store`).
 """
 
 from aeroservo.workflows.design import DesignResult, design_controller
+from aeroservo.workflows.envelope import WingEstimate, check_feasible, speed_limit, wing_estimate
 from aeroservo.workflows.stages import (
     Certification,
     ClosedLoopFlutter,
@@ -24,6 +27,7 @@ from aeroservo.workflows.stages import (
     requirement_rows,
     synthesize_law,
 )
+from aeroservo.workflows.store import DesignStore
 
 __all__ = [
     "Certification",
@@ -31,11 +35,14 @@ __all__ = [
     "DesignPlants",
     "DesignResult",
     "DesignSpeeds",
+    "DesignStore",
     "LawSynthesis",
     "OpenLoopFlutter",
     "PlantOptions",
     "PlantReductions",
+    "WingEstimate",
     "certify_law",
+    "check_feasible",
     "closed_loop_flutter",
     "design_controller",
     "design_plants",
@@ -44,5 +51,7 @@ __all__ = [
     "plant_options",
     "reduce_design_plants",
     "requirement_rows",
+    "speed_limit",
     "synthesize_law",
+    "wing_estimate",
 ]

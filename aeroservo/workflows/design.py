@@ -19,12 +19,14 @@ one case share them. The stages, each a function with a named result, are
 from __future__ import annotations
 
 import dataclasses
+import pickle
 import time
 
 import numpy as np
 
 from aeroservo.design.authority import quasi_static_authority
 from aeroservo.design.spec import DesignSpec, load_spec
+from aeroservo.errors import AeroservoError, CaseError
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
 from aeroservo.workflows.lqg_points import check_modal_modes
 from aeroservo.workflows.stages import (
@@ -250,8 +252,71 @@ def _envelope(case, spec) -> _Feasible:
     return _Feasible(estimate, limit, notes, time.perf_counter() - t0)
 
 
-def design_controller(case, spec, *, progress=None, linear_models=None) -> DesignResult:
+class _Stages:
+    """The stage now running (an error names it) and the store that keeps what each made."""
+
+    def __init__(self, store):
+        self.store = store
+        self.stage = "feasibility"
+
+    def kept_or(self, name: str, make):
+        """The store's entry ``name``, else ``make()`` (kept when it can be pickled)."""
+        value = None if self.store is None else self.store.load(name)
+        if value is None:
+            value = make()
+            if self.store is not None:
+                try:
+                    self.store.save(name, value)
+                except (pickle.PicklingError, TypeError, AttributeError):
+                    pass  # not picklable: a rerun makes it again
+        return value
+
+    def models(self, linear_models, progress):
+        """The linear-model cache (the given one, plus the store's) and a progress callback
+        that keeps each new model as it is made."""
+        cache = {} if linear_models is None else linear_models
+        store = self.store
+        if store is None:
+            return cache, progress
+        for name in store.kept:
+            if name.startswith("model_"):
+                cache.setdefault(float(name[len("model_") :]), store.load(name))
+        saved = {k for k in cache}
+
+        def keep(stage, done, total):
+            if stage == "linear models":
+                for v in [v for v in cache if v not in saved]:
+                    store.save(f"model_{v!r}", cache[v])
+                    saved.add(v)
+            if progress is not None:
+                progress(stage, done, total)
+
+        return cache, keep
+
+
+def _named(exc: AeroservoError, stage: str, store) -> AeroservoError:
+    """``exc`` with its message led by the stage (and, with a store, what is kept)."""
+    text = str(exc)
+    message = text if text.startswith(stage) else f"{stage}: {text}"
+    if store is not None:
+        message += (
+            f" [kept in {store.folder}: {', '.join(store.kept) or 'nothing yet'}; "
+            "a rerun with the same work folder resumes]"
+        )
+    try:
+        return type(exc)(message)
+    except TypeError:
+        return CaseError(message)
+
+
+def design_controller(
+    case, spec, *, progress=None, linear_models=None, work_dir=None
+) -> DesignResult:
     """Design, then certify on the full-order models (see the module notes).
+
+    The checks that cost seconds run first (:func:`aeroservo.workflows.envelope.
+    check_feasible`); every speed stays under the divergence-bounded limit and each cut is
+    said (``envelope_notes``); an error is led by the stage that raised it.
 
     Parameters
     ----------
@@ -267,6 +332,10 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
     linear_models : dict, optional
         ``{speed [m/s]: LinearModel}`` of this case and trim to reuse (e.g. another design's
         ``DesignResult.linear_models``); missing speeds are linearised and added.
+    work_dir : path-like, optional
+        Keep what each stage makes there (:class:`aeroservo.workflows.store.DesignStore`:
+        the open-loop point, each linear model, the law, ``law.json``, and ``failed.json``
+        when a stage fails); a rerun with the same folder, case and spec resumes.
 
     Returns
     -------
@@ -279,18 +348,39 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
     >>> [r["passed"] for r in result.requirements]  # doctest: +SKIP
     [True, True, True, True, True, True]
 
-    (A design takes minutes: run by tests/design/test_workflow.py on the coarse wing.)
+    (A design takes minutes: run by tests/design/test_workflow.py on the coarse wing, and
+    resumed from its work folder by tests/design/test_envelope_resume.py.)
     """
     from aeroservo.config import load_case
+    from aeroservo.workflows.store import DesignStore
 
     if isinstance(case, str):
         case = load_case(case)
     if not isinstance(spec, DesignSpec):
         spec = load_spec(spec)
     spec = spec.model_copy(update={"trim": spec.trim.for_case(case)})
+    run = _Stages(None if work_dir is None else DesignStore(work_dir, case, spec))
+    try:
+        result = _design(case, spec, run, progress, linear_models)
+    except AeroservoError as exc:
+        if run.store is not None:
+            run.store.fail(run.stage, exc)
+        raise _named(exc, run.stage, run.store) from exc
+    if run.store is not None:
+        run.store.clear_failure()
+    return result
+
+
+def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
+    """The stages in order (``run.stage`` names the one running)."""
     t0 = time.perf_counter()
     envelope = _envelope(case, spec)
-    open_loop = open_loop_flutter(case, spec, progress=progress, estimate=envelope.estimate)
+    run.stage = "open-loop flutter"
+    open_loop = run.kept_or(
+        "open_loop",
+        lambda: open_loop_flutter(case, spec, progress=progress, estimate=envelope.estimate),
+    )
+    run.stage = "design speeds"
     speeds = design_speeds(spec, open_loop, limit_m_s=envelope.limit_m_s)
     verify_speeds, verify_cut = cut_speeds(
         spec.verification_speeds(open_loop.speed_m_s),
@@ -298,12 +388,24 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         "verification speeds",
         "verification_speeds_m_s / verification_flutter_ratios",
     )
-    plants = design_plants(
-        case, spec, speeds, open_loop, linear_models=linear_models, progress=progress
-    )
+    if not verify_speeds:  # every one past the limit: verify at the limit itself
+        verify_speeds = [envelope.limit_m_s]
+        verify_cut += f"; verified at the limit {envelope.limit_m_s:.1f} m/s instead"
+    run.stage = "linear models"
+    cache, say = run.models(linear_models, progress)
+    plants = design_plants(case, spec, speeds, open_loop, linear_models=cache, progress=say)
+    run.stage = "reduction"
     reductions = reduce_design_plants(spec, plants, progress=progress)
-    synthesis = synthesize_law(case, spec, plants, reductions, open_loop, progress=progress)
+    run.stage = "synthesis"
+    synthesis = run.kept_or(
+        "synthesis",
+        lambda: synthesize_law(case, spec, plants, reductions, open_loop, progress=progress),
+    )
+    if run.store is not None:
+        _keep_law(run.store, case, synthesis.law)
+    run.stage = "certificate"
     certification = certify_law(case, synthesis.law, plants, progress=progress)
+    run.stage = "closed-loop flutter"
     closed = closed_loop_flutter(
         case,
         spec,
@@ -314,8 +416,14 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
         progress=progress,
         limit_m_s=envelope.limit_m_s,
     )
-    cuts = [*speeds.cuts, *([verify_cut] if verify_cut else []), *([closed.cut] if closed.cut else [])]
+    run.stage = "requirements"
+    cuts = [c for c in (*speeds.cuts, verify_cut, closed.cut) if c]
     envelope_notes = (*envelope.notes, *cuts)
+    if run.store is not None and run.store.resumed:
+        envelope_notes = (
+            *envelope_notes,
+            f"resumed from {run.store.folder}: {', '.join(run.store.resumed)}",
+        )
     times = {
         "feasibility_s": envelope.seconds,
         "open_loop_flutter_s": open_loop.seconds,
@@ -353,3 +461,11 @@ def design_controller(case, spec, *, progress=None, linear_models=None) -> Desig
             for m, v in zip(plants.models, plants.speeds_m_s, strict=True)
         ],
     )
+
+
+def _keep_law(store, case, law) -> None:
+    """The law so far as a controller file a user can read (``law.json``)."""
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import save_controller
+
+    save_controller(store.folder / "law.json", law, case=case_to_toml(case))
