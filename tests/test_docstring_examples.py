@@ -43,8 +43,10 @@ MODULES = (
     "aeroservo.report.model",
     "aeroservo.report.writer",
     "aeroservo.workflows.design",
+    "aeroservo.workflows.envelope",
     "aeroservo.workflows.lqg_points",
     "aeroservo.workflows.stages",
+    "aeroservo.workflows.store",
     "aeroservo.demo",
 )
 

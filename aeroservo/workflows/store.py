@@ -64,6 +64,16 @@ def _fingerprint(case, spec) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _example_store():
+    """A store in a fresh temporary folder (the examples')."""
+    import tempfile
+
+    from aeroservo.config import load_case
+    from aeroservo.design.spec import load_spec
+
+    return DesignStore(tempfile.mkdtemp(), load_case("goland"), load_spec("velocity-multipoint"))
+
+
 class DesignStore:
     """The work folder of one design (see the module notes).
 
@@ -118,7 +128,9 @@ class DesignStore:
 
         Examples
         --------
-        >>> store.load("models")  # doctest: +SKIP
+        >>> store = _example_store()   # a fresh folder for goland, velocity-multipoint
+        >>> store.load("models") is None
+        True
         """
         if name not in self._kept:
             return None
@@ -129,7 +141,10 @@ class DesignStore:
 
         Examples
         --------
-        >>> store.save("models", {100.0: model})  # doctest: +SKIP
+        >>> store = _example_store()   # a fresh folder for goland, velocity-multipoint
+        >>> store.save("open_loop", {"speed_m_s": 166.9})
+        >>> store.load("open_loop")
+        {'speed_m_s': 166.9}
         """
 
         def write(tmp):
@@ -146,7 +161,11 @@ class DesignStore:
 
         Examples
         --------
-        >>> store.fail("certificate", error)  # doctest: +SKIP
+        >>> store = _example_store()   # a fresh folder for goland, velocity-multipoint
+        >>> import json
+        >>> path = store.fail("certificate", RuntimeError("no convergence"))
+        >>> json.loads(path.read_text())["stage"]
+        'certificate'
         """
         text = json.dumps(
             {
@@ -165,7 +184,11 @@ class DesignStore:
 
         Examples
         --------
-        >>> store.clear_failure()  # doctest: +SKIP
+        >>> store = _example_store()   # a fresh folder for goland, velocity-multipoint
+        >>> _ = store.fail("certificate", RuntimeError("no convergence"))
+        >>> store.clear_failure()
+        >>> (store.folder / "failed.json").exists()
+        False
         """
         (self.folder / _FAILED).unlink(missing_ok=True)
 
@@ -175,7 +198,9 @@ class DesignStore:
 
         Examples
         --------
-        >>> store.kept  # doctest: +SKIP
-        ('open_loop', 'models')
+        >>> store = _example_store()   # a fresh folder for goland, velocity-multipoint
+        >>> store.save("open_loop", {"speed_m_s": 166.9})
+        >>> store.kept
+        ('open_loop',)
         """
         return tuple(self._kept)

@@ -113,3 +113,55 @@ def test_a_spec_takes_only_its_structures_keys(data, needle):
         parse_spec(data)
     message = str(info.value)
     assert needle in message and "\n" not in message, message
+
+
+SMALL_SPEC = """
+name = "velocity-small"
+structure = "velocity"
+[speeds]
+count = 2
+max_flutter_ratio = 1.3
+closed_loop_max_flutter_ratio = 0.0
+[objective]
+n_starts = 1
+"""
+
+
+@pytest.mark.slow  # a 2-speed, 1-start design and 3 short marches on the 8 x 2 thesis wing
+def test_design_then_verify_with_no_speed_given(tmp_path, capsys, coarse_overrides):
+    """``aeroservo design`` then ``aeroservo verify`` with no speed, no trim: the design's
+    speeds are the spec's ratios of the wing's own flutter speed, and verify flies the ones
+    the controller file records (issue 21 item 4's done-when, on the coarse thesis wing)."""
+    import json
+
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SMALL_SPEC)
+    sets = [a for o in coarse_overrides for a in ("--set", o)]
+    out = tmp_path / "c.json"
+    status = main(["design", "luton1991", *sets, "--spec", str(spec), "--out", str(out)])
+    err = capsys.readouterr().err
+    assert status == 0, err[-2000:]
+    record = json.loads(out.read_text())["design"]
+    results = record["results"]
+    v_f = results["open_loop_flutter_speed_m_s"]
+    # the design speeds: 0.739 and 1.3 x the wing's own flutter speed (to 0.1 m/s rounding)
+    assert results["design_speeds_m_s"] == pytest.approx([round(0.739 * v_f, 1), 1.3 * v_f])
+    asked = [round(r * v_f, 1) for r in (1.23, 1.54, 1.85)]
+    limit = results["speed_limit_m_s"]
+    assert results["verification_speeds_m_s"] == [v for v in asked if v <= limit]
+    # the trim is the case's (luton1991's case file: 7819 N)
+    assert record["spec"]["trim"] == {"lift_N": 7819.0, "alpha_deg": None}
+    assert (tmp_path / "c.design" / "law.json").is_file()
+    report = tmp_path / "clearance"
+    status = main(
+        ["verify", "luton1991", *sets, "--controller", str(out), "--out", str(report),
+         "--duration-s", "0.2", "--no-open-loop", "--no-screenshot", "--locus-scales", "none",
+         "--json"]
+    )
+    captured = capsys.readouterr()
+    assert status == 0, captured.err[-2000:]
+    payload = json.loads(captured.out)
+    assert [r["speed_m_s"] for r in payload["runs"]] == pytest.approx(
+        results["verification_speeds_m_s"]
+    )
+    assert (report / "report.html").is_file() and (report / "report.json").is_file()
