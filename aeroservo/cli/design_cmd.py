@@ -18,6 +18,12 @@ SpecOpt = opt.option(
     "path.",
 )
 ControllerOutOpt = opt.option(Path | None, "--out", "Controller file to write (JSON, SI gains).")
+WorkDirOpt = opt.option(
+    Path | None,
+    "--work-dir",
+    "Keep each stage's results here (open-loop point, linear models, law, the failed stage); "
+    "a rerun resumes. Default with --out: OUT's name + '.design' beside it.",
+)
 
 
 @opt.case_command
@@ -25,6 +31,7 @@ def design(
     case: opt.CaseRef,
     spec: SpecOpt = "velocity-multipoint",
     out: ControllerOutOpt = None,
+    work_dir: WorkDirOpt = None,
     *,
     as_json: bool = False,
 ) -> None:
@@ -42,7 +49,9 @@ def design(
     wing = case.load()
     spec_model = load_spec(spec)
     with progress_display(json_output=as_json) as progress:
-        result = design_controller(wing, spec_model, progress=progress)
+        if work_dir is None and out is not None:
+            work_dir = out.with_name(out.stem + ".design")
+        result = design_controller(wing, spec_model, progress=progress, work_dir=work_dir)
     payload = result.to_json()
     if out is not None:
         save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())

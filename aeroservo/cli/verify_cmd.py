@@ -22,7 +22,10 @@ ReportDirOpt = opt.option(
     Path, "--out", "Folder for the runs (netCDF), report.html, report.json and the screenshot."
 )
 VerifySpeedsOpt = opt.option(
-    str, "--speeds", "Verification speeds, comma list or start:stop:step [m/s]."
+    str | None,
+    "--speeds",
+    "Verification speeds, comma list or start:stop:step [m/s]. Default: the design's (its "
+    "spec's ratios x the wing's flutter speed, in the controller file), else 100,125,150.",
 )
 KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
 GustSpeedOpt = opt.option(
@@ -56,7 +59,7 @@ def verify(
     case: opt.CaseRef,
     controller_file: ControllerFileOpt,
     out: ReportDirOpt,
-    speeds: VerifySpeedsOpt = "100,125,150",
+    speeds: VerifySpeedsOpt = None,
     alpha_deg: opt.FixedAlphaDegOpt = None,
     trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
     duration_s: opt.MarchDurationOpt = 1.5,
@@ -91,6 +94,13 @@ def verify(
     from aeroservo.verify import GustCase, verification_report, verify_controller
 
     check_alpha_or_trim(alpha_deg, trim_lift_N)
+    design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
+    if speeds is None:
+        speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s", [100, 125, 150]))
+    if require_decay_to is None:
+        require_decay_to = design.get("require_decay_m_s")
+    if alpha_deg is None and trim_lift_N is None:
+        alpha_deg, trim_lift_N = design.get("alpha_deg"), design.get("trim_lift_N")
     if alpha_deg is None and trim_lift_N is None:
         alpha_deg = 1.2
     if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
@@ -168,6 +178,14 @@ def verify(
             + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
         )
     typer.echo(f"all passed: {payload['all_passed']}; report {files.html}")
+
+
+def _design_defaults(path: Path) -> dict:
+    """The controller file's design defaults (``verification_defaults``), or {}."""
+    from aeroservo.controllers import read_controller_file
+    from aeroservo.workflows.envelope import verification_defaults
+
+    return verification_defaults(read_controller_file(path).design) if path.is_file() else {}
 
 
 def _f(x):
