@@ -20,16 +20,30 @@ checked with exact numbers:
   the open loop is unstable and the Nyquist criterion needs encirclements). The phase margin
   is the smallest rotation ``|180 deg + arg L|`` (wrapped to [0, 180]) that takes ``L`` to
   -1 at any unit-gain crossing;
-- disk margins (balanced, skew 0, the formula of ``control.disk_margins``) on the same
-  frequency grid up to the Nyquist frequency ``pi / dt``.
+- stability confirmed twice: the closed-loop eigenvalues outside the unit circle, and the
+  discrete Nyquist count ``Z = P - W(1 + L)`` (``W``: counter-clockwise winding of ``1 + L``
+  on the unit circle; ``P``: the open-loop poles outside it, the plant's from the argument
+  principle on its characteristic phase, the controller's from its eigenvalues); ``stable``
+  needs both to say 0 (a disagreement is a failure, ``stability_agrees``);
+- disk margins (balanced, skew 0, the formula of ``control.disk_margins``), refined at the
+  minimum by a bounded Brent search; the delay margin ``((arg L + pi) mod 2 pi) / omega_c``
+  at the gain crossovers [ms, and in controller steps]; the peaks of ``|S|``, ``|T|``,
+  ``||K S||``; and the same margins with the loop broken at each sensor, the others closed
+  (``L_j = -K_j G_j / (1 + L + K_j G_j)``, loop-at-a-time).
 
-The frequency grid is log-spaced from ``1e-2`` rad/s to ``pi/dt``; crossings are located by
-nested grids between the bracketing grid points (four levels of 48 points). The plant's
-frequency response comes from one complex Schur form of its state matrix per plant
-(:class:`aeroservo.lti.frequency.SchurResponse`, O(n^2) per frequency), the controller's from
-its small realisation: python-control's ``frequency_response`` of the full-order loop cost
-~10 ms per frequency at 1100 states (SLICOT TB05AD is handed the whole matrix at every
-frequency) and was 70 % of a design's time; the two agree to 1e-8 (tests/lti).
+The frequency grid is log-spaced from ``1e-2`` rad/s to ``pi/dt`` with omega = 0 and the
+Nyquist frequency added; each interval is halved while the plant's characteristic phase,
+the controller's or ``arg(1 + L)`` moves more than 45 deg across it, so a lightly damped
+pole's resonance is never stepped over and the winding numbers are exact. Crossings are
+bracketed on that grid and refined by Brent's method on the frequency response (1e-10
+relative in omega). The plant's response comes once per plant and is reused by every
+loop, margin and sensitivity: for a UVLM model, whose state is 91 % shift register (the
+wake rows, the near-wake history, G_(k-2)), the copies are eliminated exactly and each
+frequency is one LU of the ~110 kept states (:class:`aeroservo.lti.frequency.ChainResponse`,
+no factorisation of the 1167-state matrix); otherwise one Schur form
+(:class:`aeroservo.lti.frequency.SchurResponse`). Only the command-to-sensors column is
+computed; every loop of the certificate is an algebraic function of it and the controller.
+The closed-loop eigenvalues remain one dense LAPACK eigen-decomposition (the largest cost).
 """
 
 from __future__ import annotations
@@ -39,17 +53,24 @@ import math
 
 import control as ct
 import numpy as np
+import scipy.optimize
 
 from aeroservo.design.closed_loop import closed_loop_matrices
-from aeroservo.lti.frequency import SchurResponse, disk_margins_from_response
+from aeroservo.lti.frequency import ChainResponse, SchurResponse, plant_response
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
+    "MAX_PHASE_STEP_RAD",
+    "MAX_REFINEMENTS",
     "Certificate",
+    "LoopAnalysis",
+    "analyse_loop",
     "certify",
     "loop_at_actuator",
+    "loop_crossings",
     "loop_margins",
     "loop_response",
+    "sensor_loop_margins",
     "sensor_response",
 ]
 
@@ -73,6 +94,23 @@ class Certificate:
         ``20 log10 k_low`` (-inf: none) and ``20 log10 k_high`` (+inf: none).
     phase_margin_deg : float
     disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float
+        Balanced disk margin, refined at its minimum.
+    eigenvalue_unstable_poles : int
+        Closed-loop eigenvalues on or outside the unit circle.
+    nyquist_unstable_poles, open_loop_unstable_poles : int or None
+        The same count by the discrete Nyquist criterion, and the open-loop poles (plant
+        and controller) outside the circle it counts against (None: not resolved).
+    stability_agrees : bool
+        The two counts agree; ``stable`` needs it (a disagreement is a failure).
+    delay_margin_ms, delay_margin_steps : float
+        Smallest extra loop delay reaching -1 at a gain crossover [ms], and in controller
+        steps (inf: no crossover).
+    sensitivity_peak_db, complementary_peak_db, control_sensitivity_peak_db : float
+        Peaks of ``|S|``, ``|T|`` and ``||K S||`` [dB].
+    sensor_margins : tuple of dict
+        Per sensor (loop broken there, the others closed): ``sensor``,
+        ``gain_margin_low_db``, ``gain_margin_high_db``, ``phase_margin_deg``,
+        ``disk_margin``, ``delay_margin_ms``.
     """
 
     speed_m_s: float
@@ -90,6 +128,16 @@ class Certificate:
     disk_margin: float
     disk_gain_margin_db: float
     disk_phase_margin_deg: float
+    eigenvalue_unstable_poles: int = 0
+    nyquist_unstable_poles: int | None = None
+    open_loop_unstable_poles: int | None = None
+    stability_agrees: bool = False
+    delay_margin_ms: float = math.nan
+    delay_margin_steps: float = math.nan
+    sensitivity_peak_db: float = math.nan
+    complementary_peak_db: float = math.nan
+    control_sensitivity_peak_db: float = math.nan
+    sensor_margins: tuple = ()
 
     @property
     def gain_margin_db(self) -> float:
@@ -128,6 +176,19 @@ class Certificate:
             "disk_margin": num(self.disk_margin),
             "disk_gain_margin_db": num(self.disk_gain_margin_db),
             "disk_phase_margin_deg": num(self.disk_phase_margin_deg),
+            "eigenvalue_unstable_poles": self.eigenvalue_unstable_poles,
+            "nyquist_unstable_poles": self.nyquist_unstable_poles,
+            "open_loop_unstable_poles": self.open_loop_unstable_poles,
+            "stability_agrees": self.stability_agrees,
+            "delay_margin_ms": num(self.delay_margin_ms),
+            "delay_margin_steps": num(self.delay_margin_steps),
+            "sensitivity_peak_db": num(self.sensitivity_peak_db),
+            "complementary_peak_db": num(self.complementary_peak_db),
+            "control_sensitivity_peak_db": num(self.control_sensitivity_peak_db),
+            "sensor_margins": [
+                {k: v if isinstance(v, str) else num(v) for k, v in m.items()}
+                for m in self.sensor_margins
+            ],
             "aeroelastic_modes": [
                 {"frequency_rad_s": float(abs(s)), "damping_ratio": float(damping_ratio(s))}
                 for s in self.aeroelastic_s
@@ -149,32 +210,116 @@ def frequency_grid(dt_s: float, n: int = 1500) -> np.ndarray:
     return np.logspace(-2.0, math.log10(math.pi / dt_s * (1 - 1e-9)), n)
 
 
-def _zoom_all(evaluate, brackets, levels: int = 4, n: int = 48):
-    """Refine sign changes of ``key(L(omega))`` in the brackets ``(key, lo, hi)`` by nested
-    grids, all brackets in one evaluation per level (one Hessenberg reduction in SLICOT
-    TB05AD through python-control per call); four levels of 48 points shrink a bracket by
-    ``47^4 = 5e6``. Returns ``L`` interpolated at each change."""
-    state = [[key, lo, hi, None] for key, lo, hi in brackets]
-    for _ in range(levels):
-        grids = [np.linspace(lo, hi, n) for _, lo, hi, _ in state]
-        if not grids:
-            return []
-        om = np.concatenate(grids)
-        order = np.argsort(om, kind="stable")  # python-control sorts the frequencies
-        values = np.empty(om.size, dtype=complex)
-        values[order] = evaluate(om[order])
-        for j, item in enumerate(state):
-            Lz = values[j * n : (j + 1) * n]
-            k = item[0](Lz)
-            i = np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0)
-            if i.size == 0:
-                continue
-            i0 = int(i[0])
-            ka, kb = k[i0], k[i0 + 1]
-            f = ka / (ka - kb) if ka != kb else 0.5
-            item[1], item[2] = grids[j][i0], grids[j][i0 + 1]
-            item[3] = Lz[i0] + f * (Lz[i0 + 1] - Lz[i0])
-    return [item[3] for item in state]
+def _wrap(x):
+    """Angles wrapped to (-pi, pi]."""
+    return np.angle(np.exp(1j * np.asarray(x, dtype=float)))
+
+
+def _root(key, evaluate, lo: float, hi: float):
+    """``(omega, L)`` of the sign change of ``key(L(omega))`` in ``[lo, hi]``: Brent's method
+    on the frequency response to 1e-10 relative in omega; None where the change is a pole
+    (``key`` jumps through infinity, not through zero)."""
+
+    def f(w):
+        return float(key(evaluate(np.array([w]))[0]))
+
+    w = scipy.optimize.brentq(f, lo, hi, xtol=1e-14, rtol=1e-10)
+    Lc = complex(evaluate(np.array([w]))[0])
+    scale = max(abs(Lc), 1.0)
+    return None if abs(float(key(Lc))) > 1e-6 * scale else (w, Lc)
+
+
+def _imag(x):
+    return np.asarray(x).imag
+
+
+def _unit(x):
+    return np.abs(np.asarray(x)) - 1.0
+
+
+def _brackets(L, key):
+    """Indices ``i`` with a strict sign change of ``key(L)`` on ``[i, i + 1]``; a real end
+    (omega = 0, Nyquist) takes its neighbour's sign (it is examined on its own)."""
+    k = key(L).astype(float)
+    if key is _imag:
+        for end, near in ((0, 1), (-1, -2)):
+            if abs(k[end]) <= 1e-9 * abs(L[end]):
+                k[end] = k[near]
+    return np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) < 0)
+
+
+def loop_crossings(L_jw, omega, evaluate=None):
+    """The loop's crossings of the negative real axis and of the unit circle.
+
+    Each sign change of ``Im L`` or ``|L| - 1`` between grid points is refined by Brent's
+    method on ``evaluate`` (to 1e-10 relative in omega; a change through a pole is
+    dropped), or interpolated on the grid without it; the real ends (omega = 0 and the
+    Nyquist frequency, where ``L`` is real) are axis crossings of their own.
+
+    Parameters
+    ----------
+    L_jw : ndarray, shape (n_omega,), complex
+    omega : ndarray, shape (n_omega,)
+        Increasing frequencies [rad/s].
+    evaluate : callable, optional
+        ``evaluate(omega) -> L``.
+
+    Returns
+    -------
+    axis, unit : list of (float, complex)
+        ``(omega [rad/s], L)`` at each crossing of the real axis and of ``|L| = 1``.
+
+    Examples
+    --------
+    ``L = 0.5 z^-2`` crosses the negative real axis at a quarter of the sampling frequency
+    (``L = -0.5``) and is real again, ``+0.5``, at the Nyquist frequency:
+
+    >>> import numpy as np
+    >>> from aeroservo.design.certificate import frequency_grid, loop_crossings
+    >>> omega = frequency_grid(0.005)
+    >>> axis, unit = loop_crossings(0.5 * np.exp(-2j * omega * 0.005), omega,
+    ...                             lambda w: 0.5 * np.exp(-2j * np.asarray(w) * 0.005))
+    >>> [(round(w, 3), round(L.real, 6)) for w, L in axis], unit
+    ([(314.159, -0.5), (628.319, 0.5)], [])
+    """
+    L = np.asarray(L_jw, dtype=complex)
+    om = np.asarray(omega, dtype=float)
+    out = []
+    for key in (_imag, _unit):
+        found = []
+        for i in _brackets(L, key):
+            if evaluate is None:
+                ka, kb = key(L[i : i + 2])
+                f = ka / (ka - kb)
+                found.append((om[i] + f * (om[i + 1] - om[i]), L[i] + f * (L[i + 1] - L[i])))
+            else:
+                hit = _root(key, evaluate, float(om[i]), float(om[i + 1]))
+                if hit is not None:
+                    found.append(hit)
+        out.append(found)
+    for end in (0, -1):  # omega -> 0 and Nyquist: L is real there
+        if abs(L[end].imag) <= 1e-6 * abs(L[end]):
+            out[0].append((float(om[end]), complex(L[end])))
+    return out[0], out[1]
+
+
+def _phase_margin_deg(Lc: complex) -> float:
+    pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
+    return abs((pm + 180.0) % 360.0 - 180.0)
+
+
+def _margins(axis, unit) -> tuple[float, float, float, float]:
+    """``(gm_low_db, gm_high_db, pm_deg, delay_margin_s)`` from the crossings: the nearest
+    critical gains ``-1/L`` below and above 1, the smallest rotation to -1 at a unit-gain
+    crossing, and the smallest extra delay ``((arg L + pi) mod 2 pi) / omega`` reaching -1
+    there (a delay only lags the phase)."""
+    critical = np.array([-1.0 / Lc.real for _, Lc in axis if Lc.real < 0])
+    below, above = critical[critical < 1.0], critical[critical > 1.0]
+    gm_low = 20 * math.log10(below.max()) if below.size else -math.inf
+    gm_high = 20 * math.log10(above.min()) if above.size else math.inf
+    pm = min((_phase_margin_deg(Lc) for _, Lc in unit), default=math.inf)
+    lags = [(math.atan2(Lc.imag, Lc.real) + math.pi) % (2 * math.pi) / w for w, Lc in unit if w > 0]
+    return gm_low, gm_high, float(pm), float(min(lags, default=math.inf))
 
 
 def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
@@ -187,9 +332,9 @@ def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
     omega : ndarray, shape (n_omega,)
         Increasing frequencies [rad/s], the last one at (or next to) ``pi/dt``.
     evaluate : callable, optional
-        ``evaluate(omega) -> L`` to refine each crossing by nested grids (a lightly damped
-        open-loop pole makes ``L`` turn fast between grid points); without it crossings
-        are interpolated on the grid.
+        ``evaluate(omega) -> L`` to refine each crossing by root-finding on the frequency
+        response (:func:`loop_crossings`); without it crossings are interpolated on the
+        grid.
 
     Returns
     -------
@@ -208,46 +353,7 @@ def loop_margins(L_jw: np.ndarray, omega: np.ndarray, evaluate=None):
     >>> low, round(high, 3), phase
     (-inf, 6.021, inf)
     """
-    L = np.asarray(L_jw, dtype=complex)
-
-    def imag(x):
-        return np.asarray(x).imag
-
-    def unit(x):
-        return np.abs(np.asarray(x)) - 1.0
-
-    brackets = []
-    for key in (imag, unit):
-        k = key(L)
-        for i in np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) <= 0):
-            if k[i] != k[i + 1]:
-                brackets.append((key, int(i)))
-    if evaluate is None:
-        points = []
-        for key, i in brackets:
-            ka, kb = key(L[i : i + 2])
-            points.append(L[i] + ka / (ka - kb) * (L[i + 1] - L[i]))
-    else:
-        points = _zoom_all(evaluate, [(key, omega[i], omega[i + 1]) for key, i in brackets])
-    critical, pms = [], []
-    for (key, _), Lc in zip(brackets, points, strict=True):
-        if Lc is None:  # the sign change vanished on refinement (a grazing touch)
-            continue
-        if key is imag:
-            if Lc.real < 0:
-                critical.append(-1.0 / Lc.real)
-        else:
-            pm = math.degrees(math.atan2(Lc.imag, Lc.real)) + 180.0
-            pms.append(abs((pm + 180.0) % 360.0 - 180.0))
-    for end in (L[0], L[-1]):  # omega -> 0 and Nyquist: L is real there
-        if end.real < 0 and abs(end.imag) <= 1e-6 * abs(end):
-            critical.append(-1.0 / end.real)
-    critical = np.array(critical)
-    below, above = critical[critical < 1.0], critical[critical > 1.0]
-    gm_low = 20 * math.log10(below.max()) if below.size else -math.inf
-    gm_high = 20 * math.log10(above.min()) if above.size else math.inf
-    pm = min(pms) if pms else math.inf
-    return gm_low, gm_high, float(pm)
+    return _margins(*loop_crossings(L_jw, omega, evaluate))[:3]
 
 
 def loop_at_actuator(plant, controller) -> ct.StateSpace:
@@ -269,8 +375,10 @@ def loop_at_actuator(plant, controller) -> ct.StateSpace:
     return -ct.series(G, K)
 
 
-def sensor_response(plant) -> SchurResponse:
-    """The command-to-sensors frequency response of ``plant`` (one Schur form; reusable).
+def sensor_response(plant) -> SchurResponse | ChainResponse:
+    """The command-to-sensors frequency response of ``plant`` (reusable): the shift
+    registers eliminated when the state is mostly copies (a UVLM model), else one Schur
+    form (:func:`aeroservo.lti.frequency.plant_response`).
 
     Examples
     --------
@@ -282,7 +390,7 @@ def sensor_response(plant) -> SchurResponse:
     (2, 1, 1)
     """
     G = plant.sensor_plant()
-    return SchurResponse(G.A, G.B, G.C, G.D, plant.dt_s)
+    return plant_response(G.A, G.B, G.C, G.D, plant.dt_s)
 
 
 def loop_response(response: SchurResponse, controller, omega) -> np.ndarray:
@@ -302,9 +410,21 @@ def loop_response(response: SchurResponse, controller, omega) -> np.ndarray:
     >>> int(np.argmax(np.abs(L)))
     1
     """
+    G, K, _ = _gains(response, controller, omega)
+    return -np.sum(K * G, axis=1)
+
+
+def _controller_poles(controller) -> np.ndarray:
+    Ad = np.atleast_2d(np.asarray(controller[0], dtype=float))
+    return np.linalg.eigvals(Ad) if Ad.size else np.zeros(0, complex)
+
+
+def _gains(response, controller, om, with_phase: bool = False):
+    """``(G (n_omega, n_y), K (n_omega, n_y), arg det S_plant (n_omega,) or None)``."""
     Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(M, dtype=float)) for M in controller)
-    om = np.atleast_1d(np.asarray(omega, dtype=float))
-    G = response(om)[:, :, 0]  # (n_omega, n_y)
+    om = np.atleast_1d(np.asarray(om, dtype=float))
+    G, phase = response.evaluate(om, with_phase)
+    G = G[:, :, 0]
     K = np.broadcast_to(Dd.reshape(1, -1).astype(complex), G.shape).copy()
     n_c = Ad.shape[0] if Ad.size else 0
     if n_c:
@@ -313,7 +433,288 @@ def loop_response(response: SchurResponse, controller, omega) -> np.ndarray:
         Cd1, Bd2 = Cd.reshape(1, n_c), Bd.reshape(n_c, -1)
         for i, zi in enumerate(z):
             K[i] += (Cd1 @ np.linalg.solve(zi * eye - Ad, Bd2)).reshape(-1)
-    return -np.sum(K * G, axis=1)
+    return G, K, phase
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LoopAnalysis:
+    """The frequency-domain numbers of one loop (see :func:`analyse_loop`).
+
+    Attributes
+    ----------
+    omega_rad_s : ndarray, shape (n,)
+        The refined grid, 0 to the Nyquist frequency ``pi/dt`` [rad/s].
+    L : ndarray, shape (n,), complex
+        Loop broken at the actuator, ``L = -K G`` (negative-feedback convention).
+    sensor_loops : ndarray, shape (n, n_y), complex
+        Loop broken at each sensor with the others closed,
+        ``L_j = -K_j G_j / (1 + L + K_j G_j)``.
+    open_loop_unstable_poles : int or None
+        Poles of the plant and the controller outside the unit circle (argument principle on
+        the plant's ``det S(z)``; the controller's eigenvalues); None: not resolved.
+    nyquist_unstable_poles : int or None
+        Closed-loop poles outside the unit circle by the Nyquist criterion,
+        ``P - W(1 + L)`` (W: counter-clockwise winding of ``1 + L`` about 0 on the circle).
+    gain_margin_low_db, gain_margin_high_db, phase_margin_deg : float
+    delay_margin_s : float
+        Smallest extra loop delay that reaches -1 at a gain crossover,
+        ``((arg L + pi) mod 2 pi) / omega_c`` [s] (inf: no crossover).
+    disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float
+        Balanced disk margin, refined at its minimum (bounded Brent search).
+    sensitivity_peak_db, complementary_peak_db, control_sensitivity_peak_db : float
+        Peaks of ``|S| = |1/(1+L)|``, ``|T| = |L/(1+L)|`` and ``||K S||_2`` (sensors to
+        command, rad per sensor unit) [dB].
+    """
+
+    omega_rad_s: np.ndarray
+    L: np.ndarray
+    sensor_loops: np.ndarray
+    open_loop_unstable_poles: int | None
+    nyquist_unstable_poles: int | None
+    gain_margin_low_db: float
+    gain_margin_high_db: float
+    phase_margin_deg: float
+    delay_margin_s: float
+    disk_margin: float
+    disk_gain_margin_db: float
+    disk_phase_margin_deg: float
+    sensitivity_peak_db: float
+    complementary_peak_db: float
+    control_sensitivity_peak_db: float
+
+
+#: Largest change of a tracked phase (the plant's ``arg det S``, the controller's
+#: characteristic phase, ``arg(1 + L)``) between neighbouring grid points before the
+#: interval is halved [rad]: well below pi, so the winding numbers are counted exactly and
+#: a lightly damped pole's resonance (a phase change of about pi over ``1 - |z|``) is never
+#: stepped over.
+MAX_PHASE_STEP_RAD = math.pi / 4
+#: Halvings of an interval at most (an interval of 2^-40 of the grid's spacing is a pole on
+#: the unit circle, where the counts are not resolved).
+MAX_REFINEMENTS = 40
+
+
+def _track(response, controller, poles_K, om):
+    """Grid values: ``G, K, L`` and the three tracked phases at ``om``."""
+    G, K, phase = _gains(response, controller, om, with_phase=True)
+    L = -np.sum(K * G, axis=1)
+    z = np.exp(1j * om * response.dt_s)
+    phase_K = np.sum(np.angle(z[:, None] - poles_K[None, :]), axis=1)
+    return {"om": om, "G": G, "K": K, "L": L, "phase": phase, "phase_K": phase_K}
+
+
+def _merge(a, b):
+    order = np.argsort(np.concatenate([a["om"], b["om"]]), kind="stable")
+    return {k: np.concatenate([a[k], b[k]])[order] for k in a}
+
+
+def _refined(response, controller, poles_K, omega):
+    """The grid with every interval halved until each tracked phase moves less than
+    :data:`MAX_PHASE_STEP_RAD` across it; ``resolved`` False when a pole on the unit circle
+    stopped the halving."""
+    data = _track(response, controller, poles_K, omega)
+    for _ in range(MAX_REFINEMENTS):
+        om = data["om"]
+        steps = [np.abs(_wrap(np.diff(data[k]))) for k in ("phase", "phase_K")]
+        steps.append(np.abs(_wrap(np.diff(np.angle(1.0 + data["L"])))))
+        wide = np.diff(om) > 1e-12 * np.maximum(om[1:], 1.0)
+        bad = (np.maximum.reduce(steps) > MAX_PHASE_STEP_RAD) & wide
+        if not bad.any():
+            return data, True
+        mids = 0.5 * (om[:-1] + om[1:])[bad]
+        data = _merge(data, _track(response, controller, poles_K, mids))
+    return data, False
+
+
+def _count(turns: float):
+    """An integer count from a sum of half-turns, None when it is not near an integer."""
+    k = round(turns)
+    return int(k) if abs(turns - k) < 0.05 else None
+
+
+def _disk_alpha(L):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return 1.0 / np.abs(1.0 / (1.0 + np.asarray(L)) - 0.5)
+
+
+def _refine_extremum(f, om, values, *, n_best: int = 3):
+    """The smallest value of ``f`` near the ``n_best`` smallest local minima of ``values``
+    on the grid ``om`` (bounded Brent between the neighbouring grid points)."""
+    v = np.asarray(values, dtype=float)
+    inner = np.flatnonzero((v[1:-1] <= v[:-2]) & (v[1:-1] <= v[2:])) + 1
+    best = float(np.min(v))
+    for i in inner[np.argsort(v[inner])][:n_best]:
+        res = scipy.optimize.minimize_scalar(
+            lambda w: float(f(w)),
+            bounds=(float(om[i - 1]), float(om[i + 1])),
+            method="bounded",
+            options={"xatol": 1e-10 * float(om[i + 1])},
+        )
+        best = min(best, float(res.fun))
+    return best
+
+
+def _disk_numbers(alpha: float):
+    if alpha >= 2.0:
+        return alpha, math.inf, 90.0
+    g_min, g_max = (1 - alpha / 2) / (1 + alpha / 2), (1 + alpha / 2) / (1 - alpha / 2)
+    pm = math.degrees(math.acos(min(1.0, 2.0 / (g_min + g_max))))
+    return alpha, 20 * math.log10(g_max), pm
+
+
+def _db(x: float) -> float:
+    return 20 * math.log10(x) if x > 0 else -math.inf
+
+
+def analyse_loop(response, controller, *, n_frequencies: int = 1500) -> LoopAnalysis:
+    """Exact margins, stability count and peaks of the loop broken at the actuator.
+
+    The grid is :func:`frequency_grid` with omega = 0 and the Nyquist frequency added, each
+    interval halved while a tracked phase moves more than :data:`MAX_PHASE_STEP_RAD`
+    across it (so no resonance of a lightly damped pole is stepped over); crossings are
+    refined by root-finding (:func:`loop_crossings`), the disk margin and the peaks by a
+    bounded search at their grid extrema. Stability is counted by the discrete Nyquist
+    criterion against the open-loop poles outside the unit circle (their number from the
+    argument principle on the plant's characteristic phase).
+
+    Parameters
+    ----------
+    response : SchurResponse or ChainResponse
+        The plant's command-to-sensors response (:func:`sensor_response`).
+    controller : tuple
+        Discrete ``(A_d, B_d, C_d, D_d)`` on the plant's sensors (positive feedback,
+        ``u = K y``).
+    n_frequencies : int
+        Points of the base grid.
+
+    Returns
+    -------
+    LoopAnalysis
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> plant = torsion_mode_plant()  # one 20 rad/s torsion mode, twist-rate sensor
+    >>> from aeroservo.design.certificate import analyse_loop, sensor_response
+    >>> gain = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[0.05]]))
+    >>> loop = analyse_loop(sensor_response(plant), gain, n_frequencies=300)
+    >>> loop.open_loop_unstable_poles, loop.nyquist_unstable_poles
+    (0, 0)
+    """
+    dt = response.dt_s
+    omega = np.concatenate([[0.0], frequency_grid(dt, n_frequencies), [math.pi / dt]])
+    poles_K = _controller_poles(controller)
+    data, resolved = _refined(response, controller, poles_K, omega)
+    om, L = data["om"], data["L"]
+    half_turns = [np.sum(_wrap(np.diff(data[k]))) / math.pi for k in ("phase", "phase_K")]
+    rd = np.sum(_wrap(np.diff(np.angle(1.0 + L)))) / math.pi
+    p_plant = _count(response.n_kept - half_turns[0])
+    p_ctrl = int(np.sum(np.abs(poles_K) > 1.0))
+    P = None if (p_plant is None or not resolved) else p_plant + p_ctrl
+    w = _count(rd)
+    Z = None if (P is None or w is None) else P - w
+
+    def evaluate(x):
+        return loop_response(response, controller, x)
+
+    gm_low, gm_high, pm, delay = _margins(*loop_crossings(L, om, evaluate))
+    alpha = _refine_extremum(lambda x: _disk_alpha(evaluate(np.array([x])))[0], om, _disk_alpha(L))
+    peaks = _peaks(data, om, response, controller)
+    KG = data["K"] * data["G"]
+    sensor_loops = -KG / (1.0 + L[:, None] + KG)
+    return LoopAnalysis(
+        omega_rad_s=om,
+        L=L,
+        sensor_loops=sensor_loops,
+        open_loop_unstable_poles=P,
+        nyquist_unstable_poles=Z,
+        gain_margin_low_db=gm_low,
+        gain_margin_high_db=gm_high,
+        phase_margin_deg=pm,
+        delay_margin_s=delay,
+        disk_margin=_disk_numbers(alpha)[0],
+        disk_gain_margin_db=_disk_numbers(alpha)[1],
+        disk_phase_margin_deg=_disk_numbers(alpha)[2],
+        **peaks,
+    )
+
+
+def _peaks(data, om, response, controller) -> dict:
+    """Peaks of |S|, |T|, ||KS|| [dB], each refined at its three largest grid maxima."""
+    funcs = {
+        "sensitivity_peak_db": lambda L, K: np.abs(1.0 / (1.0 + L)),
+        "complementary_peak_db": lambda L, K: np.abs(L / (1.0 + L)),
+        "control_sensitivity_peak_db": lambda L, K: np.linalg.norm(K, axis=1) / np.abs(1.0 + L),
+    }
+    out = {}
+    for name, g in funcs.items():
+
+        def neg(w, g=g):
+            G, K, _ = _gains(response, controller, np.array([w]))
+            return -g(-np.sum(K * G, axis=1), K)[0]
+
+        out[name] = _db(-_refine_extremum(neg, om, -g(data["L"], data["K"])))
+    return out
+
+
+def sensor_loop_margins(analysis: LoopAnalysis, response, controller) -> list[dict]:
+    """Loop-at-a-time margins at each sensor (the others closed), refined like the
+    actuator's.
+
+    Parameters
+    ----------
+    analysis : LoopAnalysis
+    response, controller
+        As for :func:`analyse_loop`.
+
+    Returns
+    -------
+    list of dict
+        Per sensor: ``gain_margin_low_db``, ``gain_margin_high_db``, ``phase_margin_deg``,
+        ``disk_margin``, ``delay_margin_s``.
+
+    Examples
+    --------
+    One sensor: its loop is the actuator's.
+
+    >>> import numpy as np
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> from aeroservo.design.certificate import (analyse_loop, sensor_loop_margins,
+    ...                                           sensor_response)
+    >>> plant = torsion_mode_plant()
+    >>> gain = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[0.05]]))
+    >>> r = sensor_response(plant)
+    >>> loop = analyse_loop(r, gain, n_frequencies=300)
+    >>> m = sensor_loop_margins(loop, r, gain)[0]
+    >>> bool(abs(m["gain_margin_high_db"] - loop.gain_margin_high_db) < 1e-9)
+    True
+    """
+    om = analysis.omega_rad_s
+    out = []
+    for j in range(analysis.sensor_loops.shape[1]):
+
+        def evaluate(x, j=j):
+            G, K, _ = _gains(response, controller, x)
+            L = -np.sum(K * G, axis=1)
+            KG = K[:, j] * G[:, j]
+            return -KG / (1.0 + L + KG)
+
+        Lj = analysis.sensor_loops[:, j]
+        low, high, pm, delay = _margins(*loop_crossings(Lj, om, evaluate))
+        alpha = _refine_extremum(
+            lambda x, e=evaluate: _disk_alpha(e(np.array([x])))[0], om, _disk_alpha(Lj)
+        )
+        out.append(
+            {
+                "gain_margin_low_db": low,
+                "gain_margin_high_db": high,
+                "phase_margin_deg": pm,
+                "disk_margin": float(alpha),
+                "delay_margin_s": delay,
+            }
+        )
+    return out
 
 
 def certify(
@@ -372,6 +773,43 @@ def certify(
         A_cl = closed_loop_matrices(plant.matrices(), *controller)[0]
     else:
         A_cl = np.asarray(closed_loop_A, dtype=float)
+    eig = _closed_loop_modes(A_cl, dt, plant.n_wing_states, select_modes, flutter_reference)
+    if response is None:
+        response = sensor_response(plant)
+    loop = analyse_loop(response, controller, n_frequencies=n_frequencies)
+    n_out = int(np.sum(np.abs(eig["eigenvalues_z"]) >= 1.0))
+    agrees = loop.nyquist_unstable_poles is not None and loop.nyquist_unstable_poles == n_out
+    return Certificate(
+        speed_m_s=plant.speed_m_s,
+        dt_s=dt,
+        stable=bool(eig["spectral_radius"] < 1.0 and agrees),
+        **eig,
+        gain_margin_low_db=loop.gain_margin_low_db,
+        gain_margin_high_db=loop.gain_margin_high_db,
+        phase_margin_deg=loop.phase_margin_deg,
+        disk_margin=loop.disk_margin,
+        disk_gain_margin_db=loop.disk_gain_margin_db,
+        disk_phase_margin_deg=loop.disk_phase_margin_deg,
+        eigenvalue_unstable_poles=n_out,
+        nyquist_unstable_poles=loop.nyquist_unstable_poles,
+        open_loop_unstable_poles=loop.open_loop_unstable_poles,
+        stability_agrees=agrees,
+        delay_margin_ms=1e3 * loop.delay_margin_s,
+        delay_margin_steps=loop.delay_margin_s / dt,
+        sensitivity_peak_db=loop.sensitivity_peak_db,
+        complementary_peak_db=loop.complementary_peak_db,
+        control_sensitivity_peak_db=loop.control_sensitivity_peak_db,
+        sensor_margins=tuple(
+            dict(m, sensor=name, delay_margin_ms=1e3 * m.pop("delay_margin_s"))
+            for name, m in zip(
+                plant.sensors, sensor_loop_margins(loop, response, controller), strict=True
+            )
+        ),
+    )
+
+
+def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
+    """The eigenvalue part of a certificate (dense LAPACK on the closed loop)."""
     need_vectors = select_modes is not None or flutter_reference is not None
     if need_vectors:
         z, V = np.linalg.eig(A_cl)
@@ -381,7 +819,7 @@ def certify(
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.log(z.astype(complex)) / dt
     if select_modes is not None:
-        mask = np.asarray(select_modes(z, V[: plant.n_wing_states]), dtype=bool)
+        mask = np.asarray(select_modes(z, V[:n_wing]), dtype=bool)
     else:
         mask = (np.abs(s) <= 0.2 * math.pi / dt) & (z.imag >= 0)
     s_ae = s[mask]
@@ -395,30 +833,11 @@ def certify(
         ov = np.abs(r.conj() @ W) / max(np.linalg.norm(r), 1e-300)
         k = int(np.argmax(ov))
         fb_zeta, fb_freq = float(damping_ratio(s_ae[k])), float(abs(s_ae[k]))
-    omega = frequency_grid(dt, n_frequencies)
-    if response is None:
-        response = sensor_response(plant)
-
-    def evaluate(om):
-        return loop_response(response, controller, om)
-
-    L_jw = evaluate(omega)
-    gm_low, gm_high, pm = loop_margins(L_jw, omega, evaluate)
-    dm, dgm, dpm = disk_margins_from_response(L_jw)
-    return Certificate(
-        speed_m_s=plant.speed_m_s,
-        dt_s=dt,
-        stable=radius < 1.0,
-        spectral_radius=radius,
-        eigenvalues_z=z,
-        aeroelastic_s=s_ae,
-        min_damping_ratio=zeta_min,
-        flutter_branch_damping_ratio=fb_zeta,
-        flutter_branch_frequency_rad_s=fb_freq,
-        gain_margin_low_db=gm_low,
-        gain_margin_high_db=gm_high,
-        phase_margin_deg=pm,
-        disk_margin=float(dm),
-        disk_gain_margin_db=float(dgm),
-        disk_phase_margin_deg=float(dpm),
-    )
+    return {
+        "spectral_radius": radius,
+        "eigenvalues_z": z,
+        "aeroelastic_s": s_ae,
+        "min_damping_ratio": zeta_min,
+        "flutter_branch_damping_ratio": fb_zeta,
+        "flutter_branch_frequency_rad_s": fb_freq,
+    }

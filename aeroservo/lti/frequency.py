@@ -29,10 +29,18 @@ import scipy.linalg
 
 from aeroservo.errors import ArgumentError
 
-__all__ = ["KERNELS", "SchurResponse", "disk_margins_from_response"]
+__all__ = [
+    "KERNELS",
+    "ChainResponse",
+    "SchurResponse",
+    "copy_chains",
+    "disk_margins_from_response",
+    "plant_response",
+]
 
 #: Frequencies substituted together (one pass over ``T`` per block).
 _BLOCK = 8
+_zgetrf, _zgetrs = scipy.linalg.lapack.get_lapack_funcs(("getrf", "getrs"), dtype=complex)
 
 
 @numba.njit(parallel=True, cache=True)
@@ -83,6 +91,22 @@ KERNELS = {
 }
 
 
+def _checked(A, B, C, D, dt_s: float):
+    """``A, B, C, D`` as float arrays of consistent shapes; a sample time > 0 and finite
+    entries required."""
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0] if A.size else 0
+    A = A.reshape(n, n)
+    B = np.asarray(B, dtype=float).reshape(n, D.shape[1])
+    C = np.asarray(C, dtype=float).reshape(D.shape[0], n)
+    if not (math.isfinite(dt_s) and dt_s > 0):
+        raise ArgumentError(f"dt_s = {dt_s}: a discrete system needs a sample time > 0 s")
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))):
+        raise ArgumentError("A, B, C must be finite")
+    return A, B, C, D
+
+
 class SchurResponse:
     """Frequency response of a discrete system, many frequencies from one Schur form.
 
@@ -105,16 +129,8 @@ class SchurResponse:
     """
 
     def __init__(self, A, B, C, D, dt_s: float):
-        D = np.atleast_2d(np.asarray(D, dtype=float))
-        A = np.asarray(A, dtype=float)
-        n = A.shape[0] if A.size else 0
-        A = A.reshape(n, n)
-        B = np.asarray(B, dtype=float).reshape(n, D.shape[1])
-        C = np.asarray(C, dtype=float).reshape(D.shape[0], n)
-        if not (math.isfinite(dt_s) and dt_s > 0):
-            raise ArgumentError(f"dt_s = {dt_s}: a discrete system needs a sample time > 0 s")
-        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B)) and np.all(np.isfinite(C))):
-            raise ArgumentError("A, B, C must be finite")
+        A, B, C, D = _checked(A, B, C, D, dt_s)
+        n = A.shape[0]
         self.dt_s = float(dt_s)
         self.D = D
         if n:
@@ -131,6 +147,15 @@ class SchurResponse:
         """The eigenvalues of ``A`` (the diagonal of ``T``), shape (n,)."""
         return np.zeros(0, complex) if self._T is None else np.diag(self._T).copy()
 
+    @property
+    def n_states(self) -> int:
+        return 0 if self._T is None else int(self._T.shape[0])
+
+    @property
+    def n_kept(self) -> int:
+        """Order of ``S(z) = zI - T`` (all states; see :meth:`characteristic_phase`)."""
+        return self.n_states
+
     def __call__(self, omega_rad_s) -> np.ndarray:
         """``G(exp(j omega dt))``, shape (n_omega, p, m), complex."""
         om = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
@@ -138,6 +163,215 @@ class SchurResponse:
             return np.broadcast_to(self.D.astype(complex), (om.size, *self.D.shape)).copy()
         z = np.exp(1j * om * self.dt_s)
         return _shifted_back_substitution(self._T, self._Bt, self._Ct, z) + self.D
+
+    def evaluate(self, omega_rad_s, with_phase: bool = True):
+        """``(G(exp(j omega dt)) (n_omega, p, m), arg det(zI - A) (n_omega,))``; the phase
+        is None unless ``with_phase``."""
+        G = self(omega_rad_s)
+        return G, (self.characteristic_phase(omega_rad_s) if with_phase else None)
+
+    def characteristic_phase(self, omega_rad_s) -> np.ndarray:
+        """``arg det(zI - A)`` at ``z = exp(j omega dt)`` [rad] (modulo 2 pi), shape (n_omega,):
+        the sum of ``arg(z - lambda_i)`` over the Schur form's eigenvalues (its winding
+        number on the unit circle is ``n_kept`` minus the eigenvalues outside)."""
+        om = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+        lam = self.schur_eigenvalues
+        z = np.exp(1j * om * self.dt_s)
+        return np.sum(np.angle(z[:, None] - lam[None, :]), axis=1) if lam.size else 0 * om
+
+
+def copy_chains(A, B=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shift-register ("copy") states of ``x+ = A x + B u`` and the kept state each
+    copies, ``depth`` steps back.
+
+    A copy state's row of ``A`` holds a single 1 (``x_i+ = x_src``) and its row of ``B`` is
+    zero; following ``src`` from a copy state reaches a kept state (its head) after
+    ``depth`` steps, so ``x_i = z^-depth x_head`` in the frequency domain. Copies in a
+    cycle (no kept head) count as kept.
+
+    Parameters
+    ----------
+    A : ndarray, shape (n, n)
+    B : ndarray, shape (n, m), optional
+
+    Returns
+    -------
+    copies, heads, depths : ndarray of int, shape (n_copies,)
+
+    Examples
+    --------
+    A state and its two delayed copies: ``x1+ = x0``, ``x2+ = x1``.
+
+    >>> import numpy as np
+    >>> from aeroservo.lti.frequency import copy_chains
+    >>> A = np.array([[0.5, 0.0, 0.2], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> [c.tolist() for c in copy_chains(A)]
+    [[1, 2], [0, 0], [1, 2]]
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0]
+    nz = A != 0.0
+    rows = np.flatnonzero(nz.sum(axis=1) == 1)
+    src = np.argmax(nz[rows], axis=1) if rows.size else rows
+    ok = A[rows, src] == 1.0
+    if B is not None:
+        ok &= ~np.any(np.asarray(B, dtype=float).reshape(n, -1)[rows] != 0.0, axis=1)
+    rows, src = rows[ok], src[ok]
+    is_copy = np.zeros(n, dtype=bool)
+    is_copy[rows] = True
+    source = np.full(n, -1)
+    source[rows] = src
+    head, depth = np.arange(n), np.zeros(n, dtype=int)
+    resolved = ~is_copy
+    for _ in range(n + 1):
+        todo = np.flatnonzero(~resolved)
+        ready = todo[resolved[source[todo]]]
+        if ready.size == 0:
+            break
+        head[ready], depth[ready] = head[source[ready]], depth[source[ready]] + 1
+        resolved[ready] = True
+    copies = np.flatnonzero(is_copy & resolved)  # a cycle never resolves: kept
+    return copies, head[copies], depth[copies]
+
+
+class ChainResponse:
+    r"""Frequency response of a discrete system whose state is mostly shift registers.
+
+    The copy rows (:func:`copy_chains`: ``x_i = z^-d_i x_h(i)``) are eliminated exactly;
+    with ``p`` the kept states,
+
+    .. math::  S(z) = zI - A_{pp} - \sum_i z^{-d_i} A_{p,i} e_{h(i)}^T, \qquad
+               G(z) = C_{\mathrm{eff}}(z) S(z)^{-1} B_p + D,
+
+    one LU of the ``n_p x n_p`` matrix ``S(z)`` per frequency and no factorisation of the
+    whole ``A`` (the UVLM models: 1167 states, 107 kept). ``det(zI - A) = z^{n_copies}
+    det S(z)`` gives the characteristic phase (the open-loop pole count by the argument
+    principle). Same interface as :class:`SchurResponse`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[0.5, 0.0, 0.2], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    >>> B, C, D = np.array([[1.0], [0.0], [0.0]]), np.array([[0.0, 0.0, 1.0]]), np.zeros((1, 1))
+    >>> g = ChainResponse(A, B, C, D, 0.1)(np.array([0.0]))[0, 0, 0]  # 1 / (1 - 0.5 - 0.2)
+    >>> round(float(g.real), 12)
+    3.333333333333
+    """
+
+    #: frequencies solved together (memory: block x n_p^2 complex)
+    block = 128
+
+    def __init__(self, A, B, C, D, dt_s: float):
+        A, B, C, D = _checked(A, B, C, D, dt_s)
+        n = A.shape[0]
+        copies, heads, depths = copy_chains(A, B)
+        others = np.setdiff1d(np.arange(n), np.concatenate([copies, heads]))
+        kept = np.concatenate([np.unique(heads), others])  # heads first: S's coupled columns
+        position = np.full(n, -1)
+        position[kept] = np.arange(kept.size)
+        self.dt_s, self.D, self.n_states = float(dt_s), D, n
+        self.n_copies = copies.size
+        self._App = A[np.ix_(kept, kept)]
+        self._Bp = B[kept]
+        self._Cp = C[:, kept]
+        # S(z) - (zI - A_pp) = -sum_d z^-d M_d, M_d nonzero in the head columns only:
+        # stored as one (n_p * n_heads, n_depths) matrix, so a block of frequencies costs one
+        # product with the powers z^-d (and C_eff likewise)
+        self._heads, h_index = np.unique(heads, return_inverse=True)
+        self._depths = np.unique(depths)
+        d_index = np.searchsorted(self._depths, depths)
+        n_p, n_h, n_d = kept.size, self._heads.size, self._depths.size
+        M = np.zeros((n_p, n_h, n_d))
+        Cm = np.zeros((D.shape[0], n_h, n_d))
+        np.add.at(M, (slice(None), h_index, d_index), A[np.ix_(kept, copies)])
+        np.add.at(Cm, (slice(None), h_index, d_index), C[:, copies])
+        self._M = M.reshape(n_p * n_h, n_d)
+        self._Cm = Cm.reshape(D.shape[0] * n_h, n_d)
+
+    def _matrices(self, z):
+        """``S(z)`` (nf, n_p, n_p) and ``C_eff(z)`` (nf, p, n_p) at the points ``z``."""
+        n_p, n_h = self._App.shape[0], self._heads.size
+        S = np.broadcast_to(-self._App.astype(complex), (z.size, n_p, n_p)).copy()
+        S[:, np.arange(n_p), np.arange(n_p)] += z[:, None]
+        Ceff = np.broadcast_to(self._Cp.astype(complex), (z.size, *self._Cp.shape)).copy()
+        if n_h:
+            w = z[None, :] ** (-self._depths[:, None].astype(float))  # (n_depths, nf)
+            coupling = (self._M @ w.real + 1j * (self._M @ w.imag)).reshape(n_p, n_h, z.size)
+            S[:, :, :n_h] -= np.moveaxis(coupling, -1, 0)
+            out = (self._Cm @ w.real + 1j * (self._Cm @ w.imag)).reshape(-1, n_h, z.size)
+            Ceff[:, :, :n_h] += np.moveaxis(out, -1, 0)
+        return S, Ceff
+
+    def _solve(self, z, with_phase: bool):
+        """``(G (nf, p, m), arg det S (nf,) or None)`` at the points ``z`` (one block): one LU
+        per frequency (LAPACK getrf/getrs; its pivots and diagonal give ``det S``)."""
+        S, Ceff = self._matrices(z)
+        Bp = self._Bp.astype(complex)
+        if not with_phase:
+            X = np.linalg.solve(S, np.broadcast_to(Bp, (z.size, *Bp.shape)))
+            return Ceff @ X + self.D, None
+        X = np.empty((z.size, *Bp.shape), dtype=complex)
+        phase = np.empty(z.size)
+        swaps = np.arange(S.shape[1])  # scipy returns getrf's pivots 0-based
+        for f in range(z.size):
+            lu, piv, info = _zgetrf(S[f])
+            X[f] = _zgetrs(lu, piv, Bp)[0]
+            phase[f] = np.sum(np.angle(np.diag(lu))) + math.pi * np.count_nonzero(piv != swaps)
+        return Ceff @ X + self.D, phase
+
+    @property
+    def n_kept(self) -> int:
+        """Order of ``S(z)`` (the states that are not copies)."""
+        return int(self._App.shape[0])
+
+    def evaluate(self, omega_rad_s, with_phase: bool = True):
+        """``(G(exp(j omega dt)) (n_omega, p, m), arg det S(z) (n_omega,))``; the phase is
+        None unless ``with_phase``."""
+        om = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+        z = np.exp(1j * om * self.dt_s)
+        G = np.empty((om.size, *self.D.shape), dtype=complex)
+        phase = np.empty(om.size) if with_phase else None
+        for start in range(0, om.size, self.block):
+            part = slice(start, start + self.block)
+            G[part], ph = self._solve(z[part], with_phase)
+            if with_phase:
+                phase[part] = ph
+        return G, phase
+
+    def __call__(self, omega_rad_s) -> np.ndarray:
+        """``G(exp(j omega dt))``, shape (n_omega, p, m), complex."""
+        return self.evaluate(omega_rad_s, with_phase=False)[0]
+
+    def characteristic_phase(self, omega_rad_s) -> np.ndarray:
+        """``arg det S(z)`` at ``z = exp(j omega dt)`` [rad] (modulo 2 pi), (n_omega,);
+        ``det(zI - A) = z^n_copies det S(z)`` and ``det S`` is analytic for ``|z| >= 1``
+        with ``n_kept`` zeros there and inside: the eigenvalues outside the unit circle
+        are ``n_kept`` minus its winding number on the circle."""
+        return self.evaluate(omega_rad_s)[1]
+
+
+#: Shift-register share of the states above which :func:`plant_response` eliminates the
+#: chains instead of factorising ``A`` (a UVLM model: 91 %; a reduced model: none).
+CHAIN_SHARE = 0.5
+
+
+def plant_response(A, B, C, D, dt_s: float):
+    """The cheaper exact frequency response of ``(A, B, C, D)``: :class:`ChainResponse`
+    when at least :data:`CHAIN_SHARE` of the states are copies, else :class:`SchurResponse`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.lti.frequency import plant_response
+    >>> type(plant_response(np.array([[0.5]]), [[1.0]], [[1.0]], [[0.0]], 0.1)).__name__
+    'SchurResponse'
+    """
+    A = np.asarray(A, dtype=float)
+    n = A.shape[0] if A.size else 0
+    B = np.asarray(B, dtype=float).reshape(n, -1) if n else B
+    if n and copy_chains(A.reshape(n, n), B)[0].size >= CHAIN_SHARE * n:
+        return ChainResponse(A, B, C, D, dt_s)
+    return SchurResponse(A, B, C, D, dt_s)
 
 
 def disk_margins_from_response(L_jw) -> tuple[float, float, float]:
