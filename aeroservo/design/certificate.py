@@ -603,8 +603,13 @@ def analyse_loop(response, controller, *, n_frequencies: int = 1500) -> LoopAnal
     (0, 0)
     """
     dt = response.dt_s
-    omega = np.concatenate([[0.0], frequency_grid(dt, n_frequencies), [math.pi / dt]])
     poles_K = _controller_poles(controller)
+    ends = [
+        w
+        for w, z in ((0.0, 1.0), (math.pi / dt, -1.0))
+        if not np.any(np.abs(poles_K - z) < 1e-12)  # a controller pole at z = +-1 (integrator)
+    ]
+    omega = np.sort(np.concatenate([ends, frequency_grid(dt, n_frequencies)]))
     data, resolved = _refined(response, controller, poles_K, omega)
     om, L = data["om"], data["L"]
     half_turns = [np.sum(_wrap(np.diff(data[k]))) / math.pi for k in ("phase", "phase_K")]
