@@ -8,7 +8,10 @@ The law is the demo's two-gain velocity law (its gain schedule, rounded to 4 dig
 ``--controller`` (for instance the demo's LQG, ``demo/lqg/controller.json``).
 
 Printed: one JSON object with the median, minimum and every run's seconds per certificate
-(a run's total over the plants divided by their number), each certificate's numbers (so a
+(a run's total over the plants divided by their number; and the median CPU seconds, a
+better guide to the idle cost on a loaded machine), the seconds of one dense closed-loop
+eigen-decomposition (``closed_loop_eig_s``: what a certificate costs at least while its
+eigenvalues are dense), each certificate's numbers (so a
 change of the code that moves them shows), the machine's load (``os.getloadavg``) before
 and after, and which ``aeroservo`` package ran (run from a worktree's root, or with
 ``PYTHONPATH`` set to it, to time that worktree's code). Timings on a shared machine are
@@ -71,6 +74,22 @@ def plants_for(law, count: int):
     return case, design_plants(case, spec, design_speeds(spec, open_loop), open_loop)
 
 
+def eigen_floor(case, law, plants) -> dict:
+    """Wall and CPU seconds of one dense eigen-decomposition (values and vectors) of the last
+    plant's closed loop: the part of a certificate that the frequency-domain work does not
+    touch."""
+    from aeroservo.controllers import close_loop
+
+    model, full = plants.models[-1], plants.plants[-1]
+    loop = close_loop(
+        model.system, law, speed_m_s=full.speed_m_s, actuator=plants.options.actuator()
+    )
+    A = np.asarray(loop.A)
+    t0, c0 = time.perf_counter(), time.process_time()
+    np.linalg.eig(A)
+    return {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0, "n": A.shape[0]}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -90,11 +109,13 @@ def main() -> None:
     load_before = os.getloadavg()
     case, plants = plants_for(law, args.speeds)
     certify_law(case, law, plants)  # warm-up: numba kernels loaded, caches filled
-    runs = []
+    runs, cpu = [], []
     for _ in range(args.repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         certification = certify_law(case, law, plants)
         runs.append((time.perf_counter() - t0) / len(plants.plants))
+        cpu.append((time.process_time() - c0) / len(plants.plants))
+    floor = eigen_floor(case, law, plants)
     numbers = []
     for cert in certification.certificates:
         j = cert.to_json()
@@ -111,7 +132,9 @@ def main() -> None:
                     "median": statistics.median(runs),
                     "min": min(runs),
                     "runs": runs,
+                    "cpu_median": statistics.median(cpu),
                 },
+                "closed_loop_eig_s": floor,
                 "load_average": {"before": load_before, "after": os.getloadavg()},
                 "certificates": numbers,
             },

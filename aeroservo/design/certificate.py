@@ -393,7 +393,7 @@ def sensor_response(plant) -> SchurResponse | ChainResponse:
     return plant_response(G.A, G.B, G.C, G.D, plant.dt_s)
 
 
-def loop_response(response: SchurResponse, controller, omega) -> np.ndarray:
+def loop_response(response: SchurResponse | ChainResponse, controller, omega) -> np.ndarray:
     """``L(e^{j omega dt}) = -K G_yu``, shape (n_omega,), from the plant's response and the
     discrete controller ``(A_d, B_d, C_d, D_d)`` (a 1-output law on the plant's sensors).
 
@@ -730,9 +730,10 @@ def certify(
     flutter_reference=None,
     n_frequencies: int = 1500,
     closed_loop_A=None,
-    response: SchurResponse | None = None,
+    response: SchurResponse | ChainResponse | None = None,
 ) -> Certificate:
-    """Exact eigenvalues, damping, margins and disk margins of one closed loop.
+    """Exact eigenvalues, damping, margins, stability count and peaks of one closed loop
+    (see the module notes; the frequency-domain part is :func:`analyse_loop`).
 
     Parameters
     ----------
@@ -754,9 +755,9 @@ def certify(
         loop exactly as the march applies the controller; wing states first). Default:
         :func:`closed_loop_matrices` of ``plant`` (the synthesis's formula; the two are
         tested equal).
-    response : SchurResponse, optional
-        :func:`sensor_response` of ``plant`` when the caller already has it (it is the
-        expensive part and does not depend on the controller).
+    response : SchurResponse or ChainResponse, optional
+        :func:`sensor_response` of ``plant`` when the caller already has it (it does not
+        depend on the controller: one per plant serves every law certified on it).
 
     Returns
     -------
