@@ -60,6 +60,7 @@ from aeroservo.lti.frequency import ChainResponse, SchurResponse, plant_response
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
+    "BASE_GRID_POINTS",
     "MAX_PHASE_STEP_RAD",
     "MAX_REFINEMENTS",
     "Certificate",
@@ -483,12 +484,18 @@ class LoopAnalysis:
     control_sensitivity_peak_db: float
 
 
-#: Largest change of a tracked phase (the plant's ``arg det S``, the controller's
-#: characteristic phase, ``arg(1 + L)``) between neighbouring grid points before the
+#: Largest change of a tracked phase (the plant's and the controller's characteristic
+#: phases, ``arg L``, ``arg(1 + L)``) between neighbouring grid points before the
 #: interval is halved [rad]: well below pi, so the winding numbers are counted exactly and
 #: a lightly damped pole's resonance (a phase change of about pi over ``1 - |z|``) is never
 #: stepped over.
 MAX_PHASE_STEP_RAD = math.pi / 4
+#: Points of the certificate's base grid (log-spaced, 1e-2 rad/s to Nyquist; 2.3 % apart):
+#: a detection aid only, since every interval is halved until the tracked phases move less
+#: than :data:`MAX_PHASE_STEP_RAD` and every crossing and extremum is then refined on the
+#: response (on the four demo plants 500 and 1500 points give margins equal to 1e-10 and
+#: the same pole counts; 1500 was the nested-grid certificate's).
+BASE_GRID_POINTS = 500
 #: Halvings of an interval at most (an interval of 2^-40 of the grid's spacing is a pole on
 #: the unit circle, where the counts are not resolved).
 MAX_REFINEMENTS = 40
@@ -499,7 +506,7 @@ def _track(response, controller, poles_K, om):
     G, K, phase = _gains(response, controller, om, with_phase=True)
     L = -np.sum(K * G, axis=1)
     z = np.exp(1j * om * response.dt_s)
-    phase_K = np.sum(np.angle(z[:, None] - poles_K[None, :]), axis=1)
+    phase_K = np.sum(np.angle(1.0 - poles_K[None, :] / z[:, None]), axis=1)
     return {"om": om, "G": G, "K": K, "L": L, "phase": phase, "phase_K": phase_K}
 
 
@@ -516,7 +523,8 @@ def _refined(response, controller, poles_K, omega):
     for _ in range(MAX_REFINEMENTS):
         om = data["om"]
         steps = [np.abs(_wrap(np.diff(data[k]))) for k in ("phase", "phase_K")]
-        steps.append(np.abs(_wrap(np.diff(np.angle(1.0 + data["L"])))))
+        for f in (data["L"], 1.0 + data["L"]):  # no real-axis crossing pair is stepped over
+            steps.append(np.abs(_wrap(np.diff(np.angle(f)))))
         wide = np.diff(om) > 1e-12 * np.maximum(om[1:], 1.0)
         bad = (np.maximum.reduce(steps) > MAX_PHASE_STEP_RAD) & wide
         if not bad.any():
@@ -566,7 +574,7 @@ def _db(x: float) -> float:
     return 20 * math.log10(x) if x > 0 else -math.inf
 
 
-def analyse_loop(response, controller, *, n_frequencies: int = 1500) -> LoopAnalysis:
+def analyse_loop(response, controller, *, n_frequencies: int = BASE_GRID_POINTS) -> LoopAnalysis:
     """Exact margins, stability count and peaks of the loop broken at the actuator.
 
     The grid is :func:`frequency_grid` with omega = 0 and the Nyquist frequency added, each
@@ -614,7 +622,7 @@ def analyse_loop(response, controller, *, n_frequencies: int = 1500) -> LoopAnal
     om, L = data["om"], data["L"]
     half_turns = [np.sum(_wrap(np.diff(data[k]))) / math.pi for k in ("phase", "phase_K")]
     rd = np.sum(_wrap(np.diff(np.angle(1.0 + L)))) / math.pi
-    p_plant = _count(response.n_kept - half_turns[0])
+    p_plant = _count(-half_turns[0])
     p_ctrl = int(np.sum(np.abs(poles_K) > 1.0))
     P = None if (p_plant is None or not resolved) else p_plant + p_ctrl
     w = _count(rd)
@@ -728,7 +736,7 @@ def certify(
     *,
     select_modes=None,
     flutter_reference=None,
-    n_frequencies: int = 1500,
+    n_frequencies: int = BASE_GRID_POINTS,
     closed_loop_A=None,
     response: SchurResponse | ChainResponse | None = None,
 ) -> Certificate:

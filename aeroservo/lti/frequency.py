@@ -171,13 +171,15 @@ class SchurResponse:
         return G, (self.characteristic_phase(omega_rad_s) if with_phase else None)
 
     def characteristic_phase(self, omega_rad_s) -> np.ndarray:
-        """``arg det(zI - A)`` at ``z = exp(j omega dt)`` [rad] (modulo 2 pi), shape (n_omega,):
-        the sum of ``arg(z - lambda_i)`` over the Schur form's eigenvalues (its winding
-        number on the unit circle is ``n_kept`` minus the eigenvalues outside)."""
+        """``arg (det(zI - A) / z^n) = sum_i arg(1 - lambda_i / z)`` at ``z = exp(j omega dt)``
+        [rad] (modulo 2 pi), shape (n_omega,). An eigenvalue inside the unit circle adds a
+        term that never winds (``Re(1 - lambda/z) > 0``), one outside winds once clockwise:
+        over ``omega`` from 0 to the Nyquist frequency the phase changes by ``-pi`` times
+        the eigenvalues outside the circle."""
         om = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
         lam = self.schur_eigenvalues
         z = np.exp(1j * om * self.dt_s)
-        return np.sum(np.angle(z[:, None] - lam[None, :]), axis=1) if lam.size else 0 * om
+        return np.sum(np.angle(1.0 - lam[None, :] / z[:, None]), axis=1) if lam.size else 0 * om
 
 
 def copy_chains(A, B=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -244,7 +246,7 @@ class ChainResponse:
                G(z) = C_{\mathrm{eff}}(z) S(z)^{-1} B_p + D,
 
     one LU of the ``n_p x n_p`` matrix ``S(z)`` per frequency and no factorisation of the
-    whole ``A`` (the UVLM models: 1167 states, 107 kept). ``det(zI - A) = z^{n_copies}
+    whole ``A`` (the UVLM models: 1167 states, 114 kept). ``det(zI - A) = z^{n_copies}
     det S(z)`` gives the characteristic phase (the open-loop pole count by the argument
     principle). Same interface as :class:`SchurResponse`.
 
@@ -325,8 +327,8 @@ class ChainResponse:
         return int(self._App.shape[0])
 
     def evaluate(self, omega_rad_s, with_phase: bool = True):
-        """``(G(exp(j omega dt)) (n_omega, p, m), arg det S(z) (n_omega,))``; the phase is
-        None unless ``with_phase``."""
+        """``(G(exp(j omega dt)) (n_omega, p, m), characteristic phase (n_omega,))``; the
+        phase (:meth:`characteristic_phase`) is None unless ``with_phase``."""
         om = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
         z = np.exp(1j * om * self.dt_s)
         G = np.empty((om.size, *self.D.shape), dtype=complex)
@@ -336,6 +338,8 @@ class ChainResponse:
             G[part], ph = self._solve(z[part], with_phase)
             if with_phase:
                 phase[part] = ph
+        if with_phase:  # det(zI - A) / z^n = det S(z) / z^n_kept
+            phase = np.angle(np.exp(1j * (phase - self.n_kept * om * self.dt_s)))
         return G, phase
 
     def __call__(self, omega_rad_s) -> np.ndarray:
@@ -343,10 +347,10 @@ class ChainResponse:
         return self.evaluate(omega_rad_s, with_phase=False)[0]
 
     def characteristic_phase(self, omega_rad_s) -> np.ndarray:
-        """``arg det S(z)`` at ``z = exp(j omega dt)`` [rad] (modulo 2 pi), (n_omega,);
-        ``det(zI - A) = z^n_copies det S(z)`` and ``det S`` is analytic for ``|z| >= 1``
-        with ``n_kept`` zeros there and inside: the eigenvalues outside the unit circle
-        are ``n_kept`` minus its winding number on the circle."""
+        """``arg (det(zI - A) / z^n)`` at ``z = exp(j omega dt)`` [rad] (modulo 2 pi),
+        (n_omega,), from ``det(zI - A) = z^n_copies det S(z)`` (as
+        :meth:`SchurResponse.characteristic_phase`: it changes by ``-pi`` times the
+        eigenvalues outside the unit circle from omega = 0 to Nyquist)."""
         return self.evaluate(omega_rad_s)[1]
 
 
