@@ -69,3 +69,5 @@ def _show(payload: dict, notes) -> None:
         typer.echo(
             f"  {row['name']}: required {row['required']}, measured {row['measured']} -> {mark}"
         )
+    if payload.get("verdict"):
+        typer.echo(f"verdict: {payload['verdict']}")

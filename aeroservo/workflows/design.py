@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from aeroservo.design.authority import quasi_static_authority
+from aeroservo.design.authority import design_verdict, explain_shortfalls, quasi_static_authority
 from aeroservo.design.spec import DesignSpec, load_spec
 from aeroservo.errors import AeroservoError, CaseError
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
@@ -91,6 +91,11 @@ class DesignResult:
         The spec's verification speeds at this wing's flutter speed, cut at the limit [m/s].
     envelope_notes : tuple of str
         The trim flown, the estimate and every speed cut (said in the output and the report).
+    verdict : str
+        ``PASS``, or ``FAIL (names)`` and one line per failed requirement saying why, as far
+        as the aileron's modal authority and phase tell
+        (:func:`aeroservo.design.authority.design_verdict`); the synthesis's own row (IPOPT
+        converged) is among ``requirements`` for a fixed structure.
     """
 
     spec: DesignSpec
@@ -115,6 +120,7 @@ class DesignResult:
     speed_limit_m_s: float | None = None
     verification_speeds_m_s: tuple = ()
     envelope_notes: tuple = ()
+    verdict: str = ""
 
     def authority_at(self, speed_m_s: float, rtol: float = 0.02):
         """The :class:`~aeroservo.design.authority.QuasiStaticAuthority` of the design speed
@@ -211,6 +217,7 @@ class DesignResult:
             "quasi_static_authority": [a.to_json() for a in self.authority],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
+            "verdict": self.verdict,
             "synthesis": None
             if not hasattr(self.synthesis, "h2_norms")
             else {
@@ -221,6 +228,8 @@ class DesignResult:
                 # the decay-rate optimum was certified instead (the requirements say by how much)
                 "damping_met": bool(getattr(self.synthesis, "damping_met", True)),
                 "margins_met": getattr(self.synthesis, "margins_met", None),
+                # IPOPT's status, iterations and constraint violation at the kept start
+                "solver": getattr(self.synthesis, "solver", None),
             },
             "seconds": self.seconds,
         }
@@ -424,6 +433,11 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
             *envelope_notes,
             f"resumed from {run.store.folder}: {', '.join(run.store.resumed)}",
         )
+    rows = requirement_rows(spec, certification, open_loop, closed)
+    if hasattr(synthesis.result, "requirement_row"):  # fixed structures: IPOPT's own status
+        rows.append(synthesis.result.requirement_row())
+    bounds = getattr(spec, "gain_bounds", None)
+    reasons = explain_shortfalls(rows, certification.certificates, plants.plants, bounds)
     times = {
         "feasibility_s": envelope.seconds,
         "open_loop_flutter_s": open_loop.seconds,
@@ -441,7 +455,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         synthesis=synthesis.result,
         reductions=list(synthesis.reductions),
         certificates=certification.certificates,
-        requirements=requirement_rows(spec, certification, open_loop, closed),
+        requirements=rows,
         controller=synthesis.law.to_dict(),
         seconds=times,
         law=synthesis.law,
@@ -456,6 +470,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         speed_limit_m_s=envelope.limit_m_s,
         verification_speeds_m_s=tuple(verify_speeds),
         envelope_notes=envelope_notes,
+        verdict=design_verdict(rows, reasons),
         authority=[
             quasi_static_authority(m.system, float(v))
             for m, v in zip(plants.models, plants.speeds_m_s, strict=True)

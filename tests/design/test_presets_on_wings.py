@@ -156,14 +156,12 @@ def test_preset_ends_in_a_report_that_agrees_with_the_loop(wing, preset):
         )
         for v in result.design_speeds_m_s
     ]
-    rows = list(result.requirements)
-    synthesis = result.synthesis
-    if hasattr(synthesis, "requirement_row"):
-        rows.append(synthesis.requirement_row())
+    rows = list(result.requirements)  # the fixed structures' IPOPT row among them
     bounds = getattr(spec, "gain_bounds", None) if spec.structure != "lqg" else None
     reasons = explain_shortfalls(rows, result.certificates, plants, bounds)
     verdict = design_verdict(rows, reasons)
     print(f"{wing} x {preset}: {verdict}")
+    assert result.verdict == verdict  # the design says it (aeroservo design prints it)
 
     # the report: PASS, or FAIL naming every failed requirement with a reason line each
     failed = [r["name"] for r in rows if not r["passed"]]
