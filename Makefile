@@ -2,11 +2,24 @@
 # Test tiers (docs/development.md): `make test-fast` (unit tests and small lattices, no long
 # marches: -m "not slow", under 3 minutes on 2 cores); `make test` runs it first, then the
 # slow tier (the rest: marches, fine lattices, the demo), the whole suite under 20 minutes.
+# Both tiers run on two pytest-xdist workers, one per core (XDIST below).
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYTEST := $(BIN)/python -m pytest -q
+# Two workers with one numba thread each (two cores, not four threads). A test module stays
+# on one worker (loadfile: its module and session fixtures are built once), and the modules
+# go out in collection order (--no-loadscope-reorder), which tests/conftest.py starts with the
+# slow tier's longest (LONG_FIRST), so a tier does not end on one long test with a core idle.
+XDIST := -n 2 --dist loadfile --no-loadscope-reorder
+FAST := NUMBA_NUM_THREADS=1 $(PYTEST) -m "not slow" $(XDIST) --durations=10
+SLOW := NUMBA_NUM_THREADS=1 $(PYTEST) -m slow $(XDIST) --durations=15
+# The workers share the numba cache (beside the sources): numba writes each cache file to a
+# unique temporary name and renames it, so concurrent readers see whole files; compiling the
+# kernels first (seconds when the cache is warm) leaves the workers nothing to write.
+KERNELS := @echo "make: aeroservo compile (the numba kernels: about a minute on a new cache)"; \
+	$(BIN)/python -m aeroservo.cli compile --json >/dev/null
 
 .PHONY: test test-fast test-slow browser demo lint bench clean
 
@@ -37,14 +50,16 @@ browser: $(STAMP)
 	  fi; }
 
 test-fast: $(STAMP) browser
-	$(PYTEST) -m "not slow" --durations=10
+	$(KERNELS)
+	$(FAST)
 
 test-slow: $(STAMP) browser
-	$(PYTEST) -m slow --durations=15
+	$(KERNELS)
+	$(SLOW)
 
 # the fast tier first (stops here on a failure), then the rest
 test: test-fast
-	$(PYTEST) -m slow --durations=15
+	$(SLOW)
 
 demo: $(STAMP)
 	$(BIN)/aeroservo demo

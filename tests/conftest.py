@@ -11,6 +11,9 @@ read-only by convention (the case is frozen; do not modify the model's matrices)
 - ``coarse_model_100``: ``(case, LinearModel)`` of the 8 x 2 case at 100 m/s, 1.2 deg (thesis
   5.3's pair, just above flutter), shared by the root-locus and identification tests.
 
+- ``demo_run``: one ``aeroservo demo`` run per session (0.4 s marches), shared by the tests
+  of ``tests/cli/test_demo.py`` that read what it printed and wrote.
+
 - ``chromium``: the headless Chromium of the browser tests (the report as a reader sees it).
 
 Without a Chromium on PATH a test that needs one skips, with the install hint of
@@ -18,12 +21,19 @@ Without a Chromium on PATH a test that needs one skips, with the install hint of
 when the test raises ``ChromiumNotFoundError`` itself (``write_report(..., screenshot=True)``).
 Under ``CI=true`` (``.ci/run``) these tests never skip: they fail with the same message.
 
+The slow tier runs on two xdist workers (``make test``: ``-n 2 --dist loadfile
+--no-loadscope-reorder``, one module per worker at a time, modules in collection order):
+:func:`pytest_collection_modifyitems` moves the modules of :data:`LONG_FIRST` to the front so
+that the longest start first and the tier does not end on one long test with a core idle.
+
 (tests/aero keeps its own ``conftest.py``, which its modules import by name: pytest imports
 each directory's conftest afresh, so the two do not shadow each other.)
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import os
 
@@ -97,6 +107,47 @@ def coarse_set_args(coarse_overrides) -> list[str]:
 def coarse_set_args_3(coarse_overrides_3) -> list[str]:
     """The 8 x 3 overrides as command-line ``--set`` pairs."""
     return [arg for item in coarse_overrides_3 for arg in ("--set", item)]
+
+
+# --------------------------------------------------------------------------- the demo
+#: What tests/cli/test_demo.py runs: the README's ``make demo`` with 0.4 s marches instead of
+#: 1 s (that module's notes say what the shorter marches move).
+DEMO_ARGS = ("demo", "--duration-s", "0.4")
+
+
+@pytest.fixture(scope="session")
+def demo_run(tmp_path_factory) -> tuple[int, str, object]:
+    """``(exit status, printed text, out directory)`` of one ``aeroservo demo`` run.
+
+    The demo prints on stderr (stdout carries ``--json`` only); rich's console is 250 columns
+    wide here so that no printed line wraps. Run once per session, or once per xdist worker
+    that runs a test using it: keep those tests in one module (``--dist loadfile`` keeps a
+    module on one worker), or the demo runs once per worker.
+    """
+    from aeroservo.cli import main
+
+    out = tmp_path_factory.mktemp("demo") / "demo"
+    printed = io.StringIO()
+    with pytest.MonkeyPatch.context() as patch, contextlib.redirect_stderr(printed):
+        patch.setenv("COLUMNS", "250")
+        status = main([*DEMO_ARGS, "--out", str(out)])
+    return status, printed.getvalue(), out
+
+
+# --------------------------------------------------------------------------- the slow tier's order
+#: The slow tier's longest modules, longest first (each module's total, 2026-12-25: the demo
+#: ~290 s, the property test ~180 s, ...); a module not listed follows them in collection
+#: order. The order changes which worker runs a module and when, never a result.
+LONG_FIRST = (
+    "tests/cli/test_demo.py",
+    "tests/test_any_wing.py",
+)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """The modules of :data:`LONG_FIRST` first, in its order; the rest keep theirs."""
+    rank = {path: i for i, path in enumerate(LONG_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::", 1)[0], len(LONG_FIRST)))
 
 
 # --------------------------------------------------------------------------- the browser

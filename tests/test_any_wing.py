@@ -4,7 +4,8 @@ stop with a one-line AeroservoError naming the cause (issue 11, item 5).
 Property test (hypothesis): random planforms, section properties, air density and aileron
 on or off, drawn within the schema's ranges (the positive quantities from physically
 plausible decades), on a coarse lattice (2 x 4 panels, one bending and one torsion mode, a
-short frozen wake) so that one example costs about a second. The references are the
+short frozen wake) and a p-k sweep tracked in 2.5 m/s steps, so that one example costs about
+a third of a second. The references are the
 invariants every result must satisfy: finite numbers, positive in-vacuo frequencies, the
 static equilibrium's residual, and errors that are one line.
 """
@@ -27,6 +28,15 @@ from aeroservo.linear.linearize import linearize
 from aeroservo.structure import build_modal_model
 
 pytestmark = pytest.mark.slow  # the property test's drawn cases (modes, statics, linearisations)
+
+#: The p-k sweep of every drawn wing [m/s], tracked in steps of PK_STEP_M_S from 0: 60 steps
+#: to 150 m/s instead of the default 200 (1/200 of the top speed, 0.75 m/s). The tracking was
+#: four fifths of an example's cost. On the 200 draws of the 200-wing test (2026-12-25) both
+#: steps gave the same outcome (finite roots, or a one-line SolverError) for 189 of the 191
+#: wings that load, the coarse step finishing the other 2 where the fine one stopped, and the
+#: same flutter speed to 4e-4 m/s on all 46 that flutter, in a third of the time.
+PK_SPEEDS_M_S = np.linspace(5.0, 150.0, 6)
+PK_STEP_M_S = 2.5
 
 
 @st.composite
@@ -115,7 +125,7 @@ def _chain(overrides, speed):
     assert np.all(np.isfinite(omega)) and np.all(omega > 0.0)
 
     try:
-        pk = pk_sweep(wing_system(model, case), np.linspace(5.0, 150.0, 6))
+        pk = pk_sweep(wing_system(model, case), PK_SPEEDS_M_S, max_step_m_s=PK_STEP_M_S)
         assert np.all(np.isfinite(pk.frequencies_rad_s))
         assert np.all(np.isfinite(pk.damping_ratio))
     except AeroservoError as err:

@@ -6,7 +6,8 @@ requirement (flutter-branch and every-mode damping, 6 dB / 45 deg at the actuato
 closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.89 x); the march matches the
 linear damping; in the gust the LQG cuts the RMS root bending moment by 23 % and raises the
 RMS tip twist x 1.86. This test runs the demo as printed (no ``--json``) with 0.4 s marches
-instead of 1 s, and reads the numbers from the printed lines.
+instead of 1 s, and reads the numbers from the printed lines: one run per session
+(``demo_run`` in tests/conftest.py), one test per claim below.
 
 What the reduced size moves: the march duration enters only the marches (the kicks, the
 gust pair: max(3 x 0.4, 1) = 1.2 s instead of 3 s). Modes, the open-loop sweep, the
@@ -22,7 +23,7 @@ import re
 
 import pytest
 
-from aeroservo.cli import main
+pytestmark = pytest.mark.slow  # the demo: about five minutes
 
 README_FLUTTER_M_S = 81.2
 README_FLUTTER_RAD_S = 19.20  # docs/design.md; printed to 0.1 rad/s
@@ -41,21 +42,31 @@ def _law_block(text: str, name: str) -> str:
     return match.group(0)
 
 
-@pytest.mark.slow
-def test_demo_prints_what_the_readme_claims(tmp_path, capsys, monkeypatch):
-    out = tmp_path / "demo"
-    monkeypatch.setenv("COLUMNS", "250")  # the printed lines unwrapped (rich's console width)
-    status = main(["demo", "--out", str(out), "--duration-s", "0.4"])
-    text = capsys.readouterr().err  # the demo prints on stderr (stdout: --json only)
+@pytest.fixture(scope="module")
+def demo(demo_run):
+    """``(printed text, out directory)`` of the session's demo run, which exited 0."""
+    status, text, out = demo_run
     assert status == 0, text[-2000:]
-    check_printed_demo(text, out)
+    return text, out
 
 
-def check_printed_demo(text: str, out) -> None:
-    """The README's claims against the demo's printed text and its folder ``out``."""
+@pytest.fixture(scope="module")
+def laws(demo):
+    """The printed blocks of the two laws: ``(two-gain, LQG)``."""
+    text, _ = demo
+    return _law_block(text, "velocity-multipoint"), _law_block(text, "lqg-accelerometers")
+
+
+@pytest.fixture(scope="module")
+def v_f(demo) -> float:
+    """The printed open-loop flutter speed of the UVLM linear models [m/s]."""
+    return _number(r"UVLM linear models: flutter ([\d.]+) m/s", demo[0])
+
+
+def test_open_loop_flutter_is_the_readme_s(demo, v_f):
+    text, _ = demo
     # open-loop flutter of the linear UVLM models at constant lift: the bisection closes the
     # bracket to 0.1 m/s and the line prints 1 decimal, the README rounds to 0.1 m/s
-    v_f = _number(r"UVLM linear models: flutter ([\d.]+) m/s", text)
     w_f = _number(r"UVLM linear models: flutter [\d.]+ m/s at ([\d.]+) rad/s", text)
     assert v_f == pytest.approx(README_FLUTTER_M_S, abs=0.15)
     assert w_f == pytest.approx(README_FLUTTER_RAD_S, abs=0.06)
@@ -65,8 +76,9 @@ def check_printed_demo(text: str, out) -> None:
         75.8, abs=0.1
     )
 
-    two_gain = _law_block(text, "velocity-multipoint")
-    lqg = _law_block(text, "lqg-accelerometers")
+
+def test_both_laws_meet_every_requirement_with_the_readme_s_margins(laws, v_f):
+    two_gain, lqg = laws
     for block in (two_gain, lqg):
         # "both laws meet every certified requirement": no "not met" line
         assert "not met:" not in block, block
@@ -83,6 +95,10 @@ def check_printed_demo(text: str, out) -> None:
     assert _number(r"PM ([\d.]+) deg", two_gain) == pytest.approx(45.9, abs=1.1)
     assert _number(r"GM ([\d.]+) dB", lqg) == pytest.approx(7.5, abs=0.25)
     assert _number(r"PM ([\d.]+) deg", lqg) == pytest.approx(47.0, abs=1.1)
+
+
+def test_closed_loop_flutter_ratios_are_the_readme_s(laws, v_f):
+    two_gain, lqg = laws
     # closed-loop flutter >= 1.5 x: the two-gain law stable to 2.0 x (the search's end), the
     # LQG 1.89 x (153.8 m/s); ratios of values printed to 0.1 m/s (0.001 each) against the
     # README's 2 decimals (0.005), plus 0.006 for the bisection brackets (0.1 m/s at 81 m/s
@@ -92,6 +108,10 @@ def check_printed_demo(text: str, out) -> None:
     lqg_flutter = _number(r"closed-loop flutter ([\d.]+) m/s", lqg)
     assert lqg_flutter / v_f == pytest.approx(1.89, abs=0.013)
     assert lqg_flutter / v_f >= 1.5
+
+
+def test_pass_fail_per_run_is_the_readme_s(laws):
+    two_gain, lqg = laws
     # PASS/FAIL per run, as printed: the two-gain law's three kicks (100/125/150 m/s) pass;
     # the LQG's kick passes and its gust run fails -- the README's tip-twist rise (the aim
     # is no rise), which the report traces to the aileron's authority
@@ -100,6 +120,10 @@ def check_printed_demo(text: str, out) -> None:
     assert sorted(two_gain_runs.values()) == ["pass"] * 3, two_gain
     assert sorted(lqg_runs.values()) == ["FAIL", "pass"], lqg
     assert [name for name, verdict in lqg_runs.items() if verdict == "FAIL"][0].startswith("gust")
+
+
+def test_march_matches_the_linear_damping(laws):
+    two_gain, lqg = laws
     # the march matches the linear damping: README 1e-4 (for 1 s kicks; with 0.4 s kicks the
     # printed values agreed to the last digit on 2026-12-24), plus the printing to 4 decimals
     # (5e-5 on each value)
@@ -107,6 +131,10 @@ def check_printed_demo(text: str, out) -> None:
     assert len(pairs) == 4
     for zn, zl in pairs:
         assert float(zn) == pytest.approx(float(zl), abs=2e-4)
+
+
+def test_gust_alleviation_is_the_readme_s(laws):
+    _, lqg = laws
     # the gust at 0.8 x V_f: README (3 s records) RBM -23 %, tip twist x 1.86. The demo here
     # flies 1.2 s (3 x 0.4 s): measured 2026-12-24, RBM -25 % and twist x 1.20. The RBM cut
     # moved 2 points: held to 23 +- 4 % (and to the spec's aim, >= 20 %). The twist ratio
@@ -115,6 +143,10 @@ def check_printed_demo(text: str, out) -> None:
     rbm, twist = GUST_RE.search(lqg).groups()
     assert float(rbm) == pytest.approx(-23, abs=4) and float(rbm) <= -20
     assert float(twist) > 0
+
+
+def test_reports_and_files_are_the_readme_s(demo):
+    _, out = demo
     # the reports' verdicts: the two-gain law PASS, the LQG FAIL (its gust run)
     verdicts = {
         name: json.loads((out / name / "report.json").read_text())["verdict"]
