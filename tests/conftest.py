@@ -135,12 +135,22 @@ def demo_run(tmp_path_factory) -> tuple[int, str, object]:
 
 
 # --------------------------------------------------------------------------- the slow tier's order
-#: The slow tier's longest modules, longest first (each module's total, 2026-12-25: the demo
-#: ~290 s, the property test ~180 s, ...); a module not listed follows them in collection
-#: order. The order changes which worker runs a module and when, never a result.
+#: The slow tier's longest modules, longest first: the demo (~290 s idle), the property test
+#: (~180 s before its p-k was tracked in coarser steps, ~90 s after), then those whose tests
+#: topped the final CI dry run of 2026-12-24 (Goland's and the HALE wing's UVLM flutter, the
+#: velocity workflow by direct eigenvalues, the march-reproduction linearisations, the
+#: convergence studies, the march and identification fixtures: 40-80 s each). A module not
+#: listed follows them in collection order. The order changes which worker runs a module and
+#: when, never a result.
 LONG_FIRST = (
     "tests/cli/test_demo.py",
     "tests/test_any_wing.py",
+    "tests/test_benchmark_wings.py",
+    "tests/design/test_workflow.py",
+    "tests/linear/test_linearize.py",
+    "tests/aeroelastic/test_convergence.py",
+    "tests/coupled/test_march.py",
+    "tests/linear/test_simid.py",
 )
 
 
