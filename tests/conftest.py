@@ -135,21 +135,21 @@ def demo_run(tmp_path_factory) -> tuple[int, str, object]:
 
 
 # --------------------------------------------------------------------------- the slow tier's order
-#: The slow tier's longest modules, longest first: the demo (~290 s idle), the property test
-#: (~180 s before its p-k was tracked in coarser steps, ~90 s after), then those whose tests
-#: topped the final CI dry run of 2026-12-24 (Goland's and the HALE wing's UVLM flutter, the
-#: velocity workflow by direct eigenvalues, the march-reproduction linearisations, the
-#: convergence studies, the march and identification fixtures: 40-80 s each). A module not
-#: listed follows them in collection order. The order changes which worker runs a module and
-#: when, never a result.
+#: The slow tier's longest modules, longest first, from its run on two workers of 2026-12-25
+#: (load 3-16: the seconds inflated, the ranking rough): the demo (its fixture 2209 s),
+#: the property test (1254 s), the convergence studies and the near-wake Theodorsen checks
+#: (about 370 s each), then 60-130 s each. A module not listed follows them in collection
+#: order. The order changes which worker runs a module and when, never a result.
 LONG_FIRST = (
     "tests/cli/test_demo.py",
     "tests/test_any_wing.py",
-    "tests/test_benchmark_wings.py",
-    "tests/design/test_workflow.py",
-    "tests/linear/test_linearize.py",
     "tests/aeroelastic/test_convergence.py",
+    "tests/aero/test_near_wake.py",
     "tests/coupled/test_march.py",
+    "tests/test_benchmark_wings.py",
+    "tests/linear/test_linearize.py",
+    "tests/design/test_workflow.py",
+    "tests/aero/test_shed_placement.py",
     "tests/linear/test_simid.py",
 )
 
