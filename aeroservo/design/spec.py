@@ -165,11 +165,13 @@ class LQGPoint(_Strict):
     #: in-vacuo number, 1 = the lowest frequency): the kinetic energy of each of
     #: weighted_modes in the regulator's cost with the Bryson scale modal_energy_J [J] (one
     #: value, or one per mode), and fictitious modal noise of modal_noise_energy_J [J per
-    #: sample] on each of noise_modes in the Kalman predictor
-    weighted_modes: list[int] | None = None
-    modal_energy_J: float | list[float] | None = None
-    noise_modes: list[int] | None = None
-    modal_noise_energy_J: float | list[float] | None = None
+    #: sample] on each of noise_modes in the Kalman predictor. "auto" (the default): chosen
+    #: from the open-loop models at the design speeds of the point's band and scaled to the
+    #: wing (aeroservo.workflows.lqg_points, module notes); [] (or None): no modes
+    weighted_modes: list[int] | Literal["auto"] | None = "auto"
+    modal_energy_J: float | list[float] | Literal["auto"] | None = "auto"
+    noise_modes: list[int] | Literal["auto"] | None = "auto"
+    modal_noise_energy_J: float | list[float] | Literal["auto"] | None = "auto"
     #: controller-order reduction (aeroservo.design.reduce.reduce_controller): the point's
     #: discrete compensator balanced and truncated, its unstable part kept, to the smallest
     #: order whose bound 2 sum sigma_discarded is at most controller_hankel_tol x sigma_1,
@@ -190,25 +192,46 @@ class LQGPoint(_Strict):
             ("noise_modes", "modal_noise_energy_J", False),
         ):
             modes, value = getattr(self, modes_name), getattr(self, value_name)
-            if (modes is None) != (value is None):
-                raise ValueError(f"give {modes_name} and {value_name} together, or neither")
-            if modes is None:
-                continue
-            if not modes or len(set(modes)) != len(modes) or min(modes) < 1:
-                raise ValueError(f"{modes_name} = {modes}: distinct mode numbers >= 1")
-            values = value if isinstance(value, list) else [value]
-            if len(values) not in (1, len(modes)):
+            if not modes and value not in (None, "auto"):
                 raise ValueError(
-                    f"{value_name} = {value}: one value, or one per mode ({len(modes)})"
+                    f"{value_name} = {value}: {modes_name} names no mode to give it to"
                 )
+            if modes and value is None:
+                raise ValueError(f"{value_name} = None: give a value or 'auto' with {modes_name}")
+            if modes and modes != "auto" and (len(set(modes)) != len(modes) or min(modes) < 1):
+                raise ValueError(f"{modes_name} = {modes}: distinct mode numbers >= 1")
+            if value in (None, "auto"):
+                continue
+            values = value if isinstance(value, list) else [value]
+            n_modes = 1 if modes == "auto" else len(modes)
+            if len(values) not in (1, n_modes):
+                each = (
+                    "one value (the modes are 'auto')"
+                    if modes == "auto"
+                    else (f"one value, or one per mode ({n_modes})")
+                )
+                raise ValueError(f"{value_name} = {value}: {each}")
             ok = all(math.isfinite(v) and (v > 0 if positive else v >= 0) for v in values)
             if not ok:
                 bound = "> 0" if positive else ">= 0"
                 raise ValueError(f"{value_name} = {value}: each must be finite and {bound}")
         return self
 
+    def is_auto(self, name: str) -> bool:
+        """Whether the modal field ``name`` is chosen from the open-loop model ("auto").
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import LQGPoint
+        >>> point = LQGPoint(speed_m_s=80.0, weighted_modes=[4], modal_energy_J="auto")
+        >>> point.is_auto("weighted_modes"), point.is_auto("modal_energy_J")
+        (False, True)
+        """
+        return getattr(self, name) == "auto"
+
     def modal_modes(self) -> list[int]:
-        """The modes of the point's modal weighting, ascending (empty: none).
+        """The explicitly listed modes of the point's modal weighting, ascending (empty:
+        none; "auto" lists are chosen later, from the open-loop model).
 
         Examples
         --------
@@ -216,8 +239,11 @@ class LQGPoint(_Strict):
         >>> LQGPoint(speed_m_s=80.0, weighted_modes=[5, 4], modal_energy_J=1.0,
         ...          noise_modes=[2, 4], modal_noise_energy_J=0.01).modal_modes()
         [2, 4, 5]
+        >>> LQGPoint(speed_m_s=80.0, noise_modes=[]).modal_modes()   # weighted_modes "auto"
+        []
         """
-        return sorted(set(self.weighted_modes or []) | set(self.noise_modes or []))
+        listed = [m for m in (self.weighted_modes, self.noise_modes) if isinstance(m, list)]
+        return sorted(set().union(*listed))
 
     @model_validator(mode="after")
     def _one_speed(self):

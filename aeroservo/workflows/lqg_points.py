@@ -1,10 +1,38 @@
 """The LQG synthesis stage of a design: one compensator per design point, each on its own
 reduced plant (the point's weights, gust filter and modal weighting), carried to continuous
 time; two or more points fly as :class:`~aeroservo.controllers.SpeedBands`
-(docs/design.md, "Speed-banded LQG")."""
+(docs/design.md, "Speed-banded LQG").
+
+**Modal weighting chosen from the open-loop model** (a point's ``weighted_modes``,
+``modal_energy_J``, ``noise_modes``, ``modal_noise_energy_J`` = ``"auto"``, the default;
+explicit values override field by field):
+
+- *which modes* (:func:`auto_modal_choice`): the open-loop poles of the linear models at the
+  design speeds the point's compensator flies, each given to the in-vacuo mode holding most
+  of its strain energy (:func:`dominant_modes`); a mode falls short when one of its poles is
+  damped less than the every-mode requirement there. The flutter branch (the pole nearest
+  the open-loop flutter frequency) is judged against the flutter-branch requirement. The
+  regulator weighs the modes that fall short but the flutter mode (the tip-twist cost is
+  its measure); the predictor gets noise on the same modes and, with a Dryden gust, on the
+  flutter mode, which the filtered gust no longer excites in its model.
+- *how much* (:func:`point_modal_terms`), both in terms of the loss factor
+  ``eta_k = 2 zeta_k`` the requirement asks of mode ``k`` (``zeta_k`` every mode's, or the
+  flutter branch's for the flutter mode), the energy a mode so damped loses per radian of
+  its oscillation over its energy: the Bryson energy of a weighted mode is
+  ``E_k = eta_k T_k``, ``T_k`` its kinetic energy at the tip-twist Bryson amplitude
+  (:meth:`OpenLoopModes.tip_twist_energy_J`: the amplitude at which the wing's most
+  twisting mode twists the tip by the limit), so the regulator pays one tip-twist unit for
+  the energy the required damping takes out of the mode at that amplitude in one radian;
+  the noise is ``N_k = eta_k omega_k dt E_k`` per sample, the energy that damping takes out
+  in one step at ``E_k``, so in the predictor's model the noise holds a mode damped as
+  required at its Bryson energy. On the thesis wing (1 deg, zeta 0.015 / 0.03): modes 4
+  and 5 at 1.26 and 3.5 J, noise 0.0089 and 0.041 J at 0.8 V_f, the flutter mode's 0.0013 J
+  (the hand-set preset had 1 J, 0.01 J and 0.001 J).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -17,8 +45,20 @@ from aeroservo.design.reduce import reduce_controller, reduce_plant
 from aeroservo.design.region import damping_disk
 from aeroservo.design.spec import DesignSpec, LQGSpec
 from aeroservo.errors import CaseError
+from aeroservo.lti.tracking import damping_ratio
 
-__all__ = ["check_modal_modes", "lqg_law", "modal_weighting", "point_plant_kwargs"]
+__all__ = [
+    "ModalChoice",
+    "OpenLoopModes",
+    "auto_modal_choice",
+    "check_modal_modes",
+    "dominant_modes",
+    "lqg_law",
+    "modal_weighting",
+    "open_loop_modes",
+    "point_modal_terms",
+    "point_plant_kwargs",
+]
 
 
 def check_modal_modes(case, spec: DesignSpec) -> None:
@@ -48,7 +88,7 @@ def check_modal_modes(case, spec: DesignSpec) -> None:
     for k, point in enumerate(spec.lqg_points or []):
         for name in ("weighted_modes", "noise_modes"):
             modes = getattr(point, name)
-            if modes and max(modes) > n_q:
+            if isinstance(modes, list) and modes and max(modes) > n_q:
                 raise CaseError(
                     f"lqg_points[{k}].{name} = {modes}: the case has {n_q} structural "
                     f"modes (numbers 1..{n_q}, ascending in-vacuo frequency)"
@@ -97,41 +137,374 @@ def point_plant_kwargs(point, plant_kwargs: dict, speed_m_s: float) -> dict:
     return kw
 
 
-def modal_weighting(case, point) -> ModalWeighting | None:
-    """The point's :class:`~aeroservo.design.plant.ModalWeighting`: the case's
-    mass-normalised in-vacuo modes by number (1 = lowest); None without weighted or noise
-    modes.
+def modal_weighting(case, energy_J: dict, noise_energy_J: dict) -> ModalWeighting | None:
+    """The :class:`~aeroservo.design.plant.ModalWeighting` of the case's mass-normalised
+    in-vacuo modes by number (1 = lowest); None without weighted or noise modes.
+
+    Parameters
+    ----------
+    case : WingCase
+    energy_J : dict
+        ``{mode: Bryson energy [J]}`` of the weighted modes.
+    noise_energy_J : dict
+        ``{mode: fictitious noise [J per sample]}`` of the noise modes.
+
+    Returns
+    -------
+    ModalWeighting or None
 
     Examples
     --------
     >>> from aeroservo.config import load_case
-    >>> from aeroservo.design.spec import load_spec
     >>> from aeroservo.workflows.lqg_points import modal_weighting
-    >>> low = load_spec("lqg-accelerometers").lqg_points[0]
-    >>> modal_weighting(load_case("luton1991"), low).labels
+    >>> modal_weighting(load_case("luton1991"), {4: 1.0, 5: 1.0},
+    ...                 {2: 0.001, 4: 0.01, 5: 0.01}).labels
     ('mode2', 'mode4', 'mode5')
     """
     from aeroservo.structure.modal import build_modal_model
 
-    modes = [] if point is None else point.modal_modes()
+    modes = sorted(set(energy_J) | set(noise_energy_J))
     if not modes:
         return None
-
-    def per_mode(listed, value, empty):
-        values = dict.fromkeys(modes, empty)
-        if listed:
-            each = value if isinstance(value, list) else [value] * len(listed)
-            values.update(zip(listed, each, strict=True))
-        return np.array([values[m] for m in modes], dtype=float)
-
     modal = build_modal_model(case)
     return ModalWeighting(
         mode_shapes=modal.mode_vectors[:, [m - 1 for m in modes]],
         mass_matrix=modal.mass_matrix,
-        energy_J=per_mode(point.weighted_modes, point.modal_energy_J, math.inf),
-        noise_energy_J=per_mode(point.noise_modes, point.modal_noise_energy_J, 0.0),
+        energy_J=np.array([energy_J.get(m, math.inf) for m in modes], dtype=float),
+        noise_energy_J=np.array([noise_energy_J.get(m, 0.0) for m in modes], dtype=float),
         labels=tuple(f"mode{m}" for m in modes),
     )
+
+
+def _listed(modes, value, auto_value):
+    """``{mode: value}`` of one modal field pair (an "auto" value from ``auto_value(mode)``)."""
+    if value == "auto":
+        return {m: auto_value(m) for m in modes}
+    each = value if isinstance(value, list) else [value] * len(modes)
+    return dict(zip(modes, each, strict=True))
+
+
+def point_modal_terms(point, modes, band_m_s, requirements, dt_s, max_tip_twist_rad):
+    """The modal weights and noise of one LQG point, its "auto" fields chosen by
+    :func:`auto_modal_choice` and scaled to the wing.
+
+    Energies (the module notes): a weighted mode's Bryson energy is ``E_k = 2 zeta_k T_k``,
+    ``T_k`` its kinetic energy at the tip-twist Bryson amplitude
+    (:meth:`OpenLoopModes.tip_twist_energy_J`), ``zeta_k`` its requirement (every mode's, or
+    the flutter branch's for the flutter mode). Noise: ``N_k = 2 zeta_k omega_k dt E_k`` per
+    sample, the energy a mode of exactly the required damping loses in one step at ``E_k``:
+    the fictitious noise holds it at its Bryson energy in the predictor's model.
+
+    Parameters
+    ----------
+    point : LQGPoint or None
+        None: no modal terms.
+    modes : OpenLoopModes or None
+        Needed when a field is "auto".
+    band_m_s : (float, float)
+        The speeds the point's compensator flies [m/s].
+    requirements : Requirements
+        The spec's (``min_damping_ratio``, ``flutter_branch_min_damping_ratio``).
+    dt_s : float
+        The point's plant step [s].
+    max_tip_twist_rad : float
+        The point's tip-twist Bryson scale [rad].
+
+    Returns
+    -------
+    energy_J, noise_energy_J : dict
+        ``{mode: value}`` (:func:`modal_weighting`'s arguments).
+    choice : ModalChoice or None
+        The automatic choice, when one was made.
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import LQGPoint, Requirements
+    >>> from aeroservo.workflows.lqg_points import point_modal_terms
+    >>> point = LQGPoint(speed_m_s=80.0, weighted_modes=[4, 5], modal_energy_J=1.0,
+    ...                  noise_modes=[4, 5], modal_noise_energy_J=0.01)
+    >>> point_modal_terms(point, None, (0.0, 90.0), Requirements(), 0.004, 0.0175)[:2]
+    ({4: 1.0, 5: 1.0}, {4: 0.01, 5: 0.01})
+    """
+    if point is None:
+        return {}, {}, None
+    names = ("weighted_modes", "modal_energy_J", "noise_modes", "modal_noise_energy_J")
+    if any(point.is_auto(n) for n in names) and modes is None:
+        raise CaseError("lqg_points: an 'auto' modal field needs the open-loop models")
+    choice = None
+    if point.is_auto("weighted_modes") or point.is_auto("noise_modes"):
+        choice = auto_modal_choice(
+            modes,
+            band_m_s,
+            requirements.min_damping_ratio,
+            requirements.flutter_branch_min_damping_ratio,
+            shaped_gust=point.gust_length_m is not None,
+        )
+    weighted = point.weighted_modes or ()
+    noisy = point.noise_modes or ()
+    weighted = choice.weighted_modes if weighted == "auto" else weighted
+    noisy = choice.noise_modes if noisy == "auto" else noisy
+
+    def loss_factor(m):  # 2 zeta: the energy the required damping removes per radian
+        if modes is not None and m == modes.flutter_mode:
+            return 2.0 * requirements.flutter_branch_min_damping_ratio
+        return 2.0 * requirements.min_damping_ratio
+
+    def bryson(m):
+        return loss_factor(m) * modes.tip_twist_energy_J(max_tip_twist_rad)[m - 1]
+
+    energy = _listed(weighted, point.modal_energy_J, bryson)
+
+    def noise(m):
+        omega = modes.frequencies_rad_s[m - 1]
+        return loss_factor(m) * omega * dt_s * energy.get(m, bryson(m))
+
+    return energy, _listed(noisy, point.modal_noise_energy_J, noise), choice
+
+
+def dominant_modes(q_vectors, mode_shapes, mass_matrix, frequencies_rad_s) -> np.ndarray:
+    """The in-vacuo mode (0-based) that holds the largest share of each eigenvector's strain
+    energy.
+
+    An aeroelastic eigenvector's generalised coordinates ``q`` have the modal amplitudes
+    ``eta = Phi^T M q`` (``Phi`` mass-normalised, ``Phi^T M Phi = I``); mode ``k`` holds the
+    strain energy ``omega_k^2 |eta_k|^2 / 2``. Strain, not kinetic, energy: in one eigenvector
+    every mode moves at the same frequency, so the kinetic shares are the amplitude shares,
+    which a soft low mode of large amplitude dominates (the thesis wing's flutter branch is
+    70 % first bending in amplitude, 80 % first torsion in strain energy).
+
+    Parameters
+    ----------
+    q_vectors : array_like, shape (n_q, n_poles), complex
+        The eigenvectors' ``q`` parts.
+    mode_shapes : array_like, shape (n_q, n_modes)
+        Mass-normalised in-vacuo shapes.
+    mass_matrix : array_like, shape (n_q, n_q)
+    frequencies_rad_s : array_like, shape (n_modes,)
+        In-vacuo frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray of int, shape (n_poles,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import dominant_modes
+    >>> q = np.array([[0.7, 1.0], [0.3, 0.0]])   # two poles in the modal coordinates
+    >>> dominant_modes(q, np.eye(2), np.eye(2), [1.0, 10.0]).tolist()
+    [1, 0]
+    """
+    phi = np.asarray(mode_shapes, dtype=float)
+    eta = phi.T @ np.asarray(mass_matrix, dtype=float) @ np.asarray(q_vectors)
+    strain = np.asarray(frequencies_rad_s, dtype=float)[:, None] ** 2 * np.abs(eta) ** 2
+    return np.argmax(strain, axis=0)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class OpenLoopModes:
+    """The open-loop damping of the wing's in-vacuo modes at the design speeds.
+
+    Attributes
+    ----------
+    speeds_m_s : ndarray, shape (n_speeds,)
+    dt_s : ndarray, shape (n_speeds,)
+        The models' steps [s].
+    damping_ratio : ndarray, shape (n_speeds, n_modes)
+        Per speed and in-vacuo mode the least damping ratio of the aeroelastic poles it
+        dominates (:func:`dominant_modes`), the flutter branch's pole left out; NaN where
+        it dominates none.
+    flutter_branch_damping_ratio : ndarray, shape (n_speeds,)
+        The flutter branch's damping ratio: the pole nearest the open-loop flutter
+        frequency, which above the flutter speed can be dominated by a bending mode.
+    frequencies_rad_s : ndarray, shape (n_modes,)
+        In-vacuo frequencies [rad/s].
+    flutter_mode : int
+        The in-vacuo mode (1-based) the flutter branch grows from: the one holding most of
+        its strain energy at the lowest design speed; 0: none.
+    tip_twist_per_mode : ndarray, shape (n_modes,)
+        Tip twist of each mass-normalised mode [rad per unit modal coordinate].
+    """
+
+    speeds_m_s: np.ndarray
+    dt_s: np.ndarray
+    damping_ratio: np.ndarray
+    flutter_branch_damping_ratio: np.ndarray
+    frequencies_rad_s: np.ndarray
+    flutter_mode: int
+    tip_twist_per_mode: np.ndarray
+
+    def tip_twist_energy_J(self, max_tip_twist_rad: float) -> np.ndarray:
+        """Each mode's kinetic energy at the tip-twist Bryson amplitude [J], shape (n_modes,):
+        ``(omega_k eta_max)^2 / 2`` with ``eta_max = theta_max / max_j |theta_j|``, the
+        modal amplitude at which the wing's most twisting mode twists the tip by the limit
+        (on the thesis wing every torsion mode twists the tip alike, 0.115 rad per unit:
+        4.7, 42 and 117 J for the three torsion modes at 1 deg).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from aeroservo.workflows.lqg_points import OpenLoopModes
+        >>> modes = OpenLoopModes(np.array([60.0]), np.array([0.004]), np.zeros((1, 2)),
+        ...                       np.zeros(1), np.array([10.0, 20.0]), 2, np.array([0.0, 0.1]))
+        >>> modes.tip_twist_energy_J(0.01).round(6).tolist()   # (omega x 0.01 / 0.1)^2 / 2
+        [0.5, 2.0]
+        """
+        twist = float(np.max(np.abs(self.tip_twist_per_mode)))
+        if not twist > 0:
+            raise CaseError(
+                "lqg_points: modal_energy_J = 'auto' needs a mode that twists the tip (the "
+                "tip-twist Bryson scale); no in-vacuo mode does: give modal_energy_J"
+            )
+        return 0.5 * (self.frequencies_rad_s * max_tip_twist_rad / twist) ** 2
+
+
+def open_loop_modes(modal, speeds, models, flutter_frequency_rad_s=None):
+    """:class:`OpenLoopModes` of the design plants' linear models.
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The case's (:func:`aeroservo.structure.build_modal_model`): ``mode_vectors``
+        (mass-normalised), ``mass_matrix``, ``natural_frequencies_rad_s``, ``tip_twist``.
+    speeds : array_like, shape (n_speeds,)
+        Design speeds [m/s].
+    models : list of LinearModel
+        The open-loop models at those speeds (``LinearModel.eigen``: the ``n_q`` poles of
+        largest structural share).
+    flutter_frequency_rad_s : float, optional
+        The open-loop flutter frequency [rad/s]: at each speed the flutter branch is the pole
+        nearest it (None: the least damped pole).
+
+    Returns
+    -------
+    OpenLoopModes
+
+    Examples
+    --------
+    >>> modes = open_loop_modes(modal, speeds, models, 19.2)  # doctest: +SKIP
+
+    (On a hand-built modal model of known damping: tests/design/test_lqg_auto.py.)
+    """
+    phi, mass = modal.mode_vectors, modal.mass_matrix
+    omega = np.asarray(modal.natural_frequencies_rad_s, dtype=float)
+    zeta = np.full((len(models), phi.shape[1]), np.nan)
+    branch = np.full(len(models), np.nan)
+    # the branch is named after the mode it grows from: its owner at the lowest speed, where
+    # the airflow couples the modes least (above flutter a bending mode can hold most of it)
+    first = int(np.argmin(np.asarray(speeds, dtype=float)))
+    flutter_mode = 0
+    for i, model in enumerate(models):
+        z, vectors, _ = model.eigen()
+        s = np.log(z.astype(complex)) / model.dt_s
+        owner = dominant_modes(vectors[: model.n_q], phi, mass, omega)
+        values = damping_ratio(s)
+        if flutter_frequency_rad_s is None:
+            j = int(np.argmin(np.abs(values)))
+        else:
+            j = int(np.argmin(np.abs(np.abs(s) - flutter_frequency_rad_s)))
+        branch[i] = values[j]
+        if i == first:
+            flutter_mode = int(owner[j]) + 1
+        for k, value in enumerate(values):
+            if k != j:
+                zeta[i, owner[k]] = np.fmin(zeta[i, owner[k]], value)
+    return OpenLoopModes(
+        speeds_m_s=np.asarray(speeds, dtype=float),
+        dt_s=np.array([m.dt_s for m in models]),
+        damping_ratio=zeta,
+        flutter_branch_damping_ratio=branch,
+        frequencies_rad_s=omega,
+        flutter_mode=flutter_mode,
+        tip_twist_per_mode=np.asarray(modal.tip_twist(phi.T), dtype=float),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class ModalChoice:
+    """The modal weighting chosen for one LQG point (:func:`auto_modal_choice`).
+
+    Attributes
+    ----------
+    weighted_modes, noise_modes : tuple of int
+        In-vacuo mode numbers (1-based), ascending.
+    short_of : dict
+        ``{mode: (least open-loop damping ratio in the band, its requirement)}`` of every
+        mode that falls short.
+    """
+
+    weighted_modes: tuple
+    noise_modes: tuple
+    short_of: dict
+
+
+def auto_modal_choice(
+    modes: OpenLoopModes,
+    band_m_s: tuple,
+    min_damping_ratio: float,
+    flutter_branch_min_damping_ratio: float,
+    *,
+    shaped_gust: bool,
+) -> ModalChoice:
+    """The modes an LQG point weighs and the modes its predictor gets fictitious noise on.
+
+    The rule (the module notes): a mode falls short when, at some design speed the point's
+    compensator flies (``band_m_s``), an open-loop pole it dominates is damped less than the
+    every-mode requirement; the flutter branch falls short below the flutter-branch
+    requirement (its pole is left out of its modes' own).
+
+    - **Weights**: every mode that falls short but the flutter mode, whose measure the
+      tip-twist cost already is (weighing it again would count its energy twice).
+    - **Noise**: the weighted modes (the predictor must track what the regulator damps);
+      with a shaped (Dryden) gust also the flutter mode when the flutter branch falls short:
+      the gust filter, whose corner ``V / L`` lies far below the flutter frequency, hardly
+      excites it in the predictor's model (a white gust does).
+
+    Parameters
+    ----------
+    modes : OpenLoopModes
+    band_m_s : (float, float)
+        The point's band ``[low, high)`` [m/s] (``high`` may be inf).
+    min_damping_ratio, flutter_branch_min_damping_ratio : float
+        The spec's requirements.
+    shaped_gust : bool
+        The point's design plant has a Dryden gust filter.
+
+    Returns
+    -------
+    ModalChoice
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import OpenLoopModes, auto_modal_choice
+    >>> zeta = np.array([[0.5, np.nan, 0.2, 0.008],    # 60 m/s
+    ...                  [0.5, np.nan, 0.2, 0.012]])   # 120 m/s
+    >>> branch = np.array([0.01, -0.02])              # the flutter branch (mode 2)
+    >>> modes = OpenLoopModes(np.array([60.0, 120.0]), np.array([4e-3, 2e-3]), zeta, branch,
+    ...                       np.array([5.0, 20.0, 40.0, 60.0]), 2, np.array([0, .1, 0, .1]))
+    >>> choice = auto_modal_choice(modes, (0.0, 100.0), 0.015, 0.03, shaped_gust=True)
+    >>> choice.weighted_modes, choice.noise_modes
+    ((4,), (2, 4))
+    """
+    low, high = band_m_s
+    inside = (modes.speeds_m_s >= low) & (modes.speeds_m_s < high)
+    if not np.any(inside):
+        inside = np.ones(modes.speeds_m_s.size, dtype=bool)
+    zeta = modes.damping_ratio[inside]
+    least = np.min(np.where(np.isnan(zeta), np.inf, zeta), axis=0)
+    short = {}
+    for k, value in enumerate(least, start=1):
+        if value < min_damping_ratio and k != modes.flutter_mode:
+            short[k] = (float(value), float(min_damping_ratio))
+    weighted = tuple(sorted(short))
+    noise = set(weighted)
+    branch = float(np.min(modes.flutter_branch_damping_ratio[inside]))
+    if modes.flutter_mode and branch < flutter_branch_min_damping_ratio:
+        short[modes.flutter_mode] = (branch, float(flutter_branch_min_damping_ratio))
+        if shaped_gust:
+            noise.add(modes.flutter_mode)
+    return ModalChoice(weighted, tuple(sorted(noise)), short)
 
 
 def _point_index(point, speeds, v_f) -> int:
@@ -144,12 +517,40 @@ def _own(point, name, default):
     return default if value is None else value
 
 
-def _point_law(case, spec, point, speed_m_s, model, plant_kwargs, notes):
+def _modal_note(speed_m_s, energy, noise, choice) -> str:
+    said = f"LQG at {speed_m_s:.1f} m/s: modal weights " + (
+        ", ".join(f"mode {m} {e:.3g} J" for m, e in energy.items()) or "none"
+    )
+    said += "; modal noise " + (
+        ", ".join(f"mode {m} {n:.3g} J" for m, n in noise.items()) or "none"
+    )
+    if choice is not None and choice.short_of:
+        said += (
+            " (open loop short of the requirement in the band: "
+            + ", ".join(
+                f"mode {m} zeta {z:.4f} < {need:g}" for m, (z, need) in choice.short_of.items()
+            )
+            + ")"
+        )
+    return said
+
+
+def _point_law(case, spec, point, speed_m_s, model, plant_kwargs, notes, modes, band):
     """One point's LQG on its reduced plant. Returns ``(law, LQGResult, reduction,
     controller reduction or None)``."""
     kw = point_plant_kwargs(point, plant_kwargs, speed_m_s)
     kw.setdefault("speed_m_s", float(speed_m_s))
-    kw["modal_weighting"] = modal_weighting(case, point)
+    energy, noise, choice = point_modal_terms(
+        point,
+        modes,
+        band,
+        spec.requirements,
+        model.dt_s,
+        kw["performance_max"][signals.TIP_TWIST],
+    )
+    if energy or noise:
+        notes.append(_modal_note(speed_m_s, energy, noise, choice))
+    kw["modal_weighting"] = modal_weighting(case, energy, noise)
     plant = design_plant(model.system, spec.sensors, **kw)
     red = reduce_plant(plant, hankel_tol=_own(point, "hankel_tol", spec.objective.hankel_tol))
     zeta = _own(point, "damping_ratio", spec.objective.damping_ratio)
@@ -190,8 +591,31 @@ def _point_law(case, spec, point, speed_m_s, model, plant_kwargs, notes):
     return law, lqg, red, cred
 
 
+def _needs_modes(points) -> bool:
+    names = ("weighted_modes", "modal_energy_J", "noise_modes", "modal_noise_energy_J")
+    return any(p is not None and any(p.is_auto(n) for n in names) for p in points)
+
+
+def _bands(points, flutter_m_s) -> list:
+    """Per point the speeds its compensator flies, ``[low, high)`` [m/s]."""
+    edges = [None if p is None else p.band_edge(flutter_m_s) for p in points]
+    lows = [0.0] + [e for e in edges[:-1] if e is not None]
+    highs = [e for e in edges[:-1] if e is not None] + [math.inf]
+    if len(lows) != len(points):  # a malformed list: lqg_law names the point
+        return [(0.0, math.inf)] * len(points)
+    return list(zip(lows, highs, strict=True))
+
+
 def lqg_law(
-    case, spec: LQGSpec, speeds, models, plant_kwargs: dict, flutter_m_s: float, *, progress=None
+    case,
+    spec: LQGSpec,
+    speeds,
+    models,
+    plant_kwargs: dict,
+    flutter_m_s: float,
+    *,
+    flutter_frequency_rad_s: float | None = None,
+    progress=None,
 ):
     """One LQG per design point on its own reduced plant, carried to continuous time
     (inverse Tustin); two or more points fly as :class:`~aeroservo.controllers.SpeedBands`.
@@ -208,6 +632,9 @@ def lqg_law(
         The spec's design-plant keywords.
     flutter_m_s : float
         Open-loop flutter speed [m/s] (the points' ratios).
+    flutter_frequency_rad_s : float, optional
+        Open-loop flutter frequency [rad/s]: names the flutter branch for the "auto" modal
+        fields (default: the least damped pole at each speed).
     progress : ProgressCallback, optional
         ``progress("synthesis", done, n_points)``.
 
@@ -229,11 +656,17 @@ def lqg_law(
     say = progress or (lambda stage, done, total: None)
     points = spec.design_points()
     laws, results, reds, edges, creds, notes = [], [], [], [], [], []
+    modes = None
+    if _needs_modes(points):
+        from aeroservo.structure.modal import build_modal_model
+
+        modal = build_modal_model(case)
+        modes = open_loop_modes(modal, speeds, models, flutter_frequency_rad_s)
     say("synthesis", 0, len(points))
-    for point in points:
+    for point, band in zip(points, _bands(points, flutter_m_s), strict=True):
         i = _point_index(point, speeds, flutter_m_s)
         law, lqg, red, cred = _point_law(
-            case, spec, point, float(speeds[i]), models[i], plant_kwargs, notes
+            case, spec, point, float(speeds[i]), models[i], plant_kwargs, notes, modes, band
         )
         laws.append(law)
         results.append(lqg)

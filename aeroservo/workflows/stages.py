@@ -523,6 +523,7 @@ def _(spec: LQGSpec, case, plants, reductions, open_loop, say) -> LawSynthesis:
         plants.models,
         plants.options.plant_kwargs(),
         open_loop.speed_m_s,
+        flutter_frequency_rad_s=open_loop.frequency_rad_s,
         progress=say,
     )
     return LawSynthesis(law, results, reds, creds, tuple(notes))

@@ -146,7 +146,7 @@ _LQG = (
         ("weighted_modes = [4]\nmodal_energy_J = -1.0\n", "finite and > 0"),
         ("weighted_modes = [4]\nmodal_energy_J = inf\n", "finite and > 0"),
         ("noise_modes = [4]\nmodal_noise_energy_J = -0.1\n", "finite and >= 0"),
-        ("modal_energy_J = 1.0\n", "give weighted_modes and modal_energy_J together"),
+        ("weighted_modes = []\nmodal_energy_J = 1.0\n", "weighted_modes names no mode to give"),
     ],
 )
 def test_bad_modal_spec_is_one_line_naming_the_field(tmp_path, point, needle):
