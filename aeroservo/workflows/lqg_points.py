@@ -27,7 +27,10 @@ explicit values override field by field):
   in one step at ``E_k``, so in the predictor's model the noise holds a mode damped as
   required at its Bryson energy. On the thesis wing (1 deg, zeta 0.015 / 0.03): modes 4
   and 5 at 1.26 and 3.5 J, noise 0.0089 and 0.041 J at 0.8 V_f, the flutter mode's 0.0013 J
-  (the hand-set preset had 1 J, 0.01 J and 0.001 J).
+  (the hand-set preset had 1 J, 0.01 J and 0.001 J). With these energies the demo-size
+  certificate fell short (every mode 0.0112, flutter branch 0.0272, phase margin 36.9 deg);
+  ``lqg-accelerometers`` leaves the modes and the gust band's noise "auto" and states
+  ``modal_energy_J = 1`` and the flutter band's noise (its comment says why).
 """
 
 from __future__ import annotations
@@ -80,7 +83,7 @@ def check_modal_modes(case, spec: DesignSpec) -> None:
     >>> from aeroservo.config import load_case
     >>> from aeroservo.design.spec import load_spec
     >>> from aeroservo.workflows.lqg_points import check_modal_modes
-    >>> check_modal_modes(load_case("luton1991"), load_spec("lqg-accelerometers"))  # modes 2, 4, 5
+    >>> check_modal_modes(load_case("luton1991"), load_spec("lqg-accelerometers"))  # "auto"
     """
     if not isinstance(spec, LQGSpec):
         return

@@ -206,11 +206,13 @@ def test_explicit_values_override_field_by_field():
         point_modal_terms(LQGPoint(speed_m_s=80.0), None, (0.0, 90.0), req, 4e-3, 0.01)
 
 
-def test_auto_is_the_default_and_the_preset_states_no_modes():
+def test_auto_is_the_default_and_the_preset_lists_no_modes():
     point = LQGPoint(flutter_ratio=1.2)
     assert [point.is_auto(n) for n in ("weighted_modes", "noise_modes")] == [True, True]
-    for p in load_spec("lqg-accelerometers").lqg_points:
-        assert p.weighted_modes == "auto" and p.modal_noise_energy_J == "auto"
+    gust, flutter = load_spec("lqg-accelerometers").lqg_points
+    for p in (gust, flutter):  # the modes are the rule's in both bands
+        assert p.weighted_modes == "auto" and p.noise_modes == "auto"
+    assert gust.modal_noise_energy_J == "auto"
     # "auto" passes the case's mode check (nothing listed to check)
     check_modal_modes(load_case("luton1991"), load_spec("lqg-accelerometers"))
 
