@@ -134,9 +134,18 @@ def lqr_design(plant, *, control_weight: float = 1.0, region=None) -> LQRResult:
 def _riccati(solver, what: str, region, *args):
     """``solver(*args)`` (python-control's dlqr/dlqe, SLICOT), its failure a one-line
     :class:`SolverError` (e.g. a disk touching the unit circle at z = 1 leaves the mapped
-    plant's slow poles on the stability boundary)."""
+    plant's slow poles on the stability boundary).
+
+    SLICOT's accuracy warning (``SlycotResultWarning``: "may be inaccurate", eigenvalues of
+    the symplectic pencil close to the unit circle, e.g. lightly damped modes the cost or
+    the noise hardly sees), which python-control raises as an error, is answered by
+    SciPy's Schur solver (``method="scipy"``); the Newton steps that follow every Riccati
+    solution here refine either to the same fixed point."""
     try:
-        return solver(*args)
+        try:
+            return solver(*args)
+        except slycot.exceptions.SlycotResultWarning:
+            return solver(*args, method="scipy")
     except (slycot.exceptions.SlycotArithmeticError, np.linalg.LinAlgError) as exc:
         where = "" if region is None else " in the damping disk (raise its decay rate)"
         first = " ".join(str(exc).split())

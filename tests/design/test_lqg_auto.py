@@ -235,3 +235,35 @@ def test_bad_auto_fields_are_one_line_errors(point, needle):
     with pytest.raises(CaseError) as info:
         parse_spec(data)
     assert needle in str(info.value) and "\n" not in str(info.value)
+
+
+def test_slicots_accuracy_warning_falls_back_to_scipys_riccati(monkeypatch):
+    """design/lqg.py's _riccati: python-control raises SLICOT's "may be inaccurate" warning
+    as an error (the Goland LQG's Kalman DARE did); the fallback is SciPy's Schur solver,
+    whose gain must be SLICOT's own on a plant where SLICOT does not warn (1e-9: both end in
+    the same two Newton steps)."""
+    import control as ct
+    import slycot.exceptions
+
+    from aeroservo.design import lqg_design
+    from aeroservo.design.plant import torsion_mode_plant
+
+    plant = torsion_mode_plant()
+    reference = lqg_design(plant, [0.01])
+    calls = []
+
+    def warns_unless_scipy(real):
+        def solver(*args, **kwargs):
+            calls.append(kwargs.get("method"))
+            if kwargs.get("method") != "scipy":
+                raise slycot.exceptions.SlycotResultWarning("may be inaccurate", 1, 0)
+            return real(*args, **kwargs)
+
+        return solver
+
+    monkeypatch.setattr(ct, "dlqr", warns_unless_scipy(ct.dlqr))
+    monkeypatch.setattr(ct, "dlqe", warns_unless_scipy(ct.dlqe))
+    fallback = lqg_design(plant, [0.01])
+    assert calls == [None, "scipy", None, "scipy"]
+    np.testing.assert_allclose(fallback.lqr.K, reference.lqr.K, rtol=1e-9)
+    np.testing.assert_allclose(fallback.L, reference.L, rtol=1e-9)
