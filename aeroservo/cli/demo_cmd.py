@@ -11,19 +11,24 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated
 
 import typer
 
 from aeroservo import signals
-from aeroservo.cli.common import JsonOpt, emit_json
+from aeroservo.cli import options as opt
+from aeroservo.cli.common import emit_json
 
 __all__ = ["demo", "print_demo"]
 
-OutOpt = Annotated[Path, typer.Option("--out", help="Directory for the demo's results (created).")]
-DurationOpt = Annotated[
-    float, typer.Option("--duration-s", help="Simulated time of each march [s].", min=0.2)
-]
+OutOpt = opt.option(Path, "--out", "Directory for the demo's results (created).")
+DurationOpt = opt.option(float, "--duration-s", "Simulated time of each march [s].", min=0.2)
+ChainWorkersOpt = opt.option(
+    int | None,
+    "--workers",
+    "Worker processes for the two laws' chains (default: one per core, at most 2; 0: one "
+    "after the other in this process).",
+    min=0,
+)
 
 
 def _fmt(v, unit):
@@ -75,7 +80,12 @@ def _print_chain(part: dict, console) -> None:
             )
     for run in v["runs"]:
         zl, zn = run["linear_damping_ratio"], run["nonlinear_damping_ratio"]
-        fit = "" if zn is None else f", zeta march {zn:+.4f} / linear {zl:+.4f}"
+        fit = (
+            ""
+            if zn is None
+            else f", zeta march {zn:+.4f} / linear "
+            + ("(none paired)" if zl is None else f"{zl:+.4f}")
+        )
         console.print(
             f"  {run['name']}{fit}, aileron {run['max_aileron_deg']:.2f} deg: "
             + ("pass" if run["passed"] else "FAIL")
@@ -104,7 +114,6 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
         Print the structure's modes table (closed forms beside the beam FE) to stdout.
     """
     from aeroservo.cli.modes_cmd import modal_summary, print_modes_table
-    from aeroservo.demo import VERIFY_SPEEDS_M_S
 
     summary = result.summary
     console.rule("1. structure")
@@ -119,7 +128,7 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
     console.rule("4-6. two laws: design, certify, closed-loop flutter, verify, report")
     console.print(
         "two-gain law: verified at "
-        + ", ".join(f"{v:g}" for v in VERIFY_SPEEDS_M_S)
+        + ", ".join(f"{v:g}" for v in result.verify_speeds_m_s)
         + f" m/s; LQG: verified at {result.gust_speed_m_s:g} m/s and in a von Karman gust there"
     )
     for part in result.laws.values():
@@ -133,16 +142,8 @@ def print_demo(result, console, *, modes_table: bool = True) -> None:
 def demo(
     out: OutOpt = Path("demo_out"),
     duration_s: DurationOpt = 1.0,
-    workers: Annotated[
-        int | None,
-        typer.Option(
-            "--workers",
-            help="Worker processes for the two laws' chains (default: one per core, at "
-            "most 2; 0: one after the other in this process).",
-            min=0,
-        ),
-    ] = None,
-    json_output: JsonOpt = False,
+    workers: ChainWorkersOpt = None,
+    json_output: opt.JsonOpt = False,
 ) -> None:
     """The whole chain on the built-in thesis wing (luton1991), in a few minutes.
 
