@@ -32,7 +32,6 @@ from pathlib import Path
 import control as ct
 import numpy as np
 import pytest
-import slycot.exceptions
 
 import aeroservo.design.spec as spec_module
 from aeroservo.config import load_case
@@ -40,7 +39,6 @@ from aeroservo.controllers import DELAYED_SENSORS
 from aeroservo.design.authority import design_verdict, explain_shortfalls
 from aeroservo.design.plant import design_plant
 from aeroservo.design.spec import parse_spec
-from aeroservo.errors import DivergenceError
 from aeroservo.workflows.design import design_controller
 from aeroservo.workflows.stages import plant_options
 
@@ -70,25 +68,12 @@ WINGS = {
 PRESETS = ("velocity-multipoint", "static-two-sensor", "lqg-accelerometers")
 #: Combinations that stop before their report today, in other owners' paths (strict: each
 #: fails loudly once fixed, so the mark comes off with the fix).
-BROKEN = {
-    ("patil-hale", "lqg-accelerometers"): (
-        "the preset's flutter-band point, 1.28 x flutter = 42.5 m/s, lies past the HALE wing's "
-        "divergence (39.6 m/s): linearize raises DivergenceError; the LQG points need the "
-        "envelope's divergence cap (issue 21 item 7: ENV21 / LQG21)"
-    ),
-    ("goland", "lqg-accelerometers"): (
-        "the Kalman DARE (SLICOT SG02AD via control.dlqe) warns 'may be inaccurate ... "
-        "eigenvalues too close to the unit circle', which python-control raises as "
-        "SlycotResultWarning; design/lqg.py's _riccati catches only SlycotArithmeticError "
-        "(LQG21's path)"
-    ),
-}
-
-#: What each of BROKEN raises today.
-BROKEN_RAISES = {
-    ("patil-hale", "lqg-accelerometers"): DivergenceError,
-    ("goland", "lqg-accelerometers"): slycot.exceptions.SlycotResultWarning,
-}
+BROKEN: dict = {}
+#: What each of BROKEN raises today. The two LQG runs that stopped before their report (the
+#: HALE wing's flutter-band point past divergence; Goland's Kalman DARE raising SLICOT's
+#: accuracy warning) end in a report since the divergence cap (ENV21) and design/lqg.py's
+#: SciPy fallback for that warning (LQG21).
+BROKEN_RAISES: dict = {}
 
 
 def cases():
