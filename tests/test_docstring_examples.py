@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import inspect
+import pkgutil
 
 import pytest
 
@@ -39,6 +41,7 @@ MODULES = (
     "aeroservo.design.reduce",
     "aeroservo.design.region",
     "aeroservo.design.spec",
+    "aeroservo.report.browser",
     "aeroservo.report.figures",
     "aeroservo.report.model",
     "aeroservo.report.writer",
@@ -48,7 +51,21 @@ MODULES = (
     "aeroservo.workflows.stages",
     "aeroservo.workflows.store",
     "aeroservo.demo",
+    "aeroservo.verify.checks",
+    "aeroservo.verify.clearance",
+    "aeroservo.verify.fit",
+    "aeroservo.verify.laws",
+    "aeroservo.verify.locus",
+    "aeroservo.verify.point",
+    "aeroservo.verify.report",
+    "aeroservo.verify.results",
+    "aeroservo.verify.runs",
+    "aeroservo.verify.stats",
+    "aeroservo.verify.task",
 )
+
+#: issue 23 item 3: every public function of these packages carries an Examples section
+DOCUMENTED_PACKAGES = ("design", "workflows", "verify", "report")
 
 
 @pytest.mark.parametrize("name", MODULES)
@@ -57,3 +74,35 @@ def test_docstring_examples_run(name):
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
     assert result.failed == 0, f"{result.failed} of {result.attempted} examples failed in {name}"
     assert result.attempted > 0, f"{name} has no examples"
+
+
+def _public_functions(package: str):
+    pkg = importlib.import_module(f"aeroservo.{package}")
+    for info in pkgutil.iter_modules(pkg.__path__):
+        module = importlib.import_module(f"aeroservo.{package}.{info.name}")
+        for name in getattr(module, "__all__", ()):
+            obj = getattr(module, name)
+            if inspect.isfunction(obj) and obj.__module__ == module.__name__:
+                yield f"{module.__name__}.{name}", obj
+
+
+@pytest.mark.parametrize("package", DOCUMENTED_PACKAGES)
+def test_every_public_function_has_an_example(package):
+    missing = [name for name, f in _public_functions(package) if "Examples" not in (f.__doc__ or "")]
+    assert not missing, f"public functions with no Examples section: {missing}"
+
+
+@pytest.mark.parametrize("package", DOCUMENTED_PACKAGES)
+def test_every_module_of_the_documented_packages_runs_its_examples(package):
+    pkg = importlib.import_module(f"aeroservo.{package}")
+    names = {f"aeroservo.{package}.{info.name}" for info in pkgutil.iter_modules(pkg.__path__)}
+    with_examples = {n for n in names if any(True for _ in _public_functions_of(n))}
+    assert with_examples <= set(MODULES), sorted(with_examples - set(MODULES))
+
+
+def _public_functions_of(module_name: str):
+    module = importlib.import_module(module_name)
+    for name in getattr(module, "__all__", ()):
+        obj = getattr(module, name)
+        if inspect.isfunction(obj) and obj.__module__ == module.__name__:
+            yield obj

@@ -184,7 +184,41 @@ def _with_probe(page: str) -> str:
 
 
 def check_in_browser(html_path: str | os.PathLike, *, timeout_s: float = 60.0) -> BrowserCheck:
-    """Load a probed copy of the report in headless Chromium and return what rendered."""
+    """Load a probed copy of the report in headless Chromium and return what rendered.
+
+    Parameters
+    ----------
+    html_path : path-like
+        The report (``report.html``).
+    timeout_s : float
+        Longest the browser may take [s].
+
+    Returns
+    -------
+    BrowserCheck
+        What the probe saw: the sections, the figures and whether they decoded.
+
+    Raises
+    ------
+    BrowserError
+        No report at ``html_path``, or the browser rendered no status.
+    ChromiumNotFoundError
+        No headless Chromium on this machine (:func:`find_chromium`).
+
+    Examples
+    --------
+    A path that holds no report is refused before any browser starts:
+
+    >>> from aeroservo.report.browser import check_in_browser
+    >>> check_in_browser("no/such/report.html")
+    Traceback (most recent call last):
+    ...
+    aeroservo.report.browser.BrowserError: no report at 'no/such/report.html'
+
+    On a written report (tests/report/test_report_browser.py runs it):
+
+    >>> check = check_in_browser("demo_out/velocity/report.html")  # doctest: +SKIP
+    """
     src = Path(html_path)
     if not src.is_file():
         raise BrowserError(f"no report at {str(src)!r}")
@@ -214,6 +248,16 @@ def screenshot(
 
     ``png_path`` defaults to ``report_screenshot.png`` next to the HTML file; the file is
     replaced atomically.
+
+    Examples
+    --------
+    >>> from aeroservo.report.browser import screenshot
+    >>> screenshot("no/such/report.html")
+    Traceback (most recent call last):
+    ...
+    aeroservo.report.browser.BrowserError: no report at 'no/such/report.html'
+    >>> screenshot("demo_out/velocity/report.html")  # doctest: +SKIP
+    PosixPath('demo_out/velocity/report_screenshot.png')
     """
     src = Path(html_path)
     if not src.is_file():
