@@ -88,7 +88,7 @@ def _public_functions(package: str):
 
 @pytest.mark.parametrize("package", DOCUMENTED_PACKAGES)
 def test_every_public_function_has_an_example(package):
-    missing = [name for name, f in _public_functions(package) if "Examples" not in (f.__doc__ or "")]
+    missing = [n for n, f in _public_functions(package) if "Examples" not in (f.__doc__ or "")]
     assert not missing, f"public functions with no Examples section: {missing}"
 
 

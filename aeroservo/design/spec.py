@@ -172,7 +172,8 @@ class Trim(_Strict):
         >>> Trim().trim_kwargs(0.03)
         Traceback (most recent call last):
         ...
-        aeroservo.errors.CaseError: trim: neither lift_N nor alpha_deg; resolve it with Trim.for_case(case) first
+        aeroservo.errors.CaseError: trim: neither lift_N nor alpha_deg; resolve it with
+        Trim.for_case(case) first
         """
         if self.lift_N is not None:
             return {"trim_lift_N": self.lift_N, "alpha_rad": alpha_guess_rad}

@@ -188,9 +188,7 @@ class DesignResult:
             "divergence_speed_m_s": None
             if self.estimate is None
             else self.estimate.divergence_speed_m_s,
-            "wing_estimate": None
-            if self.estimate is None
-            else dataclasses.asdict(self.estimate),
+            "wing_estimate": None if self.estimate is None else dataclasses.asdict(self.estimate),
             "envelope_notes": list(self.envelope_notes),
             "min_damping_ratio": min(c.min_damping_ratio for c in certs),
             "flutter_branch_min_damping_ratio": min(c.flutter_branch_damping_ratio for c in certs),

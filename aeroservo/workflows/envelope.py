@@ -74,7 +74,8 @@ class WingEstimate:
         --------
         >>> from aeroservo.workflows.envelope import WingEstimate
         >>> WingEstimate(75.8, 19.3, 183.5, 196.0).describe()
-        'wing estimate: p-k flutter 75.8 m/s at 19.3 rad/s, p-k divergence 183.5 m/s, lattice divergence 196.0 m/s'
+        'wing estimate: p-k flutter 75.8 m/s at 19.3 rad/s, p-k divergence 183.5 m/s,
+        lattice divergence 196.0 m/s'
         """
 
         def f(v, unit):
@@ -198,7 +199,8 @@ def cut_speeds(speeds, limit_m_s: float | None, what: str, field: str):
     >>> from aeroservo.workflows.envelope import cut_speeds
     >>> cut_speeds([100.0, 125.0, 150.0], 130.0, "verification speeds",
     ...            "verification_flutter_ratios")
-    ([100.0, 125.0], 'verification speeds: 150.0 m/s dropped, above the divergence-bounded limit 130.0 m/s (verification_flutter_ratios)')
+    ([100.0, 125.0], 'verification speeds: 150.0 m/s dropped, above the divergence-bounded
+    limit 130.0 m/s (verification_flutter_ratios)')
     """
     speeds = [float(v) for v in speeds]
     if limit_m_s is None:
@@ -242,7 +244,9 @@ def check_feasible(case, spec, estimate: WingEstimate, *, flutter_m_s=None) -> N
     >>> check_feasible(load_case("patil-hale"), parse_spec({"speeds": {"min_m_s": 40.0}}), est)
     Traceback (most recent call last):
     ...
-    aeroservo.errors.CaseError: feasibility: the lowest design speed 40.0 m/s (speeds.min_m_s) is above the divergence-bounded limit 37.8 m/s (0.95 x divergence 39.8 m/s; speeds.max_divergence_ratio): lower it below 37.8 m/s
+    aeroservo.errors.CaseError: feasibility: the lowest design speed 40.0 m/s (speeds.min_m_s)
+    is above the divergence-bounded limit 37.8 m/s (0.95 x divergence 39.8 m/s;
+    speeds.max_divergence_ratio): lower it below 37.8 m/s
     """
     aileron = case.aileron
     if not aileron.enabled:

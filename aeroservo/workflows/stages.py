@@ -898,7 +898,8 @@ def closed_loop_flutter(
     if limit_m_s is not None and top > limit_m_s:
         cut = (
             f"closed-loop flutter search: its top {top:.1f} m/s (speeds."
-            f"closed_loop_max_flutter_ratio) cut to the divergence-bounded limit {limit_m_s:.1f} m/s"
+            f"closed_loop_max_flutter_ratio) cut to the divergence-bounded limit "
+            f"{limit_m_s:.1f} m/s"
         )
         top = limit_m_s
     stable = [c.spectral_radius < 1.0 for c in certification.certificates]

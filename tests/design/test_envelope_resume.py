@@ -39,8 +39,12 @@ COARSE = ["discretisation.n_span=8", "discretisation.n_chord=2"]
 #: half the divergence speed so that it cuts the top (1.4 x flutter) on the thesis wing
 SMALL = {
     "structure": "velocity",
-    "speeds": {"count": 3, "max_flutter_ratio": 1.4, "max_divergence_ratio": 0.5,
-               "closed_loop_max_flutter_ratio": 0.0},
+    "speeds": {
+        "count": 3,
+        "max_flutter_ratio": 1.4,
+        "max_divergence_ratio": 0.5,
+        "closed_loop_max_flutter_ratio": 0.0,
+    },
     "objective": {"n_starts": 1},
 }
 

@@ -154,9 +154,22 @@ def test_design_then_verify_with_no_speed_given(tmp_path, capsys, coarse_overrid
     assert (tmp_path / "c.design" / "law.json").is_file()
     report = tmp_path / "clearance"
     status = main(
-        ["verify", "luton1991", *sets, "--controller", str(out), "--out", str(report),
-         "--duration-s", "0.2", "--no-open-loop", "--no-screenshot", "--locus-scales", "none",
-         "--json"]
+        [
+            "verify",
+            "luton1991",
+            *sets,
+            "--controller",
+            str(out),
+            "--out",
+            str(report),
+            "--duration-s",
+            "0.2",
+            "--no-open-loop",
+            "--no-screenshot",
+            "--locus-scales",
+            "none",
+            "--json",
+        ]
     )
     captured = capsys.readouterr()
     assert status == 0, captured.err[-2000:]
