@@ -110,9 +110,10 @@ def coarse_set_args_3(coarse_overrides_3) -> list[str]:
 
 
 # --------------------------------------------------------------------------- the demo
-#: What tests/cli/test_demo.py runs: the README's ``make demo`` with 0.4 s marches instead of
-#: 1 s (that module's notes say what the shorter marches move).
-DEMO_ARGS = ("demo", "--duration-s", "0.4")
+#: What tests/cli/test_demo.py runs: the README's ``make demo`` as shipped (1 s kicks, a 3 s
+#: gust pair). Shorter marches are not the demo: 0.4 s is too short a record for the free
+#: fit of the kicks (the two-gain law's kicks come out not identified there).
+DEMO_ARGS = ("demo",)
 
 
 @pytest.fixture(scope="session")

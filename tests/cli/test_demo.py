@@ -3,17 +3,13 @@
 The README's quick start (and docs/design.md, "Measured: the demo's two laws") claims, for
 ``make demo`` on luton1991: open-loop flutter 81.2 m/s; both laws meet every certified
 requirement (flutter-branch and every-mode damping, 6 dB / 45 deg at the actuator,
-closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.89 x); the march matches the
-linear damping; in the gust the LQG cuts the RMS root bending moment by 23 % and raises the
-RMS tip twist x 1.86. This test runs the demo as printed (no ``--json``) with 0.4 s marches
-instead of 1 s, and reads the numbers from the printed lines: one run per session
-(``demo_run`` in tests/conftest.py), one test per claim below.
-
-What the reduced size moves: the march duration enters only the marches (the kicks, the
-gust pair: max(3 x 0.4, 1) = 1.2 s instead of 3 s). Modes, the open-loop sweep, the
-designs, their certificates (margins, closed-loop flutter) are computed before any march
-and do not depend on it: they are held to the README's rounding. The kicks' fitted damping
-and the gust RMS come from shorter records: held to the bounds stated at each check.
+closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.89 x); the two-gain law's
+kicks (at 1.23, 1.54 and 1.85 x the flutter speed) pass, the march matching the linear
+damping to 4e-4; the LQG's kick and gust runs FAIL (the march departs from the linear loop
+through the root-bending-moment channel; the gust raises the tip twist); in the gust the LQG
+cuts the RMS root bending moment by 23 % and raises the RMS tip twist x 1.86. This test runs
+the demo as ``make demo`` does (printed text, no ``--json``) and reads the numbers from the
+printed lines: one run per session (``demo_run`` in tests/conftest.py), one test per claim.
 """
 
 from __future__ import annotations
@@ -23,7 +19,7 @@ import re
 
 import pytest
 
-pytestmark = pytest.mark.slow  # the demo: about five minutes
+pytestmark = pytest.mark.slow  # the demo: about four minutes
 
 README_FLUTTER_M_S = 81.2
 README_FLUTTER_RAD_S = 19.20  # docs/design.md; printed to 0.1 rad/s
@@ -110,44 +106,47 @@ def test_closed_loop_flutter_ratios_are_the_readme_s(laws, v_f):
     assert lqg_flutter / v_f >= 1.5
 
 
-def test_pass_fail_per_run_is_the_readme_s(laws):
+def test_pass_fail_per_run_is_the_readme_s(laws, v_f):
     two_gain, lqg = laws
-    # PASS/FAIL per run, as printed: the two-gain law's three kicks (100/125/150 m/s) pass;
-    # the LQG's kick passes and its gust run fails -- the README's tip-twist rise (the aim
-    # is no rise), which the report traces to the aileron's authority
+    # PASS/FAIL per run, as printed: the two-gain law's three kicks pass, at the README's
+    # ratios of the flutter speed (printed to 0.1 m/s: 0.05 m/s over 81 m/s is 6e-4 of ratio,
+    # the ratios are exact in the spec); the LQG's kick and gust run both FAIL
     two_gain_runs = dict(re.findall(r"^  (\S+).*: (pass|FAIL)$", two_gain, re.M))
     lqg_runs = dict(re.findall(r"^  (\S+).*: (pass|FAIL)$", lqg, re.M))
     assert sorted(two_gain_runs.values()) == ["pass"] * 3, two_gain
-    assert sorted(lqg_runs.values()) == ["FAIL", "pass"], lqg
-    assert [name for name, verdict in lqg_runs.items() if verdict == "FAIL"][0].startswith("gust")
+    speeds = [float(v.replace("p", ".")) for v in re.findall(r"kick_([\dp]+)mps", two_gain)]
+    assert [v / v_f for v in speeds] == pytest.approx([1.23, 1.54, 1.85], abs=2e-3)
+    assert sorted(lqg_runs.values()) == ["FAIL", "FAIL"], lqg
+    assert sorted(name.split("_")[0] for name in lqg_runs) == ["gust1", "kick"]
 
 
 def test_march_matches_the_linear_damping(laws):
     two_gain, lqg = laws
-    # the march matches the linear damping: README 1e-4 (for 1 s kicks; with 0.4 s kicks the
-    # printed values agreed to the last digit on 2026-12-24), plus the printing to 4 decimals
-    # (5e-5 on each value)
-    pairs = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", two_gain + lqg)
-    assert len(pairs) == 4
+    # the two-gain law: the march's freely identified damping matches the linear loop's to
+    # the README's 4e-4, plus the printing to 4 decimals (5e-5 on each value)
+    pairs = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", two_gain)
+    assert len(pairs) == 3
     for zn, zl in pairs:
-        assert float(zn) == pytest.approx(float(zl), abs=2e-4)
+        assert float(zn) == pytest.approx(float(zl), abs=5e-4)
+    # the LQG's kick: the README's 0.171 (march) against 0.165 (linear) on the flutter branch,
+    # printed to 4 decimals and stated to 3 (5e-4 each); the run fails on its neighbour mode
+    ((zn, zl),) = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", lqg)
+    assert float(zn) == pytest.approx(0.171, abs=6e-4)
+    assert float(zl) == pytest.approx(0.165, abs=6e-4)
 
 
 def test_gust_alleviation_is_the_readme_s(laws):
     _, lqg = laws
-    # the gust at 0.8 x V_f: README (3 s records) RBM -23 %, tip twist x 1.86. The demo here
-    # flies 1.2 s (3 x 0.4 s): measured 2026-12-24, RBM -25 % and twist x 1.20. The RBM cut
-    # moved 2 points: held to 23 +- 4 % (and to the spec's aim, >= 20 %). The twist ratio
-    # moved from 1.86 to 1.20 with the record length, so only the README's claim that it
-    # rises (ratio > 1, the reason the gust run fails) is checked.
+    # the gust at 0.8 x V_f (3 s records, seeded): README RBM -23 %, tip twist x 1.86, printed
+    # as whole per cent (0.5 % each)
     rbm, twist = GUST_RE.search(lqg).groups()
-    assert float(rbm) == pytest.approx(-23, abs=4) and float(rbm) <= -20
-    assert float(twist) > 0
+    assert float(rbm) == pytest.approx(-23, abs=0.5) and float(rbm) <= -20
+    assert float(twist) == pytest.approx(86, abs=0.5)
 
 
 def test_reports_and_files_are_the_readme_s(demo):
     _, out = demo
-    # the reports' verdicts: the two-gain law PASS, the LQG FAIL (its gust run)
+    # the reports' verdicts: the two-gain law PASS, the LQG FAIL (its kick and gust runs)
     verdicts = {
         name: json.loads((out / name / "report.json").read_text())["verdict"]
         for name in ("velocity", "lqg")
