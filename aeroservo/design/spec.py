@@ -259,6 +259,31 @@ class LQGPoint(_Strict):
     #: or to controller_order states; unset: the full compensator (the reduced plant's order)
     controller_hankel_tol: float | None = Field(None, gt=0, lt=1)
     controller_order: int | None = Field(None, ge=1)
+    #: the wing-relative forms (aeroservo.workflows.lqg_points.resolve_wing_relative; give
+    #: one of each pair): modal_energy_J and modal_noise_energy_J as fractions of the wing's
+    #: energy scale (the flutter mode's kinetic energy at the tip-twist Bryson amplitude),
+    #: max_root_bending_moment_N_m as a fraction of the trimmed static root bending moment
+    #: at the point's design speed
+    modal_energy_ratio: float | None = Field(None, gt=0)
+    modal_noise_energy_ratio: float | None = Field(None, ge=0)
+    root_bending_moment_ratio: float | None = Field(None, gt=0)
+
+    @model_validator(mode="after")
+    def _relative(self):
+        for absolute, ratio, modes in (
+            ("modal_energy_J", "modal_energy_ratio", "weighted_modes"),
+            ("modal_noise_energy_J", "modal_noise_energy_ratio", "noise_modes"),
+            ("max_root_bending_moment_N_m", "root_bending_moment_ratio", None),
+        ):
+            if getattr(self, ratio) is None:
+                continue
+            if getattr(self, absolute) not in (None, "auto"):
+                raise ValueError(f"give {absolute} or {ratio}, not both")
+            if modes is not None and not getattr(self, modes):
+                raise ValueError(
+                    f"{ratio} = {getattr(self, ratio)}: {modes} names no mode to give it to"
+                )
+        return self
 
     @model_validator(mode="after")
     def _controller_reduction(self):
@@ -544,6 +569,9 @@ class LQGSpec(DesignSpec):
     #: or this ratio x the open-loop flutter speed (added to the design speeds, so the LQG's
     #: own point is certified too; default: the design speed nearest 0.8 x the flutter speed)
     sensor_noise_rms: list[float] | None = None
+    #: or the sensor noise as fractions of each sensor's natural scale
+    #: (aeroservo.workflows.lqg_points.sensor_scales); give one of the two
+    sensor_noise_ratio: list[float] | None = None
     lqg_speed_m_s: float | None = Field(None, gt=0)
     lqg_flutter_ratio: float | None = Field(None, gt=0)
     #: LQG loop-transfer recovery at the actuator input: fictitious command noise [rad]
@@ -554,8 +582,13 @@ class LQGSpec(DesignSpec):
 
     @model_validator(mode="after")
     def _consistent(self):
-        if self.sensor_noise_rms is None or len(self.sensor_noise_rms) != len(self.sensors):
-            raise ValueError("structure 'lqg' needs sensor_noise_rms, one value per sensor")
+        given = [n for n in ("sensor_noise_rms", "sensor_noise_ratio") if getattr(self, n)]
+        noise = getattr(self, given[0]) if len(given) == 1 else None
+        if noise is None or len(noise) != len(self.sensors):
+            raise ValueError(
+                "structure 'lqg' needs sensor_noise_rms or sensor_noise_ratio (one of the "
+                "two), one value per sensor"
+            )
         if self.lqg_speed_m_s is not None and self.lqg_flutter_ratio is not None:
             raise ValueError("give lqg_speed_m_s or lqg_flutter_ratio, not both")
         if self.lqg_points is None:

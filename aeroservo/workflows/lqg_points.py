@@ -42,6 +42,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.controllers import SpeedBands, StateSpaceController
+from aeroservo.coupled.system import SENSOR_STATION_FRAC
 from aeroservo.design.lqg import inverse_tustin, lqg_design
 from aeroservo.design.plant import ModalWeighting, design_plant
 from aeroservo.design.reduce import reduce_controller, reduce_plant
@@ -53,6 +54,7 @@ from aeroservo.lti.tracking import damping_ratio
 __all__ = [
     "ModalChoice",
     "OpenLoopModes",
+    "WingLoad",
     "auto_modal_choice",
     "check_modal_modes",
     "dominant_modes",
@@ -61,6 +63,10 @@ __all__ = [
     "open_loop_modes",
     "point_modal_terms",
     "point_plant_kwargs",
+    "resolve_wing_relative",
+    "sensor_scales",
+    "wing_energy_scale_J",
+    "wing_load",
 ]
 
 
@@ -520,6 +526,303 @@ def _own(point, name, default):
     return default if value is None else value
 
 
+def wing_energy_scale_J(modes: OpenLoopModes, max_tip_twist_rad: float) -> float:
+    """The wing's energy scale [J]: the flutter mode's kinetic energy at the tip-twist
+    Bryson amplitude (:meth:`OpenLoopModes.tip_twist_energy_J`), the unit of the LQG
+    points' ``modal_energy_ratio`` and ``modal_noise_energy_ratio``.
+
+    The flutter mode is the one the requirement is about; its energy at the amplitude that
+    twists the tip by the limit is what the tip-twist cost itself charges as one unit, so a
+    modal energy stated as a fraction of it weighs the other modes against the tip twist
+    alike on every wing (about 4.7 J on the thesis wing at 1 deg).
+
+    Parameters
+    ----------
+    modes : OpenLoopModes
+        Its ``flutter_mode`` must name a mode.
+    max_tip_twist_rad : float
+        The tip-twist Bryson scale [rad].
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import OpenLoopModes, wing_energy_scale_J
+    >>> modes = OpenLoopModes(np.array([60.0]), np.array([0.004]), np.zeros((1, 2)),
+    ...                       np.zeros(1), np.array([10.0, 20.0]), 2, np.array([0.0, 0.1]))
+    >>> round(wing_energy_scale_J(modes, 0.01), 6)   # (20 x 0.01 / 0.1)^2 / 2
+    2.0
+    """
+    if not modes.flutter_mode:
+        raise CaseError(
+            "lqg_points: a wing-relative modal energy needs the flutter mode (the open-loop "
+            "models name none): give modal_energy_J / modal_noise_energy_J"
+        )
+    return float(modes.tip_twist_energy_J(max_tip_twist_rad)[modes.flutter_mode - 1])
+
+
+@dataclasses.dataclass(frozen=True)
+class WingLoad:
+    """The steady load the wing-relative amounts are scaled to (:func:`wing_load`).
+
+    Attributes
+    ----------
+    q : ndarray, shape (n_q,)
+        Its generalised coordinates.
+    root_bending_moment_N_m : float
+        Its root bending moment (magnitude) [N m].
+    source : str
+        ``"trim"`` (the trimmed static equilibrium) or ``"weight"`` (a wing trimmed without
+        lift: its own weight carried as lift at 1 g).
+    """
+
+    q: np.ndarray
+    root_bending_moment_N_m: float
+    source: str
+
+
+#: A trimmed static root bending moment below this fraction of the weight's root moment is
+#: no load (the linear benchmarks trimmed at alpha 0 without gravity: zero to round-off).
+_UNLOADED = 1e-6
+
+
+def wing_load(modal, q_static) -> WingLoad:
+    """The wing's steady load: the trimmed static equilibrium ``q_static`` (a linear model's
+    operating point) with its root bending moment ``|EI v''(0)|``; on a wing the chain trims
+    without lift (Goland's and the HALE wing at alpha 0, no gravity: the moment is nil) its
+    own weight carried as lift at 1 g, ``g int m y dy`` at the root, the deflection
+    ``K_bb^-1 int m g psi dy`` (the bending functions alone, no twist).
+
+    The unit of an LQG point's ``root_bending_moment_ratio`` and of the bending and
+    root-bending-moment sensors' natural scales (:func:`sensor_scales`).
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The case's (:func:`aeroservo.structure.build_modal_model`).
+    q_static : array_like, shape (n_q,)
+
+    Returns
+    -------
+    WingLoad
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.config import load_case
+    >>> from aeroservo.structure.modal import build_modal_model
+    >>> from aeroservo.workflows.lqg_points import wing_load
+    >>> modal = build_modal_model(load_case("goland"))
+    >>> load = wing_load(modal, np.zeros(modal.n_q))   # unloaded: 1 g of its weight
+    >>> load.source, round(load.root_bending_moment_N_m)   # 35.71 kg/m x g x 6.096^2 / 2
+    ('weight', 6507)
+    """
+    q = np.asarray(q_static, dtype=float)
+    y, w = modal.quadrature_y_m, modal.quadrature_weight_m
+    weight = modal.case.flight.gravity_m_s2 * modal.case.section_property("mass_per_length_kg_m", y)
+    weight_moment = float(np.sum(w * weight * y))
+    trimmed = abs(float(modal.bending_moment(q, np.array([0.0]))[..., 0]))
+    if math.isfinite(trimmed) and trimmed > _UNLOADED * weight_moment:
+        return WingLoad(q, trimmed, "trim")
+    if not weight_moment > 0:
+        raise CaseError(
+            "lqg: a wing-relative load scale needs a loaded or a massive wing; give "
+            "max_root_bending_moment_N_m and sensor_noise_rms"
+        )
+    nb = modal.n_bending
+    force = (w * weight) @ modal.bending_shapes(y)
+    q_weight = np.zeros(modal.n_q)
+    q_weight[:nb] = np.linalg.solve(modal.stiffness_matrix[:nb, :nb], force)
+    return WingLoad(q_weight, weight_moment, "weight")
+
+
+def _first_bending_frequency_rad_s(modal) -> float:
+    """The lowest in-vacuo mode holding more than half its modal mass in bending [rad/s]."""
+    phi, mass, nb = modal.mode_vectors, modal.mass_matrix, modal.n_bending
+    for k in range(phi.shape[1]):
+        if float(phi[:nb, k] @ (mass @ phi[:, k])[:nb]) > 0.5:
+            return float(modal.natural_frequencies_rad_s[k])
+    raise CaseError("sensor_noise_ratio: the case has no bending mode (a bending sensor's scale)")
+
+
+def sensor_scales(modal, modes, sensors, q_static, max_tip_twist_rad) -> list:
+    """Each sensor's natural scale (the unit of ``sensor_noise_ratio``), in its own units.
+
+    - bending (``bending_m``, ``bending_velocity_m_s``, ``bending_acceleration_m_s2``): the
+      static deflection at the sensor station ``w_s`` under the wing's load
+      (:func:`wing_load`) times ``omega_b^k`` (k = 0, 1, 2), ``omega_b`` the first bending
+      mode's in-vacuo frequency: ``w_s omega_b^2`` is the acceleration at which that mode's
+      inertia would carry the load (91.7 m/s^2 on the thesis wing);
+    - twist (``twist_rad``, ``twist_rate_rad_s``, ``twist_acceleration_rad_s2``): the
+      tip-twist Bryson limit ``theta_max`` times ``omega_f^k``, ``omega_f`` the flutter
+      mode's in-vacuo frequency: the limit motion of the mode the loop is there for;
+    - ``root_bending_moment_N_m``: the load's root bending moment (:func:`wing_load`).
+
+    Parameters
+    ----------
+    modal : ModalModel
+    modes : OpenLoopModes
+        Its flutter mode and in-vacuo frequencies.
+    sensors : sequence of str
+    q_static : array_like, shape (n_q,)
+        The trimmed static coordinates (the first LQG point's design model's; the load of
+        :func:`wing_load`).
+    max_tip_twist_rad : float
+        The spec's tip-twist Bryson scale [rad].
+
+    Returns
+    -------
+    list of float
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.config import load_case
+    >>> from aeroservo.structure.modal import build_modal_model
+    >>> from aeroservo.workflows.lqg_points import OpenLoopModes, sensor_scales
+    >>> modal = build_modal_model(load_case("luton1991"))
+    >>> w = np.asarray(modal.natural_frequencies_rad_s)
+    >>> modes = OpenLoopModes(np.array([65.0]), np.array([0.004]), np.zeros((1, w.size)),
+    ...                       np.zeros(1), w, 2, np.zeros(w.size))
+    >>> [round(s, 4) for s in sensor_scales(modal, modes, ["twist_rad", "twist_rate_rad_s"],
+    ...                                     np.zeros(modal.n_q), 0.01)]   # 0.01, 0.01 omega_2
+    [0.01, 0.2025]
+    """
+    if not modes.flutter_mode:
+        raise CaseError("sensor_noise_ratio: the open-loop models name no flutter mode")
+    load = wing_load(modal, q_static)
+    omega_f = float(modes.frequencies_rad_s[modes.flutter_mode - 1])
+    scales = []
+    for name in sensors:
+        if name == signals.ROOT_BENDING_MOMENT:
+            scales.append(load.root_bending_moment_N_m)
+        elif name in (signals.TWIST, signals.TWIST_RATE, signals.TWIST_ACCELERATION):
+            k = (signals.TWIST, signals.TWIST_RATE, signals.TWIST_ACCELERATION).index(name)
+            scales.append(max_tip_twist_rad * omega_f**k)
+        elif name in (signals.BENDING, signals.BENDING_VELOCITY, signals.BENDING_ACCELERATION):
+            k = (signals.BENDING, signals.BENDING_VELOCITY, signals.BENDING_ACCELERATION).index(
+                name
+            )
+            y = np.array([SENSOR_STATION_FRAC * modal.semispan_m])
+            w_s = abs(float(modal.deflection(load.q, y)[..., 0]))
+            scales.append(w_s * _first_bending_frequency_rad_s(modal) ** k)
+        else:
+            raise CaseError(
+                f"sensor_noise_ratio: sensor {name!r} has no natural scale (bending, twist and "
+                "their rates and accelerations, root_bending_moment_N_m do): give sensor_noise_rms"
+            )
+    if not all(math.isfinite(s) and s > 0 for s in scales):
+        raise CaseError(f"sensor_noise_ratio: sensor scales {scales}: each must be > 0")
+    return scales
+
+
+_RELATIVE = (
+    ("modal_energy_ratio", "modal_energy_J"),
+    ("modal_noise_energy_ratio", "modal_noise_energy_J"),
+    ("root_bending_moment_ratio", "max_root_bending_moment_N_m"),
+)
+
+
+def _is_relative(spec) -> bool:
+    points = spec.lqg_points or []
+    return spec.sensor_noise_ratio is not None or any(
+        getattr(p, r) is not None for p in points for r, _ in _RELATIVE
+    )
+
+
+def resolve_wing_relative(case, spec: LQGSpec, speeds, models, flutter_m_s, modes):
+    """The spec with its wing-relative amounts made absolute on this wing (the LQG points'
+    ``*_ratio`` fields and ``sensor_noise_ratio``; absolute values stay as given).
+
+    A point's modal energies are fractions of :func:`wing_energy_scale_J` at the point's
+    tip-twist scale, its root-bending-moment Bryson scale a fraction of the root bending
+    moment of :func:`wing_load` at its design model (the trimmed static one); the sensor
+    noise fractions of :func:`sensor_scales` at the first point's design model (one noise
+    for every band).
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : LQGSpec
+    speeds : array_like
+        The design speeds [m/s].
+    models : list of LinearModel
+        At those speeds (``operating_point["q_static"]``).
+    flutter_m_s : float
+        Open-loop flutter speed [m/s].
+    modes : OpenLoopModes or None
+        Needed when a ratio is given.
+
+    Returns
+    -------
+    spec : LQGSpec
+        Absolute values only.
+    notes : list of str
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import load_spec
+    >>> from aeroservo.workflows.lqg_points import resolve_wing_relative
+    >>> spec = load_spec("lqg-accelerometers")
+    >>> resolved, notes = resolve_wing_relative(  # doctest: +SKIP
+    ...     case, spec, speeds, models, 81.2, modes)
+
+    (On luton1991 and goland: tests/design/test_lqg_relative.py.)
+    """
+    if not _is_relative(spec):
+        return spec, []
+    if modes is None:
+        raise CaseError("lqg: a wing-relative amount needs the open-loop models")
+    from aeroservo.structure.modal import build_modal_model
+
+    modal = build_modal_model(case)
+    theta_rad = math.radians(spec.objective.max_tip_twist_deg)
+    notes, update = [], {}
+    points = spec.design_points()
+    if spec.lqg_points:
+        update["lqg_points"] = [
+            _resolved_point(modal, spec, p, speeds, models, flutter_m_s, modes, notes)
+            for p in spec.lqg_points
+        ]
+    if spec.sensor_noise_ratio is not None:
+        i = _point_index(points[0], speeds, flutter_m_s)
+        q = models[i].operating_point["q_static"]
+        scales = sensor_scales(modal, modes, spec.sensors, q, theta_rad)
+        noise = [r * s for r, s in zip(spec.sensor_noise_ratio, scales, strict=True)]
+        update["sensor_noise_rms"], update["sensor_noise_ratio"] = noise, None
+        rows = zip(spec.sensors, noise, spec.sensor_noise_ratio, scales, strict=True)
+        notes.append(
+            f"LQG sensor noise at {float(speeds[i]):.1f} m/s: "
+            + ", ".join(f"{name} {n:.4g} ({r:g} x {s:.4g})" for name, n, r, s in rows)
+        )
+    return spec.model_copy(update=update), notes
+
+
+def _resolved_point(modal, spec, point, speeds, models, flutter_m_s, modes, notes):
+    if all(getattr(point, r) is None for r, _ in _RELATIVE):
+        return point
+    i = _point_index(point, speeds, flutter_m_s)
+    twist_deg = _own(point, "max_tip_twist_deg", spec.objective.max_tip_twist_deg)
+    said, update = [], {}
+    for ratio_name, absolute in _RELATIVE:
+        ratio = getattr(point, ratio_name)
+        if ratio is None:
+            continue
+        if absolute == "max_root_bending_moment_N_m":
+            load = wing_load(modal, models[i].operating_point["q_static"])
+            scale = load.root_bending_moment_N_m
+        else:
+            scale = wing_energy_scale_J(modes, math.radians(twist_deg))
+        update[absolute], update[ratio_name] = ratio * scale, None
+        what = f", {load.source}" if absolute == "max_root_bending_moment_N_m" else ""
+        said.append(f"{absolute} {ratio * scale:.4g} ({ratio:g} x {scale:.4g}{what})")
+    notes.append(f"LQG at {float(speeds[i]):.1f} m/s, wing-relative: " + ", ".join(said))
+    return point.model_copy(update=update)
+
+
 def _modal_note(speed_m_s, energy, noise, choice) -> str:
     said = f"LQG at {speed_m_s:.1f} m/s: modal weights " + (
         ", ".join(f"mode {m} {e:.3g} J" for m, e in energy.items()) or "none"
@@ -658,13 +961,15 @@ def lqg_law(
     """
     say = progress or (lambda stage, done, total: None)
     points = spec.design_points()
-    laws, results, reds, edges, creds, notes = [], [], [], [], [], []
+    laws, results, reds, edges, creds = [], [], [], [], []
     modes = None
-    if _needs_modes(points):
+    if _needs_modes(points) or _is_relative(spec):
         from aeroservo.structure.modal import build_modal_model
 
         modal = build_modal_model(case)
         modes = open_loop_modes(modal, speeds, models, flutter_frequency_rad_s)
+    spec, notes = resolve_wing_relative(case, spec, speeds, models, flutter_m_s, modes)
+    points = spec.design_points()
     say("synthesis", 0, len(points))
     for point, band in zip(points, _bands(points, flutter_m_s), strict=True):
         i = _point_index(point, speeds, flutter_m_s)

@@ -175,7 +175,15 @@ def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case,
         update={"count": 3, "closed_loop_max_flutter_ratio": 0.0, **open_loop}
     )
     # the single-point form: one LQG at 1.28 x the open-loop flutter speed
-    spec = spec.model_copy(update={"speeds": speeds, "lqg_points": None, "lqg_flutter_ratio": 1.28})
+    spec = spec.model_copy(
+        update={
+            "speeds": speeds,
+            "lqg_points": None,
+            "lqg_flutter_ratio": 1.28,
+            "sensor_noise_rms": [0.05, 0.5, 50.0],  # the preset's is wing-relative
+            "sensor_noise_ratio": None,
+        }
+    )
     calls = []
     result = design_controller(coarse_case, spec, progress=lambda *call: calls.append(call))
     # no reduction stage (the LQG point reduces its own plant), no closed-loop search
@@ -208,7 +216,10 @@ def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_lo
     speeds = spec.speeds.model_copy(
         update={"count": 3, "closed_loop_max_flutter_ratio": 0.0, **open_loop}
     )
-    spec = spec.model_copy(update={"speeds": speeds})
+    # the sensor noise stated absolutely (the preset's is wing-relative, resolved inside the
+    # design; tests/design/test_lqg_relative.py checks that): the check below needs its value
+    noise = {"sensor_noise_rms": [0.05, 0.5, 50.0], "sensor_noise_ratio": None}
+    spec = spec.model_copy(update={"speeds": speeds, **noise})
     result = design_controller(coarse_case, spec)
     v_f = result.open_loop_flutter_speed_m_s
     assert isinstance(result.law, SpeedBands)
