@@ -30,7 +30,14 @@ explicit values override field by field):
   (the hand-set preset had 1 J, 0.01 J and 0.001 J). With these energies the demo-size
   certificate fell short (every mode 0.0112, flutter branch 0.0272, phase margin 36.9 deg);
   ``lqg-accelerometers`` leaves the modes and the gust band's noise "auto" and states
-  ``modal_energy_J = 1`` and the flutter band's noise (its comment says why).
+  the modal energy (1 J) and the flutter band's noise (0.01 J) (its comment says why).
+
+**Amounts relative to the wing** (:func:`resolve_wing_relative`, before the synthesis): a
+point's ``modal_energy_ratio``, ``modal_noise_energy_ratio`` (of :func:`wing_energy_scale_J`)
+and ``root_bending_moment_ratio`` (of :func:`wing_load`'s root bending moment), the spec's
+``sensor_noise_ratio`` (of :func:`sensor_scales`) are made absolute on the wing at hand; the
+preset states its 1 J, 0.01 J, 10000 N m and sensor noise so (on luton1991 they resolve to
+those values to 2e-5).
 """
 
 from __future__ import annotations
