@@ -201,7 +201,15 @@ def test_workflow_flies_the_reduced_compensator(coarse_case):
     point = spec.lqg_points[1].model_copy(
         update={"flutter_ratio": None, "speed_m_s": 105.0, "controller_hankel_tol": 1e-3}
     )
-    spec = spec.model_copy(update={"speeds": speeds, "lqg_points": [point]})
+    spec = spec.model_copy(
+        update={
+            "speeds": speeds,
+            "lqg_points": [point],
+            # absolute noise (the preset's is wing-relative): the check below weighs by it
+            "sensor_noise_rms": [0.05, 0.5, 50.0],
+            "sensor_noise_ratio": None,
+        }
+    )
     result = design_controller(coarse_case, spec)
     (red,) = result.reductions
     (cred,) = result.controller_reductions
