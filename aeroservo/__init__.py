@@ -101,6 +101,13 @@ _EXPORTS: dict[str, str] = {
     "parse_spec": "aeroservo.design.spec",
     "DesignResult": "aeroservo.workflows.design",
     "design_controller": "aeroservo.workflows.design",
+    "WingEstimate": "aeroservo.workflows.envelope",
+    "wing_estimate": "aeroservo.workflows.envelope",
+    "modal_authority": "aeroservo.design.authority",
+    "design_verdict": "aeroservo.design.authority",
+    "certify": "aeroservo.design.certificate",
+    "Certificate": "aeroservo.design.certificate",
+    "free_fit": "aeroservo.verify.fit",
     "DemoResult": "aeroservo.demo",
     "run_demo": "aeroservo.demo",
     "VerificationResult": "aeroservo.verify.runs",
@@ -141,6 +148,7 @@ __all__ = [
     "ArgumentError",
     "CaseError",
     "CaseRun",
+    "Certificate",
     "ClearanceResult",
     "Controller",
     "DemoResult",
@@ -178,6 +186,7 @@ __all__ = [
     "VerificationResult",
     "VerifySettings",
     "WingCase",
+    "WingEstimate",
     "WingGainLocus",
     "WingSpeedLocus",
     "__version__",
@@ -185,16 +194,19 @@ __all__ = [
     "build_modal_model",
     "case_panel_chord_m",
     "case_to_toml",
+    "certify",
     "clear_controller",
     "close_loop",
     "closed_loop_matrix",
     "damping_ratio",
     "design_controller",
+    "design_verdict",
     "divergence_speed_m_s",
     "era",
     "flutter_convergence",
     "flutter_sensitivity",
     "flutter_sweep",
+    "free_fit",
     "gain_root_locus",
     "hankel_singular_values",
     "identify_from_simulator",
@@ -204,6 +216,7 @@ __all__ = [
     "load_spec",
     "load_statespace",
     "march_summary",
+    "modal_authority",
     "modal_truncation",
     "okid_era",
     "parse_spec",
@@ -226,6 +239,7 @@ __all__ = [
     "velocity_feedback_locus",
     "velocity_feedback_plant",
     "verify_controller",
+    "wing_estimate",
     "wing_gain_locus",
     "wing_pk",
     "wing_speed_locus",
@@ -297,6 +311,8 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.coupled.trim import divergence_speed_m_s, trim_guess_rad
     from aeroservo.demo import DemoResult, run_demo
     from aeroservo.design import DesignSpec, load_spec
+    from aeroservo.design.authority import design_verdict, modal_authority
+    from aeroservo.design.certificate import Certificate, certify
     from aeroservo.design.spec import parse_spec
     from aeroservo.errors import (
         AeroservoError,
@@ -341,5 +357,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.sweeps import ExecutorOptions, SweepResult, run_sweep
     from aeroservo.verify import VerificationResult, VerifySettings, verify_controller
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
+    from aeroservo.verify.fit import free_fit
     from aeroservo.version import __version__
     from aeroservo.workflows import DesignResult, design_controller
+    from aeroservo.workflows.envelope import WingEstimate, wing_estimate
