@@ -41,6 +41,7 @@ MODULES = (
     "aeroservo.design.reduce",
     "aeroservo.design.region",
     "aeroservo.design.spec",
+    "aeroservo.design.stabilise",
     "aeroservo.report.browser",
     "aeroservo.report.figures",
     "aeroservo.report.model",

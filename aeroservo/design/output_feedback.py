@@ -76,6 +76,13 @@ from aeroservo.design.certificate import (
 )
 from aeroservo.design.closed_loop import closed_loop_matrices, matrix_ops
 from aeroservo.design.region import region_shortfall
+from aeroservo.design.stabilise import (
+    NoStabilisingPointError,
+    Stabilisation,
+    decay_shortfalls,
+    fixed_modes,
+    stabilise,
+)
 from aeroservo.errors import CaseError, SolverError
 
 __all__ = [
@@ -360,7 +367,8 @@ class SynthesisResult:
             return (
                 f"synthesis: no parameters in the box meet the decay rate "
                 f"{s['required_decay_rate_1_s']:g} 1/s at every model ({s['samples']} seeded "
-                f"samples); the least unstable law decays at {s['best_decay_rate_1_s']:.3g} 1/s "
+                f"samples, then the stabilisation phase from {len(s.get('stabilisation', []))} "
+                f"starts); the least unstable law decays at {s['best_decay_rate_1_s']:.3g} 1/s "
                 f"(worst at {s['worst_speed_m_s']:g} m/s) and is certified instead (widen "
                 "gain_bounds, lower the decay rate or drop speeds)"
             )
@@ -815,7 +823,7 @@ def _run_start(solver, problem: _Problem, th0):
     return record, th, f, decay_th, decay_f
 
 
-def _solver_summary(records, theta) -> dict:
+def _solver_summary(records, theta, stabilisations=()) -> dict:
     """IPOPT's account of the returned parameters: the start they came from (its status,
     iterations, constraint violation) and how many starts converged."""
     ipopt = [r for r in records if "ipopt_status" in r]
@@ -838,13 +846,14 @@ def _solver_summary(records, theta) -> dict:
         "from_start": bool(rec.get("from_start", False)),
         "converged_starts": sum(bool(r["converged"]) for r in ipopt),
         "starts": len(ipopt),
+        **({"stabilisation": [r.to_json() for r in stabilisations]} if stabilisations else {}),
     }
 
 
 def _draw_starts(plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples):
     """IPOPT's starts: ``initial_theta`` if feasible, then seeded samples of the box
     meeting the decay rate (and the damping ratio where the box has such points). Returns
-    ``(starts, samples drawn)``."""
+    ``(starts, samples drawn, the first samples that miss the decay rate)``."""
     starts = []
     if initial_theta is not None:
         th = np.clip(np.asarray(initial_theta, dtype=float).ravel(), -1, 1)
@@ -854,7 +863,7 @@ def _draw_starts(plants, structure, sigma, zeta, n_starts, seed, initial_theta, 
             )
         if _feasible(plants, structure, th, sigma):
             starts.append(th)
-    drawn, decay_only = 0, []
+    drawn, decay_only, missed = 0, [], []
     for th in _box_samples(structure, seed, max_samples):
         if len(starts) >= n_starts:
             break
@@ -863,8 +872,10 @@ def _draw_starts(plants, structure, sigma, zeta, n_starts, seed, initial_theta, 
             starts.append(th)
         elif zeta > 0 and _feasible(plants, structure, th, sigma):
             decay_only.append(th)
+        elif len(missed) < n_starts + _EXTRA_ATTEMPTS:
+            missed.append(th)
     # too few starts meeting the damping ratio: fill up with starts meeting the decay rate
-    return starts + decay_only[: n_starts - len(starts)], drawn
+    return starts + decay_only[: n_starts - len(starts)], drawn, missed
 
 
 def _box_samples(structure, seed, count):
@@ -874,34 +885,91 @@ def _box_samples(structure, seed, count):
         yield rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
 
 
-def _worst_decay_rate(plants, structure, theta) -> float:
-    """The slowest decay rate of the loops at ``theta``, ``min_i -ln(rho_i) / dt_i`` [1/s]
-    (negative: a loop grows)."""
-    rates = []
-    for plant in plants:
-        radius = np.max(np.abs(np.linalg.eigvals(_loop(plant, structure, theta)[0])))
-        rates.append(-math.log(max(float(radius), 1e-300)) / plant.dt_s)
-    return float(min(rates))
-
-
-def _infeasible_result(plants, structure, sigma, seed, drawn, t0) -> SynthesisResult:
-    """No start meets the decay rate: the law of the box with the fastest worst decay
-    (the best of the same seeded samples, then Nelder-Mead on it), flagged infeasible."""
-    samples = [np.zeros(structure.n_params), *_box_samples(structure, seed, drawn)]
-    rates = [_worst_decay_rate(plants, structure, th) for th in samples]
-    k = int(np.argmax(rates))
-
-    def f(th):
-        inside = np.max(np.abs(th)) <= 1.0
-        return -_worst_decay_rate(plants, structure, th) if inside else math.inf
-
-    res = scipy.optimize.minimize(
-        f, samples[k], method="Nelder-Mead", options={"maxfev": 100 * structure.n_params}
+def _check_fixed_modes(plants, sigma) -> None:
+    """The cheap check before any sampling: a plant mode outside the decay circle that the
+    aileron cannot move or the sensors cannot see (:func:`aeroservo.design.stabilise.fixed_modes`)
+    is in every closed loop, so no parameters of any structure meet the decay rate."""
+    modes = fixed_modes(plants, sigma)
+    if not modes:
+        return
+    m = min(modes, key=lambda mode: mode.decay_rate_1_s)
+    why = "uncontrollable from the aileron" if m.uncontrollable else "unobservable from the sensors"
+    dt = next(p.dt_s for p in plants if p.speed_m_s == m.speed_m_s)
+    s = complex(np.log(m.z) / dt)
+    where = f"at {m.speed_m_s:g} m/s the plant's mode {s:.4g} 1/s is {why} (PBH test)"
+    if m.decay_rate_1_s <= 0:
+        raise NoStabilisingPointError(
+            f"synthesis: {where}: it grows and no controller moves it; drop that speed or "
+            "add a sensor (or surface) that reaches it"
+        )
+    raise CaseError(
+        f"decay_rate_1_s = {sigma:g}: {where}, so no controller moves it; allowed: below "
+        f"its decay rate {m.decay_rate_1_s:.4g} 1/s"
     )
-    theta = np.asarray(res.x) if f(res.x) < -rates[k] else samples[k]
-    reached = _worst_decay_rate(plants, structure, theta)
+
+
+#: Stabilisation attempts beyond the starts still missing (each from the next infeasible
+#: sample): on the issue-22 case (order 2 on accelerations, 8 models) 4 of 5 samples
+#: reached the decay rate, so a few spare attempts fill the starts.
+_EXTRA_ATTEMPTS = 2
+
+
+def _stabilised_starts(plants, structure, sigma, starts, initial_theta, missed, n_starts):
+    """Fill the starts up to ``n_starts`` by the stabilisation phase
+    (:func:`aeroservo.design.stabilise.stabilise`): from ``initial_theta`` if it missed,
+    the open loop (static structures; for a dynamic one ``theta = 0`` puts the
+    compensator's poles at z = 1 with no coupling, a saddle of the spectral radius), then
+    the infeasible samples in their seeded order; at most the missing starts plus
+    :data:`_EXTRA_ATTEMPTS`. Returns ``(starts, stabilisations)``."""
+    candidates = []
+    if initial_theta is not None and not starts:
+        candidates.append(np.clip(np.asarray(initial_theta, dtype=float).ravel(), -1, 1))
+    if structure.n_states == 0:
+        candidates.append(np.zeros(structure.n_params))
+    candidates += list(missed)
+    found, done = list(starts), []
+    budget = n_starts - len(starts) + _EXTRA_ATTEMPTS
+    for th in candidates[:budget]:
+        if len(found) >= n_starts:
+            break
+        result = stabilise(plants, structure, th, sigma)
+        done.append(result)
+        if result.met and _feasible(plants, structure, result.theta, sigma):
+            found.append(result.theta)
+    return found, done
+
+
+def _no_stabilising_point(plants, structure, sigma, best: Stabilisation, attempts, drawn):
+    """The error when the best point found leaves some model unstable: the speed that
+    resists and every model's spectral radius there."""
+    worst = int(np.argmax(best.shortfalls_1_s - sigma))
+    radii = ", ".join(
+        f"{p.speed_m_s:g} m/s {r:.5f}" for p, r in zip(plants, best.spectral_radii, strict=True)
+    )
+    return NoStabilisingPointError(
+        f"synthesis: no parameters in the box stabilise every design model ({drawn} seeded "
+        f"samples, then the stabilisation phase from {attempts} starts): "
+        f"{plants[worst].speed_m_s:g} m/s resists, spectral radius "
+        f"{best.spectral_radii[worst]:.5f} at the best point found (per model: {radii}); "
+        f"widen gain_bounds (now {list(structure.gain_bounds)}), add sensors or drop that speed"
+    )
+
+
+def _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0) -> SynthesisResult:
+    """No start meets the decay rate: the best point of the stabilisation phase (lowest
+    worst shortfall, no worse than the open loop), flagged, when it stabilises every model;
+    else :class:`NoStabilisingPointError`."""
+    best = min(stabilisations, key=lambda r: float(np.max(r.shortfalls_1_s)), default=None)
+    zero = np.zeros(structure.n_params)
+    if best is None or np.max(decay_shortfalls(plants, structure, zero, sigma)) < np.max(
+        best.shortfalls_1_s
+    ):
+        best = stabilise(plants, structure, zero, sigma, rounds=0)
+    if not best.stable:
+        raise _no_stabilising_point(plants, structure, sigma, best, len(stabilisations), drawn)
+    theta = best.theta
     h2, radii = _h2_and_radius(plants, structure, theta)
-    worst = int(np.argmax([math.log(r) / p.dt_s for r, p in zip(radii, plants, strict=True)]))
+    worst = int(np.argmax(best.shortfalls_1_s))
     return SynthesisResult(
         structure=structure,
         theta=theta,
@@ -922,8 +990,9 @@ def _infeasible_result(plants, structure, sigma, seed, drawn, t0) -> SynthesisRe
             "starts": 0,
             "samples": drawn,
             "required_decay_rate_1_s": sigma,
-            "best_decay_rate_1_s": reached,
+            "best_decay_rate_1_s": float(sigma - np.max(best.shortfalls_1_s)),
             "worst_speed_m_s": float(plants[worst].speed_m_s),
+            "stabilisation": [r.to_json() for r in stabilisations],
         },
     )
 
@@ -1007,19 +1076,28 @@ def synthesize(
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
     zeta = float(damping_ratio)
-    starts_theta, drawn = _draw_starts(
+    _check_fixed_modes(plants, sigma)
+    starts_theta, drawn, missed = _draw_starts(
         plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples
     )
+    stabilisations = []
+    if len(starts_theta) < n_starts:
+        starts_theta, stabilisations = _stabilised_starts(
+            plants, structure, sigma, starts_theta, initial_theta, missed, n_starts
+        )
+        stabilised = [r.theta for r in stabilisations]
     if not starts_theta:
-        # nothing in the box meets the decay rate: the least unstable law is returned,
-        # flagged, so the design certifies it and says why (never a bare stop)
-        return _infeasible_result(plants, structure, sigma, seed, drawn, t0)
+        # nothing meets the decay rate: the least unstable law is returned, flagged, so the
+        # design certifies it and says why; none that stabilises every model: an error
+        return _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0)
     nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
     solver = _ipopt(nlp, max_iter)
     problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
     records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
     for th0 in starts_theta:
         record, th, f, decay_th, decay_f = _run_start(solver, problem, th0)
+        if stabilisations:
+            record["stabilised"] = any(th0 is t for t in stabilised)
         records.append(record)
         if decay_f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
             fallback, fallback_f = decay_th, decay_f
@@ -1053,5 +1131,5 @@ def synthesize(
         seconds=time.perf_counter() - t0,
         damping_met=damping_met,
         margins_met=margins_met,
-        solver=_solver_summary(records, best),
+        solver=_solver_summary(records, best, stabilisations),
     )
