@@ -32,6 +32,13 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 - **Multi-start**: seeded uniform samples of the box, kept when every model's loop meets
   the decay rate (exact eigenvalues of the reduced loops); each start initialises
   ``L_i = chol(P_i)`` from SciPy's Lyapunov solution. IPOPT (MUMPS) with box bounds.
+- **From any start** (issue 22 item 2): when the samples give fewer than ``n_starts``, the
+  stabilisation phase (:func:`aeroservo.design.stabilise.stabilise`: the worst decay
+  shortfall over the models minimised through a Kreisselmeier-Steinhauser surrogate with
+  exact eigenvalue sensitivities) drives infeasible starts -- the open loop for a static
+  structure, then the missed samples in seeded order -- into the decay circle, and IPOPT
+  starts from there. Before any of it, a plant mode outside the decay circle that the
+  aileron cannot move or the sensors cannot see (PBH) is refused with a one-line error.
 - **Damping ratio** (optional, ``damping_ratio``): every complex pole of every reduced loop
   with damping ``>= zeta``, enforced after IPOPT by an exact-eigenvalue search per start
   (:func:`_damping_stage`; why not a Lyapunov form: there); unreachable, the decay-rate
@@ -43,10 +50,12 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
   the solve's own Gramian proves the decay rate); ``SynthesisResult.converged``,
   ``.failure`` and ``.requirement_row()`` say whether the returned parameters come from a
   converged solve. A failed solve is reported, never a stop: an end point that misses the
-  decay rate gives way to its (feasible) start, and when no sample of the box meets the
-  decay rate the least unstable law (fastest worst decay, Nelder-Mead from the best
-  sample) is returned flagged ``"no feasible start"``, so the design certifies it and says
-  why. :func:`evaluate_objective` is that NumPy
+  decay rate gives way to its (feasible) start, and when neither the samples nor the
+  stabilisation phase meet the decay rate the least unstable law (the phase's best point)
+  is returned flagged ``"no feasible start"``, so the design certifies it and says why --
+  unless that law leaves a model unstable: then
+  :class:`aeroservo.design.stabilise.NoStabilisingPointError` names the speed that resists
+  and every model's spectral radius. :func:`evaluate_objective` is that NumPy
   evaluation, the reference of the grid-search test.
 - **Margins** (optional, ``margins = (gain_margin_db, phase_margin_deg)``): the margins are
   not in the NLP (a loop's margin is not smooth in the gains), but the starts end at

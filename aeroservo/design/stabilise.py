@@ -146,26 +146,21 @@ class Stabilisation:
 
         Examples
         --------
+        Stable (radii below 1) but one model 0.2 1/s short of the decay rate:
+
         >>> import numpy as np
         >>> from aeroservo.design.stabilise import Stabilisation
-        >>> Stabilisation(np.zeros(1), np.zeros(1), np.array([-0.1, 0.2]), np.ones(2),
-        ...               0.2, 1, 0.0).met
-        False
+        >>> found = Stabilisation(np.zeros(1), np.zeros(1), np.array([-0.1, 0.2]),
+        ...                       np.array([0.99, 0.999]), 0.2, 1, 0.0)
+        >>> found.met, found.stable
+        (False, True)
         """
         return bool(np.max(self.shortfalls_1_s) < 0.0)
 
     @property
     def stable(self) -> bool:
-        """Every model's loop is stable at ``theta`` (spectral radius below 1).
-
-        Examples
-        --------
-        >>> import numpy as np
-        >>> from aeroservo.design.stabilise import Stabilisation
-        >>> Stabilisation(np.zeros(1), np.zeros(1), np.array([0.1]), np.array([0.999]),
-        ...               0.1, 1, 0.0).stable
-        True
-        """
+        """Every model's loop is stable at ``theta`` (spectral radius below 1; example:
+        :attr:`met`)."""
         return bool(np.max(self.spectral_radii) < 1.0)
 
     def to_json(self) -> dict:
@@ -202,12 +197,8 @@ def decay_shortfalls(plants, structure, theta, decay_rate_1_s: float = 0.0) -> n
 
     Parameters
     ----------
-    plants : sequence of DesignPlant
-    structure : ControllerStructure
-    theta : array_like, shape (n_params,)
-        Scaled parameters.
-    decay_rate_1_s : float
-        ``sigma`` [1/s].
+    plants, structure, theta, decay_rate_1_s
+        As :func:`aeroservo.design.output_feedback.evaluate_objective`'s.
 
     Returns
     -------
