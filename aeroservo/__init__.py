@@ -110,6 +110,7 @@ _EXPORTS: dict[str, str] = {
     "free_fit": "aeroservo.verify.fit",
     "DemoResult": "aeroservo.demo",
     "run_demo": "aeroservo.demo",
+    "compile_kernels": "aeroservo.kernels",
     "VerificationResult": "aeroservo.verify.runs",
     "ClearanceResult": "aeroservo.verify.clearance",
     "clear_controller": "aeroservo.verify.clearance",
@@ -198,6 +199,7 @@ __all__ = [
     "clear_controller",
     "close_loop",
     "closed_loop_matrix",
+    "compile_kernels",
     "damping_ratio",
     "design_controller",
     "design_verdict",
@@ -328,6 +330,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
         plot_wing_gain_locus,
         plot_wing_speed_locus,
     )
+    from aeroservo.kernels import compile_kernels
     from aeroservo.linear import (
         LinearModel,
         SimIdResult,

@@ -80,7 +80,7 @@ LAYERS: dict[str, set[str]] = {
     "demo": {*_ANALYSES, "design", "workflows", "verify", "report", "sweeps", "figures"}
     | {"recording"},
     "aeroservo": {*_ANALYSES, "figures", "design", "workflows", "verify", "report", "sweeps"}
-    | {"demo"},
+    | {"demo", "kernels"},
 }
 LAYERS["cli"] = set(LAYERS) - {"cli", "aeroservo"}
 

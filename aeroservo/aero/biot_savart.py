@@ -360,7 +360,8 @@ _SEGMENTS = (_V, _V, _V, _V, _V, _V)
 _CORE = (int64, float64, boolean)
 _GRID = (_V, _V, _V, int64[:, ::1], _V, _V, int64, boolean)
 #: The cached kernels and the argument types the public functions call them with (one
-#: signature each): ``aeroservo compile`` compiles these ahead (:mod:`aeroservo.cli.compile_cmd`).
+#: signature each): ``aeroservo compile`` compiles these ahead
+#: (:func:`aeroservo.kernels.compile_kernels`).
 KERNELS = {
     "induced_velocity_parallel": (_induced_velocity_kernel, ((*_POINTS, *_SEGMENTS, _V, *_CORE),)),
     "induced_velocity_serial": (_induced_velocity_serial, ((*_POINTS, *_SEGMENTS, _V, *_CORE),)),

@@ -639,7 +639,8 @@ _I1, _I2 = int64[::1], int64[:, ::1]
 #: ``(center, rho2, coef, s_gl, s_g, lmax, child, off, seg)`` as :func:`wake_velocity` passes it.
 _TREE = types.Tuple((_F2, _F1, _F3, _F1, _F1, _F1, _I2, _I1, _F2))
 #: The cached kernels and the argument types :func:`wake_velocity` calls them with (one
-#: signature each): ``aeroservo compile`` compiles these ahead (:mod:`aeroservo.cli.compile_cmd`).
+#: signature each): ``aeroservo compile`` compiles these ahead
+#: (:func:`aeroservo.kernels.compile_kernels`).
 KERNELS = {
     "build_tree": (_build_tree, ((_F3, int64),)),
     "leaf_segments": (_leaf_segments, ((_F3, _F2, _I2, _I2, float64),)),

@@ -82,7 +82,7 @@ def _shifted_back_substitution(T, Bt, Ct, z):  # pragma: no cover - compiled
 
 _C2 = numba.complex128[:, ::1]
 #: The cached kernel and the argument types :class:`SchurResponse` calls it with (one
-#: signature): ``aeroservo compile`` compiles it ahead (:mod:`aeroservo.cli.compile_cmd`).
+#: signature): ``aeroservo compile`` compiles it ahead (:func:`aeroservo.kernels.compile_kernels`).
 KERNELS = {
     "shifted_back_substitution": (
         _shifted_back_substitution,
