@@ -54,6 +54,7 @@ MODULES = (
     "aeroservo.verify.checks",
     "aeroservo.verify.clearance",
     "aeroservo.verify.fit",
+    "aeroservo.verify.ladder",
     "aeroservo.verify.laws",
     "aeroservo.verify.locus",
     "aeroservo.verify.point",
