@@ -165,8 +165,32 @@ class GustLadder:
     linearity_tolerance: float
     seconds: float
 
+    @property
+    def failures(self) -> list[str]:
+        """The requirement "linear to the design gust" per gradient that departs, named with
+        the amplitude and the reason (empty: every gradient linear to its largest amplitude).
+        """
+        return [
+            f"gust ladder linear to the design gust (H = {x['gradient_m']:g} m): "
+            f"{x['departure']} at {x['first_departure_fraction']:g} U_ds"
+            + (
+                f" (linear up to {x['linear_up_to_fraction']:g} U_ds)"
+                if x["linear_up_to_fraction"] is not None
+                else " (already at the smallest amplitude)"
+            )
+            for x in self.limits
+            if x["first_departure_fraction"] is not None
+        ]
+
+    @property
+    def passed(self) -> bool:
+        """Every gradient linear, within the surface's limits, to its largest amplitude."""
+        return not self.failures
+
     def to_json(self) -> dict:
         return {
+            "passed": self.passed,
+            "failures": self.failures,
             "speed_m_s": self.speed_m_s,
             "rows": [dict(r) for r in self.rows],
             "limits": [dict(x) for x in self.limits],

@@ -102,6 +102,11 @@ def test_ladder_superposition_and_saturation(coarse_case):
     assert limit["linear_up_to_fraction"] == 0.03
     assert limit["first_departure_fraction"] == 1.0
     assert limit["departure"] == "deflection limit"
+    assert not ladder.passed
+    assert ladder.failures == [
+        "gust ladder linear to the design gust (H = 9 m): deflection limit at 1 U_ds "
+        "(linear up to 0.03 U_ds)"
+    ]
     assert gust_ladder_png(ladder)[:4] == b"\x89PNG"
     js = ladder.to_json()
     assert js["rows"][0]["gradient_m"] == 9.0 and len(js["limits"]) == 1
