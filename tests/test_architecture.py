@@ -80,7 +80,7 @@ LAYERS: dict[str, set[str]] = {
     "demo": {*_ANALYSES, "design", "workflows", "verify", "report", "sweeps", "figures"}
     | {"recording"},
     "aeroservo": {*_ANALYSES, "figures", "design", "workflows", "verify", "report", "sweeps"}
-    | {"demo"},
+    | {"demo", "kernels"},
 }
 LAYERS["cli"] = set(LAYERS) - {"cli", "aeroservo"}
 
@@ -102,6 +102,7 @@ KNOWN_CYCLES: set[tuple[str, ...]] = set()
 #: ``(file, function)`` that write a file directly, each with its reason (not a result file).
 KNOWN_DIRECT_WRITES: dict[tuple[str, str], str] = {
     ("aeroservo/report/figures.py", "_png"): "savefig into an in-memory buffer (io.BytesIO)",
+    ("aeroservo/verify/ladder.py", "gust_ladder_png"): "savefig into an in-memory buffer",
     ("aeroservo/report/browser.py", "check_in_browser"): "a probe copy in a temporary folder",
 }
 
