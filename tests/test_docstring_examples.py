@@ -53,6 +53,7 @@ MODULES = (
     "aeroservo.demo",
     "aeroservo.verify.checks",
     "aeroservo.verify.clearance",
+    "aeroservo.verify.envelope",
     "aeroservo.verify.fit",
     "aeroservo.verify.laws",
     "aeroservo.verify.locus",

@@ -37,7 +37,9 @@ def design(
 ) -> None:
     """Optimise the spec's controller over its design speeds [m/s] and certify it on the
     full-order linear models: damping ratios, spectral radius, gain margin [dB], phase
-    margin [deg] and disk margins at the actuator input, pass/fail per requirement."""
+    margin [deg] and disk margins at the actuator input, pass/fail per requirement. Exit
+    status 0 when the verdict is PASS, 1 when it is FAIL (the controller file is still
+    written), 2 on bad input."""
     from aeroservo.workflows.design import design_controller
 
     check_out_folder(out)
@@ -57,6 +59,8 @@ def design(
         save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())
         payload["controller_file"] = str(out)
     emit_or_show(payload, as_json, lambda payload: _show(payload, result.notes))
+    if str(payload.get("verdict") or "").startswith("FAIL"):
+        raise SystemExit(1)  # the files are written; exit status 1: a requirement not met
 
 
 def _show(payload: dict, notes) -> None:

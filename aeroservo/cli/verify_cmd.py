@@ -25,7 +25,17 @@ VerifySpeedsOpt = opt.option(
     str | None,
     "--speeds",
     "Verification speeds, comma list or start:stop:step [m/s]. Default: the design's (its "
-    "spec's ratios x the wing's flutter speed, in the controller file), else 100,125,150.",
+    "spec's ratios x the wing's flutter speed, in the controller file), else the default "
+    "spec's ratios (1.23, 1.54, 1.85) x the wing's p-k flutter estimate.",
+)
+EnvelopeOpt = opt.option(
+    str | None,
+    "--envelope",
+    "Certify the full-order linear closed loops continuously over VMIN:VMAX [m/s] ('auto': "
+    "the design range widened 15 % above, CS 25.629, divergence-bounded).",
+)
+EnvelopeOnlyOpt = opt.option(
+    bool, "--envelope-only", "With --envelope: the envelope certificate only, no marches."
 )
 KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
 GustSpeedOpt = opt.option(
@@ -76,6 +86,8 @@ def verify(
     scheduler: MarchSchedulerOpt = None,
     rerun: opt.RerunOpt = None,
     no_screenshot: NoScreenshotOpt = False,
+    envelope: EnvelopeOpt = None,
+    envelope_only: EnvelopeOnlyOpt = False,
     *,
     as_json: bool = False,
 ) -> None:
@@ -83,9 +95,12 @@ def verify(
 
     At each speed: kick runs closed and open loop (damping fitted from the march beside the
     linear closed-loop eigenvalue), optional gust runs, aileron limits active; pass/fail per
-    requirement. Writes the report itself: DIR/report.html, DIR/report.json,
-    DIR/report_screenshot.png and one netCDF file per run. Exit status 0 whether or not the
-    runs pass (see 'all_passed'); 2 on bad input.
+    requirement. With --envelope, first the envelope certificate (docs/verification.md):
+    absolute and robust flutter speeds, the minimum damping curve, margins worst over the
+    envelope. Writes the report itself: DIR/report.html, DIR/report.json,
+    DIR/report_screenshot.png and one netCDF file per run. Exit status 0 when every
+    requirement is met, 1 when one is not (the report and JSON are still written), 2 on bad
+    input.
     """
     from aeroservo.aeroelastic.flutter import parse_speeds
     from aeroservo.config import case_to_toml
@@ -94,23 +109,34 @@ def verify(
     from aeroservo.verify import GustCase, verification_report, verify_controller
 
     check_alpha_or_trim(alpha_deg, trim_lift_N)
+    if envelope_only and envelope is None:
+        raise CaseError("--envelope-only needs --envelope VMIN:VMAX (or auto)")
+    if not controller_file.is_file():
+        raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
+    wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
-    if speeds is None:
-        speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s", [100, 125, 150]))
     if require_decay_to is None:
         require_decay_to = design.get("require_decay_m_s")
     if alpha_deg is None and trim_lift_N is None:
         alpha_deg, trim_lift_N = design.get("alpha_deg"), design.get("trim_lift_N")
-    if alpha_deg is None and trim_lift_N is None:
-        alpha_deg = 1.2
+    if alpha_deg is None and trim_lift_N is None:  # the case's own trim (no thesis angle)
+        from aeroservo.design.spec import Trim
+
+        trim = Trim().for_case(wing)
+        alpha_deg, trim_lift_N = trim.alpha_deg, trim.lift_N
+    env_payload = None
+    if envelope is not None:
+        env_payload = _envelope(wing, controller_file, envelope, alpha_deg, trim_lift_N)
+        if envelope_only:
+            _finish_envelope_only(env_payload, out, as_json, getattr(wing, "name", ""))
+            return
+    if speeds is None:
+        speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s") or _wing_speeds(wing))
     if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
         raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
     values = _speeds(speeds, parse_speeds)
     scales = _scales(locus_scales)
     executor = executor_options(workers, scheduler)
-    if not controller_file.is_file():
-        raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
-    wing = case.load()
     law = load_controller(controller_file, case=case_to_toml(wing))
     gusts = ()
     if gust_speed is not None:
@@ -161,23 +187,132 @@ def verify(
                     progress=lambda name, k, n: bar.update(task, completed=k, description=name),
                     **kwargs,
                 )
-    report = verification_report(result, controller=law)
+    report = verification_report(
+        result, controller=law, envelope=None if env_payload is None else env_payload["cert"]
+    )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
     payload["report_html"] = str(files.html)
     payload["report_json"] = str(files.json)
+    failures = [r["name"] for r in payload["runs"] if not r["passed"]]
+    passed = bool(payload["all_passed"])
+    if env_payload is not None:
+        summary = env_payload["summary"]
+        payload |= {k: summary[k] for k in ("envelope", "margins")}
+        failures = summary["failures"] + failures
+        passed = passed and summary["passed"]
+    payload["passed"], payload["failures"] = passed, failures
     if as_json:
         emit_json(payload)
-        return
-    for r in payload["runs"]:
-        zl, zn = r["linear_damping_ratio"], r["nonlinear_damping_ratio"]
-        typer.echo(
-            f"{r['name']:>28}: zeta linear {_f(zl)} march {_f(zn)}, "
-            f"aileron {r['max_aileron_deg']:.2f} deg, {r['max_aileron_rate_deg_s']:.1f} deg/s: "
-            f"{'PASS' if r['passed'] else 'FAIL'}"
-            + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
+    else:
+        if env_payload is not None:
+            _show_envelope(env_payload["summary"])
+        for r in payload["runs"]:
+            zl, zn = r["linear_damping_ratio"], r["nonlinear_damping_ratio"]
+            typer.echo(
+                f"{r['name']:>28}: zeta linear {_f(zl)} march {_f(zn)}, "
+                f"aileron {r['max_aileron_deg']:.2f} deg, {r['max_aileron_rate_deg_s']:.1f} "
+                f"deg/s: {'PASS' if r['passed'] else 'FAIL'}"
+                + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
+            )
+        typer.echo(f"passed: {passed}; report {files.html}")
+    if not passed:
+        raise SystemExit(1)
+
+
+def _wing_speeds(wing) -> list[float]:
+    """The default spec's verification ratios x the wing's p-k flutter estimate, cut to the
+    divergence-bounded limit."""
+    from aeroservo.design.spec import parse_spec
+    from aeroservo.workflows.envelope import cut_speeds, speed_limit, wing_estimate
+
+    spec, est = parse_spec({}), wing_estimate(wing)
+    if est.pk_flutter_speed_m_s is None:
+        raise CaseError(
+            "--speeds: the wing's p-k estimate finds no flutter below divergence and the "
+            "controller file has no design record: give --speeds [m/s]"
         )
-    typer.echo(f"all passed: {payload['all_passed']}; report {files.html}")
+    asked = [round(r * est.pk_flutter_speed_m_s, 1) for r in spec.verification_flutter_ratios]
+    limit = speed_limit(spec, est.divergence_speed_m_s)
+    return cut_speeds(asked, limit, "verification speeds", "verification_flutter_ratios")[0] or [
+        limit
+    ]
+
+
+def _envelope(wing, controller_file: Path, text: str, alpha_deg, trim_lift_N) -> dict:
+    """``--envelope``: the certificate and its JSON summary (the per-point rows left out)."""
+    from aeroservo.config import case_to_toml
+    from aeroservo.controllers import load_controller, read_controller_file
+    from aeroservo.design.spec import Trim
+    from aeroservo.verify.envelope import certify_envelope, envelope_defaults
+
+    auto = text.strip().lower() == "auto"
+    lo, hi = (None, None) if auto else _envelope_range(text)
+    record = read_controller_file(controller_file).design or {}
+    law = load_controller(controller_file, case=case_to_toml(wing))
+    defaults = envelope_defaults(wing, record)
+    if auto:
+        lo, hi = defaults["v_min_m_s"], defaults["v_max_m_s"]
+    trim = Trim(lift_N=trim_lift_N) if trim_lift_N is not None else Trim(alpha_deg=alpha_deg)
+    cert = certify_envelope(
+        wing,
+        law,
+        lo,
+        hi,
+        design_speeds_m_s=defaults["design_speeds_m_s"],
+        requirements=defaults["requirements"],
+        trim=trim,
+    )
+    summary = cert.to_json()
+    summary.pop("points")
+    summary["notes"] = list(defaults["notes"]) + summary["notes"]
+    return {"cert": cert, "summary": summary, "law": law}
+
+
+def _envelope_range(text: str) -> tuple[float, float]:
+    parts = text.split(":")
+    try:
+        lo, hi = (float(p) for p in parts)
+    except ValueError:
+        raise CaseError(
+            f"--envelope = {text!r}: give VMIN:VMAX [m/s] (e.g. 60:150) or auto"
+        ) from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise CaseError(f"--envelope = {text!r}: need finite speeds 0 < VMIN < VMAX [m/s]")
+    return lo, hi
+
+
+def _finish_envelope_only(env_payload: dict, out: Path, as_json: bool, case_name: str) -> None:
+    from aeroservo.report import write_report
+    from aeroservo.verify import envelope_report
+
+    files = write_report(
+        envelope_report(env_payload["cert"], controller=env_payload["law"], case_name=case_name),
+        out,
+        screenshot=False,
+    )
+    payload = dict(env_payload["summary"])
+    payload["report_html"], payload["report_json"] = str(files.html), str(files.json)
+    if as_json:
+        emit_json(payload)
+    else:
+        _show_envelope(payload)
+        typer.echo(f"passed: {payload['passed']}; report {files.html}")
+    if not payload["passed"]:
+        raise SystemExit(1)
+
+
+def _show_envelope(summary: dict) -> None:
+    env, m = summary["envelope"], summary["margins"]
+    typer.echo(
+        f"envelope {env['v_min_m_s']:.1f}..{env['v_max_m_s']:.1f} m/s, "
+        f"{len(env['speeds_m_s'])} points: absolute flutter "
+        f"{env['absolute_flutter_speed_m_s']}, robust flutter {env['robust_flutter_speed_m_s']} "
+        f"m/s; worst GM {m['gain_margin_db']} dB, PM {m['phase_margin_deg']} deg, |S| peak "
+        f"{m['sensitivity_peak_db']} dB"
+    )
+    for failure in summary["failures"]:
+        typer.echo(f"  FAIL {failure}")
 
 
 def _design_defaults(path: Path) -> dict:

@@ -15,8 +15,10 @@ from matplotlib.figure import Figure
 
 from aeroservo.report.model import (
     ActuatorUsage,
+    EnvelopeCurve,
     FlutterBranches,
     GustRMS,
+    LoopResponse,
     MarginsVsSpeed,
     RootLocusData,
     VerificationRun,
@@ -25,8 +27,10 @@ from aeroservo.report.model import (
 
 __all__ = [
     "actuator_figure",
+    "envelope_figure",
     "flutter_figure",
     "gust_rms_figure",
+    "loop_figure",
     "margins_figure",
     "png_size",
     "root_locus_figure",
@@ -350,4 +354,128 @@ def actuator_figure(actuator: ActuatorUsage) -> bytes:
         ax.set_title(f"aileron {what} ({limit})", fontsize=10)
     axes[0, 0].set_yticks(y, list(actuator.runs), fontsize=8)
     axes[0, 0].invert_yaxis()
+    return _png(fig)
+
+
+def envelope_figure(curve: EnvelopeCurve) -> bytes:
+    """The every-mode minimum damping ratio versus speed, the requirement dotted, design
+    points and band edges marked, the absolute and robust flutter speeds drawn.
+
+    Examples
+    --------
+    >>> from aeroservo.report.figures import envelope_figure, png_size
+    >>> from aeroservo.report.model import EnvelopeCurve
+    >>> curve = EnvelopeCurve([60.0, 90.0, 120.0], [0.05, 0.03, -0.01], 0.015, [60.0], [100.0],
+    ...                       110.0, 95.0)
+    >>> png_size(envelope_figure(curve))[0] > 0
+    True
+    """
+    fig, axes = _figure(3.6)
+    ax = axes[0, 0]
+    v, zeta = curve.speeds_m_s, curve.min_damping_ratio
+    ax.plot(v, zeta, ".-", color="#1565c0", markersize=4, label="minimum damping (every mode)")
+    if curve.required_damping_ratio is not None:
+        ax.axhline(curve.required_damping_ratio, color=_LIMIT, linestyle=":", label="required")
+    ax.axhline(0.0, color="0.4", linewidth=0.8)
+    for k, d in enumerate(curve.design_speeds_m_s):
+        ax.axvline(
+            d,
+            color="#2e7d32",
+            linestyle="--",
+            linewidth=0.8,
+            label="design point" if k == 0 else None,
+        )
+    for k, e in enumerate(curve.band_edges_m_s):
+        ax.axvline(
+            e, color="#6a1b9a", linestyle="-.", linewidth=1.0, label="band edge" if k == 0 else None
+        )
+    for speed, name, colour in (
+        (curve.absolute_flutter_speed_m_s, "absolute flutter", _FAIL),
+        (curve.robust_flutter_speed_m_s, "robust flutter", "#ef6c00"),
+    ):
+        if speed is not None:
+            ax.axvline(speed, color=colour, linewidth=1.6, label=f"{name} {speed:.1f} m/s")
+    ax.set_xlabel("speed V [m/s]")
+    ax.set_ylabel("minimum damping ratio ζ [1]")
+    ax.set_title("Envelope: full-order closed loops", fontsize=10)
+    fig.legend(loc="outside right center", fontsize=8, frameon=False)
+    return _png(fig)
+
+
+def _disk_circle(alpha: float):
+    """The balanced disk's circle in the Nyquist plane (real-axis ends -(2 +- a)/(2 -+ a))."""
+    if not (alpha is not None and 0 < alpha < 2):
+        return None
+    x1, x2 = -(2 + alpha) / (2 - alpha), -(2 - alpha) / (2 + alpha)
+    t = np.linspace(0, 2 * math.pi, 200)
+    c, r = 0.5 * (x1 + x2), 0.5 * abs(x1 - x2)
+    return c + r * np.cos(t), r * np.sin(t)
+
+
+def loop_figure(loop: LoopResponse) -> bytes:
+    """The loop at the actuator: Bode (magnitude, phase), Nyquist with the critical point and
+    the balanced disk, Nichols with the margin exclusion zone around (-180 deg, 0 dB).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.report.figures import loop_figure, png_size
+    >>> from aeroservo.report.model import LoopResponse
+    >>> w = np.logspace(-1, 2, 50)
+    >>> L = 2.0 / (1j * w / 10 + 1) ** 3
+    >>> png_size(loop_figure(LoopResponse(100.0, w, L.real, L.imag, 0.8, 6.0, 45.0)))[0] > 0
+    True
+    """
+    fig, axes = _figure(7.0, ncols=2, nrows=2)
+    w = loop.omega_rad_s
+    L = loop.loop_real + 1j * loop.loop_imag
+    keep = w > 0
+    with np.errstate(divide="ignore"):
+        mag_db = 20 * np.log10(np.abs(L))
+    phase = np.degrees(np.unwrap(np.angle(L)))
+    phase -= 360.0 * np.ceil((phase[keep][0] if keep.any() else 0.0) / 360.0)
+    ax = axes[0, 0]
+    ax.semilogx(w[keep], mag_db[keep], color="#1565c0")
+    ax.axhline(0.0, color="0.4", linewidth=0.8)
+    ax.set_ylabel("|L| [dB]")
+    ax.set_title(f"Bode, loop at the actuator, {loop.speed_m_s:.1f} m/s", fontsize=10)
+    ax = axes[1, 0]
+    ax.semilogx(w[keep], phase[keep], color="#1565c0")
+    ax.set_xlabel("frequency ω [rad/s]")
+    ax.set_ylabel("arg L [deg]")
+    ax = axes[0, 1]
+    ax.plot(L.real, L.imag, color="#1565c0", label="L(e^{jωΔt})")
+    ax.plot(L.real, -L.imag, color="#1565c0", alpha=0.35, linewidth=0.8)
+    ax.plot([-1.0], [0.0], "x", color=_FAIL, markersize=9, label="critical point -1")
+    circle = _disk_circle(loop.disk_margin)
+    if circle is not None:
+        ax.plot(*circle, color="#6a1b9a", linestyle="--", label=f"disk α = {loop.disk_margin:.3g}")
+    span = max(2.5, min(10.0, float(np.nanmax(np.abs(L))) * 1.05))
+    ax.set_xlim(-span, span)
+    ax.set_ylim(-span, span)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("Re L [1]")
+    ax.set_ylabel("Im L [1]")
+    ax.set_title("Nyquist", fontsize=10)
+    ax.legend(fontsize=7, frameon=False, loc="upper right")
+    ax = axes[1, 1]
+    ax.plot(phase[keep], mag_db[keep], color="#1565c0")
+    gm, pm = loop.required_gain_margin_db, loop.required_phase_margin_deg
+    for centre in sorted({-180.0 + 360.0 * k for k in range(-3, 2)}):
+        if gm is not None and pm is not None:
+            ax.fill(
+                [centre - pm, centre + pm, centre + pm, centre - pm],
+                [-gm, -gm, gm, gm],
+                color=_FAIL,
+                alpha=0.15,
+                linewidth=0,
+            )
+        ax.plot([centre], [0.0], "x", color=_FAIL)
+    finite = phase[keep][np.isfinite(mag_db[keep])]
+    if finite.size:
+        ax.set_xlim(min(-360.0, finite.min() - 10), max(0.0, finite.max() + 10))
+    ax.set_ylim(-40.0, 40.0)
+    ax.set_xlabel("arg L [deg]")
+    ax.set_ylabel("|L| [dB]")
+    ax.set_title("Nichols, margin exclusion zone shaded", fontsize=10)
     return _png(fig)

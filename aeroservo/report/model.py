@@ -35,8 +35,10 @@ from aeroservo.errors import AeroservoError
 __all__ = [
     "ActuatorUsage",
     "ControllerSummary",
+    "EnvelopeCurve",
     "FlutterBranches",
     "GustRMS",
+    "LoopResponse",
     "MarginsVsSpeed",
     "PlantSummary",
     "Reduction",
@@ -626,6 +628,83 @@ class MarginsVsSpeed:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
+class EnvelopeCurve:
+    """The envelope certificate's every-mode minimum damping ratio versus speed.
+
+    Attributes
+    ----------
+    speeds_m_s, min_damping_ratio : ndarray, shape (n_speeds,)
+        Certified speeds [m/s] and the minimum damping ratio there [1].
+    required_damping_ratio : float or None
+        Requirement line [1].
+    design_speeds_m_s, band_edges_m_s : ndarray
+        Marked on the figure [m/s].
+    absolute_flutter_speed_m_s, robust_flutter_speed_m_s : float or None
+        First instability, first margin shortfall [m/s] (None: none in the envelope).
+    """
+
+    speeds_m_s: Any
+    min_damping_ratio: Any
+    required_damping_ratio: float | None = None
+    design_speeds_m_s: Any = ()
+    band_edges_m_s: Any = ()
+    absolute_flutter_speed_m_s: float | None = None
+    robust_flutter_speed_m_s: float | None = None
+
+    def __post_init__(self):
+        v = _array(self, "speeds_m_s", ndim=1)
+        _array(self, "min_damping_ratio", ndim=1)
+        _shape(self, "min_damping_ratio", (v.size,), "(n_speeds,)")
+        _array(self, "design_speeds_m_s", ndim=1)
+        _array(self, "band_edges_m_s", ndim=1)
+        for name in (
+            "required_damping_ratio",
+            "absolute_flutter_speed_m_s",
+            "robust_flutter_speed_m_s",
+        ):
+            _float(self, name)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class LoopResponse:
+    """The loop broken at the actuator, ``L(e^{j omega dt})``, at one speed.
+
+    Attributes
+    ----------
+    speed_m_s : float
+    omega_rad_s : ndarray, shape (n,)
+        Increasing frequencies [rad/s].
+    loop_real, loop_imag : ndarray, shape (n,)
+        ``L`` (negative-feedback convention: closed loop ``1 + L``).
+    disk_margin : float or None
+        Balanced disk margin alpha [1] (its disk drawn on the Nyquist plot).
+    required_gain_margin_db, required_phase_margin_deg : float or None
+        The Nichols exclusion zone [dB], [deg].
+    """
+
+    speed_m_s: float
+    omega_rad_s: Any
+    loop_real: Any
+    loop_imag: Any
+    disk_margin: float | None = None
+    required_gain_margin_db: float | None = None
+    required_phase_margin_deg: float | None = None
+
+    def __post_init__(self):
+        w = _array(self, "omega_rad_s", ndim=1)
+        for name in ("loop_real", "loop_imag"):
+            _array(self, name, ndim=1)
+            _shape(self, name, (w.size,), "(n_omega,)")
+        for name in (
+            "speed_m_s",
+            "disk_margin",
+            "required_gain_margin_db",
+            "required_phase_margin_deg",
+        ):
+            _float(self, name)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class VerificationRun:
     """One nonlinear verification march beside the linear closed-loop prediction."""
 
@@ -832,6 +911,10 @@ class Report:
     root_loci: tuple = ()
     #: Stability margins versus speed.
     margins: MarginsVsSpeed | None = None
+    #: The envelope certificate's minimum damping curve.
+    envelope: EnvelopeCurve | None = None
+    #: The loop at the actuator (Bode, Nyquist, Nichols).
+    loop: LoopResponse | None = None
     #: Nonlinear verification marches, tuple of :class:`VerificationRun`.
     runs: tuple = ()
     #: Gust RMS comparisons, tuple of :class:`GustRMS`.
@@ -851,6 +934,8 @@ class Report:
         _optional(self, "open_loop_flutter", FlutterBranches)
         _optional(self, "closed_loop_flutter", FlutterBranches)
         _optional(self, "margins", MarginsVsSpeed)
+        _optional(self, "envelope", EnvelopeCurve)
+        _optional(self, "loop", LoopResponse)
         _optional(self, "actuator", ActuatorUsage)
         _tuple_of(self, "requirements", Requirement)
         _tuple_of(self, "root_loci", RootLocusData)

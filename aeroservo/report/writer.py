@@ -116,6 +116,8 @@ _SECTIONS = {
     "open_loop_flutter": model.FlutterBranches,
     "closed_loop_flutter": model.FlutterBranches,
     "margins": model.MarginsVsSpeed,
+    "envelope": model.EnvelopeCurve,
+    "loop": model.LoopResponse,
     "actuator": model.ActuatorUsage,
 }
 #: (class, field) holding a tuple of sections, and the class of each.
@@ -260,6 +262,10 @@ def _figures(report: Report) -> dict:
     figs["root_loci"] = [_img(figures.root_locus_figure(r)) for r in report.root_loci]
     if report.margins is not None:
         figs["margins"] = _img(figures.margins_figure(report.margins))
+    if report.envelope is not None:
+        figs["envelope"] = _img(figures.envelope_figure(report.envelope))
+    if report.loop is not None:
+        figs["loop"] = _img(figures.loop_figure(report.loop))
     figs["runs"] = [_img(figures.time_history_figure(r)) for r in report.runs]
     figs["gust_rms"] = [_img(figures.gust_rms_figure(g)) for g in report.gust_rms]
     if report.actuator is not None:
@@ -290,6 +296,14 @@ def _key_numbers(report: Report) -> list[tuple[str, str]]:
         out.append(("worst gain margin", f"{_num(_worst(m.gain_margin_db), 3)} dB"))
         out.append(("worst phase margin", f"{_num(_worst(m.phase_margin_deg), 3)} deg"))
         out.append(("worst disk margin α", _num(_worst(m.disk_margin), 3)))
+    if report.envelope is not None:
+        e = report.envelope
+        for label, speed in (
+            ("absolute closed-loop flutter speed", e.absolute_flutter_speed_m_s),
+            ("robust flutter speed", e.robust_flutter_speed_m_s),
+        ):
+            top = float(np.max(e.speeds_m_s)) if len(e.speeds_m_s) else math.nan
+            out.append((label, f"{_num(speed)} m/s" if speed is not None else f"> {_num(top)} m/s"))
     if report.runs:
         judged = [r for r in report.runs if r.passed is not None]
         n_ok = sum(r.passed for r in judged)

@@ -2,6 +2,12 @@
 and the clearance report built from it (docs/verification.md)."""
 
 from aeroservo.verify.checks import DAMPING_TOLERANCE
+from aeroservo.verify.envelope import (
+    EnvelopeCertificate,
+    EnvelopeRequirements,
+    certify_envelope,
+    envelope_defaults,
+)
 from aeroservo.verify.fit import (
     FreeFit,
     ModalFit,
@@ -21,6 +27,8 @@ from aeroservo.verify.point import trim_at_speed
 from aeroservo.verify.report import (
     controller_summary,
     design_sections,
+    envelope_report,
+    envelope_sections,
     gust_rms_tables,
     verification_report,
 )
@@ -39,6 +47,8 @@ from aeroservo.verify.task import VerifyTask, run_verify_task
 __all__ = [
     "DAMPING_TOLERANCE",
     "DEFAULT_SCALES",
+    "EnvelopeCertificate",
+    "EnvelopeRequirements",
     "GUST_SIGNALS",
     "HISTORY_SIGNALS",
     "FreeFit",
@@ -49,10 +59,14 @@ __all__ = [
     "VerificationResult",
     "VerifySettings",
     "VerifyTask",
+    "certify_envelope",
     "controller_summary",
     "design_sections",
     "designed_loop_locus",
     "designed_loop_root_loci",
+    "envelope_defaults",
+    "envelope_report",
+    "envelope_sections",
     "fit_predicted_modes",
     "free_fit",
     "gust_rms_tables",

@@ -17,7 +17,14 @@ import numpy as np
 from aeroservo.verify.results import GUST_SIGNALS
 from aeroservo.verify.stats import rms
 
-__all__ = ["controller_summary", "design_sections", "gust_rms_tables", "verification_report"]
+__all__ = [
+    "controller_summary",
+    "design_sections",
+    "envelope_report",
+    "envelope_sections",
+    "gust_rms_tables",
+    "verification_report",
+]
 
 
 def controller_summary(controller):
@@ -138,6 +145,7 @@ def verification_report(
     stage_seconds: dict | None = None,
     notes: tuple = (),
     extra_requirements: tuple = (),
+    envelope=None,
     **sections,
 ):
     """A :class:`aeroservo.report.Report` of a verification (and the sweeps given).
@@ -154,6 +162,9 @@ def verification_report(
     notes : tuple of str
     extra_requirements : tuple of Requirement
         E.g. the design's requirements, placed first.
+    envelope : EnvelopeCertificate, optional
+        Its curve, loop figures and requirement rows (:func:`envelope_sections`), after
+        ``extra_requirements``.
     **sections
         Further ``Report`` fields (``spec``, ``plant``, ``margins``, ``root_loci``).
 
@@ -188,6 +199,10 @@ def verification_report(
     closed = result.closed_loop_runs
     kick = [r for r in closed if r.nonlinear_damping_ratio is not None or "kick" in r.name]
     reqs = list(extra_requirements)
+    if envelope is not None:
+        env = envelope_sections(envelope)
+        reqs += list(env.pop("requirements"))
+        sections = {**env, **sections}
     # --- per requirement, the worst closed-loop run
     by_name: dict[str, list] = {}
     for r in closed:
@@ -367,3 +382,168 @@ def design_sections(design) -> dict:
         )
     out["extra_requirements"] = tuple(rows)
     return out
+
+
+def _envelope_rows(cert) -> list:
+    """The envelope certificate's requirement rows (worst over the envelope, where)."""
+    from aeroservo.report import requirement
+
+    req, worst = cert.requirements, cert.worst()
+    top = cert.v_max_m_s
+
+    def at(name):
+        v = worst[name][1]
+        return "" if not math.isfinite(v) else f"worst at {v:.1f} m/s"
+
+    absolute, robust = cert.absolute_flutter_speed_m_s, cert.robust_flutter_speed_m_s
+    rows = [
+        requirement(
+            "envelope: closed loop stable (absolute flutter speed)",
+            achieved=top if absolute is None else absolute,
+            required=top,
+            unit="m/s",
+            where=f"{len(cert.points)} speeds, {cert.v_min_m_s:.1f} to {top:.1f} m/s",
+            note="" if absolute is None else f"unstable from {absolute:.1f} m/s",
+        ),
+        requirement(
+            "envelope: margins met (robust flutter speed)",
+            achieved=top if robust is None else robust,
+            required=top,
+            unit="m/s",
+            note="" if robust is None else f"a margin short from {robust:.1f} m/s",
+        ),
+        requirement(
+            "envelope: eigenvalue and Nyquist counts agree",
+            achieved=float(all(p.certificate.stability_agrees for p in cert.points)),
+            required=1.0,
+            unit="",
+        ),
+        requirement(
+            "envelope: modes tracked continuously",
+            achieved=float(not cert.unresolved_m_s),
+            required=1.0,
+            unit="",
+            note="; ".join(f"{a:.2f}-{b:.2f} m/s" for a, b in cert.unresolved_m_s),
+        ),
+        requirement(
+            "envelope: min_damping_ratio",
+            achieved=worst["min_damping_ratio"][0],
+            required=req.min_damping_ratio,
+            unit="1",
+            where=at("min_damping_ratio"),
+        ),
+    ]
+    for name, key, required, unit, sense in (
+        ("gain_margin_db", "gain_margin_db", req.gain_margin_db, "dB", ">="),
+        ("phase_margin_deg", "phase_margin_deg", req.phase_margin_deg, "deg", ">="),
+        ("delay_margin_steps", "delay_margin_steps", req.delay_margin_steps, "steps", ">="),
+        ("sensitivity_peak_db", "sensitivity_peak_db", req.sensitivity_peak_db, "dB", "<="),
+    ):
+        value = worst[key][0]
+        rows.append(
+            requirement(
+                f"envelope: {name} (at the actuator)",
+                achieved=min(value, 1e9) if value > 0 else value,
+                required=required,
+                unit=unit,
+                sense=sense,
+                where=at(key),
+            )
+        )
+    return rows
+
+
+def envelope_sections(cert) -> dict:
+    """Report sections of an envelope certificate: ``envelope`` (the minimum damping
+    curve), ``loop`` (Bode, Nyquist, Nichols at the worst gain margin's speed) and its
+    ``requirements`` rows.
+
+    Parameters
+    ----------
+    cert : EnvelopeCertificate
+
+    Returns
+    -------
+    dict
+
+    Examples
+    --------
+    >>> from aeroservo.verify.envelope import EnvelopeCertificate, EnvelopeRequirements
+    >>> from aeroservo.verify.report import envelope_sections
+    >>> cert = EnvelopeCertificate(60.0, 90.0, (), EnvelopeRequirements(), 80.0, 75.0)
+    >>> out = envelope_sections(cert)
+    >>> out["envelope"].absolute_flutter_speed_m_s, out["requirements"][0].passed
+    (80.0, False)
+    """
+    from aeroservo.report import EnvelopeCurve, LoopResponse
+
+    req = cert.requirements
+    loop = None
+    if cert.loop is not None:
+        L = np.asarray(cert.loop["L"], dtype=complex)
+        loop = LoopResponse(
+            speed_m_s=float(cert.loop["speed_m_s"]),
+            omega_rad_s=np.asarray(cert.loop["omega_rad_s"], dtype=float),
+            loop_real=L.real,
+            loop_imag=L.imag,
+            disk_margin=float(cert.loop["disk_margin"]),
+            required_gain_margin_db=req.gain_margin_db,
+            required_phase_margin_deg=req.phase_margin_deg,
+        )
+    return {
+        "envelope": EnvelopeCurve(
+            speeds_m_s=cert.speeds_m_s,
+            min_damping_ratio=cert.min_damping_ratio,
+            required_damping_ratio=req.min_damping_ratio,
+            design_speeds_m_s=np.asarray(cert.design_speeds_m_s, dtype=float),
+            band_edges_m_s=np.asarray(cert.band_edges_m_s, dtype=float),
+            absolute_flutter_speed_m_s=cert.absolute_flutter_speed_m_s,
+            robust_flutter_speed_m_s=cert.robust_flutter_speed_m_s,
+        ),
+        "loop": loop,
+        "requirements": tuple(_envelope_rows(cert)),
+    }
+
+
+def envelope_report(cert, *, controller=None, case_name: str = "", notes: tuple = ()):
+    """A :class:`aeroservo.report.Report` of an envelope certificate alone.
+
+    Parameters
+    ----------
+    cert : EnvelopeCertificate
+    controller : Controller, optional
+    case_name : str
+    notes : tuple of str
+
+    Returns
+    -------
+    aeroservo.report.Report
+
+    Examples
+    --------
+    >>> from aeroservo.verify.envelope import EnvelopeCertificate, EnvelopeRequirements
+    >>> from aeroservo.verify.report import envelope_report
+    >>> envelope_report(EnvelopeCertificate(60.0, 90.0, (), EnvelopeRequirements(), 80.0,
+    ...                                     75.0)).verdict
+    'FAIL'
+    """
+    from aeroservo.report import Report
+
+    sections = envelope_sections(cert)
+    summary = (
+        f"Envelope certificate {cert.v_min_m_s:.1f} to {cert.v_max_m_s:.1f} m/s: "
+        f"{len(cert.points)} full-order linear closed loops, the law flown as the march "
+        f"flies it; {'PASS' if cert.passed else 'FAIL'}"
+        + ("" if cert.passed else f" ({', '.join(cert.failures)})")
+        + "."
+    )
+    return Report(
+        title=f"Envelope certificate, {case_name}" if case_name else "Envelope certificate",
+        case_name=case_name,
+        summary=summary,
+        controller=None if controller is None else controller_summary(controller),
+        requirements=sections.pop("requirements"),
+        stage_seconds={"envelope certificate": float(cert.seconds)},
+        notes=tuple(notes) + tuple(cert.notes),
+        **sections,
+    )
