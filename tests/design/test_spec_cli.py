@@ -140,8 +140,9 @@ def test_design_then_verify_with_no_speed_given(tmp_path, capsys, coarse_overrid
     out = tmp_path / "c.json"
     status = main(["design", "luton1991", *sets, "--spec", str(spec), "--out", str(out)])
     err = capsys.readouterr().err
-    assert status == 0, err[-2000:]
     record = json.loads(out.read_text())["design"]
+    passed = all(r["passed"] for r in record["results"]["requirements"])
+    assert status == (0 if passed else 1), err[-2000:]  # 1: verdict FAIL, file written
     results = record["results"]
     v_f = results["open_loop_flutter_speed_m_s"]
     # the design speeds: 0.739 and 1.3 x the wing's own flutter speed (to 0.1 m/s rounding)
@@ -172,8 +173,8 @@ def test_design_then_verify_with_no_speed_given(tmp_path, capsys, coarse_overrid
         ]
     )
     captured = capsys.readouterr()
-    assert status == 0, captured.err[-2000:]
     payload = json.loads(captured.out)
+    assert status == (0 if payload["passed"] else 1), captured.err[-2000:]
     assert [r["speed_m_s"] for r in payload["runs"]] == pytest.approx(
         results["verification_speeds_m_s"]
     )

@@ -30,7 +30,9 @@ import pytest
 from aeroservo import signals
 from aeroservo.controllers import SpeedBands, StaticOutputFeedback
 from aeroservo.design.certificate import frequency_grid
+from aeroservo.report import write_report
 from aeroservo.verify.envelope import EnvelopeRequirements, certify_envelope
+from aeroservo.verify.report import envelope_report
 
 DT = 0.005
 R = 0.9999
@@ -94,7 +96,7 @@ def _ramp(v):  # a(V): the loop gain grows linearly with speed
     return 0.3 + 0.004 * (v - 60.0)
 
 
-def test_narrow_gain_margin_violation_found_at_its_closed_form_speed():
+def test_narrow_gain_margin_violation_found_at_its_closed_form_speed(tmp_path):
     """(b): the gain margin falls below 6 dB at a = 10^(-6/20), V = 60 + (a - 0.3)/0.004;
     the |S| peak passes 6 dB at 1 - a = 10^(-6/20) (both closed forms)."""
     law = StaticOutputFeedback([SENSOR], [[1.0]])
@@ -124,6 +126,20 @@ def test_narrow_gain_margin_violation_found_at_its_closed_form_speed():
     spacing = np.diff(env.speeds_m_s) / env.speeds_m_s[1:]
     assert spacing.max() <= 0.05 + 1e-12
     assert {70.0, 100.0} <= set(env.speeds_m_s.tolist())
+    # the loop kept for the report is the worst gain margin's: on its refined grid (phase
+    # steps under 45 deg) the resonance reaches at least cos(22.5 deg) of -a(130) = -0.58
+    assert env.loop["speed_m_s"] == 130.0
+    low = float(np.min(env.loop["L"].real))
+    assert -_ramp(130.0) - 1e-9 <= low <= -math.cos(math.radians(22.5)) * _ramp(130.0)
+    # the report: the envelope curve and the loop figures embedded, the rows failing
+    report = envelope_report(env, case_name="resonator")
+    files = write_report(report, tmp_path)
+    html = files.html.read_text()
+    assert report.verdict == "FAIL" and html.count("data:image/png;base64") == 2
+    assert 'alt="minimum damping versus speed"' in html and "Nichols" in html
+    rows = {r.name: r.passed for r in report.requirements}
+    assert rows["envelope: gain_margin_db (at the actuator)"] is False
+    assert rows["envelope: closed loop stable (absolute flutter speed)"] is True
 
 
 def _bump(v):  # a(V): a resonance of the loop gain between the design speeds

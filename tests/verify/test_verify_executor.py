@@ -91,8 +91,9 @@ def test_the_cli_runs_the_marches_on_the_scheduler(
     args += ["--gust-speed", "100", "--gust-seed", "4", "--min-rbm-reduction", "0"]
     args += ["--locus-scales", "0,1", "--scheduler", verify_cluster, "--no-screenshot"]
     args += ["--out", str(tmp_path / "o")]
-    assert main([*args, "--json"]) == 0
+    status = main([*args, "--json"])
     payload = json.loads(capsys.readouterr().out)
+    assert status == (0 if payload["passed"] else 1)  # 1: a requirement not met (issue 20)
     assert payload["executor"].startswith("scheduler")
     expected = serial.to_json()
     for key in ("runs", "open_loop_runs", "gust_rms", "root_loci", "all_passed"):
