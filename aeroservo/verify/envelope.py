@@ -18,8 +18,8 @@ The grid:
    mode's eigenvector matched one to one, by the largest total overlap, every overlap at
    least :data:`MIN_OVERLAP`, for the n_q modes of largest structural share at either end;
    weaker ones may enter or leave the selection), the every-mode minimum damping
-   ratio moves more than :data:`MAX_DAMPING_STEP`, the gain margin more than
-   :data:`MAX_MARGIN_STEP_DB` or the stability verdict changes, down to
+   ratio moves more than :data:`MAX_DAMPING_STEP` or (both ends stable) the gain margin
+   more than :data:`MAX_MARGIN_STEP_DB`, down to
    :data:`MIN_SPACING_FRACTION` x V (an interval still not continuous there is reported,
    ``unresolved_m_s``, and is a failure: nothing is claimed across it);
 3. the absolute closed-loop flutter speed (first closed-loop eigenvalue on or outside the
@@ -573,14 +573,21 @@ def _continuous(a: EnvelopePoint, b: EnvelopePoint) -> bool:
 
 
 def _split(a: EnvelopePoint, b: EnvelopePoint) -> bool:
-    """Whether the interval ``[a, b]`` must be halved (see the module notes)."""
+    """Whether the interval ``[a, b]`` must be halved (see the module notes): not where both
+    ends are unstable (nothing there can pass; the first instability is bisected)."""
     ca, cb = a.certificate, b.certificate
-    if _unstable(ca) != _unstable(cb):
-        return True
+    if _unstable(ca) and _unstable(cb):
+        return False
     if abs(ca.min_damping_ratio - cb.min_damping_ratio) > MAX_DAMPING_STEP:
         return True
     ga, gb = ca.gain_margin_db, cb.gain_margin_db
-    if math.isfinite(ga) and math.isfinite(gb) and abs(ga - gb) > MAX_MARGIN_STEP_DB:
+    both_stable = ca.stable and cb.stable
+    if (
+        both_stable
+        and math.isfinite(ga)
+        and math.isfinite(gb)
+        and abs(ga - gb) > MAX_MARGIN_STEP_DB
+    ):
         return True
     return not _continuous(a, b)
 
@@ -615,7 +622,9 @@ def _refine(pts: _Points, grid: list[float]) -> tuple:
     unresolved = tuple(
         (a, b)
         for a, b in zip(speeds[:-1], speeds[1:], strict=True)
-        if pts.at(a).band == pts.at(b).band and not _continuous(pts.at(a), pts.at(b))
+        if pts.at(a).band == pts.at(b).band
+        and not (_unstable(pts.at(a).certificate) and _unstable(pts.at(b).certificate))
+        and not _continuous(pts.at(a), pts.at(b))
     )
     return speeds, unresolved
 
