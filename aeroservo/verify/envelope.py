@@ -16,10 +16,10 @@ The grid:
 2. each interval (not across a band switch, where the law changes) is halved while the
    tracked closed-loop modes are not continuous across it (the structural part of each
    mode's eigenvector matched one to one, by the largest total overlap, every overlap at
-   least :data:`MIN_OVERLAP`, for the n_q modes of largest structural share at either end;
-   weaker ones may enter or leave the selection), the every-mode minimum damping
-   ratio moves more than :data:`MAX_DAMPING_STEP` or (both ends stable) the gain margin
-   more than :data:`MAX_MARGIN_STEP_DB`, down to
+   least :data:`MIN_OVERLAP`, for the n_q modes of largest structural share at either end
+   with ``|s|`` below the Nyquist frequency; weaker ones may enter or leave the selection),
+   the every-mode minimum damping ratio moves more than :data:`MAX_DAMPING_STEP` or (both
+   ends stable) the gain margin more than :data:`MAX_MARGIN_STEP_DB`, down to
    :data:`MIN_SPACING_FRACTION` x V (an interval still not continuous there is reported,
    ``unresolved_m_s``, and is a failure: nothing is claimed across it);
 3. the absolute closed-loop flutter speed (first closed-loop eigenvalue on or outside the
@@ -149,8 +149,9 @@ class EnvelopePoint:
     role : str
         ``grid``, ``design``, ``band_edge``, ``schedule``, ``refined`` or ``bisection``.
     core : ndarray of bool, shape (n_modes,) or None
-        The modes that must continue (a wing model's n_q of largest structural share; the
-        others, chosen by the share threshold, may enter or leave the selection).
+        The modes that must continue (a wing model's n_q of largest structural share below
+        the Nyquist frequency; the others, chosen by the share threshold, may enter or leave
+        the selection).
     """
 
     speed_m_s: float
@@ -541,7 +542,10 @@ def _selector(model, case, speed_m_s: float, dt_s: float):
             mask = structural_mode_mask(
                 z, V, labels, model.n_q, circ, min_share=MIN_STRUCTURAL_SHARE
             )
-            core = structural_mode_mask(z, V, labels, model.n_q, circ)[mask]
+            core = structural_mode_mask(z, V, labels, model.n_q, circ)
+            # a pole beyond the Nyquist frequency (|s| > pi/dt: z near 0, gone within a
+            # step) is no resolvable mode of the sampled model: its direction is not tracked
+            core = (core & (np.abs(s) < math.pi / dt_s))[mask]
             rows = V[model.structural_slice()]
         else:
             mask = (np.abs(s) <= 0.2 * math.pi / dt_s) & (np.asarray(z).imag >= 0)
@@ -555,21 +559,23 @@ def _selector(model, case, speed_m_s: float, dt_s: float):
     return select, seen
 
 
-def _continuous(a: EnvelopePoint, b: EnvelopePoint) -> bool:
-    """Every core mode of ``a`` and of ``b`` continues into the other's selection: the
-    assignment of largest total overlap of the unit eigenvectors' tracked part gives it a
-    partner with overlap at least :data:`MIN_OVERLAP`."""
-    na, nb = a.vectors.shape[1], b.vectors.shape[1]
-    if na == 0 or nb == 0:
-        return na == nb
-    overlap = np.abs(a.vectors.conj().T @ b.vectors)
+def _matched(a: EnvelopePoint, b: EnvelopePoint) -> bool:
+    """Each core mode of ``a`` has its own partner among ``b``'s selection (the assignment of
+    largest total overlap of the core modes alone, so a weakly structural pole of ``a``
+    never takes a core mode's partner), the overlap at least :data:`MIN_OVERLAP`."""
+    core = np.ones(a.vectors.shape[1], dtype=bool) if a.core is None else a.core
+    if not core.any():
+        return True
+    if b.vectors.shape[1] < int(core.sum()):
+        return False
+    overlap = np.abs(a.vectors[:, core].conj().T @ b.vectors)
     rows, cols = scipy.optimize.linear_sum_assignment(-overlap)
-    good_a, good_b = np.zeros(na, dtype=bool), np.zeros(nb, dtype=bool)
-    ok = overlap[rows, cols] >= MIN_OVERLAP
-    good_a[rows[ok]], good_b[cols[ok]] = True, True
-    core_a = np.ones(na, dtype=bool) if a.core is None else a.core
-    core_b = np.ones(nb, dtype=bool) if b.core is None else b.core
-    return bool(np.all(good_a[core_a]) and np.all(good_b[core_b]))
+    return bool(rows.size == core.sum() and np.min(overlap[rows, cols]) >= MIN_OVERLAP)
+
+
+def _continuous(a: EnvelopePoint, b: EnvelopePoint) -> bool:
+    """The core modes of each end continue into the other's selection (:func:`_matched`)."""
+    return _matched(a, b) and _matched(b, a)
 
 
 def _split(a: EnvelopePoint, b: EnvelopePoint) -> bool:

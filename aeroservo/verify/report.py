@@ -443,7 +443,7 @@ def _envelope_rows(cert) -> list:
         rows.append(
             requirement(
                 f"envelope: {name} (at the actuator)",
-                achieved=min(value, 1e9) if value > 0 else value,
+                achieved=value,
                 required=required,
                 unit=unit,
                 sense=sense,
