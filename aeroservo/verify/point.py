@@ -17,6 +17,7 @@ import numpy as np
 from aeroservo import signals
 
 __all__ = [
+    "DEAD_BEAT_MODULUS",
     "LoopModes",
     "OperatingPoint",
     "equilibrium_model",
@@ -24,6 +25,11 @@ __all__ = [
     "operating_point",
     "trim_at_speed",
 ]
+
+
+#: Discrete eigenvalues of smaller modulus are dead-beat (a factor 1e9 per step: no mode a fit
+#: or a damping requirement can see).
+DEAD_BEAT_MODULUS = 1e-9
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -60,11 +66,28 @@ def loop_modes(loop, n_q: int, circulation_scale: float) -> LoopModes:
     >>> modes = loop_modes(loop, 1, 1.0)
     >>> np.round(modes.s, 6).tolist()
     [(-0.5+6j)]
+
+    A one-step delayed copy of the coordinate (a dead-beat root ``z = 0`` with the full
+    structural share) is not taken for the mode:
+
+    >>> A3 = np.zeros((3, 3))
+    >>> A3[:2, :2], A3[2, 0] = A, 1.0
+    >>> loop3 = ct.ss(A3, np.zeros((3, 1)), np.eye(3), np.zeros((3, 1)), dt,
+    ...               states=["q_b1", "qdot_b1", "q_b1_delayed"])
+    >>> np.round(loop_modes(loop3, 1, 1.0).s, 6).tolist()
+    [(-0.5+6j)]
     """
     from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
 
     values, vectors = np.linalg.eig(np.asarray(loop.A))
-    mask = structural_mode_mask(values, vectors, loop.state_labels, n_q, circulation_scale)
+    # dead-beat roots (|z| ~ 0: a delay line's copies, s = -inf) are no aeroelastic mode, but
+    # a copy of a coordinate has its full structural share: rank only the others
+    live = np.flatnonzero(np.abs(values) > DEAD_BEAT_MODULUS)
+    chosen = structural_mode_mask(
+        values[live], vectors[:, live], loop.state_labels, n_q, circulation_scale
+    )
+    mask = np.zeros(values.size, dtype=bool)
+    mask[live[chosen]] = True
     return LoopModes(values.astype(complex), vectors, mask, float(loop.dt))
 
 
