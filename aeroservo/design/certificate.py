@@ -4,8 +4,16 @@ After any synthesis the loop is closed on the **full-order** plant (the same clo
 formula as the synthesis, :func:`aeroservo.design.closed_loop.closed_loop_matrices`) and
 checked with exact numbers:
 
-- every closed-loop eigenvalue (dense LAPACK), the spectral radius, ``s = ln z / dt`` and the
-  damping ratio ``zeta = -Re s / |s|``;
+- the closed-loop eigenvalues, the spectral radius, ``s = ln z / dt`` and the damping ratio
+  ``zeta = -Re s / |s|``: every eigenvalue (dense LAPACK), or, for a loop of at least
+  :data:`ARNOLDI_MIN_STATES` states mostly shift registers (a UVLM wing), those outside a
+  circle ``|z| = r``: the :data:`ARNOLDI_EIGENVALUES` largest in modulus by Arnoldi
+  (sparse, ARPACK), ``r`` in a gap of their moduli, and the number outside ``r`` confirmed
+  by the argument principle on ``det S(z)`` of the similarity ``diag(r^depth) A / r``
+  (copies eliminated, as in the response), else the dense solve. Every eigenvalue outside
+  ``r`` is then found, so the spectral radius and the unstable count are those of the
+  whole spectrum; the aeroelastic modes are chosen among them (without a selector ``r``
+  lies inside the default band's disk, so the band is complete);
 - the aeroelastic modes, chosen by a caller's selector on the wing part of the eigenvectors
   (the wake roots are not aeroelastic), their minimum damping ratio, and the flutter branch
   (largest overlap of the structural part of the eigenvector with the open-loop flutter
@@ -43,7 +51,8 @@ frequency is one LU of the ~110 kept states (:class:`aeroservo.lti.frequency.Cha
 no factorisation of the 1167-state matrix); otherwise one Schur form
 (:class:`aeroservo.lti.frequency.SchurResponse`). Only the command-to-sensors column is
 computed; every loop of the certificate is an algebraic function of it and the controller.
-The closed-loop eigenvalues remain one dense LAPACK eigen-decomposition (the largest cost).
+The closed-loop eigenvalues of a UVLM loop cost one sparse Arnoldi run and one count
+(about 0.4 s at 1166 states, against 1.4 s for the dense eigen-decomposition).
 """
 
 from __future__ import annotations
@@ -54,13 +63,24 @@ import math
 import control as ct
 import numpy as np
 import scipy.optimize
+import scipy.sparse
+import scipy.sparse.linalg
 
 from aeroservo.design.closed_loop import closed_loop_matrices
-from aeroservo.lti.frequency import ChainResponse, SchurResponse, plant_response
+from aeroservo.lti.frequency import (
+    CHAIN_SHARE,
+    ChainResponse,
+    SchurResponse,
+    copy_chains,
+    plant_response,
+)
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
+    "ARNOLDI_EIGENVALUES",
+    "ARNOLDI_MIN_STATES",
     "BASE_GRID_POINTS",
+    "COUNT_GRID_POINTS",
     "MAX_PHASE_STEP_RAD",
     "MAX_REFINEMENTS",
     "Certificate",
@@ -85,7 +105,8 @@ class Certificate:
     speed_m_s, dt_s : float
     stable : bool
     spectral_radius : float
-    eigenvalues_z : ndarray, complex, all closed-loop eigenvalues
+    eigenvalues_z : ndarray, complex, the closed-loop eigenvalues: all of them, or every one
+        outside a circle (the Arnoldi path of a shift-register loop; see the module notes)
     aeroelastic_s : ndarray, complex, the aeroelastic eigenvalues ``s`` [1/s]
     min_damping_ratio : float
         Of the aeroelastic modes.
@@ -822,13 +843,116 @@ def certify(
     )
 
 
-def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
-    """The eigenvalue part of a certificate (dense LAPACK on the closed loop)."""
-    need_vectors = select_modes is not None or flutter_reference is not None
+#: Closed loops of at least this many states, most of them shift registers
+#: (:func:`aeroservo.lti.frequency.copy_chains`), get their outer eigenvalues by Arnoldi
+#: instead of a dense eigen-decomposition (:func:`_outer_spectrum`).
+ARNOLDI_MIN_STATES = 300
+#: Eigenvalues asked of Arnoldi (the largest in modulus); the circle that separates them
+#: is placed in the widest relative gap of their moduli past the first half.
+ARNOLDI_EIGENVALUES = 40
+#: Points of the uniform grid (0 to Nyquist) on which the count starts; each interval is
+#: then halved while the phase moves more than :data:`MAX_PHASE_STEP_RAD` across it.
+COUNT_GRID_POINTS = 65
+
+
+def _outside_count(A, dt, radius, near):
+    """Eigenvalues of ``A`` outside ``|z| = radius`` by the argument principle, None when the
+    phase is not resolved: ``A / radius`` scaled by ``diag(radius^depth)`` (a similarity:
+    the copy rows stay exact copies) is the matrix whose characteristic phase
+    (:meth:`ChainResponse.characteristic_phase`, copies eliminated) falls by ``pi`` per
+    eigenvalue outside the unit circle from omega = 0 to Nyquist. The grid is uniform, with
+    points added around the angle of each eigenvalue ``near`` the circle (spaced by a
+    fraction of its distance, so a pair straddling the circle is not stepped over), then
+    halved while the phase moves more than :data:`MAX_PHASE_STEP_RAD`."""
+    n = A.shape[0]
+    copies, _, depths = copy_chains(A)
+    depth = np.zeros(n)
+    depth[copies] = depths
+    scale = radius**depth
+    At = A * (scale[:, None] / scale[None, :]) / radius
+    source = np.argmax(A[copies] != 0.0, axis=1)
+    At[copies] = 0.0
+    At[copies, source] = 1.0
+    response = ChainResponse(At, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)), dt)
+    near = np.asarray(near, dtype=complex)
+    near = near[near.imag >= 0]
+    width = np.abs(np.abs(near) - radius) / radius
+    near, width = near[width < 0.1], width[width < 0.1]
+    local = np.angle(near)[:, None] + width[:, None] * np.array([-2, -1, -0.5, 0, 0.5, 1, 2])
+    om = np.concatenate([np.linspace(0.0, math.pi / dt, COUNT_GRID_POINTS), local.ravel() / dt])
+    om = np.unique(np.clip(om, 0.0, math.pi / dt))
+    phase = response.characteristic_phase(om)
+    for _ in range(MAX_REFINEMENTS):
+        step = np.abs(_wrap(np.diff(phase)))
+        bad = (step > MAX_PHASE_STEP_RAD) & (np.diff(om) > 1e-12 * np.maximum(om[1:], 1.0))
+        if not bad.any():
+            return _count(-np.sum(_wrap(np.diff(phase))) / math.pi)
+        mids = 0.5 * (om[:-1] + om[1:])[bad]
+        order = np.argsort(np.concatenate([om, mids]), kind="stable")
+        om = np.concatenate([om, mids])[order]
+        phase = np.concatenate([phase, response.characteristic_phase(mids)])[order]
+    return None
+
+
+def _outer_spectrum(A, dt, max_radius: float):
+    """``(z, V)`` of every eigenvalue of ``A`` outside a circle ``|z| = r``, None when that is
+    not verified. Arnoldi (ARPACK, sparse ``A``) gives the :data:`ARNOLDI_EIGENVALUES`
+    largest in modulus (a fixed start vector: the same answer every run); ``r <= max_radius``
+    is placed in the widest relative gap of their moduli past the first half, and the
+    argument principle (:func:`_outside_count`) must count exactly the ``j`` found outside
+    it (so none is missing); each pair's residual must be at rounding level."""
+    n = A.shape[0]
+    k = min(ARNOLDI_EIGENVALUES, n - 2)
+    try:
+        z, V = scipy.sparse.linalg.eigs(
+            scipy.sparse.csr_matrix(A),
+            k=k,
+            ncv=min(3 * k, n - 1),
+            which="LM",
+            tol=0.0,
+            v0=np.random.default_rng(0).standard_normal(n),
+        )
+    except scipy.sparse.linalg.ArpackError:
+        return None
+    order = np.argsort(-np.abs(z), kind="stable")
+    z, V = z[order], V[:, order]
+    m = np.abs(z)
+    gaps = (m[:-1] - m[1:]) / np.maximum(m[:-1], 1e-300)
+    gaps[: k // 2] = 0.0
+    gaps[np.sqrt(m[:-1] * m[1:]) > max_radius] = 0.0
+    j = int(np.argmax(gaps))  # z[:j + 1] outside the circle
+    if gaps[j] < 1e-3:
+        return None
+    residual = np.linalg.norm(A @ V[:, : j + 1] - V[:, : j + 1] * z[: j + 1], axis=0)
+    if np.any(residual > 1e-8 * np.linalg.norm(A, 1) * np.linalg.norm(V[:, : j + 1], axis=0)):
+        return None
+    if _outside_count(A, dt, math.sqrt(m[j] * m[j + 1]), z) != j + 1:
+        return None
+    return z[: j + 1], V[:, : j + 1]
+
+
+def _closed_loop_eigenvalues(A_cl, dt, need_vectors: bool, max_radius: float):
+    """``(z, V or None)``: a mostly shift-register loop's eigenvalues outside a circle of
+    radius at most ``max_radius`` (:func:`_outer_spectrum`) when verified, else every
+    eigenvalue (dense LAPACK)."""
+    n = A_cl.shape[0]
+    if n >= ARNOLDI_MIN_STATES and copy_chains(A_cl)[0].size >= CHAIN_SHARE * n:
+        outer = _outer_spectrum(A_cl, dt, max_radius)
+        if outer is not None:
+            return outer
     if need_vectors:
-        z, V = np.linalg.eig(A_cl)
-    else:
-        z, V = np.linalg.eigvals(A_cl), None
+        return np.linalg.eig(A_cl)
+    return np.linalg.eigvals(A_cl), None
+
+
+def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
+    """The eigenvalue part of a certificate (:func:`_closed_loop_eigenvalues`: Arnoldi on
+    the outer spectrum, verified by the argument principle, or dense LAPACK). Without a
+    selector the circle lies inside the default band's disk ``|ln z| <= 0.2 pi``, so every
+    eigenvalue of the band is among those found."""
+    need_vectors = select_modes is not None or flutter_reference is not None
+    max_radius = 1.0 if select_modes is not None else math.exp(-0.2 * math.pi)
+    z, V = _closed_loop_eigenvalues(A_cl, dt, need_vectors, max_radius)
     radius = float(np.max(np.abs(z)))
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.log(z.astype(complex)) / dt

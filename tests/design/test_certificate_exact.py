@@ -286,3 +286,94 @@ def test_chain_response_equals_python_control_and_counts_the_unstable_poles():
         assert loop.open_loop_unstable_poles == outside
         assert loop.nyquist_unstable_poles == outside  # no feedback: the open loop's
     assert scale == 4.0 and outside > 0
+
+
+def _chain_loop(rng, n_heads=10, depth=30):
+    """Three lightly damped modes (12, 31, 57 rad/s) read back from ``n_heads`` shift
+    registers of ``depth`` copies (a wake-like closed loop of 316 states, 95 % copies) whose
+    heads the modes drive; one input on the first mode, a sensor on the second."""
+    blocks = []
+    for w, zeta in ((12.0, 0.01), (31.0, 0.003), (57.0, 0.02)):
+        p = np.exp(complex(-zeta * w, w * math.sqrt(1 - zeta**2)) * DT)
+        blocks.append(np.array([[p.real, -p.imag], [p.imag, p.real]]))
+    n_m = 2 * len(blocks)
+    n_p = n_m + n_heads
+    n = n_p + n_heads * depth
+    A = np.zeros((n, n))
+    for i, b in enumerate(blocks):
+        A[2 * i : 2 * i + 2, 2 * i : 2 * i + 2] = b
+    A[n_m:n_p, n_m:n_p] = np.diag(rng.uniform(0.1, 0.3, n_heads))
+    A[n_m:n_p, :n_m] = 0.1 * rng.standard_normal((n_heads, n_m))
+    for h in range(n_heads):
+        for d in range(depth):
+            row = n_p + h * depth + d
+            A[row, n_m + h if d == 0 else row - 1] = 1.0
+            A[:n_m, row] = 0.02 * 0.4**d * rng.standard_normal(n_m)
+    B, C = np.zeros((n, 1)), np.zeros((1, n))
+    B[1, 0], C[0, 3] = 1.0, 1.0
+    return A, B, C
+
+
+@pytest.mark.parametrize("gain", [0.0, 0.4, -3.0])
+def test_outer_eigenvalues_of_a_shift_register_loop_equal_the_dense_ones(gain):
+    """A mostly shift-register closed loop: the certificate's eigenvalues come from Arnoldi
+    (only those outside a circle, its count confirmed by the argument principle), and its
+    spectral radius, minimum damping ratio of the band ``|s| <= 0.2 pi / dt`` and unstable
+    count equal numpy's dense eigenvalues (to 1e-9 relative: ARPACK and LAPACK both
+    converge to round-off, ~1e-13 on these well-separated eigenvalues)."""
+    A, B, C = _chain_loop(np.random.default_rng(5))
+    plant = _design_plant(A, B, C)
+    controller = _static([[gain]])
+    cert = certify(plant, controller, n_frequencies=200)
+    A_cl = A + gain * B @ C  # u = K y, positive feedback
+    z = np.linalg.eigvals(A_cl)
+    s = np.log(z.astype(complex)) / DT
+    band = (np.abs(s) <= 0.2 * math.pi / DT) & (z.imag >= 0)
+    zeta = -s[band].real / np.abs(s[band])
+    assert cert.eigenvalues_z.size < A.shape[0] / 4  # the Arnoldi path, not a dense solve
+    assert cert.spectral_radius == pytest.approx(np.max(np.abs(z)), rel=1e-9)
+    assert cert.min_damping_ratio == pytest.approx(np.min(zeta), rel=1e-9)
+    assert cert.eigenvalue_unstable_poles == int(np.sum(np.abs(z) >= 1.0))
+    assert cert.stability_agrees
+
+
+@pytest.mark.slow
+def test_demo_certificates_eigen_numbers_equal_the_dense_decomposition():
+    """The demo's two-gain law on two default-mesh luton1991 design plants (1166 states):
+    the certificate's spectral radius, minimum aeroelastic damping ratio and flutter-branch
+    damping (Arnoldi, verified by the argument principle) equal those of numpy's dense
+    eigen-decomposition of the same closed loop with the same structural selector, to 1e-9
+    relative (both at round-off: ~1e-11 seen)."""
+    import importlib.util
+    import pathlib
+
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+    from aeroservo.controllers import close_loop
+    from aeroservo.workflows.stages import MIN_STRUCTURAL_SHARE, certify_law
+
+    path = pathlib.Path(__file__).parents[2] / "benchmarks" / "certificate.py"
+    spec = importlib.util.spec_from_file_location("certificate_benchmark", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    law = bench.demo_law()
+    case, plants = bench.plants_for(law, 2)
+    certs = certify_law(case, law, plants).certificates
+    actuator = plants.options.actuator()
+    items = zip(plants.models, plants.plants, plants.flutter_references, certs, strict=True)
+    for model, full, (idx, ref), cert in items:
+        A = np.asarray(close_loop(model.system, law, speed_m_s=full.speed_m_s, actuator=actuator).A)
+        z, V = np.linalg.eig(A)
+        circ = math.pi * model.operating_point["speed_m_s"] * case.geometry.root_chord_m
+        labels = list(model.system.state_labels)
+        mask = structural_mode_mask(
+            z, V[: full.n_wing_states], labels, model.n_q, circ, min_share=MIN_STRUCTURAL_SHARE
+        )
+        s = np.log(z[mask]) / full.dt_s
+        zeta = -s.real / np.abs(s)
+        W = V[np.asarray(idx)][:, mask]
+        branch = int(np.argmax(np.abs(np.conj(ref) @ (W / np.linalg.norm(W, axis=0)))))
+        assert cert.eigenvalues_z.size < A.shape[0] / 10  # Arnoldi's outer eigenvalues
+        assert cert.spectral_radius == pytest.approx(np.max(np.abs(z)), rel=1e-9)
+        assert cert.min_damping_ratio == pytest.approx(np.min(zeta), rel=1e-9)
+        assert cert.flutter_branch_damping_ratio == pytest.approx(zeta[branch], rel=1e-9)
+        assert cert.eigenvalue_unstable_poles == int(np.sum(np.abs(z) >= 1.0))
