@@ -52,7 +52,8 @@ no factorisation of the 1167-state matrix); otherwise one Schur form
 (:class:`aeroservo.lti.frequency.SchurResponse`). Only the command-to-sensors column is
 computed; every loop of the certificate is an algebraic function of it and the controller.
 The closed-loop eigenvalues of a UVLM loop cost one sparse Arnoldi run and one count
-(about 0.4 s at 1166 states, against 1.4 s for the dense eigen-decomposition).
+(about 0.7 CPU s at 1166 states, against 1.6 s for the dense eigen-decomposition:
+``benchmarks/certificate.py``, 2.4-2.5 -> 1.3-1.5 CPU s per certificate, loaded machine).
 """
 
 from __future__ import annotations
