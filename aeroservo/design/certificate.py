@@ -12,8 +12,20 @@ checked with exact numbers:
   by the argument principle on ``det S(z)`` of the similarity ``diag(r^depth) A / r``
   (copies eliminated, as in the response), else the dense solve. Every eigenvalue outside
   ``r`` is then found, so the spectral radius and the unstable count are those of the
-  whole spectrum; the aeroelastic modes are chosen among them (without a selector ``r``
-  lies inside the default band's disk, so the band is complete);
+  whole spectrum. Without a selector ``r`` lies inside the default band's disk, so the band
+  is complete. With one, the aeroelastic modes are chosen among the eigenvalues outside
+  ``r``, and the answer is kept only when the least damping of the chosen modes is at most
+  :func:`inner_damping_bound` ``(r) = -ln r / hypot(ln r, pi)`` (0.035 at the demo's
+  ``r`` = 0.898), the least damping any eigenvalue inside ``r`` can have: then no mode
+  inside can hold the every-mode minimum, else the dense solve (``eigenvalue_method`` says
+  which). The selection itself is a ranking over its candidates (the wing chain's
+  ``structural_mode_mask``); that the modes it picks outside ``r`` among every eigenvalue
+  are exactly those it picks among the outer ones, and that the flutter branch is among
+  them, is checked on every benchmark wing (tests/design/test_certificate_selection.py),
+  not proven: the wing selector also admits deeply damped roots inside ``r`` (zeta 0.53 and
+  more; on Goland's coarse loop at 133 m/s one of zeta 0.99 overlaps the open-loop flutter
+  mode more than the lightly damped branch does, and a dense certificate reads that root as
+  the flutter branch), which the outer path leaves out by construction;
 - the aeroelastic modes, chosen by a caller's selector on the wing part of the eigenvectors
   (the wake roots are not aeroelastic), their minimum damping ratio, and the flutter branch
   (largest overlap of the structural part of the eigenvector with the open-loop flutter
@@ -88,6 +100,7 @@ __all__ = [
     "LoopAnalysis",
     "analyse_loop",
     "certify",
+    "inner_damping_bound",
     "loop_at_actuator",
     "loop_crossings",
     "loop_margins",
@@ -134,6 +147,11 @@ class Certificate:
         Per sensor (loop broken there, the others closed): ``sensor``,
         ``gain_margin_low_db``, ``gain_margin_high_db``, ``phase_margin_deg``,
         ``disk_margin``, ``delay_margin_ms``.
+    eigenvalue_method : str
+        ``"arnoldi"`` (the eigenvalues outside a circle, proven to hold every number above)
+        or ``"dense"`` (every eigenvalue); see the module notes.
+    eigenvalue_circle_radius : float
+        Every closed-loop eigenvalue of larger modulus is in ``eigenvalues_z`` (0: all are).
     """
 
     speed_m_s: float
@@ -161,6 +179,8 @@ class Certificate:
     complementary_peak_db: float = math.nan
     control_sensitivity_peak_db: float = math.nan
     sensor_margins: tuple = ()
+    eigenvalue_method: str = "dense"
+    eigenvalue_circle_radius: float = 0.0
 
     @property
     def gain_margin_db(self) -> float:
@@ -896,12 +916,13 @@ def _outside_count(A, dt, radius, near):
 
 
 def _outer_spectrum(A, dt, max_radius: float):
-    """``(z, V)`` of every eigenvalue of ``A`` outside a circle ``|z| = r``, None when that is
-    not verified. Arnoldi (ARPACK, sparse ``A``) gives the :data:`ARNOLDI_EIGENVALUES`
-    largest in modulus (a fixed start vector: the same answer every run); ``r <= max_radius``
-    is placed in the widest relative gap of their moduli past the first half, and the
-    argument principle (:func:`_outside_count`) must count exactly the ``j`` found outside
-    it (so none is missing); each pair's residual must be at rounding level."""
+    """``(z, V, r)``: every eigenvalue of ``A`` outside a circle ``|z| = r`` and its vector,
+    None when that is not verified. Arnoldi (ARPACK, sparse ``A``) gives the
+    :data:`ARNOLDI_EIGENVALUES` largest in modulus (a fixed start vector: the same answer
+    every run); ``r <= max_radius`` is placed in the widest relative gap of their moduli past
+    the first half, and the argument principle (:func:`_outside_count`) must count exactly
+    the ``j`` found outside it (so none is missing); each pair's residual must be at
+    rounding level."""
     n = A.shape[0]
     k = min(ARNOLDI_EIGENVALUES, n - 2)
     try:
@@ -927,34 +948,46 @@ def _outer_spectrum(A, dt, max_radius: float):
     residual = np.linalg.norm(A @ V[:, : j + 1] - V[:, : j + 1] * z[: j + 1], axis=0)
     if np.any(residual > 1e-8 * np.linalg.norm(A, 1) * np.linalg.norm(V[:, : j + 1], axis=0)):
         return None
-    if _outside_count(A, dt, math.sqrt(m[j] * m[j + 1]), z) != j + 1:
+    radius = math.sqrt(m[j] * m[j + 1])
+    if _outside_count(A, dt, radius, z) != j + 1:
         return None
-    return z[: j + 1], V[:, : j + 1]
+    return z[: j + 1], V[:, : j + 1], radius
 
 
-def _closed_loop_eigenvalues(A_cl, dt, need_vectors: bool, max_radius: float):
-    """``(z, V or None)``: a mostly shift-register loop's eigenvalues outside a circle of
-    radius at most ``max_radius`` (:func:`_outer_spectrum`) when verified, else every
-    eigenvalue (dense LAPACK)."""
-    n = A_cl.shape[0]
-    if n >= ARNOLDI_MIN_STATES and copy_chains(A_cl)[0].size >= CHAIN_SHARE * n:
-        outer = _outer_spectrum(A_cl, dt, max_radius)
-        if outer is not None:
-            return outer
-    if need_vectors:
-        return np.linalg.eig(A_cl)
-    return np.linalg.eigvals(A_cl), None
+def inner_damping_bound(radius: float) -> float:
+    """The least damping ratio of any eigenvalue strictly inside ``|z| = radius < 1``.
+
+    ``s = ln z / dt`` with ``ln |z| < ln r`` and ``|arg z| <= pi`` has ``zeta = -Re s / |s|
+    = -ln|z| / hypot(ln|z|, arg z) > -ln r / hypot(ln r, pi)`` (increasing in ``-ln|z|``,
+    decreasing in ``|arg z|``). So when the least damping among the eigenvalues outside the
+    circle is at most this bound, no eigenvalue inside can hold the every-mode minimum.
+
+    Parameters
+    ----------
+    radius : float
+        Circle radius, ``0 < radius < 1``.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import math
+    >>> from aeroservo.design.certificate import inner_damping_bound
+    >>> r = 0.89
+    >>> bound = inner_damping_bound(r)
+    >>> z = r * (1 - 1e-12) * complex(-1.0, 1e-9)  # just inside, at the Nyquist angle
+    >>> zeta = -math.log(abs(z)) / abs(complex(math.log(abs(z)), math.atan2(z.imag, z.real)))
+    >>> round(bound, 6), bool(zeta > bound)
+    (0.037068, True)
+    """
+    x = -math.log(radius)
+    return x / math.hypot(x, math.pi)
 
 
-def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
-    """The eigenvalue part of a certificate (:func:`_closed_loop_eigenvalues`: Arnoldi on
-    the outer spectrum, verified by the argument principle, or dense LAPACK). Without a
-    selector the circle lies inside the default band's disk ``|ln z| <= 0.2 pi``, so every
-    eigenvalue of the band is among those found."""
-    need_vectors = select_modes is not None or flutter_reference is not None
-    max_radius = 1.0 if select_modes is not None else math.exp(-0.2 * math.pi)
-    z, V = _closed_loop_eigenvalues(A_cl, dt, need_vectors, max_radius)
-    radius = float(np.max(np.abs(z)))
+def _modes(z, V, dt, n_wing, select_modes, flutter_reference) -> dict:
+    """Damping and flutter branch of the eigenvalues ``z`` (vectors ``V``)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         s = np.log(z.astype(complex)) / dt
     if select_modes is not None:
@@ -973,10 +1006,36 @@ def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dic
         k = int(np.argmax(ov))
         fb_zeta, fb_freq = float(damping_ratio(s_ae[k])), float(abs(s_ae[k]))
     return {
-        "spectral_radius": radius,
+        "spectral_radius": float(np.max(np.abs(z))),
         "eigenvalues_z": z,
         "aeroelastic_s": s_ae,
         "min_damping_ratio": zeta_min,
         "flutter_branch_damping_ratio": fb_zeta,
         "flutter_branch_frequency_rad_s": fb_freq,
     }
+
+
+def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
+    """The eigenvalue part of a certificate. A mostly shift-register loop of at least
+    :data:`ARNOLDI_MIN_STATES` states: the eigenvalues outside a circle ``r``
+    (:func:`_outer_spectrum`, verified by the argument principle), kept when they provably
+    hold the answer: without a selector ``r <= exp(-0.2 pi)``, inside the default band's
+    disk ``|ln z| <= 0.2 pi``, so the band is complete; with one, the least damping of the
+    chosen modes must be at most :func:`inner_damping_bound` of ``r``. Otherwise (and for
+    every other loop) every eigenvalue, dense LAPACK. ``eigenvalue_method`` says which."""
+    need_vectors = select_modes is not None or flutter_reference is not None
+    n = A_cl.shape[0]
+    if n >= ARNOLDI_MIN_STATES and copy_chains(A_cl)[0].size >= CHAIN_SHARE * n:
+        max_radius = 1.0 if select_modes is not None else math.exp(-0.2 * math.pi)
+        outer = _outer_spectrum(A_cl, dt, max_radius)
+        if outer is not None:
+            z, V, radius = outer
+            modes = _modes(z, V, dt, n_wing, select_modes, flutter_reference)
+            if select_modes is None or modes["min_damping_ratio"] <= inner_damping_bound(radius):
+                return dict(modes, eigenvalue_method="arnoldi", eigenvalue_circle_radius=radius)
+    if need_vectors:
+        z, V = np.linalg.eig(A_cl)
+    else:
+        z, V = np.linalg.eigvals(A_cl), None
+    modes = _modes(z, V, dt, n_wing, select_modes, flutter_reference)
+    return dict(modes, eigenvalue_method="dense", eigenvalue_circle_radius=0.0)
