@@ -11,7 +11,7 @@ Printed: one JSON object with the median, minimum and every run's seconds per ce
 (a run's total over the plants divided by their number; and the median CPU seconds, a
 better guide to the idle cost on a loaded machine), the seconds of one dense closed-loop
 eigen-decomposition (``closed_loop_eig_s``: what a certificate costs at least while its
-eigenvalues are dense), each certificate's numbers (so a
+eigenvalues are dense), each certificate's numbers and ``eigenvalue_method`` (so a
 change of the code that moves them shows), the machine's load (``os.getloadavg``) before
 and after, and which ``aeroservo`` package ran (run from a worktree's root, or with
 ``PYTHONPATH`` set to it, to time that worktree's code). Timings on a shared machine are
@@ -120,6 +120,7 @@ def main() -> None:
     for cert in certification.certificates:
         j = cert.to_json()
         j.pop("aeroelastic_modes")
+        j["eigenvalue_method"] = getattr(cert, "eigenvalue_method", "dense")
         numbers.append(j)
     print(
         json.dumps(
