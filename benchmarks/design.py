@@ -168,17 +168,12 @@ def profiled_verification(case, result, *, speeds_m_s=None, duration_s: float = 
     def label(name: str) -> str:
         return name if name in ("setup", "report") else "marches"
 
+    alpha_rad = None if trim.alpha_deg is None else math.radians(trim.alpha_deg)
+    flown = {"speeds_m_s": speeds, "trim_lift_N": trim.lift_N, "alpha_rad": alpha_rad}
+    flown["require_decay_m_s"] = result.closed_loop_flutter_speed_m_s
     with StageProfile(label=label) as profile, tempfile.TemporaryDirectory() as out:
         verification = verify_controller(
-            case,
-            result.law,
-            speeds_m_s=speeds,
-            trim_lift_N=trim.lift_N,
-            alpha_rad=None if trim.alpha_deg is None else math.radians(trim.alpha_deg),
-            duration_s=duration_s,
-            require_decay_m_s=result.closed_loop_flutter_speed_m_s,
-            out_dir=out,
-            progress=profile,
+            case, result.law, duration_s=duration_s, out_dir=out, progress=profile, **flown
         )
         profile("report")
         write_report(verification_report(verification, controller=result.law), out)

@@ -39,16 +39,12 @@ from aeroservo.workflows.stages import (
     design_plants,
     design_speeds,
 )
+from tests.design.test_presets_on_wings import COARSE as WING_COARSE
 
 pytestmark = pytest.mark.slow
 
-COARSE = (
-    "discretisation.n_span=8",
-    "discretisation.n_chord=4",
-    "discretisation.wake_length_chords=4",
-    "structure.n_bending_modes=3",
-    "structure.n_torsion_modes=2",
-)
+#: The lattice and modes of tests/design/test_presets_on_wings.py with 3 bending modes.
+COARSE = (*WING_COARSE, "structure.n_bending_modes=3")
 #: Per wing: the open-loop flutter point on COARSE [m/s], [rad/s] (goland and patil-hale as
 #: measured in tests/design/test_presets_on_wings.py; luton1991 the default mesh's, README:
 #: it labels the flutter branch only) and two speeds [m/s], below and above flutter (the
