@@ -64,8 +64,10 @@ no factorisation of the 1167-state matrix); otherwise one Schur form
 (:class:`aeroservo.lti.frequency.SchurResponse`). Only the command-to-sensors column is
 computed; every loop of the certificate is an algebraic function of it and the controller.
 The closed-loop eigenvalues of a UVLM loop cost one sparse Arnoldi run and one count
-(about 0.7 CPU s at 1166 states, against 1.6 s for the dense eigen-decomposition:
-``benchmarks/certificate.py``, 2.4-2.5 -> 1.3-1.5 CPU s per certificate, loaded machine).
+(about 0.7 CPU s at 1166 states, against 1.4-1.6 s for the dense eigen-decomposition:
+``benchmarks/certificate.py`` on the demo's four plants, CPU median 2.77 -> 1.38 s per
+certificate, back to back at load 11-14 on 2 cores, 2026-12-25). Most of the rest is the
+~500 single-frequency responses of the Brent searches (crossings, disk margin, peaks).
 """
 
 from __future__ import annotations
