@@ -102,12 +102,14 @@ def _finite_positive(name: str, value: float) -> float:
     return float(value)
 
 
-def _split_counts(lengths: np.ndarray, n_total: int, what: str) -> np.ndarray:
+def _split_counts(
+    lengths: np.ndarray, n_total: int, what: str, by: str = "the aileron edges"
+) -> np.ndarray:
     """Split ``n_total`` panels over segments in proportion to ``lengths`` (each >= 1)."""
     n_seg = len(lengths)
     if n_total < n_seg:
         raise CaseError(
-            f"{what}={n_total} is too small: the aileron edges split it into {n_seg} parts, "
+            f"{what}={n_total} is too small: {by} split it into {n_seg} parts, "
             f"each needs >= 1 panel; allowed: >= {n_seg}"
         )
     ideal = lengths / lengths.sum() * n_total
@@ -120,9 +122,11 @@ def _split_counts(lengths: np.ndarray, n_total: int, what: str) -> np.ndarray:
     return counts
 
 
-def _piecewise(breaks_u: np.ndarray, n_total: int, what: str) -> np.ndarray:
+def _piecewise(
+    breaks_u: np.ndarray, n_total: int, what: str, by: str = "the aileron edges"
+) -> np.ndarray:
     """Points uniform in a parameter u on each segment between the breakpoints ``breaks_u``."""
-    counts = _split_counts(np.diff(breaks_u), n_total, what)
+    counts = _split_counts(np.diff(breaks_u), n_total, what, by)
     pieces = [
         np.linspace(a, b, n + 1)[:-1]
         for a, b, n in zip(breaks_u[:-1], breaks_u[1:], counts, strict=True)
@@ -161,10 +165,14 @@ class Planform(TaperedSemispan):
         Spanwise extent of the aileron as fractions of L.
     aileron_chord_frac : float
         Flap chord over local chord (hinge at ``1 - aileron_chord_frac``).
+    surfaces : tuple of (str, float, float, float)
+        Trailing-edge control surfaces ``(name, span_start_frac, span_end_frac, chord_frac)``
+        (the case's ``[[control_surfaces]]``); empty with an aileron: the aileron is the one
+        surface, named ``"aileron"``. Not together with ``aileron_enabled``.
 
     Notes
     -----
-    The hinge lies on a chordwise panel line and the aileron span edges on strip edges: the
+    Every hinge lies on a chordwise panel line and every span edge on a strip edge: the
     panels are distributed piecewise (uniform or cosine in each piece) with counts in
     proportion to the piece lengths; with uniform spacing and breakpoints that already fall on
     the uniform grid the result is the uniform grid.
@@ -183,6 +191,7 @@ class Planform(TaperedSemispan):
     aileron_span_start_frac: float = 0.75
     aileron_span_end_frac: float = 1.0
     aileron_chord_frac: float = 0.25
+    surfaces: tuple = ()
     # derived (set in __post_init__)
     span_stations_m: np.ndarray = field(init=False, repr=False, compare=False)
     strip_centres_m: np.ndarray = field(init=False, repr=False, compare=False)
@@ -191,8 +200,12 @@ class Planform(TaperedSemispan):
     aileron_strips: np.ndarray = field(init=False, repr=False, compare=False)
     aileron_stations: np.ndarray = field(init=False, repr=False, compare=False)
     hinge_row: int = field(init=False, repr=False, compare=False)
+    surface_strips: np.ndarray = field(init=False, repr=False, compare=False)
+    surface_station_weights: np.ndarray = field(init=False, repr=False, compare=False)
+    surface_hinge_rows: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
+        self._set_surfaces()
         self._validate()
         self._set_chord_fractions()
         self._set_span_stations()
@@ -203,8 +216,31 @@ class Planform(TaperedSemispan):
             self.chord_fractions,
             self.aileron_strips,
             self.aileron_stations,
+            self.surface_strips,
+            self.surface_station_weights,
         ):
             arr.flags.writeable = False
+
+    def _set_surfaces(self) -> None:
+        """Normalise ``surfaces``: the aileron as the one surface when none is listed."""
+        if self.surfaces and self.aileron_enabled:
+            raise CaseError(
+                "aileron.enabled = true and control_surfaces given; allowed: one of them"
+            )
+        if self.aileron_enabled:
+            surfaces = (
+                (
+                    "aileron",
+                    self.aileron_span_start_frac,
+                    self.aileron_span_end_frac,
+                    self.aileron_chord_frac,
+                ),
+            )
+        else:
+            surfaces = tuple(
+                (str(n), float(s0), float(s1), float(cf)) for n, s0, s1, cf in self.surfaces
+            )
+        object.__setattr__(self, "surfaces", surfaces)
 
     def _validate(self) -> None:
         """Check every field once (one-line CaseError naming the case field)."""
@@ -230,22 +266,27 @@ class Planform(TaperedSemispan):
         ):
             if value not in SPACINGS:
                 raise CaseError(f"{name}={value!r} is not known; allowed: {list(SPACINGS)}")
-        if self.aileron_enabled:
-            s0, s1, cf = (
-                self.aileron_span_start_frac,
-                self.aileron_span_end_frac,
-                self.aileron_chord_frac,
-            )
+        for name, s0, s1, cf in self.surfaces:
+            what = "aileron" if self.aileron_enabled else f"control surface {name!r}"
+            key = "aileron" if self.aileron_enabled else "control_surfaces"
             if not (0.0 <= s0 < s1 <= 1.0):
                 raise CaseError(
-                    f"aileron span fractions ({s0!r}, {s1!r}) must satisfy 0 <= start < end <= 1"
+                    f"{what} span fractions ({s0!r}, {s1!r}) must satisfy 0 <= start < end <= 1"
                 )
             if not (0.0 < cf < 1.0):
-                raise CaseError(f"aileron.chord_frac={cf!r} must lie in (0, 1)")
+                raise CaseError(f"{key}.chord_frac={cf!r} must lie in (0, 1)")
             if self.n_chord < 2:
                 raise CaseError(
                     f"discretisation.n_chord={self.n_chord} is too small for an aileron; "
                     "allowed: >= 2"
+                )
+        ordered = sorted(self.surfaces, key=lambda sf: sf[1])
+        for a, b in zip(ordered[:-1], ordered[1:], strict=True):
+            if b[1] < a[2] or (b[1] == a[2] and b[3] != a[3]):
+                raise CaseError(
+                    f"control_surfaces: {b[0]!r} (span_start_frac = {b[1]!r}) overlaps {a[0]!r} "
+                    f"(span_end_frac = {a[2]!r}) or touches it with another chord_frac; "
+                    "allowed: no overlap, touching surfaces share chord_frac"
                 )
 
     def _set_chord_fractions(self) -> None:
@@ -257,18 +298,35 @@ class Planform(TaperedSemispan):
         def chord_map(u):  # u in [0, 1] -> fraction, clustered at both ends when cosine
             return 0.5 * (1.0 - np.cos(np.pi * u)) if cosine_c else u
 
-        if self.aileron_enabled:
-            xh = 1.0 - self.aileron_chord_frac
-            n_aft = int(np.clip(round(self.n_chord * self.aileron_chord_frac), 1, self.n_chord - 1))
+        hinges = sorted({1.0 - sf[3] for sf in self.surfaces})
+        if len(hinges) == 1:
+            cf = self.surfaces[0][3]
+            xh = 1.0 - cf
+            n_aft = int(np.clip(round(self.n_chord * cf), 1, self.n_chord - 1))
             n_fore = self.n_chord - n_aft
             fore = xh * chord_map(np.linspace(0.0, 1.0, n_fore + 1))
             aft = xh + (1.0 - xh) * chord_map(np.linspace(0.0, 1.0, n_aft + 1))
             fractions = np.concatenate([fore, aft[1:]])
-            set_(self, "hinge_row", n_fore)
+        elif hinges:  # several hinge lines: one panel line on each, panels by piece length
+            breaks = np.array([0.0, *hinges, 1.0])
+            counts = _split_counts(
+                np.diff(breaks), self.n_chord, "discretisation.n_chord", "the hinge lines"
+            )
+            pieces = [
+                a + (b - a) * chord_map(np.linspace(0.0, 1.0, n + 1))[:-1]
+                for a, b, n in zip(breaks[:-1], breaks[1:], counts, strict=True)
+            ]
+            fractions = np.concatenate(pieces + [np.ones(1)])
+            for k, xh in enumerate(hinges):  # exact hinge lines
+                fractions[int(counts[: k + 1].sum())] = xh
         else:
             fractions = chord_map(np.linspace(0.0, 1.0, self.n_chord + 1))
-            set_(self, "hinge_row", self.n_chord)
         fractions[0], fractions[-1] = 0.0, 1.0
+        rows = tuple(
+            int(np.argmin(np.abs(fractions - (1.0 - sf[3])))) for sf in self.surfaces
+        )
+        set_(self, "surface_hinge_rows", rows)
+        set_(self, "hinge_row", rows[0] if rows else self.n_chord)
         set_(self, "chord_fractions", fractions)
 
     def _set_span_stations(self) -> None:
@@ -298,35 +356,34 @@ class Planform(TaperedSemispan):
             def f_inv(eta):
                 return eta
 
-        breaks = [0.0, 1.0]
-        if self.aileron_enabled:
-            breaks += [
-                b
-                for b in (self.aileron_span_start_frac, self.aileron_span_end_frac)
-                if 0.0 < b < 1.0
-            ]
+        edges = [b for sf in self.surfaces for b in (sf[1], sf[2])]
+        breaks = [0.0, 1.0] + [b for b in edges if 0.0 < b < 1.0]
+        by = "the aileron edges" if len(self.surfaces) < 2 else "the control-surface edges"
         breaks_u = f_inv(np.array(sorted(set(breaks))))
-        u = _piecewise(breaks_u, self.n_span, "discretisation.n_span")
+        u = _piecewise(breaks_u, self.n_span, "discretisation.n_span", by)
         eta = f(u)
         eta[0], eta[-1] = 0.0, 1.0
-        if self.aileron_enabled:  # exact breakpoints (no round-off from f(f_inv(.)))
-            for b in (self.aileron_span_start_frac, self.aileron_span_end_frac):
-                eta[np.argmin(np.abs(eta - b))] = b
+        for b in edges:  # exact breakpoints (no round-off from f(f_inv(.)))
+            eta[np.argmin(np.abs(eta - b))] = b
         stations = self.semispan_m * eta
         set_(self, "span_stations_m", stations)
         set_(self, "strip_centres_m", 0.5 * (stations[1:] + stations[:-1]))
         set_(self, "strip_widths_m", np.diff(stations))
-        if self.aileron_enabled:
-            lo = self.aileron_span_start_frac * self.semispan_m
-            hi = self.aileron_span_end_frac * self.semispan_m
-            tol = 1e-12 * self.semispan_m
-            strips = (self.strip_centres_m > lo) & (self.strip_centres_m < hi)
-            st = (stations >= lo - tol) & (stations <= hi + tol)
-        else:
-            strips = np.zeros(self.n_span, dtype=bool)
-            st = np.zeros(self.n_span + 1, dtype=bool)
-        set_(self, "aileron_strips", strips)
-        set_(self, "aileron_stations", st)
+        n_sf = len(self.surfaces)
+        strips = np.zeros((n_sf, self.n_span), dtype=bool)
+        st = np.zeros((n_sf, self.n_span + 1), dtype=bool)
+        tol = 1e-12 * self.semispan_m
+        for k, (_, s0, s1, _) in enumerate(self.surfaces):
+            lo, hi = s0 * self.semispan_m, s1 * self.semispan_m
+            strips[k] = (self.strip_centres_m > lo) & (self.strip_centres_m < hi)
+            st[k] = (stations >= lo - tol) & (stations <= hi + tol)
+        # a station on the shared edge of two touching surfaces takes their mean deflection
+        shared = st.sum(axis=0)
+        weights = st / np.maximum(shared, 1)[None, :]
+        set_(self, "surface_strips", strips)
+        set_(self, "surface_station_weights", weights)
+        set_(self, "aileron_strips", strips.any(axis=0))
+        set_(self, "aileron_stations", st.any(axis=0))
 
     # ------------------------------------------------------------------ factories
     @classmethod
@@ -347,6 +404,10 @@ class Planform(TaperedSemispan):
         """
         g, a, d = case.geometry, case.aileron, case.discretisation
         aileron = ("enabled", "span_start_frac", "span_end_frac", "chord_frac")
+        surfaces = tuple(
+            (sf.name, sf.span_start_frac, sf.span_end_frac, sf.chord_frac)
+            for sf in case.control_surfaces
+        )
         return cls(
             **{name: getattr(g, name) for name in TaperedSemispan.SHAPE_FIELDS},
             n_chord=d.n_chord,
@@ -355,6 +416,7 @@ class Planform(TaperedSemispan):
             chord_spacing=d.chord_spacing,
             span_spacing=span_spacing,
             **{f"aileron_{name}": getattr(a, name) for name in aileron},
+            surfaces=surfaces,
         )
 
     # ------------------------------------------------------------------ geometry helpers
@@ -376,8 +438,32 @@ class Planform(TaperedSemispan):
 
     @property
     def hinge_chord_frac(self) -> float:
-        """Hinge line as a chord fraction (1 when there is no aileron) [-]."""
-        return 1.0 - self.aileron_chord_frac if self.aileron_enabled else 1.0
+        """Hinge line of the first surface as a chord fraction (1 without a surface) [-]."""
+        return 1.0 - self.surfaces[0][3] if self.surfaces else 1.0
+
+    @property
+    def n_surfaces(self) -> int:
+        """Number of trailing-edge control surfaces."""
+        return len(self.surfaces)
+
+    @property
+    def surface_names(self) -> tuple[str, ...]:
+        """Names of the control surfaces, in case order."""
+        return tuple(sf[0] for sf in self.surfaces)
+
+    def station_hinge_fractions(self) -> np.ndarray:
+        """Hinge chord fraction at each span station (the first surface's off the surfaces)."""
+        out = np.full(self.n_stations, self.hinge_chord_frac)
+        for k, sf in enumerate(self.surfaces):
+            out[self.surface_station_weights[k] > 0.0] = 1.0 - sf[3]
+        return out
+
+    def strip_hinge_fractions(self) -> np.ndarray:
+        """Hinge chord fraction of each strip (the first surface's off the surfaces)."""
+        out = np.full(self.n_span, self.hinge_chord_frac)
+        for k, sf in enumerate(self.surfaces):
+            out[self.surface_strips[k]] = 1.0 - sf[3]
+        return out
 
     @property
     def panel_chord_m(self) -> float:
@@ -541,8 +627,10 @@ class SurfaceKinematics:
     ----------
     v_m, phi_rad, vdot_m_s, phidot_rad_s : ndarray, shape (n_span + 1,)
         Bending deflection (up) [m], twist (nose-up) [rad] and their rates [m/s], [rad/s].
-    beta_rad, betadot_rad_s : float
-        Aileron deflection (trailing-edge down) [rad] and rate [rad/s].
+    beta_rad, betadot_rad_s : float or ndarray, shape (n_surfaces,)
+        Control-surface deflections (trailing-edge down) [rad] and rates [rad/s]: a float
+        for a planform with at most one surface, one value per surface (in the planform's
+        order) for several.
     body_motion : BodyMotion or None
         Prescribed rigid-body motion of the body frame.
     """
@@ -551,9 +639,33 @@ class SurfaceKinematics:
     phi_rad: np.ndarray
     vdot_m_s: np.ndarray
     phidot_rad_s: np.ndarray
-    beta_rad: float = 0.0
-    betadot_rad_s: float = 0.0
+    beta_rad: float | np.ndarray = 0.0
+    betadot_rad_s: float | np.ndarray = 0.0
     body_motion: BodyMotion | None = None
+
+
+def _surface_values(planform: Planform, name: str, value) -> float | np.ndarray:
+    """A deflection (or rate) argument checked against the planform's surfaces."""
+    n_sf = planform.n_surfaces
+    arr = np.asarray(value, dtype=float)
+    if n_sf <= 1 and arr.ndim == 0:
+        return float(arr)
+    if n_sf <= 1 and arr.shape == (1,):
+        return float(arr[0])
+    if arr.ndim == 0 and float(arr) == 0.0:
+        arr = np.zeros(n_sf)
+    if arr.shape != (n_sf,):
+        raise CaseError(
+            f"{name} has shape {arr.shape}; allowed: shape ({n_sf},), one value per control "
+            f"surface {list(planform.surface_names)}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise CaseError(f"{name} contains NaN or inf; allowed: finite values")
+    if np.any(np.abs(arr) >= 0.5 * math.pi) and name == "beta_rad":
+        raise CaseError(f"beta_rad={arr.tolist()!r} is out of range; allowed: |beta| < pi/2")
+    arr = arr.copy()
+    arr.flags.writeable = False
+    return arr
 
 
 def surface_kinematics(
@@ -578,8 +690,9 @@ def surface_kinematics(
     v_m, phi_rad, vdot_m_s, phidot_rad_s : float or array_like, shape (n_span + 1,)
         Bending deflection (up) [m], twist (nose-up) [rad], and rates [m/s], [rad/s] at the
         span stations; scalars are broadcast.
-    beta_rad, betadot_rad_s : float
-        Aileron deflection (trailing-edge down) [rad] and its rate [rad/s].
+    beta_rad, betadot_rad_s : float or array_like, shape (n_surfaces,)
+        Control-surface deflection (trailing-edge down) [rad] and its rate [rad/s]: a float
+        with one surface (the aileron), one value per surface with several (0 for all).
     body_motion : BodyMotion, optional
         Prescribed rigid-body pitch/plunge of the body frame.
 
@@ -608,12 +721,21 @@ def surface_kinematics(
         arr = arr.copy()
         arr.flags.writeable = False
         out[name] = arr
+    if planform.n_surfaces > 1:
+        return SurfaceKinematics(
+            beta_rad=_surface_values(planform, "beta_rad", beta_rad),
+            betadot_rad_s=_surface_values(planform, "betadot_rad_s", betadot_rad_s),
+            body_motion=body_motion,
+            **out,
+        )
+    beta_rad = _surface_values(planform, "beta_rad", beta_rad)
+    betadot_rad_s = _surface_values(planform, "betadot_rad_s", betadot_rad_s)
     for name, value in (("beta_rad", beta_rad), ("betadot_rad_s", betadot_rad_s)):
         if not math.isfinite(float(value)):
             raise CaseError(f"{name}={value!r} must be finite")
     if abs(float(beta_rad)) >= 0.5 * math.pi:
         raise CaseError(f"beta_rad={beta_rad!r} is out of range; allowed: |beta| < pi/2")
-    if (beta_rad != 0.0 or betadot_rad_s != 0.0) and not planform.aileron_enabled:
+    if (beta_rad != 0.0 or betadot_rad_s != 0.0) and not planform.n_surfaces:
         raise CaseError(
             "beta_rad/betadot_rad_s are non-zero but the planform has no aileron "
             "(aileron.enabled = false)"
@@ -634,6 +756,7 @@ def section_points(
     phidot_rad_s: np.ndarray,
     beta_rad: np.ndarray,
     betadot_rad_s: np.ndarray,
+    hinge_frac: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities of chordwise points of deformed sections, in body axes.
 
@@ -648,6 +771,9 @@ def section_points(
     v_m, phi_rad, vdot_m_s, phidot_rad_s, beta_rad, betadot_rad_s : ndarray, shape (n_s,)
         Section kinematics at those stations [m, rad, m/s, rad/s, rad, rad/s]; beta applies
         to points aft of the hinge.
+    hinge_frac : ndarray, shape (n_s,), optional
+        Hinge chord fraction of each station (several surfaces); default the planform's
+        :attr:`Planform.hinge_chord_frac` everywhere.
 
     Returns
     -------
@@ -663,8 +789,9 @@ def section_points(
     f = np.asarray(fractions, dtype=float)
     f = f[None, :] if f.ndim == 1 else f
     x_u = x_le + f * chord
-    x_h = x_le + planform.hinge_chord_frac * chord
-    aft = (f > planform.hinge_chord_frac) & np.ones_like(x_u, dtype=bool)
+    xh_frac = planform.hinge_chord_frac if hinge_frac is None else np.asarray(hinge_frac)[:, None]
+    x_h = x_le + xh_frac * chord
+    aft = (f > xh_frac) & np.ones_like(x_u, dtype=bool)
     xi = np.where(aft, x_u - x_h, 0.0)
     b = beta_rad[:, None]
     bd = betadot_rad_s[:, None]
@@ -769,8 +896,16 @@ def build_bound_geometry(
     """
     ns, nc = planform.n_span, planform.n_chord
     st_all = np.arange(ns + 1)
-    beta_st = np.where(planform.aileron_stations, kin.beta_rad, 0.0)
-    betad_st = np.where(planform.aileron_stations, kin.betadot_rad_s, 0.0)
+    several = planform.n_surfaces > 1
+    if several:  # each surface's deflection on its stations (the mean on a shared edge)
+        w_st = planform.surface_station_weights
+        beta_st = np.asarray(kin.beta_rad) @ w_st
+        betad_st = np.asarray(kin.betadot_rad_s) @ w_st
+        hinge_st, hinge_strip = planform.station_hinge_fractions(), planform.strip_hinge_fractions()
+    else:
+        beta_st = np.where(planform.aileron_stations, kin.beta_rad, 0.0)
+        betad_st = np.where(planform.aileron_stations, kin.betadot_rad_s, 0.0)
+        hinge_st = hinge_strip = None
     ring_fr = planform.ring_fractions()
     f = planform.chord_fractions
     if te_offset_m is not None:
@@ -794,13 +929,25 @@ def build_bound_geometry(
         kin.phidot_rad_s,
         beta_st,
         betad_st,
+        hinge_st,
     )
-    # per-strip geometry with the strip's own aileron deflection (both edges)
-    beta_strip = np.where(planform.aileron_strips, kin.beta_rad, 0.0)
-    betad_strip = np.where(planform.aileron_strips, kin.betadot_rad_s, 0.0)
+    # per-strip geometry with the strip's own surface deflection (both edges)
     lo, hi = st_all[:-1], st_all[1:]
-    extra = np.array([planform.elastic_axis_chord_frac, planform.hinge_chord_frac])
-    fr = np.concatenate([planform.chord_fractions, planform.control_fractions(), extra])
+    if several:
+        strips = planform.surface_strips.astype(float)
+        beta_strip = np.asarray(kin.beta_rad) @ strips
+        betad_strip = np.asarray(kin.betadot_rad_s) @ strips
+        fr = np.empty((ns, 2 * nc + 3))
+        fr[:, : 2 * nc + 1] = np.concatenate(
+            [planform.chord_fractions, planform.control_fractions()]
+        )
+        fr[:, -2] = planform.elastic_axis_chord_frac
+        fr[:, -1] = hinge_strip
+    else:
+        beta_strip = np.where(planform.aileron_strips, kin.beta_rad, 0.0)
+        betad_strip = np.where(planform.aileron_strips, kin.betadot_rad_s, 0.0)
+        extra = np.array([planform.elastic_axis_chord_frac, planform.hinge_chord_frac])
+        fr = np.concatenate([planform.chord_fractions, planform.control_fractions(), extra])
     pts, vel = [], []
     for idx in (lo, hi):
         p, v = section_points(
@@ -813,6 +960,7 @@ def build_bound_geometry(
             kin.phidot_rad_s[idx],
             beta_strip,
             betad_strip,
+            hinge_strip,
         )
         pts.append(p)
         vel.append(v)

@@ -12,7 +12,7 @@ freestream, density, time step, options) through its public attributes. SI units
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -60,7 +60,10 @@ class SectionLoads:
     moment_ea_N_m : float
         Total moment about the elastic axis, nose-up [N m].
     hinge_moment_N_m : float
-        Aileron hinge moment, positive in the sense of positive beta (trailing edge down) [N m].
+        Hinge moment of the first control surface (the aileron), positive in the sense of
+        positive beta (trailing edge down) [N m].
+    hinge_moments_N_m : ndarray, shape (n_surfaces,)
+        Hinge moment of each control surface, in the planform's order [N m].
     CL, CM_ea : float
         Lift coefficient on the modelled planform area and moment coefficient about the
         elastic axis (reference: that area and the mean aerodynamic chord) [-].
@@ -79,6 +82,7 @@ class SectionLoads:
     hinge_moment_N_m: float
     CL: float
     CM_ea: float
+    hinge_moments_N_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @functools.lru_cache(maxsize=32)
@@ -445,7 +449,17 @@ def integrate_loads(model, geom, forces, dp, points) -> SectionLoads:
         m_ea = moments(ea).sum(axis=1)
         m_h_panels = moments(hinge)
     hr = pf.hinge_row
-    hinge_moment = float(m_h_panels[pf.aileron_strips, hr:].sum()) if pf.aileron_enabled else 0.0
+    hinge_moment = float(m_h_panels[pf.aileron_strips, hr:].sum()) if pf.n_surfaces else 0.0
+    if pf.n_surfaces > 1:
+        hinge_moments = np.array(
+            [
+                m_h_panels[pf.surface_strips[k], row:].sum()
+                for k, row in enumerate(pf.surface_hinge_rows)
+            ]
+        )
+        hinge_moment = float(hinge_moments[0])
+    else:
+        hinge_moments = np.full(pf.n_surfaces, hinge_moment)
     f_strip = forces.sum(axis=1)  # (n_span, 3) reference frame
     f_body = f_strip @ geom.rotation.T
     lift = f_strip @ model.lift_direction
@@ -469,5 +483,6 @@ def integrate_loads(model, geom, forces, dp, points) -> SectionLoads:
             hinge_moment_N_m=hinge_moment,
             CL=lift_total / (q * area),
             CM_ea=m_total / (q * area * pf.mean_aerodynamic_chord_m),
+            hinge_moments_N_m=hinge_moments,
         )
     )

@@ -19,7 +19,12 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
-from aeroservo.config.schema import SECTION_PROPERTY_NAMES, SpanTable, WingCase
+from aeroservo.config.schema import (
+    SECTION_PROPERTY_NAMES,
+    ControlSurface,
+    SpanTable,
+    WingCase,
+)
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -141,11 +146,15 @@ def _model_at(loc: Sequence[Any]) -> type[BaseModel] | None:
     for part in loc[:-1]:
         if model is None:
             return None
+        if str(part).isdigit():  # an index into a list of tables (control_surfaces)
+            continue
         field = model.model_fields.get(str(part))
         if field is None:
             return None
         annotation = field.annotation
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        if str(part) == "control_surfaces":
+            model = ControlSurface
+        elif isinstance(annotation, type) and issubclass(annotation, BaseModel):
             model = annotation
         elif str(part) in SECTION_PROPERTY_NAMES:
             model = SpanTable
@@ -306,10 +315,13 @@ def case_to_toml(case: WingCase) -> str:
     data = case.model_dump()
     lines = [f"name = {_toml_value(data.pop('name'))}"]
     for section, table in data.items():
-        lines.append("")
-        lines.append(f"[{section}]")
-        for key, value in table.items():
-            if value is None:  # optional key left at its default (TOML has no null)
-                continue
-            lines.append(f"{key} = {_toml_value(value)}")
+        rows = table if isinstance(table, list | tuple) else [table]
+        header = f"[[{section}]]" if isinstance(table, list | tuple) else f"[{section}]"
+        for row in rows:
+            lines.append("")
+            lines.append(header)
+            for key, value in row.items():
+                if value is None:  # optional key left at its default (TOML has no null)
+                    continue
+                lines.append(f"{key} = {_toml_value(value)}")
     return "\n".join(lines) + "\n"

@@ -26,6 +26,7 @@ __all__ = [
     "TaperedSemispan",
     "Geometry",
     "Aileron",
+    "ControlSurface",
     "Sections",
     "Flight",
     "StructureSettings",
@@ -240,6 +241,87 @@ class Aileron(BaseModel):
     def max_rate_rad_s(self) -> float:
         """Deflection-rate limit [rad/s]."""
         return math.radians(self.max_rate_deg_s)
+
+
+class ControlSurface(BaseModel):
+    """One trailing-edge control surface of a ``[[control_surfaces]]`` list.
+
+    Deflection positive trailing-edge down. The actuator fields give the surface's own
+    actuator model (``aeroservo.controllers.Actuator``): ideal when both the time constant
+    and the natural frequency are 0, a first-order lag with a time constant, a second-order
+    actuator with a natural frequency.
+    """
+
+    model_config = _MODEL_CONFIG
+
+    name: Annotated[str, Field(strict=True, pattern=r"^[A-Za-z][A-Za-z0-9_]{0,31}$")]
+    span_start_frac: Fraction01
+    span_end_frac: Fraction01
+    chord_frac: OpenFraction = 0.25
+    max_deflection_deg: Annotated[
+        float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=90.0)
+    ] = 15.0
+    max_rate_deg_s: PositiveFloat = 200.0
+    actuator_time_constant_s: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.0)] = (
+        0.0
+    )
+    actuator_natural_frequency_rad_s: Annotated[
+        float, Field(strict=True, allow_inf_nan=False, ge=0.0)
+    ] = 0.0
+    actuator_damping_ratio: PositiveFloat = 0.7
+
+    @field_validator("span_end_frac")
+    @classmethod
+    def _end_after_start(cls, end: float, info: ValidationInfo) -> float:
+        start = info.data.get("span_start_frac")
+        if start is not None and not end > start:
+            raise _custom(f"must be greater than span_start_frac = {start!r} (and <= 1)")
+        return end
+
+    @model_validator(mode="after")
+    def _one_actuator_order(self) -> ControlSurface:
+        if self.actuator_time_constant_s > 0.0 and self.actuator_natural_frequency_rad_s > 0.0:
+            raise _custom(
+                f"control surface {self.name!r}: actuator_time_constant_s and "
+                "actuator_natural_frequency_rad_s are both > 0; give one (first or second order)"
+            )
+        return self
+
+    @property
+    def hinge_chord_frac(self) -> float:
+        """Hinge line position as a fraction of the local chord from the leading edge [-]."""
+        return 1.0 - self.chord_frac
+
+    @property
+    def max_deflection_rad(self) -> float:
+        """Deflection limit [rad]."""
+        return math.radians(self.max_deflection_deg)
+
+    @property
+    def max_rate_rad_s(self) -> float:
+        """Deflection-rate limit [rad/s]."""
+        return math.radians(self.max_rate_deg_s)
+
+
+def _check_surface_layout(surfaces: tuple[ControlSurface, ...]) -> None:
+    """Distinct names, no spanwise overlap; surfaces sharing an edge share a hinge line."""
+    names = [s.name for s in surfaces]
+    for name in names:
+        if names.count(name) > 1:
+            raise _custom(f"name {name!r} is used twice; names must be unique")
+    ordered = sorted(surfaces, key=lambda s: s.span_start_frac)
+    for a, b in zip(ordered[:-1], ordered[1:], strict=True):
+        if b.span_start_frac < a.span_end_frac:
+            raise _custom(
+                f"{b.name!r} (span_start_frac = {b.span_start_frac!r}) overlaps "
+                f"{a.name!r} (span_end_frac = {a.span_end_frac!r}); allowed: no overlap"
+            )
+        if b.span_start_frac == a.span_end_frac and b.chord_frac != a.chord_frac:
+            raise _custom(
+                f"{a.name!r} and {b.name!r} share the span edge "
+                f"{a.span_end_frac!r} with chord_frac {a.chord_frac!r} and {b.chord_frac!r}; "
+                "surfaces that touch must share chord_frac (leave a gap otherwise)"
+            )
 
 
 class Sections(BaseModel):
@@ -484,11 +566,61 @@ class WingCase(BaseModel):
     name: Annotated[str, Field(strict=True, min_length=1)] = "case"
     geometry: Geometry
     aileron: Aileron = Aileron()
+    #: Trailing-edge control surfaces; when given, ``[aileron]`` must be absent or disabled.
+    control_surfaces: tuple[ControlSurface, ...] = ()
     sections: Sections
     flight: Flight = Flight()
     structure: StructureSettings = StructureSettings()
     discretisation: Discretisation = Discretisation()
     aero: AeroSettings = AeroSettings()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _surfaces_or_aileron(cls, data: Any) -> Any:
+        # [[control_surfaces]] replaces [aileron]: an absent [aileron] is then disabled.
+        if isinstance(data, dict) and data.get("control_surfaces") and "aileron" not in data:
+            data = {**data, "aileron": {"enabled": False}}
+        return data
+
+    @model_validator(mode="after")
+    def _check_surfaces(self) -> WingCase:
+        if self.control_surfaces:
+            if self.aileron.enabled:
+                raise _custom(
+                    "aileron.enabled = true with [[control_surfaces]] given; allowed: one of "
+                    "them (list the aileron as a control surface)"
+                )
+        return self
+
+    @field_validator("control_surfaces")
+    @classmethod
+    def _surface_layout(cls, surfaces: tuple[ControlSurface, ...]) -> tuple:
+        _check_surface_layout(surfaces)
+        return surfaces
+
+    @property
+    def surfaces(self) -> tuple[ControlSurface, ...]:
+        """The control surfaces: ``control_surfaces``, or ``[aileron]`` as one named "aileron"."""
+        if self.control_surfaces:
+            return self.control_surfaces
+        if not self.aileron.enabled:
+            return ()
+        a = self.aileron
+        return (
+            ControlSurface(
+                name="aileron",
+                span_start_frac=a.span_start_frac,
+                span_end_frac=a.span_end_frac,
+                chord_frac=a.chord_frac,
+                max_deflection_deg=a.max_deflection_deg,
+                max_rate_deg_s=a.max_rate_deg_s,
+            ),
+        )
+
+    @property
+    def surface_names(self) -> tuple[str, ...]:
+        """Names of :attr:`surfaces`, in case-file order."""
+        return tuple(s.name for s in self.surfaces)
 
     @property
     def semispan_m(self) -> float:

@@ -79,9 +79,9 @@ class StaticSolution:
 _MAX_STEP_HALVINGS = 4
 
 
-def _steady(system, q: np.ndarray):
+def _steady(system, q: np.ndarray, deflection_rad=0.0):
     zeros = np.zeros_like(q)
-    return system.uvlm.solve_steady(system.kinematics(q, zeros))
+    return system.uvlm.solve_steady(system.kinematics(q, zeros, deflection_rad))
 
 
 def _check_validity(system, q: np.ndarray, iteration: int, max_tip_bending_frac: float) -> None:
@@ -133,16 +133,19 @@ def coordinate_fd_steps(system, tip_step: float = _FD_TIP_STEP) -> np.ndarray:
     return np.concatenate([steps_b, steps_t])
 
 
-def aeroelastic_stiffness(system, q: np.ndarray) -> np.ndarray:
-    """d(f_int - Q_aero - Q_g)/dq at q by central differences, shape (n_q, n_q) [N/m, N]."""
+def aeroelastic_stiffness(system, q: np.ndarray, deflection_rad=0.0) -> np.ndarray:
+    """d(f_int - Q_aero - Q_g)/dq at q by central differences, shape (n_q, n_q) [N/m, N].
+
+    ``deflection_rad``: the control-surface deflections held (a float, or one per surface).
+    """
     n = q.size
     jac = np.empty((n, n))
     steps = coordinate_fd_steps(system)
     for j in range(n):
         dq = np.zeros(n)
         dq[j] = steps[j]
-        r_plus = -system.static_residual(q + dq, _steady(system, q + dq))
-        r_minus = -system.static_residual(q - dq, _steady(system, q - dq))
+        r_plus = -system.static_residual(q + dq, _steady(system, q + dq, deflection_rad))
+        r_minus = -system.static_residual(q - dq, _steady(system, q - dq, deflection_rad))
         jac[:, j] = (r_plus - r_minus) / (2.0 * steps[j])
     return jac
 
@@ -155,6 +158,7 @@ def solve_static(
     max_iterations: int = 100,
     q0: np.ndarray | None = None,
     max_tip_bending_frac: float = 0.5,
+    deflection_rad=0.0,
 ) -> StaticSolution:
     """Static aeroelastic equilibrium of ``system`` (an :class:`AeroelasticSystem`).
 
@@ -170,6 +174,8 @@ def solve_static(
     max_tip_bending_frac : float
         Tip deflection (fraction of the semi-span) beyond which the iteration is declared
         divergent.
+    deflection_rad : float or array_like, shape (n_surfaces,)
+        Control-surface deflections held (trailing edge down) [rad]; one per surface.
 
     Raises
     ------
@@ -194,7 +200,7 @@ def solve_static(
     model = system.model
     stiffness = model.stiffness_matrix
     corrections: list[float] = []
-    aero = _steady(system, q)
+    aero = _steady(system, q, deflection_rad)
 
     if method == "fixed-point":
         ratios: list[float] = []
@@ -206,7 +212,7 @@ def solve_static(
             corrections.append(change)
             q = q_new
             _check_validity(system, q, k, max_tip_bending_frac)
-            aero = _steady(system, q)
+            aero = _steady(system, q, deflection_rad)
             if change <= tol * (np.linalg.norm(q) + scale):
                 return _finish(system, q, aero, True, k, corrections, method)
             if len(corrections) >= 2 and corrections[-2] > 0:
@@ -234,7 +240,7 @@ def solve_static(
         # nonlinearity is amplified, so a slow or growing correction refreshes it.
         slow = len(corrections) >= 2 and corrections[-1] > 0.25 * corrections[-2]
         if jac is None or model.curvature == "nonlinear" or slow:
-            jac = aeroelastic_stiffness(system, q)
+            jac = aeroelastic_stiffness(system, q, deflection_rad)
             sym_eig = np.linalg.eigvalsh(0.5 * (jac + jac.T) / np.diag(stiffness).max())
             if sym_eig.min() <= 0.0 and np.linalg.eigvals(jac).real.min() <= 0.0:
                 raise DivergenceError(
@@ -255,7 +261,7 @@ def solve_static(
         change = float(np.linalg.norm(dq))
         corrections.append(change)
         _check_validity(system, q, k, max_tip_bending_frac)
-        aero = _steady(system, q)
+        aero = _steady(system, q, deflection_rad)
         if change <= tol * (np.linalg.norm(q) + scale):
             return _finish(system, q, aero, True, k, corrections, method)
     raise SolverError(

@@ -269,8 +269,12 @@ class AeroelasticSystem:
         """Bending and torsion parts of a generalised vector."""
         return q_all[: self.n_bending], q_all[self.n_bending :]
 
-    def kinematics(self, q, qdot, beta_rad: float = 0.0, betadot_rad_s: float = 0.0):
-        """Deformed lattice kinematics for the structural state."""
+    def kinematics(self, q, qdot, beta_rad=0.0, betadot_rad_s=0.0):
+        """Deformed lattice kinematics for the structural state.
+
+        ``beta_rad``, ``betadot_rad_s``: the control-surface deflection and rate, a float
+        with one surface, one value per surface (the planform's order) with several.
+        """
         qb, qt = self.split(q)
         qbd, qtd = self.split(qdot)
         st = self.stations
