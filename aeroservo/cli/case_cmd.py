@@ -48,7 +48,8 @@ def list_cases(as_json: opt.JsonOpt = False) -> None:
                 "root_chord_m": case.geometry.root_chord_m,
                 "air_density_kg_m3": case.flight.air_density_kg_m3,
                 "gravity": case.flight.gravity,
-                "aileron": case.aileron.enabled,
+                "aileron": "aileron" in case.surface_names,
+                "surfaces": list(case.surface_names),
                 "description": first,
             }
         )

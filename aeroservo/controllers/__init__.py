@@ -1,6 +1,6 @@
-"""Control laws and actuator models for the trailing-edge aileron."""
+"""Control laws and actuator models for the trailing-edge surfaces (the aileron, or several)."""
 
-from aeroservo.controllers.actuators import ACTUATOR_HOLDS, Actuator
+from aeroservo.controllers.actuators import ACTUATOR_HOLDS, Actuator, SurfaceActuators
 from aeroservo.controllers.bands import SpeedBands
 from aeroservo.controllers.base import DELAYED_SENSORS, Controller, SensorNoise, tustin
 from aeroservo.controllers.files import (
@@ -36,6 +36,7 @@ __all__ = [
     "SpeedBands",
     "StateSpaceController",
     "StaticOutputFeedback",
+    "SurfaceActuators",
     "VelocityFeedback",
     "case_stamp",
     "close_loop",

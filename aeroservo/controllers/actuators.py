@@ -23,7 +23,7 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.errors import CaseError
 
-__all__ = ["ACTUATOR_HOLDS", "Actuator"]
+__all__ = ["ACTUATOR_HOLDS", "Actuator", "SurfaceActuators"]
 
 #: Discretisations :meth:`Actuator.linear_model` offers (``control.sample_system`` methods).
 ACTUATOR_HOLDS = ("foh", "zoh")
@@ -213,3 +213,114 @@ class Actuator:
             states=list(self.state_names),
             name="actuator",
         )
+
+
+@dataclass(frozen=True)
+class SurfaceActuators:
+    """One :class:`Actuator` per control surface (a wing with several surfaces).
+
+    The march integrates the dynamic actuators' states (in surface order, each its
+    :attr:`Actuator.n_states`) with the structure; an ideal surface takes its saturated,
+    rate-limited command at once. Deflection and rate limits act per surface.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Surface names, in the planform's order.
+    actuators : tuple of Actuator
+        The actuator of each surface.
+
+    Examples
+    --------
+    >>> bank = SurfaceActuators(("flap", "aileron"), (Actuator(), Actuator(time_constant_s=0.01)))
+    >>> bank.n_states
+    1
+    >>> beta, rate, _ = bank.deflections(np.array([0.0]), np.array([1.0, 0.0]),
+    ...                                  np.zeros(2), 1e-3)
+    >>> round(float(beta[0]), 6)  # the ideal flap: rate-limited to 200 deg/s over 1 ms
+    0.003491
+    """
+
+    names: tuple
+    actuators: tuple
+
+    def __post_init__(self):
+        if len(self.names) != len(self.actuators) or not self.names:
+            raise CaseError(
+                f"actuators: {len(self.actuators)} given for the surfaces {list(self.names)}; "
+                "allowed: one per surface"
+            )
+
+    @classmethod
+    def from_case(cls, case) -> SurfaceActuators:
+        """The actuators of a case's surfaces (``[[control_surfaces]]`` fields, or the aileron's).
+
+        Parameters
+        ----------
+        case : WingCase
+
+        Returns
+        -------
+        SurfaceActuators
+        """
+        return cls(
+            tuple(sf.name for sf in case.surfaces),
+            tuple(
+                Actuator(
+                    time_constant_s=sf.actuator_time_constant_s,
+                    max_deflection_rad=sf.max_deflection_rad,
+                    max_rate_rad_s=sf.max_rate_rad_s,
+                    natural_frequency_rad_s=sf.actuator_natural_frequency_rad_s,
+                    damping_ratio=sf.actuator_damping_ratio,
+                )
+                for sf in case.surfaces
+            ),
+        )
+
+    @property
+    def n_surfaces(self) -> int:
+        return len(self.actuators)
+
+    @property
+    def n_states(self) -> int:
+        """States the march integrates (the dynamic actuators', in surface order)."""
+        return sum(a.n_states for a in self.actuators)
+
+    def describe(self) -> dict:
+        return {name: a.describe() for name, a in zip(self.names, self.actuators, strict=True)}
+
+    def deflections(self, states, commands_rad, previous_rad, dt_s: float):
+        """Deflections, rates and the state derivative at a trial state of the march.
+
+        Parameters
+        ----------
+        states : ndarray, shape (n_states,)
+            The dynamic actuators' states.
+        commands_rad : ndarray, shape (n_surfaces,)
+            The commands [rad].
+        previous_rad : ndarray, shape (n_surfaces,)
+            The deflections of the last accepted step (for the ideal surfaces) [rad].
+        dt_s : float
+            The step [s].
+
+        Returns
+        -------
+        beta_rad, betadot_rad_s : ndarray, shape (n_surfaces,)
+        state_derivative : ndarray, shape (n_states,)
+        """
+        beta = np.empty(self.n_surfaces)
+        rate = np.empty(self.n_surfaces)
+        parts = []
+        at = 0
+        for k, act in enumerate(self.actuators):
+            cmd = float(commands_rad[k])
+            if act.n_states:
+                own = np.asarray(states[at : at + act.n_states], dtype=float)
+                at += act.n_states
+                dot = act.state_derivative(own, cmd)
+                beta[k], rate[k] = float(own[0]), float(dot[0])
+                parts.append(dot)
+            else:
+                beta[k] = act.ideal_deflection(cmd, float(previous_rad[k]), dt_s)
+                rate[k] = (beta[k] - float(previous_rad[k])) / dt_s
+        return beta, rate, (np.concatenate(parts) if parts else np.zeros(0))

@@ -38,7 +38,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.controllers import Actuator, Controller, SensorNoise, SensorReadings
+from aeroservo.controllers import (
+    Actuator,
+    Controller,
+    SensorNoise,
+    SensorReadings,
+    SurfaceActuators,
+)
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
 from aeroservo.errors import CaseError, DivergenceError, ModelRangeError, SolverError
 
@@ -51,6 +57,8 @@ __all__ = [
     "bind_controller",
     "choose_corrector_passes",
     "simulate",
+    "surface_actuators",
+    "surface_commands",
 ]
 
 CHECKPOINT_KIND = "aeroservo-march"
@@ -150,7 +158,9 @@ class MarchSettings:
         ``StateSpaceController``; bound to the run with ``for_march(speed_m_s, dt_s)``).
         An object with only ``command_rad(SensorReadings) -> float`` is flown as a
         memoryless law (prescribed commands in tests).
-    actuator : Actuator
+    actuator : Actuator or SurfaceActuators
+        With several control surfaces, a :class:`SurfaceActuators` (one per surface); the
+        default ``Actuator()`` then stands for the case's own (``SurfaceActuators.from_case``).
     sensor_noise : SensorNoise or None
         Seeded white noise on the sensors the controller reads (one sample per step).
     corrector_passes : int or None
@@ -173,7 +183,7 @@ class MarchSettings:
     start: str = "static"
     disturbance: Disturbance = field(default_factory=Disturbance)
     controller: Controller | None = None
-    actuator: Actuator = field(default_factory=Actuator)
+    actuator: Actuator | SurfaceActuators = field(default_factory=Actuator)
     sensor_noise: SensorNoise | None = None
     corrector_passes: int | None = None
     corrector_tol: float = 1e-6
@@ -289,11 +299,14 @@ class _CommandLaw(Controller):
     def n_states(self) -> int:
         return 0
 
-    def output(self, t_s, sensors, state) -> float:
+    def output(self, t_s, sensors, state):
         values = {name: sensors[name] for name in signals.SENSOR_SIGNALS}
-        return float(
-            self.law.command_rad(SensorReadings(t_s=t_s, station_m=self.station_m, **values))
+        command = self.law.command_rad(
+            SensorReadings(t_s=t_s, station_m=self.station_m, **values)
         )
+        if np.ndim(command) == 0:
+            return float(command)
+        return np.asarray(command, dtype=float)  # one command per surface
 
     def update(self, t_s, sensors, state):
         return state
@@ -319,13 +332,56 @@ def bind_controller(controller, system) -> Controller | None:
     )
 
 
+def surface_actuators(system, actuator):
+    """The actuator the march flies on ``system``: one, or one per surface.
+
+    A one-surface :class:`SurfaceActuators` becomes its actuator (the one-surface march);
+    with several surfaces the default ``Actuator()`` becomes the case's
+    (:meth:`SurfaceActuators.from_case`), another single actuator is refused.
+    """
+    n_sf = system.planform.n_surfaces
+    if isinstance(actuator, SurfaceActuators):
+        if actuator.names != system.planform.surface_names:
+            raise CaseError(
+                f"actuator: surfaces {list(actuator.names)}; allowed: the case's "
+                f"{list(system.planform.surface_names)}, in that order"
+            )
+        return actuator.actuators[0] if n_sf == 1 else actuator
+    if n_sf > 1:
+        if actuator != Actuator():
+            raise CaseError(
+                f"actuator: one Actuator for the {n_sf} surfaces "
+                f"{list(system.planform.surface_names)}; allowed: a SurfaceActuators"
+            )
+        return SurfaceActuators.from_case(system.case)
+    return actuator
+
+
+def surface_commands(command, planform):
+    """A law's command as the march needs it: a float for one surface, a vector for several.
+
+    A scalar command is accepted for a wing with one surface only.
+    """
+    n_sf = planform.n_surfaces
+    arr = np.asarray(command, dtype=float)
+    if n_sf <= 1:
+        return float(arr) if arr.ndim == 0 else float(arr.reshape(-1)[0])
+    if arr.shape != (n_sf,):
+        raise CaseError(
+            f"controller command has shape {arr.shape}; allowed: ({n_sf},), one per surface "
+            f"{list(planform.surface_names)} (a scalar command only for one surface)"
+        )
+    return arr
+
+
 class _Coupled:
     """Builds the carried right-hand side for one system and settings."""
 
     def __init__(self, system, settings: MarchSettings):
         self.system = system
         self.settings = settings
-        self.actuator = settings.actuator
+        self.n_surfaces = system.planform.n_surfaces
+        self.actuator = surface_actuators(system, settings.actuator)
         self.law = bind_controller(settings.controller, system)
         self.noise = settings.sensor_noise
         self.n_q = system.n_q
@@ -357,13 +413,18 @@ class _Coupled:
         q, qdot, actuator_state = self.unpack(y)
         wake = carried.next_wake
         x_c = sensed = None
-        cmd = 0.0
+        cmd = 0.0 if self.n_surfaces <= 1 else np.zeros(self.n_surfaces)
         if self.law is not None:
             x_c = carried.next_controller_state
             sensed = self.readings(t, q, qdot, carried)
-            cmd = self.law.output(t, sensed, x_c)
+            cmd = surface_commands(self.law.output(t, sensed, x_c), system.planform)
         parts = []
-        if self.n_actuator:
+        if self.n_surfaces > 1:
+            previous = np.broadcast_to(np.asarray(carried.beta_rad, dtype=float), cmd.shape)
+            state = actuator_state if self.n_actuator else np.zeros(0)
+            beta, betadot, dot = self.actuator.deflections(state, cmd, previous, system.dt_s)
+            parts.append(dot)
+        elif self.n_actuator:
             beta = float(actuator_state[0])
             actuator_dot = self.actuator.state_derivative(actuator_state, cmd)
             betadot = float(actuator_dot[0])
@@ -419,7 +480,8 @@ def _initial_state(system, settings: MarchSettings, progress: Callable | None, c
                 rbm = system.root_bending_moment_N_m(q, np.zeros(n), solution)
                 coupled.reference[signals.ROOT_BENDING_MOMENT] = rbm
     q, qdot = settings.disturbance.apply(system, q, qdot)
-    y0 = np.concatenate([q, qdot, np.zeros(settings.actuator.n_states)])
+    n_act = surface_actuators(system, settings.actuator).n_states
+    y0 = np.concatenate([q, qdot, np.zeros(n_act)])
     return y0, wake
 
 
@@ -467,23 +529,35 @@ def _dataset(
     tip_b = q[:, : system.n_bending] @ system.tip.bending[0]
     tip_t = q[:, system.n_bending :] @ system.tip.torsion[0]
     sens = {k: np.array([s[k] for s in ch.sensors]) for k in (ch.sensors[0] if ch.sensors else {})}
+    beta_cmd, beta, beta_rate = (np.array(v) for v in (ch.beta_cmd, ch.beta, ch.beta_rate))
+    names = system.planform.surface_names
+    main = names.index("aileron") if "aileron" in names else 0
+    channels = {}
+    if beta.ndim == 2:  # several surfaces: a channel each; the aileron's (or the first's) too
+        for k, name in enumerate(names):
+            for suffix, values, what in (
+                ("command_rad", beta_cmd, "command"),
+                ("deflection_rad", beta, "deflection (trailing edge down)"),
+                ("rate_rad_s", beta_rate, "rate"),
+            ):
+                unit = "rad/s" if suffix.endswith("_s") else "rad"
+                channels[f"{name}_{suffix}"] = (values[:, k], unit, f"surface {name!r} {what}")
+        beta_cmd, beta, beta_rate = beta_cmd[:, main], beta[:, main], beta_rate[:, main]
     histories = {
         signals.TIP_TWIST: tip_t,
-        signals.AILERON_COMMAND: np.array(ch.beta_cmd),
-        signals.AILERON_DEFLECTION: np.array(ch.beta),
-        signals.ACTUATOR_RATE: np.array(ch.beta_rate),
+        signals.AILERON_COMMAND: beta_cmd,
+        signals.AILERON_DEFLECTION: beta,
+        signals.ACTUATOR_RATE: beta_rate,
         signals.CL: np.array(ch.CL),
         signals.LIFT: np.array(ch.lift),
         signals.ROOT_BENDING_MOMENT: np.array(ch.rbm),
         signals.GUST_VELOCITY: np.array(ch.gust),
     }
-    channels = {
-        "tip_bending_pct": (
-            100.0 * tip_b / span,
-            "%",
-            "tip deflection as a percentage of the semi-span",
-        ),
-    }
+    channels["tip_bending_pct"] = (
+        100.0 * tip_b / span,
+        "%",
+        "tip deflection as a percentage of the semi-span",
+    )
     for key, values in histories.items():
         description = _MARCH_DESCRIPTIONS.get(key, signals.DESCRIPTIONS[key])
         channels[key] = (values, signals.UNITS[key], description)
@@ -511,7 +585,7 @@ def _dataset(
         "curvature": system.model.curvature,
         "control": "none" if law is None else law.kind,
         "controller": "none" if law is None else json.dumps(law.describe()),
-        "actuator_time_constant_s": settings.actuator.time_constant_s,
+        "actuator_time_constant_s": getattr(settings.actuator, "time_constant_s", 0.0),
         "actuator": json.dumps(settings.actuator.describe()),
         "sensor_noise": (
             "none"
@@ -746,7 +820,7 @@ def _send(recorder, system, settings: MarchSettings, step: int, state) -> None:
     scalars = {
         "tip_bending_pct": 100.0 * system.tip_bending_m(q) / system.case.geometry.semispan_m,
         "tip_twist_deg": math.degrees(system.tip_twist_rad(q)),
-        "aileron_deg": math.degrees(carried.beta_rad),
+        "aileron_deg": math.degrees(float(np.asarray(carried.beta_rad).reshape(-1)[0])),
         "CL": float(carried.solution.CL),
     }
     recorder.log_step(
@@ -773,7 +847,10 @@ def _frame_geometry(system, q, carried: AeroStep):
     st = system.stations
     n_st = pf.n_span + 1
     zeros = np.zeros(n_st)
-    beta = np.where(pf.aileron_stations, carried.beta_rad, 0.0)
+    if pf.n_surfaces > 1:
+        beta = np.asarray(carried.beta_rad) @ pf.surface_station_weights
+    else:
+        beta = np.where(pf.aileron_stations, carried.beta_rad, 0.0)
     pts, _ = section_points(
         pf,
         np.asarray(pf.chord_fractions),
@@ -784,10 +861,15 @@ def _frame_geometry(system, q, carried: AeroStep):
         zeros,
         beta,
         zeros,
+        pf.station_hinge_fractions() if pf.n_surfaces > 1 else None,
     )
     corners = np.transpose(np.asarray(pts), (1, 0, 2))
     mask = np.zeros((pf.n_chord, pf.n_span), dtype=bool)
-    mask[pf.hinge_row :, :] = np.asarray(pf.aileron_strips, dtype=bool)[None, :]
+    if pf.n_surfaces > 1:  # each surface's panels aft of its own hinge
+        for k, row in enumerate(pf.surface_hinge_rows):
+            mask[row:, :] |= np.asarray(pf.surface_strips[k], dtype=bool)[None, :]
+    else:
+        mask[pf.hinge_row :, :] = np.asarray(pf.aileron_strips, dtype=bool)[None, :]
     wake = carried.wake
     wake_corners = wake_gamma = None
     if wake is not None and wake.n_rows >= 2:

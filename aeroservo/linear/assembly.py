@@ -48,7 +48,7 @@ def step_maps(layout: StateLayout, geo, near, loads, wake_dG, dt_s: float) -> St
 
     The aileron rate is the backward difference ``(beta_k - beta_{k-1}) / dt``: its column
     splits between the input and the ``beta_prev`` state. Inputs: ``[beta, w]`` with an
-    aileron, ``[w]`` without.
+    aileron, ``[beta_1, ..., beta_n, w]`` with n surfaces, ``[w]`` without.
     """
     n_q, n_y = layout.n_q, layout.n_y
     names = list(geo.variables)
@@ -68,14 +68,23 @@ def step_maps(layout: StateLayout, geo, near, loads, wake_dG, dt_s: float) -> St
             C[:, layout.bound] = d_prev[0]
             C[:, layout.bound2] = d_prev[1]
         C[:, layout.q_hist] = d_hist
-        if layout.n_beta:
-            jb, jbd = names.index("beta"), names.index("betadot")
-            C[:, layout.beta_prev] = -d_var[:, [jbd]] / dt_s
-            D[:, 0] = d_var[:, jb] + d_var[:, jbd] / dt_s
+        for k in range(layout.n_beta):
+            jb, jbd = _surface_columns(names, layout.n_beta, k)
+            C[:, layout.beta_prev.start + k] = -d_var[:, jbd] / dt_s
+            D[:, k] = d_var[:, jb] + d_var[:, jbd] / dt_s
         D[:, -1] = d_var[:, j_w]
         out.append((C, D))
     (CG, DG), (CP, DP) = out
     return StepMaps(CG=CG, DG=DG, CP=CP, DP=DP)
+
+
+def _surface_columns(names: list[str], n_beta: int, k: int) -> tuple[int, int]:
+    """Columns of surface k's deflection and rate among the geometric variables."""
+    if n_beta == 1:
+        return names.index("beta"), names.index("betadot")
+    deflections = [n for n in names if n.startswith("beta_")]
+    rates = [n for n in names if n.startswith("betadot_")]
+    return names.index(deflections[k]), names.index(rates[k])
 
 
 def quadratic_hold(A_c: np.ndarray, B: np.ndarray, dt: float, n_gauss: int = 10):
@@ -212,8 +221,8 @@ def _aero_rows(layout: StateLayout, maps: StepMaps, owner: np.ndarray, CH, DH):
     off = layout.n_y
     B_aero[:ne] = maps.DG[owner]
     B_aero[layout.bound.start - off : layout.bound.stop - off] = maps.DG
-    if layout.n_beta:
-        B_aero[layout.beta_prev.start - off, 0] = 1.0
+    for k in range(layout.n_beta):
+        B_aero[layout.beta_prev.start - off + k, k] = 1.0
     B_aero[layout.load_prev.start - off : layout.load_prev.stop - off] = DH
     return A_aero, B_aero
 

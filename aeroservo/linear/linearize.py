@@ -73,6 +73,7 @@ __all__ = [
     "NEAR_WAKE_CHORDS",
     "OUTPUT_NAMES",
     "LinearisationPoint",
+    "deflection_input",
     "LinearModel",
     "linearize",
     "near_wake_rows_for",
@@ -237,7 +238,7 @@ class LinearModel:
             int(op["n_edge"]),
             int(op["n_bound"]),
             int(op.get("near_wake_rows", 0)),
-            1 if op.get("aileron", True) else 0,
+            int(op.get("n_surfaces", 1 if op.get("aileron", True) else 0)),
             int(op.get("n_bound2", 0)),
         )
         self.reference = parts.get("reference")
@@ -516,7 +517,7 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         system.uvlm.separation_edges.owner.size,
         pf.n_span * pf.n_chord,
         n_hist,
-        1 if pf.aileron_enabled else 0,
+        pf.n_surfaces,
         pf.n_span * pf.n_chord if system.uvlm.options.circulation_rate == "bdf2" else 0,
     )
     with prof.stage("geometric_columns"):
@@ -549,6 +550,8 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         "n_bound2": int(layout.n_bound2),
         "near_wake_rows": int(n_hist),
         "aileron": bool(layout.n_beta),
+        "n_surfaces": int(layout.n_beta),
+        "surface_names": list(pf.surface_names),
         "dt_s": float(system.dt_s),
         "root_chord_m": float(pf.root_chord_m),
         "tip_shapes": [float(v) for v in np.concatenate([tip.bending[0], tip.torsion[0]])],
@@ -573,6 +576,19 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
     )
 
 
+def deflection_input(surface: str) -> str:
+    """The linear model's input name of a control surface's deflection.
+
+    Examples
+    --------
+    >>> deflection_input("aileron")  # the one-surface name, signals.AILERON_DEFLECTION
+    'aileron_deflection_rad'
+    >>> deflection_input("flap")
+    'flap_deflection_rad'
+    """
+    return f"{surface}_deflection_rad"
+
+
 def _labels(system, layout: StateLayout):
     """(inputs, outputs, states, name) of the model."""
     pf = system.planform
@@ -582,8 +598,13 @@ def _labels(system, layout: StateLayout):
     states += [f"bound_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
     if layout.n_bound2:
         states += [f"bound2_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
-    states += ["beta_prev_rad"] * layout.n_beta + [f"load_prev_{lab}" for lab in labels]
+    names = pf.surface_names
+    if len(names) == 1:
+        states += ["beta_prev_rad"]
+    else:
+        states += [f"beta_prev_{name}_rad" for name in names]
+    states += [f"load_prev_{lab}" for lab in labels]
     states += [f"q_hist{r + 1}_{lab}" for r in range(layout.n_hist) for lab in labels]
-    inputs = list(INPUT_NAMES) if layout.n_beta else [signals.GUST_VELOCITY]
+    inputs = [deflection_input(name) for name in names] + [signals.GUST_VELOCITY]
     name = f"aeroservo_linear_{system.speed_m_s:g}m_s".replace(".", "p")
     return inputs, list(OUTPUT_NAMES), states, name

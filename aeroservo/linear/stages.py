@@ -48,6 +48,7 @@ __all__ = [
     "WakeInfluence",
     "developed_wake",
     "geometric_columns",
+    "surface_variables",
     "load_columns",
     "load_functional",
     "near_wake_columns",
@@ -623,8 +624,8 @@ class GeometricColumns:
     d_phi : ndarray, shape (n_phi, n_var)
         d phi / d(variable).
     variables : tuple of str
-        ``q_*`` (n_q), ``qdot_*`` (n_q), then ``beta``, ``betadot`` (with an aileron) and
-        ``gust``.
+        ``q_*`` (n_q), ``qdot_*`` (n_q), then each surface's deflection and rate
+        (:func:`surface_variables`: ``beta``, ``betadot`` with one surface) and ``gust``.
     steps : ndarray, shape (n_var,)
         The central-difference steps [m, rad, m/s, rad/s].
     """
@@ -633,6 +634,22 @@ class GeometricColumns:
     d_phi: np.ndarray
     variables: tuple
     steps: np.ndarray
+
+
+def surface_variables(names) -> tuple[list[str], list[str]]:
+    """Column names of the surfaces' deflections and rates (``beta``, ``betadot`` for one).
+
+    Examples
+    --------
+    >>> surface_variables(("aileron",))
+    (['beta'], ['betadot'])
+    >>> surface_variables(("flap", "aileron"))
+    (['beta_flap', 'beta_aileron'], ['betadot_flap', 'betadot_aileron'])
+    """
+    names = tuple(names)
+    if len(names) == 1:
+        return ["beta"], ["betadot"]
+    return [f"beta_{n}" for n in names], [f"betadot_{n}" for n in names]
 
 
 #: Steps of the columns in which the solve is exactly quadratic (rates, gust), as fractions of
@@ -666,23 +683,28 @@ def geometric_columns(
     names = [f"q_{lab}" for lab in system.model.labels]
     names += [f"qdot_{lab}" for lab in system.model.labels]
     steps = list(steps_q) + list(steps_q * rate_scale)
-    if pf.aileron_enabled:
-        names += ["beta", "betadot"]
+    deflections, deflection_rates = surface_variables(pf.surface_names)
+    for pair in zip(deflections, deflection_rates, strict=True):
+        names += list(pair)
         steps += [fd_tip_step, RATE_STEP * V / pf.root_chord_m]
     names += ["gust"]
     steps += [RATE_STEP * V]
+    n_sf = pf.n_surfaces
 
     def arguments(j, h):
         q, qdot = q_s.copy(), np.zeros(n_q)
-        beta = betadot = w = 0.0
+        beta = betadot = 0.0 if n_sf <= 1 else np.zeros(n_sf)
+        w = 0.0
         if j < n_q:
             q[j] += h
         elif j < 2 * n_q:
             qdot[j - n_q] += h
-        elif names[j] == "beta":
-            beta = h
-        elif names[j] == "betadot":
-            betadot = h
+        elif names[j] in deflections:
+            k = deflections.index(names[j])
+            beta = h if n_sf <= 1 else np.where(np.arange(n_sf) == k, h, 0.0)
+        elif names[j] in deflection_rates:
+            k = deflection_rates.index(names[j])
+            betadot = h if n_sf <= 1 else np.where(np.arange(n_sf) == k, h, 0.0)
         else:
             w = h
         return q, qdot, beta, betadot, w
@@ -704,7 +726,7 @@ def geometric_columns(
     n_var = len(names)
     d_bound = np.zeros((pf.n_span * pf.n_chord, n_var))
     d_phi = np.zeros((loads.d_bound.shape[0], n_var))
-    rates = [j for j in range(n_var) if j >= n_q and names[j] != "beta"]
+    rates = [j for j in range(n_var) if j >= n_q and names[j] not in deflections]
     for j in range(n_var):
         if j not in rates:
             d_bound[:, j], d_phi[:, j] = central(j)

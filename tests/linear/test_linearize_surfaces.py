@@ -1,0 +1,84 @@
+"""Linear models of a wing with several control surfaces: one input column per surface.
+
+References: (1) superposition — the linear model of the two-surface wing
+(``luton1991-two-surface``) against two single-surface cases of the same geometry (the flap
+alone, the aileron alone): their span edges (0.25, 0.625, 0.75 L) lie on the uniform 8-strip
+grid and both hinges on the same chordwise line, so the three cases have the same lattice and
+the same operating point; each input column, the state matrix and the outputs must agree
+with the single-surface model's (up to round-off of the geometry's assembly: 1e-12 relative,
+the finite-difference columns amplifying 1e-16 perturbations by 1 / step = 1e4). (2) The
+``[aileron]`` section and a one-entry ``[[control_surfaces]]`` list naming it are the same
+wing: bit for bit the same model.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from aeroservo.config import load_case
+from aeroservo.linear import linearize
+
+#: A short wake and 2 + 1 modes keep the three linearisations to seconds; the comparison is
+#: between models of the same discretisation, so coarseness does not weaken it.
+COARSE = [
+    "discretisation.n_span=8",
+    "discretisation.n_chord=2",
+    "aero.shed_placement=thesis",
+    "discretisation.wake_length_chords=4",
+    "structure.n_bending_modes=2",
+    "structure.n_torsion_modes=1",
+]
+FLAP_ONLY = "control_surfaces=[{name='flap', span_start_frac=0.25, span_end_frac=0.625}]"
+AILERON_LIST = "control_surfaces=[{name='aileron', span_start_frac=0.75, span_end_frac=1.0}]"
+POINT = {"speed_m_s": 90.0, "alpha_rad": math.radians(1.5)}
+
+
+@pytest.fixture(scope="module")
+def models():
+    two = linearize(load_case("luton1991-two-surface", COARSE), **POINT)
+    flap = linearize(load_case("luton1991-two-surface", [*COARSE, FLAP_ONLY]), **POINT)
+    aileron = linearize(load_case("luton1991", COARSE), **POINT)
+    return two.system, flap.system, aileron.system
+
+
+def _rows(system, reference, surface):
+    """Indices in ``system`` of ``reference``'s states (beta_prev renamed per surface)."""
+    labels = list(system.state_labels)
+    rename = {"beta_prev_rad": f"beta_prev_{surface}_rad"}
+    return [labels.index(rename.get(lab, lab)) for lab in reference.state_labels]
+
+
+def _rel(a, b):
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max() / np.abs(np.asarray(b)).max())
+
+
+def test_each_input_column_is_its_single_surface_model(models):
+    two, flap, aileron = models
+    assert list(two.input_labels) == [
+        "flap_deflection_rad",
+        "aileron_deflection_rad",
+        "gust_velocity_m_s",
+    ]
+    assert list(flap.input_labels) == ["flap_deflection_rad", "gust_velocity_m_s"]
+    for k, (single, name) in enumerate(((flap, "flap"), (aileron, "aileron"))):
+        i = _rows(two, single, name)
+        assert _rel(two.A[np.ix_(i, i)], single.A) <= 1e-12
+        assert _rel(two.B[i, k], single.B[:, 0]) <= 1e-12
+        assert _rel(two.D[:, k], single.D[:, 0]) <= 1e-12
+        assert _rel(two.B[i, 2], single.B[:, 1]) <= 1e-12  # the gust
+        assert _rel(two.C[:, i], single.C) <= 1e-12
+    # the flap and the aileron do act differently (the test is not vacuous)
+    assert _rel(two.D[:, 0], two.D[:, 1]) > 0.1
+
+
+def test_a_one_surface_list_is_the_aileron_section_bit_for_bit(models):
+    _, _, aileron = models
+    listed = linearize(load_case("luton1991", [*COARSE, "aileron.enabled=false", AILERON_LIST]), **POINT)
+    s = listed.system
+    for name in ("A", "B", "C", "D"):
+        assert np.array_equal(getattr(s, name), getattr(aileron, name)), name
+    assert list(s.input_labels) == list(aileron.input_labels)
+    assert list(s.state_labels) == list(aileron.state_labels)
