@@ -241,8 +241,10 @@ class Controller(abc.ABC):
                 f"sensor {exc.args[0]!r} is not among the readings {sorted(sensors)}"
             ) from None
 
-    def output(self, t_s: float, sensors: Mapping[str, float], state: np.ndarray) -> float:
+    def output(self, t_s: float, sensors: Mapping[str, float], state: np.ndarray):
         """Aileron command ``C_d x_c + D_d y`` [rad] (pure; zero before ``on_time_s``).
+
+        A float; with several outputs (a law driving several surfaces) one per surface.
 
         Parameters
         ----------
@@ -253,9 +255,14 @@ class Controller(abc.ABC):
         state : ndarray, shape (n_states,)
             Controller state of this step.
         """
+        _, _, C, D = self._matrices
+        if D.shape[0] > 1:  # a law driving several surfaces: one command each
+            if t_s < self.on_time_s:
+                return np.zeros(D.shape[0])
+            y = self.sensor_vector(sensors)
+            return D @ y + (C @ state if C.shape[1] else 0.0)
         if t_s < self.on_time_s:
             return 0.0
-        _, _, C, D = self._matrices
         y = self.sensor_vector(sensors)
         return float(D[0] @ y + (C[0] @ state if C.shape[1] else 0.0))
 

@@ -3,7 +3,8 @@
 Keys (docs/control.md, "Controller files"): ``format``, ``format_version``, ``kind``
 (``velocity`` | ``static`` | ``statespace`` | ``speed_bands``), ``sensors`` (canonical
 names, SI), ``units``
-(informative), ``output`` (``aileron_command_rad``), ``gains`` (1 x n_sensors) or
+(informative), ``output`` (``aileron_command_rad``) or, for a ``statespace`` law driving
+several surfaces, ``outputs`` (``<surface>_command_rad`` per surface), ``gains`` (1 x n_sensors) or
 ``statespace`` {``A``, ``B``, ``C``, ``D``, ``dt_s`` (0 = continuous), ``states``}, optional
 ``gain_schedule`` {``speeds_m_s``, ``gains``}, ``bands`` (``speed_bands``: a list of
 {``up_to_m_s`` (null for the last band), ``controller`` (a non-banded controller's keys
@@ -154,6 +155,7 @@ def controller_from_dict(data: Mapping) -> Controller:
         _need(ss, "dt_s", "statespace"),
         ss.get("states"),
         on_time_s=on,
+        outputs=data.get("outputs"),
     )
 
 

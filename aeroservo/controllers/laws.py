@@ -263,12 +263,13 @@ class StaticOutputFeedback(Controller):
 
 @dataclass(frozen=True, eq=False)
 class StateSpaceController(Controller):
-    """A dynamic compensator ``x' = A x + B y, u = C x + D y`` (one output, the command).
+    """A dynamic compensator ``x' = A x + B y, u = C x + D y`` (a command, or one per surface).
 
     Parameters
     ----------
     A, B, C, D : array_like
-        Shapes (n, n), (n, m), (1, n), (1, m); ``m = len(sensors)``; SI (``u`` in rad).
+        Shapes (n, n), (n, m), (p, n), (p, m); ``m = len(sensors)``, ``p`` 1 or
+        ``len(outputs)``; SI (``u`` in rad).
     sensors : sequence of str
         Signal names the inputs are.
     dt_s : float
@@ -278,6 +279,10 @@ class StateSpaceController(Controller):
         Names of the controller states.
     on_time_s : float
         Time the loop closes [s].
+    outputs : sequence of str, optional
+        The commands of a law driving several surfaces, one per surface in the case's order
+        (``<surface>_command_rad``); the march then flies the command vector. None: the one
+        command ``aileron_command_rad``.
     """
 
     A: np.ndarray
@@ -288,6 +293,7 @@ class StateSpaceController(Controller):
     dt_s: float = 0.0
     states: tuple[str, ...] | None = None
     on_time_s: float = 0.0
+    outputs: tuple[str, ...] | None = None
 
     kind = "statespace"
 
@@ -301,8 +307,19 @@ class StateSpaceController(Controller):
             raise CaseError(f"statespace.A has shape {A.shape}; must be square (n, n)")
         object.__setattr__(self, "A", finite_matrix(A, "statespace.A", (n, n)))
         object.__setattr__(self, "B", finite_matrix(self.B, "statespace.B", (n, m)))
-        object.__setattr__(self, "C", finite_matrix(self.C, "statespace.C", (1, n)))
-        object.__setattr__(self, "D", finite_matrix(self.D, "statespace.D", (1, m)))
+        p = 1 if self.outputs is None else len(self.outputs)
+        if self.outputs is not None:
+            outputs = tuple(str(name) for name in self.outputs)
+            if not outputs or len(set(outputs)) != p or not all(
+                name.endswith("_command_rad") for name in outputs
+            ):
+                raise CaseError(
+                    f"statespace outputs = {list(outputs)!r}: allowed: distinct "
+                    "'<surface>_command_rad' names, one per surface"
+                )
+            object.__setattr__(self, "outputs", outputs)
+        object.__setattr__(self, "C", finite_matrix(self.C, "statespace.C", (p, n)))
+        object.__setattr__(self, "D", finite_matrix(self.D, "statespace.D", (p, m)))
         dt = finite_number(self.dt_s, "statespace.dt_s")
         if dt < 0:
             raise CaseError(f"statespace.dt_s = {dt!r}: must be 0 (continuous) or > 0 [s]")
@@ -331,7 +348,15 @@ class StateSpaceController(Controller):
             raise CaseError(f"dt_s = {dt!r}: a sample time must be > 0 [s]")
         Ad, Bd, Cd, Dd = tustin(self.A, self.B, self.C, self.D, dt)
         return StateSpaceController(
-            Ad, Bd, Cd, Dd, self.sensors, dt, self.states, on_time_s=self.on_time_s
+            Ad,
+            Bd,
+            Cd,
+            Dd,
+            self.sensors,
+            dt,
+            self.states,
+            on_time_s=self.on_time_s,
+            outputs=self.outputs,
         )
 
     def for_march(self, *, speed_m_s: float, dt_s: float) -> StateSpaceController:
@@ -353,10 +378,15 @@ class StateSpaceController(Controller):
         return Controller.linear_model(self.discretise(dt_s), dt_s)
 
     def to_dict(self) -> dict:
-        return {
+        out = {
             "kind": self.kind,
             "sensors": list(self.sensors),
             "output": signals.AILERON_COMMAND,
+        }
+        if self.outputs is not None:  # several surfaces: the commands, in surface order
+            out = {"kind": self.kind, "sensors": list(self.sensors), "outputs": list(self.outputs)}
+        return {
+            **out,
             "statespace": {
                 "A": self.A.tolist(),
                 "B": self.B.tolist(),
@@ -370,7 +400,7 @@ class StateSpaceController(Controller):
 
     def describe(self) -> dict:
         out = self.to_dict()
-        out.pop("output")
+        out.pop("output", None)
         return out
 
 

@@ -29,7 +29,7 @@ from aeroservo.controllers.actuators import Actuator
 from aeroservo.controllers.base import DELAYED_SENSORS, Controller
 from aeroservo.errors import CaseError
 
-__all__ = ["close_loop", "noise_input_name"]
+__all__ = ["close_loop", "noise_input_name", "single_surface_inputs"]
 
 #: Condition number beyond which ``I - D_c D_s`` is taken as singular.
 _LOOP_COND_MAX = 1e12
@@ -50,6 +50,27 @@ def _plant_matrices(plant):
             "(the model of aeroservo.linear.linearize)"
         )
     return tuple(np.asarray(M, dtype=float) for M in (plant.A, plant.B, plant.C, plant.D))
+
+
+def single_surface_inputs(inputs) -> None:
+    """Refuse a model with several control-surface inputs where a stage is single-input.
+
+    Parameters
+    ----------
+    inputs : sequence of str
+        The model's input names.
+
+    Raises
+    ------
+    CaseError
+        More than one ``*_deflection_rad`` input (name the spec's ``control_surface``).
+    """
+    surfaces = [name for name in inputs if str(name).endswith("_deflection_rad")]
+    if len(surfaces) > 1:
+        raise CaseError(
+            f"control_surface: the model has {len(surfaces)} surface inputs {surfaces} and this "
+            "stage is single-input; allowed: select one with the spec's control_surface"
+        )
 
 
 def close_loop(
@@ -101,6 +122,7 @@ def close_loop(
     A, B, C, D = _plant_matrices(plant)
     dt = float(plant.dt)
     inputs, outputs = list(plant.input_labels), list(plant.output_labels)
+    single_surface_inputs(inputs)
     if signals.AILERON_DEFLECTION not in inputs:
         raise CaseError(
             f"plant inputs {inputs} hold no {signals.AILERON_DEFLECTION!r} (the deflection the "

@@ -383,6 +383,13 @@ class _Coupled:
         self.n_surfaces = system.planform.n_surfaces
         self.actuator = surface_actuators(system, settings.actuator)
         self.law = bind_controller(settings.controller, system)
+        commands = getattr(self.law, "outputs", None)
+        expected = [f"{name}_command_rad" for name in system.planform.surface_names]
+        if commands is not None and list(commands) != expected:
+            raise CaseError(
+                f"controller outputs = {list(commands)}; allowed: {expected} (one command per "
+                "surface, in the case's order)"
+            )
         self.noise = settings.sensor_noise
         self.n_q = system.n_q
         self.n_actuator = self.actuator.n_states

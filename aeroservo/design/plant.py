@@ -44,6 +44,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.controllers import DELAYED_SENSORS, Actuator
+from aeroservo.controllers.loop import single_surface_inputs
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -382,6 +383,7 @@ def design_plant(
     sensors = _check_plant_arguments(
         sys, sensors, performance_max, max_deflection_rad, max_rate_rad_s, gust_intensity_m2_s
     )
+    single_surface_inputs(sys.input_labels)
     dt = float(sys.dt)
     shaping = None
     if gust_length_m is not None:

@@ -435,6 +435,10 @@ class DesignSpec(_Strict):
     trim: Trim = Trim()
     objective: Objective = Objective()
     requirements: Requirements = Requirements()
+    # --- several control surfaces (SURF22): the design stages are single-input ---
+    #: the surface the law drives on a wing with several (its name in the case's
+    #: [[control_surfaces]]); None: the wing's only surface
+    control_surface: str | None = None
     #: verification speeds as ratios x the open-loop flutter speed (1.23, 1.54, 1.85: issue
     #: 8's 100, 125, 150 m/s on the thesis wing's 81.2 m/s), or explicit speeds [m/s]
     verification_flutter_ratios: list[float] = [1.23, 1.54, 1.85]

@@ -52,6 +52,7 @@ Construction (see docs/linear-models.md)
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -281,6 +282,51 @@ class LinearModel:
     @property
     def n_states(self) -> int:
         return int(self.state_matrix.shape[0])
+
+    @property
+    def surface_names(self) -> list[str]:
+        """The control surfaces, one deflection input each (``["aileron"]`` for the thesis)."""
+        op = self.operating_point
+        return list(op.get("surface_names", ["aileron"] if op.get("aileron", True) else []))
+
+    def for_surface(self, surface: str) -> LinearModel:
+        """The model with one surface's deflection as its only control input (the others held).
+
+        The single-input design stages (synthesis, LQG, certificate) read the input
+        ``aileron_deflection_rad``: the selected surface's column takes that name, the other
+        surfaces' columns are dropped (their deflections held at zero); states, outputs and
+        the gust are unchanged.
+
+        Parameters
+        ----------
+        surface : str
+            A name of :attr:`surface_names`.
+
+        Returns
+        -------
+        LinearModel
+        """
+        names = self.surface_names
+        if surface not in names:
+            raise CaseError(f"control_surface = {surface!r} is not a surface; allowed: {names}")
+        sys = self.system
+        inputs = list(sys.input_labels)
+        keep = [inputs.index(deflection_input(surface)), inputs.index(signals.GUST_VELOCITY)]
+        single = ct.ss(
+            sys.A,
+            np.asarray(sys.B)[:, keep],
+            sys.C,
+            np.asarray(sys.D)[:, keep],
+            sys.dt,
+            inputs=[signals.AILERON_DEFLECTION, signals.GUST_VELOCITY],
+            outputs=list(sys.output_labels),
+            states=list(sys.state_labels),
+            name=sys.name,
+        )
+        out = copy.copy(self)
+        out._system = single
+        out.operating_point = {**self.operating_point, "control_surface": surface}
+        return out
 
     @property
     def n_q(self) -> int:

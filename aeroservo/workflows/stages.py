@@ -406,10 +406,12 @@ def plant_options(case, spec: DesignSpec) -> PlantOptions:
     perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
     if spec.objective.max_root_bending_moment_N_m is not None:
         perf[signals.ROOT_BENDING_MOMENT] = spec.objective.max_root_bending_moment_N_m
+    chosen = getattr(spec, "control_surface", None)
+    surface = next((sf for sf in case.surfaces if sf.name == chosen), case.aileron)
     return PlantOptions(
         performance_max=perf,
-        max_deflection_rad=math.radians(case.aileron.max_deflection_deg),
-        max_rate_rad_s=math.radians(case.aileron.max_rate_deg_s),
+        max_deflection_rad=math.radians(surface.max_deflection_deg),
+        max_rate_rad_s=math.radians(surface.max_rate_deg_s),
         gust_intensity_m2_s=spec.objective.gust_intensity_m2_s,
     )
 
@@ -449,12 +451,14 @@ def _linear_model(case, spec, v, guess):
 
     trim = spec.trim.for_case(case)
     try:
-        return linearize(case, speed_m_s=float(v), **trim.trim_kwargs(guess))
+        model = linearize(case, speed_m_s=float(v), **trim.trim_kwargs(guess))
     except DivergenceError:
         # the trim's second probe is 0.5 deg above the guess, which at high speed can
         # leave the model's range: start 0.5 deg lower (as the flutter sweep does)
         lower = trim.trim_kwargs(guess - math.radians(0.5))
-        return linearize(case, speed_m_s=float(v), **lower)
+        model = linearize(case, speed_m_s=float(v), **lower)
+    surface = getattr(spec, "control_surface", None)
+    return model if surface is None else model.for_surface(surface)
 
 
 def design_plants(

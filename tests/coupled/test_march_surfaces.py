@@ -10,6 +10,7 @@ round-off of the geometry's assembly (1e-10 relative over 40 steps near flutter)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -103,3 +104,31 @@ def test_a_scalar_command_or_a_single_actuator_is_refused_for_two_surfaces():
         _march(two, _Sine(), n_steps=2)
     with pytest.raises(CaseError, match="allowed: a SurfaceActuators"):
         _march(two, _Sine(0), Actuator(time_constant_s=0.01), n_steps=2)
+
+
+@pytest.mark.slow
+def test_a_two_output_law_saved_and_flown_equals_its_one_output_law(tmp_path):
+    # the state-space law [flap; aileron] = [[0, 0], [g1, g2]] [vdot; phidot] (flap held) on
+    # the two-surface wing against the one-output law [g1, g2] on the aileron-only wing
+    from aeroservo.controllers import StateSpaceController, load_controller, save_controller
+
+    sensors = ("bending_velocity_m_s", "twist_rate_rad_s")
+    g = [[0.05, 0.02]]
+    two_law = StateSpaceController(
+        np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), [[0.0, 0.0], *g], sensors,
+        outputs=("flap_command_rad", "aileron_command_rad"),
+    )
+    path = save_controller(tmp_path / "two.json", two_law)
+    loaded = load_controller(path)
+    assert loaded.outputs == two_law.outputs
+    np.testing.assert_array_equal(loaded.D, two_law.D)
+    one_law = StateSpaceController(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), g, sensors)
+    vector = _march(load_case("luton1991-two-surface", COARSE), loaded)
+    scalar = _march(load_case("luton1991", COARSE), one_law)
+    for key in CHANNELS:
+        ref = np.asarray(scalar[key])
+        assert np.abs(np.asarray(vector[key]) - ref).max() <= 1e-10 * np.abs(ref).max(), key
+    assert not np.any(np.asarray(vector["flap_deflection_rad"]))
+    with pytest.raises(CaseError, match="controller outputs"):
+        swapped = dataclasses.replace(two_law, outputs=("aileron_command_rad", "flap_command_rad"))
+        _march(load_case("luton1991-two-surface", COARSE), swapped, n_steps=2)

@@ -19,6 +19,10 @@ import numpy as np
 import pytest
 
 from aeroservo.config import load_case
+from aeroservo.controllers import VelocityFeedback, close_loop
+from aeroservo.design.plant import design_plant
+from aeroservo.design.spec import parse_spec
+from aeroservo.errors import CaseError
 from aeroservo.linear import linearize
 
 #: A short wake and 2 + 1 modes keep the three linearisations to seconds; the comparison is
@@ -41,7 +45,11 @@ def models():
     two = linearize(load_case("luton1991-two-surface", COARSE), **POINT)
     flap = linearize(load_case("luton1991-two-surface", [*COARSE, FLAP_ONLY]), **POINT)
     aileron = linearize(load_case("luton1991", COARSE), **POINT)
+    _MODELS["two"] = two
     return two.system, flap.system, aileron.system
+
+
+_MODELS: dict = {}
 
 
 def _rows(system, reference, surface):
@@ -82,3 +90,30 @@ def test_a_one_surface_list_is_the_aileron_section_bit_for_bit(models):
         assert np.array_equal(getattr(s, name), getattr(aileron, name)), name
     assert list(s.input_labels) == list(aileron.input_labels)
     assert list(s.state_labels) == list(aileron.state_labels)
+
+
+def test_single_input_stages_refuse_two_surfaces_unless_one_is_selected(models):
+    two, _, aileron = models
+    law = VelocityFeedback(g1_rad_per_m_s=0.2, g2_s=0.2)
+    with pytest.raises(CaseError, match=r"^control_surface: the model has 2 surface inputs"):
+        close_loop(two, law, speed_m_s=90.0)
+    with pytest.raises(CaseError, match=r"^control_surface: "):
+        design_plant(
+            two, ["twist_rate_rad_s"], {"tip_twist_rad": 0.0175},
+            max_deflection_rad=0.26, max_rate_rad_s=3.5,
+        )
+    # selecting the aileron: the flap held at zero, the loop of the aileron-only wing
+    selected = _MODELS["two"].for_surface("aileron").system
+    assert list(selected.input_labels) == ["aileron_deflection_rad", "gust_velocity_m_s"]
+    i = _rows(two, aileron, "aileron")
+    loop_two = close_loop(selected, law, speed_m_s=90.0)
+    loop_one = close_loop(aileron, law, speed_m_s=90.0)
+    n = loop_one.nstates
+    j = [*i, *range(two.nstates, loop_two.nstates)]  # the loop's own states follow the plant's
+    assert loop_two.nstates == n + 1  # the flap's held beta_prev
+    assert _rel(np.asarray(loop_two.A)[np.ix_(j, j)], loop_one.A) <= 1e-12
+    with pytest.raises(CaseError, match="control_surface = 'spoiler' is not a surface"):
+        _MODELS["two"].for_surface("spoiler")
+    assert parse_spec({"structure": "velocity", "control_surface": "aileron"}).control_surface == (
+        "aileron"
+    )
