@@ -116,20 +116,54 @@ class PrescribedAileron:
     g1_rad_per_m_s: float = 0.0
     g2_s: float = 0.0
     on_time_s: float = 0.0
+    #: With several surfaces: the commanded surface's index and the number of surfaces
+    #: (the command is then a vector, zero on the others).
+    surface_index: int = 0
+    n_surfaces: int = 1
 
     @classmethod
-    def pulse(cls, dt_s: float, step: int, amplitude_rad: float) -> PrescribedAileron:
-        """One sample of ``amplitude_rad`` at ``step``, zero elsewhere."""
+    def pulse(
+        cls, dt_s: float, step: int, amplitude_rad: float, surface_index: int = 0, n_surfaces=1
+    ) -> PrescribedAileron:
+        """One sample of ``amplitude_rad`` at ``step``, zero elsewhere (on one surface)."""
         values = [0.0] * (int(step) + 1)
         values[int(step)] = float(amplitude_rad)
-        return cls(float(dt_s), tuple(values))
+        return cls(float(dt_s), tuple(values), surface_index=surface_index, n_surfaces=n_surfaces)
 
-    def command_rad(self, readings) -> float:
-        """Command [rad] at ``readings.t_s`` (the step nearest to it)."""
+    def command_rad(self, readings):
+        """Command [rad] at ``readings.t_s`` (the step nearest to it); a vector for several."""
         k = int(round(readings.t_s / self.dt_s))
-        if 0 <= k < len(self.values_rad):
-            return self.values_rad[k]
-        return 0.0
+        value = self.values_rad[k] if 0 <= k < len(self.values_rad) else 0.0
+        if self.n_surfaces <= 1:
+            return value
+        out = np.zeros(self.n_surfaces)
+        out[self.surface_index] = value
+        return out
+
+
+def _surface_pulse(name: str) -> bool:
+    """Whether an excitation name is a surface's pulse (``<surface>_pulse``)."""
+    stem = str(name)[: -len("_pulse")]
+    return str(name).endswith("_pulse") and stem[:1].isalpha() and stem.replace("_", "").isalnum()
+
+
+def _pulse_on(planform, name: str, dt_s: float, settings, sign: float) -> PrescribedAileron:
+    """The prescribed pulse of excitation ``<surface>_pulse`` on the planform's surfaces."""
+    surface = name[: -len("_pulse")]
+    names = list(planform.surface_names)
+    amplitude = sign * settings.aileron_pulse_rad
+    if len(names) <= 1 and name == "aileron_pulse":
+        return PrescribedAileron.pulse(dt_s, settings.pulse_step, amplitude)
+    if surface not in names:
+        raise CaseError(
+            f"excitations: {name!r} names no surface of the case; allowed: "
+            f"{[f'{n}_pulse' for n in names]}"
+        )
+    if len(names) == 1:
+        return PrescribedAileron.pulse(dt_s, settings.pulse_step, amplitude)
+    return PrescribedAileron.pulse(
+        dt_s, settings.pulse_step, amplitude, names.index(surface), len(names)
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -142,7 +176,9 @@ class SimIdSettings:
         Length of every run after the release [s]; it must hold several periods of the
         slowest mode of interest (2 s: about six periods of the first torsion mode).
     excitations : tuple of str
-        Any of :data:`EXCITATIONS`.
+        Any of :data:`EXCITATIONS`, or ``<surface>_pulse`` for a surface of a case with
+        several (``aileron_pulse`` is the surface named ``aileron``); each pulse is an input
+        ``<surface>_deflection_rad`` (``aileron_deflection_rad`` for the one surface).
     tip_twist_rad : float
         Tip twist of the twist release [rad] (first torsion mode).
     tip_bending_m : float
@@ -191,7 +227,7 @@ class SimIdSettings:
         if not self.excitations:
             raise CaseError(f"excitations = (): choose one or more of {sorted(EXCITATIONS)}")
         for name in self.excitations:
-            if name not in EXCITATIONS:
+            if name not in EXCITATIONS and not _surface_pulse(name):
                 raise CaseError(
                     f"excitations: {name!r} is not known; choose from {sorted(EXCITATIONS)}"
                 )
@@ -225,7 +261,7 @@ class SimIdSettings:
             "tip_twist": self.tip_twist_rad,
             "tip_bending": self.tip_bending_m,
             "aileron_pulse": self.aileron_pulse_rad,
-        }[excitation]
+        }.get(excitation, self.aileron_pulse_rad)  # every surface's pulse
 
 
 @dataclasses.dataclass(frozen=True)
@@ -537,10 +573,8 @@ def identify_from_simulator(
             disturbance = Disturbance(tip_twist_rad=sign * settings.tip_twist_rad)
         elif name == "tip_bending":
             disturbance = Disturbance(tip_bending_m=sign * settings.tip_bending_m)
-        elif name == "aileron_pulse":
-            controller = PrescribedAileron.pulse(
-                dt, settings.pulse_step, sign * settings.aileron_pulse_rad
-            )
+        elif name is not None and _surface_pulse(name):
+            controller = _pulse_on(system.planform, name, dt, settings, sign)
         march = MarchSettings(
             n_steps=n_steps,
             disturbance=disturbance,
@@ -570,11 +604,13 @@ def identify_from_simulator(
             linear = 0.5 * (runs[(name, 1.0)] - runs[(name, -1.0)]) / amplitude
         else:
             linear = (runs[(name, 1.0)] - runs[(None, 0.0)]) / amplitude
-        if EXCITATIONS[name] == "pulse":
+        if _surface_pulse(name):
             k0 = settings.pulse_step
             feedthrough.append(linear[k0])
             columns.append(linear[k0 + 1 : k0 + 1 + n_samples])
-            labels.append(signals.AILERON_DEFLECTION)
+            several = system.planform.n_surfaces > 1
+            surface = name[: -len("_pulse")]
+            labels.append(f"{surface}_deflection_rad" if several else signals.AILERON_DEFLECTION)
         else:
             feedthrough.append(np.zeros(linear.shape[1]))
             columns.append(linear[_START_STEPS : _START_STEPS + n_samples])

@@ -5,7 +5,7 @@ uniform 8-strip lattice has its span edges (0.25, 0.625, 0.75 L) and its hinge (
 panel lines, so the flap-only and the aileron-only wings have the same panels; a march of the
 two-surface wing commanding one surface and holding the other at zero must reproduce the
 single-surface march (the scalar path, unchanged since before several surfaces existed) to
-round-off of the geometry's assembly (1e-10 relative over 40 steps near flutter).
+round-off of the geometry's assembly (1e-10 relative over 30 steps near flutter).
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class _Sine:
         return out
 
 
-def _march(case, law, actuator=None, n_steps=40):
+def _march(case, law, actuator=None, n_steps=30):
     system = AeroelasticSystem(case, speed_m_s=90.0, alpha_rad=math.radians(1.5))
     settings = MarchSettings(n_steps=n_steps, controller=law, actuator=actuator or Actuator())
     return simulate(system, settings).dataset

@@ -13,6 +13,7 @@ wing: bit for bit the same model.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -117,3 +118,60 @@ def test_single_input_stages_refuse_two_surfaces_unless_one_is_selected(models):
     assert parse_spec({"structure": "velocity", "control_surface": "aileron"}).control_surface == (
         "aileron"
     )
+
+
+@pytest.mark.slow
+def test_static_deflection_of_each_surface_matches_the_models_steady_gain():
+    # independent: the static aeroelastic equilibrium (Newton on the steady UVLM) with each
+    # surface deflected by +-1 mrad, against the linear model's steady-state gain
+    # C (I - A)^-1 B + D of that surface's column. They differ by the wake: the model's is
+    # frozen and truncated at 4 chords (this file's short wake), the steady solve's its own;
+    # measured at 60 m/s: 0.01-1.6 %; 3 % allowed
+    from aeroservo.coupled.static import solve_static
+    from aeroservo.coupled.system import AeroelasticSystem
+
+    # 60 m/s: well below flutter, where the truncated wake's share of the steady gain is small
+    point = {**POINT, "speed_m_s": 60.0}
+    case = load_case("luton1991-two-surface", COARSE)
+    two = linearize(case, **point).system
+    A, B, C, D = (np.asarray(M) for M in (two.A, two.B, two.C, two.D))
+    gain = C @ np.linalg.solve(np.eye(A.shape[0]) - A, B) + D
+    outputs = list(two.output_labels)
+    system = AeroelasticSystem(case, **point)
+    h = 1.0e-3
+    for k in range(2):
+        d = np.zeros(2)
+        d[k] = h
+        up, down = (solve_static(system, deflection_rad=s * d) for s in (1.0, -1.0))
+        for name in ("tip_twist_rad", "tip_bending_m", "CL"):
+            static = (getattr(up, name) - getattr(down, name)) / (2.0 * h)
+            assert static == pytest.approx(gain[outputs.index(name), k], rel=0.03), (k, name)
+
+
+@pytest.mark.slow
+def test_identification_pulses_each_surface_as_its_single_surface_wing():
+    # a pulse on the two-surface wing's aileron (the flap held) against the aileron-only
+    # wing's pulse: the same lattice (module notes), so the same march to round-off; the
+    # flap's pulse is a second, named input
+    from aeroservo.linear import SimIdSettings, identify_from_simulator
+
+    outputs = ("tip_twist_rad", "root_bending_moment_N_m")
+    point = {**POINT, "speed_m_s": 60.0}
+    both = SimIdSettings(duration_s=0.2, excitations=("flap_pulse", "aileron_pulse"), outputs=outputs)
+    two = identify_from_simulator(load_case("luton1991-two-surface", COARSE), settings=both, **point)
+    assert list(two.system.input_labels) == ["flap_deflection_rad", "aileron_deflection_rad"]
+    one = identify_from_simulator(
+        load_case("luton1991", COARSE),
+        settings=dataclasses.replace(both, excitations=("aileron_pulse",)),
+        **point,
+    )
+    assert list(one.system.input_labels) == ["aileron_deflection_rad"]
+    ref = one.responses[:, :, 0]
+    assert np.abs(two.responses[:, :, 1] - ref).max() <= 1e-10 * np.abs(ref).max()
+    assert _rel(two.responses[:, :, 0], ref) > 0.1  # the flap's own response differs
+    with pytest.raises(CaseError, match="names no surface"):
+        identify_from_simulator(
+            load_case("luton1991-two-surface", COARSE),
+            settings=dataclasses.replace(both, excitations=("spoiler_pulse",)),
+            **point,
+        )
