@@ -54,6 +54,14 @@ COARSE_8X2 = (
 )
 #: 8 spanwise x 3 chordwise panels.
 COARSE_8X3 = ("discretisation.n_span=8", "discretisation.n_chord=3")
+#: The several-surfaces tests (tests/*/test_*surfaces.py): the 8 x 2 lattice with a 4-chord
+#: wake and 2 + 1 modes; their comparisons are between wings of the same discretisation.
+SURFACES_COARSE = (
+    *COARSE_8X2,
+    "discretisation.wake_length_chords=4",
+    "structure.n_bending_modes=2",
+    "structure.n_torsion_modes=1",
+)
 #: The operating point of ``coarse_model_100`` [m/s], [deg] (thesis 5.3).
 MODEL_SPEED_M_S, MODEL_ALPHA_DEG = 100.0, 1.2
 
@@ -62,6 +70,12 @@ MODEL_SPEED_M_S, MODEL_ALPHA_DEG = 100.0, 1.2
 def coarse_overrides() -> list[str]:
     """The 8 x 2 lattice overrides (a fresh list each session)."""
     return list(COARSE_8X2)
+
+
+@pytest.fixture(scope="session")
+def surface_overrides() -> list[str]:
+    """The overrides of the several-surfaces tests (:data:`SURFACES_COARSE`)."""
+    return list(SURFACES_COARSE)
 
 
 @pytest.fixture(scope="session")

@@ -322,9 +322,7 @@ class Planform(TaperedSemispan):
         else:
             fractions = chord_map(np.linspace(0.0, 1.0, self.n_chord + 1))
         fractions[0], fractions[-1] = 0.0, 1.0
-        rows = tuple(
-            int(np.argmin(np.abs(fractions - (1.0 - sf[3])))) for sf in self.surfaces
-        )
+        rows = tuple(int(np.argmin(np.abs(fractions - (1.0 - sf[3])))) for sf in self.surfaces)
         set_(self, "surface_hinge_rows", rows)
         set_(self, "hinge_row", rows[0] if rows else self.n_chord)
         set_(self, "chord_fractions", fractions)

@@ -205,7 +205,26 @@ class Geometry(TaperedSemispan, BaseModel):
         return data
 
 
-class Aileron(BaseModel):
+class _TrailingEdgeSurface(BaseModel):
+    """What every trailing-edge surface derives from its chord fraction and limits."""
+
+    @property
+    def hinge_chord_frac(self) -> float:
+        """Hinge line position as a fraction of the local chord from the leading edge [-]."""
+        return 1.0 - self.chord_frac
+
+    @property
+    def max_deflection_rad(self) -> float:
+        """Deflection limit [rad]."""
+        return math.radians(self.max_deflection_deg)
+
+    @property
+    def max_rate_rad_s(self) -> float:
+        """Deflection-rate limit [rad/s]."""
+        return math.radians(self.max_rate_deg_s)
+
+
+class Aileron(_TrailingEdgeSurface):
     """Trailing-edge control surface (deflection positive trailing-edge down)."""
 
     model_config = _MODEL_CONFIG
@@ -227,23 +246,8 @@ class Aileron(BaseModel):
             raise _custom(f"must be greater than aileron.span_start_frac = {start!r} (and <= 1)")
         return end
 
-    @property
-    def hinge_chord_frac(self) -> float:
-        """Hinge line position as a fraction of the local chord from the leading edge [-]."""
-        return 1.0 - self.chord_frac
 
-    @property
-    def max_deflection_rad(self) -> float:
-        """Deflection limit [rad]."""
-        return math.radians(self.max_deflection_deg)
-
-    @property
-    def max_rate_rad_s(self) -> float:
-        """Deflection-rate limit [rad/s]."""
-        return math.radians(self.max_rate_deg_s)
-
-
-class ControlSurface(BaseModel):
+class ControlSurface(_TrailingEdgeSurface):
     """One trailing-edge control surface of a ``[[control_surfaces]]`` list.
 
     Deflection positive trailing-edge down. The actuator fields give the surface's own
@@ -286,21 +290,6 @@ class ControlSurface(BaseModel):
                 "actuator_natural_frequency_rad_s are both > 0; give one (first or second order)"
             )
         return self
-
-    @property
-    def hinge_chord_frac(self) -> float:
-        """Hinge line position as a fraction of the local chord from the leading edge [-]."""
-        return 1.0 - self.chord_frac
-
-    @property
-    def max_deflection_rad(self) -> float:
-        """Deflection limit [rad]."""
-        return math.radians(self.max_deflection_deg)
-
-    @property
-    def max_rate_rad_s(self) -> float:
-        """Deflection-rate limit [rad/s]."""
-        return math.radians(self.max_rate_deg_s)
 
 
 def _check_surface_layout(surfaces: tuple[ControlSurface, ...]) -> None:

@@ -310,8 +310,10 @@ class StateSpaceController(Controller):
         p = 1 if self.outputs is None else len(self.outputs)
         if self.outputs is not None:
             outputs = tuple(str(name) for name in self.outputs)
-            if not outputs or len(set(outputs)) != p or not all(
-                name.endswith("_command_rad") for name in outputs
+            if (
+                not outputs
+                or len(set(outputs)) != p
+                or not all(name.endswith("_command_rad") for name in outputs)
             ):
                 raise CaseError(
                     f"statespace outputs = {list(outputs)!r}: allowed: distinct "

@@ -301,9 +301,7 @@ class _CommandLaw(Controller):
 
     def output(self, t_s, sensors, state):
         values = {name: sensors[name] for name in signals.SENSOR_SIGNALS}
-        command = self.law.command_rad(
-            SensorReadings(t_s=t_s, station_m=self.station_m, **values)
-        )
+        command = self.law.command_rad(SensorReadings(t_s=t_s, station_m=self.station_m, **values))
         if np.ndim(command) == 0:
             return float(command)
         return np.asarray(command, dtype=float)  # one command per surface

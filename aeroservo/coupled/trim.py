@@ -220,7 +220,8 @@ def trim_alpha(
     max_iterations : int
         Secant iterations after the two probes.
     **static_kwargs
-        Passed to :func:`aeroservo.coupled.static.solve_static` (``method``, ...).
+        Passed to :func:`aeroservo.coupled.static.solve_static` (``method``, ...;
+        ``deflection_rad`` trims with the control surfaces held deflected, one per surface).
 
     Returns
     -------

@@ -35,7 +35,9 @@ def _glauert_hinge_moment_coefficient(x_h: float) -> float:
         log = math.log(abs(math.sin(0.5 * (t + th)) / math.sin(0.5 * (t - th))))
         return ((math.pi - th) * (1.0 + math.cos(t)) / math.sin(t) + log) / math.pi
 
-    arm = quad(lambda t: gamma(t) * (0.5 * (1.0 - math.cos(t)) - x_h) * 0.5 * math.sin(t), th, math.pi)
+    arm = quad(
+        lambda t: gamma(t) * (0.5 * (1.0 - math.cos(t)) - x_h) * 0.5 * math.sin(t), th, math.pi
+    )
     return -4.0 * arm[0]
 
 

@@ -22,14 +22,6 @@ from aeroservo.coupled.march import MarchSettings, simulate
 from aeroservo.coupled.system import AeroelasticSystem
 from aeroservo.errors import CaseError
 
-COARSE = [
-    "discretisation.n_span=8",
-    "discretisation.n_chord=2",
-    "aero.shed_placement=thesis",
-    "discretisation.wake_length_chords=4",
-    "structure.n_bending_modes=2",
-    "structure.n_torsion_modes=1",
-]
 FLAP_ONLY = "control_surfaces=[{name='flap', span_start_frac=0.25, span_end_frac=0.625}]"
 CHANNELS = ("tip_twist_rad", "root_bending_moment_N_m", "CL", "bending_acceleration_m_s2")
 
@@ -56,11 +48,11 @@ def _march(case, law, actuator=None, n_steps=30):
 
 
 @pytest.mark.slow
-def test_one_commanded_surface_reproduces_its_single_surface_march():
-    two = load_case("luton1991-two-surface", COARSE)
+def test_one_commanded_surface_reproduces_its_single_surface_march(surface_overrides):
+    two = load_case("luton1991-two-surface", surface_overrides)
     for index, single in (
-        (0, load_case("luton1991-two-surface", [*COARSE, FLAP_ONLY])),
-        (1, load_case("luton1991", COARSE)),
+        (0, load_case("luton1991-two-surface", [*surface_overrides, FLAP_ONLY])),
+        (1, load_case("luton1991", surface_overrides)),
     ):
         vector = _march(two, _Sine(index))
         scalar = _march(single, _Sine())
@@ -76,10 +68,10 @@ def test_one_commanded_surface_reproduces_its_single_surface_march():
         assert not np.any(np.asarray(vector[f"{other}_deflection_rad"]))
 
 
-def test_each_surface_has_its_own_actuator_and_limits():
+def test_each_surface_has_its_own_actuator_and_limits(surface_overrides):
     # a first-order flap (tau = 20 ms) and an ideal aileron with a 0.5 deg stop: the ideal
     # surface takes the saturated command at once, the lag follows 1 - exp(-t / tau)
-    two = load_case("luton1991-two-surface", COARSE)
+    two = load_case("luton1991-two-surface", surface_overrides)
     bank = SurfaceActuators(
         ("flap", "aileron"),
         (Actuator(time_constant_s=0.02), Actuator(max_deflection_rad=math.radians(0.5))),
@@ -98,8 +90,8 @@ def test_each_surface_has_its_own_actuator_and_limits():
     np.testing.assert_allclose(flap[1:], 0.01 * (1.0 - np.exp(-t[1:] / 0.02)), rtol=2e-3)
 
 
-def test_a_scalar_command_or_a_single_actuator_is_refused_for_two_surfaces():
-    two = load_case("luton1991-two-surface", COARSE)
+def test_a_scalar_command_or_a_single_actuator_is_refused_for_two_surfaces(surface_overrides):
+    two = load_case("luton1991-two-surface", surface_overrides)
     with pytest.raises(CaseError, match="controller command has shape"):
         _march(two, _Sine(), n_steps=2)
     with pytest.raises(CaseError, match="allowed: a SurfaceActuators"):
@@ -107,7 +99,7 @@ def test_a_scalar_command_or_a_single_actuator_is_refused_for_two_surfaces():
 
 
 @pytest.mark.slow
-def test_a_two_output_law_saved_and_flown_equals_its_one_output_law(tmp_path):
+def test_a_two_output_law_saved_and_flown_equals_its_one_output_law(tmp_path, surface_overrides):
     # the state-space law [flap; aileron] = [[0, 0], [g1, g2]] [vdot; phidot] (flap held) on
     # the two-surface wing against the one-output law [g1, g2] on the aileron-only wing
     from aeroservo.controllers import StateSpaceController, load_controller, save_controller
@@ -115,7 +107,11 @@ def test_a_two_output_law_saved_and_flown_equals_its_one_output_law(tmp_path):
     sensors = ("bending_velocity_m_s", "twist_rate_rad_s")
     g = [[0.05, 0.02]]
     two_law = StateSpaceController(
-        np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), [[0.0, 0.0], *g], sensors,
+        np.zeros((0, 0)),
+        np.zeros((0, 2)),
+        np.zeros((2, 0)),
+        [[0.0, 0.0], *g],
+        sensors,
         outputs=("flap_command_rad", "aileron_command_rad"),
     )
     path = save_controller(tmp_path / "two.json", two_law)
@@ -123,12 +119,39 @@ def test_a_two_output_law_saved_and_flown_equals_its_one_output_law(tmp_path):
     assert loaded.outputs == two_law.outputs
     np.testing.assert_array_equal(loaded.D, two_law.D)
     one_law = StateSpaceController(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), g, sensors)
-    vector = _march(load_case("luton1991-two-surface", COARSE), loaded)
-    scalar = _march(load_case("luton1991", COARSE), one_law)
+    vector = _march(load_case("luton1991-two-surface", surface_overrides), loaded)
+    scalar = _march(load_case("luton1991", surface_overrides), one_law)
     for key in CHANNELS:
         ref = np.asarray(scalar[key])
         assert np.abs(np.asarray(vector[key]) - ref).max() <= 1e-10 * np.abs(ref).max(), key
     assert not np.any(np.asarray(vector["flap_deflection_rad"]))
     with pytest.raises(CaseError, match="controller outputs"):
         swapped = dataclasses.replace(two_law, outputs=("aileron_command_rad", "flap_command_rad"))
-        _march(load_case("luton1991-two-surface", COARSE), swapped, n_steps=2)
+        _march(load_case("luton1991-two-surface", surface_overrides), swapped, n_steps=2)
+
+
+@pytest.mark.slow
+def test_trim_with_the_flap_down_needs_less_incidence_by_the_flaps_lift_ratio(surface_overrides):
+    # independent of the trim's root finder: the static equilibria's own lift derivatives in
+    # alpha and in the flap deflection at the trimmed point; the lift is linear in both to
+    # O(alpha^2) (0.1 % at these angles), 0.5 % allowed
+    from aeroservo.coupled.static import solve_static
+    from aeroservo.coupled.trim import trim_alpha
+
+    case = load_case("luton1991-two-surface", surface_overrides)
+
+    def make(alpha):
+        return AeroelasticSystem(case, speed_m_s=60.0, alpha_rad=alpha)
+
+    target = 2000.0
+    flap = np.array([math.radians(2.0), 0.0])
+    alpha0, _ = trim_alpha(make, target)
+    alpha1, trimmed = trim_alpha(make, target, deflection_rad=flap)
+    assert trimmed.lift_N == pytest.approx(target, rel=1e-5)
+    h = 1e-4
+    lift = {s: solve_static(make(alpha0 + s * h)).lift_N for s in (1.0, -1.0)}
+    dlift_dalpha = (lift[1.0] - lift[-1.0]) / (2 * h)
+    dlift_dflap = (
+        solve_static(make(alpha0), deflection_rad=flap).lift_N - solve_static(make(alpha0)).lift_N
+    ) / flap[0]
+    assert alpha0 - alpha1 == pytest.approx(dlift_dflap / dlift_dalpha * flap[0], rel=5e-3)

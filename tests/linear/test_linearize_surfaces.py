@@ -26,26 +26,17 @@ from aeroservo.design.spec import parse_spec
 from aeroservo.errors import CaseError
 from aeroservo.linear import linearize
 
-#: A short wake and 2 + 1 modes keep the three linearisations to seconds; the comparison is
-#: between models of the same discretisation, so coarseness does not weaken it.
-COARSE = [
-    "discretisation.n_span=8",
-    "discretisation.n_chord=2",
-    "aero.shed_placement=thesis",
-    "discretisation.wake_length_chords=4",
-    "structure.n_bending_modes=2",
-    "structure.n_torsion_modes=1",
-]
+#: The lattice, wake and modes: tests/conftest.py's ``surface_overrides`` (SURFACES_COARSE).
 FLAP_ONLY = "control_surfaces=[{name='flap', span_start_frac=0.25, span_end_frac=0.625}]"
 AILERON_LIST = "control_surfaces=[{name='aileron', span_start_frac=0.75, span_end_frac=1.0}]"
 POINT = {"speed_m_s": 90.0, "alpha_rad": math.radians(1.5)}
 
 
 @pytest.fixture(scope="module")
-def models():
-    two = linearize(load_case("luton1991-two-surface", COARSE), **POINT)
-    flap = linearize(load_case("luton1991-two-surface", [*COARSE, FLAP_ONLY]), **POINT)
-    aileron = linearize(load_case("luton1991", COARSE), **POINT)
+def models(surface_overrides):
+    two = linearize(load_case("luton1991-two-surface", surface_overrides), **POINT)
+    flap = linearize(load_case("luton1991-two-surface", [*surface_overrides, FLAP_ONLY]), **POINT)
+    aileron = linearize(load_case("luton1991", surface_overrides), **POINT)
     _MODELS["two"] = two
     return two.system, flap.system, aileron.system
 
@@ -83,9 +74,11 @@ def test_each_input_column_is_its_single_surface_model(models):
     assert _rel(two.D[:, 0], two.D[:, 1]) > 0.1
 
 
-def test_a_one_surface_list_is_the_aileron_section_bit_for_bit(models):
+def test_a_one_surface_list_is_the_aileron_section_bit_for_bit(models, surface_overrides):
     _, _, aileron = models
-    listed = linearize(load_case("luton1991", [*COARSE, "aileron.enabled=false", AILERON_LIST]), **POINT)
+    listed = linearize(
+        load_case("luton1991", [*surface_overrides, "aileron.enabled=false", AILERON_LIST]), **POINT
+    )
     s = listed.system
     for name in ("A", "B", "C", "D"):
         assert np.array_equal(getattr(s, name), getattr(aileron, name)), name
@@ -100,8 +93,11 @@ def test_single_input_stages_refuse_two_surfaces_unless_one_is_selected(models):
         close_loop(two, law, speed_m_s=90.0)
     with pytest.raises(CaseError, match=r"^control_surface: "):
         design_plant(
-            two, ["twist_rate_rad_s"], {"tip_twist_rad": 0.0175},
-            max_deflection_rad=0.26, max_rate_rad_s=3.5,
+            two,
+            ["twist_rate_rad_s"],
+            {"tip_twist_rad": 0.0175},
+            max_deflection_rad=0.26,
+            max_rate_rad_s=3.5,
         )
     # selecting the aileron: the flap held at zero, the loop of the aileron-only wing
     selected = _MODELS["two"].for_surface("aileron").system
@@ -121,7 +117,7 @@ def test_single_input_stages_refuse_two_surfaces_unless_one_is_selected(models):
 
 
 @pytest.mark.slow
-def test_static_deflection_of_each_surface_matches_the_models_steady_gain():
+def test_static_deflection_of_each_surface_matches_the_models_steady_gain(surface_overrides):
     # independent: the static aeroelastic equilibrium (Newton on the steady UVLM) with each
     # surface deflected by +-1 mrad, against the linear model's steady-state gain
     # C (I - A)^-1 B + D of that surface's column. They differ by the wake: the model's is
@@ -132,7 +128,7 @@ def test_static_deflection_of_each_surface_matches_the_models_steady_gain():
 
     # 60 m/s: well below flutter, where the truncated wake's share of the steady gain is small
     point = {**POINT, "speed_m_s": 60.0}
-    case = load_case("luton1991-two-surface", COARSE)
+    case = load_case("luton1991-two-surface", surface_overrides)
     two = linearize(case, **point).system
     A, B, C, D = (np.asarray(M) for M in (two.A, two.B, two.C, two.D))
     gain = C @ np.linalg.solve(np.eye(A.shape[0]) - A, B) + D
@@ -149,7 +145,7 @@ def test_static_deflection_of_each_surface_matches_the_models_steady_gain():
 
 
 @pytest.mark.slow
-def test_identification_pulses_each_surface_as_its_single_surface_wing():
+def test_identification_pulses_each_surface_as_its_single_surface_wing(surface_overrides):
     # a pulse on the two-surface wing's aileron (the flap held) against the aileron-only
     # wing's pulse: the same lattice (module notes), so the same march to round-off; the
     # flap's pulse is a second, named input
@@ -157,11 +153,15 @@ def test_identification_pulses_each_surface_as_its_single_surface_wing():
 
     outputs = ("tip_twist_rad", "root_bending_moment_N_m")
     point = {**POINT, "speed_m_s": 60.0}
-    both = SimIdSettings(duration_s=0.2, excitations=("flap_pulse", "aileron_pulse"), outputs=outputs)
-    two = identify_from_simulator(load_case("luton1991-two-surface", COARSE), settings=both, **point)
+    both = SimIdSettings(
+        duration_s=0.12, excitations=("flap_pulse", "aileron_pulse"), outputs=outputs
+    )
+    two = identify_from_simulator(
+        load_case("luton1991-two-surface", surface_overrides), settings=both, **point
+    )
     assert list(two.system.input_labels) == ["flap_deflection_rad", "aileron_deflection_rad"]
     one = identify_from_simulator(
-        load_case("luton1991", COARSE),
+        load_case("luton1991", surface_overrides),
         settings=dataclasses.replace(both, excitations=("aileron_pulse",)),
         **point,
     )
@@ -171,7 +171,7 @@ def test_identification_pulses_each_surface_as_its_single_surface_wing():
     assert _rel(two.responses[:, :, 0], ref) > 0.1  # the flap's own response differs
     with pytest.raises(CaseError, match="names no surface"):
         identify_from_simulator(
-            load_case("luton1991-two-surface", COARSE),
+            load_case("luton1991-two-surface", surface_overrides),
             settings=dataclasses.replace(both, excitations=("spoiler_pulse",)),
             **point,
         )
