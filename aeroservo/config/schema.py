@@ -13,7 +13,7 @@ span fraction ``y / L``.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
@@ -208,6 +208,17 @@ class Geometry(TaperedSemispan, BaseModel):
 class _TrailingEdgeSurface(BaseModel):
     """What every trailing-edge surface derives from its chord fraction and limits."""
 
+    #: How the errors name the inboard edge.
+    start_key: ClassVar[str] = "span_start_frac"
+
+    @field_validator("span_end_frac", check_fields=False)
+    @classmethod
+    def _end_after_start(cls, end: float, info: ValidationInfo) -> float:
+        start = info.data.get("span_start_frac")
+        if start is not None and not end > start:
+            raise _custom(f"must be greater than {cls.start_key} = {start!r} (and <= 1)")
+        return end
+
     @property
     def hinge_chord_frac(self) -> float:
         """Hinge line position as a fraction of the local chord from the leading edge [-]."""
@@ -228,6 +239,7 @@ class Aileron(_TrailingEdgeSurface):
     """Trailing-edge control surface (deflection positive trailing-edge down)."""
 
     model_config = _MODEL_CONFIG
+    start_key: ClassVar[str] = "aileron.span_start_frac"
 
     enabled: StrictBool = True
     span_start_frac: Fraction01 = 0.75
@@ -237,14 +249,6 @@ class Aileron(_TrailingEdgeSurface):
         float, Field(strict=True, allow_inf_nan=False, gt=0.0, le=90.0)
     ] = 15.0
     max_rate_deg_s: PositiveFloat = 200.0
-
-    @field_validator("span_end_frac")
-    @classmethod
-    def _end_after_start(cls, end: float, info: ValidationInfo) -> float:
-        start = info.data.get("span_start_frac")
-        if start is not None and not end > start:
-            raise _custom(f"must be greater than aileron.span_start_frac = {start!r} (and <= 1)")
-        return end
 
 
 class ControlSurface(_TrailingEdgeSurface):
@@ -273,14 +277,6 @@ class ControlSurface(_TrailingEdgeSurface):
         float, Field(strict=True, allow_inf_nan=False, ge=0.0)
     ] = 0.0
     actuator_damping_ratio: PositiveFloat = 0.7
-
-    @field_validator("span_end_frac")
-    @classmethod
-    def _end_after_start(cls, end: float, info: ValidationInfo) -> float:
-        start = info.data.get("span_start_frac")
-        if start is not None and not end > start:
-            raise _custom(f"must be greater than span_start_frac = {start!r} (and <= 1)")
-        return end
 
     @model_validator(mode="after")
     def _one_actuator_order(self) -> ControlSurface:
