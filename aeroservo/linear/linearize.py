@@ -52,6 +52,7 @@ Construction (see docs/linear-models.md)
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -73,6 +74,7 @@ __all__ = [
     "NEAR_WAKE_CHORDS",
     "OUTPUT_NAMES",
     "LinearisationPoint",
+    "deflection_input",
     "LinearModel",
     "linearize",
     "near_wake_rows_for",
@@ -237,7 +239,7 @@ class LinearModel:
             int(op["n_edge"]),
             int(op["n_bound"]),
             int(op.get("near_wake_rows", 0)),
-            1 if op.get("aileron", True) else 0,
+            int(op.get("n_surfaces", 1 if op.get("aileron", True) else 0)),
             int(op.get("n_bound2", 0)),
         )
         self.reference = parts.get("reference")
@@ -280,6 +282,51 @@ class LinearModel:
     @property
     def n_states(self) -> int:
         return int(self.state_matrix.shape[0])
+
+    @property
+    def surface_names(self) -> list[str]:
+        """The control surfaces, one deflection input each (``["aileron"]`` for the thesis)."""
+        op = self.operating_point
+        return list(op.get("surface_names", ["aileron"] if op.get("aileron", True) else []))
+
+    def for_surface(self, surface: str) -> LinearModel:
+        """The model with one surface's deflection as its only control input (the others held).
+
+        The single-input design stages (synthesis, LQG, certificate) read the input
+        ``aileron_deflection_rad``: the selected surface's column takes that name, the other
+        surfaces' columns are dropped (their deflections held at zero); states, outputs and
+        the gust are unchanged.
+
+        Parameters
+        ----------
+        surface : str
+            A name of :attr:`surface_names`.
+
+        Returns
+        -------
+        LinearModel
+        """
+        names = self.surface_names
+        if surface not in names:
+            raise CaseError(f"control_surface = {surface!r} is not a surface; allowed: {names}")
+        sys = self.system
+        inputs = list(sys.input_labels)
+        keep = [inputs.index(deflection_input(surface)), inputs.index(signals.GUST_VELOCITY)]
+        single = ct.ss(
+            sys.A,
+            np.asarray(sys.B)[:, keep],
+            sys.C,
+            np.asarray(sys.D)[:, keep],
+            sys.dt,
+            inputs=[signals.AILERON_DEFLECTION, signals.GUST_VELOCITY],
+            outputs=list(sys.output_labels),
+            states=list(sys.state_labels),
+            name=sys.name,
+        )
+        out = copy.copy(self)
+        out._system = single
+        out.operating_point = {**self.operating_point, "control_surface": surface}
+        return out
 
     @property
     def n_q(self) -> int:
@@ -516,7 +563,7 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         system.uvlm.separation_edges.owner.size,
         pf.n_span * pf.n_chord,
         n_hist,
-        1 if pf.aileron_enabled else 0,
+        pf.n_surfaces,
         pf.n_span * pf.n_chord if system.uvlm.options.circulation_rate == "bdf2" else 0,
     )
     with prof.stage("geometric_columns"):
@@ -549,6 +596,8 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         "n_bound2": int(layout.n_bound2),
         "near_wake_rows": int(n_hist),
         "aileron": bool(layout.n_beta),
+        "n_surfaces": int(layout.n_beta),
+        "surface_names": list(pf.surface_names),
         "dt_s": float(system.dt_s),
         "root_chord_m": float(pf.root_chord_m),
         "tip_shapes": [float(v) for v in np.concatenate([tip.bending[0], tip.torsion[0]])],
@@ -573,6 +622,19 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
     )
 
 
+def deflection_input(surface: str) -> str:
+    """The linear model's input name of a control surface's deflection.
+
+    Examples
+    --------
+    >>> deflection_input("aileron")  # the one-surface name, signals.AILERON_DEFLECTION
+    'aileron_deflection_rad'
+    >>> deflection_input("flap")
+    'flap_deflection_rad'
+    """
+    return f"{surface}_deflection_rad"
+
+
 def _labels(system, layout: StateLayout):
     """(inputs, outputs, states, name) of the model."""
     pf = system.planform
@@ -582,8 +644,13 @@ def _labels(system, layout: StateLayout):
     states += [f"bound_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
     if layout.n_bound2:
         states += [f"bound2_j{j}_i{i}" for j in range(pf.n_span) for i in range(pf.n_chord)]
-    states += ["beta_prev_rad"] * layout.n_beta + [f"load_prev_{lab}" for lab in labels]
+    names = pf.surface_names
+    if len(names) == 1:
+        states += ["beta_prev_rad"]
+    else:
+        states += [f"beta_prev_{name}_rad" for name in names]
+    states += [f"load_prev_{lab}" for lab in labels]
     states += [f"q_hist{r + 1}_{lab}" for r in range(layout.n_hist) for lab in labels]
-    inputs = list(INPUT_NAMES) if layout.n_beta else [signals.GUST_VELOCITY]
+    inputs = [deflection_input(name) for name in names] + [signals.GUST_VELOCITY]
     name = f"aeroservo_linear_{system.speed_m_s:g}m_s".replace(".", "p")
     return inputs, list(OUTPUT_NAMES), states, name
