@@ -108,6 +108,10 @@ _EXPORTS: dict[str, str] = {
     "certify": "aeroservo.design.certificate",
     "Certificate": "aeroservo.design.certificate",
     "free_fit": "aeroservo.verify.fit",
+    "MonteCarloClearance": "aeroservo.verify.monte_carlo",
+    "monte_carlo_clearance": "aeroservo.verify.monte_carlo",
+    "UncertaintyDeclaration": "aeroservo.verify.uncertainty",
+    "load_uncertainty": "aeroservo.verify.uncertainty",
     "DemoResult": "aeroservo.demo",
     "run_demo": "aeroservo.demo",
     "VerificationResult": "aeroservo.verify.runs",
@@ -166,6 +170,7 @@ __all__ = [
     "MarchSummary",
     "ModalModel",
     "ModelRangeError",
+    "MonteCarloClearance",
     "PKResult",
     "Planform",
     "ReductionResult",
@@ -182,6 +187,7 @@ __all__ = [
     "StaticSolution",
     "SweepResult",
     "UVLM",
+    "UncertaintyDeclaration",
     "VelocityFeedback",
     "VerificationResult",
     "VerifySettings",
@@ -215,9 +221,11 @@ __all__ = [
     "load_controller",
     "load_spec",
     "load_statespace",
+    "load_uncertainty",
     "march_summary",
     "modal_authority",
     "modal_truncation",
+    "monte_carlo_clearance",
     "okid_era",
     "parse_spec",
     "pk_sweep",
@@ -358,6 +366,8 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.verify import VerificationResult, VerifySettings, verify_controller
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
     from aeroservo.verify.fit import free_fit
+    from aeroservo.verify.monte_carlo import MonteCarloClearance, monte_carlo_clearance
+    from aeroservo.verify.uncertainty import UncertaintyDeclaration, load_uncertainty
     from aeroservo.version import __version__
     from aeroservo.workflows import DesignResult, design_controller
     from aeroservo.workflows.envelope import WingEstimate, wing_estimate

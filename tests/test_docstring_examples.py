@@ -62,6 +62,8 @@ MODULES = (
     "aeroservo.verify.runs",
     "aeroservo.verify.stats",
     "aeroservo.verify.task",
+    "aeroservo.verify.monte_carlo",
+    "aeroservo.verify.uncertainty",
 )
 
 #: issue 23 item 3: every public function of these packages carries an Examples section

@@ -191,6 +191,11 @@ class LinearisationPoint:
         Stage 3's record (frozen wake geometry, ``dG_dwake``).
     load_columns : LoadColumns
         Stage 4's record (the loads' circulation columns).
+    step_maps : StepMaps or None
+        The algebraic maps of one step (the aerodynamic part of the model, which
+        :mod:`aeroservo.linear.perturbed` reuses for a structural change).
+    labels : tuple or None
+        ``(inputs, outputs, states, name)`` of the model.
     """
 
     system: object
@@ -200,6 +205,8 @@ class LinearisationPoint:
     gust: object
     influence: object
     load_columns: object
+    step_maps: object = None
+    labels: tuple | None = None
 
 
 class LinearModel:
@@ -567,6 +574,8 @@ def _build(system, q_s, static, gust, fd_tip_step, n_hist, prof) -> LinearModel:
         gust=gust,
         influence=infl,
         load_columns=loads,
+        step_maps=maps,
+        labels=labels,
     )
     return LinearModel(
         None, op, matrices=mats, dt_s=system.dt_s, labels=labels, reference=reference
