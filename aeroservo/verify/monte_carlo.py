@@ -447,7 +447,8 @@ def run_sample(task: dict) -> dict:
     Returns
     -------
     dict
-        ``index``, ``parameters``, the check's :meth:`SampleCheck.to_json`, ``seconds``.
+        ``index``, ``parameters``, the check's :meth:`SampleCheck.to_json`, ``seconds``
+        (wall) and ``cpu_seconds`` (this process's CPU time: the cost on a loaded machine).
 
     Examples
     --------
@@ -457,7 +458,7 @@ def run_sample(task: dict) -> dict:
     """
     from aeroservo.errors import AeroservoError
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         check = _check_sample(task, task["parameters"])
     except AeroservoError as exc:
@@ -467,6 +468,7 @@ def run_sample(task: dict) -> dict:
         "parameters": dict(task["parameters"]),
         **check.to_json(),
         "seconds": time.perf_counter() - t0,
+        "cpu_seconds": time.process_time() - c0,
     }
 
 
