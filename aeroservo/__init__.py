@@ -114,6 +114,7 @@ _EXPORTS: dict[str, str] = {
     "load_uncertainty": "aeroservo.verify.uncertainty",
     "DemoResult": "aeroservo.demo",
     "run_demo": "aeroservo.demo",
+    "compile_kernels": "aeroservo.kernels",
     "VerificationResult": "aeroservo.verify.runs",
     "ClearanceResult": "aeroservo.verify.clearance",
     "clear_controller": "aeroservo.verify.clearance",
@@ -204,6 +205,7 @@ __all__ = [
     "clear_controller",
     "close_loop",
     "closed_loop_matrix",
+    "compile_kernels",
     "damping_ratio",
     "design_controller",
     "design_verdict",
@@ -336,6 +338,7 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
         plot_wing_gain_locus,
         plot_wing_speed_locus,
     )
+    from aeroservo.kernels import compile_kernels
     from aeroservo.linear import (
         LinearModel,
         SimIdResult,
