@@ -103,25 +103,17 @@ def wilson_interval(k: int, n: int, z: float = Z_95) -> tuple[float, float]:
 
 @dataclasses.dataclass(frozen=True)
 class SampleCheck:
-    """One sample's clearance.
+    """One sample's clearance (each field documented where it is declared)."""
 
-    Attributes
-    ----------
-    passed : bool
-    failures : tuple of str
-        The requirements not met (names of :data:`REQUIREMENTS`).
-    values : dict
-        Measured worst value per requirement (``stable``: the largest spectral radius).
-    worst_speeds_m_s : dict
-        Where each worst value occurs [m/s].
-    score : float
-        :func:`requirement_score`.
-    """
-
+    #: Every requirement met.
     passed: bool
+    #: The requirements not met (names of :data:`REQUIREMENTS`), or the model's error.
     failures: tuple
+    #: Measured worst value per requirement (``stable``: the largest spectral radius).
     values: dict
+    #: Where each worst value occurs [m/s].
     worst_speeds_m_s: dict
+    #: :func:`requirement_score`.
     score: float
 
     def to_json(self) -> dict:
@@ -570,30 +562,22 @@ def run_worst_case_start(task: dict) -> dict:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class MonteCarloClearance:
-    """The Monte Carlo clearance of a controller (see the module notes).
+    """The Monte Carlo clearance of a controller (see the module notes; each field is
+    documented where it is declared)."""
 
-    Attributes
-    ----------
-    declaration : UncertaintyDeclaration
-    requirements : Requirements
-    samples : list of dict
-        :func:`run_sample`'s results, by index.
-    worst_case : list of dict
-        :func:`run_worst_case_start`'s results, one per start.
-    reuse : bool
-        The samples re-assembled the structure on the nominal aerodynamics.
-    seconds : float
-        Wall time of the run (samples and search) [s].
-    n_workers : int
-        Workers the tasks ran on (1 serial).
-    """
-
+    #: What was uncertain (:class:`UncertaintyDeclaration`).
     declaration: UncertaintyDeclaration
+    #: The requirements scored (:class:`aeroservo.design.spec.Requirements`).
     requirements: object
+    #: :func:`run_sample`'s results, by index.
     samples: list
+    #: :func:`run_worst_case_start`'s results, one per start.
     worst_case: list
+    #: The samples re-assembled the structure on the nominal aerodynamics.
     reuse: bool = True
+    #: Wall time of the run (samples and search) [s].
     seconds: float = 0.0
+    #: Workers the tasks ran on (1 serial).
     n_workers: int = 1
 
     @property
