@@ -141,7 +141,7 @@ def test_perturbed_case_scales_numbers_and_tables(coarse_case):
 
 
 def _toml(table):
-    return "{ span_frac = %r, value = %r }" % (table["span_frac"], table["value"])
+    return f"{{ span_frac = {table['span_frac']!r}, value = {table['value']!r} }}"
 
 
 def _linearised(case, **kw):
@@ -164,8 +164,13 @@ def test_reassembly_equals_the_full_relinearisation_where_the_point_does_not_mov
     part = aero_part(nominal)
     same = reassemble(part, case)
     assert (same.state_matrix != nominal.state_matrix).nnz == 0  # bit for bit
-    params = {"bending_stiffness_factor": 1.1, "torsion_stiffness_factor": 0.9,
-              "mass_factor": 1.05, "cg_offset_shift_m": 0.05, "air_density_factor": 1.05}  # fmt: skip
+    params = {
+        "bending_stiffness_factor": 1.1,
+        "torsion_stiffness_factor": 0.9,
+        "mass_factor": 1.05,
+        "cg_offset_shift_m": 0.05,
+        "air_density_factor": 1.05,
+    }
     wing = perturbed_case(case, params)
     t0 = time.perf_counter()
     reused = reassemble(part, wing)

@@ -40,7 +40,12 @@ def test_reassembly_follows_the_full_relinearisation_of_a_trimmed_wing(coarse_ca
     pinned = with_overrides(wing, [f"discretisation.time_step_s={nominal.dt_s!r}"])
     full = linearize(pinned, speed_m_s=90.0, **kw)
     assert full.operating_point["alpha_rad"] != nominal.operating_point["alpha_rad"]
-    modes = zip(nominal.aeroelastic_modes(), reused.aeroelastic_modes(), full.aeroelastic_modes())
+    modes = zip(
+        nominal.aeroelastic_modes(),
+        reused.aeroelastic_modes(),
+        full.aeroelastic_modes(),
+        strict=True,
+    )
     checked = 0
     for n, r, f in modes:
         if f["damping_ratio"] >= 0.99:  # a real (aerodynamic lag) root, not a vibration mode
@@ -99,9 +104,8 @@ def serial_run(untrimmed, declaration, law, tmp_path_factory):
 
 def test_each_verdict_matches_an_independent_closed_loop(serial_run, untrimmed, law):
     from aeroservo.controllers import Actuator, close_loop
-    from aeroservo.linear import linearize
-
     from aeroservo.coupled.system import time_step_for_case
+    from aeroservo.linear import linearize
 
     result, _ = serial_run
     dt_s = time_step_for_case(untrimmed, SPEED_M_S).dt_s  # the nominal step (module notes)
@@ -124,7 +128,8 @@ def test_result_json_histogram_and_worst_case(serial_run, tmp_path):
     data = result.to_json()
     assert data["samples"] == 4
     assert data["cleared_fraction"] == sum(s["passed"] for s in result.samples) / 4
-    assert data["confidence_interval"][0] <= data["cleared_fraction"] <= data["confidence_interval"][1]
+    low, high = data["confidence_interval"]
+    assert low <= data["cleared_fraction"] <= high
     worst = data["worst"]
     box = result.declaration.parameters
     for name, value in worst["parameters"].items():
@@ -156,7 +161,9 @@ def test_a_rerun_resumes_from_the_work_folder(serial_run, untrimmed, declaration
     assert again.samples == result.samples
 
 
-def test_dask_workers_give_the_serial_samples(serial_run, untrimmed, declaration, law, verify_cluster):
+def test_dask_workers_give_the_serial_samples(
+    serial_run, untrimmed, declaration, law, verify_cluster
+):
     from aeroservo.sweeps.executor import ExecutorOptions
     from aeroservo.verify.monte_carlo import monte_carlo_clearance
 
