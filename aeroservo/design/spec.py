@@ -199,6 +199,16 @@ class Objective(_Strict):
     #: optional Bryson scale of the root bending moment in the performance output [N m]
     #: (gust load alleviation: the LQG weighs it beside the tip twist)
     max_root_bending_moment_N_m: float | None = Field(None, gt=0)
+    #: the decay rate relative to the wing: this fraction x the open-loop flutter frequency
+    #: [rad/s] (aeroservo.workflows.design.resolve_relative_synthesis; a damping ratio of the
+    #: flutter branch); give decay_rate_1_s or this, not both
+    decay_rate_flutter_ratio: float | None = Field(None, gt=0, lt=1)
+
+    @model_validator(mode="after")
+    def _one_decay_rate(self):
+        if self.decay_rate_flutter_ratio is not None and "decay_rate_1_s" in self.model_fields_set:
+            raise ValueError("give decay_rate_1_s or decay_rate_flutter_ratio, not both")
+        return self
 
 
 class SynthesisObjective(Objective):
@@ -487,9 +497,22 @@ class FixedStructureSpec(DesignSpec):
     objective: SynthesisObjective = SynthesisObjective()
     #: |K_j| <= gain_bounds[j], one per sensor, SI (aileron rad per sensor unit)
     gain_bounds: list[float] = [0.2, 0.5]
+    #: or the bounds relative to the wing: fractions of each sensor's natural gain, the
+    #: aileron's deflection limit over the sensor's natural scale
+    #: (aeroservo.workflows.lqg_points.natural_gains); give gain_bounds or this, not both
+    gain_bound_ratios: list[float] | None = None
 
     @model_validator(mode="after")
     def _one_bound_per_sensor(self):
+        if self.gain_bound_ratios is not None:
+            ratios = self.gain_bound_ratios
+            if "gain_bounds" in self.model_fields_set:
+                raise ValueError("give gain_bounds or gain_bound_ratios, not both")
+            if len(ratios) != len(self.sensors) or not all(
+                math.isfinite(r) and r > 0 for r in ratios
+            ):
+                raise ValueError(f"gain_bound_ratios = {ratios}: one finite ratio > 0 per sensor")
+            return self
         if len(self.gain_bounds) != len(self.sensors):
             raise ValueError("gain_bounds needs one bound per sensor")
         return self

@@ -19,6 +19,7 @@ one case share them. The stages, each a function with a named result, are
 from __future__ import annotations
 
 import dataclasses
+import math
 import pickle
 import time
 
@@ -28,7 +29,7 @@ from aeroservo.design.authority import design_verdict, explain_shortfalls, quasi
 from aeroservo.design.spec import DesignSpec, load_spec
 from aeroservo.errors import AeroservoError, CaseError
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
-from aeroservo.workflows.lqg_points import check_modal_modes
+from aeroservo.workflows.lqg_points import check_modal_modes, natural_gains
 from aeroservo.workflows.stages import (
     certify_law,
     closed_loop_flutter,
@@ -40,7 +41,7 @@ from aeroservo.workflows.stages import (
     synthesize_law,
 )
 
-__all__ = ["DesignResult", "design_controller"]
+__all__ = ["DesignResult", "design_controller", "resolve_relative_synthesis"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -233,6 +234,92 @@ class DesignResult:
         }
 
 
+def resolve_relative_synthesis(case, spec: DesignSpec, flutter_rad_s: float, q_static):
+    """The spec with its wing-relative synthesis amounts made absolute on this wing.
+
+    - ``objective.decay_rate_flutter_ratio``: the decay rate ``sigma = r omega_F`` [1/s],
+      ``omega_F`` the open-loop flutter frequency: ``r`` is the damping ratio the decay rate
+      asks of the flutter branch (0.6 1/s at 19.2 rad/s on the thesis wing: r = 0.03125, its
+      flutter-branch requirement 0.03 and a little);
+    - a fixed structure's ``gain_bound_ratios``: ``gain_bounds = r_j g_j``, ``g_j`` the
+      sensor's natural gain (:func:`aeroservo.workflows.lqg_points.natural_gains`: the
+      aileron's limit over the sensor's natural scale).
+
+    Absolute values stay as given.
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : DesignSpec
+    flutter_rad_s : float
+        The open-loop flutter frequency [rad/s].
+    q_static : array_like, shape (n_q,)
+        The trimmed static coordinates the bending sensors' scale is taken at (the chain:
+        the design model nearest the open-loop flutter speed).
+
+    Returns
+    -------
+    spec : DesignSpec
+        No ratio left.
+    notes : list of str
+        One line per resolved amount.
+
+    Examples
+    --------
+    >>> import aeroservo as asv
+    >>> from aeroservo.workflows.design import resolve_relative_synthesis
+    >>> spec = asv.design.spec.parse_spec({
+    ...     "structure": "static-output", "sensors": ["twist_rate_rad_s"],
+    ...     "gain_bound_ratios": [0.64], "objective": {"decay_rate_flutter_ratio": 0.03125}})
+    >>> resolved, notes = resolve_relative_synthesis(
+    ...     asv.load_case("luton1991"), spec, 19.2, [0.0] * 7)
+    >>> resolved.gain_bounds, resolved.objective.decay_rate_1_s   # 0.64 x 15 / (1 x 19.2)
+    ([0.5], 0.6)
+    """
+    from aeroservo.structure.modal import build_modal_model
+
+    notes, update = [], {}
+    ratio = spec.objective.decay_rate_flutter_ratio
+    if ratio is not None:
+        if flutter_rad_s is None or not math.isfinite(flutter_rad_s) or flutter_rad_s <= 0:
+            raise CaseError(
+                f"objective.decay_rate_flutter_ratio = {ratio:g}: the open-loop flutter frequency "
+                f"is {flutter_rad_s}; give speeds.open_loop_flutter_frequency_rad_s or "
+                "objective.decay_rate_1_s"
+            )
+        sigma = ratio * float(flutter_rad_s)
+        update["objective"] = spec.objective.model_copy(
+            update={"decay_rate_1_s": sigma, "decay_rate_flutter_ratio": None}
+        )
+        notes.append(
+            f"decay rate {sigma:.4g} 1/s ({ratio:g} x the flutter frequency "
+            f"{float(flutter_rad_s):.4g} rad/s)"
+        )
+    ratios = getattr(spec, "gain_bound_ratios", None)
+    if ratios is not None:
+        theta_rad = math.radians(spec.objective.max_tip_twist_deg)
+        gains = natural_gains(
+            build_modal_model(case), spec.sensors, q_static, flutter_rad_s, theta_rad
+        )
+        bounds = [float(r * g) for r, g in zip(ratios, gains, strict=True)]
+        update["gain_bounds"], update["gain_bound_ratios"] = bounds, None
+        notes.append(
+            "gain bounds "
+            + ", ".join(
+                f"{name} {b:.4g} ({r:g} x {g:.4g})"
+                for name, b, r, g in zip(spec.sensors, bounds, ratios, gains, strict=True)
+            )
+        )
+    return (spec.model_copy(update=update) if update else spec), notes
+
+
+def _load_point(plants, flutter_m_s: float):
+    """The trimmed static coordinates of the design model nearest the flutter speed."""
+    speeds = np.asarray(plants.speeds_m_s, dtype=float)
+    i = int(np.argmin(np.abs(speeds - float(flutter_m_s))))
+    return plants.models[i].operating_point["q_static"]
+
+
 @dataclasses.dataclass(frozen=True)
 class _Feasible:
     estimate: object
@@ -404,6 +491,9 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     run.stage = "reduction"
     reductions = reduce_design_plants(spec, plants, progress=progress)
     run.stage = "synthesis"
+    spec, relative = resolve_relative_synthesis(
+        case, spec, open_loop.frequency_rad_s, _load_point(plants, open_loop.speed_m_s)
+    )
     synthesis = run.kept_or(
         "synthesis",
         lambda: synthesize_law(case, spec, plants, reductions, open_loop, progress=progress),
@@ -463,7 +553,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         closed_loop_sweep=closed.sweep,
         linear_models=plants.linear_models,
         controller_reductions=list(synthesis.controller_reductions),
-        notes=(*envelope_notes, *synthesis.notes),
+        notes=(*envelope_notes, *relative, *synthesis.notes),
         estimate=envelope.estimate,
         speed_limit_m_s=envelope.limit_m_s,
         verification_speeds_m_s=tuple(verify_speeds),

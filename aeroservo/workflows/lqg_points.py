@@ -67,6 +67,7 @@ __all__ = [
     "dominant_modes",
     "lqg_law",
     "modal_weighting",
+    "natural_gains",
     "open_loop_modes",
     "point_modal_terms",
     "point_plant_kwargs",
@@ -700,30 +701,88 @@ def sensor_scales(modal, modes, sensors, q_static, max_tip_twist_rad) -> list:
     """
     if not modes.flutter_mode:
         raise CaseError("sensor_noise_ratio: the open-loop models name no flutter mode")
-    load = wing_load(modal, q_static)
     omega_f = float(modes.frequencies_rad_s[modes.flutter_mode - 1])
+    return _natural_scales(
+        modal,
+        sensors,
+        q_static,
+        omega_f,
+        max_tip_twist_rad,
+        ("sensor_noise_ratio", "sensor_noise_rms"),
+    )
+
+
+def _natural_scales(modal, sensors, q_static, omega_twist_rad_s, max_tip_twist_rad, fields):
+    """The sensors' natural scales (:func:`sensor_scales`) with the twist sensors' frequency
+    ``omega_twist_rad_s``; ``fields``: the relative and the absolute key an error names."""
+    load = wing_load(modal, q_static)
     scales = []
+    twists = (signals.TWIST, signals.TWIST_RATE, signals.TWIST_ACCELERATION)
+    bendings = (signals.BENDING, signals.BENDING_VELOCITY, signals.BENDING_ACCELERATION)
     for name in sensors:
         if name == signals.ROOT_BENDING_MOMENT:
             scales.append(load.root_bending_moment_N_m)
-        elif name in (signals.TWIST, signals.TWIST_RATE, signals.TWIST_ACCELERATION):
-            k = (signals.TWIST, signals.TWIST_RATE, signals.TWIST_ACCELERATION).index(name)
-            scales.append(max_tip_twist_rad * omega_f**k)
-        elif name in (signals.BENDING, signals.BENDING_VELOCITY, signals.BENDING_ACCELERATION):
-            k = (signals.BENDING, signals.BENDING_VELOCITY, signals.BENDING_ACCELERATION).index(
-                name
-            )
+        elif name in twists:
+            scales.append(max_tip_twist_rad * omega_twist_rad_s ** twists.index(name))
+        elif name in bendings:
             y = np.array([SENSOR_STATION_FRAC * modal.semispan_m])
             w_s = abs(float(modal.deflection(load.q, y)[..., 0]))
-            scales.append(w_s * _first_bending_frequency_rad_s(modal) ** k)
+            scales.append(w_s * _first_bending_frequency_rad_s(modal) ** bendings.index(name))
         else:
             raise CaseError(
-                f"sensor_noise_ratio: sensor {name!r} has no natural scale (bending, twist and "
-                "their rates and accelerations, root_bending_moment_N_m do): give sensor_noise_rms"
+                f"{fields[0]}: sensor {name!r} has no natural scale (bending, twist and "
+                f"their rates and accelerations, root_bending_moment_N_m do): give {fields[1]}"
             )
     if not all(math.isfinite(s) and s > 0 for s in scales):
-        raise CaseError(f"sensor_noise_ratio: sensor scales {scales}: each must be > 0")
+        raise CaseError(f"{fields[0]}: sensor scales {scales}: each must be > 0")
     return scales
+
+
+def natural_gains(modal, sensors, q_static, flutter_rad_s, max_tip_twist_rad) -> list:
+    """Each sensor's natural gain [aileron rad per sensor unit], the unit of a fixed
+    structure's ``gain_bound_ratios``: the aileron's deflection limit (the case's
+    ``aileron.max_deflection_deg``) over the sensor's natural scale, the scale of
+    :func:`sensor_scales` with the twist sensors' at the open-loop flutter frequency
+    ``omega_F`` (``theta_max omega_F^k``: the tip-twist limit oscillating as the flutter
+    mode does, the motion the loop is there for).
+
+    A gain of ``r`` times it commands ``r`` times the full deflection when the sensor sees
+    its natural motion: the same unit on every wing, the aileron's limit and the tip-twist
+    Bryson scale being the design plant's own scales. (The aileron's static authority on the
+    sensed quantity was the other candidate: it passes through zero at the aileron reversal
+    speed, where a gain scaled by its inverse would be unbounded.)
+
+    Parameters
+    ----------
+    modal : ModalModel
+        The case's modal model (its aileron limit, its bending functions).
+    sensors : sequence of str
+    q_static : array_like
+        Generalised coordinates of the trimmed static state, the bending sensors' load.
+    flutter_rad_s : float
+        Open-loop flutter frequency [rad/s].
+    max_tip_twist_rad : float
+        Tip-twist Bryson scale of the spec [rad].
+
+    Returns
+    -------
+    gains : list of float
+        One per sensor, in aileron rad per sensor unit.
+
+    Examples
+    --------
+    >>> import math
+    >>> import aeroservo as asv
+    >>> from aeroservo.workflows.lqg_points import natural_gains
+    >>> wing = asv.build_modal_model(asv.load_case("luton1991"))
+    >>> gains = natural_gains(wing, ["twist_rate_rad_s"], [0.0] * wing.n_q, 19.2, math.radians(1))
+    >>> round(gains[0], 5)   # 15 deg over 1 deg x 19.2 rad/s: 0.78125 s
+    0.78125
+    """
+    limit_rad = math.radians(modal.case.aileron.max_deflection_deg)
+    fields = ("gain_bound_ratios", "gain_bounds")
+    scales = _natural_scales(modal, sensors, q_static, flutter_rad_s, max_tip_twist_rad, fields)
+    return [float(limit_rad / s) for s in scales]
 
 
 _RELATIVE = (

@@ -142,7 +142,8 @@ def test_preset_ends_in_a_report_that_agrees_with_the_loop(wing, preset):
         for v in result.design_speeds_m_s
     ]
     rows = list(result.requirements)  # the fixed structures' IPOPT row among them
-    bounds = getattr(spec, "gain_bounds", None) if spec.structure != "lqg" else None
+    # the bounds the design flew: the preset's ratios resolved on this wing
+    bounds = getattr(result.spec, "gain_bounds", None) if spec.structure != "lqg" else None
     reasons = explain_shortfalls(rows, result.certificates, plants, bounds)
     verdict = design_verdict(rows, reasons)
     print(f"{wing} x {preset}: {verdict}")
