@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -36,6 +37,33 @@ EnvelopeOpt = opt.option(
 )
 EnvelopeOnlyOpt = opt.option(
     bool, "--envelope-only", "With --envelope: the envelope certificate only, no marches."
+)
+SamplesOpt = opt.option(
+    int,
+    "--samples",
+    "Monte Carlo samples of the certificate at the verification speeds over the declared "
+    "uncertainty (--uncertainty, else the default: EI, GJ +-10 %, mass +-5 %, actuator lag "
+    "0-20 ms, sensor delay 0-1 step) [-]; 0: none.",
+)
+UncertaintyOpt = opt.option(
+    Path | None,
+    "--uncertainty",
+    "TOML declaration of the parametric uncertainty (docs/verification.md, Monte Carlo).",
+)
+LadderSpeedOpt = opt.option(
+    float | None,
+    "--gust-ladder-speed",
+    "Fly the CS 25.341(a) 1-cos amplitude ladder (gradients 9-107 m, 1 % to 100 % of the "
+    "design gust) at this speed [m/s].",
+)
+LadderGradientsOpt = opt.option(
+    str, "--gust-ladder-gradients-m", "The ladder's gust gradients H, a comma list [m]."
+)
+LadderFractionsOpt = opt.option(
+    str,
+    "--gust-ladder-fractions",
+    "The ladder's amplitudes as fractions of each gradient's design gust U_ds, a comma list "
+    "(>= 2; the smallest is the linearity reference) [-].",
 )
 KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
 GustSpeedOpt = opt.option(
@@ -88,6 +116,11 @@ def verify(
     no_screenshot: NoScreenshotOpt = False,
     envelope: EnvelopeOpt = None,
     envelope_only: EnvelopeOnlyOpt = False,
+    samples: SamplesOpt = 0,
+    uncertainty: UncertaintyOpt = None,
+    gust_ladder_speed: LadderSpeedOpt = None,
+    gust_ladder_gradients: LadderGradientsOpt = "9,16.7,31,57.6,107",
+    gust_ladder_fractions: LadderFractionsOpt = "0.01,0.03,0.1,0.3,1",
     *,
     as_json: bool = False,
 ) -> None:
@@ -97,22 +130,28 @@ def verify(
     linear closed-loop eigenvalue), optional gust runs, aileron limits active; pass/fail per
     requirement. With --envelope, first the envelope certificate (docs/verification.md):
     absolute and robust flutter speeds, the minimum damping curve, margins worst over the
-    envelope. Writes the report itself: DIR/report.html, DIR/report.json,
-    DIR/report_screenshot.png and one netCDF file per run. Exit status 0 when every
-    requirement is met, 1 when one is not (the report and JSON are still written), 2 on bad
-    input.
+    envelope. With --samples, a Monte Carlo clearance over the declared uncertainty
+    (DIR/monte_carlo.png, resumable from DIR/monte_carlo/); with --gust-ladder-speed, the
+    discrete-gust amplitude ladder (DIR/gust_ladder.png). Writes the report itself:
+    DIR/report.html, DIR/report.json, DIR/report_screenshot.png and one netCDF file per run.
+    Exit status 0 when every requirement is met, 1 when one is not (the report and JSON are
+    still written), 2 on bad input.
     """
     from aeroservo.aeroelastic.flutter import parse_speeds
     from aeroservo.config import case_to_toml
     from aeroservo.controllers import load_controller
     from aeroservo.report import write_report
-    from aeroservo.verify import GustCase, verification_report, verify_controller
+    from aeroservo.verify import GustCase, verification_report
 
     check_alpha_or_trim(alpha_deg, trim_lift_N)
     if envelope_only and envelope is None:
         raise CaseError("--envelope-only needs --envelope VMIN:VMAX (or auto)")
     if not controller_file.is_file():
         raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
+    if samples < 0:
+        raise CaseError(f"--samples = {samples}: must be >= 0")
+    if uncertainty is not None and samples == 0:
+        raise CaseError("--uncertainty needs --samples N (N > 0)")
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
     if require_decay_to is None:
@@ -163,32 +202,27 @@ def verify(
         executor=executor,
         out_dir=out,
     )
-    with rerun_recorder(rerun) as recorder:
-        if as_json:
-            result = verify_controller(wing, law, recorder=recorder, **kwargs)
-        else:
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            n_runs = values.size * (1 if no_open_loop else 2) + 2 * len(gusts)
-            with Progress(
-                TextColumn("verify {task.description}"),
-                BarColumn(),
-                TextColumn("{task.completed}/{task.total} runs"),
-                TimeElapsedColumn(),
-                console=Console(stderr=True),
-                transient=True,
-            ) as bar:
-                task = bar.add_task("", total=n_runs)
-                result = verify_controller(
-                    wing,
-                    law,
-                    recorder=recorder,
-                    progress=lambda name, k, n: bar.update(task, completed=k, description=name),
-                    **kwargs,
-                )
+    n_runs = values.size * (1 if no_open_loop else 2) + 2 * len(gusts)
+    result = _fly(wing, law, kwargs, rerun, n_runs, as_json)
     report = verification_report(
         result, controller=law, envelope=None if env_payload is None else env_payload["cert"]
+    )
+    extra = _robustness(
+        wing,
+        law,
+        out,
+        samples=samples,
+        uncertainty=uncertainty,
+        ladder_speed=gust_ladder_speed,
+        ladder_lists=(gust_ladder_gradients, gust_ladder_fractions),
+        speeds_m_s=values,
+        trim=kwargs,
+        executor=executor,
+    )
+    report = dataclasses.replace(
+        report,
+        requirements=report.requirements + extra["rows"],
+        notes=report.notes + extra["notes"],
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -201,23 +235,159 @@ def verify(
         payload |= {k: summary[k] for k in ("envelope", "margins")}
         failures = summary["failures"] + failures
         passed = passed and summary["passed"]
+    payload |= extra["payload"]
+    failures += extra["failures"]
+    passed = passed and not extra["failures"]
     payload["passed"], payload["failures"] = passed, failures
-    if as_json:
-        emit_json(payload)
-    else:
-        if env_payload is not None:
-            _show_envelope(env_payload["summary"])
-        for r in payload["runs"]:
-            zl, zn = r["linear_damping_ratio"], r["nonlinear_damping_ratio"]
-            typer.echo(
-                f"{r['name']:>28}: zeta linear {_f(zl)} march {_f(zn)}, "
-                f"aileron {r['max_aileron_deg']:.2f} deg, {r['max_aileron_rate_deg_s']:.1f} "
-                f"deg/s: {'PASS' if r['passed'] else 'FAIL'}"
-                + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
-            )
-        typer.echo(f"passed: {passed}; report {files.html}")
+    _emit(payload, env_payload, files, as_json)
     if not passed:
         raise SystemExit(1)
+
+
+def _fly(wing, law, kwargs: dict, rerun, n_runs: int, as_json: bool):
+    """The marches (:func:`aeroservo.verify.verify_controller`), with a progress bar unless
+    ``--json``."""
+    from aeroservo.verify import verify_controller
+
+    with rerun_recorder(rerun) as recorder:
+        if as_json:
+            return verify_controller(wing, law, recorder=recorder, **kwargs)
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        with Progress(
+            TextColumn("verify {task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total} runs"),
+            TimeElapsedColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        ) as bar:
+            task = bar.add_task("", total=n_runs)
+            return verify_controller(
+                wing,
+                law,
+                recorder=recorder,
+                progress=lambda name, k, n: bar.update(task, completed=k, description=name),
+                **kwargs,
+            )
+
+
+def _emit(payload: dict, env_payload, files, as_json: bool) -> None:
+    """The JSON object, or a line per run and the verdict."""
+    if as_json:
+        emit_json(payload)
+        return
+    if env_payload is not None:
+        _show_envelope(env_payload["summary"])
+    for r in payload["runs"]:
+        zl, zn = r["linear_damping_ratio"], r["nonlinear_damping_ratio"]
+        typer.echo(
+            f"{r['name']:>28}: zeta linear {_f(zl)} march {_f(zn)}, "
+            f"aileron {r['max_aileron_deg']:.2f} deg, {r['max_aileron_rate_deg_s']:.1f} "
+            f"deg/s: {'PASS' if r['passed'] else 'FAIL'}"
+            + ("" if not r["reasons"] else f" ({'; '.join(r['reasons'])})")
+        )
+    runs = {r["name"] for r in payload["runs"]}
+    for name in payload["failures"]:
+        if name not in runs:  # the runs' lines say theirs
+            typer.echo(f"FAIL: {name}")
+    typer.echo(f"passed: {payload['passed']}; report {files.html}")
+
+
+def _robustness(wing, law, out: Path, **given) -> dict:
+    """``--samples`` (Monte Carlo) and ``--gust-ladder-speed``: JSON, failures, report rows
+    and notes (the figures are written beside the report)."""
+    from aeroservo.fileio import atomic_write
+    from aeroservo.report.model import requirement
+
+    got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
+    trim = given["trim"]
+    trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
+    if given["samples"]:
+        from aeroservo.verify.monte_carlo import monte_carlo_clearance
+        from aeroservo.verify.uncertainty import UncertaintyDeclaration, load_uncertainty
+
+        path = given["uncertainty"]
+        declaration = UncertaintyDeclaration.default() if path is None else load_uncertainty(path)
+        mc = monte_carlo_clearance(
+            wing,
+            law,
+            declaration,
+            n_samples=given["samples"],
+            speeds_m_s=[float(v) for v in given["speeds_m_s"]],
+            linearize_kwargs=trim_kw,
+            executor=given["executor"],
+            work_dir=out / "monte_carlo",
+        )
+        figure = mc.write_histogram(out / "monte_carlo.png")
+        js = mc.to_json()
+        got["payload"]["monte_carlo"] = {
+            k: js[k] for k in ("samples", "cleared_fraction", "confidence_interval", "worst")
+        }
+        low, high = js["confidence_interval"]
+        row = requirement(
+            "Monte Carlo: samples cleared (every sample)",
+            achieved=js["cleared_fraction"],
+            required=1.0,
+            unit="-",
+            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}",
+        )
+        got["rows"] += (row,)
+        got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
+        if not row.passed:
+            got["failures"].append("monte_carlo_cleared_fraction")
+    if given["ladder_speed"] is not None:
+        from aeroservo.verify.ladder import gust_ladder, gust_ladder_png
+
+        gradients, fractions = (
+            _numbers(text, name)
+            for text, name in zip(
+                given["ladder_lists"],
+                ("--gust-ladder-gradients-m", "--gust-ladder-fractions"),
+                strict=True,
+            )
+        )
+        ladder = gust_ladder(
+            wing,
+            law,
+            given["ladder_speed"],
+            gradients_m=gradients,
+            fractions=fractions,
+            executor=given["executor"],
+            **trim_kw,
+        )
+        png = gust_ladder_png(ladder)
+        figure = atomic_write(out / "gust_ladder.png", lambda tmp: tmp.write_bytes(png))
+        got["payload"]["gust_ladder"] = ladder.to_json()
+        for x in ladder.limits:
+            top = max(r["fraction"] for r in ladder.rows if r["gradient_m"] == x["gradient_m"])
+            reached = x["linear_up_to_fraction"]
+            got["rows"] += (
+                requirement(
+                    f"gust ladder: linear to the design gust (H = {x['gradient_m']:g} m)",
+                    achieved=0.0 if reached is None else reached,
+                    required=top,
+                    unit="U_ds",
+                    where=f"{ladder.speed_m_s:g} m/s",
+                    note=x["departure"],
+                ),
+            )
+        got["notes"] += (f"gust ladder figure: {figure.name}",)
+        got["failures"] += ladder.failures
+    return got
+
+
+def _numbers(text: str, option: str) -> list[float]:
+    """A comma list of finite numbers (``"9,31,107"``), else a one-line error naming the
+    option."""
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(v) for v in values):
+        raise CaseError(f"{option} = {text!r}: give a comma list of numbers (e.g. 9,31,107)")
+    return values
 
 
 def _wing_speeds(wing) -> list[float]:
