@@ -108,6 +108,10 @@ _EXPORTS: dict[str, str] = {
     "certify": "aeroservo.design.certificate",
     "Certificate": "aeroservo.design.certificate",
     "free_fit": "aeroservo.verify.fit",
+    "EnvelopeCertificate": "aeroservo.verify.envelope",
+    "certify_envelope": "aeroservo.verify.envelope",
+    "GustLadder": "aeroservo.verify.ladder",
+    "gust_ladder": "aeroservo.verify.ladder",
     "MonteCarloClearance": "aeroservo.verify.monte_carlo",
     "monte_carlo_clearance": "aeroservo.verify.monte_carlo",
     "UncertaintyDeclaration": "aeroservo.verify.uncertainty",
@@ -162,9 +166,11 @@ __all__ = [
     "Disturbance",
     "DivergenceError",
     "EigenBranches",
+    "EnvelopeCertificate",
     "ExecutorOptions",
     "FlutterResult",
     "FlutterSensitivity",
+    "GustLadder",
     "LinearModel",
     "MarchResult",
     "MarchSettings",
@@ -202,6 +208,7 @@ __all__ = [
     "case_panel_chord_m",
     "case_to_toml",
     "certify",
+    "certify_envelope",
     "clear_controller",
     "close_loop",
     "closed_loop_matrix",
@@ -216,6 +223,7 @@ __all__ = [
     "flutter_sweep",
     "free_fit",
     "gain_root_locus",
+    "gust_ladder",
     "hankel_singular_values",
     "identify_from_simulator",
     "linearize",
@@ -368,7 +376,9 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.sweeps import ExecutorOptions, SweepResult, run_sweep
     from aeroservo.verify import VerificationResult, VerifySettings, verify_controller
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
+    from aeroservo.verify.envelope import EnvelopeCertificate, certify_envelope
     from aeroservo.verify.fit import free_fit
+    from aeroservo.verify.ladder import GustLadder, gust_ladder
     from aeroservo.verify.monte_carlo import MonteCarloClearance, monte_carlo_clearance
     from aeroservo.verify.uncertainty import UncertaintyDeclaration, load_uncertainty
     from aeroservo.version import __version__
