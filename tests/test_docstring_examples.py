@@ -54,6 +54,7 @@ MODULES = (
     "aeroservo.demo",
     "aeroservo.verify.checks",
     "aeroservo.verify.clearance",
+    "aeroservo.verify.envelope",
     "aeroservo.verify.fit",
     "aeroservo.verify.ladder",
     "aeroservo.verify.laws",
@@ -64,6 +65,8 @@ MODULES = (
     "aeroservo.verify.runs",
     "aeroservo.verify.stats",
     "aeroservo.verify.task",
+    "aeroservo.verify.monte_carlo",
+    "aeroservo.verify.uncertainty",
 )
 
 #: issue 23 item 3: every public function of these packages carries an Examples section
