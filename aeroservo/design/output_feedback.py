@@ -372,6 +372,12 @@ class SynthesisResult:
         s = self.solver
         if not s:
             return "synthesis: no IPOPT record"
+        if s.get("fixed_mode"):
+            return (
+                f"synthesis: {s['fixed_mode']}; the least unstable law decays at "
+                f"{s['best_decay_rate_1_s']:.3g} 1/s (worst at {s['worst_speed_m_s']:g} m/s) "
+                "and is certified instead"
+            )
         if s.get("status") == "no feasible start":
             return (
                 f"synthesis: no parameters in the box meet the decay rate "
@@ -894,13 +900,15 @@ def _box_samples(structure, seed, count):
         yield rng.uniform(-1, 1, structure.n_params) * 10 ** rng.uniform(-2, 0)
 
 
-def _check_fixed_modes(plants, sigma) -> None:
+def _check_fixed_modes(plants, sigma) -> str:
     """The cheap check before any sampling: a plant mode outside the decay circle that the
     aileron cannot move or the sensors cannot see (:func:`aeroservo.design.stabilise.fixed_modes`)
-    is in every closed loop, so no parameters of any structure meet the decay rate."""
+    is in every closed loop, so no parameters of any structure meet the decay rate. A growing
+    one: :class:`NoStabilisingPointError`; a decaying one: the reason (the design then
+    certifies the least unstable law and says it), else ``""``."""
     modes = fixed_modes(plants, sigma)
     if not modes:
-        return
+        return ""
     m = min(modes, key=lambda mode: mode.decay_rate_1_s)
     why = "uncontrollable from the aileron" if m.uncontrollable else "unobservable from the sensors"
     dt = next(p.dt_s for p in plants if p.speed_m_s == m.speed_m_s)
@@ -911,7 +919,7 @@ def _check_fixed_modes(plants, sigma) -> None:
             f"synthesis: {where}: it grows and no controller moves it; drop that speed or "
             "add a sensor (or surface) that reaches it"
         )
-    raise CaseError(
+    return (
         f"decay_rate_1_s = {sigma:g}: {where}, so no controller moves it; allowed: below "
         f"its decay rate {m.decay_rate_1_s:.4g} 1/s"
     )
@@ -964,10 +972,17 @@ def _no_stabilising_point(plants, structure, sigma, best: Stabilisation, attempt
     )
 
 
-def _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0) -> SynthesisResult:
+def _infeasible_result(
+    plants, structure, sigma, drawn, stabilisations, t0, fixed_mode: str = ""
+) -> SynthesisResult:
     """No start meets the decay rate: the best point of the stabilisation phase (lowest
     worst shortfall, no worse than the open loop), flagged, when it stabilises every model;
-    else :class:`NoStabilisingPointError`."""
+    else :class:`NoStabilisingPointError`. ``fixed_mode``: the plant mode that makes the
+    decay rate unreachable (:func:`_check_fixed_modes`); the phase then runs from the open
+    loop only."""
+    if fixed_mode and not stabilisations:
+        zero = np.zeros(structure.n_params)
+        stabilisations = [stabilise(plants, structure, zero, sigma)]
     best = min(stabilisations, key=lambda r: float(np.max(r.shortfalls_1_s)), default=None)
     zero = np.zeros(structure.n_params)
     if best is None or np.max(decay_shortfalls(plants, structure, zero, sigma)) < np.max(
@@ -1002,6 +1017,7 @@ def _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0) -> S
             "best_decay_rate_1_s": float(sigma - np.max(best.shortfalls_1_s)),
             "worst_speed_m_s": float(plants[worst].speed_m_s),
             "stabilisation": [r.to_json() for r in stabilisations],
+            **({"fixed_mode": fixed_mode} if fixed_mode else {}),
         },
     )
 
@@ -1085,7 +1101,9 @@ def synthesize(
     t0 = time.perf_counter()
     sigma = float(decay_rate_1_s)
     zeta = float(damping_ratio)
-    _check_fixed_modes(plants, sigma)
+    fixed = _check_fixed_modes(plants, sigma)
+    if fixed:  # no parameters meet the decay rate: the least unstable law, flagged with why
+        return _infeasible_result(plants, structure, sigma, 0, [], t0, fixed_mode=fixed)
     starts_theta, drawn, missed = _draw_starts(
         plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples
     )

@@ -16,6 +16,7 @@ References, all closed forms independent of the eigenvalue solver the phase uses
 from __future__ import annotations
 
 import math
+import re
 
 import control as ct
 import numpy as np
@@ -24,7 +25,6 @@ import pytest
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import DesignPlant
 from aeroservo.design.stabilise import NoStabilisingPointError, stabilise
-from aeroservo.errors import CaseError
 
 DT_S = 0.01
 SIGMA_1_S = 0.5
@@ -114,7 +114,8 @@ def test_no_gain_in_the_box_stabilises_the_error_names_the_model_that_resists():
 def test_a_mode_no_input_reaches_is_named_before_any_search():
     """A second state that the input does not reach (PBH): unstable (z = 1.02), no
     controller stabilises the loop; stable but slow (z = 0.999: 0.1 1/s at 10 ms), the decay
-    rate 0.5 1/s is out of reach and the error names the field and what is allowed."""
+    rate 0.5 1/s is out of reach: the least unstable law is returned, flagged, and its
+    failure names the field and what is allowed (the design certifies it and says why)."""
 
     def plant(z2):
         A = np.diag([0.5, z2])
@@ -123,8 +124,11 @@ def test_a_mode_no_input_reaches_is_named_before_any_search():
     structure = ControllerStructure(("x1",), (1.0,))
     with pytest.raises(NoStabilisingPointError, match="at 100 m/s .* uncontrollable"):
         synthesize([plant(1.02)], structure, n_starts=1)
-    with pytest.raises(CaseError, match=r"decay_rate_1_s = 0.5: .* allowed: below .*0\.1"):
-        synthesize([plant(0.999)], structure, decay_rate_1_s=0.5, n_starts=1)
+    slow = synthesize([plant(0.999)], structure, decay_rate_1_s=0.5, n_starts=1)
+    assert not slow.converged
+    assert re.search(r"decay_rate_1_s = 0.5: .* allowed: below .*0\.1", slow.failure)
+    # the flagged law decays no faster than the mode it cannot move: -ln(0.999)/0.01 1/s
+    assert slow.solver["best_decay_rate_1_s"] == pytest.approx(-math.log(0.999) / 0.01, rel=1e-9)
 
 
 def test_phase_from_a_dynamic_start_meets_the_decay_rate_on_exact_eigenvalues():
