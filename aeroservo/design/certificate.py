@@ -46,7 +46,7 @@ checked with exact numbers:
   principle on its characteristic phase, the controller's from its eigenvalues); ``stable``
   needs both to say 0 (a disagreement is a failure, ``stability_agrees``);
 - disk margins (balanced, skew 0, the formula of ``control.disk_margins``), refined at the
-  minimum by a bounded Brent search; the delay margin ``((arg L + pi) mod 2 pi) / omega_c``
+  minimum by Brent's method between the grid's neighbours; the delay margin ``((arg L + pi) mod 2 pi) / omega_c``
   at the gain crossovers [ms, and in controller steps]; the peaks of ``|S|``, ``|T|``,
   ``||K S||``; and the same margins with the loop broken at each sensor, the others closed
   (``L_j = -K_j G_j / (1 + L + K_j G_j)``, loop-at-a-time).
@@ -56,7 +56,10 @@ Nyquist frequency added; each interval is halved while the plant's characteristi
 the controller's or ``arg(1 + L)`` moves more than 45 deg across it, so a lightly damped
 pole's resonance is never stepped over and the winding numbers are exact. Crossings are
 bracketed on that grid and refined by Brent's method on the frequency response (1e-10
-relative in omega). The plant's response comes once per plant and is reused by every
+relative in omega), the extrema (disk margins, peaks) by Brent's minimisation to
+:data:`EXTREMUM_XTOL` seeded with the grid's three points around each; no search evaluates
+again what the grid or an earlier step gave (a bracket's ends, the root returned). The
+plant's response comes once per plant and is reused by every
 loop, margin and sensitivity: for a UVLM model, whose state is 91 % shift register (the
 wake rows, the near-wake history, G_(k-2)), the copies are eliminated exactly and each
 frequency is one LU of the ~110 kept states (:class:`aeroservo.lti.frequency.ChainResponse`,
@@ -66,8 +69,13 @@ computed; every loop of the certificate is an algebraic function of it and the c
 The closed-loop eigenvalues of a UVLM loop cost one sparse Arnoldi run and one count
 (about 0.7 CPU s at 1166 states, against 1.4-1.6 s for the dense eigen-decomposition:
 ``benchmarks/certificate.py`` on the demo's four plants, CPU median 2.77 -> 1.38 s per
-certificate, back to back at load 11-14 on 2 cores, 2026-12-25). Most of the rest is the
-~500 single-frequency responses of the Brent searches (crossings, disk margin, peaks).
+certificate, back to back at load 11-14 on 2 cores, 2026-12-25). The frequency responses:
+about 550 grid frequencies per certificate and 285 single-frequency evaluations by the
+searches (520 with scipy's bounded Brent and fresh bracket ends), each one LU of ``S(z)``
+(~0.2 ms) and its assembly (the wake's coupling grouped by depth pattern, zeros skipped:
+0.09 ms per frequency in blocks of 32, 0.22 ms for one alone, 0.53 ms before): CPU
+median 1.23-1.38 -> 0.85-0.90 s per certificate, back to back at load 2.3-3.4, numbers
+equal to 1.6e-12 relative.
 """
 
 from __future__ import annotations
@@ -96,6 +104,7 @@ __all__ = [
     "ARNOLDI_MIN_STATES",
     "BASE_GRID_POINTS",
     "COUNT_GRID_POINTS",
+    "EXTREMUM_XTOL",
     "MAX_PHASE_STEP_RAD",
     "MAX_REFINEMENTS",
     "Certificate",
@@ -260,16 +269,33 @@ def _wrap(x):
     return np.angle(np.exp(1j * np.asarray(x, dtype=float)))
 
 
+class _Memo:
+    """``evaluate`` at single frequencies, each frequency evaluated once: seeded with the
+    grid's values (a search's bracket ends are grid points) and keeping every evaluation
+    (a root's last iterate is the root returned)."""
+
+    def __init__(self, evaluate, omega=(), values=()):
+        self.evaluate = evaluate
+        self.known = dict(zip(np.asarray(omega, dtype=float).tolist(), values, strict=True))
+
+    def __call__(self, w: float):
+        w = float(w)
+        if w not in self.known:
+            self.known[w] = complex(self.evaluate(np.array([w]))[0])
+        return self.known[w]
+
+
 def _root(key, evaluate, lo: float, hi: float):
     """``(omega, L)`` of the sign change of ``key(L(omega))`` in ``[lo, hi]``: Brent's method
     on the frequency response to 1e-10 relative in omega; None where the change is a pole
-    (``key`` jumps through infinity, not through zero)."""
+    (``key`` jumps through infinity, not through zero). ``evaluate(omega) -> L`` at one
+    frequency (a :class:`_Memo`: the bracket's ends and the root are not evaluated again)."""
 
     def f(w):
-        return float(key(evaluate(np.array([w]))[0]))
+        return float(key(evaluate(w)))
 
     w = scipy.optimize.brentq(f, lo, hi, xtol=1e-14, rtol=1e-10)
-    Lc = complex(evaluate(np.array([w]))[0])
+    Lc = complex(evaluate(w))
     scale = max(abs(Lc), 1.0)
     return None if abs(float(key(Lc))) > 1e-6 * scale else (w, Lc)
 
@@ -329,6 +355,7 @@ def loop_crossings(L_jw, omega, evaluate=None):
     """
     L = np.asarray(L_jw, dtype=complex)
     om = np.asarray(omega, dtype=float)
+    single = None if evaluate is None else _Memo(evaluate, om, L)
     out = []
     for key in (_imag, _unit):
         found = []
@@ -338,7 +365,7 @@ def loop_crossings(L_jw, omega, evaluate=None):
                 f = ka / (ka - kb)
                 found.append((om[i] + f * (om[i + 1] - om[i]), L[i] + f * (L[i + 1] - L[i])))
             else:
-                hit = _root(key, evaluate, float(om[i]), float(om[i + 1]))
+                hit = _root(key, single, float(om[i]), float(om[i + 1]))
                 if hit is not None:
                     found.append(hit)
         out.append(found)
@@ -505,7 +532,7 @@ class LoopAnalysis:
         Smallest extra loop delay that reaches -1 at a gain crossover,
         ``((arg L + pi) mod 2 pi) / omega_c`` [s] (inf: no crossover).
     disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float
-        Balanced disk margin, refined at its minimum (bounded Brent search).
+        Balanced disk margin, refined at its minimum (Brent search between the neighbouring grid points).
     sensitivity_peak_db, complementary_peak_db, control_sensitivity_peak_db : float
         Peaks of ``|S| = |1/(1+L)|``, ``|T| = |L/(1+L)|`` and ``||K S||_2`` (sensors to
         command, rad per sensor unit) [dB].
@@ -589,20 +616,70 @@ def _disk_alpha(L):
         return 1.0 / np.abs(1.0 / (1.0 + np.asarray(L)) - 0.5)
 
 
+#: Tolerance of the extrema's searches in omega, relative to ``|omega| + 1e-2 rad/s`` (the
+#: base grid's lowest frequency, so a search at a flat end near omega = 0 stops instead of
+#: halving towards 0): ``sqrt(eps)``, as scipy's bounded Brent that the certificate used
+#: before. A value at a minimum moves with the square of the error in omega: ~1e-12
+#: relative for a resonance of 1 % damping.
+EXTREMUM_XTOL = 1.4901161193847656e-08
+#: The frequency added to ``|omega|`` in :data:`EXTREMUM_XTOL` [rad/s].
+_XTOL_FLOOR_RAD_S = 1e-2
+_GOLDEN = 0.3819660112501051
+
+
+def _parabolic_step(x, w, v, fx, fw, fv):
+    """``(p, q)``: the step ``p / q`` from ``x`` to the vertex of the parabola through the
+    three points (``q >= 0``)."""
+    r = (x - w) * (fx - fv)
+    q = (x - v) * (fx - fw)
+    p = (x - v) * q - (x - w) * r
+    q = 2.0 * (q - r)
+    return (-p, q) if q > 0.0 else (p, -q)
+
+
+def _minimum(f, a: float, x: float, b: float, fa: float, fx: float, fb: float) -> float:
+    """The minimum of ``f`` in the bracket ``a < x < b`` (``f(x) <= f(a), f(b)``, values
+    given): Brent's method (parabolic steps through the best three points, golden-section
+    steps when a parabola is not trusted) to :data:`EXTREMUM_XTOL` in omega. The
+    three known points seed the first parabola, so no evaluation is spent re-finding what
+    the grid already gave."""
+    w, fw, v, fv = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
+    d = e = b - a  # the last two steps: a first parabolic step is trusted
+    for _ in range(200):
+        xm, tol1 = 0.5 * (a + b), EXTREMUM_XTOL * (abs(x) + _XTOL_FLOOR_RAD_S)
+        if abs(x - xm) <= 2.0 * tol1 - 0.5 * (b - a):
+            break
+        p, q = _parabolic_step(x, w, v, fx, fw, fv)
+        if abs(e) > tol1 and abs(p) < abs(0.5 * q * e) and q * (a - x) < p < q * (b - x):
+            e, d = d, p / q
+            if (x + d) - a < 2.0 * tol1 or b - (x + d) < 2.0 * tol1:
+                d = math.copysign(tol1, xm - x)
+        else:
+            e = (a - x) if x >= xm else (b - x)
+            d = _GOLDEN * e
+        u = x + (d if abs(d) >= tol1 else math.copysign(tol1, d))
+        fu = float(f(u))
+        if fu <= fx:
+            a, b = (x, b) if u >= x else (a, x)
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            a, b = (u, b) if u < x else (a, u)
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v in (x, w):
+                v, fv = u, fu
+    return fx
+
+
 def _refine_extremum(f, om, values, *, n_best: int = 3):
     """The smallest value of ``f`` near the ``n_best`` smallest local minima of ``values``
-    on the grid ``om`` (bounded Brent between the neighbouring grid points)."""
+    on the grid ``om`` (Brent between the neighbouring grid points, :func:`_minimum`)."""
     v = np.asarray(values, dtype=float)
     inner = np.flatnonzero((v[1:-1] <= v[:-2]) & (v[1:-1] <= v[2:])) + 1
     best = float(np.min(v))
     for i in inner[np.argsort(v[inner])][:n_best]:
-        res = scipy.optimize.minimize_scalar(
-            lambda w: float(f(w)),
-            bounds=(float(om[i - 1]), float(om[i + 1])),
-            method="bounded",
-            options={"xatol": 1e-10 * float(om[i + 1])},
-        )
-        best = min(best, float(res.fun))
+        lo, mid, hi = (float(om[k]) for k in (i - 1, i, i + 1))
+        best = min(best, _minimum(f, lo, mid, hi, v[i - 1], v[i], v[i + 1]))
     return best
 
 

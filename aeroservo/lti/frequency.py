@@ -260,8 +260,9 @@ class ChainResponse:
     3.333333333333
     """
 
-    #: frequencies solved together (memory: block x n_p^2 complex)
-    block = 128
+    #: frequencies solved together (memory: block x n_p^2 complex; 32 keeps a block of the
+    #: UVLM models' S(z), 3 MB, in cache: 0.42 ms per frequency against 0.61 at 128)
+    block = 32
 
     def __init__(self, A, B, C, D, dt_s: float):
         A, B, C, D = _checked(A, B, C, D, dt_s)
@@ -276,9 +277,15 @@ class ChainResponse:
         self._App = A[np.ix_(kept, kept)]
         self._Bp = B[kept]
         self._Cp = C[:, kept]
-        # S(z) - (zI - A_pp) = -sum_d z^-d M_d, M_d nonzero in the head columns only:
-        # stored as one (n_p * n_heads, n_depths) matrix, so a block of frequencies costs one
-        # product with the powers z^-d (and C_eff likewise)
+        # what does not depend on z, built once: -A_pp and C_p as complex, B_p as complex
+        self._S0 = -self._App.astype(complex)
+        self._Bp_c = self._Bp.astype(complex)
+        self._Cp_c = self._Cp.astype(complex)
+        # S(z) - (zI - A_pp) = -sum_d z^-d M_d, M_d nonzero in the head columns only: the
+        # entries (kept row, head) grouped by the depths at which they are nonzero, each group
+        # one dense (entries, its depths) matrix, so a block of frequencies costs one product
+        # per group with the powers z^-d (real and imaginary parts together), the zeros of
+        # the wake's influence skipped (:func:`_coupling_groups`); C_eff likewise
         self._heads, h_index = np.unique(heads, return_inverse=True)
         self._depths = np.unique(depths)
         d_index = np.searchsorted(self._depths, depths)
@@ -287,38 +294,49 @@ class ChainResponse:
         Cm = np.zeros((D.shape[0], n_h, n_d))
         np.add.at(M, (slice(None), h_index, d_index), A[np.ix_(kept, copies)])
         np.add.at(Cm, (slice(None), h_index, d_index), C[:, copies])
-        self._M = M.reshape(n_p * n_h, n_d)
+        # each group's entries as flat positions in S (n_p x n_p: row p, head column h)
+        self._M_groups = [
+            ((q // n_h) * n_p + q % n_h, cols, blk)
+            for q, cols, blk in _coupling_groups(M.reshape(n_p * n_h, n_d))
+        ]
         self._Cm = Cm.reshape(D.shape[0] * n_h, n_d)
 
     def _matrices(self, z):
         """``S(z)`` (nf, n_p, n_p) and ``C_eff(z)`` (nf, p, n_p) at the points ``z``."""
-        n_p, n_h = self._App.shape[0], self._heads.size
-        S = np.broadcast_to(-self._App.astype(complex), (z.size, n_p, n_p)).copy()
+        n_p, n_h, nf = self._App.shape[0], self._heads.size, z.size
+        S = np.broadcast_to(self._S0, (nf, n_p, n_p)).copy()
         S[:, np.arange(n_p), np.arange(n_p)] += z[:, None]
-        Ceff = np.broadcast_to(self._Cp.astype(complex), (z.size, *self._Cp.shape)).copy()
+        Ceff = np.broadcast_to(self._Cp_c, (nf, *self._Cp.shape)).copy()
         if n_h:
             w = z[None, :] ** (-self._depths[:, None].astype(float))  # (n_depths, nf)
-            coupling = (self._M @ w.real + 1j * (self._M @ w.imag)).reshape(n_p, n_h, z.size)
-            S[:, :, :n_h] -= np.moveaxis(coupling, -1, 0)
-            out = (self._Cm @ w.real + 1j * (self._Cm @ w.imag)).reshape(-1, n_h, z.size)
+            w2 = np.concatenate([w.real, w.imag], axis=1)  # (n_depths, 2 nf)
+            flat = S.reshape(nf, n_p * n_p)  # a view: each entry is in one group only
+            for at, cols, block in self._M_groups:
+                prod = (block @ w2[cols]).T
+                flat[:, at] -= prod[:nf] + 1j * prod[nf:]
+            prod = self._Cm @ w2
+            out = (prod[:, :nf] + 1j * prod[:, nf:]).reshape(-1, n_h, nf)
             Ceff[:, :, :n_h] += np.moveaxis(out, -1, 0)
         return S, Ceff
 
     def _solve(self, z, with_phase: bool):
         """``(G (nf, p, m), arg det S (nf,) or None)`` at the points ``z`` (one block): one LU
-        per frequency (LAPACK getrf/getrs; its pivots and diagonal give ``det S``)."""
+        per frequency (LAPACK getrf/getrs of ``S^T``; its pivots and diagonal give
+        ``det S = det S^T``)."""
         S, Ceff = self._matrices(z)
-        Bp = self._Bp.astype(complex)
-        if not with_phase:
+        Bp = self._Bp_c
+        if not with_phase and z.size > 1:
             X = np.linalg.solve(S, np.broadcast_to(Bp, (z.size, *Bp.shape)))
             return Ceff @ X + self.D, None
         X = np.empty((z.size, *Bp.shape), dtype=complex)
-        phase = np.empty(z.size)
+        phase = np.empty(z.size) if with_phase else None
         swaps = np.arange(S.shape[1])  # scipy returns getrf's pivots 0-based
         for f in range(z.size):
-            lu, piv, info = _zgetrf(S[f])
-            X[f] = _zgetrs(lu, piv, Bp)[0]
-            phase[f] = np.sum(np.angle(np.diag(lu))) + math.pi * np.count_nonzero(piv != swaps)
+            # S[f] is C-ordered: its transpose is Fortran-ordered (no copy); solve with it
+            lu, piv, info = _zgetrf(S[f].T, overwrite_a=True)
+            X[f] = _zgetrs(lu, piv, Bp, trans=1)[0]
+            if with_phase:
+                phase[f] = np.sum(np.angle(np.diag(lu))) + math.pi * np.count_nonzero(piv != swaps)
         return Ceff @ X + self.D, phase
 
     @property
@@ -352,6 +370,37 @@ class ChainResponse:
         :meth:`SchurResponse.characteristic_phase`: it changes by ``-pi`` times the
         eigenvalues outside the unit circle from omega = 0 to Nyquist)."""
         return self.evaluate(omega_rad_s)[1]
+
+
+#: Coupling groups kept apart at most (:func:`_coupling_groups`); the rest share one.
+_MAX_GROUPS = 8
+
+
+def _coupling_groups(M):
+    """``[(rows, depth columns, block)]``: the nonzero rows of ``M`` (n_rows, n_depths)
+    grouped by the set of depths at which they are nonzero, ``block = M[rows][:, columns]``,
+    so ``M @ w`` is the union of ``block @ w[columns]`` (exactly: only zero terms dropped).
+    The :data:`_MAX_GROUPS` - 1 largest patterns get a group each, the others one group on
+    the union of their depths."""
+    nz = M != 0.0
+    rows = np.flatnonzero(nz.any(axis=1))
+    if rows.size == 0:
+        return []
+    keys: dict[bytes, int] = {}  # a row's pattern, packed to bytes -> its number
+    inverse = np.array([keys.setdefault(k.tobytes(), len(keys)) for k in np.packbits(nz[rows], 1)])
+    patterns = np.zeros((len(keys), M.shape[1]), dtype=bool)
+    patterns[inverse] = nz[rows]
+    sizes = np.bincount(inverse, minlength=patterns.shape[0]) * patterns.sum(axis=1)
+    order = np.argsort(-sizes, kind="stable")
+    own, rest = order[: _MAX_GROUPS - 1], order[_MAX_GROUPS - 1 :]
+    sets = [(np.isin(inverse, [k]), patterns[k]) for k in own]
+    if rest.size:
+        sets.append((np.isin(inverse, rest), patterns[rest].any(axis=0)))
+    groups = []
+    for members, depths in sets:
+        r, c = rows[members], np.flatnonzero(depths)
+        groups.append((r, c, np.asfortranarray(M[np.ix_(r, c)])))  # F: 1.5 x faster @
+    return groups
 
 
 #: Shift-register share of the states above which :func:`plant_response` eliminates the
