@@ -108,6 +108,14 @@ _EXPORTS: dict[str, str] = {
     "certify": "aeroservo.design.certificate",
     "Certificate": "aeroservo.design.certificate",
     "free_fit": "aeroservo.verify.fit",
+    "EnvelopeCertificate": "aeroservo.verify.envelope",
+    "certify_envelope": "aeroservo.verify.envelope",
+    "GustLadder": "aeroservo.verify.ladder",
+    "gust_ladder": "aeroservo.verify.ladder",
+    "MonteCarloClearance": "aeroservo.verify.monte_carlo",
+    "monte_carlo_clearance": "aeroservo.verify.monte_carlo",
+    "UncertaintyDeclaration": "aeroservo.verify.uncertainty",
+    "load_uncertainty": "aeroservo.verify.uncertainty",
     "DemoResult": "aeroservo.demo",
     "run_demo": "aeroservo.demo",
     "compile_kernels": "aeroservo.kernels",
@@ -158,15 +166,18 @@ __all__ = [
     "Disturbance",
     "DivergenceError",
     "EigenBranches",
+    "EnvelopeCertificate",
     "ExecutorOptions",
     "FlutterResult",
     "FlutterSensitivity",
+    "GustLadder",
     "LinearModel",
     "MarchResult",
     "MarchSettings",
     "MarchSummary",
     "ModalModel",
     "ModelRangeError",
+    "MonteCarloClearance",
     "PKResult",
     "Planform",
     "ReductionResult",
@@ -183,6 +194,7 @@ __all__ = [
     "StaticSolution",
     "SweepResult",
     "UVLM",
+    "UncertaintyDeclaration",
     "VelocityFeedback",
     "VerificationResult",
     "VerifySettings",
@@ -196,6 +208,7 @@ __all__ = [
     "case_panel_chord_m",
     "case_to_toml",
     "certify",
+    "certify_envelope",
     "clear_controller",
     "close_loop",
     "closed_loop_matrix",
@@ -210,6 +223,7 @@ __all__ = [
     "flutter_sweep",
     "free_fit",
     "gain_root_locus",
+    "gust_ladder",
     "hankel_singular_values",
     "identify_from_simulator",
     "linearize",
@@ -217,9 +231,11 @@ __all__ = [
     "load_controller",
     "load_spec",
     "load_statespace",
+    "load_uncertainty",
     "march_summary",
     "modal_authority",
     "modal_truncation",
+    "monte_carlo_clearance",
     "okid_era",
     "parse_spec",
     "pk_sweep",
@@ -360,7 +376,11 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.sweeps import ExecutorOptions, SweepResult, run_sweep
     from aeroservo.verify import VerificationResult, VerifySettings, verify_controller
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
+    from aeroservo.verify.envelope import EnvelopeCertificate, certify_envelope
     from aeroservo.verify.fit import free_fit
+    from aeroservo.verify.ladder import GustLadder, gust_ladder
+    from aeroservo.verify.monte_carlo import MonteCarloClearance, monte_carlo_clearance
+    from aeroservo.verify.uncertainty import UncertaintyDeclaration, load_uncertainty
     from aeroservo.version import __version__
     from aeroservo.workflows import DesignResult, design_controller
     from aeroservo.workflows.envelope import WingEstimate, wing_estimate
