@@ -11,7 +11,9 @@ Printed: one JSON object with the median, minimum and every run's seconds per ce
 (a run's total over the plants divided by their number; and the median CPU seconds, a
 better guide to the idle cost on a loaded machine), the seconds of one dense closed-loop
 eigen-decomposition (``closed_loop_eig_s``: what a certificate costs at least while its
-eigenvalues are dense), each certificate's numbers and ``eigenvalue_method`` (so a
+eigenvalues are dense), the frequency-response work per certificate
+(``response_evaluations_per_certificate``: calls, frequencies, one-frequency calls of the
+searches; counted on one more, untimed, run), each certificate's numbers and ``eigenvalue_method`` (so a
 change of the code that moves them shows), the machine's load (``os.getloadavg``) before
 and after, and which ``aeroservo`` package ran (run from a worktree's root, or with
 ``PYTHONPATH`` set to it, to time that worktree's code). Timings on a shared machine are
@@ -90,6 +92,36 @@ def eigen_floor(case, law, plants) -> dict:
     return {"wall": time.perf_counter() - t0, "cpu": time.process_time() - c0, "n": A.shape[0]}
 
 
+def evaluation_counts(case, law, plants) -> dict:
+    """Frequency-response work of one more certificate per plant (after the timed runs):
+    ``evaluate`` calls of the plants' responses, the frequencies they were asked for, and
+    the calls for one frequency (the searches'), each per certificate."""
+    from aeroservo.lti import frequency
+    from aeroservo.workflows.stages import certify_law
+
+    counts = {"calls": 0, "frequencies": 0, "single_frequency_calls": 0}
+    originals = {cls: cls.evaluate for cls in (frequency.ChainResponse, frequency.SchurResponse)}
+
+    def counting(original):
+        def evaluate(self, omega_rad_s, with_phase=True):
+            n = np.atleast_1d(omega_rad_s).size
+            counts["calls"] += 1
+            counts["frequencies"] += n
+            counts["single_frequency_calls"] += n == 1
+            return original(self, omega_rad_s, with_phase)
+
+        return evaluate
+
+    try:
+        for cls, original in originals.items():
+            cls.evaluate = counting(original)
+        certify_law(case, law, plants)
+    finally:
+        for cls, original in originals.items():
+            cls.evaluate = original
+    return {k: v / len(plants.plants) for k, v in counts.items()}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -116,6 +148,7 @@ def main() -> None:
         runs.append((time.perf_counter() - t0) / len(plants.plants))
         cpu.append((time.process_time() - c0) / len(plants.plants))
     floor = eigen_floor(case, law, plants)
+    evaluations = evaluation_counts(case, law, plants)
     numbers = []
     for cert in certification.certificates:
         j = cert.to_json()
@@ -136,6 +169,7 @@ def main() -> None:
                     "cpu_median": statistics.median(cpu),
                 },
                 "closed_loop_eig_s": floor,
+                "response_evaluations_per_certificate": evaluations,
                 "load_average": {"before": load_before, "after": os.getloadavg()},
                 "certificates": numbers,
             },

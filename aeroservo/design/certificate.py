@@ -74,8 +74,8 @@ about 550 grid frequencies per certificate and 285 single-frequency evaluations 
 searches (520 with scipy's bounded Brent and fresh bracket ends), each one LU of ``S(z)``
 (~0.2 ms) and its assembly (the wake's coupling grouped by depth pattern, zeros skipped:
 0.09 ms per frequency in blocks of 32, 0.22 ms for one alone, 0.53 ms before): CPU
-median 1.23-1.38 -> 0.85-0.90 s per certificate, back to back at load 2.3-3.4, numbers
-equal to 1.6e-12 relative.
+median 1.23-1.38 -> 0.84-0.90 s per certificate, three pairs back to back at load 0.9-3.4,
+numbers equal to 1.6e-12 relative.
 """
 
 from __future__ import annotations
