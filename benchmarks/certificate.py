@@ -13,11 +13,11 @@ better guide to the idle cost on a loaded machine), the seconds of one dense clo
 eigen-decomposition (``closed_loop_eig_s``: what a certificate costs at least while its
 eigenvalues are dense), the frequency-response work per certificate
 (``response_evaluations_per_certificate``: calls, frequencies, one-frequency calls of the
-searches; counted on one more, untimed, run), each certificate's numbers and ``eigenvalue_method`` (so a
-change of the code that moves them shows), the machine's load (``os.getloadavg``) before
-and after, and which ``aeroservo`` package ran (run from a worktree's root, or with
-``PYTHONPATH`` set to it, to time that worktree's code). Timings on a shared machine are
-pessimistic; only ratios of back-to-back runs count.
+searches; counted on one more, untimed, run), each certificate's numbers and
+``eigenvalue_method`` (so a change of the code that moves them shows), the machine's load
+(``os.getloadavg``) before and after, and which ``aeroservo`` package ran (run from a
+worktree's root, or with ``PYTHONPATH`` set to it, to time that worktree's code). Timings
+on a shared machine are pessimistic; only ratios of back-to-back runs count.
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/certificate.py [--repeats 5] [--controller FILE]
 """

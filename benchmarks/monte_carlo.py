@@ -77,9 +77,7 @@ def probe_models(case, law, speeds, declaration, n_probes: int) -> dict:
             models = PerturbedModels(case, params, nominal, reuse=reuse)
             for v in speeds:
                 out[key].append(_timed(lambda v=v, m=models: m(v))[1])
-            _, seconds = _timed(
-                lambda m=models: certify_at_speeds(case, law, m, speeds_m_s=speeds)
-            )
+            _, seconds = _timed(lambda m=models: certify_at_speeds(case, law, m, speeds_m_s=speeds))
             out[f"sample_{key}"].append(seconds)
     med = {k: statistics.median(v) for k, v in out.items()}
     return {
@@ -152,9 +150,7 @@ def main() -> None:
                     "worst_case_search_s": search,
                     "per_sample_s": (wall - search) / args.samples,
                     "projected_200_samples_s": (wall - search) / args.samples * 200,
-                    "sample_task_s_median": statistics.median(
-                        s["seconds"] for s in result.samples
-                    ),
+                    "sample_task_s_median": statistics.median(s["seconds"] for s in result.samples),
                     "sample_task_cpu_s_median": statistics.median(cpu),
                     "projected_200_samples_idle_s": statistics.median(cpu)
                     * 200

@@ -46,10 +46,10 @@ checked with exact numbers:
   principle on its characteristic phase, the controller's from its eigenvalues); ``stable``
   needs both to say 0 (a disagreement is a failure, ``stability_agrees``);
 - disk margins (balanced, skew 0, the formula of ``control.disk_margins``), refined at the
-  minimum by Brent's method between the grid's neighbours; the delay margin ``((arg L + pi) mod 2 pi) / omega_c``
-  at the gain crossovers [ms, and in controller steps]; the peaks of ``|S|``, ``|T|``,
-  ``||K S||``; and the same margins with the loop broken at each sensor, the others closed
-  (``L_j = -K_j G_j / (1 + L + K_j G_j)``, loop-at-a-time).
+  minimum by Brent's method between the grid's neighbours; the delay margin
+  ``((arg L + pi) mod 2 pi) / omega_c`` at the gain crossovers [ms, and in controller
+  steps]; the peaks of ``|S|``, ``|T|``, ``||K S||``; and the same margins with the loop
+  broken at each sensor, the others closed (``L_j = -K_j G_j / (1 + L + K_j G_j)``, loop-at-a-time).
 
 The frequency grid is log-spaced from ``1e-2`` rad/s to ``pi/dt`` with omega = 0 and the
 Nyquist frequency added; each interval is halved while the plant's characteristic phase,
@@ -532,7 +532,8 @@ class LoopAnalysis:
         Smallest extra loop delay that reaches -1 at a gain crossover,
         ``((arg L + pi) mod 2 pi) / omega_c`` [s] (inf: no crossover).
     disk_margin, disk_gain_margin_db, disk_phase_margin_deg : float
-        Balanced disk margin, refined at its minimum (Brent search between the neighbouring grid points).
+        Balanced disk margin, refined at its minimum (Brent search between the neighbouring
+        grid points).
     sensitivity_peak_db, complementary_peak_db, control_sensitivity_peak_db : float
         Peaks of ``|S| = |1/(1+L)|``, ``|T| = |L/(1+L)|`` and ``||K S||_2`` (sensors to
         command, rad per sensor unit) [dB].
