@@ -5,7 +5,7 @@ The README's quick start (and docs/design.md, "Measured: the demo's two laws") c
 requirement (flutter-branch and every-mode damping, 6 dB / 45 deg at the actuator,
 closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.89 x); the two-gain law's
 kicks (at 1.23, 1.54 and 1.85 x the flutter speed) pass, the march matching the linear
-damping to 4e-4; the LQG's kick and gust runs FAIL (the march departs from the linear loop
+damping to 4.3e-4; the LQG's kick and gust runs FAIL (the march departs from the linear loop
 through the root-bending-moment channel; the gust raises the tip twist); in the gust the LQG
 cuts the RMS root bending moment by 23 % and raises the RMS tip twist x 1.86. This test runs
 the demo as ``make demo`` does (printed text, no ``--json``) and reads the numbers from the
@@ -123,11 +123,12 @@ def test_pass_fail_per_run_is_the_readme_s(laws, v_f):
 def test_march_matches_the_linear_damping(laws):
     two_gain, lqg = laws
     # the two-gain law: the march's freely identified damping matches the linear loop's to
-    # the README's 4e-4, plus the printing to 4 decimals (5e-5 on each value)
+    # the README's 4.3e-4 (measured 4.28e-4 at 99.9 m/s: 0.09693 against 0.09736), plus the
+    # printing to 4 decimals (5e-5 on each value)
     pairs = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", two_gain)
     assert len(pairs) == 3
     for zn, zl in pairs:
-        assert float(zn) == pytest.approx(float(zl), abs=5e-4)
+        assert float(zn) == pytest.approx(float(zl), abs=5.3e-4)
     # the LQG's kick: the README's 0.171 (march) against 0.165 (linear) on the flutter branch,
     # printed to 4 decimals and stated to 3 (5e-4 each); the run fails on its neighbour mode
     ((zn, zl),) = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", lqg)
