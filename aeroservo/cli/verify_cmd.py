@@ -218,6 +218,7 @@ def verify(
         speeds_m_s=values,
         trim=kwargs,
         executor=executor,
+        as_json=as_json,
     )
     report = dataclasses.replace(
         report,
@@ -299,6 +300,7 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     """``--samples`` (Monte Carlo) and ``--gust-ladder-speed``: JSON, failures, report rows
     and notes (the figures are written beside the report)."""
     from aeroservo.fileio import atomic_write
+    from aeroservo.progress import progress_display
     from aeroservo.report.model import requirement
 
     got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
@@ -310,16 +312,19 @@ def _robustness(wing, law, out: Path, **given) -> dict:
 
         path = given["uncertainty"]
         declaration = UncertaintyDeclaration.default() if path is None else load_uncertainty(path)
-        mc = monte_carlo_clearance(
-            wing,
-            law,
-            declaration,
-            n_samples=given["samples"],
-            speeds_m_s=[float(v) for v in given["speeds_m_s"]],
-            linearize_kwargs=trim_kw,
-            executor=given["executor"],
-            work_dir=out / "monte_carlo",
-        )
+        speeds = [float(v) for v in given["speeds_m_s"]]
+        with progress_display(json_output=given["as_json"]) as progress:
+            mc = monte_carlo_clearance(
+                wing,
+                law,
+                declaration,
+                n_samples=given["samples"],
+                speeds_m_s=speeds,
+                linearize_kwargs=trim_kw,
+                executor=given["executor"],
+                work_dir=out / "monte_carlo",
+                progress=progress,
+            )
         figure = mc.write_histogram(out / "monte_carlo.png")
         js = mc.to_json()
         got["payload"]["monte_carlo"] = {
@@ -331,7 +336,8 @@ def _robustness(wing, law, out: Path, **given) -> dict:
             achieved=js["cleared_fraction"],
             required=1.0,
             unit="-",
-            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}",
+            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}; certified "
+            f"at {', '.join(f'{v:g}' for v in speeds)} m/s only (not between them)",
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
@@ -348,15 +354,17 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 strict=True,
             )
         )
-        ladder = gust_ladder(
-            wing,
-            law,
-            given["ladder_speed"],
-            gradients_m=gradients,
-            fractions=fractions,
-            executor=given["executor"],
-            **trim_kw,
-        )
+        with progress_display(json_output=given["as_json"]) as progress:
+            ladder = gust_ladder(
+                wing,
+                law,
+                given["ladder_speed"],
+                gradients_m=gradients,
+                fractions=fractions,
+                executor=given["executor"],
+                progress=progress,
+                **trim_kw,
+            )
         png = gust_ladder_png(ladder)
         figure = atomic_write(out / "gust_ladder.png", lambda tmp: tmp.write_bytes(png))
         got["payload"]["gust_ladder"] = ladder.to_json()

@@ -156,7 +156,7 @@ def test_reassembly_equals_the_full_relinearisation_where_the_point_does_not_mov
     """Gravity off at zero incidence: the equilibrium is q = 0 for every stiffness and mass,
     so the aerodynamics of the perturbed case are exactly the nominal's and the re-assembled
     model must equal the perturbed case's own linearisation (at the nominal step) to
-    round-off; the re-assembly must also be much cheaper than that linearisation."""
+    round-off. (Its speed-up is measured by benchmarks/monte_carlo.py, not here.)"""
     from aeroservo.linear.perturbed import aero_part, reassemble
 
     case = with_overrides(coarse_case, ["flight.gravity=false"])
@@ -172,18 +172,15 @@ def test_reassembly_equals_the_full_relinearisation_where_the_point_does_not_mov
         "air_density_factor": 1.05,
     }
     wing = perturbed_case(case, params)
-    t0 = time.perf_counter()
     reused = reassemble(part, wing)
-    t_reuse = time.perf_counter() - t0
     pinned = with_overrides(wing, [f"discretisation.time_step_s={nominal.dt_s!r}"])
-    full, t_full = _linearised(pinned, alpha_rad=0.0)
+    full, _ = _linearised(pinned, alpha_rad=0.0)
     A_full = full.state_matrix.toarray()
     scale = np.max(np.abs(A_full))
     assert np.max(np.abs(reused.state_matrix.toarray() - A_full)) <= 1e-12 * scale
     for a, b in ((reused.system.B, full.system.B), (reused.system.C, full.system.C),
                  (reused.system.D, full.system.D)):  # fmt: skip
         np.testing.assert_allclose(a, b, rtol=1e-10, atol=1e-10 * np.max(np.abs(b)))
-    assert t_reuse < t_full / 5, (t_reuse, t_full)
 
 
 def test_reassembly_refuses_a_change_of_the_aerodynamics(coarse_model_100):
