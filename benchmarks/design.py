@@ -12,11 +12,15 @@ open-loop flutter search, the linear models, the reduction, the synthesis, the c
 the closed-loop flutter search; the verification's runs; what comes before the first call
 is ``setup``: the envelope feasibility, imports) and carries
 
-- ``wall_s`` and ``cpu_s`` (``time.process_time``: every thread of this process), and
-  ``cores_busy = cpu_s / wall_s`` (1.0: one core busy; the machine has ``os.cpu_count()``);
+- ``wall_s`` and ``cpu_s``: the CPU of this process (``time.process_time``, every thread)
+  plus that of its worker processes (``--workers N``: the local dask cluster's, read from
+  ``/proc`` through psutil while they live, ``getrusage(RUSAGE_CHILDREN)`` once reaped),
+  and ``cores_busy = cpu_s / wall_s`` (1.0: one core busy; the machine has
+  ``os.cpu_count()``); ``client_cpu_s`` is this process's part alone;
 - ``peak_rss_MiB``: the largest resident set seen during the stage (``/proc/self/statm``
   sampled every 50 ms by a thread: every allocation, numpy's and CasADi/IPOPT's alike,
-  and what earlier stages keep), and ``rss_growth_MiB`` over the stage's start.
+  and what earlier stages keep), and ``rss_growth_MiB`` over the stage's start;
+  ``peak_workers_rss_MiB``: the largest sum of the worker processes' resident sets.
 
 The workflow's own ``seconds`` (``DesignResult.seconds``) are printed beside them. The load
 (``os.getloadavg``) before and after: timings on a shared machine are pessimistic, only
@@ -25,6 +29,12 @@ ratios of back-to-back runs count. ``--coarse`` (for CI): 8 x 4 panels, a wake o
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/design.py [--coarse] [--speeds N] [--starts N]
         [--case luton1991] [--preset velocity-multipoint] [--no-lqg] [--no-verify]
+        [--workers N]
+
+``--workers N`` (issue 24 items 3, 4): the designs run on a local dask cluster of N worker
+processes (``design_controller(..., executor=ExecutorOptions(workers=N))``: the speeds,
+reductions, IPOPT starts and certificates as tasks), started inside each design's ``setup``
+stage; 0 (default): serially in this process.
 """
 
 from __future__ import annotations
@@ -57,6 +67,46 @@ def rss_mib() -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / MIB
 
 
+def _children():
+    import psutil
+
+    try:
+        return psutil.Process().children(recursive=True)
+    except psutil.Error:
+        return []
+
+
+def children_cpu_s() -> float:
+    """CPU seconds of this process's descendants: the live ones' (``/proc``) and the reaped
+    ones' (``getrusage(RUSAGE_CHILDREN)``) [s]."""
+    import resource
+
+    import psutil
+
+    total = 0.0
+    for child in _children():
+        try:
+            t = child.cpu_times()
+        except psutil.Error:
+            continue
+        total += t.user + t.system
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return total + usage.ru_utime + usage.ru_stime
+
+
+def children_rss_mib() -> float:
+    """Sum of the live descendants' resident sets [MiB]."""
+    import psutil
+
+    total = 0.0
+    for child in _children():
+        try:
+            total += child.memory_info().rss / MIB
+        except psutil.Error:
+            continue
+    return total
+
+
 class StageProfile:
     """Wall, CPU and resident-memory peak per stage; the stage is named by the workflow's
     progress calls (``profile(stage, done, total)``), a new name closing the previous
@@ -71,29 +121,43 @@ class StageProfile:
         self._thread = threading.Thread(target=self._sample, args=(interval_s,), daemon=True)
 
     def _sample(self, interval_s: float) -> None:
+        tick = 0
         while not self._stop.wait(interval_s):
             value = rss_mib()
+            tick += 1
+            workers = children_rss_mib() if tick % 10 == 0 else 0.0  # every 0.5 s
             with self._lock:
                 if self._name is not None:
                     row = self.stages[self._name]
                     row["peak_rss_MiB"] = max(row["peak_rss_MiB"], value)
+                    row["peak_workers_rss_MiB"] = max(row["peak_workers_rss_MiB"], workers)
 
     def _open(self, name: str) -> None:
-        now, cpu, rss = time.perf_counter(), time.process_time(), rss_mib()
+        now, own, rss = time.perf_counter(), time.process_time(), rss_mib()
+        cpu = own + children_cpu_s()
         with self._lock:
-            self._close(now, cpu, rss)
+            self._close(now, cpu, own, rss)
             row = self.stages.setdefault(
-                name, {"wall_s": 0.0, "cpu_s": 0.0, "peak_rss_MiB": rss, "rss_growth_MiB": 0.0}
+                name,
+                {
+                    "wall_s": 0.0,
+                    "cpu_s": 0.0,
+                    "client_cpu_s": 0.0,
+                    "peak_rss_MiB": rss,
+                    "rss_growth_MiB": 0.0,
+                    "peak_workers_rss_MiB": 0.0,
+                },
             )
-            row["_t"], row["_cpu"], row["_rss"] = now, cpu, rss
+            row["_t"], row["_cpu"], row["_own"], row["_rss"] = now, cpu, own, rss
             self._name = name
 
-    def _close(self, now: float, cpu: float, rss: float) -> None:
+    def _close(self, now: float, cpu: float, own: float, rss: float) -> None:
         if self._name is None:
             return
         row = self.stages[self._name]
         row["wall_s"] += now - row.pop("_t")
         row["cpu_s"] += cpu - row.pop("_cpu")
+        row["client_cpu_s"] += own - row.pop("_own")
         row["peak_rss_MiB"] = max(row["peak_rss_MiB"], rss)
         row["rss_growth_MiB"] = max(row["rss_growth_MiB"], row["peak_rss_MiB"] - row.pop("_rss"))
         row["cores_busy"] = row["cpu_s"] / max(row["wall_s"], 1e-9)
@@ -112,8 +176,9 @@ class StageProfile:
     def __exit__(self, *exc) -> None:
         self._stop.set()
         self._thread.join()
+        own = time.process_time()
         with self._lock:
-            self._close(time.perf_counter(), time.process_time(), rss_mib())
+            self._close(time.perf_counter(), own + children_cpu_s(), own, rss_mib())
 
     def to_json(self) -> dict:
         """Per stage, rounded: wall and CPU [s] to 10 ms, memory [MiB] to 0.1."""
@@ -126,13 +191,15 @@ class StageProfile:
         }
 
 
-def profiled_design(case, spec) -> tuple:
-    """``(DesignResult, profile, wall_s)`` of one design."""
+def profiled_design(case, spec, workers: int = 0) -> tuple:
+    """``(DesignResult, profile, wall_s)`` of one design (on ``workers`` local processes)."""
+    from aeroservo.sweeps import ExecutorOptions
     from aeroservo.workflows import design_controller
 
+    executor = ExecutorOptions(workers=workers, dashboard=False) if workers else None
     t0 = time.perf_counter()
     with StageProfile() as profile:
-        result = design_controller(case, spec, progress=profile)
+        result = design_controller(case, spec, progress=profile, executor=executor)
     return result, profile, time.perf_counter() - t0
 
 
@@ -147,9 +214,15 @@ def design_summary(result, profile, wall_s: float) -> dict:
         "closed_loop_flutter_speed_m_s",
         "verdict",
     )
+    starts = getattr(result.synthesis, "starts", None) or []
     return {
         "design_speeds_m_s": [round(float(v), 3) for v in result.design_speeds_m_s],
         "total_s": round(wall_s, 2),
+        # what stands in the way: each IPOPT start's wall time [s], the models' orders
+        "ipopt_start_s": [round(float(r.get("seconds", math.nan)), 2) for r in starts],
+        "ipopt_iterations": [r.get("ipopt_iterations") for r in starts],
+        "full_orders": [int(r.full_order) for r in result.reductions],
+        "reduced_orders": [int(r.order) for r in result.reductions],
         "stages": profile.to_json(),
         "workflow_seconds": {k: round(float(v), 2) for k, v in result.seconds.items()},
         **{k: summary.get(k) for k in keys},
@@ -195,6 +268,7 @@ def main() -> None:
     parser.add_argument("--starts", type=int, default=None, help="IPOPT starts (preset's)")
     parser.add_argument("--no-lqg", action="store_true")
     parser.add_argument("--no-verify", action="store_true")
+    parser.add_argument("--workers", type=int, default=0, help="local worker processes")
     args = parser.parse_args()
 
     import aeroservo
@@ -212,12 +286,13 @@ def main() -> None:
     if starts is not None and hasattr(spec, "objective"):
         update["objective"] = spec.objective.model_copy(update={"n_starts": starts})
     spec = spec.model_copy(update=update)
-    result, profile, wall_s = profiled_design(case, spec)
+    result, profile, wall_s = profiled_design(case, spec, args.workers)
     out = {
         "package": os.path.dirname(aeroservo.__file__),
         "case": args.case,
         "coarse": args.coarse,
         "cpu_count": os.cpu_count(),
+        "workers": args.workers,
         "design": {"preset": args.preset, **design_summary(result, profile, wall_s)},
     }
     if not args.no_lqg:
@@ -230,7 +305,7 @@ def main() -> None:
         lqg_spec = lqg_spec.model_copy(update={"speeds": lqg_spec.speeds.model_copy(update=known)})
         out["lqg"] = {
             "preset": "lqg-accelerometers",
-            **design_summary(*profiled_design(case, lqg_spec)),
+            **design_summary(*profiled_design(case, lqg_spec, args.workers)),
         }
     if not args.no_verify:
         speeds_v = [result.verification_speeds_m_s[0]] if args.coarse else None

@@ -7,7 +7,7 @@ from pathlib import Path
 import typer
 
 from aeroservo.cli import options as opt
-from aeroservo.cli.common import check_out_folder, emit_or_show
+from aeroservo.cli.common import check_out_folder, emit_or_show, executor_options
 
 __all__ = ["design"]
 
@@ -25,6 +25,12 @@ WorkDirOpt = opt.option(
     "a rerun resumes. Default with --out: OUT's name + '.design' beside it.",
 )
 
+DesignWorkersOpt = opt.workers_option(
+    "the design's speeds, IPOPT starts and certificates",
+    "0 or absent: serially, in this process",
+)
+DesignSchedulerOpt = opt.scheduler_option("the design's speeds, IPOPT starts and certificates")
+
 
 @opt.case_command
 def design(
@@ -32,6 +38,8 @@ def design(
     spec: SpecOpt = "velocity-multipoint",
     out: ControllerOutOpt = None,
     work_dir: WorkDirOpt = None,
+    workers: DesignWorkersOpt = None,
+    scheduler: DesignSchedulerOpt = None,
     *,
     as_json: bool = False,
 ) -> None:
@@ -48,12 +56,15 @@ def design(
     from aeroservo.design.spec import load_spec
     from aeroservo.progress import progress_display
 
+    executor = executor_options(workers, scheduler)
     wing = case.load()
     spec_model = load_spec(spec)
     with progress_display(json_output=as_json) as progress:
         if work_dir is None and out is not None:
             work_dir = out.with_name(out.stem + ".design")
-        result = design_controller(wing, spec_model, progress=progress, work_dir=work_dir)
+        result = design_controller(
+            wing, spec_model, progress=progress, work_dir=work_dir, executor=executor
+        )
     payload = result.to_json()
     if out is not None:
         save_controller(out, result.law, case=case_to_toml(wing), design=result.file_record())

@@ -838,6 +838,56 @@ def _run_start(solver, problem: _Problem, th0):
     return record, th, f, decay_th, decay_f
 
 
+@dataclasses.dataclass(frozen=True, eq=False)
+class _StartTask:
+    """One IPOPT start on a worker: the synthesis's data (``key`` names it) and the start."""
+
+    key: str
+    plants: list
+    structure: ControllerStructure
+    sigma: float
+    zeta: float
+    max_iter: int
+    theta0: np.ndarray
+
+
+#: The NLP and solver of the synthesis a worker process last ran a start of, by key: built
+#: once per worker and synthesis (building is the same for every start), never shared
+#: between syntheses.
+_WORKER_SOLVER: dict = {}
+
+
+def _start_on_worker(task: _StartTask):
+    """:func:`_run_start` of one start in a worker process (its NLP built there, once)."""
+    if task.key not in _WORKER_SOLVER:
+        nlp, sizes, eps, n_pad = _build_nlp(task.plants, task.structure, task.sigma)
+        problem = _Problem(
+            task.plants, task.structure, task.sigma, task.zeta, sizes, eps, n_pad
+        )
+        _WORKER_SOLVER.clear()
+        _WORKER_SOLVER[task.key] = (_ipopt(nlp, task.max_iter), problem)
+    solver, problem = _WORKER_SOLVER[task.key]
+    return _run_start(solver, problem, task.theta0)
+
+
+def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor):
+    """Every start's :func:`_run_start` result, in the starts' order: serially here with one
+    solver, or one task per start on ``executor`` (an open session with ``map``)."""
+    if executor is None or getattr(executor, "serial", False):
+        nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
+        solver = _ipopt(nlp, max_iter)
+        problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
+        return [_run_start(solver, problem, th0) for th0 in starts_theta]
+    import uuid
+
+    key = uuid.uuid4().hex
+    tasks = [
+        _StartTask(key, list(plants), structure, sigma, zeta, max_iter, np.asarray(th0))
+        for th0 in starts_theta
+    ]
+    return executor.map(_start_on_worker, tasks)
+
+
 def _solver_summary(records, theta, stabilisations=()) -> dict:
     """IPOPT's account of the returned parameters: the start they came from (its status,
     iterations, constraint violation) and how many starts converged."""
@@ -1034,6 +1084,7 @@ def synthesize(
     max_iter: int = 200,
     max_samples: int = 2000,
     margins: tuple[float, float] | None = None,
+    executor=None,
 ) -> SynthesisResult:
     """Optimise a fixed structure over several design plants (see the module notes).
 
@@ -1063,6 +1114,12 @@ def synthesize(
         ``(gain_margin_db, phase_margin_deg)`` every reduced loop should have: the best start
         meeting them is returned (see the module notes; the certificate judges the
         full-order loops).
+    executor : optional
+        None: the starts one after another in this process. An open executor session
+        (anything with ``map(fn, tasks)`` returning results in task order, e.g.
+        ``aeroservo.sweeps.ExecutorOptions(workers=2).session()``'s): one task per start,
+        each worker building the NLP once; IPOPT (MUMPS, one thread) is deterministic, so
+        the result is the serial one bit for bit (tests/workflows/test_parallel_design.py).
 
     Returns
     -------
@@ -1117,12 +1174,9 @@ def synthesize(
         # nothing meets the decay rate: the least unstable law is returned, flagged, so the
         # design certifies it and says why; none that stabilises every model: an error
         return _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0)
-    nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
-    solver = _ipopt(nlp, max_iter)
-    problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
+    runs = _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor)
     records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
-    for th0 in starts_theta:
-        record, th, f, decay_th, decay_f = _run_start(solver, problem, th0)
+    for th0, (record, th, f, decay_th, decay_f) in zip(starts_theta, runs, strict=True):
         if stabilisations:
             record["stabilised"] = any(th0 is t for t in stabilised)
         records.append(record)

@@ -14,20 +14,38 @@ reduced plant, carried to continuous time (inverse Tustin) and certified at ever
 Linear models can be passed in and are returned (``linear_models``), so several designs of
 one case share them. The stages, each a function with a named result, are
 :mod:`aeroservo.workflows.stages`'s.
+
+Every core busy (issue 24 items 3, 4): with ``executor`` (an
+:class:`aeroservo.sweeps.ExecutorOptions`, opened once for the whole design) the flutter
+searches' speeds, the design speeds' linear models and plants, their reductions, the IPOPT
+starts and the certificates each run as tasks on the workers (the stages' module notes say
+what equals the serial run bit for bit). With a work folder every linear model is kept as it
+arrives, so a client killed mid-stage loses only what was still running; a worker killed
+mid-task loses only its task (the scheduler runs it again).
+
+Warm start (issue 24 item 3): a design with a work folder writes ``warm_start.json`` there
+(the synthesised fixed-structure law in SI units: its gains at the design speeds, or the
+compensator's matrices). A later design in that folder whose spec changed (so nothing else
+is resumed) and whose structure reads the same sensors (and, dynamic, the same order) starts
+IPOPT from that law first (:func:`warm_theta`: refitted to the new bounds and schedule), then
+the seeded samples; the notes say whether it met the decay rate and was used.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import pickle
 import time
+from pathlib import Path
 
 import numpy as np
 
 from aeroservo.design.authority import design_verdict, explain_shortfalls, quasi_static_authority
 from aeroservo.design.spec import DesignSpec, load_spec
 from aeroservo.errors import AeroservoError, CaseError
+from aeroservo.fileio import atomic_write
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
 from aeroservo.workflows.lqg_points import check_modal_modes, natural_gains
 from aeroservo.workflows.stages import (
@@ -35,13 +53,20 @@ from aeroservo.workflows.stages import (
     closed_loop_flutter,
     design_plants,
     design_speeds,
+    open_executor,
     open_loop_flutter,
     reduce_design_plants,
     requirement_rows,
     synthesize_law,
 )
 
-__all__ = ["DesignResult", "design_controller", "resolve_relative_synthesis"]
+__all__ = [
+    "DesignResult",
+    "design_controller",
+    "resolve_relative_synthesis",
+    "warm_record",
+    "warm_theta",
+]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -313,6 +338,137 @@ def resolve_relative_synthesis(case, spec: DesignSpec, flutter_rad_s: float, q_s
     return (spec.model_copy(update=update) if update else spec), notes
 
 
+#: The warm start's file in a work folder (:func:`warm_record`).
+WARM_START = "warm_start.json"
+
+
+def warm_record(structure, theta, speeds_m_s) -> dict:
+    """A fixed-structure law in SI units, what a later design starts from (:func:`warm_theta`).
+
+    Parameters
+    ----------
+    structure : ControllerStructure
+    theta : array_like
+        Its scaled parameters.
+    speeds_m_s : array_like
+        The design speeds [m/s] (a static law's gains are recorded there).
+
+    Returns
+    -------
+    dict
+        ``sensors``, ``n_states``; static: ``speeds_m_s`` and ``gains`` (one row per speed,
+        aileron rad per sensor unit); dynamic: ``A``, ``B``, ``C``, ``D`` (continuous, SI).
+
+    Examples
+    --------
+    >>> from aeroservo.design.output_feedback import ControllerStructure
+    >>> from aeroservo.workflows.design import warm_record
+    >>> two = ControllerStructure(("bending_velocity_m_s", "twist_rate_rad_s"), (0.2, 0.5),
+    ...                           schedule="linear", reference_speed_m_s=100.0)
+    >>> warm_record(two, [1.0, -1.0, 0.5, 0.0], [50.0, 150.0])["gains"]  # K_0 + v K_1
+    [[0.15, -0.5], [0.25, -0.5]]
+    """
+    theta = np.asarray(theta, dtype=float)
+    out = {"sensors": list(structure.sensors), "n_states": int(structure.n_states)}
+    if structure.n_states:
+        Ac, Bc, Cc, Dc = structure.continuous(theta)
+        return {**out, "A": Ac.tolist(), "B": Bc.tolist(), "C": Cc.tolist(), "D": Dc.tolist()}
+    coeffs = structure.gains_si(theta)
+    speeds = [float(v) for v in speeds_m_s]
+    gains = [(structure.basis(v) @ coeffs).tolist() for v in speeds]
+    return {**out, "speeds_m_s": speeds, "gains": gains}
+
+
+def warm_theta(record: dict, structure, speeds_m_s):
+    """The scaled parameters of ``structure`` closest to the law ``record``
+    (:func:`warm_record`), clipped to the box; None when the structure reads other sensors
+    or has another order.
+
+    A static law's gains are interpolated linearly in speed to ``speeds_m_s`` (held beyond
+    the recorded speeds) and the new schedule fitted by least squares; a compensator's
+    matrices are divided by the new scales.
+
+    Examples
+    --------
+    >>> from aeroservo.design.output_feedback import ControllerStructure
+    >>> from aeroservo.workflows.design import warm_record, warm_theta
+    >>> old = ControllerStructure(("twist_rate_rad_s",), (0.5,), schedule="linear",
+    ...                           reference_speed_m_s=100.0)
+    >>> record = warm_record(old, [0.4, 0.2], [60.0, 140.0])
+    >>> new = ControllerStructure(("twist_rate_rad_s",), (0.25,), schedule="linear",
+    ...                           reference_speed_m_s=80.0)
+    >>> [round(float(t), 12) for t in warm_theta(record, new, [60.0, 100.0, 140.0])]
+    [1.0, 0.5]
+    >>> warm_theta(record, ControllerStructure(("bending_velocity_m_s",), (0.2,)), [60.0])
+    """
+    if list(record.get("sensors", ())) != list(structure.sensors):
+        return None
+    if int(record.get("n_states", -1)) != structure.n_states:
+        return None
+    bounds = np.asarray(structure.gain_bounds, dtype=float)
+    if structure.n_states:
+        w = structure.pole_bound_rad_s
+        parts = [
+            np.asarray(record["A"], dtype=float) / w,
+            np.asarray(record["B"], dtype=float) / (w * bounds)[None, :],
+            np.asarray(record["C"], dtype=float),
+            np.asarray(record["D"], dtype=float) / bounds[None, :],
+        ]
+        theta = np.concatenate([p.ravel() for p in parts])
+    else:
+        known = np.asarray(record["speeds_m_s"], dtype=float)
+        table = np.asarray(record["gains"], dtype=float)
+        speeds = np.asarray(speeds_m_s, dtype=float)
+        K = np.column_stack([np.interp(speeds, known, table[:, j]) for j in range(table.shape[1])])
+        Phi = np.array([structure.basis(float(v)) for v in speeds])
+        T = np.linalg.lstsq(Phi, K / bounds[None, :], rcond=None)[0]
+        theta = T.ravel()
+    if theta.size != structure.n_params or not np.all(np.isfinite(theta)):
+        return None
+    return np.clip(theta, -1.0, 1.0)
+
+
+class _Warm:
+    """The warm start a work folder offers (:data:`WARM_START`), and what became of it."""
+
+    def __init__(self, folder):
+        self.path = None if folder is None else Path(folder) / WARM_START
+        self.record, self.theta = None, None
+        if self.path is not None and self.path.is_file():
+            try:
+                self.record = json.loads(self.path.read_text())
+            except ValueError:
+                self.record = None
+
+    def theta_for(self, structure, speeds_m_s):
+        """The start for ``structure`` (:func:`warm_theta`), remembered for the note."""
+        if self.record is None:
+            return None
+        self.theta = warm_theta(self.record, structure, speeds_m_s)
+        return self.theta
+
+    def keep(self, synthesis, speeds_m_s) -> None:
+        """Write the synthesised fixed-structure law as the folder's next warm start."""
+        result = synthesis.result
+        if self.path is None or not hasattr(result, "structure"):
+            return
+        if not np.all(np.isfinite(np.asarray(result.theta, dtype=float))):
+            return
+        text = json.dumps(warm_record(result.structure, result.theta, speeds_m_s), indent=1)
+        atomic_write(self.path, lambda tmp: tmp.write_text(text))
+
+    def note(self, synthesis) -> tuple:
+        """What the warm start did (one sentence), or nothing when none was offered."""
+        if self.theta is None:
+            return ()
+        starts = getattr(synthesis.result, "starts", None) or []
+        used = bool(starts) and np.allclose(starts[0].get("theta0", []), self.theta)
+        where = f"warm start from {self.path}"
+        if used:
+            return (f"{where}: the previous law was IPOPT's first start",)
+        return (f"{where}: the previous law misses the decay rate here, not used",)
+
+
 def _load_point(plants, flutter_m_s: float):
     """The trimmed static coordinates of the design model nearest the flutter speed."""
     speeds = np.asarray(plants.speeds_m_s, dtype=float)
@@ -352,6 +508,10 @@ class _Stages:
     def __init__(self, store):
         self.store = store
         self.stage = "feasibility"
+        #: the open executor session the stages share (None: serial)
+        self.executor = None
+        #: the work folder's warm start (:class:`_Warm`)
+        self.warm = _Warm(None)
 
     def kept_or(self, name: str, make):
         """The store's entry ``name``, else ``make()`` (kept when it can be pickled)."""
@@ -404,7 +564,7 @@ def _named(exc: AeroservoError, stage: str, store) -> AeroservoError:
 
 
 def design_controller(
-    case, spec, *, progress=None, linear_models=None, work_dir=None
+    case, spec, *, progress=None, linear_models=None, work_dir=None, executor=None
 ) -> DesignResult:
     """Design, then certify on the full-order models (see the module notes).
 
@@ -429,7 +589,12 @@ def design_controller(
     work_dir : path-like, optional
         Keep what each stage makes there (:class:`aeroservo.workflows.store.DesignStore`:
         the open-loop point, each linear model, the law, ``law.json``, and ``failed.json``
-        when a stage fails); a rerun with the same folder, case and spec resumes.
+        when a stage fails); a rerun with the same folder, case and spec resumes, and a
+        design with another spec starts IPOPT from the folder's last law (the module notes).
+    executor : aeroservo.sweeps.ExecutorOptions, optional
+        Where the independent pieces run (the module notes): None or ``workers=0``
+        serially in this process; ``workers=N`` a local dask cluster of N processes,
+        opened once for the whole design (``aeroservo design --workers N``).
 
     Returns
     -------
@@ -454,8 +619,11 @@ def design_controller(
         spec = load_spec(spec)
     spec = spec.model_copy(update={"trim": spec.trim.for_case(case)})
     run = _Stages(None if work_dir is None else DesignStore(work_dir, case, spec))
+    run.warm = _Warm(work_dir)
     try:
-        result = _design(case, spec, run, progress, linear_models)
+        with open_executor(executor) as session:
+            run.executor = session
+            result = _design(case, spec, run, progress, linear_models)
     except AeroservoError as exc:
         if run.store is not None:
             run.store.fail(run.stage, exc)
@@ -472,7 +640,9 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     run.stage = "open-loop flutter"
     open_loop = run.kept_or(
         "open_loop",
-        lambda: open_loop_flutter(case, spec, progress=progress, estimate=envelope.estimate),
+        lambda: open_loop_flutter(
+            case, spec, progress=progress, estimate=envelope.estimate, executor=run.executor
+        ),
     )
     run.stage = "design speeds"
     speeds = design_speeds(spec, open_loop, limit_m_s=envelope.limit_m_s)
@@ -487,21 +657,35 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         verify_cut += f"; verified at the limit {envelope.limit_m_s:.1f} m/s instead"
     run.stage = "linear models"
     cache, say = run.models(linear_models, progress)
-    plants = design_plants(case, spec, speeds, open_loop, linear_models=cache, progress=say)
+    plants = design_plants(
+        case, spec, speeds, open_loop, linear_models=cache, progress=say, executor=run.executor
+    )
     run.stage = "reduction"
-    reductions = reduce_design_plants(spec, plants, progress=progress)
+    reductions = reduce_design_plants(spec, plants, progress=progress, executor=run.executor)
     run.stage = "synthesis"
     spec, relative = resolve_relative_synthesis(
         case, spec, open_loop.frequency_rad_s, _load_point(plants, open_loop.speed_m_s)
     )
     synthesis = run.kept_or(
         "synthesis",
-        lambda: synthesize_law(case, spec, plants, reductions, open_loop, progress=progress),
+        lambda: synthesize_law(
+            case,
+            spec,
+            plants,
+            reductions,
+            open_loop,
+            progress=progress,
+            executor=run.executor,
+            initial_theta=run.warm.theta_for,
+        ),
     )
     if run.store is not None:
         _keep_law(run.store, case, synthesis.law)
+        run.warm.keep(synthesis, plants.speeds_m_s)
     run.stage = "certificate"
-    certification = certify_law(case, synthesis.law, plants, progress=progress)
+    certification = certify_law(
+        case, synthesis.law, plants, progress=progress, executor=run.executor
+    )
     run.stage = "closed-loop flutter"
     closed = closed_loop_flutter(
         case,
@@ -512,6 +696,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         open_loop,
         progress=progress,
         limit_m_s=envelope.limit_m_s,
+        executor=run.executor,
     )
     run.stage = "requirements"
     cuts = [c for c in (*speeds.cuts, verify_cut, closed.cut) if c]
@@ -553,7 +738,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         closed_loop_sweep=closed.sweep,
         linear_models=plants.linear_models,
         controller_reductions=list(synthesis.controller_reductions),
-        notes=(*envelope_notes, *relative, *synthesis.notes),
+        notes=(*envelope_notes, *relative, *run.warm.note(synthesis), *synthesis.notes),
         estimate=envelope.estimate,
         speed_limit_m_s=envelope.limit_m_s,
         verification_speeds_m_s=tuple(verify_speeds),

@@ -15,10 +15,24 @@ The nonlinear verification and the report of a design are
 :func:`aeroservo.verify.clear_controller`'s (a layer above). Each stage takes the objects a
 user holds (a ``WingCase``, a spec model, the previous stages' results) and reports
 ``progress(stage, done, total)`` when given a callback.
+
+Parallel stages (issue 24 items 3, 4): :func:`open_loop_flutter`, :func:`design_plants`,
+:func:`reduce_design_plants`, :func:`synthesize_law` (the IPOPT starts), :func:`certify_law`
+and :func:`closed_loop_flutter` take ``executor``: None (serially, in this process, as
+before), an :class:`aeroservo.sweeps.ExecutorOptions` or an open session of one (anything
+with ``map(fn, tasks, on_result=...)`` returning results in task order; this layer sits
+below ``sweeps`` and never imports it). On a cluster each design speed (its linearisation
+and plant, its reduction, its certificate) and each IPOPT start is one task; the results
+are those of the serial run: bit for bit, except that a lift trim's linearisation starts
+from the rigid wing's angle at its own speed (:func:`aeroservo.coupled.trim.trim_guess_rad`,
+as :func:`aeroservo.aeroelastic.flutter.flutter_sweep` does on a cluster) instead of the
+previous speed's trim, which moves the trimmed angle within the trim's lift tolerance
+(1e-6 of the lift).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
@@ -50,7 +64,9 @@ __all__ = [
     "closed_loop_flutter",
     "design_plants",
     "design_speeds",
+    "open_executor",
     "open_loop_flutter",
+    "parallel",
     "plant_options",
     "reduce_design_plants",
     "requirement_rows",
@@ -60,6 +76,42 @@ __all__ = [
 
 def _quiet(stage: str, done: int, total: int) -> None:
     return None
+
+
+def parallel(executor) -> bool:
+    """True when ``executor`` runs tasks elsewhere than in this process, one after another.
+
+    Examples
+    --------
+    >>> from aeroservo.workflows.stages import parallel
+    >>> parallel(None), parallel(type("Serial", (), {"serial": True})())
+    (False, False)
+    """
+    return executor is not None and not getattr(executor, "serial", False)
+
+
+@contextlib.contextmanager
+def open_executor(executor):
+    """An open session of ``executor`` for the ``with`` block: ``executor`` itself when it is
+    one (has ``map``) or is serial/None, else ``executor.session()`` opened here.
+
+    Examples
+    --------
+    >>> from aeroservo.workflows.stages import open_executor
+    >>> with open_executor(None) as session:
+    ...     session is None
+    True
+    """
+    if not parallel(executor) or callable(getattr(executor, "map", None)):
+        yield executor
+        return
+    if not callable(getattr(executor, "session", None)):
+        raise CaseError(
+            f"executor = {executor!r}: give an aeroservo.sweeps.ExecutorOptions, an open "
+            "session of one, or None (serial)"
+        )
+    with executor.session() as session:
+        yield session
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -112,7 +164,7 @@ def _uvlm_grids(centre_m_s: float, limit_m_s: float | None):
     return sorted(set(round(v, 1) for v in grid))
 
 
-def _search_open_loop(case, trim, estimate, limit_m_s, say):
+def _search_open_loop(case, trim, estimate, limit_m_s, say, executor=None):
     """The UVLM flutter sweep bracketed from the p-k estimate, widened until it brackets."""
     from aeroservo.aeroelastic.flutter import flutter_sweep
 
@@ -129,7 +181,9 @@ def _search_open_loop(case, trim, estimate, limit_m_s, say):
         kwargs = trim.trim_kwargs(math.radians(2.0))
         if trim.lift_N is not None:
             kwargs["alpha_rad"] = None  # each speed's trim from the rigid wing's angle
-        sweep = flutter_sweep(case, grid, speed_tol_m_s=1.0, progress=say, **kwargs)
+        sweep = flutter_sweep(
+            case, grid, speed_tol_m_s=1.0, progress=say, executor=executor, **kwargs
+        )
         if sweep.flutter_speed_m_s is not None:
             return sweep, tuple(sorted(set(searched)))
         if _first_unstable(sweep) and grid[0] > 1.0:
@@ -148,6 +202,7 @@ def open_loop_flutter(
     *,
     progress: ProgressCallback | None = None,
     estimate=None,
+    executor=None,
 ) -> OpenLoopFlutter:
     """The open-loop flutter point: the spec's, or the UVLM linear models' bracketed from
     the wing's own p-k estimate (:data:`UVLM_BRACKET` x its flutter speed, capped below the
@@ -163,6 +218,8 @@ def open_loop_flutter(
     estimate : WingEstimate, optional
         The wing's estimates (:func:`aeroservo.workflows.envelope.wing_estimate`; computed
         here when not given).
+    executor : ExecutorOptions or open session, optional
+        Where each sweep's speeds run (the module notes; the same result as serial).
 
     Returns
     -------
@@ -197,7 +254,7 @@ def open_loop_flutter(
     trim = spec.trim.for_case(case)
     notify(progress, "open-loop flutter", 0, len(UVLM_BRACKET))
     sweep, searched = _search_open_loop(
-        case, trim, estimate, limit, stage_callback(progress, "open-loop flutter")
+        case, trim, estimate, limit, stage_callback(progress, "open-loop flutter"), executor
     )
     if sweep is None:
         below = "" if limit is None else f" (the divergence-bounded limit {limit:.1f} m/s)"
@@ -461,6 +518,72 @@ def _linear_model(case, spec, v, guess):
     return model if surface is None else model.for_surface(surface)
 
 
+@dataclasses.dataclass(frozen=True)
+class _SpeedTask:
+    """One design speed's linear model (given, or made from the trim guess) and plant."""
+
+    case: object
+    spec: DesignSpec
+    speed_m_s: float
+    guess_rad: float
+    model: object
+    frequency_rad_s: float
+    plant_kwargs: dict
+
+
+def _speed_plant(task: _SpeedTask):
+    """``(model, plant, flutter reference)`` at one design speed."""
+    v = task.speed_m_s
+    model = task.model
+    if model is None:
+        model = _linear_model(task.case, task.spec, v, task.guess_rad)
+    z, vecs, _ = model.eigen()
+    s = np.log(z.astype(complex)) / model.dt_s
+    k = int(np.argmin(np.abs(np.abs(s) - task.frequency_rad_s)))
+    sl = model.structural_slice()
+    ref = (np.arange(sl.start, sl.stop), vecs[sl, k])
+    plant = design_plant(model.system, task.spec.sensors, speed_m_s=float(v), **task.plant_kwargs)
+    return model, plant, ref
+
+
+def _parallel_plants(case, spec, grid, open_loop, cache, options, session, say):
+    """Every design speed one task; a lift trim starts at its own speed's rigid-wing angle."""
+    from aeroservo.coupled.trim import trim_guess_rad
+
+    trim = spec.trim.for_case(case)
+
+    def guess(v):
+        if trim.lift_N is None:
+            return trim.first_guess_rad()
+        return trim_guess_rad(case, float(v), trim.lift_N)
+
+    tasks = [
+        _SpeedTask(
+            case,
+            spec,
+            float(v),
+            guess(v),
+            cache.get(float(v)),
+            open_loop.frequency_rad_s,
+            options.plant_kwargs(),
+        )
+        for v in grid
+    ]
+    done = []
+
+    def take(result):
+        # kept as it arrives (a store saves it on the progress call): the plant's speed is
+        # the task's float(v)
+        cache.setdefault(float(result[1].speed_m_s), result[0])
+        done.append(result)
+        say("linear models", len(done), len(grid))
+
+    out = session.map(_speed_plant, tasks, on_result=take)
+    for v, (model, _, _) in zip(grid, out, strict=True):
+        cache[float(v)] = cache.get(float(v), model)
+    return out
+
+
 def design_plants(
     case,
     spec: DesignSpec,
@@ -469,6 +592,7 @@ def design_plants(
     *,
     linear_models=None,
     progress: ProgressCallback | None = None,
+    executor=None,
 ) -> DesignPlants:
     """Linearise at each design speed (trim continued from the previous speed's angle) and
     build the full-order design plant there.
@@ -483,6 +607,9 @@ def design_plants(
         ``{speed [m/s]: LinearModel}`` reused and filled.
     progress : ProgressCallback, optional
         ``progress("linear models", done, n_speeds)``.
+    executor : ExecutorOptions or open session, optional
+        Each speed one task (the module notes: a lift trim then starts from the rigid
+        wing's angle at each speed, not from the previous speed's trim).
 
     Returns
     -------
@@ -497,30 +624,34 @@ def design_plants(
     say = progress or _quiet
     options = plant_options(case, spec)
     cache = {} if linear_models is None else linear_models
-    models, plants, refs = [], [], []
-    alpha_prev, v_prev = None, None
     t0 = time.perf_counter()
     grid = speeds.speeds_m_s
     say("linear models", 0, len(grid))
-    for v in grid:
-        guess = (
-            spec.trim.for_case(case).first_guess_rad()
-            if alpha_prev is None
-            else alpha_prev * (v_prev / v) ** 2
-        )
-        model = cache.get(float(v))
-        if model is None:
-            model = cache[float(v)] = _linear_model(case, spec, v, guess)
-        alpha_prev, v_prev = model.operating_point["alpha_rad"], float(v)
-        z, vecs, _ = model.eigen()
-        s = np.log(z.astype(complex)) / model.dt_s
-        k = int(np.argmin(np.abs(np.abs(s) - open_loop.frequency_rad_s)))
-        sl = model.structural_slice()
-        refs.append((np.arange(sl.start, sl.stop), vecs[sl, k]))
-        kwargs = options.plant_kwargs()
-        plants.append(design_plant(model.system, spec.sensors, speed_m_s=float(v), **kwargs))
-        models.append(model)
-        say("linear models", len(models), len(grid))
+    if parallel(executor):
+        with open_executor(executor) as session:
+            out = _parallel_plants(case, spec, grid, open_loop, cache, options, session, say)
+    else:
+        out, alpha_prev, v_prev = [], None, None
+        for v in grid:
+            guess = (
+                spec.trim.for_case(case).first_guess_rad()
+                if alpha_prev is None
+                else alpha_prev * (v_prev / v) ** 2
+            )
+            task = _SpeedTask(
+                case,
+                spec,
+                float(v),
+                guess,
+                cache.get(float(v)),
+                open_loop.frequency_rad_s,
+                options.plant_kwargs(),
+            )
+            out.append(_speed_plant(task))
+            model = cache[float(v)] = out[-1][0]
+            alpha_prev, v_prev = model.operating_point["alpha_rad"], float(v)
+            say("linear models", len(out), len(grid))
+    models, plants, refs = (list(column) for column in zip(*out, strict=True))
     return DesignPlants(grid, models, plants, refs, options, cache, time.perf_counter() - t0)
 
 
@@ -542,7 +673,11 @@ class PlantReductions:
 
 
 def reduce_design_plants(
-    spec: DesignSpec, plants: DesignPlants, *, progress: ProgressCallback | None = None
+    spec: DesignSpec,
+    plants: DesignPlants,
+    *,
+    progress: ProgressCallback | None = None,
+    executor=None,
 ) -> PlantReductions:
     """Balanced truncation of every design plant to ``objective.hankel_tol`` (a
     fixed-structure spec; an LQG spec's points reduce their own plants).
@@ -553,6 +688,8 @@ def reduce_design_plants(
     plants : DesignPlants
     progress : ProgressCallback, optional
         ``progress("reduction", done, n_speeds)``.
+    executor : ExecutorOptions or open session, optional
+        Each plant one task (bit for bit the serial reductions).
 
     Returns
     -------
@@ -569,11 +706,20 @@ def reduce_design_plants(
     say = progress or _quiet
     t0 = time.perf_counter()
     reds = []
-    say("reduction", 0, len(plants.plants))
-    for plant in plants.plants:
-        reds.append(reduce_plant(plant, hankel_tol=spec.objective.hankel_tol))
-        say("reduction", len(reds), len(plants.plants))
-    return PlantReductions(reds, time.perf_counter() - t0)
+    n = len(plants.plants)
+    say("reduction", 0, n)
+    reduce_one = functools.partial(reduce_plant, hankel_tol=spec.objective.hankel_tol)
+    if parallel(executor):
+        with open_executor(executor) as session:
+            count = iter(range(1, n + 1))
+            reds = session.map(
+                reduce_one, plants.plants, on_result=lambda _: say("reduction", next(count), n)
+            )
+    else:
+        for plant in plants.plants:
+            reds.append(reduce_one(plant))
+            say("reduction", len(reds), n)
+    return PlantReductions(list(reds), time.perf_counter() - t0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -606,12 +752,22 @@ class LawSynthesis:
 
 
 @functools.singledispatch
-def _synthesize(spec, case, plants, reductions, open_loop, say) -> LawSynthesis:
+def _synthesize(spec, case, plants, reductions, open_loop, say, **parallel_kw) -> LawSynthesis:
     raise CaseError(f"structure = {getattr(spec, 'structure', None)!r}: no synthesis for it")
 
 
 @_synthesize.register
-def _(spec: FixedStructureSpec, case, plants, reductions, open_loop, say) -> LawSynthesis:
+def _(
+    spec: FixedStructureSpec,
+    case,
+    plants,
+    reductions,
+    open_loop,
+    say,
+    *,
+    executor=None,
+    initial_theta=None,
+) -> LawSynthesis:
     speeds = plants.speeds_m_s
     structure = ControllerStructure(
         tuple(spec.sensors),
@@ -633,6 +789,8 @@ def _(spec: FixedStructureSpec, case, plants, reductions, open_loop, say) -> Law
         n_starts=spec.objective.n_starts,
         seed=spec.objective.seed,
         margins=margins,
+        initial_theta=None if initial_theta is None else initial_theta(structure, speeds),
+        executor=executor,
     )
     say("synthesis", 1, 1)
     notes = [f"synthesis objective {synthesis.objective:.4g}"]
@@ -651,7 +809,8 @@ def _(spec: FixedStructureSpec, case, plants, reductions, open_loop, say) -> Law
 
 
 @_synthesize.register
-def _(spec: LQGSpec, case, plants, reductions, open_loop, say) -> LawSynthesis:
+def _(spec: LQGSpec, case, plants, reductions, open_loop, say, **parallel_kw) -> LawSynthesis:
+    # one LQG per point (workflows.lqg_points): no starts to spread over workers
     law, results, reds, creds, notes = lqg_law(
         case,
         spec,
@@ -673,6 +832,8 @@ def synthesize_law(
     open_loop: OpenLoopFlutter,
     *,
     progress: ProgressCallback | None = None,
+    executor=None,
+    initial_theta=None,
 ) -> LawSynthesis:
     """The law: a fixed structure optimised on every reduced plant at once
     (:func:`aeroservo.design.synthesize`), or one LQG per design point on its own reduced
@@ -688,6 +849,13 @@ def synthesize_law(
     open_loop : OpenLoopFlutter
     progress : ProgressCallback, optional
         ``progress("synthesis", done, total)`` (total: 1, or the LQG points).
+    executor : ExecutorOptions or open session, optional
+        A fixed structure's IPOPT starts, one task each
+        (:func:`aeroservo.design.synthesize`'s ``executor``; the same result as serial).
+    initial_theta : callable, optional
+        ``initial_theta(structure, speeds_m_s) -> theta or None``: an extra first start of a
+        fixed structure (the warm start from a previous design, :mod:`aeroservo.workflows.
+        design`).
 
     Returns
     -------
@@ -701,7 +869,16 @@ def synthesize_law(
     :func:`aeroservo.design.synthesize` in tests/design/test_output_feedback.py.)
     """
     t0 = time.perf_counter()
-    out = _synthesize(spec, case, plants, reductions, open_loop, progress or _quiet)
+    out = _synthesize(
+        spec,
+        case,
+        plants,
+        reductions,
+        open_loop,
+        progress or _quiet,
+        executor=executor,
+        initial_theta=initial_theta,
+    )
     return dataclasses.replace(out, seconds=time.perf_counter() - t0)
 
 
@@ -769,8 +946,50 @@ class Certification:
 MIN_STRUCTURAL_SHARE = 1e-3
 
 
+def _select_modes(zv, V, *, labels, n_q, circ):
+    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
+
+    return structural_mode_mask(zv, V, labels, n_q, circ, min_share=MIN_STRUCTURAL_SHARE)
+
+
+@dataclasses.dataclass(frozen=True)
+class _CertificateTask:
+    """One design speed's certificate: the linear model, its full-order plant, the law."""
+
+    model: object
+    plant: object
+    flutter_reference: tuple
+    law: object
+    actuator: object
+    root_chord_m: float
+
+
+def _certify_one(task: _CertificateTask):
+    from aeroservo.controllers import close_loop
+
+    model, full = task.model, task.plant
+    circ = math.pi * model.operating_point["speed_m_s"] * task.root_chord_m
+    select = functools.partial(
+        _select_modes, labels=list(model.system.state_labels), n_q=model.n_q, circ=circ
+    )
+    flown = task.law.for_march(speed_m_s=full.speed_m_s, dt_s=full.dt_s)
+    loop = close_loop(model.system, task.law, speed_m_s=full.speed_m_s, actuator=task.actuator)
+    return certify(
+        full,
+        flown.realisation(),
+        select_modes=select,
+        flutter_reference=task.flutter_reference,
+        closed_loop_A=np.asarray(loop.A),
+    )
+
+
 def certify_law(
-    case, law, plants: DesignPlants, *, progress: ProgressCallback | None = None
+    case,
+    law,
+    plants: DesignPlants,
+    *,
+    progress: ProgressCallback | None = None,
+    executor=None,
 ) -> Certification:
     """The law on each full-order plant, flown as the march flies it (its discrete
     realisation at the plant's step, the actuator in the loop).
@@ -782,6 +1001,8 @@ def certify_law(
     plants : DesignPlants
     progress : ProgressCallback, optional
         ``progress("certificate", done, n_speeds)``.
+    executor : ExecutorOptions or open session, optional
+        Each design speed one task (bit for bit the serial certificates).
 
     Returns
     -------
@@ -794,35 +1015,28 @@ def certify_law(
     (Full-order wing plants: run by tests/design/test_workflow.py; the certificate on toy
     plants: tests/design/test_certificate.py.)
     """
-    from aeroservo.aeroelastic.velocity_locus import structural_mode_mask
-    from aeroservo.controllers import close_loop
-
     say = progress or _quiet
     t0 = time.perf_counter()
     actuator = plants.options.actuator()
-    certs = []
+    n = len(plants.plants)
     items = zip(plants.models, plants.plants, plants.flutter_references, strict=True)
-    say("certificate", 0, len(plants.plants))
-    for model, full, ref in items:
-        labels = list(model.system.state_labels)
-        circ = math.pi * model.operating_point["speed_m_s"] * case.geometry.root_chord_m
-
-        def select(zv, V, labels=labels, n_q=model.n_q, circ=circ):
-            return structural_mode_mask(zv, V, labels, n_q, circ, min_share=MIN_STRUCTURAL_SHARE)
-
-        flown = law.for_march(speed_m_s=full.speed_m_s, dt_s=full.dt_s)
-        loop = close_loop(model.system, law, speed_m_s=full.speed_m_s, actuator=actuator)
-        certs.append(
-            certify(
-                full,
-                flown.realisation(),
-                select_modes=select,
-                flutter_reference=ref,
-                closed_loop_A=np.asarray(loop.A),
+    tasks = [
+        _CertificateTask(model, full, ref, law, actuator, case.geometry.root_chord_m)
+        for model, full, ref in items
+    ]
+    say("certificate", 0, n)
+    certs = []
+    if parallel(executor):
+        with open_executor(executor) as session:
+            count = iter(range(1, n + 1))
+            certs = session.map(
+                _certify_one, tasks, on_result=lambda _: say("certificate", next(count), n)
             )
-        )
-        say("certificate", len(certs), len(plants.plants))
-    return Certification(certs, time.perf_counter() - t0)
+    else:
+        for task in tasks:
+            certs.append(_certify_one(task))
+            say("certificate", len(certs), n)
+    return Certification(list(certs), time.perf_counter() - t0)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -861,6 +1075,7 @@ def closed_loop_flutter(
     *,
     progress: ProgressCallback | None = None,
     limit_m_s: float | None = None,
+    executor=None,
 ) -> ClosedLoopFlutter:
     """Bisect between the last stable and the first unstable design speed, or sweep above
     the design speeds up to ``closed_loop_max_flutter_ratio`` x the open-loop flutter speed
@@ -878,6 +1093,8 @@ def closed_loop_flutter(
         ``progress("closed-loop flutter", done, total)`` per speed of the sweep.
     limit_m_s : float, optional
         No speed of the search above this [m/s] (the divergence-bounded limit).
+    executor : ExecutorOptions or open session, optional
+        Where the sweep's speeds and bisection midpoints run (the same result as serial).
 
     Returns
     -------
@@ -925,6 +1142,7 @@ def closed_loop_flutter(
         controller=law,
         actuator=plants.options.actuator(),
         progress=stage_callback(progress, "closed-loop flutter"),
+        executor=executor,
         **trim,
     )
     seconds = time.perf_counter() - t0
