@@ -849,6 +849,7 @@ class _StartTask:
     zeta: float
     max_iter: int
     theta0: np.ndarray
+    index: int = 0
 
 
 #: The NLP and solver of the synthesis a worker process last ran a start of, by key: built
@@ -867,25 +868,48 @@ def _start_on_worker(task: _StartTask):
         _WORKER_SOLVER.clear()
         _WORKER_SOLVER[task.key] = (_ipopt(nlp, task.max_iter), problem)
     solver, problem = _WORKER_SOLVER[task.key]
-    return _run_start(solver, problem, task.theta0)
+    return task.index, _run_start(solver, problem, task.theta0)
 
 
-def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor):
+def _kept_start(kept, i, th0):
+    """Start ``i``'s result from ``kept`` when it was run from this very ``th0``, else None."""
+    result = None if kept is None else kept.get(i)
+    if result is None or not np.array_equal(np.asarray(result[0]["theta0"]), np.asarray(th0)):
+        return None
+    return result
+
+
+def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept=None):
     """Every start's :func:`_run_start` result, in the starts' order: serially here with one
-    solver, or one task per start on ``executor`` (an open session with ``map``)."""
+    solver, or one task per start on ``executor`` (an open session with ``map``). ``kept``
+    (a mapping, e.g. a work folder's): start ``i``'s result is taken from it when it ran
+    from the same parameters, and each new one is put there as it arrives."""
+    results = [_kept_start(kept, i, th0) for i, th0 in enumerate(starts_theta)]
+    todo = [i for i, r in enumerate(results) if r is None]
+    if not todo:
+        return results
+
+    def take(i, result):
+        results[i] = result
+        if kept is not None:
+            kept[i] = result
+
     if executor is None or getattr(executor, "serial", False):
         nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
         solver = _ipopt(nlp, max_iter)
         problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
-        return [_run_start(solver, problem, th0) for th0 in starts_theta]
+        for i in todo:
+            take(i, _run_start(solver, problem, starts_theta[i]))
+        return results
     import uuid
 
     key = uuid.uuid4().hex
     tasks = [
-        _StartTask(key, list(plants), structure, sigma, zeta, max_iter, np.asarray(th0))
-        for th0 in starts_theta
+        _StartTask(key, list(plants), structure, sigma, zeta, max_iter, starts_theta[i], i)
+        for i in todo
     ]
-    return executor.map(_start_on_worker, tasks)
+    executor.map(_start_on_worker, tasks, on_result=lambda pair: take(*pair))
+    return results
 
 
 def _solver_summary(records, theta, stabilisations=()) -> dict:
@@ -1085,6 +1109,7 @@ def synthesize(
     max_samples: int = 2000,
     margins: tuple[float, float] | None = None,
     executor=None,
+    kept_starts=None,
 ) -> SynthesisResult:
     """Optimise a fixed structure over several design plants (see the module notes).
 
@@ -1120,6 +1145,11 @@ def synthesize(
         ``aeroservo.sweeps.ExecutorOptions(workers=2).session()``'s): one task per start,
         each worker building the NLP once; IPOPT (MUMPS, one thread) is deterministic, so
         the result is the serial one bit for bit (tests/workflows/test_parallel_design.py).
+    kept_starts : mapping, optional
+        ``{start index: result}`` of starts already run (a design's work folder): a start
+        found there with the same initial parameters is not run again; each new start's
+        result is stored there as it arrives (``kept_starts[i] = result``), so an
+        interrupted synthesis loses only the starts still running.
 
     Returns
     -------
@@ -1174,7 +1204,9 @@ def synthesize(
         # nothing meets the decay rate: the least unstable law is returned, flagged, so the
         # design certifies it and says why; none that stabilises every model: an error
         return _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0)
-    runs = _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor)
+    runs = _run_starts(
+        plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept_starts
+    )
     records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
     for th0, (record, th, f, decay_th, decay_f) in zip(starts_theta, runs, strict=True):
         if stabilisations:

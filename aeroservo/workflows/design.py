@@ -19,9 +19,10 @@ Every core busy (issue 24 items 3, 4): with ``executor`` (an
 :class:`aeroservo.sweeps.ExecutorOptions`, opened once for the whole design) the flutter
 searches' speeds, the design speeds' linear models and plants, their reductions, the IPOPT
 starts and the certificates each run as tasks on the workers (the stages' module notes say
-what equals the serial run bit for bit). With a work folder every linear model is kept as it
-arrives, so a client killed mid-stage loses only what was still running; a worker killed
-mid-task loses only its task (the scheduler runs it again).
+what equals the serial run bit for bit). With a work folder every linear model and every
+finished IPOPT start is kept as it arrives, so a client killed mid-stage loses only what was
+still running (a rerun with the same folder takes the rest); a worker killed mid-task loses
+only its task (the scheduler runs it again).
 
 Warm start (issue 24 item 3): a design with a work folder writes ``warm_start.json`` there
 (the synthesised fixed-structure law in SI units: its gains at the design speeds, or the
@@ -365,7 +366,8 @@ def warm_record(structure, theta, speeds_m_s) -> dict:
     >>> from aeroservo.workflows.design import warm_record
     >>> two = ControllerStructure(("bending_velocity_m_s", "twist_rate_rad_s"), (0.2, 0.5),
     ...                           schedule="linear", reference_speed_m_s=100.0)
-    >>> warm_record(two, [1.0, -1.0, 0.5, 0.0], [50.0, 150.0])["gains"]  # K_0 + v K_1
+    >>> gains = warm_record(two, [1.0, -1.0, 0.5, 0.0], [50.0, 150.0])["gains"]
+    >>> [[round(g, 12) for g in row] for row in gains]  # (theta_0 + v theta_1) x bounds
     [[0.15, -0.5], [0.25, -0.5]]
     """
     theta = np.asarray(theta, dtype=float)
@@ -398,7 +400,10 @@ def warm_theta(record: dict, structure, speeds_m_s):
     >>> new = ControllerStructure(("twist_rate_rad_s",), (0.25,), schedule="linear",
     ...                           reference_speed_m_s=80.0)
     >>> [round(float(t), 12) for t in warm_theta(record, new, [60.0, 100.0, 140.0])]
-    [1.0, 0.5]
+    [0.72, 0.32]
+
+    (The old law is 0.16 at 60 m/s and 0.24 at 140 m/s; over the bound 0.25 that is 0.64
+    and 0.96 at ``v`` = -0.25 and 0.75 of the new reference 80 m/s: 0.72 + 0.32 v.)
     >>> warm_theta(record, ControllerStructure(("bending_velocity_m_s",), (0.2,)), [60.0])
     """
     if list(record.get("sensors", ())) != list(structure.sensors):
@@ -500,6 +505,20 @@ def _envelope(case, spec) -> _Feasible:
             f"({spec.speeds.max_divergence_ratio:g} x divergence)",
         )
     return _Feasible(estimate, limit, notes, time.perf_counter() - t0)
+
+
+class _KeptStarts:
+    """The work folder's finished IPOPT starts as a mapping ``{index: result}``
+    (``start_<index>`` entries: kept as each arrives, read by a rerun)."""
+
+    def __init__(self, store):
+        self.store = store
+
+    def get(self, index: int):
+        return self.store.load(f"start_{index}")
+
+    def __setitem__(self, index: int, result) -> None:
+        self.store.save(f"start_{index}", result)
 
 
 class _Stages:
@@ -677,6 +696,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
             progress=progress,
             executor=run.executor,
             initial_theta=run.warm.theta_for,
+            kept_starts=None if run.store is None else _KeptStarts(run.store),
         ),
     )
     if run.store is not None:

@@ -102,16 +102,14 @@ def open_executor(executor):
     ...     session is None
     True
     """
+    opens = getattr(executor, "session", None)
     if not parallel(executor) or callable(getattr(executor, "map", None)):
         yield executor
-        return
-    if not callable(getattr(executor, "session", None)):
-        raise CaseError(
-            f"executor = {executor!r}: give an aeroservo.sweeps.ExecutorOptions, an open "
-            "session of one, or None (serial)"
-        )
-    with executor.session() as session:
-        yield session
+    elif callable(opens):
+        with opens() as session:
+            yield session
+    else:
+        raise CaseError(f"executor = {executor!r}: expected ExecutorOptions, a session or None")
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -767,6 +765,7 @@ def _(
     *,
     executor=None,
     initial_theta=None,
+    kept_starts=None,
 ) -> LawSynthesis:
     speeds = plants.speeds_m_s
     structure = ControllerStructure(
@@ -791,6 +790,7 @@ def _(
         margins=margins,
         initial_theta=None if initial_theta is None else initial_theta(structure, speeds),
         executor=executor,
+        kept_starts=kept_starts,
     )
     say("synthesis", 1, 1)
     notes = [f"synthesis objective {synthesis.objective:.4g}"]
@@ -834,6 +834,7 @@ def synthesize_law(
     progress: ProgressCallback | None = None,
     executor=None,
     initial_theta=None,
+    kept_starts=None,
 ) -> LawSynthesis:
     """The law: a fixed structure optimised on every reduced plant at once
     (:func:`aeroservo.design.synthesize`), or one LQG per design point on its own reduced
@@ -856,6 +857,9 @@ def synthesize_law(
         ``initial_theta(structure, speeds_m_s) -> theta or None``: an extra first start of a
         fixed structure (the warm start from a previous design, :mod:`aeroservo.workflows.
         design`).
+    kept_starts : mapping, optional
+        A fixed structure's finished IPOPT starts, read and filled
+        (:func:`aeroservo.design.synthesize`'s ``kept_starts``; a design's work folder).
 
     Returns
     -------
@@ -878,6 +882,7 @@ def synthesize_law(
         progress or _quiet,
         executor=executor,
         initial_theta=initial_theta,
+        kept_starts=kept_starts,
     )
     return dataclasses.replace(out, seconds=time.perf_counter() - t0)
 

@@ -31,8 +31,10 @@ from aeroservo.design.plant import torsion_mode_plant
 from aeroservo.design.spec import parse_spec
 from aeroservo.workflows.design import WARM_START, design_controller, warm_record, warm_theta
 
-#: The coarse two-gain design: 3 speeds, 2 starts, a fixed 1 deg trim (no trim guess: the
-#: parallel linearisations are the serial ones), the open-loop point given (no sweep).
+#: The coarse two-gain design: 2 speeds, 2 starts, a fixed 1 deg trim (no trim guess: the
+#: parallel linearisations are the serial ones), the open-loop point given and the
+#: closed-loop search skipped (no sweeps: their executor path is tests/sweeps'), reduced to
+#: a Hankel tolerance of 0.05 (small NLPs: the test compares the machinery, not the law).
 SPEC = {
     "structure": "velocity",
     "sensors": ["bending_velocity_m_s", "twist_rate_rad_s"],
@@ -40,13 +42,13 @@ SPEC = {
     "speeds": {
         "min_m_s": 60.0,
         "max_flutter_ratio": 1.4,
-        "count": 3,
-        "closed_loop_max_flutter_ratio": 1.6,
+        "count": 2,
+        "closed_loop_max_flutter_ratio": 0.0,
         "open_loop_flutter_m_s": 85.0,
         "open_loop_flutter_frequency_rad_s": 19.0,
     },
     "trim": {"alpha_deg": 1.0},
-    "objective": {"n_starts": 2, "seed": 0},
+    "objective": {"n_starts": 2, "seed": 0, "hankel_tol": 0.05},
 }
 
 #: Certificate numbers compared bit for bit.
@@ -88,6 +90,7 @@ class _PoolSession:
         return out
 
 
+@pytest.mark.slow  # two spawned processes import the design layer (seconds each)
 def test_ipopt_starts_in_other_processes_equal_serial_bit_for_bit():
     plants = [torsion_mode_plant(), torsion_mode_plant(dt_s=0.004)]
     structure = ControllerStructure(("twist_rate_rad_s",), (0.2,))
@@ -152,17 +155,19 @@ def test_design_on_two_workers_equals_serial_bit_for_bit(coarse_case, session, t
     for a, b in zip(serial.certificates, on_two.certificates, strict=True):
         for name in NUMBERS:
             assert getattr(a, name) == getattr(b, name), (a.speed_m_s, name)
-    assert serial.closed_loop_flutter_speed_m_s == on_two.closed_loop_flutter_speed_m_s
-    # the work folder kept every linear model as it arrived, and the law for a warm start
-    kept = {name for name in os.listdir(tmp_path)}
+    # the work folder kept every linear model and every IPOPT start as it arrived, and the
+    # law for a warm start
+    kept = set(os.listdir(tmp_path))
     assert {f"model_{float(v)!r}.pkl" for v in on_two.design_speeds_m_s} <= kept
-    assert WARM_START in kept
-    # a neighbour spec (one more start) in the same folder: nothing resumed, the previous
-    # law is IPOPT's first start
-    neighbour = SPEC | {"objective": {"n_starts": 3, "seed": 0}}
+    assert {"start_0.pkl", "start_1.pkl", WARM_START} <= kept
+    # a neighbour spec (one start) in the same folder: nothing resumed, the previous law is
+    # the only IPOPT start
+    neighbour = SPEC | {"objective": {**SPEC["objective"], "n_starts": 1}}
     warm = design_controller(coarse_case, parse_spec(neighbour), work_dir=tmp_path)
-    assert np.array_equal(warm.synthesis.starts[0]["theta0"], on_two.synthesis.theta)
+    # (through the SI gains and back: equal to rounding)
+    start = np.asarray(warm.synthesis.starts[0]["theta0"])
+    assert np.allclose(start, on_two.synthesis.theta, rtol=1e-12, atol=1e-15)
     assert any("warm start" in note for note in warm.notes)
-    # its starts are the previous two and the previous optimum (IPOPT stays there to its
-    # tolerance 1e-8 on the scaled problem): no worse than before, to 1e-6
+    # IPOPT started at the previous optimum stays there (its tolerance 1e-8 on the scaled
+    # problem): the objective no worse than before, to 1e-6
     assert warm.synthesis.objective <= on_two.synthesis.objective * (1 + 1e-6)
