@@ -23,11 +23,12 @@ before), an :class:`aeroservo.sweeps.ExecutorOptions` or an open session of one 
 with ``map(fn, tasks, on_result=...)`` returning results in task order; this layer sits
 below ``sweeps`` and never imports it). On a cluster each design speed (its linearisation
 and plant, its reduction, its certificate) and each IPOPT start is one task; the results
-are those of the serial run: bit for bit, except that a lift trim's linearisation starts
-from the rigid wing's angle at its own speed (:func:`aeroservo.coupled.trim.trim_guess_rad`,
-as :func:`aeroservo.aeroelastic.flutter.flutter_sweep` does on a cluster) instead of the
-previous speed's trim, which moves the trimmed angle within the trim's lift tolerance
-(1e-6 of the lift).
+are those of the serial run bit for bit. A lift trim's chain of guesses (each speed's trim
+starts from the previous speed's trimmed angle) is found first in this process by the
+static trims alone (no linearisation), so every worker trims from the serial guess: a guess
+from the rigid wing's angle instead moved the trimmed angle within the trim's lift
+tolerance (1e-6 of the lift), and that alone took IPOPT from 17 and 83 iterations to 200
+and 180 on the coarse benchmark (the reduced NLP is that sensitive to its data).
 """
 
 from __future__ import annotations
@@ -544,28 +545,55 @@ def _speed_plant(task: _SpeedTask):
     return model, plant, ref
 
 
-def _parallel_plants(case, spec, grid, open_loop, cache, options, session, say):
-    """Every design speed one task; a lift trim starts at its own speed's rigid-wing angle."""
-    from aeroservo.coupled.trim import trim_guess_rad
+def _trimmed_angle(case, v, lift_N, guess):
+    """The angle :func:`_linear_model`'s linearisation trims to from ``guess`` (the same
+    static trim, without the linearisation) [rad]."""
+    from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.coupled.trim import trim_alpha
 
+    def make(alpha):
+        return AeroelasticSystem(case, speed_m_s=float(v), alpha_rad=float(alpha))
+
+    try:
+        return trim_alpha(make, float(lift_N), alpha0_rad=float(guess))[0]
+    except DivergenceError:  # as _linear_model: start 0.5 deg lower
+        return trim_alpha(make, float(lift_N), alpha0_rad=float(guess) - math.radians(0.5))[0]
+
+
+def _serial_guesses(case, spec, grid, cache):
+    """The trim guesses of the serial chain (each speed's from the previous speed's trimmed
+    angle), found by the static trims alone, here: the parallel linearisations then trim
+    from exactly the serial guesses, so they are the serial models bit for bit."""
     trim = spec.trim.for_case(case)
+    guesses, alpha_prev, v_prev = [], None, None
+    for v in grid:
+        guess = trim.first_guess_rad() if alpha_prev is None else alpha_prev * (v_prev / v) ** 2
+        guesses.append(guess)
+        model = cache.get(float(v))
+        if model is not None:
+            alpha_prev = model.operating_point["alpha_rad"]
+        elif trim.lift_N is not None:
+            alpha_prev = _trimmed_angle(case, v, trim.lift_N, guess)
+        else:
+            alpha_prev = math.radians(trim.alpha_deg)
+        v_prev = float(v)
+    return guesses
 
-    def guess(v):
-        if trim.lift_N is None:
-            return trim.first_guess_rad()
-        return trim_guess_rad(case, float(v), trim.lift_N)
 
+def _parallel_plants(case, spec, grid, open_loop, cache, options, session, say):
+    """Every design speed one task, from the serial chain's trim guess."""
+    guesses = _serial_guesses(case, spec, grid, cache)
     tasks = [
         _SpeedTask(
             case,
             spec,
             float(v),
-            guess(v),
+            guess,
             cache.get(float(v)),
             open_loop.frequency_rad_s,
             options.plant_kwargs(),
         )
-        for v in grid
+        for v, guess in zip(grid, guesses, strict=True)
     ]
     done = []
 

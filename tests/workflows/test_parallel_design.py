@@ -3,10 +3,10 @@
 References, independent of the parallel code paths:
 
 - the serial design of the same case and spec (``executor=None``: the chain as it ran
-  before the executor existed); with a fixed trim angle every task is the same
-  computation on the same inputs, and IPOPT (MUMPS, one thread per worker) is
-  deterministic, so the parallel design must equal it **bit for bit** (gains, every
-  certificate's numbers, the closed-loop flutter speed);
+  before the executor existed); every task is the same computation on the same inputs
+  (a lift trim's guesses are the serial chain's), and IPOPT (MUMPS, one thread per worker)
+  is deterministic, so the parallel design must equal it **bit for bit** (gains, every
+  certificate's numbers);
 - the IPOPT starts of a toy synthesis run in two fresh processes (a process pool, not the
   dask executor) against the same starts in this process: bit for bit;
 - a worker killed in the middle of a task: the round still returns every task's result
@@ -31,8 +31,8 @@ from aeroservo.design.plant import torsion_mode_plant
 from aeroservo.design.spec import parse_spec
 from aeroservo.workflows.design import WARM_START, design_controller, warm_record, warm_theta
 
-#: The coarse two-gain design: 2 speeds, 2 starts, a fixed 1 deg trim (no trim guess: the
-#: parallel linearisations are the serial ones), the open-loop point given and the
+#: The coarse two-gain design: 2 speeds, 2 starts, trimmed to the case's lift (the parallel
+#: linearisations trim from the serial chain's guesses), the open-loop point given and the
 #: closed-loop search skipped (no sweeps: their executor path is tests/sweeps'), reduced to
 #: a Hankel tolerance of 0.05 (small NLPs: the test compares the machinery, not the law).
 SPEC = {
@@ -47,7 +47,7 @@ SPEC = {
         "open_loop_flutter_m_s": 85.0,
         "open_loop_flutter_frequency_rad_s": 19.0,
     },
-    "trim": {"alpha_deg": 1.0},
+    "trim": {"lift_N": 7819.0},
     "objective": {"n_starts": 2, "seed": 0, "hankel_tol": 0.05},
 }
 
