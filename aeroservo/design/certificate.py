@@ -97,6 +97,7 @@ from aeroservo.lti.frequency import (
     copy_chains,
     plant_response,
 )
+from aeroservo.lti.multiloop import MultiloopDiskMargin, disk_numbers, multiloop_disk_margin
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
@@ -163,6 +164,16 @@ class Certificate:
         or ``"dense"`` (every eigenvalue); see the module notes.
     eigenvalue_circle_radius : float
         Every closed-loop eigenvalue of larger modulus is in ``eigenvalues_z`` (0: all are).
+    multiloop_disk_margin, multiloop_disk_gain_margin_db, multiloop_disk_phase_margin_deg : float
+        The balanced disk margin with the loop broken at every sensor at once, independent
+        complex perturbations per channel (:func:`aeroservo.lti.multiloop.multiloop_disk_margin`:
+        guaranteed, from the D-scaled upper bound of mu), and its simultaneous gain and phase
+        margins [dB, deg].
+    multiloop_disk_margin_upper : float
+        A perturbation of this size destabilises the loop (from mu's lower bound): the true
+        multiloop margin lies between the two.
+    multiloop_disk_frequency_rad_s : float
+        Where the multiloop margin is smallest.
     """
 
     speed_m_s: float
@@ -192,6 +203,11 @@ class Certificate:
     sensor_margins: tuple = ()
     eigenvalue_method: str = "dense"
     eigenvalue_circle_radius: float = 0.0
+    multiloop_disk_margin: float = math.nan
+    multiloop_disk_gain_margin_db: float = math.nan
+    multiloop_disk_phase_margin_deg: float = math.nan
+    multiloop_disk_margin_upper: float = math.nan
+    multiloop_disk_frequency_rad_s: float = math.nan
 
     @property
     def gain_margin_db(self) -> float:
@@ -239,6 +255,11 @@ class Certificate:
             "sensitivity_peak_db": num(self.sensitivity_peak_db),
             "complementary_peak_db": num(self.complementary_peak_db),
             "control_sensitivity_peak_db": num(self.control_sensitivity_peak_db),
+            "multiloop_disk_margin": num(self.multiloop_disk_margin),
+            "multiloop_disk_gain_margin_db": num(self.multiloop_disk_gain_margin_db),
+            "multiloop_disk_phase_margin_deg": num(self.multiloop_disk_phase_margin_deg),
+            "multiloop_disk_margin_upper": num(self.multiloop_disk_margin_upper),
+            "multiloop_disk_frequency_rad_s": num(self.multiloop_disk_frequency_rad_s),
             "sensor_margins": [
                 {k: v if isinstance(v, str) else num(v) for k, v in m.items()}
                 for m in self.sensor_margins
@@ -537,6 +558,8 @@ class LoopAnalysis:
     sensitivity_peak_db, complementary_peak_db, control_sensitivity_peak_db : float
         Peaks of ``|S| = |1/(1+L)|``, ``|T| = |L/(1+L)|`` and ``||K S||_2`` (sensors to
         command, rad per sensor unit) [dB].
+    multiloop : MultiloopDiskMargin or None
+        The multiloop disk margin at the sensors (``L_o = -G K``, every sensor broken at once).
     """
 
     omega_rad_s: np.ndarray
@@ -554,6 +577,7 @@ class LoopAnalysis:
     sensitivity_peak_db: float
     complementary_peak_db: float
     control_sensitivity_peak_db: float
+    multiloop: MultiloopDiskMargin | None = None
 
 
 #: Largest change of a tracked phase (the plant's and the controller's characteristic
@@ -685,11 +709,7 @@ def _refine_extremum(f, om, values, *, n_best: int = 3):
 
 
 def _disk_numbers(alpha: float):
-    if alpha >= 2.0:
-        return alpha, math.inf, 90.0
-    g_min, g_max = (1 - alpha / 2) / (1 + alpha / 2), (1 + alpha / 2) / (1 - alpha / 2)
-    pm = math.degrees(math.acos(min(1.0, 2.0 / (g_min + g_max))))
-    return alpha, 20 * math.log10(g_max), pm
+    return (alpha, *disk_numbers(alpha))
 
 
 def _db(x: float) -> float:
@@ -756,6 +776,9 @@ def analyse_loop(response, controller, *, n_frequencies: int = BASE_GRID_POINTS)
     gm_low, gm_high, pm, delay = _margins(*loop_crossings(L, om, evaluate))
     alpha = _refine_extremum(lambda x: _disk_alpha(evaluate(np.array([x])))[0], om, _disk_alpha(L))
     peaks = _peaks(data, om, response, controller)
+    multiloop = multiloop_disk_margin(
+        *_sensor_loop_matrix(data["G"], data["K"], om, response, controller)
+    )
     KG = data["K"] * data["G"]
     sensor_loops = -KG / (1.0 + L[:, None] + KG)
     return LoopAnalysis(
@@ -772,7 +795,21 @@ def analyse_loop(response, controller, *, n_frequencies: int = BASE_GRID_POINTS)
         disk_gain_margin_db=_disk_numbers(alpha)[1],
         disk_phase_margin_deg=_disk_numbers(alpha)[2],
         **peaks,
+        multiloop=multiloop,
     )
+
+
+def _sensor_loop_matrix(G, K, om, response, controller):
+    """``(L_o, omega, evaluate)``: the loop broken at every sensor at once, ``L_o = -G K``
+    (n_omega, n_y, n_y), on the grid and at single frequencies."""
+
+    def outer(G, K):
+        return -G[:, :, None] * K[:, None, :]
+
+    def evaluate(x):
+        return outer(*_gains(response, controller, x)[:2])
+
+    return outer(G, K), om, evaluate
 
 
 def _peaks(data, om, response, controller) -> dict:
@@ -941,7 +978,20 @@ def certify(
                 plant.sensors, sensor_loop_margins(loop, response, controller), strict=True
             )
         ),
+        **_multiloop_fields(loop.multiloop),
     )
+
+
+def _multiloop_fields(m: MultiloopDiskMargin | None) -> dict:
+    if m is None:
+        return {}
+    return {
+        "multiloop_disk_margin": m.disk_margin,
+        "multiloop_disk_gain_margin_db": m.gain_margin_db,
+        "multiloop_disk_phase_margin_deg": m.phase_margin_deg,
+        "multiloop_disk_margin_upper": m.disk_margin_upper,
+        "multiloop_disk_frequency_rad_s": m.frequency_rad_s,
+    }
 
 
 #: Closed loops of at least this many states, most of them shift registers
