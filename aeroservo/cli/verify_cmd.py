@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import typer
@@ -224,6 +225,12 @@ def verify(
         report,
         requirements=report.requirements + extra["rows"],
         notes=report.notes + extra["notes"],
+        attached_figures=report.attached_figures + extra["figures"],
+        controller=None
+        if report.controller is None
+        else dataclasses.replace(
+            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
+        ),
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -301,9 +308,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     and notes (the figures are written beside the report)."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
-    from aeroservo.report.model import requirement
+    from aeroservo.report.model import AttachedFigure, requirement
 
-    got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
+    got = {"payload": {}, "failures": [], "rows": (), "notes": (), "figures": ()}
     trim = given["trim"]
     trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
     if given["samples"]:
@@ -341,6 +348,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Monte Carlo clearance",
+                figure.name,
+                figure.read_bytes(),
+                f"{js['samples']} samples: the worst normalised margin and the minimum damping "
+                "ratio per sample, the requirement marked",
+            ),
+        )
         if not row.passed:
             got["failures"].append("monte_carlo_cleared_fraction")
     if given["ladder_speed"] is not None:
@@ -382,6 +398,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 ),
             )
         got["notes"] += (f"gust ladder figure: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Gust amplitude ladder (CS 25.341(a))",
+                figure.name,
+                png,
+                f"at {ladder.speed_m_s:g} m/s: peak root bending moment per unit gust velocity "
+                "against the gust amplitude, linear prediction beside the march",
+            ),
+        )
         got["failures"] += ladder.failures
     return got
 

@@ -401,10 +401,42 @@ class LQGPoint(_Strict):
 
 
 class Requirements(_Strict):
+    """``[requirements]``: what the certificate of every design point (and of every point of
+    the envelope, ``aeroservo verify --envelope``) must meet; each unmet one is a named
+    failure.
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import Requirements
+    >>> r = Requirements()
+    >>> r.disk_margin_db, r.delay_margin_steps, r.sensitivity_peak_db
+    (None, 1.0, 6.0)
+    >>> Requirements(delay_margin_steps=-1.0)
+    Traceback (most recent call last):
+    ...
+    pydantic_core._pydantic_core.ValidationError: 1 validation error for Requirements
+    ...
+    """
+
+    #: damping ratio of the closed-loop flutter branch (the mode that flutters open loop)
     flutter_branch_min_damping_ratio: float = 0.03
+    #: damping ratio of every closed-loop aeroelastic mode
     min_damping_ratio: float = 0.015
-    gain_margin_db: float = 6.0
-    phase_margin_deg: float = 45.0
+    #: loop-at-a-time gain margin, at the actuator and at each sensor [dB]
+    gain_margin_db: float = Field(6.0, ge=0)
+    #: loop-at-a-time phase margin, at the actuator and at each sensor [deg]
+    phase_margin_deg: float = Field(45.0, ge=0, le=180)
+    #: multiloop disk margin at the sensors: the gain margin [dB] of the balanced disk that
+    #: every sensor channel may move through at once, independently (mu with diagonal complex
+    #: perturbations: aeroservo.lti.multiloop; 6 dB is the disk alpha = 2/3, with +-36.9 deg
+    #: of simultaneous phase). None (the default): computed and reported, not required -- the
+    #: demo's laws, designed without it, reach 3.3 dB (velocity) and 0.9 dB (LQG, its upper
+    #: band) on the 8 x 2 lattice (docs/verification.md, "Margins")
+    disk_margin_db: float | None = Field(None, ge=0)
+    #: delay margin at the actuator, in controller steps (one step of extra loop delay)
+    delay_margin_steps: float = Field(1.0, ge=0)
+    #: largest peak of the sensitivity |S| = |1/(1 + L)| at the actuator [dB]
+    sensitivity_peak_db: float = Field(6.0, gt=0)
     #: closed-loop flutter speed (full-order models) / open-loop flutter speed
     closed_loop_flutter_ratio: float = Field(1.5, ge=0)
 

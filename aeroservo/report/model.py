@@ -34,6 +34,7 @@ from aeroservo.errors import AeroservoError
 
 __all__ = [
     "ActuatorUsage",
+    "AttachedFigure",
     "ControllerSummary",
     "EnvelopeCurve",
     "FlutterBranches",
@@ -46,6 +47,7 @@ __all__ = [
     "ReportError",
     "Requirement",
     "RootLocusData",
+    "SynthesisStart",
     "VerificationRun",
     "requirement",
     "unit_of",
@@ -265,6 +267,14 @@ class ControllerSummary:
         ``speed_bands``: the law of each band, lowest first (none of them banded).
     band_edges_m_s : ndarray, shape (n_bands - 1,) or None
         ``speed_bands``: the band edges [m/s] (a speed on an edge flies the upper band).
+    file_name : str
+        The controller file the law was read from or written to (the report links it; a
+        state-space law's matrices are summarised there, never printed).
+    poles, zeros : tuple of dict
+        A state-space law's poles (eigenvalues of ``A``) and the zeros of each sensor's
+        channel: rows ``{"sensor" (zeros only), "real", "imag", "frequency_rad_s",
+        "damping_ratio"}`` (``z`` for a discrete law, ``s`` for a continuous one; frequency
+        and damping of ``s = ln z / dt``, None for a real root at ``z <= 0``).
     """
 
     kind: str
@@ -282,6 +292,9 @@ class ControllerSummary:
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
     bands: tuple = ()
     band_edges_m_s: Any = None
+    file_name: str = ""
+    poles: tuple = ()
+    zeros: tuple = ()
 
     KINDS = ("velocity", "static", "statespace", "speed_bands")
 
@@ -297,6 +310,8 @@ class ControllerSummary:
             unit_of(sig, self.units)
         _strings(self, "states")
         _float(self, "dt_s", optional=False)
+        _set(self, "poles", tuple(dict(r) for r in self.poles))
+        _set(self, "zeros", tuple(dict(r) for r in self.zeros))
         if self.kind == "speed_bands":
             self._check_bands()
             return
@@ -588,6 +603,96 @@ class RootLocusData:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
+class SynthesisStart:
+    """One start of the fixed-structure synthesis: what IPOPT said of it.
+
+    Attributes
+    ----------
+    start : int
+        Its index.
+    status : str
+        IPOPT's return status (``"Solve_Succeeded"``, ...).
+    converged : bool
+        A converged status and a constraint violation below 1 (the Lyapunov residual against
+        its slack: the solve's Gramian proves the decay rate).
+    iterations : int or None
+    constraint_violation : float or None
+    objective : float or None
+        Mean shifted H2 norm squared at its end point (None: infeasible).
+    kept : bool
+        The law the design returned came from this start.
+    from_start : bool
+        IPOPT's end point missed the decay rate: the start itself was kept.
+    seconds : float or None
+    """
+
+    start: int
+    status: str
+    converged: bool
+    iterations: int | None = None
+    constraint_violation: float | None = None
+    objective: float | None = None
+    kept: bool = False
+    from_start: bool = False
+    seconds: float | None = None
+
+    def __post_init__(self):
+        _set(self, "start", int(self.start))
+        _set(self, "status", str(self.status))
+        for name in ("constraint_violation", "objective", "seconds"):
+            _float(self, name)
+        if self.iterations is not None:
+            _set(self, "iterations", int(self.iterations))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class AttachedFigure:
+    """A figure another layer drew (a PNG), embedded in the HTML (a data URI) and written
+    beside it as ``file_name``.
+
+    Attributes
+    ----------
+    title : str
+    file_name : str
+        The PNG beside the report (the HTML links it).
+    png_base64 : str
+        The PNG itself, base64 (so the JSON twin renders the same report).
+    caption : str
+    """
+
+    title: str
+    file_name: str
+    png_base64: str
+    caption: str = ""
+
+    def __post_init__(self):
+        import base64
+        import binascii
+
+        try:
+            head = base64.b64decode(self.png_base64[:24], validate=True)
+        except (binascii.Error, ValueError, TypeError):
+            head = b""
+        if not head.startswith(b"\x89PNG"):
+            raise ReportError(f"AttachedFigure.png_base64 ({self.title!r}): not a base64 PNG")
+
+    @classmethod
+    def from_png(cls, title: str, file_name: str, png: bytes, caption: str = "") -> AttachedFigure:
+        """From the PNG's bytes.
+
+        Examples
+        --------
+        >>> from aeroservo.report.model import AttachedFigure
+        >>> png = bytes([137, 80, 78, 71, 13, 10, 26, 10]) + bytes(16)  # a PNG signature
+        >>> AttachedFigure.from_png("toy", "toy.png", png).png_base64[:8]
+        'iVBORw0K'
+        """
+        import base64
+
+        return cls(title, file_name, base64.b64encode(png).decode("ascii"), caption)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
 class MarginsVsSpeed:
     """Stability margins with the loop broken at the actuator input, versus speed.
 
@@ -604,6 +709,10 @@ class MarginsVsSpeed:
         The gain and phase variations the disk guarantees [dB] / [deg].
     required_gain_margin_db, required_phase_margin_deg : float or None
         Requirement lines drawn on the figure (e.g. 6 dB / 45 deg, MIL-F-9490D).
+    multiloop_disk_margin, multiloop_disk_gain_margin_db : ndarray, shape (n_speeds,) or None
+    multiloop_disk_phase_margin_deg : ndarray, shape (n_speeds,) or None
+        The multiloop disk margin at the sensors (every sensor perturbed at once,
+        independently): alpha [1] and its simultaneous gain / phase variations [dB] / [deg].
     """
 
     speeds_m_s: Any
@@ -614,13 +723,22 @@ class MarginsVsSpeed:
     disk_phase_margin_deg: Any = None
     required_gain_margin_db: float | None = None
     required_phase_margin_deg: float | None = None
+    multiloop_disk_margin: Any = None
+    multiloop_disk_gain_margin_db: Any = None
+    multiloop_disk_phase_margin_deg: Any = None
 
     def __post_init__(self):
         v = _array(self, "speeds_m_s", ndim=1)
         for name in ("gain_margin_db", "phase_margin_deg", "disk_margin"):
             _array(self, name, ndim=1)
             _shape(self, name, (v.size,), "(n_speeds,)")
-        for name in ("disk_gain_margin_db", "disk_phase_margin_deg"):
+        for name in (
+            "disk_gain_margin_db",
+            "disk_phase_margin_deg",
+            "multiloop_disk_margin",
+            "multiloop_disk_gain_margin_db",
+            "multiloop_disk_phase_margin_deg",
+        ):
             _array(self, name, ndim=1, optional=True)
             _shape(self, name, (v.size,), "(n_speeds,)")
         _float(self, "required_gain_margin_db")
@@ -925,6 +1043,12 @@ class Report:
     stage_seconds: Mapping[str, float] = dataclasses.field(default_factory=dict)
     #: Findings the workflow wants in the summary (``"aileron authority: ..."``).
     notes: tuple = ()
+    #: The synthesis's starts (IPOPT's status, iterations, constraint violation), tuple of
+    #: :class:`SynthesisStart`.
+    synthesis: tuple = ()
+    #: Figures drawn elsewhere (the Monte Carlo histogram, the gust ladder), tuple of
+    #: :class:`AttachedFigure`.
+    attached_figures: tuple = ()
 
     def __post_init__(self):
         if self.spec is not None and not isinstance(self.spec, Mapping):
@@ -941,6 +1065,8 @@ class Report:
         _tuple_of(self, "root_loci", RootLocusData)
         _tuple_of(self, "runs", VerificationRun)
         _tuple_of(self, "gust_rms", GustRMS)
+        _tuple_of(self, "synthesis", SynthesisStart)
+        _tuple_of(self, "attached_figures", AttachedFigure)
         _strings(self, "notes")
         stages = {}
         for stage, seconds in dict(self.stage_seconds).items():

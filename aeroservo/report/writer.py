@@ -126,6 +126,8 @@ _LISTS = {
     (Report, "root_loci"): model.RootLocusData,
     (Report, "runs"): model.VerificationRun,
     (Report, "gust_rms"): model.GustRMS,
+    (Report, "synthesis"): model.SynthesisStart,
+    (Report, "attached_figures"): model.AttachedFigure,
     (model.PlantSummary, "reductions"): model.Reduction,
     (model.ControllerSummary, "bands"): model.ControllerSummary,
 }
@@ -270,6 +272,7 @@ def _figures(report: Report) -> dict:
     figs["gust_rms"] = [_img(figures.gust_rms_figure(g)) for g in report.gust_rms]
     if report.actuator is not None:
         figs["actuator"] = _img(figures.actuator_figure(report.actuator))
+    figs["attached"] = [_img(base64.b64decode(f.png_base64)) for f in report.attached_figures]
     return figs
 
 
@@ -415,6 +418,11 @@ def write_report(
     page = render_html(report)
     out.mkdir(parents=True, exist_ok=True)
     files = ReportFiles(html=out / "report.html", json=out / "report.json")
+    for f in report.attached_figures:  # the PNGs stay beside the one-file report
+        target = out / Path(f.file_name).name
+        if not target.exists():
+            png = base64.b64decode(f.png_base64)
+            atomic_write(target, lambda tmp, png=png: tmp.write_bytes(png))
     _write_atomic(files.json, data + "\n")
     _write_atomic(files.html, page)
     if screenshot:

@@ -198,6 +198,11 @@ def clear_controller(
         notes=tuple(design.envelope_notes),
         **sections,
     )
+    if report.controller is not None:  # the report links the controller file beside it
+        report = dataclasses.replace(
+            report,
+            controller=dataclasses.replace(report.controller, file_name=Path(controller_file).name),
+        )
     files = write_report(report, out, screenshot=screenshot)
     seconds["report_s"] = time.perf_counter() - t2
     say(f"report {files.html}")

@@ -104,6 +104,10 @@ class EnvelopeRequirements:
         Extra loop delay the actuator loop tolerates, in controller steps [-].
     sensitivity_peak_db : float
         Largest allowed ``|S|`` peak [dB].
+    disk_margin_db : float or None
+        The multiloop disk margin at the sensors (every sensor channel perturbed at once,
+        independently), as the gain margin of its balanced disk [dB]; None: reported, not
+        required.
     """
 
     min_damping_ratio: float = 0.015
@@ -111,24 +115,31 @@ class EnvelopeRequirements:
     phase_margin_deg: float = 45.0
     delay_margin_steps: float = 1.0
     sensitivity_peak_db: float = 6.0
+    disk_margin_db: float | None = None
 
     @classmethod
     def from_spec(cls, spec) -> EnvelopeRequirements:
-        """The spec's damping and margins; the delay (one step) and ``|S|`` (6 dB) defaults
-        of issue 20 (the spec has no field for them yet).
+        """The spec's ``[requirements]``: damping, margins, delay margin, ``|S|`` peak and the
+        multiloop disk margin (:class:`aeroservo.design.spec.Requirements`).
 
         Examples
         --------
-        >>> from aeroservo.design.spec import load_spec
+        >>> from aeroservo.design.spec import load_spec, parse_spec
         >>> from aeroservo.verify.envelope import EnvelopeRequirements
         >>> EnvelopeRequirements.from_spec(load_spec("velocity-multipoint")).gain_margin_db
         6.0
+        >>> spec = parse_spec({"requirements": {"delay_margin_steps": 2.0}})
+        >>> EnvelopeRequirements.from_spec(spec).delay_margin_steps
+        2.0
         """
         req = spec.requirements
         return cls(
             min_damping_ratio=float(req.min_damping_ratio),
             gain_margin_db=float(req.gain_margin_db),
             phase_margin_deg=float(req.phase_margin_deg),
+            delay_margin_steps=float(req.delay_margin_steps),
+            sensitivity_peak_db=float(req.sensitivity_peak_db),
+            disk_margin_db=None if req.disk_margin_db is None else float(req.disk_margin_db),
         )
 
 
@@ -252,7 +263,8 @@ class EnvelopeCertificate:
         dict
             ``name -> (value, speed_m_s)``: ``min_damping_ratio`` (every point),
             ``gain_margin_db``, ``phase_margin_deg``, ``disk_margin_db`` (the balanced disk's
-            gain margin), ``delay_margin_ms``, ``delay_margin_steps`` (smallest) and
+            gain margin at the actuator), ``multiloop_disk_margin_db`` (the multiloop disk's
+            at the sensors), ``delay_margin_ms``, ``delay_margin_steps`` (smallest) and
             ``sensitivity_peak_db`` (largest); ``(nan, nan)`` when no point is stable.
 
         Examples
@@ -267,6 +279,7 @@ class EnvelopeCertificate:
             "gain_margin_db": (lambda c: c.gain_margin_db, min),
             "phase_margin_deg": (lambda c: c.phase_margin_deg, min),
             "disk_margin_db": (lambda c: c.disk_gain_margin_db, min),
+            "multiloop_disk_margin_db": (lambda c: c.multiloop_disk_gain_margin_db, min),
             "delay_margin_ms": (lambda c: c.delay_margin_ms, min),
             "delay_margin_steps": (lambda c: c.delay_margin_steps, min),
             "sensitivity_peak_db": (lambda c: c.sensitivity_peak_db, max),
@@ -315,6 +328,10 @@ class EnvelopeCertificate:
         out += names
         if worst["sensitivity_peak_db"][0] > req.sensitivity_peak_db:
             out.append("sensitivity_peak_db")
+        if req.disk_margin_db is not None and not (
+            worst["multiloop_disk_margin_db"][0] >= req.disk_margin_db
+        ):
+            out.append("disk_margin_db (multiloop at the sensors)")
         return out
 
     @property
@@ -340,6 +357,7 @@ class EnvelopeCertificate:
             "gain_margin_db",
             "phase_margin_deg",
             "disk_margin_db",
+            "multiloop_disk_margin_db",
             "delay_margin_ms",
             "sensitivity_peak_db",
         )

@@ -23,12 +23,55 @@ __all__ = [
     "envelope_report",
     "envelope_sections",
     "gust_rms_tables",
+    "synthesis_starts",
     "verification_report",
 ]
 
 
-def controller_summary(controller):
-    """``report.ControllerSummary`` of a controller (its file dict).
+def _root_rows(roots, dt_s: float, **extra) -> list[dict]:
+    """Report rows of roots (upper half-plane and real ones), by frequency: ``z`` (``s`` for a
+    continuous law) and the frequency and damping ratio of ``s = ln z / dt`` (None for a
+    real root at ``z <= 0``, which has no continuous equivalent)."""
+    from aeroservo.lti.tracking import damping_ratio
+
+    rows = []
+    for r in np.asarray(roots, dtype=complex):
+        if r.imag < -1e-12 * max(abs(r), 1.0):
+            continue
+        real_negative = dt_s > 0 and r.real <= 0 and abs(r.imag) <= 1e-12 * max(abs(r), 1.0)
+        s = None if real_negative else (complex(np.log(r)) / dt_s if dt_s > 0 else complex(r))
+        rows.append(
+            extra
+            | {
+                "real": float(r.real),
+                "imag": float(max(r.imag, 0.0)),
+                "frequency_rad_s": None if s is None else float(abs(s)),
+                "damping_ratio": None if s is None else float(damping_ratio(s)),
+            }
+        )
+    return sorted(rows, key=lambda d: (d["frequency_rad_s"] is None, d["frequency_rad_s"] or 0))
+
+
+def _statespace_roots(A, B, C, D, dt_s: float, sensors) -> tuple[list, list]:
+    """Poles of ``A`` and, per sensor, the transmission zeros of its channel to the first
+    output (python-control's zeros of the channel's minimal realisation: a mode the channel
+    does not reach is no zero of it)."""
+    import control as ct
+
+    n = A.shape[0]
+    if n == 0:
+        return [], []
+    zeros = []
+    for j, sensor in enumerate(sensors):
+        channel = ct.ss(A, B[:, j : j + 1], C[:1], D[:1, j : j + 1], dt_s if dt_s > 0 else 0)
+        zeros += _root_rows(channel.minreal().zeros(), dt_s, sensor=sensor)
+    return _root_rows(np.linalg.eigvals(A), dt_s), zeros
+
+
+def controller_summary(controller, file_name: str = ""):
+    """``report.ControllerSummary`` of a controller (its file dict); a state-space law with
+    its poles and channel zeros (the report summarises its matrices, never prints them),
+    ``file_name`` the controller file the report links.
 
     Examples
     --------
@@ -50,18 +93,28 @@ def controller_summary(controller):
             sensors,
             bands=tuple(controller_summary(law) for law in controller.laws),
             band_edges_m_s=np.asarray(controller.edges_m_s, dtype=float),
+            file_name=file_name,
         )
     if kind == "statespace":
         ss = d["statespace"]
+        A, B, C, D = (np.atleast_2d(np.asarray(ss[k], dtype=float)) for k in "ABCD")
+        dt = float(ss.get("dt_s", 0.0))
+        n = A.shape[0] if A.size else 0
+        poles, zeros = _statespace_roots(
+            A.reshape(n, n), B.reshape(n, -1), C.reshape(-1, n), D, dt, sensors
+        )
         return ControllerSummary(
             kind,
             sensors,
-            A=np.atleast_2d(np.asarray(ss["A"], dtype=float)),
+            A=A,
             B=np.asarray(ss["B"], dtype=float),
             C=np.asarray(ss["C"], dtype=float),
             D=np.asarray(ss["D"], dtype=float),
-            dt_s=float(ss.get("dt_s", 0.0)),
+            dt_s=dt,
             states=tuple(ss.get("states", ())),
+            file_name=file_name,
+            poles=tuple(poles),
+            zeros=tuple(zeros),
         )
     sched = d.get("gain_schedule")
     return ControllerSummary(
@@ -72,6 +125,7 @@ def controller_summary(controller):
         schedule_gains=None
         if sched is None
         else np.asarray(sched["gains"], dtype=float).reshape(len(sched["speeds_m_s"]), 1, -1),
+        file_name=file_name,
     )
 
 
@@ -363,13 +417,30 @@ def design_sections(design) -> dict:
             disk_phase_margin_deg=np.array([c.disk_phase_margin_deg for c in certs], dtype=float),
             required_gain_margin_db=getattr(req, "gain_margin_db", None),
             required_phase_margin_deg=getattr(req, "phase_margin_deg", None),
+            **{
+                f"multiloop_{k}": np.array(
+                    [getattr(c, f"multiloop_{k}", math.nan) for c in certs], dtype=float
+                )
+                for k in ("disk_margin", "disk_gain_margin_db", "disk_phase_margin_deg")
+            },
         )
+    synthesis = synthesis_starts(getattr(design, "synthesis", None))
+    if synthesis:
+        out["synthesis"] = synthesis
     rows = []
     for r in getattr(design, "requirements", []) or []:
         measured = r.get("measured")
         measured = measured if isinstance(measured, (int, float)) else math.nan
-        sense = "<=" if "spectral radius" in r["name"] else ">="
-        unit = "dB" if "db" in r["name"].lower() else "deg" if "deg" in r["name"] else "1"
+        sense = "<=" if ("spectral radius" in r["name"] or "peak" in r["name"]) else ">="
+        unit = (
+            "dB"
+            if "db" in r["name"].lower()
+            else "deg"
+            if "deg" in r["name"]
+            else "steps"
+            if "steps" in r["name"]
+            else "1"
+        )
         rows.append(
             requirement(
                 r["name"],
@@ -382,6 +453,43 @@ def design_sections(design) -> dict:
         )
     out["extra_requirements"] = tuple(rows)
     return out
+
+
+def synthesis_starts(synthesis) -> tuple:
+    """``report.SynthesisStart`` per IPOPT start of a fixed-structure synthesis (read by
+    attribute: ``starts``, ``solver``); () for a synthesis without starts (LQG, LQR).
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> from aeroservo.verify.report import synthesis_starts
+    >>> syn = SimpleNamespace(starts=[{"ipopt_status": "Infeasible_Problem_Detected",
+    ...     "converged": False, "ipopt_iterations": 12, "constraint_violation": 3.2,
+    ...     "objective": None}], solver={"start": 0})
+    >>> (s,) = synthesis_starts(syn)
+    >>> s.status, s.converged, s.kept
+    ('Infeasible_Problem_Detected', False, True)
+    """
+    from aeroservo.report import SynthesisStart
+
+    if not isinstance(getattr(synthesis, "starts", None), list):
+        return ()
+    starts = [r for r in synthesis.starts if "ipopt_status" in r]
+    kept = (getattr(synthesis, "solver", None) or {}).get("start")
+    return tuple(
+        SynthesisStart(
+            start=k,
+            status=r["ipopt_status"],
+            converged=bool(r.get("converged", False)),
+            iterations=r.get("ipopt_iterations"),
+            constraint_violation=r.get("constraint_violation"),
+            objective=r.get("objective"),
+            kept=k == kept,
+            from_start=bool(r.get("from_start", False)),
+            seconds=r.get("seconds"),
+        )
+        for k, r in enumerate(starts)
+    )
 
 
 def _envelope_rows(cert) -> list:
@@ -433,17 +541,45 @@ def _envelope_rows(cert) -> list:
             where=at("min_damping_ratio"),
         ),
     ]
-    for name, key, required, unit, sense in (
-        ("gain_margin_db", "gain_margin_db", req.gain_margin_db, "dB", ">="),
-        ("phase_margin_deg", "phase_margin_deg", req.phase_margin_deg, "deg", ">="),
-        ("delay_margin_steps", "delay_margin_steps", req.delay_margin_steps, "steps", ">="),
-        ("sensitivity_peak_db", "sensitivity_peak_db", req.sensitivity_peak_db, "dB", "<="),
-    ):
-        value = worst[key][0]
+    checks = [
+        ("gain_margin_db (at the actuator)", "gain_margin_db", req.gain_margin_db, "dB", ">="),
+        (
+            "phase_margin_deg (at the actuator)",
+            "phase_margin_deg",
+            req.phase_margin_deg,
+            "deg",
+            ">=",
+        ),
+        (
+            "delay_margin_steps (at the actuator)",
+            "delay_margin_steps",
+            req.delay_margin_steps,
+            "steps",
+            ">=",
+        ),
+        (
+            "sensitivity_peak_db (at the actuator)",
+            "sensitivity_peak_db",
+            req.sensitivity_peak_db,
+            "dB",
+            "<=",
+        ),
+    ]
+    if getattr(req, "disk_margin_db", None) is not None:  # every sensor perturbed at once
+        checks.append(
+            (
+                "disk_margin_db (multiloop at the sensors)",
+                "multiloop_disk_margin_db",
+                req.disk_margin_db,
+                "dB",
+                ">=",
+            )
+        )
+    for name, key, required, unit, sense in checks:
         rows.append(
             requirement(
-                f"envelope: {name} (at the actuator)",
-                achieved=value,
+                f"envelope: {name}",
+                achieved=worst[key][0],
                 required=required,
                 unit=unit,
                 sense=sense,
@@ -455,8 +591,9 @@ def _envelope_rows(cert) -> list:
 
 def envelope_sections(cert) -> dict:
     """Report sections of an envelope certificate: ``envelope`` (the minimum damping
-    curve), ``loop`` (Bode, Nyquist, Nichols at the worst gain margin's speed) and its
-    ``requirements`` rows.
+    curve), ``loop`` (Bode, Nyquist, Nichols at the worst gain margin's speed), ``margins``
+    (at the actuator, and the multiloop disk margin at the sensors, per stable point; None
+    without one) and its ``requirements`` rows.
 
     Parameters
     ----------
@@ -475,9 +612,29 @@ def envelope_sections(cert) -> dict:
     >>> out["envelope"].absolute_flutter_speed_m_s, out["requirements"][0].passed
     (80.0, False)
     """
-    from aeroservo.report import EnvelopeCurve, LoopResponse
+    from aeroservo.report import EnvelopeCurve, LoopResponse, MarginsVsSpeed
 
     req = cert.requirements
+    stable = [p.certificate for p in cert.points if p.certificate.stable]
+    margins = None
+    if stable:
+
+        def column(f):
+            return np.array([f(c) for c in stable], dtype=float)
+
+        margins = MarginsVsSpeed(
+            speeds_m_s=column(lambda c: c.speed_m_s),
+            gain_margin_db=column(lambda c: c.gain_margin_db),
+            phase_margin_deg=column(lambda c: abs(c.phase_margin_deg)),
+            disk_margin=column(lambda c: c.disk_margin),
+            disk_gain_margin_db=column(lambda c: c.disk_gain_margin_db),
+            disk_phase_margin_deg=column(lambda c: c.disk_phase_margin_deg),
+            required_gain_margin_db=req.gain_margin_db,
+            required_phase_margin_deg=req.phase_margin_deg,
+            multiloop_disk_margin=column(lambda c: c.multiloop_disk_margin),
+            multiloop_disk_gain_margin_db=column(lambda c: c.multiloop_disk_gain_margin_db),
+            multiloop_disk_phase_margin_deg=column(lambda c: c.multiloop_disk_phase_margin_deg),
+        )
     loop = None
     if cert.loop is not None:
         L = np.asarray(cert.loop["L"], dtype=complex)
@@ -501,6 +658,7 @@ def envelope_sections(cert) -> dict:
             robust_flutter_speed_m_s=cert.robust_flutter_speed_m_s,
         ),
         "loop": loop,
+        "margins": margins,
         "requirements": tuple(_envelope_rows(cert)),
     }
 

@@ -969,14 +969,15 @@ def requirement_rows(
     >>> from aeroservo.workflows.stages import (Certification, ClosedLoopFlutter,
     ...     OpenLoopFlutter, requirement_rows)
     >>> cert = SimpleNamespace(spectral_radius=0.99, flutter_branch_damping_ratio=0.05,
-    ...                        min_damping_ratio=0.01, gain_margin_db=7.0, phase_margin_deg=50.0)
+    ...                        min_damping_ratio=0.01, gain_margin_db=7.0, phase_margin_deg=50.0,
+    ...                        delay_margin_steps=2.5, sensitivity_peak_db=3.0)
     >>> rows = requirement_rows(parse_spec({}), Certification([cert]), OpenLoopFlutter(100.0, 19.0),
     ...                         ClosedLoopFlutter(None, None, 180.0))
     >>> [(r["name"], r["passed"]) for r in rows]  # doctest: +NORMALIZE_WHITESPACE
     [('all design speeds stable (spectral radius < 1)', True),
      ('flutter_branch_min_damping_ratio', True), ('min_damping_ratio', False),
-     ('gain_margin_db', True), ('phase_margin_deg', True),
-     ('closed_loop_flutter_ratio (stable up to 180.0 m/s)', True)]
+     ('gain_margin_db', True), ('phase_margin_deg', True), ('delay_margin_steps', True),
+     ('sensitivity_peak_db', True), ('closed_loop_flutter_ratio (stable up to 180.0 m/s)', True)]
     """
     req = spec.requirements
     certs = certification.certificates
@@ -1011,7 +1012,29 @@ def requirement_rows(
             min(abs(c.phase_margin_deg) for c in certs),
             lambda m, r: m >= r,
         ),
+        (
+            "delay_margin_steps",
+            req.delay_margin_steps,
+            min(c.delay_margin_steps for c in certs),
+            lambda m, r: m >= r,
+        ),
+        (
+            "sensitivity_peak_db",
+            req.sensitivity_peak_db,
+            max(c.sensitivity_peak_db for c in certs),
+            lambda m, r: m <= r,
+        ),
     ]
+    if req.disk_margin_db is not None:  # the multiloop disk margin at the sensors
+        multiloop = min(c.multiloop_disk_gain_margin_db for c in certs)
+        rows.append(
+            (
+                "disk_margin_db (multiloop at the sensors)",
+                req.disk_margin_db,
+                multiloop,
+                lambda m, r: m >= r,
+            )
+        )
     if closed_loop.searched_to_m_s is not None:
         speed, searched = closed_loop.speed_m_s, closed_loop.searched_to_m_s
         # no closed-loop flutter up to the top of the search: the ratio is at least that

@@ -210,9 +210,12 @@ def test_state_space_controller_tables(tmp_path):
         states=("xc1", "xc2"),
     )
     page = render_html(Report(controller=c))
+    # issue 20 item 6: a state-space law is summarised (order, poles, zeros, the file), its
+    # matrices never printed as tables (they stay in the controller file and report.json)
     for name in "ABCD":
-        assert f'data-name="controller-{name}"' in page
-    assert "xc2" in page and "bending_acceleration_m_s2" in page
+        assert f'data-name="controller-{name}"' not in page
+    assert 'data-name="controller-summary"' in page and "order 2" in page
+    assert 'data-name="controller-poles"' in page and "bending_acceleration_m_s2" in page
 
 
 def test_speed_banded_controller_tables_and_json_round_trip(tmp_path):
@@ -233,7 +236,7 @@ def test_speed_banded_controller_tables_and_json_round_trip(tmp_path):
     )
     report = Report(controller=c)
     page = render_html(report)
-    assert 'data-name="band1-controller-A"' in page and 'data-name="band2-gains"' in page
+    assert 'data-name="band1-controller-summary"' in page and 'data-name="band2-gains"' in page
     assert "Band 1: V &lt; 92.6 m/s" in page and "Band 2: 92.6 m/s ≤ V" in page
     back = report_from_dict(json.loads(json.dumps(report_to_dict(report))))
     assert back.controller.kind == "speed_bands"

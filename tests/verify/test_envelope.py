@@ -135,7 +135,8 @@ def test_narrow_gain_margin_violation_found_at_its_closed_form_speed(tmp_path):
     report = envelope_report(env, case_name="resonator")
     files = write_report(report, tmp_path)
     html = files.html.read_text()
-    assert report.verdict == "FAIL" and html.count("data:image/png;base64") == 2
+    # the envelope curve, the loop and the margins over the envelope's stable points
+    assert report.verdict == "FAIL" and html.count("data:image/png;base64") == 3
     assert 'alt="minimum damping versus speed"' in html and "Nichols" in html
     rows = {r.name: r.passed for r in report.requirements}
     assert rows["envelope: gain_margin_db (at the actuator)"] is False
