@@ -37,8 +37,8 @@ M|^2)) / 2`` increases with ``F^2``, so ``d^2 = |m21| / |m12|``); ``p >= 3`` by 
 its gradient where ``sigma_max`` is simple is ``|u_i|^2 - |v_i|^2``, the singular vectors'
 moduli), started from the Osborne (Frobenius-balancing) scaling and restarted until it no
 longer improves (BFGS copes with the kink where the largest singular value is double: Lewis
-and Overton, 2013). Over frequency: the bound at every grid point (for ``p >= 3`` the
-Osborne bound screens the points; a point is optimised only while its screening bound exceeds
+and Overton, 2013). Over frequency (a loop that is not rank one): the bound at every grid point (for ``p >= 3``
+the Osborne bound screens the points; a point is optimised only while its screening bound exceeds
 the best optimised value, so the grid's maximum is that of the optimised bound), then a
 bounded Brent search between the neighbours of each of the three largest grid maxima, like
 the SISO disk margin of :mod:`aeroservo.design.certificate`.
@@ -169,7 +169,8 @@ def mu_upper_bound(M) -> tuple[float, np.ndarray]:
     closed form for ``p = 2``, BFGS on ``log d`` from the Osborne scaling (restarted until
     it does not improve) for ``p >= 3``. Every ``D`` gives a valid bound, so the value
     returned is never below ``mu``; it equals ``mu`` for ``p <= 3`` up to the optimiser's
-    tolerance (``1e-12`` relative in the value).
+    tolerance (the lower bound of :func:`mu_lower_bound` agrees to 1e-8 relative or better
+    on the tests' random 3 x 3 matrices).
 
     Parameters
     ----------
