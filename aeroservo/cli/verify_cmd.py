@@ -512,7 +512,8 @@ def _show_envelope(summary: dict) -> None:
         f"{len(env['speeds_m_s'])} points: absolute flutter "
         f"{env['absolute_flutter_speed_m_s']}, robust flutter {env['robust_flutter_speed_m_s']} "
         f"m/s; worst GM {m['gain_margin_db']} dB, PM {m['phase_margin_deg']} deg, |S| peak "
-        f"{m['sensitivity_peak_db']} dB"
+        f"{m['sensitivity_peak_db']} dB, multiloop disk margin at the sensors "
+        f"{m.get('multiloop_disk_margin_db')} dB"
     )
     for failure in summary["failures"]:
         typer.echo(f"  FAIL {failure}")

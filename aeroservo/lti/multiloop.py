@@ -37,11 +37,11 @@ M|^2)) / 2`` increases with ``F^2``, so ``d^2 = |m21| / |m12|``); ``p >= 3`` by 
 its gradient where ``sigma_max`` is simple is ``|u_i|^2 - |v_i|^2``, the singular vectors'
 moduli), started from the Osborne (Frobenius-balancing) scaling and restarted until it no
 longer improves (BFGS copes with the kink where the largest singular value is double: Lewis
-and Overton, 2013). Over frequency (a loop that is not rank one): the bound at every grid point (for ``p >= 3``
-the Osborne bound screens the points; a point is optimised only while its screening bound exceeds
-the best optimised value, so the grid's maximum is that of the optimised bound), then a
-bounded Brent search between the neighbours of each of the three largest grid maxima, like
-the SISO disk margin of :mod:`aeroservo.design.certificate`.
+and Overton, 2013). Over frequency (a loop that is not rank one): the bound at every grid
+point (for ``p >= 3`` the Osborne bound screens the points; a point is optimised only while
+its screening bound exceeds the best optimised value, so the grid's maximum is that of the
+optimised bound), then a bounded Brent search between the neighbours of each of the three
+largest grid maxima, like the SISO disk margin of :mod:`aeroservo.design.certificate`.
 """
 
 from __future__ import annotations
