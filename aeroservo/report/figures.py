@@ -225,6 +225,21 @@ def margins_figure(margins: MarginsVsSpeed) -> bytes:
         ),
         (margins.disk_margin, None, "disk margin α [1]", None),
     ]
+    multiloop = (
+        margins.multiloop_disk_gain_margin_db,
+        margins.multiloop_disk_phase_margin_deg,
+        margins.multiloop_disk_margin,
+    )
+    for ax, ml in zip(axes[:, 0], multiloop, strict=True):
+        if ml is not None:  # every sensor perturbed at once
+            ax.plot(
+                v,
+                np.where(np.isfinite(ml), ml, np.nan),
+                "^-.",
+                color="#ef6c00",
+                markersize=3.5,
+                label="multiloop disk (sensors)",
+            )
     for ax, (classical, disk, ylabel, required) in zip(axes[:, 0], rows, strict=True):
         finite = np.where(np.isfinite(classical), classical, np.nan)
         ax.plot(v, finite, "o-", color="#1565c0", markersize=4, label="classical")
@@ -243,7 +258,10 @@ def margins_figure(margins: MarginsVsSpeed) -> bytes:
     handles, names = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names, loc="outside right center", fontsize=8, frameon=False)
     axes[-1, 0].set_xlabel("speed V [m/s]")
-    axes[0, 0].set_title("Margins at the actuator input", fontsize=10)
+    title = "Margins at the actuator input"
+    if margins.multiloop_disk_margin is not None:
+        title += "; multiloop disk margin at the sensors"
+    axes[0, 0].set_title(title, fontsize=10)
     return _png(fig)
 
 
