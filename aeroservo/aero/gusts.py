@@ -33,6 +33,7 @@ from __future__ import annotations
 import abc
 import dataclasses
 import functools
+import math
 from typing import Any, ClassVar
 
 import numpy as np
@@ -49,6 +50,8 @@ __all__ = [
     "RandomGust",
     "SharpEdgedGust",
     "VonKarmanTurbulence",
+    "design_gust_velocity_m_s",
+    "isa_altitude_m",
     "make_gust",
 ]
 
@@ -548,3 +551,73 @@ def gust_for_run(
             duration_s=duration_s + 1.0,
         )
     return make_gust(kind, **common, **params)
+
+
+# --------------------------------------------------------------- CS 25.341(a) design gust
+#: Sea-level ISA density [kg/m^3]; EAS = TAS sqrt(rho / rho_0).
+RHO_SEA_LEVEL = 1.225
+#: CS 25.341(a)(5)(i): reference gust velocity [m/s EAS] at altitude [m], linear between.
+U_REF_TABLE = ((0.0, 17.07), (4572.0, 13.41), (18288.0, 6.36))
+
+
+def isa_altitude_m(air_density_kg_m3: float) -> float:
+    """ISA geopotential altitude [m] of an air density (0 for densities at or above sea level).
+
+    Troposphere ``rho = 1.225 (1 - 2.25577e-5 h)^4.25588`` to 11 km, then the isothermal
+    stratosphere ``rho = 0.36392 exp(-(h - 11000) / 6341.62)``.
+
+    Examples
+    --------
+    The ISA table's densities at 5000 m and 15000 m geometric altitude (0.73643 and
+    0.19476 kg/m^3) are at 4996 m and 14965 m geopotential:
+
+    >>> [round(isa_altitude_m(rho)) for rho in (1.225, 0.73643, 0.19476)]
+    [0, 4996, 14965]
+    """
+    rho = float(air_density_kg_m3)
+    if not (math.isfinite(rho) and rho > 0):
+        raise CaseError(f"air_density_kg_m3 = {air_density_kg_m3!r}: must be a finite number > 0")
+    if rho >= RHO_SEA_LEVEL:
+        return 0.0
+    rho_11km = 0.363918
+    if rho >= rho_11km:
+        return (1.0 - (rho / RHO_SEA_LEVEL) ** (1.0 / 4.25588)) / 2.25577e-5
+    return 11000.0 - 6341.62 * math.log(rho / rho_11km)
+
+
+def design_gust_velocity_m_s(
+    gradient_m: float, air_density_kg_m3: float = RHO_SEA_LEVEL, flight_profile_factor: float = 1.0
+) -> float:
+    """CS 25.341(a)(5) design gust velocity ``U_ds`` [m/s true airspeed] of a gradient ``H``.
+
+    Parameters
+    ----------
+    gradient_m : float
+        Gust gradient distance ``H``, 9 to 107 m (CS 25.341(a)(3)).
+    air_density_kg_m3 : float
+        Air density; gives the ISA altitude of ``U_ref`` and the EAS-to-TAS conversion.
+    flight_profile_factor : float
+        ``F_g`` in (0, 1] (CS 25.341(a)(6), aircraft-specific; 1: the conservative bound).
+
+    Examples
+    --------
+    At sea level the 107 m gust is ``U_ref`` itself; the 9 m gust is ``(9/107)^(1/6)`` of it:
+
+    >>> round(design_gust_velocity_m_s(107.0), 2), round(design_gust_velocity_m_s(9.0), 2)
+    (17.07, 11.3)
+    >>> design_gust_velocity_m_s(5.0)
+    Traceback (most recent call last):
+    ...
+    aeroservo.errors.CaseError: gradient_m = 5.0: CS 25.341(a) gradients are 9 to 107 m
+    """
+    h = float(gradient_m)
+    if not (math.isfinite(h) and 9.0 - 1e-9 <= h <= 107.0 + 1e-9):
+        raise CaseError(f"gradient_m = {gradient_m!r}: CS 25.341(a) gradients are 9 to 107 m")
+    fg = float(flight_profile_factor)
+    if not (math.isfinite(fg) and 0.0 < fg <= 1.0):
+        raise CaseError(f"flight_profile_factor = {flight_profile_factor!r}: must be in (0, 1]")
+    altitude = isa_altitude_m(air_density_kg_m3)
+    heights, values = zip(*U_REF_TABLE, strict=True)
+    u_ref_eas = float(np.interp(altitude, heights, values))
+    u_eas = u_ref_eas * fg * (h / 107.0) ** (1.0 / 6.0)
+    return u_eas * math.sqrt(RHO_SEA_LEVEL / float(air_density_kg_m3))

@@ -214,43 +214,94 @@ def _authority_rows(case, design, gusts) -> list:
     """Per gust case with a root-bending-moment requirement: the tip twist that a steady
     cut of that size costs with this aileron (static gains of the linear model at the gust
     speed, :mod:`aeroservo.design.authority`) -- a limit of the surface, beside the march's
-    RMS requirements."""
+    RMS requirements; on a wing with several surfaces also the cut their twist-neutral
+    combination makes within the limits at the 107 m design gust."""
     from aeroservo.design.authority import quasi_static_authority
-    from aeroservo.linear.linearize import linearize
-    from aeroservo.report import requirement
 
     rows = []
     for g in gusts:
         if g.min_rbm_rms_reduction is None:
             continue
         auth = design.authority_at(g.speed_m_s, rtol=1e-6)
-        if auth is None:
-            trim = design.spec.trim
-            kw = (
-                {"trim_lift_N": trim.lift_N, "alpha_rad": _alpha_guess(design, g.speed_m_s)}
-                if trim.lift_N is not None
-                else {"alpha_rad": math.radians(trim.alpha_deg)}
-            )
-            model = linearize(case, speed_m_s=g.speed_m_s, **kw)
-            auth = quasi_static_authority(model.system, g.speed_m_s)
-        r = g.min_rbm_rms_reduction
-        allowed = 1.0 if g.max_tip_twist_rms_ratio is None else g.max_tip_twist_rms_ratio
-        rows.append(
-            requirement(
-                "quasi-static authority: tip twist ratio at the required root-bending-moment cut",
-                achieved=auth.twist_ratio(r),
-                required=allowed,
-                unit="1",
-                sense="<=",
-                where=f"static gains of the linear model at {g.speed_m_s:g} m/s (any law)",
-                note=(
-                    f"a steady {100 * r:.0f} % cut needs {auth.aileron_per_gust(r):.3g} rad of "
-                    f"aileron per m/s of gust; the largest cut with no twist rise is "
-                    f"{100 * auth.max_reduction_without_twist_rise:.0f} %"
-                ),
-            )
-        )
+        tol = 1e-6 * g.speed_m_s
+        kept = getattr(design, "surface_authority", None) or []
+        several = next((a for a in kept if abs(a.speed_m_s - g.speed_m_s) <= tol), None)
+        if auth is None or (several is None and len(case.surfaces) > 1):
+            model = _gust_model(design, case, g.speed_m_s)
+            if several is None and len(case.surfaces) > 1:
+                several = _surface_authority(case, model.system, g.speed_m_s)
+            auth = auth or quasi_static_authority(_selected(model, design), g.speed_m_s)
+        rows.append(_twist_row(g, auth))
+        if several is not None and len(several.surfaces) > 1:
+            rows.append(_surfaces_row(g, several))
     return rows
+
+
+def _gust_model(design, case, speed_m_s: float):
+    """The linear model of every surface at a gust speed that is no design speed."""
+    from aeroservo.linear.linearize import linearize
+
+    trim = design.spec.trim
+    kw = (
+        {"trim_lift_N": trim.lift_N, "alpha_rad": _alpha_guess(design, speed_m_s)}
+        if trim.lift_N is not None
+        else {"alpha_rad": math.radians(trim.alpha_deg)}
+    )
+    return linearize(case, speed_m_s=speed_m_s, **kw)
+
+
+def _selected(model, design):
+    """The model's system with the design's surface as its only one (as the design's)."""
+    surface = getattr(design.spec, "control_surface", None)
+    return (model if surface is None else model.for_surface(surface)).system
+
+
+def _surface_authority(case, system, speed_m_s: float):
+    from aeroservo.design.authority import QUASI_STATIC_GRADIENT_M, surface_authority
+    from aeroservo.verify.ladder import design_gust_velocity_m_s
+
+    limits = {s.name: (s.max_deflection_rad, s.max_rate_rad_s) for s in case.surfaces}
+    gust = design_gust_velocity_m_s(QUASI_STATIC_GRADIENT_M, case.flight.air_density_kg_m3)
+    return surface_authority(system, speed_m_s, limits, design_gust_m_s=gust)
+
+
+def _twist_row(g, auth):
+    from aeroservo.report import requirement
+
+    r = g.min_rbm_rms_reduction
+    allowed = 1.0 if g.max_tip_twist_rms_ratio is None else g.max_tip_twist_rms_ratio
+    return requirement(
+        "quasi-static authority: tip twist ratio at the required root-bending-moment cut",
+        achieved=auth.twist_ratio(r),
+        required=allowed,
+        unit="1",
+        sense="<=",
+        where=f"static gains of the linear model at {g.speed_m_s:g} m/s (any law)",
+        note=(
+            f"a steady {100 * r:.0f} % cut needs {auth.aileron_per_gust(r):.3g} rad of "
+            f"aileron per m/s of gust; the largest cut with no twist rise is "
+            f"{100 * auth.max_reduction_without_twist_rise:.0f} %"
+        ),
+    )
+
+
+def _surfaces_row(g, several):
+    from aeroservo.report import requirement
+
+    cut = several.twist_neutral
+    return requirement(
+        f"quasi-static authority of {' + '.join(several.surfaces)}: root-bending-moment cut "
+        "with the tip twist unchanged",
+        achieved=cut.reduction,
+        required=g.min_rbm_rms_reduction,
+        unit="1",
+        sense=">=",
+        where=(
+            f"static gains at {g.speed_m_s:g} m/s, limits at the design gust "
+            f"{several.design_gust_m_s:.4g} m/s (H {several.gust_gradient_m:g} m; any law)"
+        ),
+        note=several.describe(),
+    )
 
 
 def _alpha_guess(design, speed_m_s: float) -> float:

@@ -25,7 +25,15 @@ import time
 
 import numpy as np
 
-from aeroservo.design.authority import design_verdict, explain_shortfalls, quasi_static_authority
+from aeroservo.aero.gusts import design_gust_velocity_m_s
+from aeroservo.design.authority import (
+    QUASI_STATIC_GRADIENT_M,
+    authority_notes,
+    case_authority,
+    design_verdict,
+    explain_shortfalls,
+    quasi_static_authority,
+)
 from aeroservo.design.spec import DesignSpec, load_spec
 from aeroservo.errors import AeroservoError, CaseError
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
@@ -77,6 +85,11 @@ class DesignResult:
     authority : list of QuasiStaticAuthority
         Static gains of the root bending moment and tip twist per design speed: what the
         aileron can do against a slow gust (:mod:`aeroservo.design.authority`).
+    surface_authority : list of SurfaceAuthority
+        Per design speed, what every surface of the wing can do together against a slow
+        gust: the twist-neutral combination and its root-bending-moment cut within the
+        limits at the 107 m design gust (:func:`aeroservo.design.authority.surface_authority`;
+        found after the linear models, before the synthesis; a note for several surfaces).
     controller_reductions : list
         LQG: per point, its :class:`~aeroservo.design.reduce.ControllerReduction` (the
         point's ``controller_hankel_tol`` / ``controller_order``), or None (full compensator).
@@ -115,6 +128,7 @@ class DesignResult:
     closed_loop_sweep: object = None
     linear_models: dict = dataclasses.field(default_factory=dict)
     authority: list = dataclasses.field(default_factory=list)
+    surface_authority: list = dataclasses.field(default_factory=list)
     controller_reductions: list = dataclasses.field(default_factory=list)
     notes: tuple = ()
     estimate: object = None
@@ -214,6 +228,7 @@ class DesignResult:
                 None if r is None else r.to_json() for r in self.controller_reductions
             ],
             "quasi_static_authority": [a.to_json() for a in self.authority],
+            "surface_authority": [a.to_json() for a in self.surface_authority],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
             "verdict": self.verdict,
@@ -488,6 +503,8 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     run.stage = "linear models"
     cache, say = run.models(linear_models, progress)
     plants = design_plants(case, spec, speeds, open_loop, linear_models=cache, progress=say)
+    gust_m_s = design_gust_velocity_m_s(QUASI_STATIC_GRADIENT_M, case.flight.air_density_kg_m3)
+    several = case_authority(case, plants.models, plants.speeds_m_s, design_gust_m_s=gust_m_s)
     run.stage = "reduction"
     reductions = reduce_design_plants(spec, plants, progress=progress)
     run.stage = "synthesis"
@@ -553,7 +570,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         closed_loop_sweep=closed.sweep,
         linear_models=plants.linear_models,
         controller_reductions=list(synthesis.controller_reductions),
-        notes=(*envelope_notes, *relative, *synthesis.notes),
+        notes=(*envelope_notes, *authority_notes(several), *relative, *synthesis.notes),
         estimate=envelope.estimate,
         speed_limit_m_s=envelope.limit_m_s,
         verification_speeds_m_s=tuple(verify_speeds),
@@ -563,6 +580,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
             quasi_static_authority(m.system, float(v))
             for m, v in zip(plants.models, plants.speeds_m_s, strict=True)
         ],
+        surface_authority=several,
     )
 
 

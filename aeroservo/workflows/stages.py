@@ -28,6 +28,7 @@ import numpy as np
 
 from aeroservo import signals
 from aeroservo.controllers import Actuator, StateSpaceController, StaticOutputFeedback
+from aeroservo.design.authority import keep_static_gains
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
@@ -458,7 +459,8 @@ def _linear_model(case, spec, v, guess):
         lower = trim.trim_kwargs(guess - math.radians(0.5))
         model = linearize(case, speed_m_s=float(v), **lower)
     surface = getattr(spec, "control_surface", None)
-    return model if surface is None else model.for_surface(surface)
+    # every surface's steady gains kept before the others' columns go (design.authority)
+    return model if surface is None else keep_static_gains(model).for_surface(surface)
 
 
 def design_plants(
