@@ -333,6 +333,9 @@ class AuthorityCut:
     limited_by : tuple of str
         What stops a larger cut: ``"<surface> deflection"`` / ``"<surface> rate"`` at the
         design gust, ``"a full cut"`` (100 %), or ``"no surface cuts it"``.
+    full_cut_gust_m_s : float
+        The largest gust at which the limits allow a full (100 %) cut of this kind [m/s]:
+        the bounds scale as 1 / gust, so a cut ``r`` holds up to ``full_cut_gust_m_s / r``.
     """
 
     reduction: float
@@ -340,6 +343,19 @@ class AuthorityCut:
     twist_ratio: float
     lift_ratio: float
     limited_by: tuple
+    full_cut_gust_m_s: float = 0.0
+
+    def gust_for_cut_m_s(self, reduction: float) -> float:
+        """The largest gust at which the limits allow a steady cut ``reduction`` of this
+        kind [m/s] (0: no cut at all).
+
+        Examples
+        --------
+        >>> from aeroservo.design.authority import two_surface_example
+        >>> round(two_surface_example().twist_neutral.gust_for_cut_m_s(0.1), 2)  # 0.1994 x 17.07 / 0.1
+        34.03
+        """
+        return self.full_cut_gust_m_s / float(reduction)
 
     def to_json(self) -> dict:
         """JSON-compatible.
@@ -358,6 +374,7 @@ class AuthorityCut:
             "twist_ratio": self.twist_ratio,
             "lift_ratio": self.lift_ratio,
             "limited_by": list(self.limited_by),
+            "full_cut_gust_m_s": self.full_cut_gust_m_s,
         }
 
 
@@ -493,8 +510,9 @@ class SurfaceAuthority:
         if k < 0 or cuts[k] <= 0.0:
             return self._combination(0.0, np.zeros(m), ("no surface cuts it",))
         d, r = vertices[k], float(cuts[k])
+        full = self.design_gust_m_s * r  # the bounds scale as 1 / gust
         if r >= 1.0:  # the full cut is inside the limits: the smallest step there
-            return self._combination(1.0, d / r, ("a full cut",))
+            return self._combination(1.0, d / r, ("a full cut",), full)
         rate_bound = self.max_rate_rad_s / (
             math.pi * self.speed_m_s / (2.0 * self.gust_gradient_m) * self.design_gust_m_s
         )
@@ -504,9 +522,9 @@ class SurfaceAuthority:
             for j, name in enumerate(self.surfaces)
             if abs(d[j]) >= bounds[j] * (1.0 - 1e-9)
         )
-        return self._combination(r, d, limited)
+        return self._combination(r, d, limited, full)
 
-    def _combination(self, r: float, d: np.ndarray, limited: tuple) -> AuthorityCut:
+    def _combination(self, r: float, d: np.ndarray, limited: tuple, full=0.0) -> AuthorityCut:
         twist = self.twist_per_gust + self.twist_per_rad @ d
         cl = self.cl_per_gust + self.cl_per_rad @ d
         return AuthorityCut(
@@ -515,6 +533,7 @@ class SurfaceAuthority:
             twist_ratio=float(abs(twist) / abs(self.twist_per_gust)),
             lift_ratio=float(cl / self.cl_per_gust),
             limited_by=limited,
+            full_cut_gust_m_s=float(full),
         )
 
     @property
@@ -556,8 +575,9 @@ class SurfaceAuthority:
         >>> print(two_surface_example().describe())  # doctest: +NORMALIZE_WHITESPACE
         quasi-static authority at 80 m/s (flap, aileron; limits at the design gust 17.07 m/s,
         H 107 m): with the tip twist unchanged the surfaces cut the steady root bending moment
-        by up to 20 % (flap -15 deg, aileron +3 deg at the design gust; limited by flap
-        deflection; CL x 0.681); with the twist allowed to fall, 20 %
+        by up to 19.9 % (flap -15 deg, aileron +3 deg at the design gust; limited by flap
+        deflection; CL x 0.681; a 20 % cut up to 17 m/s of gust); with the twist allowed to
+        fall, 19.9 %
         """
         cut, rise = self.twist_neutral, self.no_twist_rise
         at = ", ".join(
@@ -568,9 +588,10 @@ class SurfaceAuthority:
             f"quasi-static authority at {self.speed_m_s:g} m/s ({', '.join(self.surfaces)}; "
             f"limits at the design gust {self.design_gust_m_s:.4g} m/s, H "
             f"{self.gust_gradient_m:g} m): with the tip twist unchanged the surfaces cut the "
-            f"steady root bending moment by up to {100 * cut.reduction:.0f} % ({at} at the "
-            f"design gust; limited by {', '.join(cut.limited_by)}; CL x {cut.lift_ratio:.3g}); "
-            f"with the twist allowed to fall, {100 * rise.reduction:.0f} %"
+            f"steady root bending moment by up to {100 * cut.reduction:.3g} % ({at} at the "
+            f"design gust; limited by {', '.join(cut.limited_by)}; CL x {cut.lift_ratio:.3g}; "
+            f"a 20 % cut up to {cut.gust_for_cut_m_s(0.2):.3g} m/s of gust); with the twist "
+            f"allowed to fall, {100 * rise.reduction:.3g} %"
         )
 
     def to_json(self) -> dict:
@@ -780,8 +801,8 @@ def authority_notes(authorities) -> tuple:
     Examples
     --------
     >>> from aeroservo.design.authority import authority_notes, two_surface_example
-    >>> authority_notes([two_surface_example()])[0][:72]
-    'quasi-static authority of flap + aileron: a twist-neutral cut of 20 % at'
+    >>> authority_notes([two_surface_example()])[0][:74]
+    'quasi-static authority of flap + aileron: a twist-neutral cut of 19.9 % at'
     """
     several = [a for a in authorities if len(a.surfaces) > 1]
     if not several:
@@ -790,7 +811,7 @@ def authority_notes(authorities) -> tuple:
     speeds = [a.speed_m_s for a in several]
     head = (
         f"quasi-static authority of {' + '.join(several[0].surfaces)}: a twist-neutral cut of "
-        f"{min(cuts):.0f} % at {speeds[int(np.argmin(cuts))]:g} m/s to {max(cuts):.0f} % at "
+        f"{min(cuts):.3g} % at {speeds[int(np.argmin(cuts))]:g} m/s to {max(cuts):.3g} % at "
         f"{speeds[int(np.argmax(cuts))]:g} m/s of the steady root bending moment, within the "
         "limits at the design gust"
     )

@@ -114,6 +114,17 @@ def test_cuts_equal_an_independent_linear_programme(m, seed):
     assert rise.twist_ratio <= 1.0 + 1e-9
 
 
+def test_the_cut_scales_with_one_over_the_gust():
+    """The bounds are delta_max / U: a cut r holds up to full_cut_gust / r (checked by
+    recomputing at other design gusts)."""
+    gains = _gains([6e4, 4e4], [-0.01, -0.05])
+    cut = surface_authority(gains, 80.0, _limits(2), design_gust_m_s=17.07).twist_neutral
+    for u in (2.0, 5.0, 17.07, 40.0):
+        again = surface_authority(gains, 80.0, _limits(2), design_gust_m_s=u).twist_neutral
+        assert again.reduction == pytest.approx(min(1.0, cut.full_cut_gust_m_s / u), rel=1e-12)
+    assert cut.gust_for_cut_m_s(cut.reduction) == pytest.approx(17.07, rel=1e-12)
+
+
 def test_one_surface_is_the_old_analysis_bit_for_bit(toy):
     sys = toy(80.0)
     old = quasi_static_authority(sys, 80.0)
@@ -245,3 +256,20 @@ def test_two_surface_preset_answer_is_the_superposition_of_the_single_surface_wi
     )
     assert alone.single("aileron") == quasi_static_authority(aileron.system, 60.0)
     assert alone.twist_neutral.reduction == 0.0
+
+
+def test_a_design_on_several_surfaces_must_name_the_one_it_flies():
+    # the feasibility check (seconds, before the open-loop search) reads the case's
+    # surfaces, not the [aileron] section alone: one named surface passes, none is refused
+    from aeroservo.config import load_case
+    from aeroservo.design.spec import parse_spec
+    from aeroservo.workflows.envelope import WingEstimate, check_feasible
+
+    case = load_case("luton1991-two-surface")
+    est = WingEstimate(85.0, 19.0, None, None)
+    check_feasible(case, parse_spec({"structure": "velocity", "control_surface": "flap"}), est)
+    with pytest.raises(
+        CaseError, match=r"^feasibility: control_surface = None: .*'flap', 'aileron'"
+    ):
+        check_feasible(case, parse_spec({"structure": "velocity"}), est)
+    check_feasible(load_case("luton1991"), parse_spec({"structure": "velocity"}), est)
