@@ -286,19 +286,28 @@ def _twist_row(g, auth):
 
 
 def _surfaces_row(g, several):
+    """The twist-neutral cut within the limits in the gust case's own field: a 1-cos gust's
+    peak and gradient; turbulence's 3-sigma peak, moving at its von Kármán corner ``V / L``
+    (the gradient ``pi L / 2`` gives that rate); the design-gust line in the note."""
+    import dataclasses
+
     from aeroservo.report import requirement
 
-    cut = several.twist_neutral
+    if g.kind == "von_karman":
+        peak, gradient, field = 3.0 * g.intensity_m_s, math.pi * g.length_m / 2.0, "3-sigma"
+    else:
+        peak, gradient, field = g.intensity_m_s, g.length_m, "peak"
+    here = dataclasses.replace(several, design_gust_m_s=peak, gust_gradient_m=gradient)
     return requirement(
         f"quasi-static authority of {' + '.join(several.surfaces)}: root-bending-moment cut "
         "with the tip twist unchanged",
-        achieved=cut.reduction,
+        achieved=here.twist_neutral.reduction,
         required=g.min_rbm_rms_reduction,
         unit="1",
         sense=">=",
         where=(
-            f"static gains at {g.speed_m_s:g} m/s, limits at the design gust "
-            f"{several.design_gust_m_s:.4g} m/s (H {several.gust_gradient_m:g} m; any law)"
+            f"static gains at {g.speed_m_s:g} m/s, the limits at the gust's {field} "
+            f"{peak:.3g} m/s (any law)"
         ),
         note=several.describe(),
     )
