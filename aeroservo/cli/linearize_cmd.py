@@ -80,6 +80,8 @@ def linearize_summary(
             for m in modes
         ],
     }
+    if len(case.surfaces) > 1:  # what the surfaces can do together, before any design
+        summary["surface_authority"] = _surface_authority(case, model, speed_m_s)
     system = model.system
     if order is not None:
         from aeroservo.lti.reduction import balanced_truncation
@@ -111,6 +113,16 @@ def linearize_summary(
         summary["out"] = str(out)
     notify(progress, "linearize", n_stages, n_stages)
     return summary
+
+
+def _surface_authority(case, model, speed_m_s: float) -> dict:
+    """The several-surface quasi-static authority (design.authority) for --json and the text."""
+    from aeroservo.aero.gusts import design_gust_velocity_m_s
+    from aeroservo.design.authority import QUASI_STATIC_GRADIENT_M, case_authority
+
+    gust = design_gust_velocity_m_s(QUASI_STATIC_GRADIENT_M, case.flight.air_density_kg_m3)
+    (auth,) = case_authority(case, [model], [speed_m_s], design_gust_m_s=gust)
+    return {**auth.to_json(), "describe": auth.describe()}
 
 
 def _time_step_json(case, speed_m_s: float, dt_s: float) -> dict:
@@ -150,6 +162,8 @@ def _show(summary: dict) -> None:
     typer.echo(f"time step: {summary['time_step']['reason']}")
     for m in summary["eigenvalues"]:
         typer.echo(f"  {m['frequency_rad_s']:9.3f} rad/s  damping ratio {m['damping_ratio']:+.5f}")
+    if "surface_authority" in summary:
+        typer.echo(summary["surface_authority"]["describe"])
     if "reduced" in summary:
         r = summary["reduced"]
         typer.echo(f"reduced to {r['order']} states, H-inf error bound {r['error_bound']:.3e}")

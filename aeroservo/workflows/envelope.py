@@ -248,16 +248,10 @@ def check_feasible(case, spec, estimate: WingEstimate, *, flutter_m_s=None) -> N
     is above the divergence-bounded limit 37.8 m/s (0.95 x divergence 39.8 m/s;
     speeds.max_divergence_ratio): lower it below 37.8 m/s
     """
-    if not case.surfaces:
-        raise CaseError("feasibility: aileron.enabled = false: a design needs the aileron")
-    chosen = getattr(spec, "control_surface", None)
-    if len(case.surfaces) > 1 and chosen not in case.surface_names:
-        raise CaseError(
-            f"feasibility: control_surface = {chosen!r}: the design stages are single-input; "
-            f"allowed: one of the case's surfaces {list(case.surface_names)}"
-        )
     aileron = case.aileron
-    if aileron.enabled and not aileron.span_end_frac > aileron.span_start_frac:
+    if not aileron.enabled:
+        raise CaseError("feasibility: aileron.enabled = false: a design needs the aileron")
+    if not aileron.span_end_frac > aileron.span_start_frac:
         raise CaseError(
             f"feasibility: aileron.span_start_frac = {aileron.span_start_frac}, span_end_frac "
             f"= {aileron.span_end_frac}: the aileron has no span (need end > start)"

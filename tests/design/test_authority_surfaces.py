@@ -209,7 +209,6 @@ FLAP_ONLY = "control_surfaces=[{name='flap', span_start_frac=0.25, span_end_frac
 POINT = {"speed_m_s": 60.0, "alpha_rad": math.radians(3.0)}
 
 
-@pytest.mark.slow
 def test_two_surface_preset_answer_is_the_superposition_of_the_single_surface_wings(
     surface_overrides,
 ):
@@ -257,19 +256,3 @@ def test_two_surface_preset_answer_is_the_superposition_of_the_single_surface_wi
     assert alone.single("aileron") == quasi_static_authority(aileron.system, 60.0)
     assert alone.twist_neutral.reduction == 0.0
 
-
-def test_a_design_on_several_surfaces_must_name_the_one_it_flies():
-    # the feasibility check (seconds, before the open-loop search) reads the case's
-    # surfaces, not the [aileron] section alone: one named surface passes, none is refused
-    from aeroservo.config import load_case
-    from aeroservo.design.spec import parse_spec
-    from aeroservo.workflows.envelope import WingEstimate, check_feasible
-
-    case = load_case("luton1991-two-surface")
-    est = WingEstimate(85.0, 19.0, None, None)
-    check_feasible(case, parse_spec({"structure": "velocity", "control_surface": "flap"}), est)
-    with pytest.raises(
-        CaseError, match=r"^feasibility: control_surface = None: .*'flap', 'aileron'"
-    ):
-        check_feasible(case, parse_spec({"structure": "velocity"}), est)
-    check_feasible(load_case("luton1991"), parse_spec({"structure": "velocity"}), est)
