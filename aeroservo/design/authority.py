@@ -378,6 +378,11 @@ class AuthorityCut:
         }
 
 
+def _ratio(a: float, b: float) -> float:
+    """``a / b``, NaN where ``b`` is 0 or NaN (a model without the output)."""
+    return float(a) / float(b) if b != 0.0 and math.isfinite(b) else math.nan
+
+
 def _box_vertices(row: np.ndarray, lo: float, hi: float, bounds: np.ndarray) -> np.ndarray:
     """Every vertex of the polytope ``{d : lo <= row . d <= hi, |d_j| <= b_j}``, (k, m).
 
@@ -530,8 +535,8 @@ class SurfaceAuthority:
         return AuthorityCut(
             reduction=r,
             deflection_per_gust_rad_per_m_s=np.asarray(d, dtype=float),
-            twist_ratio=float(abs(twist) / abs(self.twist_per_gust)),
-            lift_ratio=float(cl / self.cl_per_gust),
+            twist_ratio=_ratio(abs(twist), abs(self.twist_per_gust)),
+            lift_ratio=_ratio(cl, self.cl_per_gust),
             limited_by=limited,
             full_cut_gust_m_s=float(full),
         )
