@@ -352,7 +352,8 @@ class AuthorityCut:
         Examples
         --------
         >>> from aeroservo.design.authority import two_surface_example
-        >>> round(two_surface_example().twist_neutral.gust_for_cut_m_s(0.1), 2)  # 0.1994 x 17.07 / 0.1
+        >>> cut = two_surface_example().twist_neutral  # r 0.1994 at 17.07 m/s
+        >>> round(cut.gust_for_cut_m_s(0.1), 2)   # 0.1994 x 17.07 / 0.1
         34.03
         """
         return self.full_cut_gust_m_s / float(reduction)

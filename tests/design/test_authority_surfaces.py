@@ -255,4 +255,3 @@ def test_two_surface_preset_answer_is_the_superposition_of_the_single_surface_wi
     )
     assert alone.single("aileron") == quasi_static_authority(aileron.system, 60.0)
     assert alone.twist_neutral.reduction == 0.0
-
