@@ -233,12 +233,16 @@ class LQGPoint(_Strict):
     ``control_weight``).
     """
 
-    #: design speed: explicit [m/s], or this ratio x the open-loop flutter speed
+    #: design speed: explicit [m/s], or this ratio x the open-loop flutter speed, or "auto":
+    #: the design speed of the point's band whose open-loop model is nearest, in the nu-gap,
+    #: to the band's other models (aeroservo.workflows.lqg_points.auto_design_points)
     speed_m_s: float | None = Field(None, gt=0)
-    flutter_ratio: float | None = Field(None, gt=0)
-    #: upper edge of the band this compensator flies [m/s], or as a ratio x flutter speed
+    flutter_ratio: Annotated[float, Field(gt=0)] | Literal["auto"] | None = None
+    #: upper edge of the band this compensator flies [m/s], or as a ratio x flutter speed,
+    #: or "auto": the open-loop flutter speed, where the flutter branch's damping crosses
+    #: zero (the same as 1.0; aeroservo.workflows.lqg_points.auto_design_points)
     up_to_m_s: float | None = Field(None, gt=0)
-    up_to_flutter_ratio: float | None = Field(None, gt=0)
+    up_to_flutter_ratio: Annotated[float, Field(gt=0)] | Literal["auto"] | None = None
     input_noise_rms: float | None = Field(None, ge=0)
     control_weight: float | None = Field(None, gt=0)
     max_tip_twist_deg: float | None = Field(None, gt=0)
@@ -369,6 +373,19 @@ class LQGPoint(_Strict):
             raise ValueError("give up_to_m_s or up_to_flutter_ratio, not both")
         return self
 
+    @property
+    def auto_speed(self) -> bool:
+        """Whether the design speed is chosen from the open-loop models (``flutter_ratio =
+        "auto"``; :func:`aeroservo.workflows.lqg_points.auto_design_points`).
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import LQGPoint
+        >>> LQGPoint(flutter_ratio="auto").auto_speed, LQGPoint(flutter_ratio=0.8).auto_speed
+        (True, False)
+        """
+        return self.flutter_ratio == "auto"
+
     def design_speed(self, flutter_m_s: float) -> float:
         """The point's design speed [m/s] (ratios rounded to 0.1 m/s).
 
@@ -380,6 +397,11 @@ class LQGPoint(_Strict):
         """
         if self.speed_m_s is not None:
             return float(self.speed_m_s)
+        if self.auto_speed:
+            raise CaseError(
+                "lqg_points: flutter_ratio = 'auto' has no speed until the open-loop models "
+                "choose it (aeroservo.workflows.lqg_points.auto_design_points)"
+            )
         return round(self.flutter_ratio * flutter_m_s, 1)
 
     def band_edge(self, flutter_m_s: float) -> float | None:
@@ -392,9 +414,13 @@ class LQGPoint(_Strict):
         92.4
         >>> LQGPoint(flutter_ratio=1.28).band_edge(92.37) is None
         True
+        >>> LQGPoint(flutter_ratio="auto", up_to_flutter_ratio="auto").band_edge(92.37)
+        92.4
         """
         if self.up_to_m_s is not None:
             return float(self.up_to_m_s)
+        if self.up_to_flutter_ratio == "auto":
+            return round(flutter_m_s, 1)
         if self.up_to_flutter_ratio is not None:
             return round(self.up_to_flutter_ratio * flutter_m_s, 1)
         return None

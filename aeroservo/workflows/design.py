@@ -29,7 +29,7 @@ from aeroservo.design.authority import design_verdict, explain_shortfalls, quasi
 from aeroservo.design.spec import DesignSpec, load_spec
 from aeroservo.errors import AeroservoError, CaseError
 from aeroservo.workflows.envelope import check_feasible, cut_speeds, speed_limit, wing_estimate
-from aeroservo.workflows.lqg_points import check_modal_modes, natural_gains
+from aeroservo.workflows.lqg_points import check_modal_modes, natural_gains, resolve_auto_points
 from aeroservo.workflows.stages import (
     certify_law,
     closed_loop_flutter,
@@ -491,6 +491,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     run.stage = "reduction"
     reductions = reduce_design_plants(spec, plants, progress=progress)
     run.stage = "synthesis"
+    spec, auto_points = resolve_auto_points(case, spec, plants, open_loop)
     spec, relative = resolve_relative_synthesis(
         case, spec, open_loop.frequency_rad_s, _load_point(plants, open_loop.speed_m_s)
     )
@@ -553,7 +554,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         closed_loop_sweep=closed.sweep,
         linear_models=plants.linear_models,
         controller_reductions=list(synthesis.controller_reductions),
-        notes=(*envelope_notes, *relative, *synthesis.notes),
+        notes=(*envelope_notes, *auto_points, *relative, *synthesis.notes),
         estimate=envelope.estimate,
         speed_limit_m_s=envelope.limit_m_s,
         verification_speeds_m_s=tuple(verify_speeds),

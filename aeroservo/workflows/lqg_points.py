@@ -62,15 +62,21 @@ __all__ = [
     "ModalChoice",
     "OpenLoopModes",
     "WingLoad",
+    "auto_design_points",
     "auto_modal_choice",
+    "band_centre",
     "check_modal_modes",
     "dominant_modes",
+    "graph_distance",
     "lqg_law",
     "modal_weighting",
     "natural_gains",
+    "nu_gap",
+    "nu_gap_grid",
     "open_loop_modes",
     "point_modal_terms",
     "point_plant_kwargs",
+    "resolve_auto_points",
     "resolve_wing_relative",
     "sensor_scales",
     "wing_energy_scale_J",
@@ -963,6 +969,22 @@ def _point_law(case, spec, point, speed_m_s, model, plant_kwargs, notes, modes, 
     return law, lqg, red, cred
 
 
+def _auto_in_law(case, spec, speeds, models, plant_kwargs, flutter_m_s, flutter_rad_s):
+    """:func:`auto_design_points` for a spec that reaches :func:`lqg_law` unresolved, on
+    design plants built from ``models`` (the design workflow resolves before, on its own)."""
+    if not _needs_auto_points(spec):
+        return spec, []
+    sensor_plants = []
+    for v, model in zip(speeds, models, strict=True):
+        kw = {**plant_kwargs, "speed_m_s": float(v)}
+        A, Bu, _, Cy, Dyu, *_ = design_plant(model.system, spec.sensors, **kw).matrices()
+        sensor_plants.append((A, Bu, Cy, Dyu, float(model.dt_s)))
+    limit_rad = plant_kwargs["max_deflection_rad"]
+    return auto_design_points(
+        case, spec, speeds, models, sensor_plants, flutter_m_s, flutter_rad_s, limit_rad
+    )
+
+
 def _needs_modes(points) -> bool:
     names = ("weighted_modes", "modal_energy_J", "noise_modes", "modal_noise_energy_J")
     return any(p is not None and any(p.is_auto(n) for n in names) for p in points)
@@ -1026,6 +1048,9 @@ def lqg_law(
     tests/design/test_lqg.py.)
     """
     say = progress or (lambda stage, done, total: None)
+    spec, auto_notes = _auto_in_law(
+        case, spec, speeds, models, plant_kwargs, flutter_m_s, flutter_frequency_rad_s
+    )
     points = spec.design_points()
     laws, results, reds, edges, creds = [], [], [], [], []
     modes = None
@@ -1035,6 +1060,7 @@ def lqg_law(
         modal = build_modal_model(case)
         modes = open_loop_modes(modal, speeds, models, flutter_frequency_rad_s)
     spec, notes = resolve_wing_relative(case, spec, speeds, models, flutter_m_s, modes)
+    notes = [*auto_notes, *notes]
     points = spec.design_points()
     say("synthesis", 0, len(points))
     for point, band in zip(points, _bands(points, flutter_m_s), strict=True):
@@ -1059,3 +1085,375 @@ def lqg_law(
                 f"{designed[k]:g} m/s and at or below the next point's {designed[k + 1]:g} m/s"
             )
     return SpeedBands(tuple(laws), tuple(edges)), results, reds, creds, notes
+
+
+def graph_distance(response_1, response_2):
+    """Pointwise chordal distance of two single-input frequency responses, and the
+    winding function of the nu-gap.
+
+    The graph of a single-input response ``g`` (``p`` outputs) at one frequency is the line
+    spanned by ``[g; 1]`` in ``C^(p+1)``; the distance is the sine of the angle between the
+    two lines, ``sqrt(1 - |1 + g2^H g1|^2 / ((1 + |g1|^2)(1 + |g2|^2)))`` (for one output
+    ``|g1 - g2| / sqrt((1 + |g1|^2)(1 + |g2|^2))``, Vinnicombe's chordal distance).
+
+    Parameters
+    ----------
+    response_1, response_2 : array_like, shape (n_omega, p), complex
+
+    Returns
+    -------
+    distance : ndarray, shape (n_omega,)
+        In [0, 1].
+    winding : ndarray, shape (n_omega,), complex
+        ``1 + g2^H g1`` (``det(I + G2~ G1)`` for one input).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import graph_distance
+    >>> d, f = graph_distance([[np.tan(0.9)]], [[np.tan(0.2)]])   # two static gains
+    >>> round(float(d[0]), 9), round(float(np.sin(0.7)), 9)   # sin of the angle between
+    (0.644217687, 0.644217687)
+    """
+    g1 = np.atleast_2d(np.asarray(response_1, dtype=complex))
+    g2 = np.atleast_2d(np.asarray(response_2, dtype=complex))
+    inner = 1.0 + np.sum(np.conj(g2) * g1, axis=1)
+    norms = (1.0 + np.sum(np.abs(g1) ** 2, axis=1)) * (1.0 + np.sum(np.abs(g2) ** 2, axis=1))
+    return np.sqrt(np.clip(1.0 - np.abs(inner) ** 2 / norms, 0.0, 1.0)), inner
+
+
+def nu_gap(response_1, response_2, unstable_1: int, unstable_2: int) -> float:
+    """Vinnicombe's nu-gap of two single-input discrete systems from their responses on a
+    frequency grid from 0 to the Nyquist frequency.
+
+    ``delta_nu = max_omega`` :func:`graph_distance` when ``det(I + G2~ G1)`` does not vanish
+    on the unit circle and ``wno det(I + G2~ G1) + eta(G1) - eta(G2) = 0`` (``eta``: poles
+    outside the unit circle; ``wno``: Vinnicombe's winding number, the clockwise turns of
+    ``1 + g2^H g1`` about 0 as ``omega`` goes once round the circle, twice the turns from 0 to
+    Nyquist of a real system's conjugate-symmetric response); else 1.
+
+    Parameters
+    ----------
+    response_1, response_2 : array_like, shape (n_omega, p), complex
+        On an ascending grid starting at 0 and ending at the Nyquist frequency (or, for two
+        sample times, the lower one: the grid is then taken to resolve both), fine enough
+        that ``1 + g2^H g1`` turns less than ``pi`` between neighbours.
+    unstable_1, unstable_2 : int
+        The systems' poles outside the unit circle.
+
+    Returns
+    -------
+    float
+        In [0, 1].
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import nu_gap
+    >>> g = np.full((3, 1), 2.0 + 0j)
+    >>> nu_gap(g, g, 0, 0), nu_gap(g, g, 0, 1)   # equal; one unstable pole apart
+    (0.0, 1.0)
+    """
+    distance, winding = graph_distance(response_1, response_2)
+    if np.min(np.abs(winding)) < 1e-12:
+        return 1.0
+    turns = np.unwrap(np.angle(winding))
+    wno = -round(float(turns[-1] - turns[0]) / math.pi)
+    if wno + int(unstable_1) - int(unstable_2) != 0:
+        return 1.0
+    return float(np.max(distance))
+
+
+def nu_gap_grid(pole_frequencies_rad_s, nyquist_rad_s: float, *, n_log: int = 1200):
+    """The frequency grid the nu-gaps are taken on [rad/s]: 0, a logarithmic grid of
+    ``n_log`` points from ``1e-4`` x Nyquist to Nyquist, and around each given pole
+    frequency ``omega_p`` (with its damping ratio ``zeta_p``) the points
+    ``omega_p (1 + k max(zeta_p, 1e-3))``, ``k`` in -3..3 by halves: a resonance's peak
+    is sampled within its half-power width.
+
+    Parameters
+    ----------
+    pole_frequencies_rad_s : iterable of (float, float)
+        ``(natural frequency [rad/s], damping ratio)`` of the models' poles.
+    nyquist_rad_s : float
+    n_log : int, optional
+
+    Returns
+    -------
+    ndarray
+        Ascending, from 0 to ``nyquist_rad_s``.
+
+    Examples
+    --------
+    >>> from aeroservo.workflows.lqg_points import nu_gap_grid
+    >>> grid = nu_gap_grid([(20.0, 0.01)], 400.0, n_log=10)
+    >>> float(grid[0]), float(grid[-1]), 20.0 in grid
+    (0.0, 400.0, True)
+    """
+    nyquist = float(nyquist_rad_s)
+    points = [np.zeros(1), np.geomspace(1e-4 * nyquist, nyquist, n_log)]
+    k = np.arange(-3.0, 3.01, 0.5)
+    for omega, zeta in pole_frequencies_rad_s:
+        if math.isfinite(omega) and omega > 0:
+            points.append(omega * (1.0 + k * max(abs(float(zeta)), 1e-3)))
+    grid = np.unique(np.concatenate(points))
+    return grid[(grid >= 0.0) & (grid <= nyquist)]
+
+
+def band_centre(nu_gaps, speeds_m_s, band_m_s) -> int:
+    """The model that represents its band best: of the models whose speed lies in
+    ``band_m_s = [low, high)``, the one whose largest nu-gap to the band's others is least.
+
+    A compensator of generalised stability margin ``b`` designed on a plant stabilises every
+    plant within nu-gap ``b`` of it (Vinnicombe), so the band's centre in the nu-gap is the
+    design model that leaves the band's farthest plant the most margin. A tie (a band of one
+    or two models: each as central) goes to the model nearest the band's dynamic-pressure
+    centre ``sqrt((V_lo^2 + V_hi^2) / 2)``, ``V_lo`` its lowest model's speed, ``V_hi`` its
+    upper edge (the last band: its highest model's speed): the aerodynamic stiffness and
+    damping scale with the dynamic pressure.
+
+    Parameters
+    ----------
+    nu_gaps : array_like, shape (n, n)
+        Pairwise nu-gaps of the models (:func:`nu_gap`).
+    speeds_m_s : array_like, shape (n,)
+    band_m_s : (float, float)
+
+    Returns
+    -------
+    int
+        Index into ``speeds_m_s``.
+
+    Raises
+    ------
+    CaseError
+        No model in the band.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.workflows.lqg_points import band_centre
+    >>> theta = np.array([0.1, 0.35, 0.6, 0.9])      # static gains tan(theta): the nu-gap
+    >>> gaps = np.abs(np.sin(theta[:, None] - theta[None, :]))   # is |sin(dtheta)|
+    >>> band_centre(gaps, [60.0, 70.0, 80.0, 90.0], (0.0, np.inf))
+    2
+    """
+    speeds = np.asarray(speeds_m_s, dtype=float)
+    low, high = band_m_s
+    inside = np.flatnonzero((speeds >= low) & (speeds < high))
+    if inside.size == 0:
+        raise CaseError(
+            f"lqg_points: no design speed in the band [{low:.1f}, {high:.1f}) m/s to choose an "
+            "'auto' design speed from: widen speeds (min_flutter_ratio / max_flutter_ratio, "
+            "count) or give the point's flutter_ratio"
+        )
+    gaps = np.asarray(nu_gaps, dtype=float)[np.ix_(inside, inside)]
+    worst = np.max(gaps, axis=1)
+    tied = inside[worst <= np.min(worst) + 1e-9]
+    v_lo = float(speeds[inside].min())
+    v_hi = float(high) if math.isfinite(high) else float(speeds[inside].max())
+    centre = math.sqrt(0.5 * (v_lo**2 + v_hi**2))
+    return int(tied[np.argmin(np.abs(speeds[tied] - centre))])
+
+
+def _needs_auto_points(spec) -> bool:
+    points = spec.lqg_points or []
+    return any(p.auto_speed or p.up_to_flutter_ratio == "auto" for p in points)
+
+
+def _unstable_count(model) -> int:
+    """Poles outside the unit circle of a wing model: its aeroelastic poles (``eigen``,
+    upper half-plane or real; the wake, actuator and delay states decay by construction)."""
+    z = np.asarray(model.eigen()[0], dtype=complex)
+    outside = np.abs(z) > 1.0
+    return int(np.sum(np.where(np.abs(z.imag) > 1e-12, 2, 1)[outside]))
+
+
+def _scaled_responses(sensor_plants, omega, input_scale, output_scales):
+    """Each plant's command-to-sensors response on ``omega``, shape (n_omega, p), in units of
+    the sensors' scales per ``input_scale`` of command."""
+    from aeroservo.lti.frequency import plant_response
+
+    out = []
+    for A, B, C, D, dt_s in sensor_plants:
+        g = plant_response(A, B, C, D, dt_s)(omega)[:, :, 0]
+        out.append(g * (input_scale / np.asarray(output_scales, dtype=float)))
+    return out
+
+
+def _output_scales(modal, modes, spec, q_static):
+    """The sensors' natural scales (:func:`sensor_scales`), else the stated sensor noise."""
+    theta_rad = math.radians(spec.objective.max_tip_twist_deg)
+    try:
+        return sensor_scales(modal, modes, spec.sensors, q_static, theta_rad), "natural scales"
+    except CaseError:
+        if spec.sensor_noise_rms is None:
+            raise
+        return list(spec.sensor_noise_rms), "sensor noise rms"
+
+
+def auto_design_points(
+    case, spec, speeds, models, sensor_plants, flutter_m_s, flutter_rad_s, max_deflection_rad
+):
+    """The spec with its LQG points' ``"auto"`` speeds chosen from the open-loop models.
+
+    - **Band edge** (``up_to_flutter_ratio = "auto"``): the open-loop flutter speed, where
+      the flutter branch's damping crosses zero and the compensator's task changes: below
+      it the open-loop wing is stable and the loop alleviates loads (the gust band's
+      Dryden gust and moment weight), from it up the loop must hold the fluttering pair.
+      (The other candidate, where the branch's damping crosses the flutter-branch
+      requirement, lies below it: the gust band's law then would fly fewer speeds, while on
+      luton1991 it meets the requirement up to the flutter speed itself: docs/design.md.)
+    - **Design speed** (``flutter_ratio = "auto"``): of the spec's design speeds in the
+      point's band, the one whose model is the band's centre in the nu-gap
+      (:func:`band_centre`). The nu-gap is taken on the design plants' command-to-sensors
+      channel (actuator and sensor delays included), the command in units of the aileron's
+      deflection limit and each sensor in its natural scale (:func:`sensor_scales` at the
+      lowest design speed's trim; the stated ``sensor_noise_rms`` for a sensor without one),
+      so that the responses are of order one on any wing, on the grid of
+      :func:`nu_gap_grid` up to the lowest Nyquist frequency of the band's models.
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : LQGSpec
+    speeds : array_like, shape (n_speeds,)
+        The design speeds [m/s].
+    models : list of LinearModel
+        The open-loop models there (``eigen``, ``operating_point``).
+    sensor_plants : list of tuple
+        ``(A, B, C, D, dt_s)`` of each design plant's command-to-sensors channel.
+    flutter_m_s : float
+        The open-loop flutter speed [m/s].
+    flutter_rad_s : float or None
+        The open-loop flutter frequency [rad/s] (names the flutter mode, as in
+        :func:`open_loop_modes`).
+    max_deflection_rad : float
+        The aileron's deflection limit [rad] (the command's scale).
+
+    Returns
+    -------
+    spec : LQGSpec
+        Every ``"auto"`` speed replaced by its value (``speed_m_s``, ``up_to_m_s``).
+    notes : list of str
+        What each resolved to, and from which nu-gaps.
+
+    Examples
+    --------
+    >>> spec, notes = auto_design_points(  # doctest: +SKIP
+    ...     case, spec, speeds, models, sensor_plants, 81.2, 19.2, math.radians(15.0))
+
+    (On a synthetic family of known nu-gaps and on the luton1991 models:
+    tests/workflows/test_lqg_points_auto.py.)
+    """
+    if not _needs_auto_points(spec):
+        return spec, []
+    v_f = float(flutter_m_s)
+    speeds = np.asarray(speeds, dtype=float)
+    points = list(spec.lqg_points)
+    edges = [p.band_edge(v_f) for p in points]
+    notes, update = [], [{} for _ in points]
+    for k, p in enumerate(points):
+        if p.up_to_flutter_ratio == "auto":
+            update[k].update(up_to_m_s=edges[k], up_to_flutter_ratio=None)
+            notes.append(
+                f"LQG band edge {k} 'auto': {edges[k]:.1f} m/s, the open-loop flutter speed "
+                "(below it load alleviation, from it up flutter suppression)"
+            )
+    lows = [0.0, *edges[:-1]]
+    highs = [*edges[:-1], math.inf]
+    auto = [k for k, p in enumerate(points) if p.auto_speed]
+    if auto:
+        need = sorted(
+            {
+                int(i)
+                for k in auto
+                for i in np.flatnonzero((speeds >= lows[k]) & (speeds < highs[k]))
+            }
+        )
+        gaps, scaled_by = _nu_gaps(
+            case, spec, speeds, models, sensor_plants, need, flutter_rad_s, max_deflection_rad
+        )
+        for k in auto:
+            i = band_centre(gaps, speeds, (lows[k], highs[k]))
+            update[k].update(speed_m_s=float(speeds[i]), flutter_ratio=None)
+            inside = [j for j in need if lows[k] <= speeds[j] < highs[k]]
+            said = ", ".join(f"{speeds[j]:.1f} m/s {np.max(gaps[j, inside]):.3f}" for j in inside)
+            notes.append(
+                f"LQG design point {k} 'auto': {speeds[i]:.1f} m/s ({speeds[i] / v_f:.3f} x "
+                f"V_f), the nu-gap centre of its band [{lows[k]:.1f}, {highs[k]:.1f}) m/s "
+                f"(largest nu-gap to the band's models, sensors in {scaled_by}: {said})"
+            )
+    resolved = [p.model_copy(update=u) if u else p for p, u in zip(points, update, strict=True)]
+    return spec.model_copy(update={"lqg_points": resolved}), notes
+
+
+def _nu_gaps(case, spec, speeds, models, sensor_plants, need, flutter_rad_s, limit_rad):
+    """The pairwise nu-gaps of the models ``need`` (indices; 1 elsewhere) and what the
+    sensors were scaled by (:func:`auto_design_points`)."""
+    from aeroservo.structure.modal import build_modal_model
+
+    modal = build_modal_model(case)
+    modes = open_loop_modes(modal, speeds, models, flutter_rad_s)
+    first = int(np.argmin(speeds))
+    scales, scaled_by = _output_scales(
+        modal, modes, spec, models[first].operating_point["q_static"]
+    )
+    poles = []
+    for i in need:
+        s = np.log(np.asarray(models[i].eigen()[0], dtype=complex)) / models[i].dt_s
+        poles.extend(zip(np.abs(s), damping_ratio(s), strict=True))
+    nyquist = min(math.pi / sensor_plants[i][4] for i in need) if need else math.pi
+    omega = nu_gap_grid(poles, nyquist)
+    chosen = [sensor_plants[i] for i in need]
+    responses = dict(zip(need, _scaled_responses(chosen, omega, limit_rad, scales), strict=True))
+    unstable = {i: _unstable_count(models[i]) for i in need}
+    gaps = np.ones((speeds.size, speeds.size))
+    for i in need:
+        for j in need:
+            pair = (responses[i], responses[j], unstable[i], unstable[j])
+            gaps[i, j] = 0.0 if i == j else nu_gap(*pair)
+    return gaps, scaled_by
+
+
+def resolve_auto_points(case, spec, plants, open_loop):
+    """:func:`auto_design_points` on the design workflow's stages (a no-op unless an LQG
+    spec has an ``"auto"`` speed).
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : DesignSpec
+    plants : DesignPlants
+        The models and full-order design plants at the design speeds.
+    open_loop : OpenLoopFlutter
+
+    Returns
+    -------
+    spec : DesignSpec
+    notes : list of str
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import load_spec
+    >>> from aeroservo.workflows.lqg_points import resolve_auto_points
+    >>> spec = load_spec("velocity-multipoint")
+    >>> resolve_auto_points(None, spec, None, None) == (spec, [])   # nothing to resolve
+    True
+    """
+    if not isinstance(spec, LQGSpec) or not _needs_auto_points(spec):
+        return spec, []
+    sensor_plants = []
+    for plant in plants.plants:
+        A, Bu, _, Cy, Dyu, *_ = plant.matrices()
+        sensor_plants.append((A, Bu, Cy, Dyu, plant.dt_s))
+    return auto_design_points(
+        case,
+        spec,
+        plants.speeds_m_s,
+        plants.models,
+        sensor_plants,
+        open_loop.speed_m_s,
+        open_loop.frequency_rad_s,
+        plants.options.max_deflection_rad,
+    )

@@ -314,7 +314,7 @@ def design_speeds(
     added = []
     points = spec.design_points() if isinstance(spec, LQGSpec) else []
     for point in points:
-        if point is None:
+        if point is None or point.auto_speed:  # "auto": one of these speeds, chosen later
             continue
         explicit = point.design_speed(flutter_m_s)
         if limit_m_s is not None and explicit > limit_m_s:

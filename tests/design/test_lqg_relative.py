@@ -55,6 +55,11 @@ GOLAND_COARSE = (
 def _resolved(case, flutter_m_s, flutter_rad_s, guess_rad):
     """The preset resolved on ``case`` from the chain's own linear models at its two points."""
     spec = load_spec("lqg-accelerometers")
+    # at the points the hand values were set at (0.8 and 1.28 x V_f, the edge 1.0 x; the
+    # preset's are "auto", chosen from the models: tests/workflows/test_lqg_points_auto.py)
+    hand = [{"flutter_ratio": 0.8, "up_to_flutter_ratio": 1.0}, {"flutter_ratio": 1.28}]
+    points = [p.model_copy(update=u) for p, u in zip(spec.lqg_points, hand, strict=True)]
+    spec = spec.model_copy(update={"lqg_points": points})
     speeds = np.array([p.design_speed(flutter_m_s) for p in spec.lqg_points])
     models = [_linear_model(case, spec, v, guess_rad) for v in speeds]
     modes = open_loop_modes(build_modal_model(case), speeds, models, flutter_rad_s)

@@ -207,9 +207,10 @@ def test_lqg_design_flies_the_discrete_lqg_compensator_at_its_speed(coarse_case,
 
 
 def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_loop):
-    """The preset's two points: below the band edge (1.0 x V_f) the law is the gust LQG
-    designed at 0.8 x V_f (Dryden gust, moment weight, its own reduction tolerance), from
-    the edge up the flutter LQG designed at 1.28 x V_f."""
+    """The preset's two points: below the band edge ("auto": the open-loop flutter speed)
+    the law is the gust LQG (Dryden gust, moment weight, its own reduction tolerance), from
+    the edge up the flutter LQG, each designed at the design speed of its band the rule
+    chose ("auto", resolved in the design record: tests/workflows/test_lqg_points_auto.py)."""
     from aeroservo.controllers import SpeedBands
 
     spec = load_spec("lqg-accelerometers")
@@ -224,10 +225,13 @@ def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_lo
     v_f = result.open_loop_flutter_speed_m_s
     assert isinstance(result.law, SpeedBands)
     assert result.law.edges_m_s == pytest.approx((round(1.0 * v_f, 1),))
-    low, high = spec.lqg_points
+    low, high = result.spec.lqg_points  # the record's: "auto" resolved to speeds
     red_low, red_high = result.reductions
-    assert red_low.plant.speed_m_s == pytest.approx(round(0.8 * v_f, 1), abs=0.02 * v_f)
-    assert red_high.plant.speed_m_s == pytest.approx(round(1.28 * v_f, 1), abs=0.03 * v_f)
+    assert low.up_to_m_s == round(v_f, 1) and high.up_to_m_s is None
+    assert red_low.plant.speed_m_s == low.speed_m_s < v_f <= high.speed_m_s
+    assert red_high.plant.speed_m_s == high.speed_m_s
+    assert {low.speed_m_s, high.speed_m_s} <= set(result.design_speeds_m_s.tolist())
+    assert sum("'auto'" in n for n in result.notes) == 3
     assert red_low.plant.gust_filter == {"kind": "dryden", "length_m": 100.0, "rms_m_s": 1.0}
     assert red_high.plant.gust_filter is None
     assert "root_bending_moment_N_m" in red_low.plant.performance
