@@ -3,6 +3,12 @@ reduced plant (the point's weights, gust filter and modal weighting), carried to
 time; two or more points fly as :class:`~aeroservo.controllers.SpeedBands`
 (docs/design.md, "Speed-banded LQG").
 
+**Operating points chosen from the open-loop model** (:func:`auto_design_points`; a point's
+``flutter_ratio`` / ``up_to_flutter_ratio`` = ``"auto"``): the band edge at the open-loop
+flutter speed; each band's design speed the one of the spec's design speeds in the band whose
+design plant is the band's centre in Vinnicombe's nu-gap (:func:`nu_gap`,
+:func:`band_centre`): the least largest nu-gap to the band's other plants.
+
 **Modal weighting chosen from the open-loop model** (a point's ``weighted_modes``,
 ``modal_energy_J``, ``noise_modes``, ``modal_noise_energy_J`` = ``"auto"``, the default;
 explicit values override field by field):
@@ -59,6 +65,7 @@ from aeroservo.errors import CaseError
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
+    "NU_GAP_TIE",
     "ModalChoice",
     "OpenLoopModes",
     "WingLoad",
@@ -1200,17 +1207,26 @@ def nu_gap_grid(pole_frequencies_rad_s, nyquist_rad_s: float, *, n_log: int = 12
     return grid[(grid >= 0.0) & (grid <= nyquist)]
 
 
+#: Largest nu-gaps closer than this are a tie in :func:`band_centre`: a compensator's
+#: guaranteed margin over the band's farthest plant changes by less (the LQG's certified
+#: margins, on the full-order loops, decide whether it holds; the nu-gap only picks the
+#: model to design on).
+NU_GAP_TIE = 0.01
+
+
 def band_centre(nu_gaps, speeds_m_s, band_m_s) -> int:
     """The model that represents its band best: of the models whose speed lies in
     ``band_m_s = [low, high)``, the one whose largest nu-gap to the band's others is least.
 
     A compensator of generalised stability margin ``b`` designed on a plant stabilises every
     plant within nu-gap ``b`` of it (Vinnicombe), so the band's centre in the nu-gap is the
-    design model that leaves the band's farthest plant the most margin. A tie (a band of one
-    or two models: each as central) goes to the model nearest the band's dynamic-pressure
-    centre ``sqrt((V_lo^2 + V_hi^2) / 2)``, ``V_lo`` its lowest model's speed, ``V_hi`` its
-    upper edge (the last band: its highest model's speed): the aerodynamic stiffness and
-    damping scale with the dynamic pressure.
+    design model that leaves the band's farthest plant the most margin. A tie (largest
+    nu-gaps within :data:`NU_GAP_TIE` of the least; a band of one or two models, where each
+    is as central; or a band whose lightly damped plants are all about 1 apart, as above
+    flutter they can be) goes to the model nearest the band's dynamic-pressure centre
+    ``sqrt((V_lo^2 + V_hi^2) / 2)``, ``V_lo`` its lowest model's speed, ``V_hi`` its upper
+    edge (the last band: its highest model's speed): the aerodynamic stiffness and damping
+    scale with the dynamic pressure.
 
     Parameters
     ----------
@@ -1249,7 +1265,7 @@ def band_centre(nu_gaps, speeds_m_s, band_m_s) -> int:
         )
     gaps = np.asarray(nu_gaps, dtype=float)[np.ix_(inside, inside)]
     worst = np.max(gaps, axis=1)
-    tied = inside[worst <= np.min(worst) + 1e-9]
+    tied = inside[worst <= np.min(worst) + NU_GAP_TIE]
     v_lo = float(speeds[inside].min())
     v_hi = float(high) if math.isfinite(high) else float(speeds[inside].max())
     centre = math.sqrt(0.5 * (v_lo**2 + v_hi**2))
@@ -1430,8 +1446,9 @@ def resolve_auto_points(case, spec, plants, open_loop):
 
     Returns
     -------
-    spec : DesignSpec
-    notes : list of str
+    (DesignSpec, list of str)
+        The spec, its ``"auto"`` speeds resolved (the spec itself when it has none), and
+        the notes of :func:`auto_design_points`.
 
     Examples
     --------

@@ -96,6 +96,15 @@ def test_band_centre_is_the_minimax_model_of_a_family_of_known_nu_gaps():
     assert speeds[band_centre(gaps, speeds, (55.0, 75.0))] == 70.0
     # the last band (no edge): V_hi its highest model, sqrt((90^2 + 100^2) / 2) = 95.1 m/s
     assert speeds[band_centre(gaps, speeds, (85.0, math.inf))] == 100.0
+    # largest nu-gaps within NU_GAP_TIE (0.01) of each other, as a band of lightly damped
+    # plants above flutter gives (all about 1 apart): 100 m/s is the minimax (0.995 against
+    # 0.999), yet the tie goes to the dynamic-pressure centre sqrt((80^2 + 100^2) / 2) = 90.6
+    near = gaps.copy()
+    near[3, 4], near[3, 5], near[4, 5] = 0.999, 0.99, 0.995
+    near[4, 3], near[5, 3], near[5, 4] = 0.999, 0.99, 0.995
+    assert speeds[band_centre(near, speeds, (75.0, math.inf))] == 90.0
+    near[3, 5] = near[5, 3] = near[4, 5] = near[5, 4] = 0.98  # now 100 m/s by 0.019
+    assert speeds[band_centre(near, speeds, (75.0, math.inf))] == 100.0
     with pytest.raises(CaseError, match="no design speed in the band") as info:
         band_centre(gaps, speeds, (200.0, 300.0))
     assert "\n" not in str(info.value)
