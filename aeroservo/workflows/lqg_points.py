@@ -1277,10 +1277,11 @@ def _needs_auto_points(spec) -> bool:
     return any(p.auto_speed or p.up_to_flutter_ratio == "auto" for p in points)
 
 
-def _unstable_count(model) -> int:
+def _unstable_count(model, z=None) -> int:
     """Poles outside the unit circle of a wing model: its aeroelastic poles (``eigen``,
-    upper half-plane or real; the wake, actuator and delay states decay by construction)."""
-    z = np.asarray(model.eigen()[0], dtype=complex)
+    upper half-plane or real; the wake, actuator and delay states decay by construction);
+    ``z``: those poles when already computed."""
+    z = np.asarray(model.eigen()[0] if z is None else z, dtype=complex)
     outside = np.abs(z) > 1.0
     return int(np.sum(np.where(np.abs(z.imag) > 1e-12, 2, 1)[outside]))
 
@@ -1415,15 +1416,16 @@ def _nu_gaps(case, spec, speeds, models, sensor_plants, need, flutter_rad_s, lim
     scales, scaled_by = _output_scales(
         modal, modes, spec, models[first].operating_point["q_static"]
     )
-    poles = []
+    poles, unstable = [], {}
     for i in need:
-        s = np.log(np.asarray(models[i].eigen()[0], dtype=complex)) / models[i].dt_s
+        z = np.asarray(models[i].eigen()[0], dtype=complex)
+        s = np.log(z) / models[i].dt_s
         poles.extend(zip(np.abs(s), damping_ratio(s), strict=True))
+        unstable[i] = _unstable_count(models[i], z)
     nyquist = min(math.pi / sensor_plants[i][4] for i in need) if need else math.pi
     omega = nu_gap_grid(poles, nyquist)
     chosen = [sensor_plants[i] for i in need]
     responses = dict(zip(need, _scaled_responses(chosen, omega, limit_rad, scales), strict=True))
-    unstable = {i: _unstable_count(models[i]) for i in need}
     gaps = np.ones((speeds.size, speeds.size))
     for i in need:
         for j in need:
