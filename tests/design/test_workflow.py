@@ -232,6 +232,11 @@ def test_speed_banded_lqg_flies_each_points_lqg_in_its_band(coarse_case, open_lo
     assert red_high.plant.speed_m_s == high.speed_m_s
     assert {low.speed_m_s, high.speed_m_s} <= set(result.design_speeds_m_s.tolist())
     assert sum("'auto'" in n for n in result.notes) == 3
+    saved = result.file_record()["spec"]["lqg_points"]  # the controller file's design record
+    assert [(p["speed_m_s"], p["flutter_ratio"], p["up_to_m_s"]) for p in saved] == [
+        (low.speed_m_s, None, low.up_to_m_s),
+        (high.speed_m_s, None, None),
+    ]
     assert red_low.plant.gust_filter == {"kind": "dryden", "length_m": 100.0, "rms_m_s": 1.0}
     assert red_high.plant.gust_filter is None
     assert "root_bending_moment_N_m" in red_low.plant.performance
