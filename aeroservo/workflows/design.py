@@ -703,23 +703,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     spec, relative = resolve_relative_synthesis(
         case, spec, open_loop.frequency_rad_s, _load_point(plants, open_loop.speed_m_s)
     )
-    synthesis = run.kept_or(
-        "synthesis",
-        lambda: synthesize_law(
-            case,
-            spec,
-            plants,
-            reductions,
-            open_loop,
-            progress=progress,
-            executor=run.executor,
-            initial_theta=run.warm.theta_for,
-            kept_starts=None if run.store is None else _KeptStarts(run.store),
-        ),
-    )
-    if run.store is not None:
-        _keep_law(run.store, case, synthesis.law)
-        run.warm.keep(synthesis, plants.speeds_m_s)
+    synthesis = _synthesis(run, case, spec, plants, reductions, open_loop, progress)
     run.stage = "certificate"
     certification = certify_law(
         case, synthesis.law, plants, progress=progress, executor=run.executor
@@ -795,6 +779,29 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         ],
         surface_authority=several,
     )
+
+
+def _synthesis(run: _Stages, case, spec, plants, reductions, open_loop, progress):
+    """The synthesis stage: kept or run (on the executor, from the folder's warm start and
+    finished starts), then kept as the law and the next warm start."""
+    synthesis = run.kept_or(
+        "synthesis",
+        lambda: synthesize_law(
+            case,
+            spec,
+            plants,
+            reductions,
+            open_loop,
+            progress=progress,
+            executor=run.executor,
+            initial_theta=run.warm.theta_for,
+            kept_starts=None if run.store is None else _KeptStarts(run.store),
+        ),
+    )
+    if run.store is not None:
+        _keep_law(run.store, case, synthesis.law)
+        run.warm.keep(synthesis, plants.speeds_m_s)
+    return synthesis
 
 
 def _keep_law(store, case, law) -> None:
