@@ -41,6 +41,7 @@ The cleared fraction's 95 % confidence interval is Wilson's score interval.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import hashlib
 import json
@@ -62,12 +63,14 @@ from aeroservo.verify.uncertainty import (
 )
 
 __all__ = [
+    "ENVELOPE_VALUES",
     "REQUIREMENTS",
     "MonteCarloClearance",
     "NominalAero",
     "PerturbedModels",
     "SampleCheck",
     "certify_at_speeds",
+    "certify_envelope_sample",
     "delayed_realisation",
     "monte_carlo_clearance",
     "requirement_excess",
@@ -79,6 +82,13 @@ __all__ = [
 
 #: The requirements the default check scores, in the order a failure is named.
 REQUIREMENTS = ("stable", "min_damping_ratio", "gain_margin_db", "phase_margin_deg")
+#: The envelope check's further scored values (:func:`certify_envelope_sample`).
+ENVELOPE_VALUES = (
+    "sensor_gain_margin_db",
+    "sensor_phase_margin_deg",
+    "delay_margin_steps",
+    "sensitivity_peak_db",
+)
 #: 95 % two-sided normal quantile (Wilson's interval).
 Z_95 = 1.959963984540054
 
@@ -132,9 +142,29 @@ def _num(x):
     return x if math.isfinite(x) else str(x)
 
 
+def _required(requirements) -> dict:
+    """``{value name: (required, sense)}``: ``sense`` +1 a lower bound, -1 an upper bound."""
+    gain, phase = float(requirements.gain_margin_db), float(requirements.phase_margin_deg)
+    out = {
+        "stable": (1.0, -1),
+        "min_damping_ratio": (float(requirements.min_damping_ratio), 1),
+        "gain_margin_db": (gain, 1),
+        "phase_margin_deg": (phase, 1),
+        "sensor_gain_margin_db": (gain, 1),
+        "sensor_phase_margin_deg": (phase, 1),
+    }
+    if getattr(requirements, "delay_margin_steps", None) is not None:
+        out["delay_margin_steps"] = (float(requirements.delay_margin_steps), 1)
+    if getattr(requirements, "sensitivity_peak_db", None) is not None:
+        out["sensitivity_peak_db"] = (float(requirements.sensitivity_peak_db), -1)
+    return out
+
+
 def requirement_excess(values: dict, requirements) -> dict:
     """``{requirement: (measured - required) / |required|}`` (``stable``: ``1 - radius``;
-    a value not computed counts as -inf).
+    an upper bound, ``sensitivity_peak_db``: ``(required - measured) / |required|``; a
+    requirement of 0 divides by 1; a value not computed counts as -inf). The names of :data:`REQUIREMENTS` always, the envelope
+    check's (:data:`ENVELOPE_VALUES`) where ``values`` holds them.
 
     Examples
     --------
@@ -144,21 +174,12 @@ def requirement_excess(values: dict, requirements) -> dict:
     ...                     "phase_margin_deg": 45.0}, Requirements())["gain_margin_db"]
     0.5
     """
-    required = {
-        "stable": 1.0,
-        "min_damping_ratio": requirements.min_damping_ratio,
-        "gain_margin_db": requirements.gain_margin_db,
-        "phase_margin_deg": requirements.phase_margin_deg,
-    }
+    required = _required(requirements)
+    names = [*REQUIREMENTS, *(n for n in ENVELOPE_VALUES if n in values and n in required)]
     excess = {}
-    for name in REQUIREMENTS:
-        m, r = float(values.get(name, math.nan)), float(required[name])
-        if math.isnan(m):
-            excess[name] = -math.inf
-        elif name == "stable":
-            excess[name] = (r - m) / r
-        else:
-            excess[name] = (m - r) / abs(r)
+    for name in names:
+        (r, sense), m = required[name], float(values.get(name, math.nan))
+        excess[name] = -math.inf if math.isnan(m) else sense * (m - r) / (abs(r) or 1.0)
     return excess
 
 
@@ -312,6 +333,154 @@ def certify_at_speeds(
     return SampleCheck(not failures, failures, worst, where, score)
 
 
+class _DelayedLaw:
+    """A law flown with ``steps`` whole delay steps in front of its inputs
+    (:func:`delayed_realisation`), as the envelope certificate flies it: the same schedule
+    points, band edges and band switch as the law itself."""
+
+    def __init__(self, law, steps: int):
+        self.law, self.steps = law, int(steps)
+        self.sensors = tuple(law.sensors)
+        self.edges_m_s = tuple(getattr(law, "edges_m_s", ()))
+        self.laws = tuple(getattr(law, "laws", (law,)))
+
+    def band_index(self, speed_m_s: float) -> int:
+        return self.law.band_index(speed_m_s) if hasattr(self.law, "band_index") else 0
+
+    def for_march(self, *, speed_m_s: float, dt_s: float):
+        from aeroservo.controllers import StateSpaceController
+
+        flown = self.law.for_march(speed_m_s=speed_m_s, dt_s=dt_s)
+        A, B, C, D = delayed_realisation(flown.realisation(), self.steps)
+        return StateSpaceController(A, B, C, D, flown.sensors, dt_s=dt_s)
+
+
+def _envelope_requirements(requirements):
+    """:class:`EnvelopeRequirements` of a spec's ``Requirements`` (damping and margins; the
+    delay and ``|S|`` fields where it has them, else the envelope's defaults)."""
+    from aeroservo.verify.envelope import EnvelopeRequirements
+
+    if requirements is None or isinstance(requirements, EnvelopeRequirements):
+        return requirements or EnvelopeRequirements()
+    fields = ("min_damping_ratio", "gain_margin_db", "phase_margin_deg")
+    fields += ("delay_margin_steps", "sensitivity_peak_db")
+    given = {f: float(getattr(requirements, f)) for f in fields
+             if getattr(requirements, f, None) is not None}  # fmt: skip
+    return EnvelopeRequirements(**given)
+
+
+def _envelope_values(cert) -> tuple[dict, dict]:
+    """The scored worst values of an envelope certificate and where they occur [m/s]."""
+    worst = cert.worst()
+    radius = max((p.certificate.spectral_radius for p in cert.points), default=math.nan)
+    unstable = [p.speed_m_s for p in cert.points if not p.certificate.stable]
+    values = {"stable": radius if not unstable else max(radius, 1.0)}
+    where = {"stable": unstable[0] if unstable else None}
+    for name in ("min_damping_ratio", "gain_margin_db", "phase_margin_deg",
+                 "delay_margin_steps", "sensitivity_peak_db"):  # fmt: skip
+        values[name], where[name] = worst[name]
+    values["phase_margin_deg"] = abs(values["phase_margin_deg"])
+    for key, name in (("gain", "sensor_gain_margin_db"), ("phase", "sensor_phase_margin_deg")):
+        rows = [
+            (min(m["gain_margin_high_db"], -m["gain_margin_low_db"])
+             if key == "gain" else m["phase_margin_deg"], p.speed_m_s)
+            for p in cert.points if p.certificate.stable
+            for m in p.certificate.sensor_margins
+        ]  # fmt: skip
+        if rows:
+            values[name], where[name] = min(rows, key=lambda r: r[0])
+    for name in ("absolute_flutter_speed_m_s", "robust_flutter_speed_m_s"):
+        speed = getattr(cert, name)
+        values[name] = math.inf if speed is None else float(speed)
+    return values, {k: (None if v is None or not math.isfinite(v) else float(v))
+                    for k, v in where.items()}  # fmt: skip
+
+
+def certify_envelope_sample(
+    case,
+    controller,
+    model_at,
+    *,
+    v_min_m_s: float,
+    v_max_m_s: float,
+    design_speeds_m_s=(),
+    actuator=None,
+    extra_delay_steps: int = 0,
+    requirements=None,
+    speed_tol_m_s: float = 0.2,
+) -> SampleCheck:
+    """The envelope certificate (:func:`aeroservo.verify.envelope.certify_envelope`) of one
+    sample: ``controller`` flown with ``extra_delay_steps`` on ``model_at``'s wing over
+    ``[v_min, v_max]``, the grid no coarser than 5 % of V with every design point, schedule
+    point and band edge, refined where the tracked modes, the damping or the gain margin move
+    fast or a mode does not continue, the flutter speeds bisected.
+
+    Parameters
+    ----------
+    case : WingCase
+        The (perturbed) wing.
+    controller : aeroservo.controllers.Controller
+    model_at : callable
+        ``model_at(speed_m_s) -> LinearModel`` (the sample's :class:`PerturbedModels`).
+    v_min_m_s, v_max_m_s : float
+        The envelope [m/s].
+    design_speeds_m_s : sequence of float
+        Put on the grid.
+    actuator : Actuator, optional
+        The sample's actuator (default: ideal, the case's limits).
+    extra_delay_steps : int
+        Whole steps added to the loop (:func:`delayed_realisation`).
+    requirements : EnvelopeRequirements or Requirements, optional
+        The design record's (``envelope_defaults``); default: ``EnvelopeRequirements()``.
+    speed_tol_m_s : float
+        Bisection tolerance of the flutter speeds [m/s].
+
+    Returns
+    -------
+    SampleCheck
+        ``passed`` and ``failures`` the envelope certificate's (named requirements);
+        ``values`` the worst over the envelope of ``stable`` (spectral radius),
+        ``min_damping_ratio``, the margins at the actuator, the sensors' loop-at-a-time
+        margins, ``delay_margin_steps``, ``sensitivity_peak_db``, and the
+        ``absolute_flutter_speed_m_s`` / ``robust_flutter_speed_m_s`` (inf: none up to
+        ``v_max``); ``worst_speeds_m_s`` where each occurs.
+
+    Examples
+    --------
+    The toy torsion mode with a small twist-rate gain, one step of extra delay:
+
+    >>> from aeroservo.controllers import StaticOutputFeedback
+    >>> from aeroservo.design.plant import torsion_mode_model
+    >>> from aeroservo.verify.envelope import EnvelopeRequirements
+    >>> from aeroservo.verify.monte_carlo import certify_envelope_sample
+    >>> law = StaticOutputFeedback(["twist_rate_rad_s"], [[0.05]])
+    >>> check = certify_envelope_sample(
+    ...     None, law, lambda v: torsion_mode_model(), v_min_m_s=50.0, v_max_m_s=60.0,
+    ...     extra_delay_steps=1, requirements=EnvelopeRequirements(min_damping_ratio=0.02))
+    >>> check.passed, check.values["absolute_flutter_speed_m_s"]
+    (True, inf)
+    """
+    from aeroservo.verify.envelope import certify_envelope
+
+    law = controller if extra_delay_steps <= 0 else _DelayedLaw(controller, extra_delay_steps)
+    req = _envelope_requirements(requirements)
+    cert = certify_envelope(
+        case,
+        law,
+        v_min_m_s,
+        v_max_m_s,
+        model_at=model_at,
+        design_speeds_m_s=design_speeds_m_s,
+        requirements=req,
+        actuator=actuator,
+        speed_tol_m_s=speed_tol_m_s,
+        loop_response=False,
+    )
+    values, where = _envelope_values(cert)
+    _, score = requirement_score(values, req)
+    return SampleCheck(cert.passed, tuple(cert.failures), values, where, score)
+
+
 def _linearize_kwargs(case, linearize_kwargs) -> dict:
     if linearize_kwargs is not None:
         return dict(linearize_kwargs)
@@ -321,6 +490,11 @@ def _linearize_kwargs(case, linearize_kwargs) -> dict:
             "({'alpha_rad': ...} or {'trim_lift_N': ...})"
         )
     return {"trim_lift_N": float(case.flight.trim_lift_N)}
+
+
+#: Nominal aerodynamic parts a process keeps (least recently used dropped): the envelope's
+#: grid and the refinements the samples share; a sample's own bisection speeds age out.
+MAX_KEPT_SPEEDS = 64
 
 
 class NominalAero:
@@ -337,10 +511,13 @@ class NominalAero:
     def __init__(self, case, linearize_kwargs: dict):
         self.case = case
         self.linearize_kwargs = dict(linearize_kwargs)
-        self._parts = {}
+        self._parts = collections.OrderedDict()
+        #: Linearisations done (a speed asked again is not linearised again).
+        self.linearisations = 0
 
     def at(self, speed_m_s: float):
-        """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed."""
+        """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed
+        (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used)."""
         from aeroservo.linear.linearize import linearize
         from aeroservo.linear.perturbed import aero_part
 
@@ -348,6 +525,10 @@ class NominalAero:
         if key not in self._parts:
             model = linearize(self.case, speed_m_s=key, **self.linearize_kwargs)
             self._parts[key] = aero_part(model)
+            self.linearisations += 1
+            while len(self._parts) > MAX_KEPT_SPEEDS:
+                self._parts.popitem(last=False)
+        self._parts.move_to_end(key)
         return self._parts[key]
 
 
@@ -606,7 +787,7 @@ class MonteCarloClearance:
         pool += [(w["score"], f"worst-case search from sample {w['start_index']}", w)
                  for w in self.worst_case]  # fmt: skip
         score, source, item = min(pool, key=lambda p: _as_float(p[0]))
-        if item["failures"] and item["failures"][0] not in REQUIREMENTS:
+        if item["failures"] and str(item["failures"][0]).startswith("model:"):
             name, value = item["failures"][0], None
         else:
             excess = requirement_excess(
@@ -635,7 +816,7 @@ class MonteCarloClearance:
             "interval": "wilson",
             "worst": self.worst(),
             "declaration": self.declaration.to_dict(),
-            "requirements": self.requirements.model_dump(),
+            "requirements": _requirements_dict(self.requirements),
             "structural_reuse": self.reuse,
             "seconds": self.seconds,
             "workers": self.n_workers,
@@ -672,6 +853,12 @@ class MonteCarloClearance:
         return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png"))
 
 
+def _requirements_dict(requirements) -> dict:
+    if dataclasses.is_dataclass(requirements):
+        return dataclasses.asdict(requirements)
+    return requirements.model_dump()
+
+
 def _as_float(x) -> float:
     if x is None:
         return math.nan
@@ -696,7 +883,7 @@ def _stamp(base: dict, declaration, n_samples: int) -> str:
             "controller": base["controller"].to_dict(),
             "linearize_kwargs": base["linearize_kwargs"],
             "check": _describe_check(base["check"]),
-            "requirements": base["requirements"].model_dump(),
+            "requirements": _requirements_dict(base["requirements"]),
             "reuse": base["reuse"],
             "declaration": declaration.to_dict(),
             "samples": n_samples,
@@ -746,6 +933,7 @@ def monte_carlo_clearance(
     *,
     n_samples: int = 200,
     speeds_m_s=None,
+    envelope_m_s=None,
     check=None,
     linearize_kwargs: dict | None = None,
     requirements=None,
@@ -768,7 +956,13 @@ def monte_carlo_clearance(
     n_samples : int
     speeds_m_s : sequence of float, optional
         The default check's speeds (design points, band edges, top speed) [m/s]; required
-        unless ``check`` is given.
+        unless ``check`` or ``envelope_m_s`` is given (with ``envelope_m_s``: the design
+        points put on the envelope's grid).
+    envelope_m_s : (float, float), optional
+        ``(v_min, v_max)``: each sample's check is the envelope certificate over it
+        (:func:`certify_envelope_sample`), scored against ``requirements`` as
+        :class:`~aeroservo.verify.envelope.EnvelopeRequirements` (the design record's:
+        ``envelope_defaults``).
     check : callable, optional
         ``check(case, controller, model_at, *, actuator, extra_delay_steps, requirements)``
         returning a :class:`SampleCheck`-like object; picklable for dask. Default:
@@ -810,6 +1004,13 @@ def monte_carlo_clearance(
     from aeroservo.sweeps.executor import ExecutorOptions
 
     decl = declaration if declaration is not None else UncertaintyDeclaration.default()
+    if check is None and envelope_m_s is not None:
+        lo, hi = (float(v) for v in envelope_m_s)
+        design = tuple(map(float, speeds_m_s or ()))
+        check = functools.partial(
+            certify_envelope_sample, v_min_m_s=lo, v_max_m_s=hi, design_speeds_m_s=design
+        )
+        requirements = _envelope_requirements(requirements)
     if check is None:
         if not speeds_m_s:
             raise CaseError("speeds_m_s = None: the default check needs the speeds to certify")
