@@ -18,8 +18,16 @@ delay 0-1 step). Printed as one JSON object:
 - the machine's load before and after (a shared machine: only ratios of back-to-back runs
   count).
 
+Each sample's check is the envelope certificate (``certify_envelope_sample``) over the
+demo's default envelope (``--envelope``, default 60 m/s to 1.15 x the top design speed, the
+CS 25.629 widening), the design speeds on its grid, against the velocity-multipoint spec's
+requirements (``EnvelopeRequirements.from_spec``, what ``--envelope`` reads from a design
+record); ``--speeds-only`` certifies at the design speeds only (the previous check). The run
+adds ``points_per_sample`` (certified speeds: grid, refinements, bisections) and
+``cpu_s_per_point``.
+
     OPENBLAS_NUM_THREADS=1 python benchmarks/monte_carlo.py [--samples 20] [--workers 2]
-        [--probes 2] [--starts 1] [--coarse]
+        [--probes 2] [--starts 1] [--coarse] [--envelope VMIN:VMAX | --speeds-only]
 """
 
 from __future__ import annotations
@@ -103,11 +111,15 @@ def main() -> None:
     parser.add_argument("--evaluations", type=int, default=8)
     parser.add_argument("--coarse", action="store_true", help="the 8 x 2 lattice (CI)")
     parser.add_argument("--work-dir", default=None)
+    parser.add_argument("--envelope", default=None, help="VMIN:VMAX [m/s] of each sample")
+    parser.add_argument("--speeds-only", action="store_true", help="the design speeds only")
     args = parser.parse_args()
 
     import aeroservo
     from aeroservo.config import load_case
+    from aeroservo.design import load_spec
     from aeroservo.sweeps.executor import ExecutorOptions
+    from aeroservo.verify.envelope import CS25_WIDENING, EnvelopeRequirements
     from aeroservo.verify.monte_carlo import monte_carlo_clearance
     from aeroservo.verify.uncertainty import UncertaintyDeclaration
 
@@ -118,6 +130,13 @@ def main() -> None:
     declaration = UncertaintyDeclaration.default(seed=20)
     probes = probe_models(case, law, speeds, declaration, args.probes) if args.probes else {}
     print(json.dumps(probes), file=sys.stderr, flush=True)
+    envelope = None
+    if not args.speeds_only:
+        envelope = (
+            tuple(float(v) for v in args.envelope.split(":"))
+            if args.envelope
+            else (min(speeds), round(CS25_WIDENING * max(speeds), 1))
+        )
     t0 = time.perf_counter()
     result = monte_carlo_clearance(
         case,
@@ -125,6 +144,8 @@ def main() -> None:
         declaration,
         n_samples=args.samples,
         speeds_m_s=speeds,
+        envelope_m_s=envelope,
+        requirements=EnvelopeRequirements.from_spec(load_spec("velocity-multipoint")),
         executor=ExecutorOptions(workers=args.workers, dashboard=False),
         worst_case_starts=args.starts,
         worst_case_evaluations=args.evaluations,
@@ -136,12 +157,14 @@ def main() -> None:
     cpu = [s["cpu_seconds"] for s in result.samples]
     search = sum(w["seconds"] for w in result.worst_case) / max(result.n_workers, 1)
     data = result.to_json()
+    points = [len(s.get("points_m_s") or ()) for s in result.samples]
     print(
         json.dumps(
             {
                 "package": os.path.dirname(aeroservo.__file__),
                 "lattice": "8 x 2" if args.coarse else "default",
                 "speeds_m_s": speeds,
+                "envelope_m_s": envelope,
                 **probes,
                 "run": {
                     "samples": args.samples,
@@ -155,6 +178,13 @@ def main() -> None:
                     "projected_200_samples_idle_s": statistics.median(cpu)
                     * 200
                     / max(result.n_workers, 1),
+                    "points_per_sample_median": statistics.median(points) if envelope else None,
+                    "cpu_s_per_point_median": (
+                        statistics.median(c / max(p, 1) for c, p in zip(cpu, points, strict=True))
+                        if envelope
+                        else None
+                    ),
+                    "sample_cpu_s": cpu,
                 },
                 "cleared_fraction": data["cleared_fraction"],
                 "confidence_interval": data["confidence_interval"],

@@ -41,7 +41,8 @@ EnvelopeOnlyOpt = opt.option(
 SamplesOpt = opt.option(
     int,
     "--samples",
-    "Monte Carlo samples of the certificate at the verification speeds over the declared "
+    "Monte Carlo samples of the certificate (with --envelope: over the envelope; else at "
+    "the verification speeds; the design record's requirements) over the declared "
     "uncertainty (--uncertainty, else the default: EI, GJ +-10 %, mass +-5 %, actuator lag "
     "0-20 ms, sensor delay 0-1 step) [-]; 0: none.",
 )
@@ -219,6 +220,7 @@ def verify(
         trim=kwargs,
         executor=executor,
         as_json=as_json,
+        envelope=_sample_envelope(controller_file, env_payload) if samples else None,
     )
     report = dataclasses.replace(
         report,
@@ -312,7 +314,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
 
         path = given["uncertainty"]
         declaration = UncertaintyDeclaration.default() if path is None else load_uncertainty(path)
-        speeds = [float(v) for v in given["speeds_m_s"]]
+        env = given["envelope"]
+        over = env["range_m_s"]
+        speeds = [float(v) for v in (env["design_speeds_m_s"] if over else given["speeds_m_s"])]
         with progress_display(json_output=given["as_json"]) as progress:
             mc = monte_carlo_clearance(
                 wing,
@@ -320,6 +324,8 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 declaration,
                 n_samples=given["samples"],
                 speeds_m_s=speeds,
+                envelope_m_s=over,
+                requirements=env["requirements"],
                 linearize_kwargs=trim_kw,
                 executor=given["executor"],
                 work_dir=out / "monte_carlo",
@@ -331,13 +337,18 @@ def _robustness(wing, law, out: Path, **given) -> dict:
             k: js[k] for k in ("samples", "cleared_fraction", "confidence_interval", "worst")
         }
         low, high = js["confidence_interval"]
+        listed = ", ".join(f"{v:g}" for v in speeds)
+        scope = (
+            f"each certified over the envelope {over[0]:g}-{over[1]:g} m/s"
+            if over
+            else f"certified at {listed} m/s only (not between them: give --envelope)"
+        )
         row = requirement(
             "Monte Carlo: samples cleared (every sample)",
             achieved=js["cleared_fraction"],
             required=1.0,
             unit="-",
-            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}; certified "
-            f"at {', '.join(f'{v:g}' for v in speeds)} m/s only (not between them)",
+            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}; {scope}",
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
@@ -415,6 +426,26 @@ def _wing_speeds(wing) -> list[float]:
     return cut_speeds(asked, limit, "verification speeds", "verification_flutter_ratios")[0] or [
         limit
     ]
+
+
+def _sample_envelope(controller_file: Path, env_payload) -> dict:
+    """What each Monte Carlo sample is certified against: the design record's requirements
+    (as ``envelope_defaults`` reads them), over ``--envelope``'s range when it is given
+    (``range_m_s`` None: at the verification speeds)."""
+    from aeroservo.controllers import read_controller_file
+    from aeroservo.design.spec import parse_spec
+    from aeroservo.verify.envelope import EnvelopeRequirements
+
+    if env_payload is not None:
+        cert = env_payload["cert"]
+        return {
+            "range_m_s": (cert.v_min_m_s, cert.v_max_m_s),
+            "design_speeds_m_s": list(cert.design_speeds_m_s),
+            "requirements": cert.requirements,
+        }
+    record = read_controller_file(controller_file).design or {}
+    spec = parse_spec(record["spec"]) if record.get("spec") else parse_spec({})
+    return {"range_m_s": None, "requirements": EnvelopeRequirements.from_spec(spec)}
 
 
 def _envelope(wing, controller_file: Path, text: str, alpha_deg, trim_lift_N) -> dict:

@@ -125,6 +125,8 @@ class SampleCheck:
     worst_speeds_m_s: dict
     #: :func:`requirement_score`.
     score: float
+    #: The speeds certified, increasing [m/s].
+    points_m_s: tuple = ()
 
     def to_json(self) -> dict:
         """JSON-compatible numbers (non-finite values as strings)."""
@@ -134,6 +136,7 @@ class SampleCheck:
             "values": {k: _num(v) for k, v in self.values.items()},
             "worst_speeds_m_s": dict(self.worst_speeds_m_s),
             "score": _num(self.score),
+            "points_m_s": [float(v) for v in self.points_m_s],
         }
 
 
@@ -163,8 +166,9 @@ def _required(requirements) -> dict:
 def requirement_excess(values: dict, requirements) -> dict:
     """``{requirement: (measured - required) / |required|}`` (``stable``: ``1 - radius``;
     an upper bound, ``sensitivity_peak_db``: ``(required - measured) / |required|``; a
-    requirement of 0 divides by 1; a value not computed counts as -inf). The names of :data:`REQUIREMENTS` always, the envelope
-    check's (:data:`ENVELOPE_VALUES`) where ``values`` holds them.
+    requirement of 0 divides by 1; a value not computed counts as -inf). The names of
+    :data:`REQUIREMENTS` always, the envelope check's (:data:`ENVELOPE_VALUES`) where
+    ``values`` holds them.
 
     Examples
     --------
@@ -330,7 +334,8 @@ def certify_at_speeds(
             if worse:
                 worst[name], where[name] = float(value), float(v)
     failures, score = requirement_score(worst, req)
-    return SampleCheck(not failures, failures, worst, where, score)
+    points = tuple(sorted(float(v) for v in speeds_m_s))
+    return SampleCheck(not failures, failures, worst, where, score, points)
 
 
 class _DelayedLaw:
@@ -478,7 +483,8 @@ def certify_envelope_sample(
     )
     values, where = _envelope_values(cert)
     _, score = requirement_score(values, req)
-    return SampleCheck(cert.passed, tuple(cert.failures), values, where, score)
+    points = tuple(float(v) for v in cert.speeds_m_s)
+    return SampleCheck(cert.passed, tuple(cert.failures), values, where, score, points)
 
 
 def _linearize_kwargs(case, linearize_kwargs) -> dict:

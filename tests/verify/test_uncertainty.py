@@ -200,3 +200,45 @@ def test_monte_carlo_needs_speeds_or_a_check(coarse_case):
     with pytest.raises(CaseError, match="speeds_m_s"):
         monte_carlo_clearance(coarse_case, law, n_samples=2)
     assert math.isfinite(wilson_interval(1, 2)[0])
+
+
+def test_envelope_scores_its_further_requirements_with_their_sense():
+    """An upper bound (``|S|`` peak) scores ``(required - measured) / required``, a lower
+    bound ``(measured - required) / required``, a requirement of 0 in absolute units."""
+    from aeroservo.verify.envelope import EnvelopeRequirements
+    from aeroservo.verify.monte_carlo import requirement_excess
+
+    req = EnvelopeRequirements(min_damping_ratio=0.0, delay_margin_steps=2.0)
+    values = {"stable": 0.5, "min_damping_ratio": 0.01, "gain_margin_db": 9.0,
+              "phase_margin_deg": 90.0, "sensitivity_peak_db": 9.0,
+              "delay_margin_steps": 1.0}  # fmt: skip
+    excess = requirement_excess(values, req)
+    assert excess["sensitivity_peak_db"] == pytest.approx((6.0 - 9.0) / 6.0)
+    assert excess["delay_margin_steps"] == pytest.approx(-0.5)
+    assert excess["min_damping_ratio"] == pytest.approx(0.01)
+    assert "sensor_gain_margin_db" not in excess  # not measured: not scored
+    assert requirement_score(values, req)[1] == pytest.approx(-0.5)
+
+
+def test_envelope_sample_flies_the_extra_delay_as_a_register_on_the_sensor():
+    """The sample's extra step is the loop of a hand-built one-step register controller
+    (``x+ = y``, ``u = K x``) on the toy torsion mode, closed by ``close_loop``: the same
+    spectral radius (the model does not depend on speed: every point's)."""
+    from aeroservo.controllers import StateSpaceController, StaticOutputFeedback, close_loop
+    from aeroservo.design.plant import torsion_mode_model
+    from aeroservo.verify.envelope import EnvelopeRequirements
+    from aeroservo.verify.monte_carlo import certify_envelope_sample
+
+    model = torsion_mode_model()
+    k = 0.05
+    check = certify_envelope_sample(
+        None, StaticOutputFeedback(["twist_rate_rad_s"], [[k]]), lambda v: model,
+        v_min_m_s=50.0, v_max_m_s=55.0, extra_delay_steps=1,
+        requirements=EnvelopeRequirements(min_damping_ratio=0.0),
+    )  # fmt: skip
+    register = StateSpaceController([[0.0]], [[1.0]], [[k]], [[0.0]], ["twist_rate_rad_s"],
+                                    dt_s=float(model.dt))  # fmt: skip
+    loop = close_loop(model, register, speed_m_s=50.0)
+    radius = float(np.max(np.abs(np.linalg.eigvals(np.asarray(loop.A)))))
+    assert float(check.values["stable"]) == pytest.approx(radius, rel=1e-12)
+    assert check.points_m_s[0] == 50.0 and check.points_m_s[-1] == 55.0
