@@ -34,6 +34,7 @@ advance). Their public names stay importable from here.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 from dataclasses import dataclass
@@ -294,6 +295,50 @@ class UVLM:
             options=options,
             gust=gust,
         )
+
+    def at_flight(self, speed_m_s: float, alpha_rad: float | None = None) -> UVLM:
+        """The same model in a changed free stream: a speed (and angle) that varies in time.
+
+        A march whose speed follows a ramp solves each step with the model at that step's
+        speed: the free stream of the solve, the loads' dynamic pressure, the convection of
+        the wake (the shed row's length ``V(t) dt``) and the pieces that scale with the travel
+        per step (the shed vortex's placement, the sheet near wake) use ``speed_m_s``; the
+        step ``dt_s``, the wake's size (``max_wake_rows``, ``free_wake_rows``: those of this
+        model) and the gust are kept, so the wake carried from step to step keeps its rows.
+
+        Parameters
+        ----------
+        speed_m_s : float
+            Free-stream speed of the copy (> 0) [m/s].
+        alpha_rad : float, optional
+            Its angle of attack [rad]; default this model's.
+
+        Returns
+        -------
+        UVLM
+            A new model (this one is not changed); this model itself when nothing changes.
+        """
+        alpha = self.alpha_rad if alpha_rad is None else float(alpha_rad)
+        speed = float(speed_m_s)
+        if speed == self.speed_m_s and alpha == self.alpha_rad:
+            return self
+        if not (math.isfinite(speed) and speed > 0.0):
+            raise CaseError(f"speed_m_s={speed_m_s!r} must be a finite number > 0")
+        if not (math.isfinite(alpha) and abs(alpha) < 0.5 * math.pi):
+            raise CaseError(f"alpha_rad={alpha_rad!r} must be finite with |alpha| < pi/2")
+        other = copy.copy(self)
+        other.speed_m_s, other.alpha_rad = speed, alpha
+        other.freestream_m_s = speed * np.array([math.cos(alpha), 0.0, math.sin(alpha)])
+        other.freestream_direction = other.freestream_m_s / speed
+        other.lift_direction = np.array([-math.sin(alpha), 0.0, math.cos(alpha)])
+        travel = speed * self.dt_s
+        other._lu_cache = {}
+        if self.options.shed_placement != "thesis":
+            other.te_offset_m = self.options.shed_fraction * travel
+        if self.options.near_wake == "sheet":
+            other._near_wake_coeff = near_wake_coefficients(self.planform, travel)
+            other._near_wake_wake = None
+        return other
 
     def rigid_kinematics(self) -> SurfaceKinematics:
         """Kinematics of the undeformed, motionless wing."""

@@ -87,6 +87,13 @@ LocusScalesOpt = opt.option(
     "Gain scales of the designed loop's root locus at each speed, start:stop:step or a comma "
     "list containing 1 (full-order models); 'none' skips it.",
 )
+SpeedRampOpt = opt.option(
+    str | None,
+    "--speed-ramp",
+    "Fly a slow speed ramp VMIN:VMAX[:SECONDS] through every band switch and schedule range "
+    "in the nonlinear march (SECONDS: the ramp's duration; default 20 flutter periods between "
+    "band edges), light turbulence, the aileron limits active (DIR/speed_ramp.png).",
+)
 MarchWorkersOpt = opt.workers_option("the marches", "0 or absent: serially, in this process")
 MarchSchedulerOpt = opt.scheduler_option("the marches")
 NoScreenshotOpt = opt.option(bool, "--no-screenshot", "Do not run Chromium for the screenshot.")
@@ -121,6 +128,7 @@ def verify(
     gust_ladder_speed: LadderSpeedOpt = None,
     gust_ladder_gradients: LadderGradientsOpt = "9,16.7,31,57.6,107",
     gust_ladder_fractions: LadderFractionsOpt = "0.01,0.03,0.1,0.3,1",
+    speed_ramp: SpeedRampOpt = None,
     *,
     as_json: bool = False,
 ) -> None:
@@ -152,6 +160,7 @@ def verify(
         raise CaseError(f"--samples = {samples}: must be >= 0")
     if uncertainty is not None and samples == 0:
         raise CaseError("--uncertainty needs --samples N (N > 0)")
+    ramp_range = None if speed_ramp is None else _ramp_range(speed_ramp)
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
     if require_decay_to is None:
@@ -220,6 +229,12 @@ def verify(
         executor=executor,
         as_json=as_json,
     )
+    if ramp_range is not None:
+        ramp = _speed_ramp(wing, law, out, ramp_range, kwargs, as_json)
+        extra["rows"] += ramp["rows"]
+        extra["notes"] += ramp["notes"]
+        extra["failures"] += ramp["failures"]
+        extra["payload"] |= ramp["payload"]
     report = dataclasses.replace(
         report,
         requirements=report.requirements + extra["rows"],
@@ -384,6 +399,49 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         got["notes"] += (f"gust ladder figure: {figure.name}",)
         got["failures"] += ladder.failures
     return got
+
+
+def _ramp_range(text: str) -> tuple[float, float, float | None]:
+    """``--speed-ramp VMIN:VMAX[:SECONDS]``: the speeds [m/s] and the rate [m/s^2] (None: the
+    default), else a one-line error."""
+    try:
+        values = [float(p) for p in text.split(":")]
+    except ValueError:
+        values = []
+    if (
+        len(values) not in (2, 3)
+        or not all(math.isfinite(v) for v in values)
+        or not (0 < values[0] < values[1] and (len(values) == 2 or values[2] > 0))
+    ):
+        raise CaseError(
+            f"--speed-ramp = {text!r}: give VMIN:VMAX[:SECONDS] with 0 < VMIN < VMAX [m/s] and "
+            "SECONDS > 0 (e.g. 60:120 or 60:120:30)"
+        )
+    rate = None if len(values) == 2 else (values[1] - values[0]) / values[2]
+    return values[0], values[1], rate
+
+
+def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bool) -> dict:
+    """``--speed-ramp``: the ramp (:func:`aeroservo.verify.ramp.fly_speed_ramp`), its JSON
+    under ``ramp``, failures, report rows and the figure beside the report."""
+    from aeroservo.fileio import atomic_write
+    from aeroservo.progress import progress_display
+    from aeroservo.verify.ramp import fly_speed_ramp, ramp_requirements, speed_ramp_png
+
+    v_lo, v_hi, rate = ramp_range
+    trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
+    if "trim_lift_N" in trim_kw:
+        trim_kw.pop("alpha_rad", None)
+    with progress_display(json_output=as_json) as progress:
+        result = fly_speed_ramp(wing, law, v_lo, v_hi, rate_m_s2=rate, progress=progress, **trim_kw)
+    png = speed_ramp_png(result)
+    figure = atomic_write(out / "speed_ramp.png", lambda tmp: tmp.write_bytes(png))
+    return {
+        "payload": {"ramp": result.to_json()},
+        "failures": result.failures,
+        "rows": ramp_requirements(result),
+        "notes": (f"speed ramp figure: {figure.name}", *result.notes),
+    }
 
 
 def _numbers(text: str, option: str) -> list[float]:

@@ -23,6 +23,7 @@ from aeroservo.coupled.march import (
     simulate,
 )
 from aeroservo.coupled.runs import CaseRun, run_march
+from aeroservo.coupled.speed_ramp import RampedLaw, RampGust, SpeedRamp
 from aeroservo.coupled.static import StaticSolution, aeroelastic_stiffness, solve_static
 from aeroservo.coupled.system import SENSOR_STATION_FRAC, AeroelasticSystem
 from aeroservo.coupled.trim import divergence_speed_m_s, trim_alpha, trim_guess_rad
@@ -35,6 +36,9 @@ __all__ = [
     "Disturbance",
     "MarchResult",
     "MarchSettings",
+    "RampGust",
+    "RampedLaw",
+    "SpeedRamp",
     "StaticSolution",
     "aeroelastic_stiffness",
     "choose_corrector_passes",

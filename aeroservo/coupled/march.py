@@ -46,6 +46,7 @@ from aeroservo.controllers import (
     SurfaceActuators,
 )
 from aeroservo.coupled.integrators import CarriedRhs, Hamming, HammingHistory
+from aeroservo.coupled.speed_ramp import RampedLaw, SpeedRamp
 from aeroservo.errors import CaseError, DivergenceError, ModelRangeError, SolverError
 
 __all__ = [
@@ -177,6 +178,10 @@ class MarchSettings:
     checkpoint_path : str or None
     record_every : int
         Steps between frames sent to a recorder.
+    speed_ramp : SpeedRamp or None
+        A free-stream speed that varies in time (:mod:`aeroservo.coupled.speed_ramp`): each
+        step is solved at ``V(t)`` (and the ramp's angle at that speed) and the controller
+        flown at ``V(t)``; its start speed must be the system's. None: the system's speed.
     """
 
     n_steps: int
@@ -192,6 +197,7 @@ class MarchSettings:
     checkpoint_every: int | None = None
     checkpoint_path: str | None = None
     record_every: int = 1
+    speed_ramp: SpeedRamp | None = None
 
     def __post_init__(self):
         if not (isinstance(self.n_steps, int) and self.n_steps >= 1):
@@ -254,7 +260,7 @@ class AeroStep:
 #: The per-step records of a march, one list each.
 _CHANNEL_NAMES = (
     *("t", "q", "qdot", "qddot", "beta_cmd", "beta", "beta_rate"),
-    *("CL", "lift", "rbm", "gust", "sensors", "corrector_iterations"),
+    *("CL", "lift", "rbm", "gust", "sensors", "corrector_iterations", "speed", "alpha"),
 )
 
 
@@ -316,10 +322,16 @@ class _CommandLaw(Controller):
         return {"kind": self.kind, "law": repr(self.law)}
 
 
-def bind_controller(controller, system) -> Controller | None:
-    """The controller as the march flies it on ``system`` (its speed and step), or None."""
+def bind_controller(controller, system, speed_ramp: SpeedRamp | None = None) -> Controller | None:
+    """The controller as the march flies it on ``system`` (its speed and step), or None.
+
+    With a ``speed_ramp``, a :class:`~aeroservo.coupled.speed_ramp.RampedLaw` that flies it
+    at the ramp's speed of each step.
+    """
     if controller is None:
         return None
+    if isinstance(controller, Controller) and speed_ramp is not None:
+        return RampedLaw(controller, speed_ramp, system.dt_s)
     if isinstance(controller, Controller):
         return controller.for_march(speed_m_s=system.speed_m_s, dt_s=system.dt_s)
     if callable(getattr(controller, "command_rad", None)):
@@ -380,7 +392,14 @@ class _Coupled:
         self.settings = settings
         self.n_surfaces = system.planform.n_surfaces
         self.actuator = surface_actuators(system, settings.actuator)
-        self.law = bind_controller(settings.controller, system)
+        self.ramp = settings.speed_ramp
+        if self.ramp is not None and self.ramp.start_speed_m_s != system.speed_m_s:
+            raise CaseError(
+                f"speed_ramp.start_speed_m_s = {self.ramp.start_speed_m_s!r}: must be the "
+                f"system's speed {system.speed_m_s!r} m/s"
+            )
+        self.uvlm = system.uvlm
+        self.law = bind_controller(settings.controller, system, self.ramp)
         commands = getattr(self.law, "outputs", None)
         expected = [f"{name}_command_rad" for name in system.planform.surface_names]
         if commands is not None and list(commands) != expected:
@@ -413,8 +432,20 @@ class _Coupled:
             values = self.noise.apply(values, int(round(t / self.system.dt_s)))
         return values
 
+    def uvlm_at(self, t: float):
+        """The vortex lattice of the step at ``t``: the system's, or at the ramp's speed."""
+        if self.ramp is None:
+            return self.system.uvlm
+        speed = self.ramp.speed_m_s(t)
+        alpha = self.ramp.alpha_at(speed)
+        alpha = self.system.alpha_rad if alpha is None else alpha
+        if (speed, alpha) != (self.uvlm.speed_m_s, self.uvlm.alpha_rad):
+            self.uvlm = self.system.uvlm.at_flight(speed, alpha)
+        return self.uvlm
+
     def evaluate(self, t: float, y: np.ndarray, carried: AeroStep):
         system = self.system
+        uvlm = self.uvlm_at(t)
         q, qdot, actuator_state = self.unpack(y)
         wake = carried.next_wake
         x_c = sensed = None
@@ -438,7 +469,7 @@ class _Coupled:
             beta = self.actuator.ideal_deflection(cmd, carried.beta_rad, system.dt_s)
             betadot = (beta - carried.beta_rad) / system.dt_s
         kin = system.kinematics(q, qdot, beta, betadot)
-        solution = system.uvlm.solve(wake, kin, t)
+        solution = uvlm.solve(wake, kin, t)
         qddot = system.accelerations(q, qdot, solution)
         ydot = np.concatenate([qdot, qddot, *parts])
         rbm = system.root_bending_moment_N_m(q, qddot, solution) if self.reads_rbm else 0.0
@@ -447,7 +478,7 @@ class _Coupled:
             solution=solution,
             beta_rad=beta,
             qddot=qddot,
-            uvlm=system.uvlm,
+            uvlm=uvlm,
             beta_rate_rad_s=betadot,
             rbm_N_m=rbm,
             t_s=t,
@@ -510,6 +541,8 @@ def _record(system, ch: _Channels, coupled: _Coupled, state, report) -> None:
     )
     ch.sensors.append(system.sensor_outputs(q, qdot, qddot))
     ch.corrector_iterations.append(report.corrector_iterations)
+    ch.speed.append(carried.uvlm.speed_m_s)
+    ch.alpha.append(carried.uvlm.alpha_rad)
 
 
 #: The march's signals whose description says more than the vocabulary's
@@ -578,7 +611,10 @@ def _dataset(
                 signals.UNITS[key],
                 f"{signals.DESCRIPTIONS[key]} ({system.sensor_station_m:g} m)",
             )
-    law = bind_controller(settings.controller, system)
+    law = bind_controller(settings.controller, system, settings.speed_ramp)
+    if settings.speed_ramp is not None:  # only then: fixed-speed datasets stay as they were
+        channels["speed_m_s"] = (np.array(ch.speed), "m/s", "free-stream speed (the ramp's)")
+        channels["alpha_rad"] = (np.array(ch.alpha), "rad", "angle of attack (the ramp's)")
     attrs = {
         "speed_m_s": system.speed_m_s,
         "alpha_rad": system.alpha_rad,
@@ -602,6 +638,8 @@ def _dataset(
         else "none",
         "sensor_station_m": system.sensor_station_m,
     }
+    if settings.speed_ramp is not None:
+        attrs["speed_ramp"] = json.dumps(settings.speed_ramp.describe())
     return build_run_dataset(
         np.array(ch.t),
         q,
@@ -663,7 +701,7 @@ def _save_checkpoint(
 
 def _with_uvlm(history: HammingHistory, uvlm, law=None) -> HammingHistory:
     """The history with every carried AeroStep re-built around ``uvlm`` and the controller
-    ``law`` (None to pickle).
+    ``law`` (None to pickle); ``uvlm`` may be a function of the step's time (a speed ramp).
 
     The cached ``next_wake`` and ``next_controller_state`` are dropped with the rebuild; they
     are recomputed on first use and are pure functions of the step's values, so a resumed
@@ -673,7 +711,8 @@ def _with_uvlm(history: HammingHistory, uvlm, law=None) -> HammingHistory:
     def rebuilt(step):
         if not isinstance(step, AeroStep):
             return step
-        return dataclasses.replace(step, uvlm=uvlm, law=law)
+        model = uvlm(step.t_s) if callable(uvlm) else uvlm
+        return dataclasses.replace(step, uvlm=model, law=law)
 
     states = tuple(dataclasses.replace(s, carried=rebuilt(s.carried)) for s in history.states)
     return dataclasses.replace(history, states=states)
@@ -686,8 +725,9 @@ def _checkpoint_reference(path: str) -> dict[str, float]:
     return {str(k): float(v) for k, v in meta.get("sensor_reference", {}).items()}
 
 
-def load_march_checkpoint(path: str, system, law=None):
-    """Read a march checkpoint: (history, channels, step); ``law``: the bound controller."""
+def load_march_checkpoint(path: str, system, law=None, uvlm_at=None):
+    """Read a march checkpoint: (history, channels, step); ``law``: the bound controller,
+    ``uvlm_at``: the vortex lattice of a step's time (a speed ramp; default the system's)."""
     from aeroservo.results import load_checkpoint
 
     arrays, meta = load_checkpoint(path)
@@ -706,7 +746,11 @@ def load_march_checkpoint(path: str, system, law=None):
         )
     history = pickle.loads(arrays["history_pickle"].tobytes())  # noqa: S301 - our own file format
     channels = pickle.loads(bytes.fromhex(meta["channels"]))  # noqa: S301
-    return _with_uvlm(history, system.uvlm, law), channels, int(meta["step"])
+    for name in _CHANNEL_NAMES:  # a checkpoint written before a channel was added
+        if not hasattr(channels, name):
+            setattr(channels, name, [])
+    model = system.uvlm if uvlm_at is None else uvlm_at
+    return _with_uvlm(history, model, law), channels, int(meta["step"])
 
 
 def simulate(
@@ -763,7 +807,9 @@ def simulate(
     step = 0
     try:
         if resume and settings.checkpoint_path and os.path.exists(settings.checkpoint_path):
-            history, ch, step = load_march_checkpoint(settings.checkpoint_path, system, coupled.law)
+            history, ch, step = load_march_checkpoint(
+                settings.checkpoint_path, system, coupled.law, coupled.uvlm_at
+            )
             coupled.reference = _checkpoint_reference(settings.checkpoint_path)
         else:
             y0, wake0 = _initial_state(system, settings, progress, coupled)
