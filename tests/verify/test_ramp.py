@@ -179,3 +179,41 @@ def test_bad_speed_ramp_option_exits_2_before_any_march(tmp_path, capsys, text):
     status = main([*args, "--speed-ramp", text])
     err = capsys.readouterr().err
     assert status == 2 and f"--speed-ramp = {text!r}" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_killed_ramp_resumes_to_the_identical_result(coarse_case, tmp_path):
+    """A checkpointed ramp resumed after a kill: each carried step's lattice is rebuilt at
+    its own time's speed, so the resumed run is the uninterrupted one bit for bit."""
+    from aeroservo.controllers import StateSpaceController
+
+    dyn = StateSpaceController([[-5.0]], [[1.0]], [[-0.15]], [[0.03]], (signals.TWIST_RATE,))
+    law = SpeedBands((dyn, dyn), (62.0,))
+    ramp = SpeedRamp(V0, 70.0, 40.0, start_s=0.02)
+
+    def run(path, **kwargs):
+        system = AeroelasticSystem(coarse_case, speed_m_s=V0, alpha_rad=0.03)
+        settings = MarchSettings(
+            n_steps=40,
+            start="rest",
+            disturbance=Disturbance(tip_twist_rad=math.radians(0.3)),
+            controller=law,
+            speed_ramp=ramp,
+            checkpoint_every=10,
+            checkpoint_path=str(path),
+        )
+        return simulate(system, settings, **kwargs)
+
+    whole = run(tmp_path / "whole.ckpt")
+
+    def kill(step, n_steps):
+        if step == 27:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "killed.ckpt", progress=kill)
+    resumed = run(tmp_path / "killed.ckpt", resume=True)
+    assert resumed.completed and resumed.steps == whole.steps == 40
+    assert whole.dataset["speed_m_s"].values[-1] > 62.0  # the switch was crossed
+    for name in whole.dataset.data_vars:
+        np.testing.assert_array_equal(resumed.dataset[name].values, whole.dataset[name].values)
