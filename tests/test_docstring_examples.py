@@ -60,6 +60,7 @@ MODULES = (
     "aeroservo.verify.laws",
     "aeroservo.verify.locus",
     "aeroservo.verify.point",
+    "aeroservo.verify.ramp",
     "aeroservo.verify.report",
     "aeroservo.verify.results",
     "aeroservo.verify.runs",

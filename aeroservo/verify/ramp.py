@@ -241,6 +241,11 @@ class SpeedRampResult:
     def passed(self) -> bool:
         return not self.failures
 
+    @property
+    def flutter_period_s(self) -> float:
+        """The period of the flutter frequency [s]."""
+        return 2.0 * math.pi / self.flutter_frequency_rad_s
+
     def to_json(self) -> dict:
         """The ``ramp`` object of ``aeroservo verify --json`` (SI, degrees where named)."""
         return {
@@ -248,6 +253,7 @@ class SpeedRampResult:
             "failures": self.failures,
             "ramp": self.ramp.describe(),
             "rate_m_s2": self.ramp.rate_m_s2,
+            "rate_m_s_per_flutter_period": self.ramp.rate_m_s2 * self.flutter_period_s,
             "flutter_frequency_rad_s": self.flutter_frequency_rad_s,
             "flutter_periods_between_band_edges": self.rate_periods,
             "band_edges_m_s": list(self.band_edges_m_s),
@@ -306,11 +312,25 @@ def _segment_rows(hist: dict, ramp, breaks, limits, windows, growth_factor, band
     t = hist["t_s"]
     _, _, growth = envelope_growth(t, hist["tip_twist_rad"], period_s, window)
     n = max(int(round(period_s / (t[1] - t[0]))), 2)
-    t_growth = t[n - 1 :: n][: growth.size]  # a window's value at its last chunk's end
+    # window j spans the chunks j - window + 1 .. j: its first sample's and last's times
+    w_end = t[n - 1 :: n][: growth.size]
+    w_start = np.full(growth.size, np.inf)
+    w_start[window - 1 :] = t[::n][: growth.size][: growth.size - window + 1]
+    switch_times = [x for x in (ramp.time_at_speed_s(e) for e in edges) if x is not None]
+    # a window across a band switch would read the switch's transient (a step of the
+    # envelope, reported by the peaks) as growth: the decay after a switch is judged by the
+    # windows that start after it
+    straddles = np.zeros(growth.size, dtype=bool)
+    for ts in switch_times:
+        straddles |= (w_start < ts) & (w_end > ts)
+    growth = np.where(straddles, np.nan, growth)
 
-    def row(name, band, t0, t1):
+    def row(name, band, t0, t1, after_switch=False):
         inside = (t >= t0) & (t <= t1)
-        g = growth[(t_growth >= t0) & (t_growth <= t1)]
+        chosen = (
+            (w_start >= t0) & (w_start <= t1) if after_switch else (w_end >= t0) & (w_end <= t1)
+        )
+        g = growth[chosen]
         g = g[np.isfinite(g)]
         beta, rate = hist["aileron_rad"][inside], hist["rate_rad_s"][inside]
         twist, osc = hist["tip_twist_rad"][inside], hist["twist_oscillation_rad"][inside]
@@ -358,7 +378,9 @@ def _segment_rows(hist: dict, ramp, breaks, limits, windows, growth_factor, band
         if te is None or te >= t[-1]:
             continue
         k = int(np.searchsorted(t, te))
-        sw = row(f"band switch at {e:g} m/s", bands(e), te, te + window * period_s)
+        sw = row(f"band switch at {e:g} m/s", bands(e), te, te + window * period_s, True)
+        before = (t >= te - window * period_s) & (t < te)
+        osc_before = float(np.max(np.abs(hist["twist_oscillation_rad"][before]), initial=0.0))
         k0, k1 = max(k - 1, 0), min(k, t.size - 1)
         sw |= {
             "edge_m_s": float(e),
@@ -368,6 +390,7 @@ def _segment_rows(hist: dict, ramp, breaks, limits, windows, growth_factor, band
             "command_jump_deg": math.degrees(
                 float(abs(hist["command_rad"][k1] - hist["command_rad"][k0]))
             ),
+            "twist_oscillation_before_deg": math.degrees(osc_before),
         }
         switches.append(sw)
     return tuple(segments), tuple(switches)
@@ -584,7 +607,8 @@ def fly_speed_ramp(
     )
     notes = (
         source,
-        f"ramp {v_min:g} -> {v_max:g} m/s at {ramp.rate_m_s2:.4g} m/s^2 "
+        f"ramp {v_min:g} -> {v_max:g} m/s at {ramp.rate_m_s2:.4g} m/s^2, "
+        f"{ramp.rate_m_s2 * period:.3g} m/s per flutter period "
         f"({periods:.1f} flutter periods between the closest band edges)",
         "angle of attack: "
         + (

@@ -217,3 +217,20 @@ def test_killed_ramp_resumes_to_the_identical_result(coarse_case, tmp_path):
     assert whole.dataset["speed_m_s"].values[-1] > 62.0  # the switch was crossed
     for name in whole.dataset.data_vars:
         np.testing.assert_array_equal(resumed.dataset[name].values, whole.dataset[name].values)
+
+
+def test_lattice_at_another_speed_and_back_solves_as_the_original(coarse_case):
+    """``UVLM.at_flight``: the copy at 70 m/s and back at 60 m/s is the original model (the
+    same solve bit for bit); at 70 m/s the steady lift scales as V^2 (a rigid, flat wing at
+    fixed angle: the same circulation per unit speed)."""
+    system = AeroelasticSystem(coarse_case, speed_m_s=V0, alpha_rad=0.05)
+    uvlm = system.uvlm
+    assert uvlm.at_flight(V0) is uvlm
+    back = uvlm.at_flight(70.0).at_flight(V0)
+    assert back is not uvlm and back.max_wake_rows == uvlm.max_wake_rows
+    state, kin = uvlm.initial_state(), uvlm.rigid_kinematics()
+    a, b = uvlm.solve(state, kin, 0.0), back.solve(state, kin, 0.0)
+    assert np.array_equal(a.bound_circulation, b.bound_circulation)
+    assert np.array_equal(a.loads.lift_N_per_m, b.loads.lift_N_per_m)
+    lift = [system.total_lift_N(uvlm.at_flight(v).solve_steady()) for v in (V0, 70.0)]
+    assert lift[1] / lift[0] == pytest.approx((70.0 / V0) ** 2, rel=1e-12)
