@@ -24,8 +24,10 @@ deflection and rate against the limits, the peak tip twist, and the loss of deca
 tip twist's oscillation (the twist less its moving average over one flutter period), its
 envelope (peak per flutter period) fitted log-linearly over sliding windows of
 ``WINDOW_PERIODS`` periods; a window whose fitted envelope grows by more than
-``growth_factor`` over the window is a growing response. A limit reached, a growing
-response or a march that stops is a named failure.
+``growth_factor`` over the window is a growing response (a window across a band switch is
+left out: the switch's transient is reported by its peaks, the decay after it judged by the
+windows that start after it). A limit reached, a growing response or a march that stops is a
+named failure.
 """
 
 from __future__ import annotations
@@ -66,7 +68,7 @@ TURBULENCE_SCALE_M = 762.0
 #: Growth of the fitted tip-twist envelope over a window of ``WINDOW_PERIODS`` flutter
 #: periods above which the response counts as growing: a factor 3 is an equivalent damping
 #: ratio of -ln 3 / (2 pi 10) = -0.0175, beyond the envelope's random swell under light
-#: turbulence (measured on the passing ramp of tests/verify/test_ramp.py, docs/verification.md).
+#: turbulence measured on decaying runs (at most 2.26, docs/verification.md "The speed ramp").
 DEFAULT_GROWTH_FACTOR = 3.0
 #: Envelopes below this are round-off and turbulence-free noise, not a response [rad].
 ENVELOPE_FLOOR_RAD = 1.0e-5
