@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import typer
@@ -239,6 +240,12 @@ def verify(
         report,
         requirements=report.requirements + extra["rows"],
         notes=report.notes + extra["notes"],
+        attached_figures=report.attached_figures + extra["figures"],
+        controller=None
+        if report.controller is None
+        else dataclasses.replace(
+            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
+        ),
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -316,9 +323,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     and notes (the figures are written beside the report)."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
-    from aeroservo.report.model import requirement
+    from aeroservo.report.model import AttachedFigure, requirement
 
-    got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
+    got = {"payload": {}, "failures": [], "rows": (), "notes": (), "figures": ()}
     trim = given["trim"]
     trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
     if given["samples"]:
@@ -356,6 +363,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Monte Carlo clearance",
+                figure.name,
+                figure.read_bytes(),
+                f"{js['samples']} samples: the worst normalised margin and the minimum damping "
+                "ratio per sample, the requirement marked",
+            ),
+        )
         if not row.passed:
             got["failures"].append("monte_carlo_cleared_fraction")
     if given["ladder_speed"] is not None:
@@ -397,6 +413,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 ),
             )
         got["notes"] += (f"gust ladder figure: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Gust amplitude ladder (CS 25.341(a))",
+                figure.name,
+                png,
+                f"at {ladder.speed_m_s:g} m/s: peak root bending moment per unit gust velocity "
+                "against the gust amplitude, linear prediction beside the march",
+            ),
+        )
         got["failures"] += ladder.failures
     return got
 
@@ -545,7 +570,8 @@ def _show_envelope(summary: dict) -> None:
         f"{len(env['speeds_m_s'])} points: absolute flutter "
         f"{env['absolute_flutter_speed_m_s']}, robust flutter {env['robust_flutter_speed_m_s']} "
         f"m/s; worst GM {m['gain_margin_db']} dB, PM {m['phase_margin_deg']} deg, |S| peak "
-        f"{m['sensitivity_peak_db']} dB"
+        f"{m['sensitivity_peak_db']} dB, multiloop disk margin at the sensors "
+        f"{m.get('multiloop_disk_margin_db')} dB"
     )
     for failure in summary["failures"]:
         typer.echo(f"  FAIL {failure}")

@@ -233,12 +233,16 @@ class LQGPoint(_Strict):
     ``control_weight``).
     """
 
-    #: design speed: explicit [m/s], or this ratio x the open-loop flutter speed
+    #: design speed: explicit [m/s], or this ratio x the open-loop flutter speed, or "auto":
+    #: the design speed of the point's band whose open-loop model is nearest, in the nu-gap,
+    #: to the band's other models (aeroservo.workflows.lqg_points.auto_design_points)
     speed_m_s: float | None = Field(None, gt=0)
-    flutter_ratio: float | None = Field(None, gt=0)
-    #: upper edge of the band this compensator flies [m/s], or as a ratio x flutter speed
+    flutter_ratio: Annotated[float, Field(gt=0)] | Literal["auto"] | None = None
+    #: upper edge of the band this compensator flies [m/s], or as a ratio x flutter speed,
+    #: or "auto": the open-loop flutter speed, where the flutter branch's damping crosses
+    #: zero (the same as 1.0; aeroservo.workflows.lqg_points.auto_design_points)
     up_to_m_s: float | None = Field(None, gt=0)
-    up_to_flutter_ratio: float | None = Field(None, gt=0)
+    up_to_flutter_ratio: Annotated[float, Field(gt=0)] | Literal["auto"] | None = None
     input_noise_rms: float | None = Field(None, ge=0)
     control_weight: float | None = Field(None, gt=0)
     max_tip_twist_deg: float | None = Field(None, gt=0)
@@ -369,6 +373,19 @@ class LQGPoint(_Strict):
             raise ValueError("give up_to_m_s or up_to_flutter_ratio, not both")
         return self
 
+    @property
+    def auto_speed(self) -> bool:
+        """Whether the design speed is chosen from the open-loop models (``flutter_ratio =
+        "auto"``; :func:`aeroservo.workflows.lqg_points.auto_design_points`).
+
+        Examples
+        --------
+        >>> from aeroservo.design.spec import LQGPoint
+        >>> LQGPoint(flutter_ratio="auto").auto_speed, LQGPoint(flutter_ratio=0.8).auto_speed
+        (True, False)
+        """
+        return self.flutter_ratio == "auto"
+
     def design_speed(self, flutter_m_s: float) -> float:
         """The point's design speed [m/s] (ratios rounded to 0.1 m/s).
 
@@ -380,6 +397,11 @@ class LQGPoint(_Strict):
         """
         if self.speed_m_s is not None:
             return float(self.speed_m_s)
+        if self.auto_speed:
+            raise CaseError(
+                "lqg_points: flutter_ratio = 'auto' has no speed until the open-loop models "
+                "choose it (aeroservo.workflows.lqg_points.auto_design_points)"
+            )
         return round(self.flutter_ratio * flutter_m_s, 1)
 
     def band_edge(self, flutter_m_s: float) -> float | None:
@@ -392,19 +414,55 @@ class LQGPoint(_Strict):
         92.4
         >>> LQGPoint(flutter_ratio=1.28).band_edge(92.37) is None
         True
+        >>> LQGPoint(flutter_ratio="auto", up_to_flutter_ratio="auto").band_edge(92.37)
+        92.4
         """
         if self.up_to_m_s is not None:
             return float(self.up_to_m_s)
+        if self.up_to_flutter_ratio == "auto":
+            return round(flutter_m_s, 1)
         if self.up_to_flutter_ratio is not None:
             return round(self.up_to_flutter_ratio * flutter_m_s, 1)
         return None
 
 
 class Requirements(_Strict):
+    """``[requirements]``: what the certificate of every design point (and of every point of
+    the envelope, ``aeroservo verify --envelope``) must meet; each unmet one is a named
+    failure.
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import Requirements
+    >>> r = Requirements()
+    >>> r.disk_margin_db, r.delay_margin_steps, r.sensitivity_peak_db
+    (None, 1.0, 6.0)
+    >>> Requirements(delay_margin_steps=-1.0)
+    Traceback (most recent call last):
+    ...
+    pydantic_core._pydantic_core.ValidationError: 1 validation error for Requirements
+    ...
+    """
+
+    #: damping ratio of the closed-loop flutter branch (the mode that flutters open loop)
     flutter_branch_min_damping_ratio: float = 0.03
+    #: damping ratio of every closed-loop aeroelastic mode
     min_damping_ratio: float = 0.015
-    gain_margin_db: float = 6.0
-    phase_margin_deg: float = 45.0
+    #: loop-at-a-time gain margin, at the actuator and at each sensor [dB]
+    gain_margin_db: float = Field(6.0, ge=0)
+    #: loop-at-a-time phase margin, at the actuator and at each sensor [deg]
+    phase_margin_deg: float = Field(45.0, ge=0, le=180)
+    #: multiloop disk margin at the sensors: the gain margin [dB] of the balanced disk that
+    #: every sensor channel may move through at once, independently (mu with diagonal complex
+    #: perturbations: aeroservo.lti.multiloop; 6 dB is the disk alpha = 2/3, with +-36.9 deg
+    #: of simultaneous phase). None (the default): computed and reported, not required -- the
+    #: demo's laws, designed without it, reach 3.3 dB (velocity) and 0.9 dB (LQG, its upper
+    #: band) on the 8 x 2 lattice (docs/verification.md, "Margins")
+    disk_margin_db: float | None = Field(None, ge=0)
+    #: delay margin at the actuator, in controller steps (one step of extra loop delay)
+    delay_margin_steps: float = Field(1.0, ge=0)
+    #: largest peak of the sensitivity |S| = |1/(1 + L)| at the actuator [dB]
+    sensitivity_peak_db: float = Field(6.0, gt=0)
     #: closed-loop flutter speed (full-order models) / open-loop flutter speed
     closed_loop_flutter_ratio: float = Field(1.5, ge=0)
 
