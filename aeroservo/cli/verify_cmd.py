@@ -235,6 +235,7 @@ def verify(
         extra["rows"] += ramp["rows"]
         extra["notes"] += ramp["notes"]
         extra["failures"] += ramp["failures"]
+        extra["figures"] += ramp["figures"]
         extra["payload"] |= ramp["payload"]
     report = dataclasses.replace(
         report,
@@ -451,6 +452,7 @@ def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bo
     under ``ramp``, failures, report rows and the figure beside the report."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
+    from aeroservo.report.model import AttachedFigure
     from aeroservo.verify.ramp import fly_speed_ramp, ramp_requirements, speed_ramp_png
 
     v_lo, v_hi, rate = ramp_range
@@ -461,11 +463,16 @@ def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bo
         result = fly_speed_ramp(wing, law, v_lo, v_hi, rate_m_s2=rate, progress=progress, **trim_kw)
     png = speed_ramp_png(result)
     figure = atomic_write(out / "speed_ramp.png", lambda tmp: tmp.write_bytes(png))
+    caption = (
+        f"{v_lo:g} -> {v_hi:g} m/s at {result.ramp.rate_m_s2:.3g} m/s^2: speed, aileron and tip "
+        "twist against time, band edges (red) and schedule speeds (grey) marked"
+    )
     return {
         "payload": {"ramp": result.to_json()},
         "failures": result.failures,
         "rows": ramp_requirements(result),
         "notes": (f"speed ramp figure: {figure.name}", *result.notes),
+        "figures": (AttachedFigure.from_png("Speed ramp", figure.name, png, caption),),
     }
 
 

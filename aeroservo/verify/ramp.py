@@ -68,7 +68,7 @@ TURBULENCE_SCALE_M = 762.0
 #: Growth of the fitted tip-twist envelope over a window of ``WINDOW_PERIODS`` flutter
 #: periods above which the response counts as growing: a factor 3 is an equivalent damping
 #: ratio of -ln 3 / (2 pi 10) = -0.0175, beyond the envelope's random swell under light
-#: turbulence measured on decaying runs (at most 2.26, docs/verification.md "The speed ramp").
+#: turbulence measured on decaying runs (at most 2.33, docs/verification.md "The speed ramp").
 DEFAULT_GROWTH_FACTOR = 3.0
 #: Envelopes below this are round-off and turbulence-free noise, not a response [rad].
 ENVELOPE_FLOOR_RAD = 1.0e-5
