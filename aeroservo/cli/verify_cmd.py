@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import typer
@@ -88,6 +89,13 @@ LocusScalesOpt = opt.option(
     "Gain scales of the designed loop's root locus at each speed, start:stop:step or a comma "
     "list containing 1 (full-order models); 'none' skips it.",
 )
+SpeedRampOpt = opt.option(
+    str | None,
+    "--speed-ramp",
+    "Fly a slow speed ramp VMIN:VMAX[:SECONDS] through every band switch and schedule range "
+    "in the nonlinear march (SECONDS: the ramp's duration; default 20 flutter periods between "
+    "band edges), light turbulence, the aileron limits active (DIR/speed_ramp.png).",
+)
 MarchWorkersOpt = opt.workers_option("the marches", "0 or absent: serially, in this process")
 MarchSchedulerOpt = opt.scheduler_option("the marches")
 NoScreenshotOpt = opt.option(bool, "--no-screenshot", "Do not run Chromium for the screenshot.")
@@ -122,6 +130,7 @@ def verify(
     gust_ladder_speed: LadderSpeedOpt = None,
     gust_ladder_gradients: LadderGradientsOpt = "9,16.7,31,57.6,107",
     gust_ladder_fractions: LadderFractionsOpt = "0.01,0.03,0.1,0.3,1",
+    speed_ramp: SpeedRampOpt = None,
     *,
     as_json: bool = False,
 ) -> None:
@@ -153,6 +162,7 @@ def verify(
         raise CaseError(f"--samples = {samples}: must be >= 0")
     if uncertainty is not None and samples == 0:
         raise CaseError("--uncertainty needs --samples N (N > 0)")
+    ramp_range = None if speed_ramp is None else _ramp_range(speed_ramp)
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
     if require_decay_to is None:
@@ -222,10 +232,23 @@ def verify(
         as_json=as_json,
         envelope=_sample_envelope(controller_file, env_payload) if samples else None,
     )
+    if ramp_range is not None:
+        ramp = _speed_ramp(wing, law, out, ramp_range, kwargs, as_json)
+        extra["rows"] += ramp["rows"]
+        extra["notes"] += ramp["notes"]
+        extra["failures"] += ramp["failures"]
+        extra["figures"] += ramp["figures"]
+        extra["payload"] |= ramp["payload"]
     report = dataclasses.replace(
         report,
         requirements=report.requirements + extra["rows"],
         notes=report.notes + extra["notes"],
+        attached_figures=report.attached_figures + extra["figures"],
+        controller=None
+        if report.controller is None
+        else dataclasses.replace(
+            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
+        ),
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -303,9 +326,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     and notes (the figures are written beside the report)."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
-    from aeroservo.report.model import requirement
+    from aeroservo.report.model import AttachedFigure, requirement
 
-    got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
+    got = {"payload": {}, "failures": [], "rows": (), "notes": (), "figures": ()}
     trim = given["trim"]
     trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
     if given["samples"]:
@@ -352,6 +375,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Monte Carlo clearance",
+                figure.name,
+                figure.read_bytes(),
+                f"{js['samples']} samples: the worst normalised margin and the minimum damping "
+                "ratio per sample, the requirement marked",
+            ),
+        )
         if not row.passed:
             got["failures"].append("monte_carlo_cleared_fraction")
     if given["ladder_speed"] is not None:
@@ -393,8 +425,66 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 ),
             )
         got["notes"] += (f"gust ladder figure: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Gust amplitude ladder (CS 25.341(a))",
+                figure.name,
+                png,
+                f"at {ladder.speed_m_s:g} m/s: peak root bending moment per unit gust velocity "
+                "against the gust amplitude, linear prediction beside the march",
+            ),
+        )
         got["failures"] += ladder.failures
     return got
+
+
+def _ramp_range(text: str) -> tuple[float, float, float | None]:
+    """``--speed-ramp VMIN:VMAX[:SECONDS]``: the speeds [m/s] and the rate [m/s^2] (None: the
+    default), else a one-line error."""
+    try:
+        values = [float(p) for p in text.split(":")]
+    except ValueError:
+        values = []
+    if (
+        len(values) not in (2, 3)
+        or not all(math.isfinite(v) for v in values)
+        or not (0 < values[0] < values[1] and (len(values) == 2 or values[2] > 0))
+    ):
+        raise CaseError(
+            f"--speed-ramp = {text!r}: give VMIN:VMAX[:SECONDS] with 0 < VMIN < VMAX [m/s] and "
+            "SECONDS > 0 (e.g. 60:120 or 60:120:30)"
+        )
+    rate = None if len(values) == 2 else (values[1] - values[0]) / values[2]
+    return values[0], values[1], rate
+
+
+def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bool) -> dict:
+    """``--speed-ramp``: the ramp (:func:`aeroservo.verify.ramp.fly_speed_ramp`), its JSON
+    under ``ramp``, failures, report rows and the figure beside the report."""
+    from aeroservo.fileio import atomic_write
+    from aeroservo.progress import progress_display
+    from aeroservo.report.model import AttachedFigure
+    from aeroservo.verify.ramp import fly_speed_ramp, ramp_requirements, speed_ramp_png
+
+    v_lo, v_hi, rate = ramp_range
+    trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
+    if "trim_lift_N" in trim_kw:
+        trim_kw.pop("alpha_rad", None)
+    with progress_display(json_output=as_json) as progress:
+        result = fly_speed_ramp(wing, law, v_lo, v_hi, rate_m_s2=rate, progress=progress, **trim_kw)
+    png = speed_ramp_png(result)
+    figure = atomic_write(out / "speed_ramp.png", lambda tmp: tmp.write_bytes(png))
+    caption = (
+        f"{v_lo:g} -> {v_hi:g} m/s at {result.ramp.rate_m_s2:.3g} m/s^2: speed, aileron and tip "
+        "twist against time, band edges (red) and schedule speeds (grey) marked"
+    )
+    return {
+        "payload": {"ramp": result.to_json()},
+        "failures": result.failures,
+        "rows": ramp_requirements(result),
+        "notes": (f"speed ramp figure: {figure.name}", *result.notes),
+        "figures": (AttachedFigure.from_png("Speed ramp", figure.name, png, caption),),
+    }
 
 
 def _numbers(text: str, option: str) -> list[float]:
@@ -518,7 +608,8 @@ def _show_envelope(summary: dict) -> None:
         f"{len(env['speeds_m_s'])} points: absolute flutter "
         f"{env['absolute_flutter_speed_m_s']}, robust flutter {env['robust_flutter_speed_m_s']} "
         f"m/s; worst GM {m['gain_margin_db']} dB, PM {m['phase_margin_deg']} deg, |S| peak "
-        f"{m['sensitivity_peak_db']} dB"
+        f"{m['sensitivity_peak_db']} dB, multiloop disk margin at the sensors "
+        f"{m.get('multiloop_disk_margin_db')} dB"
     )
     for failure in summary["failures"]:
         typer.echo(f"  FAIL {failure}")
