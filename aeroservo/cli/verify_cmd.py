@@ -226,7 +226,6 @@ def verify(
         uncertainty=uncertainty,
         ladder_speed=gust_ladder_speed,
         ladder_lists=(gust_ladder_gradients, gust_ladder_fractions),
-        speeds_m_s=values,
         trim=kwargs,
         executor=executor,
         as_json=as_json,
@@ -339,7 +338,7 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         declaration = UncertaintyDeclaration.default() if path is None else load_uncertainty(path)
         env = given["envelope"]
         over = env["range_m_s"]
-        speeds = [float(v) for v in (env["design_speeds_m_s"] if over else given["speeds_m_s"])]
+        speeds = [float(v) for v in (env["design_speeds_m_s"] if over else trim["speeds_m_s"])]
         with progress_display(json_output=given["as_json"]) as progress:
             mc = monte_carlo_clearance(
                 wing,

@@ -88,6 +88,7 @@ ENVELOPE_VALUES = (
     "sensor_phase_margin_deg",
     "delay_margin_steps",
     "sensitivity_peak_db",
+    "multiloop_disk_margin_db",
 )
 #: 95 % two-sided normal quantile (Wilson's interval).
 Z_95 = 1.959963984540054
@@ -160,6 +161,8 @@ def _required(requirements) -> dict:
         out["delay_margin_steps"] = (float(requirements.delay_margin_steps), 1)
     if getattr(requirements, "sensitivity_peak_db", None) is not None:
         out["sensitivity_peak_db"] = (float(requirements.sensitivity_peak_db), -1)
+    if getattr(requirements, "disk_margin_db", None) is not None:
+        out["multiloop_disk_margin_db"] = (float(requirements.disk_margin_db), 1)
     return out
 
 
@@ -368,7 +371,7 @@ def _envelope_requirements(requirements):
     if requirements is None or isinstance(requirements, EnvelopeRequirements):
         return requirements or EnvelopeRequirements()
     fields = ("min_damping_ratio", "gain_margin_db", "phase_margin_deg")
-    fields += ("delay_margin_steps", "sensitivity_peak_db")
+    fields += ("delay_margin_steps", "sensitivity_peak_db", "disk_margin_db")
     given = {f: float(getattr(requirements, f)) for f in fields
              if getattr(requirements, f, None) is not None}  # fmt: skip
     return EnvelopeRequirements(**given)
@@ -385,6 +388,10 @@ def _envelope_values(cert) -> tuple[dict, dict]:
                  "delay_margin_steps", "sensitivity_peak_db"):  # fmt: skip
         values[name], where[name] = worst[name]
     values["phase_margin_deg"] = abs(values["phase_margin_deg"])
+    if "multiloop_disk_margin_db" in worst:  # the multiloop disk at the sensors
+        values["multiloop_disk_margin_db"], where["multiloop_disk_margin_db"] = worst[
+            "multiloop_disk_margin_db"
+        ]
     for key, name in (("gain", "sensor_gain_margin_db"), ("phase", "sensor_phase_margin_deg")):
         rows = [
             (min(m["gain_margin_high_db"], -m["gain_margin_low_db"])
@@ -446,7 +453,8 @@ def certify_envelope_sample(
         ``passed`` and ``failures`` the envelope certificate's (named requirements);
         ``values`` the worst over the envelope of ``stable`` (spectral radius),
         ``min_damping_ratio``, the margins at the actuator, the sensors' loop-at-a-time
-        margins, ``delay_margin_steps``, ``sensitivity_peak_db``, and the
+        margins, ``delay_margin_steps``, ``sensitivity_peak_db``, the multiloop disk
+        margin at the sensors (``multiloop_disk_margin_db``), and the
         ``absolute_flutter_speed_m_s`` / ``robust_flutter_speed_m_s`` (inf: none up to
         ``v_max``); ``worst_speeds_m_s`` where each occurs.
 
