@@ -42,7 +42,8 @@ EnvelopeOnlyOpt = opt.option(
 SamplesOpt = opt.option(
     int,
     "--samples",
-    "Monte Carlo samples of the certificate at the verification speeds over the declared "
+    "Monte Carlo samples of the certificate (with --envelope: over the envelope; else at "
+    "the verification speeds; the design record's requirements) over the declared "
     "uncertainty (--uncertainty, else the default: EI, GJ +-10 %, mass +-5 %, actuator lag "
     "0-20 ms, sensor delay 0-1 step) [-]; 0: none.",
 )
@@ -225,10 +226,10 @@ def verify(
         uncertainty=uncertainty,
         ladder_speed=gust_ladder_speed,
         ladder_lists=(gust_ladder_gradients, gust_ladder_fractions),
-        speeds_m_s=values,
         trim=kwargs,
         executor=executor,
         as_json=as_json,
+        envelope=_sample_envelope(controller_file, env_payload) if samples else None,
     )
     if ramp_range is not None:
         ramp = _speed_ramp(wing, law, out, ramp_range, kwargs, as_json)
@@ -335,7 +336,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
 
         path = given["uncertainty"]
         declaration = UncertaintyDeclaration.default() if path is None else load_uncertainty(path)
-        speeds = [float(v) for v in given["speeds_m_s"]]
+        env = given["envelope"]
+        over = env["range_m_s"]
+        speeds = [float(v) for v in (env["design_speeds_m_s"] if over else trim["speeds_m_s"])]
         with progress_display(json_output=given["as_json"]) as progress:
             mc = monte_carlo_clearance(
                 wing,
@@ -343,6 +346,8 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 declaration,
                 n_samples=given["samples"],
                 speeds_m_s=speeds,
+                envelope_m_s=over,
+                requirements=env["requirements"],
                 linearize_kwargs=trim_kw,
                 executor=given["executor"],
                 work_dir=out / "monte_carlo",
@@ -354,13 +359,18 @@ def _robustness(wing, law, out: Path, **given) -> dict:
             k: js[k] for k in ("samples", "cleared_fraction", "confidence_interval", "worst")
         }
         low, high = js["confidence_interval"]
+        listed = ", ".join(f"{v:g}" for v in speeds)
+        scope = (
+            f"each certified over the envelope {over[0]:g}-{over[1]:g} m/s"
+            if over
+            else f"certified at {listed} m/s only (not between them: give --envelope)"
+        )
         row = requirement(
             "Monte Carlo: samples cleared (every sample)",
             achieved=js["cleared_fraction"],
             required=1.0,
             unit="-",
-            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}; certified "
-            f"at {', '.join(f'{v:g}' for v in speeds)} m/s only (not between them)",
+            where=f"{js['samples']} samples, 95 % interval {low:.2f}-{high:.2f}; {scope}",
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
@@ -505,6 +515,26 @@ def _wing_speeds(wing) -> list[float]:
     return cut_speeds(asked, limit, "verification speeds", "verification_flutter_ratios")[0] or [
         limit
     ]
+
+
+def _sample_envelope(controller_file: Path, env_payload) -> dict:
+    """What each Monte Carlo sample is certified against: the design record's requirements
+    (as ``envelope_defaults`` reads them), over ``--envelope``'s range when it is given
+    (``range_m_s`` None: at the verification speeds)."""
+    from aeroservo.controllers import read_controller_file
+    from aeroservo.design.spec import parse_spec
+    from aeroservo.verify.envelope import EnvelopeRequirements
+
+    if env_payload is not None:
+        cert = env_payload["cert"]
+        return {
+            "range_m_s": (cert.v_min_m_s, cert.v_max_m_s),
+            "design_speeds_m_s": list(cert.design_speeds_m_s),
+            "requirements": cert.requirements,
+        }
+    record = read_controller_file(controller_file).design or {}
+    spec = parse_spec(record["spec"]) if record.get("spec") else parse_spec({})
+    return {"range_m_s": None, "requirements": EnvelopeRequirements.from_spec(spec)}
 
 
 def _envelope(wing, controller_file: Path, text: str, alpha_deg, trim_lift_N) -> dict:
