@@ -862,9 +862,7 @@ def _start_on_worker(task: _StartTask):
     """:func:`_run_start` of one start in a worker process (its NLP built there, once)."""
     if task.key not in _WORKER_SOLVER:
         nlp, sizes, eps, n_pad = _build_nlp(task.plants, task.structure, task.sigma)
-        problem = _Problem(
-            task.plants, task.structure, task.sigma, task.zeta, sizes, eps, n_pad
-        )
+        problem = _Problem(task.plants, task.structure, task.sigma, task.zeta, sizes, eps, n_pad)
         _WORKER_SOLVER.clear()
         _WORKER_SOLVER[task.key] = (_ipopt(nlp, task.max_iter), problem)
     solver, problem = _WORKER_SOLVER[task.key]

@@ -532,6 +532,18 @@ class _SpeedTask:
     plant_kwargs: dict
 
 
+def _speed_task(case, spec, v, guess, cache, open_loop, options) -> _SpeedTask:
+    return _SpeedTask(
+        case,
+        spec,
+        float(v),
+        guess,
+        cache.get(float(v)),
+        open_loop.frequency_rad_s,
+        options.plant_kwargs(),
+    )
+
+
 def _speed_plant(task: _SpeedTask):
     """``(model, plant, flutter reference)`` at one design speed."""
     v = task.speed_m_s
@@ -586,15 +598,7 @@ def _parallel_plants(case, spec, grid, open_loop, cache, options, session, say):
     """Every design speed one task, from the serial chain's trim guess."""
     guesses = _serial_guesses(case, spec, grid, cache)
     tasks = [
-        _SpeedTask(
-            case,
-            spec,
-            float(v),
-            guess,
-            cache.get(float(v)),
-            open_loop.frequency_rad_s,
-            options.plant_kwargs(),
-        )
+        _speed_task(case, spec, v, guess, cache, open_loop, options)
         for v, guess in zip(grid, guesses, strict=True)
     ]
     done = []
@@ -666,16 +670,7 @@ def design_plants(
                 if alpha_prev is None
                 else alpha_prev * (v_prev / v) ** 2
             )
-            task = _SpeedTask(
-                case,
-                spec,
-                float(v),
-                guess,
-                cache.get(float(v)),
-                open_loop.frequency_rad_s,
-                options.plant_kwargs(),
-            )
-            out.append(_speed_plant(task))
+            out.append(_speed_plant(_speed_task(case, spec, v, guess, cache, open_loop, options)))
             model = cache[float(v)] = out[-1][0]
             alpha_prev, v_prev = model.operating_point["alpha_rad"], float(v)
             say("linear models", len(out), len(grid))

@@ -107,7 +107,9 @@ def test_ipopt_starts_in_other_processes_equal_serial_bit_for_bit():
 
 def test_warm_theta_refits_a_changed_schedule_and_bounds():
     old = ControllerStructure(
-        ("bending_velocity_m_s", "twist_rate_rad_s"), (0.2, 0.5), schedule="linear",
+        ("bending_velocity_m_s", "twist_rate_rad_s"),
+        (0.2, 0.5),
+        schedule="linear",
         reference_speed_m_s=100.0,
     )
     record = warm_record(old, [0.5, -0.4, 0.1, 0.2], [60.0, 140.0])
