@@ -103,6 +103,7 @@ KNOWN_CYCLES: set[tuple[str, ...]] = set()
 KNOWN_DIRECT_WRITES: dict[tuple[str, str], str] = {
     ("aeroservo/report/figures.py", "_png"): "savefig into an in-memory buffer (io.BytesIO)",
     ("aeroservo/verify/ladder.py", "gust_ladder_png"): "savefig into an in-memory buffer",
+    ("aeroservo/verify/gust_loads.py", "gust_loads_png"): "savefig into an in-memory buffer",
     ("aeroservo/report/browser.py", "check_in_browser"): "a probe copy in a temporary folder",
 }
 

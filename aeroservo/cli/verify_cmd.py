@@ -65,6 +65,31 @@ LadderFractionsOpt = opt.option(
     "The ladder's amplitudes as fractions of each gradient's design gust U_ds, a comma list "
     "(>= 2; the smallest is the linearity reference) [-].",
 )
+LoadsSpeedOpt = opt.option(
+    float | None,
+    "--gust-loads-speed",
+    "Fly the gust loads at this speed [m/s]: the CS 25.341(a) 1-cos gusts at the design gust "
+    "(gradients as --gust-ladder-gradients-m) and von Karman turbulence at the speeds of "
+    "--turbulence-speeds, open and closed loop, march beside linear (DIR/gust_loads.png).",
+)
+TurbulenceSpeedsOpt = opt.option(
+    str,
+    "--turbulence-speeds",
+    "Turbulence speeds of --gust-loads-speed, a comma list [m/s], or 'auto': three in the gust "
+    "band (from the gust-loads speed to the law's first band edge, else to the open-loop "
+    "flutter speed) and one in every further band up to the highest verification speed.",
+)
+TurbulenceScaleOpt = opt.option(
+    float, "--turbulence-scale-m", "Von Karman scale length of the turbulence runs [m]."
+)
+TurbulenceSigmaOpt = opt.option(
+    float, "--turbulence-sigma-m-s", "RMS vertical gust velocity of the turbulence runs [m/s]."
+)
+TurbulenceDurationOpt = opt.option(
+    float | None,
+    "--turbulence-duration-s",
+    "Length of each turbulence run [s]; default ten periods of the wing's lowest mode.",
+)
 KickOpt = opt.option(float, "--kick-deg", "Tip-twist kick at release [deg].")
 GustSpeedOpt = opt.option(
     float | None, "--gust-speed", "Add a seeded von Karman gust run at this speed [m/s]."
@@ -121,6 +146,11 @@ def verify(
     gust_ladder_speed: LadderSpeedOpt = None,
     gust_ladder_gradients: LadderGradientsOpt = "9,16.7,31,57.6,107",
     gust_ladder_fractions: LadderFractionsOpt = "0.01,0.03,0.1,0.3,1",
+    gust_loads_speed: LoadsSpeedOpt = None,
+    turbulence_speeds: TurbulenceSpeedsOpt = "auto",
+    turbulence_scale_m: TurbulenceScaleOpt = 762.0,
+    turbulence_sigma_m_s: TurbulenceSigmaOpt = 1.0,
+    turbulence_duration_s: TurbulenceDurationOpt = None,
     *,
     as_json: bool = False,
 ) -> None:
@@ -132,7 +162,10 @@ def verify(
     absolute and robust flutter speeds, the minimum damping curve, margins worst over the
     envelope. With --samples, a Monte Carlo clearance over the declared uncertainty
     (DIR/monte_carlo.png, resumable from DIR/monte_carlo/); with --gust-ladder-speed, the
-    discrete-gust amplitude ladder (DIR/gust_ladder.png). Writes the report itself:
+    discrete-gust amplitude ladder (DIR/gust_ladder.png); with --gust-loads-speed, the gust
+    loads: 1-cos gusts at the design gust and turbulence in the gust band and at every band
+    of a banded law, open and closed loop, march beside linear, each surface against its
+    limits (JSON 'gust' and 'turbulence' rows, DIR/gust_loads.png). Writes the report itself:
     DIR/report.html, DIR/report.json, DIR/report_screenshot.png and one netCDF file per run.
     Exit status 0 when every requirement is met, 1 when one is not (the report and JSON are
     still written), 2 on bad input.
@@ -215,6 +248,16 @@ def verify(
         uncertainty=uncertainty,
         ladder_speed=gust_ladder_speed,
         ladder_lists=(gust_ladder_gradients, gust_ladder_fractions),
+        loads=None
+        if gust_loads_speed is None
+        else {
+            "speed_m_s": gust_loads_speed,
+            "turbulence_speeds": turbulence_speeds,
+            "scale_m": turbulence_scale_m,
+            "sigma_m_s": turbulence_sigma_m_s,
+            "duration_s": turbulence_duration_s,
+            "design": controller_file,
+        },
         speeds_m_s=values,
         trim=kwargs,
         executor=executor,
@@ -224,6 +267,7 @@ def verify(
         report,
         requirements=report.requirements + extra["rows"],
         notes=report.notes + extra["notes"],
+        gust_rms=report.gust_rms + extra.get("gust_rms", ()),
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -383,7 +427,77 @@ def _robustness(wing, law, out: Path, **given) -> dict:
             )
         got["notes"] += (f"gust ladder figure: {figure.name}",)
         got["failures"] += ladder.failures
+    if given["loads"] is not None:
+        _gust_loads(wing, law, out, given, trim_kw, got)
     return got
+
+
+def _gust_loads(wing, law, out: Path, given: dict, trim_kw: dict, got: dict) -> None:
+    """``--gust-loads-speed``: the ``gust`` and ``turbulence`` rows of the JSON, the report's
+    rows and RMS tables, DIR/gust_loads.png."""
+    from aeroservo.fileio import atomic_write
+    from aeroservo.progress import progress_display
+    from aeroservo.verify.gust_loads import gust_loads, gust_loads_png, gust_loads_report
+
+    loads_given = given["loads"]
+    speed = float(loads_given["speed_m_s"])
+    text = str(loads_given["turbulence_speeds"]).strip().lower()
+    if text == "auto":
+        turbulence = _auto_turbulence_speeds(wing, law, speed, given, loads_given["design"])
+    elif text in ("", "none"):
+        turbulence = []
+    else:
+        turbulence = _numbers(loads_given["turbulence_speeds"], "--turbulence-speeds")
+    gradients = _numbers(given["ladder_lists"][0], "--gust-ladder-gradients-m")
+    with progress_display(json_output=given["as_json"]) as progress:
+        loads = gust_loads(
+            wing,
+            law,
+            speed,
+            turbulence_speeds_m_s=turbulence,
+            gradients_m=gradients,
+            turbulence_sigma_m_s=float(loads_given["sigma_m_s"]),
+            turbulence_scale_m=float(loads_given["scale_m"]),
+            turbulence_duration_s=loads_given["duration_s"],
+            executor=given["executor"],
+            progress=progress,
+            **trim_kw,
+        )
+    png = gust_loads_png(loads)
+    figure = atomic_write(out / "gust_loads.png", lambda tmp: tmp.write_bytes(png))
+    js = loads.to_json()
+    got["payload"]["gust"] = js.pop("gust")
+    got["payload"]["turbulence"] = js.pop("turbulence")
+    got["payload"]["gust_loads"] = js
+    rows, tables = gust_loads_report(loads)
+    got["rows"] += rows
+    got["gust_rms"] = got.get("gust_rms", ()) + tables
+    got["notes"] += (f"gust loads figure: {figure.name}",)
+    got["failures"] += loads.failures
+
+
+def _auto_turbulence_speeds(wing, law, speed: float, given: dict, controller_file) -> list:
+    """``--turbulence-speeds auto``: the gust band up to the law's first band edge (banded)
+    or the open-loop flutter speed (the design record's, else the wing's p-k estimate), and
+    every further band up to the highest verification speed."""
+    from aeroservo.controllers import read_controller_file
+    from aeroservo.verify.gust_loads import turbulence_speeds
+
+    if getattr(law, "edges_m_s", ()):
+        top = max(float(v) for v in given["speeds_m_s"])
+    else:
+        record = read_controller_file(controller_file).design or {}
+        top = (record.get("results") or {}).get("open_loop_flutter_speed_m_s")
+        if top is None:
+            from aeroservo.workflows.envelope import wing_estimate
+
+            top = wing_estimate(wing).pk_flutter_speed_m_s
+        if top is None:
+            raise CaseError(
+                "--turbulence-speeds auto: no open-loop flutter speed (design record, p-k "
+                "estimate) bounds the gust band: give --turbulence-speeds [m/s]"
+            )
+    return turbulence_speeds(law, speed, float(top))
 
 
 def _numbers(text: str, option: str) -> list[float]:

@@ -445,9 +445,12 @@ class _Points:
         self.case, self.law, self.trim = case, law, trim
         self.model_at = model_at if model_at is not None else self._linearise
         if actuator is None and case is not None:
+            from aeroservo.verify.surfaces import primary_surface
+
+            surface = primary_surface(case)  # [aileron]: the aileron, as before
             actuator = Actuator(
-                max_deflection_rad=math.radians(case.aileron.max_deflection_deg),
-                max_rate_rad_s=math.radians(case.aileron.max_rate_deg_s),
+                max_deflection_rad=math.radians(surface.max_deflection_deg),
+                max_rate_rad_s=math.radians(surface.max_rate_deg_s),
             )
         self.actuator = actuator or Actuator()
         self.points: dict[float, EnvelopePoint] = {}
@@ -691,7 +694,8 @@ def certify_envelope(
     trim : aeroservo.design.spec.Trim, optional
         Default: the case's (``Trim().for_case(case)``).
     actuator : aeroservo.controllers.Actuator, optional
-        Default: the case's aileron limits, ideal dynamics (the design chain's).
+        Default: the limits of the case's primary surface (the aileron, or the first of its
+        ``[[control_surfaces]]``), ideal dynamics (the design chain's).
     speed_tol_m_s : float
         Bisection tolerance of the flutter speeds [m/s].
     progress : callable, optional

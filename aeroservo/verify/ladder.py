@@ -51,7 +51,9 @@ __all__ = [
     "design_gust_velocity_m_s",
     "gust_ladder",
     "gust_ladder_png",
+    "gust_tasks",
     "isa_altitude_m",
+    "settle_time_s",
 ]
 
 #: Five gust gradients spanning CS 25.341(a)'s 9 to 107 m, evenly in log H [m].
@@ -142,7 +144,10 @@ class GustLadder:
         per m/s], ``amplitude_deviation`` (of that from the smallest amplitude's),
         ``linear_deviation`` (closed nonlinear peak vs linear, relative),
         ``max_deflection_deg``, ``max_rate_deg_s``, ``deflection_saturated``,
-        ``rate_saturated``, ``completed``.
+        ``rate_saturated`` (with several surfaces: any surface at its own limit), ``completed``;
+        with several surfaces ``surfaces``: per surface ``deflection_saturated``,
+        ``rate_saturated``, ``max_deflection_deg``, ``max_rate_deg_s`` (the ``max_*`` fields
+        above are the primary surface's: the aileron, else the first).
     limits : tuple of dict
         One per gradient: ``gradient_m``, ``design_gust_m_s``, ``linear_up_to_fraction``
         (the largest amplitude before the first departure; None when even the smallest
@@ -217,31 +222,66 @@ def _check_ladder(gradients_m, fractions, linearity_tolerance):
     return grads, fr, tol
 
 
-def _settle_s(case) -> float:
-    """Two periods of the wing's lowest structural mode: the response after the gust."""
+def settle_time_s(case) -> float:
+    """Two periods of the wing's lowest structural mode [s]: the response after a gust.
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> round(settle_time_s(load_case("luton1991")), 3)
+    1.862
+    """
     from aeroservo.structure import build_modal_model
 
     omega = float(np.min(build_modal_model(case).natural_frequencies_rad_s))
     return 2.0 * 2.0 * math.pi / omega
 
 
-def _tasks(case, controller, actuator, speed, trim, gusts) -> list:
+def gust_tasks(case, controller, actuator, trim: dict, gusts, prefix: str) -> list:
+    """One open- and one closed-loop march task per gust (the ladder's and the gust loads').
+
+    Parameters
+    ----------
+    case : WingCase
+    controller : Controller
+    actuator : Actuator or SurfaceActuators
+    trim : dict
+        ``{"alpha_rad": ...}`` or ``{"trim_lift_N": ...}``.
+    gusts : sequence of (str, GustCase)
+        A tag (in the task's name) and the gust, each at its own speed.
+    prefix : str
+        First part of the tasks' names (``"ladder"``).
+
+    Returns
+    -------
+    list of VerifyTask
+        Named ``<prefix>_<tag>_<speed>mps_<loop>`` (dots as ``p``), open loop first.
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> from aeroservo.verify.results import GustCase
+    >>> gust = GustCase(speed_m_s=65.0, kind="one_minus_cosine", intensity_m_s=1.0, length_m=9.0)
+    >>> tasks = gust_tasks(load_case("luton1991"), None, None, {"alpha_rad": 0.02},
+    ...                    [("H9", gust)], "ladder")
+    >>> [t.name for t in tasks]
+    ['ladder_H9_65mps_open', 'ladder_H9_65mps_closed']
+    """
     from aeroservo.config import case_to_toml
     from aeroservo.verify.task import VerifyTask
 
     toml = case_to_toml(case)
     tasks = []
-    for g in gusts:
+    for tag, g in gusts:
         for loop in ("open", "closed"):
-            tag = f"H{g.length_m:g}_{g.intensity_m_s:.4g}" if g.intensity_m_s else "reference"
             tasks.append(
                 VerifyTask(
                     index=len(tasks),
-                    name=f"ladder_{tag}_{speed:g}mps_{loop}".replace(".", "p"),
+                    name=f"{prefix}_{tag}_{g.speed_m_s:g}mps_{loop}".replace(".", "p"),
                     case_toml=toml,
                     controller=controller,
                     actuator=actuator,
-                    speed_m_s=float(speed),
+                    speed_m_s=float(g.speed_m_s),
                     alpha_rad=trim.get("alpha_rad"),
                     trim_lift_N=trim.get("trim_lift_N"),
                     loop=loop,
@@ -300,6 +340,24 @@ def _row(h, fraction, u, runs, references, limits) -> dict:
         "rate_saturated": bool(rate >= 0.999 * limits[1]),
         "completed": bool(open_run.completed and closed_run.completed),
     }
+
+
+def _other_surfaces(dataset, by_surface: dict) -> dict:
+    """Per surface of several: ``deflection_saturated``, ``rate_saturated`` (each against
+    its own limits), ``max_deflection_deg``, ``max_rate_deg_s``."""
+    from aeroservo.verify.surfaces import surface_histories
+
+    out = {}
+    for name, (beta, rate) in surface_histories(dataset, list(by_surface)).items():
+        d, r = (float(np.max(np.abs(x))) if x.size else 0.0 for x in (beta, rate))
+        lim = by_surface[name]
+        out[name] = {
+            "deflection_saturated": bool(d >= 0.999 * lim[0]),
+            "rate_saturated": bool(r >= 0.999 * lim[1]),
+            "max_deflection_deg": math.degrees(d),
+            "max_rate_deg_s": math.degrees(r),
+        }
+    return out
 
 
 def _limit(h, u_ds, rows, tol, reference_saturated) -> dict:
@@ -374,8 +432,9 @@ def gust_ladder(
         for loads: on the thesis wing (8x2 lattice, 65 m/s, 9 m gradient) the march's own
         scatter between 1 %, 3 % and 30 % of U_ds is 0.2 %, 25 times smaller, so a departure
         above 5 % is the wing's and not the march's).
-    actuator : Actuator, optional
-        Default: the case's aileron limits.
+    actuator : Actuator or SurfaceActuators, optional
+        Default: :func:`aeroservo.verify.surfaces.case_actuator` (``[aileron]``: the ideal
+        actuator with its limits; ``[[control_surfaces]]``: each surface's own).
     executor : ExecutorOptions, optional
         Where the marches run (default serially).
     progress : ProgressCallback, optional
@@ -401,10 +460,10 @@ def gust_ladder(
     """
     import time
 
-    from aeroservo.controllers import Actuator
     from aeroservo.progress import notify
     from aeroservo.sweeps.executor import ExecutorOptions, run_tasks
     from aeroservo.verify.results import GustCase, failed_run
+    from aeroservo.verify.surfaces import case_actuator, primary_surface, surface_limits
     from aeroservo.verify.task import run_verify_task
 
     t0 = time.perf_counter()
@@ -412,14 +471,11 @@ def gust_ladder(
     if alpha_rad is None and trim_lift_N is None:
         raise CaseError("give alpha_rad [rad] or trim_lift_N [N]")
     trim = {"alpha_rad": alpha_rad} if trim_lift_N is None else {"trim_lift_N": trim_lift_N}
-    if actuator is None:
-        actuator = Actuator(
-            max_deflection_rad=case.aileron.max_deflection_rad,
-            max_rate_rad_s=case.aileron.max_rate_rad_s,
-        )
-    limits = (float(actuator.max_deflection_rad), float(actuator.max_rate_rad_s))
+    actuator = case_actuator(case) if actuator is None else actuator
+    by_surface = surface_limits(case, actuator)
+    limits = by_surface[primary_surface(case).name if case.surfaces else next(iter(by_surface))]
     rho = float(case.flight.air_density_kg_m3)
-    settle = _settle_s(case)
+    settle = settle_time_s(case)
     speed = float(speed_m_s)
     u_ds = {h: design_gust_velocity_m_s(h, rho, flight_profile_factor) for h in grads}
     duration = {h: 2.0 * h / speed + settle for h in grads}
@@ -443,13 +499,22 @@ def gust_ladder(
         for h in grads
         for f in fr
     ]
-    tasks = _tasks(case, controller, actuator, speed, trim, gusts)
+    tags = [
+        f"H{g.length_m:g}_{g.intensity_m_s:.4g}" if g.intensity_m_s else "reference" for g in gusts
+    ]
+    tasks = gust_tasks(
+        case, controller, actuator, trim, list(zip(tags, gusts, strict=True)), "ladder"
+    )
     got: dict = {}
+
+    others: dict = {}  # several surfaces: which of the others reached a limit, per run
 
     def take(result):
         task = tasks[result.index]
         run = result.run or failed_run(task.name, task.speed_m_s, result.failure, task.loop)
         got[result.index] = run
+        if len(by_surface) > 1 and result.dataset is not None:
+            others[result.index] = _other_surfaces(result.dataset, by_surface)
         notify(progress, task.name, len(got), len(tasks))
 
     options = ExecutorOptions(workers=0) if executor is None else executor
@@ -468,7 +533,12 @@ def gust_ladder(
     for h in grads:
         block = []
         for f in fr:
-            block.append(_row(h, f, f * u_ds[h], (got[k], got[k + 1]), references, limits))
+            row = _row(h, f, f * u_ds[h], (got[k], got[k + 1]), references, limits)
+            if k + 1 in others:  # another surface at its stop is a saturation too
+                row["surfaces"] = others[k + 1]
+                for key in ("deflection_saturated", "rate_saturated"):
+                    row[key] |= any(v[key] for v in others[k + 1].values())
+            block.append(row)
             k += 2
         out_limits.append(_limit(h, u_ds[h], block, tol, reference_saturated))
         rows.extend(block)

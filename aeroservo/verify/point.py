@@ -258,12 +258,12 @@ def operating_point(case, speed, alpha_rad, trim_lift_N, controller, actuator) -
     True
     """
     from aeroservo.aeroelastic.velocity_locus import circulation_scale_m2_s
-    from aeroservo.controllers import close_loop
     from aeroservo.coupled.system import AeroelasticSystem
+    from aeroservo.verify.surfaces import surface_closed_loop
 
     alpha, static, model = equilibrium_model(case, speed, alpha_rad, trim_lift_N)
     system = AeroelasticSystem(case, speed_m_s=speed, alpha_rad=alpha)
-    closed = close_loop(model.system, controller, speed_m_s=speed, actuator=actuator)
+    closed = surface_closed_loop(model.system, controller, speed_m_s=speed, actuator=actuator)
     scale = circulation_scale_m2_s(case, speed)
     open_modes = loop_modes(model.system, model.n_q, scale)
     closed_modes = loop_modes(closed, model.n_q, scale)

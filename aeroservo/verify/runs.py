@@ -75,8 +75,10 @@ class VerifySettings:
         Fixed root angle [rad], or trim each speed to this lift [N] (the trim starts from a
         rule of the speed alone, :func:`trim_at_speed`; ``alpha_rad`` is then not used).
         One of them is required.
-    actuator : Actuator, optional
-        Default: the case's ideal actuator with its deflection and rate limits.
+    actuator : Actuator or SurfaceActuators, optional
+        Default: :func:`aeroservo.verify.surfaces.case_actuator` (``[aileron]``: the ideal
+        actuator with its limits; ``[[control_surfaces]]``: each surface's own actuator and
+        limits, every surface's deflection and rate checked against its own).
     kick_tip_twist_rad : float
         Tip twist given through the first torsion mode at release [rad].
     duration_s : float
@@ -268,8 +270,9 @@ def verify_controller(
     True
     """
     from aeroservo.config import load_case
-    from aeroservo.controllers import Actuator, Controller
+    from aeroservo.controllers import Controller
     from aeroservo.sweeps.executor import ExecutorOptions, run_tasks
+    from aeroservo.verify.surfaces import case_actuator, primary_surface, surface_limits
 
     t_start = time.perf_counter()
     if isinstance(case, str):
@@ -280,13 +283,10 @@ def verify_controller(
             "aeroservo.controllers is required"
         )
     settings = _settings(settings, keywords)
-    actuator = settings.actuator
-    if actuator is None:
-        actuator = Actuator(
-            max_deflection_rad=case.aileron.max_deflection_rad,
-            max_rate_rad_s=case.aileron.max_rate_rad_s,
-        )
-    limits = (float(actuator.max_deflection_rad), float(actuator.max_rate_rad_s))
+    actuator = case_actuator(case) if settings.actuator is None else settings.actuator
+    by_surface = surface_limits(case, actuator)
+    primary = primary_surface(case).name if case.surfaces else next(iter(by_surface))
+    limits = by_surface[primary]
     options = ExecutorOptions(workers=0) if executor is None else executor
     if not isinstance(options, ExecutorOptions):
         raise CaseError(f"executor is a {type(options).__name__}; an ExecutorOptions is required")
@@ -295,9 +295,12 @@ def verify_controller(
         out.mkdir(parents=True, exist_ok=True)
     tasks = _tasks(case, controller, actuator, settings)
     arrived: dict[int, VerifyTaskResult] = {}
+    others: dict[int, tuple] = {}  # the other surfaces' limit checks (several surfaces)
 
     def take(result: VerifyTaskResult):
         task = tasks[result.index]
+        if len(by_surface) > 1 and result.dataset is not None and task.loop == "closed":
+            others[result.index] = _surface_checks(result.dataset, by_surface, primary)
         if result.run is None:
             result = dataclasses.replace(
                 result, run=failed_run(task.name, task.speed_m_s, result.failure, task.loop)
@@ -317,6 +320,12 @@ def verify_controller(
     runs = apply_checks(
         [r.run for r in ordered], tasks, settings.decay_required, settings.damping_tolerance, limits
     )
+    runs = [
+        dataclasses.replace(run, checks=tuple(run.checks) + others[t.index])
+        if t.index in others
+        else run
+        for t, run in zip(tasks, runs, strict=True)
+    ]
     eig = {}
     for t, r in zip(tasks, ordered, strict=True):
         if r.eigenvalues is not None:
@@ -335,6 +344,36 @@ def verify_controller(
         root_loci=tuple(r.root_locus for r in ordered if r.root_locus is not None),
         executor=options.describe(),
     )
+
+
+def _surface_checks(dataset, by_surface: dict, primary: str) -> tuple:
+    """Deflection and rate checks of the surfaces other than the primary one (whose checks
+    :func:`~aeroservo.verify.checks.apply_checks` makes), each against its own limits: the
+    deflection reached (the march clips the command at the stop) and the rate."""
+    from aeroservo.verify.surfaces import surface_histories
+
+    got = surface_histories(dataset, list(by_surface))
+    checks = []
+    for name, (max_defl, max_rate) in by_surface.items():
+        if name == primary:
+            continue
+        beta, rate = (float(np.max(np.abs(x))) if x.size else 0.0 for x in got[name])
+        ok = beta < 0.999 * max_defl
+        reason = (
+            ""
+            if ok
+            else f"{math.degrees(beta):.2f} deg at the {math.degrees(max_defl):.2f} deg stop"
+        )
+        checks.append(RunCheck(f"{name} deflection", beta, max_defl, "rad", "<=", ok, reason))
+        ok = rate <= max_rate * (1 - 1e-6)
+        reason = (
+            ""
+            if ok
+            else f"{math.degrees(rate):.1f} deg/s reaches the {math.degrees(max_rate):.1f} "
+            "deg/s rate limit"
+        )
+        checks.append(RunCheck(f"{name} rate", rate, max_rate, "rad/s", "<=", ok, reason))
+    return tuple(checks)
 
 
 def _listed(tasks: list, ordered: list) -> tuple[list, list]:

@@ -194,6 +194,10 @@ def _run(
             lin[nm] = lin_all[nm]
         elif nm == signals.AILERON_DEFLECTION:
             lin[nm] = np.zeros(t.size)  # open loop: the aileron stays at zero
+    if len(case.surfaces) > 1:  # several surfaces: each one's linear deflection too
+        for sf in case.surfaces:
+            nm = f"{sf.name}_deflection_rad"
+            lin[nm] = lin_all[nm] if nm in lin_all else np.zeros(t.size)
 
     zeta_nl = om_nl = zeta_lin = om_lin = fit = None
     fitted: tuple = ()
