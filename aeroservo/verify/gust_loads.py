@@ -198,7 +198,7 @@ class GustLoads:
                 if what
             ]
             if not r["completed"]:
-                out.append(f"gust loads: march completed ({where})")
+                out.append(f"gust loads: march completed ({where}: {r.get('stop_reason', '')})")
         return out
 
     @property
@@ -319,6 +319,7 @@ def _pair(runs, references, surfaces, limits, dt_s) -> dict:
     }
     # the open loop past its flutter speed diverges: only the closed loop must complete
     row["completed"], row["open_completed"] = bool(c.completed), bool(o.completed)
+    row["stop_reason"] = "" if c.completed else str(c.stop_reason)
     return row
 
 
@@ -636,9 +637,10 @@ def gust_loads_png(loads: GustLoads) -> bytes:
 def gust_loads_report(loads: GustLoads) -> tuple[tuple, tuple]:
     """The report's rows and tables of the loads: ``(requirements, gust RMS tables)``.
 
-    One requirement row per surface and run ("within its limits" in the closed-loop march,
-    a surface at its stop failing), its note the peak root bending moment open and closed,
-    march and linear; one ``report.GustRMS`` per turbulence speed and source (march, linear).
+    One requirement row per surface and run ("within its deflection and rate limits" in the
+    closed-loop march, its deflection against the stop; a surface at either limit fails), its
+    note the peak root bending moment open and closed, march and linear; one
+    ``report.GustRMS`` per turbulence speed and source (march, linear).
 
     Examples
     --------
@@ -651,7 +653,7 @@ def gust_loads_report(loads: GustLoads) -> tuple[tuple, tuple]:
     >>> loads = GustLoads(65.0, (row,), (), limits, (), (), 762.0, 1.0, 1.0, 1.0, 1.0)
     >>> rows, tables = gust_loads_report(loads)
     >>> rows[0].name, rows[0].passed, tables
-    ('gust loads: aileron within its deflection limit (H = 9 m)', False, ())
+    ('gust loads: aileron within its deflection and rate limits (H = 9 m)', False, ())
     """
     from aeroservo.report import GustRMS
     from aeroservo.report.model import Requirement
@@ -673,7 +675,7 @@ def gust_loads_report(loads: GustLoads) -> tuple[tuple, tuple]:
             hit = r["saturated"][name]
             rows.append(
                 Requirement(
-                    f"gust loads: {name} within its deflection limit ({what})",
+                    f"gust loads: {name} within its deflection and rate limits ({what})",
                     limit["max_deflection_deg"],
                     r["max_deflection_deg"][name],
                     "deg",
