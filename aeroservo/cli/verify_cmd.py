@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import typer
@@ -268,6 +269,12 @@ def verify(
         requirements=report.requirements + extra["rows"],
         notes=report.notes + extra["notes"],
         gust_rms=report.gust_rms + extra.get("gust_rms", ()),
+        attached_figures=report.attached_figures + extra["figures"],
+        controller=None
+        if report.controller is None
+        else dataclasses.replace(
+            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
+        ),
     )
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
@@ -345,9 +352,9 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     and notes (the figures are written beside the report)."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
-    from aeroservo.report.model import requirement
+    from aeroservo.report.model import AttachedFigure, requirement
 
-    got = {"payload": {}, "failures": [], "rows": (), "notes": ()}
+    got = {"payload": {}, "failures": [], "rows": (), "notes": (), "figures": ()}
     trim = given["trim"]
     trim_kw = {k: trim[k] for k in ("alpha_rad", "trim_lift_N") if trim.get(k) is not None}
     if given["samples"]:
@@ -385,6 +392,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
         )
         got["rows"] += (row,)
         got["notes"] += (f"Monte Carlo histogram: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Monte Carlo clearance",
+                figure.name,
+                figure.read_bytes(),
+                f"{js['samples']} samples: the worst normalised margin and the minimum damping "
+                "ratio per sample, the requirement marked",
+            ),
+        )
         if not row.passed:
             got["failures"].append("monte_carlo_cleared_fraction")
     if given["ladder_speed"] is not None:
@@ -426,6 +442,15 @@ def _robustness(wing, law, out: Path, **given) -> dict:
                 ),
             )
         got["notes"] += (f"gust ladder figure: {figure.name}",)
+        got["figures"] += (
+            AttachedFigure.from_png(
+                "Gust amplitude ladder (CS 25.341(a))",
+                figure.name,
+                png,
+                f"at {ladder.speed_m_s:g} m/s: peak root bending moment per unit gust velocity "
+                "against the gust amplitude, linear prediction beside the march",
+            ),
+        )
         got["failures"] += ladder.failures
     if given["loads"] is not None:
         _gust_loads(wing, law, out, given, trim_kw, got)
@@ -437,6 +462,7 @@ def _gust_loads(wing, law, out: Path, given: dict, trim_kw: dict, got: dict) -> 
     rows and RMS tables, DIR/gust_loads.png."""
     from aeroservo.fileio import atomic_write
     from aeroservo.progress import progress_display
+    from aeroservo.report.model import AttachedFigure
     from aeroservo.verify.gust_loads import gust_loads, gust_loads_png, gust_loads_report
 
     loads_given = given["loads"]
@@ -473,6 +499,16 @@ def _gust_loads(wing, law, out: Path, given: dict, trim_kw: dict, got: dict) -> 
     got["rows"] += rows
     got["gust_rms"] = got.get("gust_rms", ()) + tables
     got["notes"] += (f"gust loads figure: {figure.name}",)
+    got["figures"] += (
+        AttachedFigure.from_png(
+            "Gust loads (CS 25.341)",
+            figure.name,
+            png,
+            f"1-cos gusts at {loads.fraction:g} U_ds at {loads.speed_m_s:g} m/s: peak root bending "
+            "moment against the gradient, open and closed loop, linear beside the march; the "
+            "load exceedance of the turbulence runs",
+        ),
+    )
     got["failures"] += loads.failures
 
 
@@ -601,7 +637,8 @@ def _show_envelope(summary: dict) -> None:
         f"{len(env['speeds_m_s'])} points: absolute flutter "
         f"{env['absolute_flutter_speed_m_s']}, robust flutter {env['robust_flutter_speed_m_s']} "
         f"m/s; worst GM {m['gain_margin_db']} dB, PM {m['phase_margin_deg']} deg, |S| peak "
-        f"{m['sensitivity_peak_db']} dB"
+        f"{m['sensitivity_peak_db']} dB, multiloop disk margin at the sensors "
+        f"{m.get('multiloop_disk_margin_db')} dB"
     )
     for failure in summary["failures"]:
         typer.echo(f"  FAIL {failure}")
