@@ -249,33 +249,20 @@ def verify(
         uncertainty=uncertainty,
         ladder_speed=gust_ladder_speed,
         ladder_lists=(gust_ladder_gradients, gust_ladder_fractions),
-        loads=None
-        if gust_loads_speed is None
-        else {
-            "speed_m_s": gust_loads_speed,
-            "turbulence_speeds": turbulence_speeds,
-            "scale_m": turbulence_scale_m,
-            "sigma_m_s": turbulence_sigma_m_s,
-            "duration_s": turbulence_duration_s,
-            "design": controller_file,
-        },
+        loads=dict(
+            speed_m_s=gust_loads_speed,
+            turbulence_speeds=turbulence_speeds,
+            scale_m=turbulence_scale_m,
+            sigma_m_s=turbulence_sigma_m_s,
+            duration_s=turbulence_duration_s,
+            design=controller_file,
+        ),
         speeds_m_s=values,
         trim=kwargs,
         executor=executor,
         as_json=as_json,
     )
-    report = dataclasses.replace(
-        report,
-        requirements=report.requirements + extra["rows"],
-        notes=report.notes + extra["notes"],
-        gust_rms=report.gust_rms + extra.get("gust_rms", ()),
-        attached_figures=report.attached_figures + extra["figures"],
-        controller=None
-        if report.controller is None
-        else dataclasses.replace(
-            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
-        ),
-    )
+    report = _extended_report(report, extra, controller_file, out)
     files = write_report(report, out, screenshot=not no_screenshot)
     payload = result.to_json()
     payload["report_html"] = str(files.html)
@@ -294,6 +281,23 @@ def verify(
     _emit(payload, env_payload, files, as_json)
     if not passed:
         raise SystemExit(1)
+
+
+def _extended_report(report, extra: dict, controller_file: Path, out: Path):
+    """The verification report with the robustness checks' rows, notes, RMS tables and
+    figures, and the controller file's name relative to the report."""
+    return dataclasses.replace(
+        report,
+        requirements=report.requirements + extra["rows"],
+        notes=report.notes + extra["notes"],
+        gust_rms=report.gust_rms + extra.get("gust_rms", ()),
+        attached_figures=report.attached_figures + extra["figures"],
+        controller=None
+        if report.controller is None
+        else dataclasses.replace(
+            report.controller, file_name=os.path.relpath(controller_file.resolve(), out.resolve())
+        ),
+    )
 
 
 def _fly(wing, law, kwargs: dict, rerun, n_runs: int, as_json: bool):
@@ -452,7 +456,7 @@ def _robustness(wing, law, out: Path, **given) -> dict:
             ),
         )
         got["failures"] += ladder.failures
-    if given["loads"] is not None:
+    if given["loads"]["speed_m_s"] is not None:
         _gust_loads(wing, law, out, given, trim_kw, got)
     return got
 
