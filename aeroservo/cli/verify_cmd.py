@@ -550,7 +550,7 @@ def _auto_turbulence_speeds(wing, law, speed: float, given: dict, controller_fil
     from aeroservo.verify.gust_loads import turbulence_speeds
 
     if getattr(law, "edges_m_s", ()):
-        top = max(float(v) for v in given["speeds_m_s"])
+        top = max(float(v) for v in given["trim"]["speeds_m_s"])
     else:
         record = read_controller_file(controller_file).design or {}
         top = (record.get("results") or {}).get("open_loop_flutter_speed_m_s")
