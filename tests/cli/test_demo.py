@@ -3,11 +3,11 @@
 The README's quick start (and docs/design.md, "Measured: the demo's two laws") claims, for
 ``make demo`` on luton1991: open-loop flutter 81.2 m/s; both laws meet every certified
 requirement (flutter-branch and every-mode damping, 6 dB / 45 deg at the actuator,
-closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.89 x); the two-gain law's
+closed-loop flutter >= 1.5 x: two-gain stable to 2.0 x, LQG 1.95 x); the two-gain law's
 kicks (at 1.23, 1.54 and 1.85 x the flutter speed) pass, the march matching the linear
-damping to 4.3e-4; the LQG's kick and gust runs FAIL (the march departs from the linear loop
-through the root-bending-moment channel; the gust raises the tip twist); in the gust the LQG
-cuts the RMS root bending moment by 23 % and raises the RMS tip twist x 1.86. This test runs
+damping to 4.3e-4; the LQG's kick passes (march 0.167 against linear 0.176) and its gust run
+FAILs (the gust raises the tip twist); in the gust the LQG cuts the RMS root bending moment by
+25 % and raises the RMS tip twist x 2.11. This test runs
 the demo as ``make demo`` does (printed text, no ``--json``) and reads the numbers from the
 printed lines: one run per session (``demo_run`` in tests/conftest.py), one test per claim.
 """
@@ -84,25 +84,25 @@ def test_both_laws_meet_every_requirement_with_the_readme_s_margins(laws, v_f):
         gm = _number(r"GM ([\d.]+) dB", block)
         pm = _number(r"PM ([\d.]+) deg", block)
         assert gm >= 6.0 and pm >= 45.0, block
-    # docs/design.md's margins (two-gain 9.6 dB / 45.9 deg, LQG 7.5 dB / 47.0 deg), printed to
+    # docs/design.md's margins (two-gain 9.6 dB / 45.9 deg, LQG 7.8 dB / 47.9 deg), printed to
     # 0.1 dB and 1 deg: the rounding (0.05 dB + 0.05 dB; 0.5 deg + 0.05 deg) plus 0.15 dB /
     # 0.5 deg for the optimiser's stopping tolerance on another machine's BLAS
     assert _number(r"GM ([\d.]+) dB", two_gain) == pytest.approx(9.6, abs=0.25)
     assert _number(r"PM ([\d.]+) deg", two_gain) == pytest.approx(45.9, abs=1.1)
-    assert _number(r"GM ([\d.]+) dB", lqg) == pytest.approx(7.5, abs=0.25)
-    assert _number(r"PM ([\d.]+) deg", lqg) == pytest.approx(47.0, abs=1.1)
+    assert _number(r"GM ([\d.]+) dB", lqg) == pytest.approx(7.8, abs=0.25)
+    assert _number(r"PM ([\d.]+) deg", lqg) == pytest.approx(47.9, abs=1.1)
 
 
 def test_closed_loop_flutter_ratios_are_the_readme_s(laws, v_f):
     two_gain, lqg = laws
     # closed-loop flutter >= 1.5 x: the two-gain law stable to 2.0 x (the search's end), the
-    # LQG 1.89 x (153.8 m/s); ratios of values printed to 0.1 m/s (0.001 each) against the
+    # LQG 1.95 x (158.6 m/s); ratios of values printed to 0.1 m/s (0.001 each) against the
     # README's 2 decimals (0.005), plus 0.006 for the bisection brackets (0.1 m/s at 81 m/s
-    # and at 154 m/s); the two-gain law's search ends at 2.0 x the unrounded V_f
+    # and at 159 m/s); the two-gain law's search ends at 2.0 x the unrounded V_f
     searched = _number(r"closed-loop flutter none up to ([\d.]+) m/s", two_gain)
     assert searched / v_f == pytest.approx(2.0, abs=0.01)
     lqg_flutter = _number(r"closed-loop flutter ([\d.]+) m/s", lqg)
-    assert lqg_flutter / v_f == pytest.approx(1.89, abs=0.013)
+    assert lqg_flutter / v_f == pytest.approx(1.95, abs=0.013)
     assert lqg_flutter / v_f >= 1.5
 
 
@@ -110,14 +110,13 @@ def test_pass_fail_per_run_is_the_readme_s(laws, v_f):
     two_gain, lqg = laws
     # PASS/FAIL per run, as printed: the two-gain law's three kicks pass, at the README's
     # ratios of the flutter speed (printed to 0.1 m/s: 0.05 m/s over 81 m/s is 6e-4 of ratio,
-    # the ratios are exact in the spec); the LQG's kick and gust run both FAIL
+    # the ratios are exact in the spec); the LQG's kick passes, its gust run FAILs
     two_gain_runs = dict(re.findall(r"^  (\S+).*: (pass|FAIL)$", two_gain, re.M))
     lqg_runs = dict(re.findall(r"^  (\S+).*: (pass|FAIL)$", lqg, re.M))
     assert sorted(two_gain_runs.values()) == ["pass"] * 3, two_gain
     speeds = [float(v.replace("p", ".")) for v in re.findall(r"kick_([\dp]+)mps", two_gain)]
     assert [v / v_f for v in speeds] == pytest.approx([1.23, 1.54, 1.85], abs=2e-3)
-    assert sorted(lqg_runs.values()) == ["FAIL", "FAIL"], lqg
-    assert sorted(name.split("_")[0] for name in lqg_runs) == ["gust1", "kick"]
+    assert lqg_runs == {"kick_65mps_closed": "pass", "gust1_65mps_closed": "FAIL"}, lqg
 
 
 def test_march_matches_the_linear_damping(laws):
@@ -129,20 +128,20 @@ def test_march_matches_the_linear_damping(laws):
     assert len(pairs) == 3
     for zn, zl in pairs:
         assert float(zn) == pytest.approx(float(zl), abs=5.3e-4)
-    # the LQG's kick: the README's 0.171 (march) against 0.165 (linear) on the flutter branch,
-    # printed to 4 decimals and stated to 3 (5e-4 each); the run fails on its neighbour mode
+    # the LQG's kick: the README's 0.167 (march) against 0.176 (linear) on the flutter branch,
+    # printed to 4 decimals and stated to 3 (5e-4 each)
     ((zn, zl),) = re.findall(r"zeta march ([+-][\d.]+) / linear ([+-][\d.]+)", lqg)
-    assert float(zn) == pytest.approx(0.171, abs=6e-4)
-    assert float(zl) == pytest.approx(0.165, abs=6e-4)
+    assert float(zn) == pytest.approx(0.167, abs=6e-4)
+    assert float(zl) == pytest.approx(0.176, abs=6e-4)
 
 
 def test_gust_alleviation_is_the_readme_s(laws):
     _, lqg = laws
-    # the gust at 0.8 x V_f (3 s records, seeded): README RBM -23 %, tip twist x 1.86, printed
+    # the gust at 0.8 x V_f (3 s records, seeded): README RBM -25 %, tip twist x 2.11, printed
     # as whole per cent (0.5 % each)
     rbm, twist = GUST_RE.search(lqg).groups()
-    assert float(rbm) == pytest.approx(-23, abs=0.5) and float(rbm) <= -20
-    assert float(twist) == pytest.approx(86, abs=0.5)
+    assert float(rbm) == pytest.approx(-25, abs=0.5) and float(rbm) <= -20
+    assert float(twist) == pytest.approx(111, abs=0.5)
 
 
 def test_reports_and_files_are_the_readme_s(demo):
