@@ -196,6 +196,8 @@ def verify(
     if uncertainty is not None and samples == 0:
         raise CaseError("--uncertainty needs --samples N (N > 0)")
     ramp_range = None if speed_ramp is None else _ramp_range(speed_ramp)
+    if gust_ladder_speed is not None:  # before any march: a bad list costs nothing
+        _ladder_lists(gust_ladder_gradients, gust_ladder_fractions)
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
     if require_decay_to is None:
@@ -436,14 +438,7 @@ def _robustness(wing, law, out: Path, **given) -> dict:
     if given["ladder_speed"] is not None:
         from aeroservo.verify.ladder import gust_ladder, gust_ladder_png
 
-        gradients, fractions = (
-            _numbers(text, name)
-            for text, name in zip(
-                given["ladder_lists"],
-                ("--gust-ladder-gradients-m", "--gust-ladder-fractions"),
-                strict=True,
-            )
-        )
+        gradients, fractions = _ladder_lists(*given["ladder_lists"])
         with progress_display(json_output=given["as_json"]) as progress:
             ladder = gust_ladder(
                 wing,
@@ -613,6 +608,24 @@ def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bo
         "notes": (f"speed ramp figure: {figure.name}", *result.notes),
         "figures": (AttachedFigure.from_png("Speed ramp", figure.name, png, caption),),
     }
+
+
+def _ladder_lists(gradients_text: str, fractions_text: str) -> tuple[list, list]:
+    """``--gust-ladder-gradients-m`` (CS 25.341(a): 9 to 107 m) and
+    ``--gust-ladder-fractions`` (of U_ds, > 0, at least two), else a one-line error naming the
+    option."""
+    gradients = _numbers(gradients_text, "--gust-ladder-gradients-m")
+    fractions = _numbers(fractions_text, "--gust-ladder-fractions")
+    if not all(9.0 <= h <= 107.0 for h in gradients):
+        raise CaseError(
+            f"--gust-ladder-gradients-m = {gradients_text!r}: CS 25.341(a) gradients are 9 to 107 m"
+        )
+    if len(fractions) < 2 or not all(f > 0 for f in fractions):
+        raise CaseError(
+            f"--gust-ladder-fractions = {fractions_text!r}: give at least two amplitudes > 0 "
+            "(fractions of U_ds)"
+        )
+    return gradients, fractions
 
 
 def _numbers(text: str, option: str) -> list[float]:

@@ -55,6 +55,7 @@ import numpy as np
 from aeroservo import signals
 from aeroservo.errors import CaseError
 from aeroservo.fileio import atomic_write
+from aeroservo.verify.surfaces import primary_surface
 from aeroservo.verify.uncertainty import (
     INTEGER_PARAMETERS,
     STRUCTURAL_PARAMETERS,
@@ -297,9 +298,9 @@ def certify_at_speeds(
     from aeroservo.workflows.stages import MIN_STRUCTURAL_SHARE
 
     req = requirements if requirements is not None else Requirements()
+    surface = primary_surface(case)  # the surface a one-input law commands (verify/surfaces)
     act = actuator or Actuator(
-        max_deflection_rad=math.radians(case.aileron.max_deflection_deg),
-        max_rate_rad_s=math.radians(case.aileron.max_rate_deg_s),
+        max_deflection_rad=surface.max_deflection_rad, max_rate_rad_s=surface.max_rate_rad_s
     )
     worst = {"stable": -math.inf, "min_damping_ratio": math.inf}
     worst |= {"gain_margin_db": math.inf, "phase_margin_deg": math.inf}
@@ -594,10 +595,11 @@ def _nominal_for(case_toml: str, linearize_kwargs: dict) -> NominalAero:
 def _loop_actuator(case, parameters: dict):
     from aeroservo.controllers import Actuator
 
+    surface = primary_surface(case)  # the surface a one-input law commands (verify/surfaces)
     return Actuator(
         time_constant_s=float(parameters.get("actuator_lag_s", 0.0)),
-        max_deflection_rad=math.radians(case.aileron.max_deflection_deg),
-        max_rate_rad_s=math.radians(case.aileron.max_rate_deg_s),
+        max_deflection_rad=surface.max_deflection_rad,
+        max_rate_rad_s=surface.max_rate_rad_s,
     )
 
 

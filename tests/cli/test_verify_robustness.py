@@ -63,6 +63,16 @@ def test_verify_with_monte_carlo_and_gust_ladder(tmp_path, capsys, coarse_case, 
     [
         (["--samples", "-1"], "--samples = -1"),
         (["--uncertainty", "u.toml"], "--uncertainty needs --samples"),
+        # the ladder's lists are checked before any march, named by their options (CS
+        # 25.341(a) gradients 9-107 m; at least two amplitudes, else no linearity to read)
+        (
+            ["--gust-ladder-speed", "90", "--gust-ladder-gradients-m", "5,31"],
+            "--gust-ladder-gradients-m = '5,31'",
+        ),
+        (
+            ["--gust-ladder-speed", "90", "--gust-ladder-fractions", "0.5"],
+            "--gust-ladder-fractions = '0.5'",
+        ),
     ],
 )
 def test_bad_robustness_options_exit_2(tmp_path, capsys, extra, message):
