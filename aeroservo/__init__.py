@@ -112,6 +112,12 @@ _EXPORTS: dict[str, str] = {
     "certify_envelope": "aeroservo.verify.envelope",
     "GustLadder": "aeroservo.verify.ladder",
     "gust_ladder": "aeroservo.verify.ladder",
+    "GustLoads": "aeroservo.verify.gust_loads",
+    "gust_loads": "aeroservo.verify.gust_loads",
+    "SpeedRampResult": "aeroservo.verify.ramp",
+    "fly_speed_ramp": "aeroservo.verify.ramp",
+    "SurfaceAuthority": "aeroservo.design.authority",
+    "surface_authority": "aeroservo.design.authority",
     "MonteCarloClearance": "aeroservo.verify.monte_carlo",
     "monte_carlo_clearance": "aeroservo.verify.monte_carlo",
     "UncertaintyDeclaration": "aeroservo.verify.uncertainty",
@@ -171,6 +177,7 @@ __all__ = [
     "FlutterResult",
     "FlutterSensitivity",
     "GustLadder",
+    "GustLoads",
     "LinearModel",
     "MarchResult",
     "MarchSettings",
@@ -189,9 +196,11 @@ __all__ = [
     "SimIdSettings",
     "SolverError",
     "SpeedBands",
+    "SpeedRampResult",
     "StateSpaceController",
     "StaticOutputFeedback",
     "StaticSolution",
+    "SurfaceAuthority",
     "SweepResult",
     "UVLM",
     "UncertaintyDeclaration",
@@ -221,9 +230,11 @@ __all__ = [
     "flutter_convergence",
     "flutter_sensitivity",
     "flutter_sweep",
+    "fly_speed_ramp",
     "free_fit",
     "gain_root_locus",
     "gust_ladder",
+    "gust_loads",
     "hankel_singular_values",
     "identify_from_simulator",
     "linearize",
@@ -251,6 +262,7 @@ __all__ = [
     "signals",
     "simulate",
     "solve_static",
+    "surface_authority",
     "track_eigenvalues",
     "trim_alpha",
     "trim_guess_rad",
@@ -329,7 +341,12 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.coupled.trim import divergence_speed_m_s, trim_guess_rad
     from aeroservo.demo import DemoResult, run_demo
     from aeroservo.design import DesignSpec, load_spec
-    from aeroservo.design.authority import design_verdict, modal_authority
+    from aeroservo.design.authority import (
+        SurfaceAuthority,
+        design_verdict,
+        modal_authority,
+        surface_authority,
+    )
     from aeroservo.design.certificate import Certificate, certify
     from aeroservo.design.spec import parse_spec
     from aeroservo.errors import (
@@ -378,8 +395,10 @@ if TYPE_CHECKING:  # static analysers and IDEs see the eager imports (each name 
     from aeroservo.verify.clearance import ClearanceResult, clear_controller
     from aeroservo.verify.envelope import EnvelopeCertificate, certify_envelope
     from aeroservo.verify.fit import free_fit
+    from aeroservo.verify.gust_loads import GustLoads, gust_loads
     from aeroservo.verify.ladder import GustLadder, gust_ladder
     from aeroservo.verify.monte_carlo import MonteCarloClearance, monte_carlo_clearance
+    from aeroservo.verify.ramp import SpeedRampResult, fly_speed_ramp
     from aeroservo.verify.uncertainty import UncertaintyDeclaration, load_uncertainty
     from aeroservo.version import __version__
     from aeroservo.workflows import DesignResult, design_controller
