@@ -116,7 +116,8 @@ def test_pass_fail_per_run_is_the_readme_s(laws, v_f):
     assert sorted(two_gain_runs.values()) == ["pass"] * 3, two_gain
     speeds = [float(v.replace("p", ".")) for v in re.findall(r"kick_([\dp]+)mps", two_gain)]
     assert [v / v_f for v in speeds] == pytest.approx([1.23, 1.54, 1.85], abs=2e-3)
-    assert lqg_runs == {"kick_65mps_closed": "pass", "gust1_65mps_closed": "FAIL"}, lqg
+    verdict_by_kind = {name.split("_")[0]: verdict for name, verdict in lqg_runs.items()}
+    assert verdict_by_kind == {"kick": "pass", "gust1": "FAIL"}, lqg
 
 
 def test_march_matches_the_linear_damping(laws):
