@@ -5,8 +5,10 @@ ask different things of one aileron (docs/design.md, "Scheduled LQG"), so a seri
 switches its compensator with the measured airspeed. :class:`SpeedBands` holds ``n`` laws
 and ``n - 1`` band edges [m/s]; the law flown at a speed ``V`` is the one of the band
 ``edges[i-1] <= V < edges[i]`` (a speed on an edge flies the upper band). The speed of a
-march, a linear model or a flutter-sweep point is constant, so each is flown by one law;
-switching transients in a speed-varying flight are outside the model.
+march, a linear model or a flutter-sweep point is constant, so each is flown by one law; a
+march whose speed varies in time (:mod:`aeroservo.coupled.speed_ramp`, ``aeroservo verify
+--speed-ramp``) re-binds the law at each step's speed and so flies the switches and their
+transients (the incoming band's compensator starts from zero).
 """
 
 from __future__ import annotations
