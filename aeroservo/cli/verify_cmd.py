@@ -191,13 +191,13 @@ def verify(
         raise CaseError("--envelope-only needs --envelope VMIN:VMAX (or auto)")
     if not controller_file.is_file():
         raise CaseError(f"--controller = {str(controller_file)!r}: no such file")
-    if samples < 0:
-        raise CaseError(f"--samples = {samples}: must be >= 0")
-    if uncertainty is not None and samples == 0:
-        raise CaseError("--uncertainty needs --samples N (N > 0)")
     ramp_range = None if speed_ramp is None else _ramp_range(speed_ramp)
-    if gust_ladder_speed is not None:  # before any march: a bad list costs nothing
-        _ladder_lists(gust_ladder_gradients, gust_ladder_fractions)
+    _check_robustness_options(  # before any march: a bad list costs nothing
+        (samples, uncertainty),
+        (gust_ladder_speed, gust_ladder_gradients, gust_ladder_fractions),
+        (gust_loads_speed, turbulence_speeds, turbulence_scale_m, turbulence_sigma_m_s),
+        turbulence_duration_s,
+    )
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
     if require_decay_to is None:
@@ -608,6 +608,34 @@ def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bo
         "notes": (f"speed ramp figure: {figure.name}", *result.notes),
         "figures": (AttachedFigure.from_png("Speed ramp", figure.name, png, caption),),
     }
+
+
+def _check_robustness_options(mc: tuple, ladder: tuple, loads: tuple, duration_s) -> None:
+    """The Monte Carlo's, the gust ladder's and the gust loads' options, before any march: a
+    one-line error naming the option (samples >= 0, speeds and lengths > 0 and finite,
+    gradients 9-107 m)."""
+    samples, uncertainty = mc
+    if samples < 0:
+        raise CaseError(f"--samples = {samples}: must be >= 0")
+    if uncertainty is not None and samples == 0:
+        raise CaseError("--uncertainty needs --samples N (N > 0)")
+    ladder_speed, gradients_text, fractions_text = ladder
+    if ladder_speed is not None:
+        _ladder_lists(gradients_text, fractions_text)
+    speed_m_s, turbulence_text, scale_m, sigma_m_s = loads
+    if speed_m_s is None:
+        return
+    _ladder_lists(gradients_text, "0.5,1")  # the gradients, as the ladder's
+    if not (math.isfinite(speed_m_s) and speed_m_s > 0):
+        raise CaseError(f"--gust-loads-speed = {speed_m_s!r}: must be a speed > 0 [m/s]")
+    text = str(turbulence_text).strip().lower()
+    if text not in ("auto", "", "none"):
+        if not all(v > 0 for v in _numbers(turbulence_text, "--turbulence-speeds")):
+            raise CaseError(f"--turbulence-speeds = {turbulence_text!r}: speeds must be > 0 [m/s]")
+    names = ("--turbulence-scale-m", "--turbulence-sigma-m-s", "--turbulence-duration-s")
+    for name, value in zip(names, (scale_m, sigma_m_s, duration_s), strict=True):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise CaseError(f"{name} = {value!r}: must be > 0 and finite")
 
 
 def _ladder_lists(gradients_text: str, fractions_text: str) -> tuple[list, list]:

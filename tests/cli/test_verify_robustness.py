@@ -73,6 +73,16 @@ def test_verify_with_monte_carlo_and_gust_ladder(tmp_path, capsys, coarse_case, 
             ["--gust-ladder-speed", "90", "--gust-ladder-fractions", "0.5"],
             "--gust-ladder-fractions = '0.5'",
         ),
+        # the gust loads' options, before any march
+        (
+            ["--gust-loads-speed", "65", "--gust-ladder-gradients-m", "120"],
+            "--gust-ladder-gradients-m = '120'",
+        ),
+        (
+            ["--gust-loads-speed", "65", "--turbulence-speeds", "60,-1"],
+            "--turbulence-speeds = '60,-1'",
+        ),
+        (["--gust-loads-speed", "65", "--turbulence-scale-m", "0"], "--turbulence-scale-m = 0"),
     ],
 )
 def test_bad_robustness_options_exit_2(tmp_path, capsys, extra, message):
