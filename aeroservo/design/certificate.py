@@ -81,6 +81,7 @@ numbers equal to 1.6e-12 relative.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import control as ct
@@ -97,7 +98,12 @@ from aeroservo.lti.frequency import (
     copy_chains,
     plant_response,
 )
-from aeroservo.lti.multiloop import MultiloopDiskMargin, disk_numbers, multiloop_disk_margin
+from aeroservo.lti.multiloop import (
+    MultiloopDiskMargin,
+    disk_numbers,
+    input_disk_margin,
+    multiloop_disk_margin,
+)
 from aeroservo.lti.tracking import damping_ratio
 
 __all__ = [
@@ -111,6 +117,8 @@ __all__ = [
     "Certificate",
     "LoopAnalysis",
     "analyse_loop",
+    "analyse_surfaces",
+    "input_loops",
     "certify",
     "inner_damping_bound",
     "loop_at_actuator",
@@ -174,6 +182,15 @@ class Certificate:
         multiloop margin lies between the two.
     multiloop_disk_frequency_rad_s : float
         Where the multiloop margin is smallest.
+    input_margins : tuple of dict
+        A law on several surfaces: per surface input (loop broken there, the others closed)
+        ``surface`` and the keys of ``sensor_margins``; the margins above are then the
+        worst over the inputs. Empty for one surface.
+    input_multiloop_disk_margin, input_multiloop_disk_gain_margin_db,
+    input_multiloop_disk_phase_margin_deg, input_multiloop_disk_margin_upper,
+    input_multiloop_disk_frequency_rad_s : float
+        Several surfaces: the multiloop disk margin with every input broken at once
+        (:func:`aeroservo.lti.multiloop.input_disk_margin`); NaN for one surface.
     """
 
     speed_m_s: float
@@ -208,6 +225,12 @@ class Certificate:
     multiloop_disk_phase_margin_deg: float = math.nan
     multiloop_disk_margin_upper: float = math.nan
     multiloop_disk_frequency_rad_s: float = math.nan
+    input_margins: tuple = ()
+    input_multiloop_disk_margin: float = math.nan
+    input_multiloop_disk_gain_margin_db: float = math.nan
+    input_multiloop_disk_phase_margin_deg: float = math.nan
+    input_multiloop_disk_margin_upper: float = math.nan
+    input_multiloop_disk_frequency_rad_s: float = math.nan
 
     @property
     def gain_margin_db(self) -> float:
@@ -232,7 +255,7 @@ class Certificate:
             x = float(x)
             return x if math.isfinite(x) else (None if math.isnan(x) else str(x))
 
-        return {
+        out = {
             "speed_m_s": self.speed_m_s,
             "stable": self.stable,
             "spectral_radius": self.spectral_radius,
@@ -270,6 +293,15 @@ class Certificate:
                 if abs(s) > 0
             ],
         }
+        if self.input_margins:  # several surfaces only: a one-surface record is unchanged
+            out["input_margins"] = [
+                {k: v if isinstance(v, str) else num(v) for k, v in m.items()}
+                for m in self.input_margins
+            ]
+            for f in dataclasses.fields(self):
+                if f.name.startswith("input_multiloop_"):
+                    out[f.name] = num(getattr(self, f.name))
+        return out
 
 
 def frequency_grid(dt_s: float, n: int = 1500) -> np.ndarray:
@@ -560,6 +592,11 @@ class LoopAnalysis:
         command, rad per sensor unit) [dB].
     multiloop : MultiloopDiskMargin or None
         The multiloop disk margin at the sensors (``L_o = -G K``, every sensor broken at once).
+    input_multiloop : MultiloopDiskMargin or None
+        Several inputs (:func:`analyse_surfaces`): the multiloop disk margin at the inputs.
+    input_margins, sensor_margins : tuple of dict
+        Several inputs: the loop-at-a-time margins per input and per sensor
+        (:func:`sensor_loop_margins`' keys); empty for one input.
     """
 
     omega_rad_s: np.ndarray
@@ -578,6 +615,9 @@ class LoopAnalysis:
     complementary_peak_db: float
     control_sensitivity_peak_db: float
     multiloop: MultiloopDiskMargin | None = None
+    input_multiloop: MultiloopDiskMargin | None = None
+    input_margins: tuple = ()
+    sensor_margins: tuple = ()
 
 
 #: Largest change of a tracked phase (the plant's and the controller's characteristic
@@ -889,6 +929,232 @@ def sensor_loop_margins(analysis: LoopAnalysis, response, controller) -> list[di
     return out
 
 
+def _surface_gains(response, controller, om, with_phase: bool = False):
+    """``(G (n_omega, n_y, n_u), K (n_omega, n_u, n_y), arg det S_plant or None)``: the
+    plant's and the controller's frequency responses of a law on several inputs."""
+    Ad, Bd, Cd, Dd = (np.atleast_2d(np.asarray(M, dtype=float)) for M in controller)
+    om = np.atleast_1d(np.asarray(om, dtype=float))
+    G, phase = response.evaluate(om, with_phase)
+    K = np.broadcast_to(Dd.astype(complex), (om.size, *Dd.shape)).copy()
+    n_c = Ad.shape[0] if Ad.size else 0
+    if n_c:
+        z = np.exp(1j * om * response.dt_s)
+        for i, zi in enumerate(z):
+            K[i] += Cd.reshape(-1, n_c) @ np.linalg.solve(zi * np.eye(n_c) - Ad, Bd)
+    return G, K, phase
+
+
+def _loops_at(T):
+    """Loop-at-a-time loops ``L_i = 1 / [(I - T)^{-1}]_ii - 1`` (n_omega, p) of the positive
+    return ratio ``T`` (n_omega, p, p): the loop broken at channel ``i``, the others closed
+    (negative-feedback convention; ``-T`` for one channel)."""
+    S = np.linalg.inv(np.eye(T.shape[-1])[None] - T)
+    return 1.0 / np.diagonal(S, axis1=1, axis2=2) - 1.0
+
+
+def input_loops(response, controller, omega) -> np.ndarray:
+    """Loop-at-a-time loops at each input of a law on several surfaces, shape
+    (n_omega, n_u): ``L_i = 1/[(I - K G)^{-1}]_ii - 1``, the loop broken at input ``i`` with
+    the others closed (negative-feedback convention; for one input ``L = -K G``, the
+    one-surface :func:`loop_response`).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aeroservo.design.certificate import input_loops, loop_response, sensor_response
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> r = sensor_response(torsion_mode_plant())
+    >>> gain = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[0.05]]))
+    >>> w = [1.0, 20.0]
+    >>> bool(np.allclose(input_loops(r, gain, w)[:, 0], loop_response(r, gain, w)))
+    True
+    """
+    G, K, _ = _surface_gains(response, controller, omega)
+    return _loops_at(K @ G)
+
+
+def _surface_track(response, controller, poles_K, om):
+    """Grid values of a law on several inputs: ``G, K``, the loops broken at each input and
+    at each sensor, ``L = det(I - K G) - 1`` (the return difference's determinant, whose
+    winding counts the closed loop's unstable poles) and the tracked phases."""
+    G, K, phase = _surface_gains(response, controller, om, with_phase=True)
+    T = K @ G
+    z = np.exp(1j * om * response.dt_s)
+    return {
+        "om": om,
+        "G": G,
+        "K": K,
+        "L": np.linalg.det(np.eye(T.shape[-1])[None] - T) - 1.0,
+        "inputs": _loops_at(T),
+        "sensors": _loops_at(G @ K),
+        "phase": phase,
+        "phase_K": np.sum(np.angle(1.0 - poles_K[None, :] / z[:, None]), axis=1),
+    }
+
+
+def _surface_refined(response, controller, poles_K, omega):
+    """:func:`_refined` for a law on several inputs: each interval halved until the
+    tracked phases, ``arg det(I - K G)`` and every loop-at-a-time loop (and ``1 +`` it)
+    move less than :data:`MAX_PHASE_STEP_RAD` across it."""
+    data = _surface_track(response, controller, poles_K, omega)
+    for _ in range(MAX_REFINEMENTS):
+        om = data["om"]
+        loops = [1.0 + data["L"], *np.hstack([data["inputs"], data["sensors"]]).T]
+        loops += [1.0 + x for x in loops[1:]]
+        steps = [np.abs(_wrap(np.diff(data[k]))) for k in ("phase", "phase_K")]
+        steps += [np.abs(_wrap(np.diff(np.angle(f)))) for f in loops]
+        wide = np.diff(om) > 1e-12 * np.maximum(om[1:], 1.0)
+        bad = (np.maximum.reduce(steps) > MAX_PHASE_STEP_RAD) & wide
+        if not bad.any():
+            return data, True
+        mids = 0.5 * (om[:-1] + om[1:])[bad]
+        new = _surface_track(response, controller, poles_K, mids)
+        order = np.argsort(np.concatenate([om, mids]), kind="stable")
+        data = {k: np.concatenate([data[k], new[k]])[order] for k in data}
+    return data, False
+
+
+def _channel_margins(loop, om, evaluate) -> dict:
+    """Margins of one loop-at-a-time loop on the grid, refined on ``evaluate``."""
+    low, high, pm, delay = _margins(*loop_crossings(loop, om, evaluate))
+    alpha = _refine_extremum(
+        lambda x: _disk_alpha(evaluate(np.array([x])))[0], om, _disk_alpha(loop)
+    )
+    return {
+        "gain_margin_low_db": low,
+        "gain_margin_high_db": high,
+        "phase_margin_deg": pm,
+        "disk_margin": float(alpha),
+        "delay_margin_s": delay,
+    }
+
+
+def _surface_peaks(data, om, response, controller) -> dict:
+    """Peaks of ``sigma_max`` of ``S_u = (I - K G)^{-1}``, ``T_u = I - S_u`` and ``S_u K``
+    (sensor noise to commands) [dB], each refined at its three largest grid maxima."""
+
+    def values(G, K):
+        S = np.linalg.inv(np.eye(K.shape[1])[None] - K @ G)
+        sv = [np.linalg.norm(M, ord=2, axis=(1, 2)) for M in (S, np.eye(K.shape[1]) - S, S @ K)]
+        return dict(zip(("sensitivity", "complementary", "control_sensitivity"), sv, strict=True))
+
+    grid = values(data["G"], data["K"])
+    out = {}
+    for name, v in grid.items():
+
+        def neg(w, name=name):
+            G, K, _ = _surface_gains(response, controller, np.array([w]))
+            return -values(G, K)[name][0]
+
+        out[f"{name}_peak_db"] = _db(-_refine_extremum(neg, om, -v))
+    return out
+
+
+def _worst(margins) -> dict:
+    """The loop-at-a-time margins' worst values over the channels (each side apart)."""
+    return {
+        "gain_margin_low_db": max(m["gain_margin_low_db"] for m in margins),
+        "gain_margin_high_db": min(m["gain_margin_high_db"] for m in margins),
+        "phase_margin_deg": min(m["phase_margin_deg"] for m in margins),
+        "delay_margin_s": min(m["delay_margin_s"] for m in margins),
+        "disk_margin": min(m["disk_margin"] for m in margins),
+    }
+
+
+def analyse_surfaces(response, controller, *, n_frequencies: int = BASE_GRID_POINTS):
+    """:func:`analyse_loop` for a law on several inputs (one command per surface).
+
+    The stability count is the multivariable Nyquist criterion on ``det(I - K G)`` (the
+    return difference at the inputs; ``P - W``, the open-loop poles as for one input); the
+    loop is broken at each input with the others closed (loop-at-a-time,
+    ``L_i = 1/[(I - K G)^{-1}]_ii - 1``) and at each sensor likewise, every one refined like
+    the one-input loop; the multiloop disk margins at the sensors and at the inputs
+    (:func:`aeroservo.lti.multiloop.input_disk_margin`). The analysis' own gain, phase,
+    delay and disk margins are the worst over the inputs' loops.
+
+    Parameters
+    ----------
+    response : SchurResponse or ChainResponse
+        The plant's commands-to-sensors response (``n_u`` inputs).
+    controller : tuple
+        Discrete ``(A_d, B_d, C_d, D_d)``, ``D_d`` of shape ``(n_u, n_y)``.
+    n_frequencies : int
+
+    Returns
+    -------
+    LoopAnalysis
+        ``L`` is ``det(I - K G) - 1``; ``input_margins`` and ``sensor_margins`` per channel.
+
+    Examples
+    --------
+    Two copies of the toy wing, each read by its own twist rate and driven by its own
+    surface: each input's margins are the one-surface loop's.
+
+    >>> import numpy as np, control as ct
+    >>> from aeroservo.design.certificate import analyse_loop, analyse_surfaces
+    >>> from aeroservo.lti.frequency import plant_response
+    >>> from aeroservo.design.plant import torsion_mode_plant
+    >>> one = torsion_mode_plant().sensor_plant()
+    >>> two = ct.append(one, one)
+    >>> K2 = (np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((2, 0)), np.diag([0.05, 0.05]))
+    >>> K1 = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[0.05]]))
+    >>> a2 = analyse_surfaces(plant_response(two.A, two.B, two.C, two.D, 0.005), K2)
+    >>> a1 = analyse_loop(plant_response(one.A, one.B, one.C, one.D, 0.005), K1)
+    >>> bool(abs(a2.input_margins[1]["gain_margin_high_db"] - a1.gain_margin_high_db) < 1e-8)
+    True
+    """
+    dt = response.dt_s
+    poles_K = _controller_poles(controller)
+    ends = [
+        w for w, z in ((0.0, 1.0), (math.pi / dt, -1.0)) if not np.any(np.abs(poles_K - z) < 1e-12)
+    ]
+    omega = np.sort(np.concatenate([ends, frequency_grid(dt, n_frequencies)]))
+    data, resolved = _surface_refined(response, controller, poles_K, omega)
+    om = data["om"]
+    p_plant = _count(-np.sum(_wrap(np.diff(data["phase"]))) / math.pi)
+    P = None if (p_plant is None or not resolved) else p_plant + int(np.sum(np.abs(poles_K) > 1))
+    w = _count(np.sum(_wrap(np.diff(np.angle(1.0 + data["L"])))) / math.pi)
+    channels = {}
+    for key in ("inputs", "sensors"):
+
+        def evaluate(x, j, key=key):
+            G, K, _ = _surface_gains(response, controller, x)
+            return _loops_at(K @ G if key == "inputs" else G @ K)[:, j]
+
+        channels[key] = [
+            _channel_margins(data[key][:, j], om, functools.partial(evaluate, j=j))
+            for j in range(data[key].shape[1])
+        ]
+    worst = _worst(channels["inputs"])
+
+    def outer(x):
+        G, K, _ = _surface_gains(response, controller, x)
+        return -G @ K
+
+    def gains(x):
+        return _surface_gains(response, controller, x)[:2]
+
+    return LoopAnalysis(
+        omega_rad_s=om,
+        L=data["L"],
+        sensor_loops=data["sensors"],
+        open_loop_unstable_poles=P,
+        nyquist_unstable_poles=None if (P is None or w is None) else P - w,
+        gain_margin_low_db=worst["gain_margin_low_db"],
+        gain_margin_high_db=worst["gain_margin_high_db"],
+        phase_margin_deg=worst["phase_margin_deg"],
+        delay_margin_s=worst["delay_margin_s"],
+        disk_margin=worst["disk_margin"],
+        disk_gain_margin_db=disk_numbers(worst["disk_margin"])[0],
+        disk_phase_margin_deg=disk_numbers(worst["disk_margin"])[1],
+        **_surface_peaks(data, om, response, controller),
+        multiloop=multiloop_disk_margin(-data["G"] @ data["K"], om, outer),
+        input_multiloop=input_disk_margin(data["G"], data["K"], om, gains),
+        input_margins=tuple(channels["inputs"]),
+        sensor_margins=tuple(channels["sensors"]),
+    )
+
+
 def certify(
     plant,
     controller,
@@ -949,7 +1215,13 @@ def certify(
     eig = _closed_loop_modes(A_cl, dt, plant.n_wing_states, select_modes, flutter_reference)
     if response is None:
         response = sensor_response(plant)
-    loop = analyse_loop(response, controller, n_frequencies=n_frequencies)
+    surfaces = getattr(plant, "controls", ())
+    if len(surfaces) > 1:
+        loop = analyse_surfaces(response, controller, n_frequencies=n_frequencies)
+        sensor_margins = [dict(m) for m in loop.sensor_margins]
+    else:
+        loop = analyse_loop(response, controller, n_frequencies=n_frequencies)
+        sensor_margins = sensor_loop_margins(loop, response, controller)
     n_out = int(np.sum(np.abs(eig["eigenvalues_z"]) >= 1.0))
     agrees = loop.nyquist_unstable_poles is not None and loop.nyquist_unstable_poles == n_out
     return Certificate(
@@ -974,12 +1246,29 @@ def certify(
         control_sensitivity_peak_db=loop.control_sensitivity_peak_db,
         sensor_margins=tuple(
             dict(m, sensor=name, delay_margin_ms=1e3 * m.pop("delay_margin_s"))
-            for name, m in zip(
-                plant.sensors, sensor_loop_margins(loop, response, controller), strict=True
-            )
+            for name, m in zip(plant.sensors, sensor_margins, strict=True)
         ),
         **_multiloop_fields(loop.multiloop),
+        **_input_fields(loop, surfaces),
     )
+
+
+def _input_fields(loop: LoopAnalysis, surfaces) -> dict:
+    """A law on several surfaces: its per-input margins and the multiloop margin at the
+    inputs (the certificate's fields); nothing for one surface."""
+    if not loop.input_margins:
+        return {}
+    names = [str(c)[: -len("_command_rad")] for c in surfaces]
+    fields = {f"input_{k}": v for k, v in _multiloop_fields(loop.input_multiloop).items()}
+    fields["input_margins"] = tuple(
+        {
+            "surface": name,
+            **{k: v for k, v in m.items() if k != "delay_margin_s"},
+            "delay_margin_ms": 1e3 * m["delay_margin_s"],
+        }
+        for name, m in zip(names, loop.input_margins, strict=True)
+    )
+    return fields
 
 
 def _multiloop_fields(m: MultiloopDiskMargin | None) -> dict:

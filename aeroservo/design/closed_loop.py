@@ -4,7 +4,8 @@ The march's timing (docs/development/briefs-2026-12-15.md): at step k the contro
 is ``u_k = C_d xc_k + D_d y_k`` (no state change), the sensors ``y_k = C_y x_k + D_yu u_k +
 D_yw w_k`` (acceleration sensors already delayed by the plant), and once the step is
 accepted ``xc_{k+1} = A_d xc_k + B_d y_k``. Positive feedback: ``u = +K y``. The algebraic
-loop through ``D_yu`` is solved with ``E = (1 - D_d D_yu)^{-1}`` (one control input). With
+loop through ``D_yu`` is solved with ``E = (1 - D_d D_yu)^{-1}`` (one control input; with
+several, one per surface, ``E = (I - D_d D_yu)^{-1}``). With
 ``X = [x; xc]``:
 
 .. math::
@@ -73,8 +74,8 @@ def closed_loop_matrices(plant_matrices, Ad, Bd, Cd, Dd):
     plant_matrices : tuple
         ``A, Bu, Bw, Cy, Dyu, Dyw, Cz, Dzu, Dzw`` (:meth:`DesignPlant.matrices`).
     Ad, Bd, Cd, Dd : arrays or casadi expressions
-        Discrete controller, shapes (N, N), (N, n_y), (1, N), (1, n_y); N may be 0 (static
-        gain ``Dd``).
+        Discrete controller, shapes (N, N), (N, n_y), (n_u, N), (n_u, n_y); N may be 0
+        (static gain ``Dd``); ``n_u`` the plant's control inputs.
 
     Returns
     -------
@@ -105,16 +106,20 @@ def closed_loop_matrices(plant_matrices, Ad, Bd, Cd, Dd):
         ]
     A, Bu, Bw, Cy, Dyu, Dyw, Cz, Dzu, Dzw = plant_matrices
     N = Ad.shape[0]
-    E = 1.0 / (1.0 - Dd @ Dyu)  # (1, 1)
-    Kx = E * (Dd @ Cy)  # u = Kx x + Kc xc + Kw w
-    Kw = E * (Dd @ Dyw)
+    if Dd.shape[0] == 1:
+        E = 1.0 / (1.0 - Dd @ Dyu)  # (1, 1)
+        Kx = E * (Dd @ Cy)  # u = Kx x + Kc xc + Kw w
+        Kw = E * (Dd @ Dyw)
+    else:  # several surfaces: (I - D_d D_yu) u = ...
+        loop = eye(Dd.shape[0]) - Dd @ Dyu
+        Kx, Kw = solve(loop, Dd @ Cy), solve(loop, Dd @ Dyw)
     top_A = A + Bu @ Kx
     B_top = Bw + Bu @ Kw
     C_top = Cz + Dzu @ Kx
     D_cl = Dzw + Dzu @ Kw
     if N == 0:
         return top_A, B_top, C_top, D_cl
-    Kc = E * Cd
+    Kc = E * Cd if Dd.shape[0] == 1 else solve(loop, Cd)
     Cy_u = Cy + Dyu @ Kx  # y in terms of x (through u)
     A_cl = vcat([hcat([top_A, Bu @ Kc]), hcat([Bd @ Cy_u, Ad + Bd @ (Dyu @ Kc)])])
     B_cl = vcat([B_top, Bd @ (Dyw + Dyu @ Kw)])

@@ -79,6 +79,7 @@ import scipy.optimize
 from aeroservo.controllers.base import tustin
 from aeroservo.design.certificate import (
     frequency_grid,
+    input_loops,
     loop_margins,
     loop_response,
     sensor_response,
@@ -128,6 +129,10 @@ class ControllerStructure:
     pole_bound_rad_s : float
         ``|A_c| <= pole_bound_rad_s`` entrywise (dynamic only) [rad/s]; ``B_c`` is bounded
         by ``pole_bound_rad_s * gain_bounds`` and ``C_c`` by 1.
+    n_inputs : int
+        Control inputs (surfaces) the law commands: the gain ``K`` (or ``D_c``) is
+        ``n_inputs x n_y`` (each row bounded by ``gain_bounds``), ``C_c`` is
+        ``n_inputs x N``; the parameters are ordered row by row (surface by surface).
     """
 
     sensors: tuple
@@ -136,6 +141,7 @@ class ControllerStructure:
     schedule: str = "none"
     reference_speed_m_s: float = 100.0
     pole_bound_rad_s: float = 200.0
+    n_inputs: int = 1
 
     def __post_init__(self):
         if len(self.gain_bounds) != len(self.sensors):
@@ -151,6 +157,8 @@ class ControllerStructure:
             raise CaseError(f"schedule = {self.schedule!r}: choose from {list(SCHEDULES)}")
         if self.schedule != "none" and self.n_states > 0:
             raise CaseError("schedule applies to static gains only (n_states = 0)")
+        if not (isinstance(self.n_inputs, int) and self.n_inputs >= 1):
+            raise CaseError(f"n_inputs = {self.n_inputs!r}: allowed an integer >= 1")
 
     @property
     def n_y(self) -> int:
@@ -158,10 +166,10 @@ class ControllerStructure:
 
     @property
     def n_params(self) -> int:
-        N, ny = self.n_states, self.n_y
+        N, ny, nu = self.n_states, self.n_y, self.n_inputs
         if N == 0:
-            return SCHEDULES[self.schedule] * ny
-        return N * N + N * ny + N + ny
+            return SCHEDULES[self.schedule] * ny * nu
+        return N * N + N * ny + nu * N + nu * ny
 
     def basis(self, speed_m_s: float) -> np.ndarray:
         """The schedule's basis ``(1, v, v^2)[:n_basis]``, ``v = (V - V_ref) / V_ref``.
@@ -205,12 +213,13 @@ class ControllerStructure:
             if _isnp(theta)
             else (_reshape(take(N * ny), N, ny) @ _diag(w * bounds))
         )
-        Cc = _reshape(take(N), 1, N)
-        Dd = take(ny)
+        nu = self.n_inputs
+        Cc = _reshape(take(nu * N), nu, N)
+        Dd = take(nu * ny)
         Dc = (
-            _reshape(Dd, 1, ny) * bounds[None, :]
+            _reshape(Dd, nu, ny) * bounds[None, :]
             if _isnp(theta)
-            else (_reshape(Dd, 1, ny) @ _diag(bounds))
+            else (_reshape(Dd, nu, ny) @ _diag(bounds))
         )
         return Ac, Bc, Cc, Dc
 
@@ -231,8 +240,16 @@ class ControllerStructure:
         if self.n_states == 0:
             if phi is None:
                 phi = self.basis(speed_m_s)
-            nb, ny = phi.shape[0], self.n_y
+            nb, ny, nu = phi.shape[0], self.n_y, self.n_inputs
             bounds = np.asarray(self.gain_bounds, dtype=float)
+            if nu > 1:  # rows of theta: (K_11 .. K_1ny, K_21 ..) per basis function
+                T = _reshape(theta, nb, nu * ny)
+                if _isnp(theta):
+                    K = (phi[None, :] @ T).reshape(nu, ny) * bounds[None, :]
+                else:
+                    row = phi.T @ T if not _isnp(phi) else phi[None, :] @ T
+                    K = _reshape(row, nu, ny) @ _diag(bounds)
+                return _zeros(theta, 0, 0), _zeros(theta, 0, ny), _zeros(theta, nu, 0), K
             T = _reshape(theta, nb, ny)
             if _isnp(theta):
                 K = (phi[None, :] @ T) * bounds[None, :]
@@ -243,7 +260,8 @@ class ControllerStructure:
         return tustin(*continuous, dt_s, linalg=matrix_ops(*continuous)[2:])
 
     def gains_si(self, theta) -> np.ndarray:
-        """Static gains: ``(n_basis, n_y)`` schedule coefficients in SI units.
+        """Static gains: ``(n_basis, n_y)`` schedule coefficients in SI units
+        (``(n_basis, n_inputs, n_y)`` with several inputs).
 
         Examples
         --------
@@ -255,6 +273,11 @@ class ControllerStructure:
         """
         if self.n_states:
             raise CaseError("gains_si is for static structures (n_states = 0)")
+        if self.n_inputs > 1:
+            T = np.asarray(theta, dtype=float).reshape(
+                SCHEDULES[self.schedule], self.n_inputs, self.n_y
+            )
+            return T * np.asarray(self.gain_bounds)[None, None, :]
         T = np.asarray(theta, dtype=float).reshape(SCHEDULES[self.schedule], self.n_y)
         return T * np.asarray(self.gain_bounds)[None, :]
 
@@ -452,6 +475,15 @@ def _worst_margins(plants, structure, theta, responses) -> tuple[float, float]:
     for plant, response in zip(plants, responses, strict=True):
         ctrl = structure.discrete(theta, plant.speed_m_s, plant.dt_s)
         omega = frequency_grid(plant.dt_s)
+        if structure.n_inputs > 1:  # loop-at-a-time at each surface input
+            for j in range(structure.n_inputs):
+
+                def at_input(om, response=response, ctrl=ctrl, j=j):
+                    return input_loops(response, ctrl, om)[:, j]
+
+                low, high, phase = loop_margins(at_input(omega), omega, at_input)
+                gm, pm = min(gm, -low, high), min(pm, phase)
+            continue
 
         def evaluate(om, response=response, ctrl=ctrl):
             return loop_response(response, ctrl, om)
@@ -662,11 +694,21 @@ def _model_function(structure, n, n_w, n_z):
     The models enter as *parameters*, so CasADi differentiates this graph once and reuses
     the derivatives for every model (building the derivatives of eight separate graphs took
     3-6 minutes on the loaded machine)."""
-    ny = structure.n_y
+    ny, nu = structure.n_y, structure.n_inputs
     theta = ca.SX.sym("theta", structure.n_params)
     sp = ca.Sparsity.lower(n)
     l = ca.SX.sym("l", sp.nnz())
-    shapes = [(n, n), (n, 1), (n, n_w), (ny, n), (ny, 1), (ny, n_w), (n_z, n), (n_z, 1), (n_z, n_w)]
+    shapes = [
+        (n, n),
+        (n, nu),
+        (n, n_w),
+        (ny, n),
+        (ny, nu),
+        (ny, n_w),
+        (n_z, n),
+        (n_z, nu),
+        (n_z, n_w),
+    ]
     mats = [ca.SX.sym(f"m{i}", *shape) for i, shape in enumerate(shapes)]
     rho, dt, e = ca.SX.sym("rho"), ca.SX.sym("dt"), ca.SX.sym("eps")
     nb = SCHEDULES[structure.schedule] if structure.n_states == 0 else 1

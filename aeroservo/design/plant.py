@@ -41,10 +41,10 @@ import math
 
 import control as ct
 import numpy as np
+import scipy.linalg
 
 from aeroservo import signals
 from aeroservo.controllers import DELAYED_SENSORS, Actuator
-from aeroservo.controllers.loop import single_surface_inputs
 from aeroservo.errors import CaseError
 
 __all__ = [
@@ -52,6 +52,7 @@ __all__ = [
     "ModalWeighting",
     "design_plant",
     "dryden_filter",
+    "surface_names",
     "torsion_mode_model",
     "torsion_mode_plant",
 ]
@@ -95,6 +96,11 @@ class DesignPlant:
     gust_filter : dict or None
         ``{"kind": "dryden", "length_m", "rms_m_s"}`` of a shaped gust input, or None
         (white gust).
+    controls : tuple of str
+        The control inputs, the first columns of ``system``: ``("aileron_command_rad",)``
+        for one surface, ``("<surface>_command_rad", ...)`` in the case's order for several
+        (then ``performance`` ends with each surface's deflection and rate, surface by
+        surface).
     """
 
     system: ct.StateSpace
@@ -105,10 +111,16 @@ class DesignPlant:
     speed_m_s: float
     n_wing_states: int
     gust_filter: dict | None = None
+    controls: tuple = (signals.AILERON_COMMAND,)
 
     @property
     def dt_s(self) -> float:
         return float(self.system.dt)
+
+    @property
+    def n_u(self) -> int:
+        """Control inputs (one per commanded surface)."""
+        return len(self.controls)
 
     @property
     def n_y(self) -> int:
@@ -133,21 +145,21 @@ class DesignPlant:
             np.asarray(M, dtype=float)
             for M in (self.system.A, self.system.B, self.system.C, self.system.D)
         )
-        ny = self.n_y
+        ny, nu = self.n_y, self.n_u
         return (
             A,
-            B[:, :1],
-            B[:, 1:],
+            B[:, :nu],
+            B[:, nu:],
             C[:ny],
-            D[:ny, :1],
-            D[:ny, 1:],
+            D[:ny, :nu],
+            D[:ny, nu:],
             C[ny:],
-            D[ny:, :1],
-            D[ny:, 1:],
+            D[ny:, :nu],
+            D[ny:, nu:],
         )
 
     def sensor_plant(self) -> ct.StateSpace:
-        """The command-to-sensors channel (1 input, ``n_y`` outputs).
+        """The command-to-sensors channel (``n_u`` inputs, ``n_y`` outputs).
 
         Examples
         --------
@@ -158,7 +170,7 @@ class DesignPlant:
         """
         A, Bu, _, Cy, Dyu, *_ = self.matrices()
         return ct.ss(
-            A, Bu, Cy, Dyu, self.dt_s, inputs=[signals.AILERON_COMMAND], outputs=list(self.sensors)
+            A, Bu, Cy, Dyu, self.dt_s, inputs=list(self.controls), outputs=list(self.sensors)
         )
 
 
@@ -283,6 +295,32 @@ def _with_modal_terms(weighting, state_labels, B, C, D, perf_names, perf_max, in
     return B, C, D, perf_names, perf_max, inputs
 
 
+def _padded(Cr, n_all):
+    """Rows ``Cr`` widened with zero columns to ``n_all`` states."""
+    out = np.zeros((Cr.shape[0], n_all))
+    out[:, : Cr.shape[1]] = Cr
+    return out
+
+
+def _sensor_rows(sensors, delayed, sizes, row_of):
+    """The sensor rows ``C_y``, ``D_y`` (lists of rows): a delayed sensor reads its delay
+    state (the first at state ``first``), another its wing row ``row_of(name) -> (C, D)``;
+    ``sizes = (n_all, first, n_inputs)``."""
+    n_all, first, n_in = sizes
+    Cy, Dy = [], []
+    for name in sensors:
+        if name in delayed:
+            row = np.zeros((1, n_all))
+            row[0, first + delayed.index(name)] = 1.0
+            Cy.append(row)
+            Dy.append(np.zeros((1, n_in)))
+        else:
+            Cr, Dr = row_of(name)
+            Cy.append(_padded(Cr, n_all))
+            Dy.append(Dr)
+    return Cy, Dy
+
+
 def _index(labels, name, what):
     labels = list(labels)
     if name not in labels:
@@ -333,22 +371,31 @@ def design_plant(
 ) -> DesignPlant:
     """Build the design plant of a discrete wing model (see the module notes).
 
+    Why long: the one-surface plant's blocks written out once, in the order of the module
+    notes (a model with several surfaces is built by ``_surfaces_plant``).
+
     Parameters
     ----------
     sys : control.StateSpace
         Discrete wing model with inputs ``aileron_deflection_rad`` and ``gust_velocity_m_s``
-        and labelled outputs (``aeroservo.signals`` names).
+        and labelled outputs (``aeroservo.signals`` names). With several surface inputs
+        (``<surface>_deflection_rad``, a ``[[control_surfaces]]`` wing) the plant has one
+        command per surface (``<surface>_command_rad``, in the model's order), each with its
+        own actuator, deflection and rate rows (:attr:`DesignPlant.controls`).
     sensors : sequence of str
         Measured outputs, in the order the controller reads them.
     performance_max : dict
         ``{output name: allowed maximum}`` of the wing's performance outputs (their units,
         e.g. ``{"tip_twist_rad": 0.0175}``); the aileron deflection and rate are appended.
-    max_deflection_rad, max_rate_rad_s : float
-        Allowed aileron deflection [rad] and rate [rad/s] (Bryson scales).
+    max_deflection_rad, max_rate_rad_s : float or sequence of float
+        Allowed aileron deflection [rad] and rate [rad/s] (Bryson scales); with several
+        surfaces one per surface (or one for all).
     gust_intensity_m2_s : float
         Intensity ``W`` of the white gust [m^2/s]: sample variance ``W / dt``.
-    actuator : aeroservo.controllers.Actuator, optional
-        Default: ideal. Its linear model (first-order hold, as the march) is appended.
+    actuator : aeroservo.controllers.Actuator or SurfaceActuators, optional
+        Default: ideal. Its linear model (first-order hold, as the march) is appended; with
+        several surfaces a :class:`~aeroservo.controllers.SurfaceActuators` (the model's
+        surfaces, in order) or one ``Actuator`` for all.
     speed_m_s : float
         Speed of the model [m/s]; needed (finite) with ``gust_length_m``.
     gust_length_m : float, optional
@@ -380,10 +427,22 @@ def design_plant(
     >>> plant.system.nstates   # the wing's 2 and the actuator's last command
     3
     """
+    surfaces = surface_names(sys.input_labels) if isinstance(sys, ct.StateSpace) else []
+    if len(surfaces) > 1:
+        return _surfaces_plant(
+            sys,
+            sensors,
+            performance_max,
+            surfaces,
+            (max_deflection_rad, max_rate_rad_s, actuator),
+            gust_intensity_m2_s=gust_intensity_m2_s,
+            speed_m_s=speed_m_s,
+            gust=(gust_length_m, gust_rms_m_s),
+            modal_weighting=modal_weighting,
+        )
     sensors = _check_plant_arguments(
         sys, sensors, performance_max, max_deflection_rad, max_rate_rad_s, gust_intensity_m2_s
     )
-    single_surface_inputs(sys.input_labels)
     dt = float(sys.dt)
     shaping = None
     if gust_length_m is not None:
@@ -437,21 +496,9 @@ def design_plant(
     n_all = Ad.shape[0]
 
     def pad(Cr):
-        out = np.zeros((Cr.shape[0], n_all))
-        out[:, : Cr.shape[1]] = Cr
-        return out
+        return _padded(Cr, n_all)
 
-    Cy, Dy = [], []
-    for name in sensors:
-        if name in acc:
-            row = np.zeros((1, n_all))
-            row[0, n2 + acc.index(name)] = 1.0
-            Cy.append(row)
-            Dy.append(np.zeros((1, 2)))
-        else:
-            Cr, Dr = wing_row(*rows(name))
-            Cy.append(pad(Cr))
-            Dy.append(Dr)
+    Cy, Dy = _sensor_rows(sensors, acc, (n_all, n2, 2), lambda name: wing_row(*rows(name)))
     perf_names = [*performance_max, signals.AILERON_DEFLECTION, signals.ACTUATOR_RATE]
     perf_max = np.array([*performance_max.values(), max_deflection_rad, max_rate_rad_s])
     Cz, Dz = [], []
@@ -483,20 +530,202 @@ def design_plant(
         Bd, Call, Dall, perf_names, perf_max, inputs = _with_modal_terms(
             modal_weighting, sys.state_labels, Bd, Call, Dall, perf_names, perf_max, inputs
         )
-    outputs = [*sensors, *[f"{p}_scaled" for p in perf_names]]
-    system = ct.ss(Ad, Bd, Call, Dall, dt, inputs=inputs, outputs=outputs, states=states)
+    labels = (inputs, [*sensors, *[f"{p}_scaled" for p in perf_names]], states)
+    gust = (shaping, gust_length_m, gust_rms_m_s, gust_scale)
+    return _assembled(
+        (Ad, Bd, Call, Dall, dt),
+        labels,
+        gust,
+        sensors,
+        perf_names,
+        perf_max,
+        speed_m_s=float(speed_m_s),
+        n_wing_states=n,
+    )
+
+
+def _assembled(matrices, labels, gust, sensors, perf_names, perf_max, **fields) -> DesignPlant:
+    """The :class:`DesignPlant` of assembled matrices ``(A, B, C, D, dt)``, their labels
+    ``(inputs, outputs, states)``, the gust ``(filter, length, rms, scale)``."""
+    inputs, outputs, states = labels
+    system = ct.ss(*matrices, inputs=inputs, outputs=outputs, states=states)
     system.name = "design_plant"
+    shaping, length_m, rms_m_s, scale = gust
     return DesignPlant(
         system=system,
         sensors=sensors,
         performance=tuple(perf_names),
         performance_max=perf_max,
-        gust_scale=gust_scale,
-        speed_m_s=float(speed_m_s),
-        n_wing_states=n,
+        gust_scale=scale,
         gust_filter=None
         if shaping is None
-        else {"kind": "dryden", "length_m": float(gust_length_m), "rms_m_s": gust_rms_m_s},
+        else {"kind": "dryden", "length_m": float(length_m), "rms_m_s": rms_m_s},
+        **fields,
+    )
+
+
+def surface_names(inputs) -> list[str]:
+    """The control surfaces of a model's inputs (``<surface>_deflection_rad``), in order.
+
+    Examples
+    --------
+    >>> from aeroservo.design.plant import surface_names
+    >>> surface_names(["flap_deflection_rad", "aileron_deflection_rad", "gust_velocity_m_s"])
+    ['flap', 'aileron']
+    """
+    tail = "_deflection_rad"
+    return [str(n)[: -len(tail)] for n in inputs if str(n).endswith(tail)]
+
+
+def _per_surface(value, surfaces, name) -> tuple[float, ...]:
+    """One limit per surface from a number (the same for all) or a sequence."""
+    values = [value] * len(surfaces) if np.ndim(value) == 0 else list(value)
+    if len(values) != len(surfaces):
+        raise CaseError(
+            f"{name} = {value!r}: one value per surface {surfaces} (or one number) is required"
+        )
+    return tuple(float(v) for v in values)
+
+
+def _surface_actuators(actuator, surfaces) -> list:
+    if actuator is None or isinstance(actuator, Actuator):
+        return [actuator] * len(surfaces)
+    names = list(getattr(actuator, "names", ()))
+    if names != list(surfaces):
+        raise CaseError(
+            f"actuator: surfaces {names}; allowed: the model's {list(surfaces)}, in order"
+        )
+    return list(actuator.actuators)
+
+
+def _actuator_blocks(actuators, dt):
+    """Block-diagonal ``(A, B, C, D)`` of the surfaces' actuators (first-order hold, as the
+    march): command ``u`` (n_u,) to deflection ``delta = C xa + D u``."""
+    blocks = []
+    for act in actuators:
+        lin = (act or Actuator()).linear_model(dt, hold="foh")
+        if lin.nstates == 0:
+            blocks.append((np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), lin.D))
+        else:
+            blocks.append((lin.A, lin.B, lin.C, lin.D))
+    return tuple(
+        scipy.linalg.block_diag(*[np.atleast_2d(np.asarray(b[i], dtype=float)) for b in blocks])
+        for i in range(4)
+    )
+
+
+def _surfaces_plant(
+    sys,
+    sensors,
+    performance_max,
+    surfaces,
+    limits,
+    *,
+    gust_intensity_m2_s,
+    speed_m_s,
+    gust,
+    modal_weighting,
+) -> DesignPlant:
+    """:func:`design_plant` of a model with several surface inputs: one command per surface,
+    each surface's actuator, previous-deflection state, deflection and rate rows
+    (``limits``: design_plant's deflection and rate limits and actuator, ``gust``: its
+    Dryden length and RMS)."""
+    max_deflection_rad = _per_surface(limits[0], surfaces, "max_deflection_rad")
+    max_rate_rad_s = _per_surface(limits[1], surfaces, "max_rate_rad_s")
+    actuators = _surface_actuators(limits[2], surfaces)
+    gust_length_m, gust_rms_m_s = gust
+    for defl, rate in zip(max_deflection_rad, max_rate_rad_s, strict=True):
+        sensors = _check_plant_arguments(
+            sys, sensors, performance_max, defl, rate, gust_intensity_m2_s
+        )
+    if modal_weighting is not None:
+        raise CaseError(
+            f"modal_weighting with the {len(surfaces)} surfaces {surfaces}: allowed with one "
+            "surface (the LQG design plant is single-input)"
+        )
+    dt, n_u = float(sys.dt), len(surfaces)
+    shaping = None
+    if gust_length_m is not None:
+        shaping = dryden_filter(gust_length_m, speed_m_s, dt, gust_rms_m_s)
+    A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    iu = [_index(sys.input_labels, f"{s}_deflection_rad", "input") for s in surfaces]
+    ig = _index(sys.input_labels, signals.GUST_VELOCITY, "input")
+    n = A.shape[0]
+    gust_scale = 1.0 if shaping is not None else math.sqrt(gust_intensity_m2_s / dt)
+    Bb, Bg = B[:, iu], B[:, [ig]] * gust_scale
+    Aa, Ba, Ca, Da = _actuator_blocks(actuators, dt)
+    na = Aa.shape[0]
+    n1 = n + na
+    # wing + actuators: states [x, xa]; inputs [u (n_u), w]
+    A1 = np.block([[A, Bb @ Ca], [np.zeros((na, n)), Aa]])
+    B1 = np.block([[Bb @ Da, Bg], [Ba, np.zeros((na, 1))]])
+
+    def wing_row(name):
+        i = _index(sys.output_labels, name, "output")
+        Db = D[[i]][:, iu]
+        return np.hstack([C[[i]], Db @ Ca]), np.hstack([Db @ Da, D[[i], ig : ig + 1] * gust_scale])
+
+    # deflections delta = [0, Ca] [x, xa] + [Da, 0] [u, w]; previous deflections p+ = delta
+    delta_C = np.hstack([np.zeros((n_u, n)), Ca])
+    delta_D = np.hstack([Da, np.zeros((n_u, 1))])
+    acc = [s for s in sensors if s in DELAYED_SENSORS]
+    n2 = n1 + n_u
+    n_all = n2 + len(acc)
+    Ad = np.zeros((n_all, n_all))
+    Bd = np.zeros((n_all, n_u + 1))
+    Ad[:n1, :n1], Bd[:n1] = A1, B1
+    Ad[n1:n2, :n1], Bd[n1:n2] = delta_C, delta_D
+    for j, name in enumerate(acc):  # one delay state per delayed sensor
+        Ad[n2 + j, :n1], Bd[n2 + j] = wing_row(name)
+
+    def pad(Cr):
+        return _padded(Cr, n_all)
+
+    Cy, Dy = _sensor_rows(sensors, acc, (n_all, n2, n_u + 1), wing_row)
+    perf_names, perf_max = list(performance_max), list(performance_max.values())
+    Cz, Dz = [], []
+    for name in performance_max:
+        Cr, Dr = wing_row(name)
+        Cz.append(pad(Cr))
+        Dz.append(Dr)
+    for k, surface in enumerate(surfaces):
+        prev = np.zeros((1, n_all))
+        prev[0, n1 + k] = 1.0
+        Cz += [pad(delta_C[[k]]), (pad(delta_C[[k]]) - prev) / dt]
+        Dz += [delta_D[[k]], delta_D[[k]] / dt]
+        perf_names += [f"{surface}_deflection_rad", f"{surface}_rate_rad_s"]
+        perf_max += [max_deflection_rad[k], max_rate_rad_s[k]]
+    perf_max = np.array(perf_max, dtype=float)
+    Cz = np.vstack(Cz) / perf_max[:, None]
+    Dz = np.vstack(Dz) / perf_max[:, None]
+    states = [
+        *list(sys.state_labels),
+        *[f"actuator_{i}" for i in range(na)],
+        *[f"previous_{s}_deflection_rad" for s in surfaces],
+        *[f"delayed_{s}" for s in acc],
+    ]
+    Call, Dall = np.vstack([*Cy, Cz]), np.vstack([*Dy, Dz])
+    if shaping is not None:
+        Ad, Bd, Call, Dall = _append_gust_filter(Ad, Bd, Call, Dall, shaping, dt, n_u=n_u)
+        states += [f"gust_filter_{i}" for i in range(shaping.nstates)]
+        gust_scale = math.sqrt(1.0 / dt)
+    controls = tuple(f"{s}_command_rad" for s in surfaces)
+    labels = (
+        [*controls, signals.GUST_VELOCITY],
+        [*sensors, *[f"{p}_scaled" for p in perf_names]],
+        states,
+    )
+    gust = (shaping, gust_length_m, gust_rms_m_s, gust_scale)
+    return _assembled(
+        (Ad, Bd, Call, Dall, dt),
+        labels,
+        gust,
+        sensors,
+        perf_names,
+        perf_max,
+        speed_m_s=float(speed_m_s),
+        n_wing_states=n,
+        controls=controls,
     )
 
 
@@ -545,9 +774,10 @@ def dryden_filter(length_m: float, speed_m_s: float, dt_s: float, rms_m_s: float
     return ct.c2d(ct.ss(cont), dt_s, "zoh")
 
 
-def _append_gust_filter(A, B, C, D, shaping, dt):
-    """States ``[x, x_f]``: the filter's output drives the plant's (physical) gust column;
-    the new gust input is the filter's white noise, scaled to unit intensity."""
+def _append_gust_filter(A, B, C, D, shaping, dt, n_u=1):
+    """States ``[x, x_f]``: the filter's output drives the plant's (physical) gust column
+    (after the ``n_u`` control columns); the new gust input is the filter's white noise,
+    scaled to unit intensity."""
     Af, Bf, Cf, Df = (
         np.atleast_2d(np.asarray(M, dtype=float))
         for M in (shaping.A, shaping.B, shaping.C, shaping.D)
@@ -555,11 +785,11 @@ def _append_gust_filter(A, B, C, D, shaping, dt):
     scale = math.sqrt(1.0 / dt)
     Bf, Df = Bf * scale, Df * scale
     n, nf = A.shape[0], Af.shape[0]
-    bg, dg = B[:, 1:2], D[:, 1:2]
+    bg, dg = B[:, n_u : n_u + 1], D[:, n_u : n_u + 1]
     A2 = np.block([[A, bg @ Cf], [np.zeros((nf, n)), Af]])
-    B2 = np.block([[B[:, :1], bg @ Df], [np.zeros((nf, 1)), Bf]])
+    B2 = np.block([[B[:, :n_u], bg @ Df], [np.zeros((nf, n_u)), Bf]])
     C2 = np.hstack([C, dg @ Cf])
-    D2 = np.hstack([D[:, :1], dg @ Df])
+    D2 = np.hstack([D[:, :n_u], dg @ Df])
     return A2, B2, C2, D2
 
 

@@ -35,6 +35,7 @@ __all__ = [
     "list_spec_presets",
     "load_spec",
     "parse_spec",
+    "surface_selection",
 ]
 
 _PRESETS = Path(__file__).parent / "presets"
@@ -474,6 +475,52 @@ def _check_sensors(sensors) -> None:
             raise ValueError(f"sensor {s!r} is not one of {list(allowed)}")
 
 
+def _check_control_surface(chosen) -> None:
+    if isinstance(chosen, list) and (
+        not chosen or len(set(chosen)) != len(chosen) or "all" in chosen
+    ):
+        raise ValueError(
+            f"control_surface = {chosen!r}: allowed one name, a list of distinct surface "
+            "names, or 'all'"
+        )
+
+
+def surface_selection(chosen, names) -> tuple[str, ...] | None:
+    """The surfaces a spec's ``control_surface`` commands on a wing with surfaces ``names``.
+
+    Parameters
+    ----------
+    chosen : str, list of str or None
+        The spec's ``control_surface``.
+    names : sequence of str
+        The case's surface names, in the case's order.
+
+    Returns
+    -------
+    tuple of str or None
+        None for the single-input design (``chosen`` None or one name: today's path);
+        else the commanded surfaces in the case's order (``"all"``: every surface).
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import surface_selection
+    >>> surface_selection("all", ["flap", "aileron"])
+    ('flap', 'aileron')
+    >>> surface_selection(["aileron", "flap"], ["flap", "aileron"])
+    ('flap', 'aileron')
+    >>> surface_selection("aileron", ["flap", "aileron"]) is None
+    True
+    """
+    names = [str(n) for n in names]
+    if chosen is None or (isinstance(chosen, str) and chosen != "all"):
+        return None
+    wanted = names if chosen == "all" else list(chosen)
+    unknown = [n for n in wanted if n not in names]
+    if unknown:
+        raise CaseError(f"control_surface = {chosen!r}: {unknown} not surfaces; allowed: {names}")
+    return tuple(n for n in names if n in wanted)
+
+
 class DesignSpec(_Strict):
     """What every design spec states, whatever its structure (the common base).
 
@@ -503,10 +550,12 @@ class DesignSpec(_Strict):
     trim: Trim = Trim()
     objective: Objective = Objective()
     requirements: Requirements = Requirements()
-    # --- several control surfaces (SURF22): the design stages are single-input ---
-    #: the surface the law drives on a wing with several (its name in the case's
-    #: [[control_surfaces]]); None: the wing's only surface
-    control_surface: str | None = None
+    # --- several control surfaces (SURF22, MIMO22) ---
+    #: the surfaces the law drives on a wing with several (names in the case's
+    #: [[control_surfaces]]): one name (the single-input design, that surface's column named
+    #: aileron_deflection_rad), a list of names (one command per surface, in the case's
+    #: order), or "all"; None: the wing's only surface
+    control_surface: str | list[str] | None = None
     #: verification speeds as ratios x the open-loop flutter speed (1.23, 1.54, 1.85: issue
     #: 8's 100, 125, 150 m/s on the thesis wing's 81.2 m/s), or explicit speeds [m/s]
     verification_flutter_ratios: list[float] = [1.23, 1.54, 1.85]
@@ -520,6 +569,7 @@ class DesignSpec(_Strict):
                 "FixedOrderSpec or LQGSpec (or parse_spec / load_spec)"
             )
         _check_sensors(self.sensors)
+        _check_control_surface(self.control_surface)
         ratios = self.verification_flutter_ratios
         if not ratios or min(ratios) <= 0:
             raise ValueError(f"verification_flutter_ratios = {ratios}: one or more ratios > 0")

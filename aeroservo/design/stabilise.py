@@ -311,6 +311,10 @@ def _eigen_sensitivities(plant, ctrl, A_cl):
     n = A.shape[0]
     z, vl, vr = scipy.linalg.eig(A_cl, left=True, right=True)
     wx, wc, vx, vc = vl[:n].conj(), vl[n:].conj(), vr[:n], vr[n:]
+    if Dd.shape[0] > 1:
+        dq = _surface_sensitivities(Bu, Cy, Dyu, (Bd, Cd, Dd), (wx, wc, vx, vc))
+        scale = np.einsum("ak,ak->k", vl.conj(), vr)
+        return z, dq / scale[:, None]
     E = 1.0 / (1.0 - float((Dd @ Dyu)[0, 0]))
     a = Cy @ vx  # (ny, K)
     beta = (Dd @ a + Cd @ vc).ravel()
@@ -322,6 +326,24 @@ def _eigen_sensitivities(plant, ctrl, A_cl):
     dq = np.hstack([_column_major(b) for b in (d_ad, d_bd, d_cd, d_dd)])
     scale = np.einsum("ak,ak->k", vl.conj(), vr)
     return z, dq / scale[:, None]
+
+
+def _surface_sensitivities(Bu, Cy, Dyu, ctrl, vectors):
+    """:func:`_eigen_sensitivities`' ``w^H dA v`` for ``n_u`` inputs (unscaled), with
+    ``E = (I - D_d D_yu)^{-1}``, ``b = D_d a + C_d v_c``, ``alpha = w_x^H B_u + w_c^H B_d
+    D_yu`` (rows) and ``c = a + D_yu E b``: ``d/dA_d = w_c v_c^T``, ``d/dB_d = w_c c^T``,
+    ``d/dC_d = (alpha E)^T v_c^T``, ``d/dD_d = (alpha E)^T c^T`` (``dE = E dD_d D_yu E``)."""
+    Bd, Cd, Dd = ctrl
+    wx, wc, vx, vc = vectors
+    E = np.linalg.inv(np.eye(Dd.shape[0]) - Dd @ Dyu)
+    a = Cy @ vx  # (ny, K)
+    c = a + Dyu @ (E @ (Dd @ a + Cd @ vc))
+    alpha_e = (Bu.T @ wx + (Bd @ Dyu).T @ wc).T @ E  # (K, nu)
+    d_ad = wc.T[:, :, None] * vc.T[:, None, :]
+    d_bd = wc.T[:, :, None] * c.T[:, None, :]
+    d_cd = alpha_e[:, :, None] * vc.T[:, None, :]
+    d_dd = alpha_e[:, :, None] * c.T[:, None, :]
+    return np.hstack([_column_major(b) for b in (d_ad, d_bd, d_cd, d_dd)])
 
 
 class _Models:

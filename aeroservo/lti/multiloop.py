@@ -56,6 +56,7 @@ __all__ = [
     "MultiloopDiskMargin",
     "balanced_sensitivity",
     "disk_numbers",
+    "input_disk_margin",
     "multiloop_disk_margin",
     "mu_lower_bound",
     "mu_upper_bound",
@@ -485,4 +486,51 @@ def multiloop_disk_margin(L_o, omega, evaluate=None, *, n_best: int = 3) -> Mult
         scaling=tuple(float(s) for s in scaling),
         n_channels=int(L.shape[-1]),
         method=method,
+    )
+
+
+def input_disk_margin(G, K, omega, evaluate=None, *, n_best: int = 3) -> MultiloopDiskMargin:
+    """The multiloop disk margin with the loop broken at every input at once.
+
+    The perturbation sits at the plant's inputs, ``u -> (I + Delta/2)(I - Delta/2)^{-1} u``
+    with ``Delta`` diagonal, one independent complex ``delta_i`` per input: the loop seen
+    there is ``L_i = -K G`` (n_u x n_u, negative-feedback convention ``I + L_i``), and the
+    margin is :func:`multiloop_disk_margin` of it (the same ``mu`` bounds, the same search).
+    For one input it is the SISO disk margin at the actuator.
+
+    Parameters
+    ----------
+    G : array_like, shape (n, p, m), complex
+        The plant's inputs-to-sensors response on the grid ``omega``.
+    K : array_like, shape (n, m, p), complex
+        The controller's sensors-to-inputs response (positive feedback, ``u = K y``).
+    omega : array_like, shape (n,)
+        Increasing frequencies [rad/s].
+    evaluate : callable, optional
+        ``evaluate(omega (k,)) -> (G (k, p, m), K (k, m, p))`` for the refinement.
+
+    Returns
+    -------
+    MultiloopDiskMargin
+
+    Examples
+    --------
+    Two decoupled channels with constant loops 0.5 and 2: each input's own disk margin,
+    the smaller one (``alpha = 6``), as at the sensors.
+
+    >>> import numpy as np
+    >>> from aeroservo.lti.multiloop import input_disk_margin
+    >>> G = np.broadcast_to(np.eye(2, dtype=complex), (4, 2, 2))
+    >>> K = np.broadcast_to(-np.diag([0.5, 2.0]).astype(complex), (4, 2, 2))
+    >>> round(input_disk_margin(G, K, np.arange(4.0)).disk_margin, 12)
+    6.0
+    """
+    G, K = np.asarray(G, dtype=complex), np.asarray(K, dtype=complex)
+
+    def at_inputs(x):
+        g, k = evaluate(x)
+        return -np.asarray(k, dtype=complex) @ np.asarray(g, dtype=complex)
+
+    return multiloop_disk_margin(
+        -K @ G, omega, None if evaluate is None else at_inputs, n_best=n_best
     )

@@ -258,7 +258,8 @@ def _gust_model(design, case, speed_m_s: float):
 def _selected(model, design):
     """The model's system with the design's surface as its only one (as the design's)."""
     surface = getattr(design.spec, "control_surface", None)
-    return (model if surface is None else model.for_surface(surface)).system
+    one = isinstance(surface, str) and surface != "all"  # a law on every surface: all kept
+    return (model.for_surface(surface) if one else model).system
 
 
 def _surface_authority(case, system, speed_m_s: float):

@@ -249,9 +249,9 @@ def check_feasible(case, spec, estimate: WingEstimate, *, flutter_m_s=None) -> N
     speeds.max_divergence_ratio): lower it below 37.8 m/s
     """
     aileron = case.aileron
-    if not aileron.enabled:
+    if not case.surfaces:  # [[control_surfaces]] wings: the lattice checked their spans
         raise CaseError("feasibility: aileron.enabled = false: a design needs the aileron")
-    if not aileron.span_end_frac > aileron.span_start_frac:
+    if aileron.enabled and not aileron.span_end_frac > aileron.span_start_frac:
         raise CaseError(
             f"feasibility: aileron.span_start_frac = {aileron.span_start_frac}, span_end_frac "
             f"= {aileron.span_end_frac}: the aileron has no span (need end > start)"

@@ -42,13 +42,18 @@ import time
 import numpy as np
 
 from aeroservo import signals
-from aeroservo.controllers import Actuator, StateSpaceController, StaticOutputFeedback
+from aeroservo.controllers import (
+    Actuator,
+    StateSpaceController,
+    StaticOutputFeedback,
+    SurfaceActuators,
+)
 from aeroservo.design.authority import keep_static_gains
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
 from aeroservo.design.plant import design_plant
 from aeroservo.design.reduce import reduce_plant
-from aeroservo.design.spec import DesignSpec, FixedStructureSpec, LQGSpec
+from aeroservo.design.spec import DesignSpec, FixedStructureSpec, LQGSpec, surface_selection
 from aeroservo.errors import CaseError, DivergenceError
 from aeroservo.progress import ProgressCallback, notify, stage_callback
 from aeroservo.workflows.lqg_points import lqg_law
@@ -396,16 +401,22 @@ class PlantOptions:
     ----------
     performance_max : dict
         Bryson scale per performance output (tip twist [rad], root bending moment [N m]).
-    max_deflection_rad, max_rate_rad_s : float
-        The case's aileron limits [rad], [rad/s].
+    max_deflection_rad, max_rate_rad_s : float or tuple of float
+        The case's aileron limits [rad], [rad/s]; a law on several surfaces: one per
+        surface, in the case's order.
     gust_intensity_m2_s : float
         White gust intensity [m^2/s].
+    surfaces : SurfaceActuators or None
+        A law on several surfaces: the case's actuators of those surfaces (their dynamics
+        and limits), appended to the design plant and flown in every loop; None: one
+        surface, the ideal actuator with the limits above.
     """
 
     performance_max: dict
     max_deflection_rad: float
     max_rate_rad_s: float
     gust_intensity_m2_s: float
+    surfaces: SurfaceActuators | None = None
 
     def plant_kwargs(self) -> dict:
         """The keywords of :func:`aeroservo.design.plant.design_plant` (a fresh dict).
@@ -417,15 +428,18 @@ class PlantOptions:
         >>> sorted(options.plant_kwargs())
         ['gust_intensity_m2_s', 'max_deflection_rad', 'max_rate_rad_s', 'performance_max']
         """
-        return {
+        out = {
             "performance_max": dict(self.performance_max),
             "max_deflection_rad": self.max_deflection_rad,
             "max_rate_rad_s": self.max_rate_rad_s,
             "gust_intensity_m2_s": self.gust_intensity_m2_s,
         }
+        if self.surfaces is not None:
+            out["actuator"] = self.surfaces
+        return out
 
-    def actuator(self) -> Actuator:
-        """The aileron the loop flies (the case's limits).
+    def actuator(self) -> Actuator | SurfaceActuators:
+        """The aileron the loop flies (the case's limits); several surfaces: their actuators.
 
         Examples
         --------
@@ -434,6 +448,8 @@ class PlantOptions:
         >>> options.actuator().max_deflection_rad
         0.17
         """
+        if self.surfaces is not None:
+            return self.surfaces
         return Actuator(
             max_deflection_rad=self.max_deflection_rad, max_rate_rad_s=self.max_rate_rad_s
         )
@@ -464,13 +480,65 @@ def plant_options(case, spec: DesignSpec) -> PlantOptions:
     if spec.objective.max_root_bending_moment_N_m is not None:
         perf[signals.ROOT_BENDING_MOMENT] = spec.objective.max_root_bending_moment_N_m
     chosen = getattr(spec, "control_surface", None)
-    surface = next((sf for sf in case.surfaces if sf.name == chosen), case.aileron)
+    # several surfaces: each one's own actuator and limits, in the case's order
+    bank = None if commanded_surfaces(case, spec) is None else SurfaceActuators.from_case(case)
+    if bank is not None:
+        deflection = tuple(a.max_deflection_rad for a in bank.actuators)
+        rate = tuple(a.max_rate_rad_s for a in bank.actuators)
+    else:
+        surface = next((sf for sf in case.surfaces if sf.name == chosen), case.aileron)
+        deflection = math.radians(surface.max_deflection_deg)
+        rate = math.radians(surface.max_rate_deg_s)
     return PlantOptions(
         performance_max=perf,
-        max_deflection_rad=math.radians(surface.max_deflection_deg),
-        max_rate_rad_s=math.radians(surface.max_rate_deg_s),
+        max_deflection_rad=deflection,
+        max_rate_rad_s=rate,
         gust_intensity_m2_s=spec.objective.gust_intensity_m2_s,
+        surfaces=bank,
     )
+
+
+def commanded_surfaces(case, spec: DesignSpec) -> tuple[str, ...] | None:
+    """The surfaces a law on several surfaces commands (every surface of the case, in its
+    order), or None for the single-input design (one surface named or the wing's only one).
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : DesignSpec
+
+    Returns
+    -------
+    tuple of str or None
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> from aeroservo.design.spec import parse_spec
+    >>> from aeroservo.workflows.stages import commanded_surfaces
+    >>> two = load_case("luton1991-two-surface")
+    >>> commanded_surfaces(two, parse_spec({"structure": "static", "control_surface": "all"}))
+    ('flap', 'aileron')
+    >>> commanded_surfaces(two, parse_spec({"structure": "static"})) is None
+    True
+    """
+    names = list(case.surface_names)
+    several = surface_selection(getattr(spec, "control_surface", None), names)
+    if several is None:
+        return None
+    if list(several) != names:
+        # the wing's linear model carries every surface; dropping some of several columns
+        # is not built (LinearModel.for_surface keeps one)
+        raise CaseError(
+            f"control_surface = {spec.control_surface!r}: a law on some of the surfaces "
+            f"{names}; allowed: one name or every surface ('all')"
+        )
+    if isinstance(spec, LQGSpec):
+        raise CaseError(
+            f"control_surface = {spec.control_surface!r} with structure = 'lqg': the LQG "
+            "design is single-input; allowed: one surface, or a static or fixed-order law"
+        )
+    return several
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -515,6 +583,8 @@ def _linear_model(case, spec, v, guess):
         lower = trim.trim_kwargs(guess - math.radians(0.5))
         model = linearize(case, speed_m_s=float(v), **lower)
     surface = getattr(spec, "control_surface", None)
+    if commanded_surfaces(case, spec) is not None:
+        return model  # a law on every surface: one input per surface, in the case's order
     # every surface's steady gains kept before the others' columns go (design.authority)
     return model if surface is None else keep_static_gains(model).for_surface(surface)
 
@@ -799,6 +869,7 @@ def _(
         n_states=getattr(spec, "order", 0),
         schedule=getattr(spec, "schedule", "none"),
         reference_speed_m_s=float(np.mean(speeds)),
+        n_inputs=plants.plants[0].n_u,
     )
     margins = (
         spec.requirements.gain_margin_db + spec.objective.gain_margin_allowance_db,
@@ -829,7 +900,7 @@ def _(
             f"damping ratio {spec.objective.damping_ratio:g} out of reach of this structure "
             "at some design speed: the decay-rate optimum is certified instead"
         )
-    law = _fixed_law(spec, structure, synthesis, speeds)
+    law = _fixed_law(spec, structure, synthesis, speeds, plants.plants[0].controls)
     return LawSynthesis(law, synthesis, list(reductions.reductions), [], tuple(notes))
 
 
@@ -912,12 +983,16 @@ def synthesize_law(
     return dataclasses.replace(out, seconds=time.perf_counter() - t0)
 
 
-def _fixed_law(spec, structure, synthesis, speeds):
+def _fixed_law(spec, structure, synthesis, speeds, controls=(signals.AILERON_COMMAND,)):
     """The designed law as a controller the march flies (aeroservo.controllers).
 
     A scheduled static law is stored as its gains at the design speeds; the march flies
     them linearly interpolated in speed (exact for ``schedule = "linear"``, a
-    piecewise-linear approximation of the quadratic within the design range)."""
+    piecewise-linear approximation of the quadratic within the design range). A law on
+    several surfaces is a :class:`StateSpaceController` with one output per surface
+    (``<surface>_command_rad``; no states for a static gain matrix)."""
+    if structure.n_inputs > 1:
+        return _surfaces_law(spec, structure, synthesis, tuple(controls))
     if structure.n_states == 0:
         coeffs = structure.gains_si(synthesis.theta)
         if structure.schedule == "none":
@@ -931,6 +1006,30 @@ def _fixed_law(spec, structure, synthesis, speeds):
         )
     Ac, Bc, Cc, Dc = structure.continuous(synthesis.theta)
     return StateSpaceController(A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0)
+
+
+def _surfaces_law(spec, structure, synthesis, controls):
+    if structure.n_states == 0:
+        if structure.schedule != "none":
+            raise CaseError(
+                f"schedule = {structure.schedule!r} with {structure.n_inputs} surfaces: "
+                "allowed 'none' (a scheduled gain matrix is not flown)"
+            )
+        K = structure.gains_si(synthesis.theta)[0]
+        ny = structure.n_y
+        return StateSpaceController(
+            A=np.zeros((0, 0)),
+            B=np.zeros((0, ny)),
+            C=np.zeros((structure.n_inputs, 0)),
+            D=K,
+            sensors=tuple(spec.sensors),
+            dt_s=0.0,
+            outputs=controls,
+        )
+    Ac, Bc, Cc, Dc = structure.continuous(synthesis.theta)
+    return StateSpaceController(
+        A=Ac, B=Bc, C=Cc, D=Dc, sensors=tuple(spec.sensors), dt_s=0.0, outputs=controls
+    )
 
 
 @dataclasses.dataclass(frozen=True, eq=False)

@@ -86,19 +86,20 @@ def test_a_one_surface_list_is_the_aileron_section_bit_for_bit(models, surface_o
     assert list(s.state_labels) == list(aileron.state_labels)
 
 
-def test_single_input_stages_refuse_two_surfaces_unless_one_is_selected(models):
+def test_one_command_laws_refuse_two_surfaces_unless_one_is_selected(models):
     two, _, aileron = models
     law = VelocityFeedback(g1_rad_per_m_s=0.2, g2_s=0.2)
     with pytest.raises(CaseError, match=r"^control_surface: the model has 2 surface inputs"):
         close_loop(two, law, speed_m_s=90.0)
-    with pytest.raises(CaseError, match=r"^control_surface: "):
-        design_plant(
-            two,
-            ["twist_rate_rad_s"],
-            {"tip_twist_rad": 0.0175},
-            max_deflection_rad=0.26,
-            max_rate_rad_s=3.5,
-        )
+    # the design plant keeps one command per surface (MIMO22; tests/design/test_mimo*.py)
+    plant = design_plant(
+        two,
+        ["twist_rate_rad_s"],
+        {"tip_twist_rad": 0.0175},
+        max_deflection_rad=0.26,
+        max_rate_rad_s=3.5,
+    )
+    assert plant.controls == ("flap_command_rad", "aileron_command_rad")
     # selecting the aileron: the flap held at zero, the loop of the aileron-only wing
     selected = _MODELS["two"].for_surface("aileron").system
     assert list(selected.input_labels) == ["aileron_deflection_rad", "gust_velocity_m_s"]
