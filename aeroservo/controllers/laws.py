@@ -34,6 +34,7 @@ from aeroservo.errors import CaseError
 
 __all__ = [
     "GAIN_CONVENTIONS",
+    "OnSurface",
     "SensorReadings",
     "StateSpaceController",
     "StaticOutputFeedback",
@@ -412,3 +413,81 @@ CONTROLLER_KINDS = {
     "static": StaticOutputFeedback,
     "statespace": StateSpaceController,
 }
+
+
+@dataclass(frozen=True, eq=False)
+class OnSurface(Controller):
+    """A one-command law flown on a wing with several surfaces: its command drives
+    ``surface``, every other surface held at zero (``outputs``: one command per surface).
+
+    The loop of a law designed on one selected surface of a ``[[control_surfaces]]`` wing
+    (``LinearModel.for_surface``: the others' columns dropped, their deflections zero),
+    closed on the wing's full model (:func:`aeroservo.controllers.close_loop`, which closes
+    every surface input): the same loop, with each held surface's own states.
+
+    Parameters
+    ----------
+    law : Controller
+        A law with one command.
+    surface : str
+        The surface it drives.
+    surfaces : tuple of str
+        The wing's surfaces, in the model's order.
+
+    Examples
+    --------
+    >>> law = OnSurface(VelocityFeedback(-0.02, 0.3), "aileron", ("flap", "aileron"))
+    >>> law.outputs
+    ('flap_command_rad', 'aileron_command_rad')
+    >>> law.realisation()[3].tolist()
+    [[0.0, 0.0], [-0.02, 0.3]]
+    """
+
+    law: Controller
+    surface: str
+    surfaces: tuple[str, ...]
+
+    kind = "on-surface"
+
+    def __post_init__(self):
+        object.__setattr__(self, "surfaces", tuple(str(s) for s in self.surfaces))
+        if self.surface not in self.surfaces:
+            raise CaseError(
+                f"surface = {self.surface!r}: allowed one of the surfaces {list(self.surfaces)}"
+            )
+
+    @property
+    def sensors(self) -> tuple[str, ...]:
+        return tuple(self.law.sensors)
+
+    @property
+    def on_time_s(self) -> float:
+        return float(self.law.on_time_s)
+
+    @property
+    def outputs(self) -> tuple[str, ...]:
+        return tuple(f"{name}_command_rad" for name in self.surfaces)
+
+    @property
+    def sample_time_s(self) -> float | None:
+        return self.law.sample_time_s
+
+    def for_march(self, *, speed_m_s: float, dt_s: float) -> OnSurface:
+        return OnSurface(
+            self.law.for_march(speed_m_s=speed_m_s, dt_s=dt_s), self.surface, self.surfaces
+        )
+
+    def realisation(self):
+        A, B, C, D = (np.atleast_2d(np.asarray(M, dtype=float)) for M in self.law.realisation())
+        n, m, k = A.shape[0] if A.size else 0, len(self.sensors), self.surfaces.index(self.surface)
+        Cs, Ds = np.zeros((len(self.surfaces), n)), np.zeros((len(self.surfaces), m))
+        Cs[k], Ds[k] = C.reshape(1, n), D.reshape(1, m)
+        return A.reshape(n, n), B.reshape(n, m), Cs, Ds
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": self.kind,
+            "surface": self.surface,
+            "surfaces": list(self.surfaces),
+            "law": self.law.to_dict(),
+        }

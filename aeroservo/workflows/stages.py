@@ -48,6 +48,7 @@ from aeroservo.controllers import (
     StaticOutputFeedback,
     SurfaceActuators,
 )
+from aeroservo.controllers.laws import OnSurface
 from aeroservo.design.authority import keep_static_gains
 from aeroservo.design.certificate import certify
 from aeroservo.design.output_feedback import ControllerStructure, synthesize
@@ -517,13 +518,20 @@ def commanded_surfaces(case, spec: DesignSpec) -> tuple[str, ...] | None:
     >>> from aeroservo.design.spec import parse_spec
     >>> from aeroservo.workflows.stages import commanded_surfaces
     >>> two = load_case("luton1991-two-surface")
-    >>> commanded_surfaces(two, parse_spec({"structure": "static", "control_surface": "all"}))
+    >>> law = {"structure": "static-output"}
+    >>> commanded_surfaces(two, parse_spec({**law, "control_surface": "all"}))
     ('flap', 'aileron')
-    >>> commanded_surfaces(two, parse_spec({"structure": "static"})) is None
+    >>> commanded_surfaces(two, parse_spec({**law, "control_surface": "aileron"})) is None
     True
     """
     names = list(case.surface_names)
-    several = surface_selection(getattr(spec, "control_surface", None), names)
+    chosen = getattr(spec, "control_surface", None)
+    if chosen is None and len(names) > 1:
+        raise CaseError(
+            f"control_surface: the wing has the surfaces {names}; allowed: one of them, a "
+            "list of them or 'all'"
+        )
+    several = surface_selection(chosen, names)
     if several is None:
         return None
     if list(several) != names:
@@ -1168,6 +1176,18 @@ def certify_law(
     return Certification(list(certs), time.perf_counter() - t0)
 
 
+def _on_wing(case, spec, law, actuator):
+    """The law and actuator on the wing's full model: a one-surface law on a wing with
+    several surfaces drives its surface, the others held (ideal actuators at zero command),
+    as on the design's selected model (:class:`aeroservo.controllers.laws.OnSurface`)."""
+    names = tuple(case.surface_names)
+    if len(names) <= 1 or commanded_surfaces(case, spec) is not None:
+        return law, actuator
+    surface = spec.control_surface
+    bank = SurfaceActuators(names, tuple(actuator if n == surface else Actuator() for n in names))
+    return OnSurface(law, surface, names), bank
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class ClosedLoopFlutter:
     """Stage 7: the closed-loop flutter speed on full-order models.
@@ -1264,12 +1284,13 @@ def closed_loop_flutter(
         grid = np.array([speeds[start], speeds[start + 1]])
     trim = spec.trim.for_case(case).trim_kwargs(models[start].operating_point["alpha_rad"])
     notify(progress, "closed-loop flutter", 0, len(grid))
+    flown, actuator = _on_wing(case, spec, law, plants.options.actuator())
     sweep = flutter_sweep(
         case,
         grid,
         speed_tol_m_s=1.0,
-        controller=law,
-        actuator=plants.options.actuator(),
+        controller=flown,
+        actuator=actuator,
         progress=stage_callback(progress, "closed-loop flutter"),
         executor=executor,
         **trim,
