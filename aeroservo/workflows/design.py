@@ -387,12 +387,14 @@ def warm_record(structure, theta, speeds_m_s) -> dict:
     """
     theta = np.asarray(theta, dtype=float)
     out = {"sensors": list(structure.sensors), "n_states": int(structure.n_states)}
+    if structure.n_inputs > 1:  # a law on several surfaces: one gain row per surface
+        out["n_inputs"] = int(structure.n_inputs)
     if structure.n_states:
         Ac, Bc, Cc, Dc = structure.continuous(theta)
         return {**out, "A": Ac.tolist(), "B": Bc.tolist(), "C": Cc.tolist(), "D": Dc.tolist()}
     coeffs = structure.gains_si(theta)
     speeds = [float(v) for v in speeds_m_s]
-    gains = [(structure.basis(v) @ coeffs).tolist() for v in speeds]
+    gains = [np.tensordot(structure.basis(v), coeffs, 1).tolist() for v in speeds]
     return {**out, "speeds_m_s": speeds, "gains": gains}
 
 
@@ -425,6 +427,8 @@ def warm_theta(record: dict, structure, speeds_m_s):
         return None
     if int(record.get("n_states", -1)) != structure.n_states:
         return None
+    if int(record.get("n_inputs", 1)) != structure.n_inputs:
+        return None
     bounds = np.asarray(structure.gain_bounds, dtype=float)
     if structure.n_states:
         w = structure.pole_bound_rad_s
@@ -438,6 +442,8 @@ def warm_theta(record: dict, structure, speeds_m_s):
     else:
         known = np.asarray(record["speeds_m_s"], dtype=float)
         table = np.asarray(record["gains"], dtype=float)
+        table = table.reshape(table.shape[0], -1)  # several surfaces: rows one after another
+        bounds = np.tile(bounds, structure.n_inputs)
         speeds = np.asarray(speeds_m_s, dtype=float)
         K = np.column_stack([np.interp(speeds, known, table[:, j]) for j in range(table.shape[1])])
         Phi = np.array([structure.basis(float(v)) for v in speeds])

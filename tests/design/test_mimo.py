@@ -18,6 +18,8 @@ References, independent of the multi-input code:
 
 from __future__ import annotations
 
+import dataclasses
+
 import control as ct
 import numpy as np
 import pytest
@@ -237,3 +239,18 @@ def test_control_surface_names_one_a_list_or_all():
         parse_spec({"structure": "static-output", "control_surface": []})
     spec = parse_spec({"structure": "static-output", "control_surface": ["flap", "aileron"]})
     assert spec.control_surface == ["flap", "aileron"]
+
+
+@pytest.mark.parametrize("n_states", [0, 1])
+def test_a_two_surface_law_warm_starts_from_its_own_record(n_states):
+    from aeroservo.workflows.design import warm_record, warm_theta
+
+    structure = ControllerStructure(
+        ("bending_velocity_m_s", "twist_rate_rad_s"), (0.2, 0.5), n_states=n_states, n_inputs=2
+    )
+    theta = np.random.default_rng(1).uniform(-1.0, 1.0, structure.n_params)
+    record = warm_record(structure, theta, [70.0, 110.0])
+    assert record["n_inputs"] == 2
+    assert np.allclose(warm_theta(record, structure, [70.0, 110.0]), theta, atol=1e-12)
+    # a one-surface record does not start a two-surface law (nor the other way round)
+    assert warm_theta(record, dataclasses.replace(structure, n_inputs=1), [70.0]) is None
