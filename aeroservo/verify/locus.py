@@ -79,9 +79,12 @@ def scaled_controller(controller, scale: float, *, speed_m_s: float, dt_s: float
 
     bound = controller.for_march(speed_m_s=speed_m_s, dt_s=dt_s)
     Ac, Bc, Cc, Dc = (np.asarray(M, dtype=float) for M in bound.realisation())
-    if Ac.shape[0] == 0:
+    outputs = getattr(bound, "outputs", None)  # a law on several surfaces keeps its commands
+    if Ac.shape[0] == 0 and outputs is None:
         return StaticOutputFeedback(bound.sensors, scale * Dc)
-    return StateSpaceController(Ac, Bc, scale * Cc, scale * Dc, bound.sensors, dt_s=dt_s)
+    return StateSpaceController(
+        Ac, Bc, scale * Cc, scale * Dc, bound.sensors, dt_s=dt_s, outputs=outputs
+    )
 
 
 def _structural_rows(state_labels) -> np.ndarray:
