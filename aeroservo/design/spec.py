@@ -498,8 +498,9 @@ def surface_selection(chosen, names) -> tuple[str, ...] | None:
     Returns
     -------
     tuple of str or None
-        None for the single-input design (``chosen`` None or one name: today's path);
-        else the commanded surfaces in the case's order (``"all"``: every surface).
+        None for the single-input design (``chosen`` None, one name, or a list or ``"all"``
+        that resolves to one surface); else the commanded surfaces in the case's order
+        (``"all"``: every surface).
 
     Examples
     --------
@@ -510,6 +511,8 @@ def surface_selection(chosen, names) -> tuple[str, ...] | None:
     ('flap', 'aileron')
     >>> surface_selection("aileron", ["flap", "aileron"]) is None
     True
+    >>> surface_selection("all", ["aileron"]) is None   # one surface: the single-input path
+    True
     """
     names = [str(n) for n in names]
     if chosen is None or (isinstance(chosen, str) and chosen != "all"):
@@ -518,7 +521,8 @@ def surface_selection(chosen, names) -> tuple[str, ...] | None:
     unknown = [n for n in wanted if n not in names]
     if unknown:
         raise CaseError(f"control_surface = {chosen!r}: {unknown} not surfaces; allowed: {names}")
-    return tuple(n for n in names if n in wanted)
+    picked = tuple(n for n in names if n in wanted)
+    return picked if len(picked) > 1 else None  # one surface: the single-input design
 
 
 class DesignSpec(_Strict):

@@ -235,7 +235,7 @@ def _authority_rows(case, design, gusts) -> list:
             model = _gust_model(design, case, g.speed_m_s)
             if several is None and len(case.surfaces) > 1:
                 several = _surface_authority(case, model.system, g.speed_m_s)
-            auth = auth or quasi_static_authority(_selected(model, design), g.speed_m_s)
+            auth = auth or quasi_static_authority(_selected(model, design, case), g.speed_m_s)
         rows.append(_twist_row(g, auth))
         if several is not None and len(several.surfaces) > 1:
             rows.append(_surfaces_row(g, several))
@@ -255,11 +255,12 @@ def _gust_model(design, case, speed_m_s: float):
     return linearize(case, speed_m_s=speed_m_s, **kw)
 
 
-def _selected(model, design):
+def _selected(model, design, case):
     """The model's system with the design's surface as its only one (as the design's)."""
-    surface = getattr(design.spec, "control_surface", None)
-    one = isinstance(surface, str) and surface != "all"  # a law on every surface: all kept
-    return (model.for_surface(surface) if one else model).system
+    from aeroservo.workflows.stages import selected_surface
+
+    surface = selected_surface(case, design.spec)
+    return (model if surface is None else model.for_surface(surface)).system
 
 
 def _surface_authority(case, system, speed_m_s: float):

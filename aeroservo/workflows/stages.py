@@ -480,7 +480,7 @@ def plant_options(case, spec: DesignSpec) -> PlantOptions:
     perf = {signals.TIP_TWIST: math.radians(spec.objective.max_tip_twist_deg)}
     if spec.objective.max_root_bending_moment_N_m is not None:
         perf[signals.ROOT_BENDING_MOMENT] = spec.objective.max_root_bending_moment_N_m
-    chosen = getattr(spec, "control_surface", None)
+    chosen = selected_surface(case, spec)
     # several surfaces: each one's own actuator and limits, in the case's order
     bank = None if commanded_surfaces(case, spec) is None else SurfaceActuators.from_case(case)
     if bank is not None:
@@ -549,6 +549,33 @@ def commanded_surfaces(case, spec: DesignSpec) -> tuple[str, ...] | None:
     return several
 
 
+def selected_surface(case, spec: DesignSpec) -> str | None:
+    """The one surface a single-input design flies (its name), or None: the wing's only
+    surface unselected, or a law on several surfaces (:func:`commanded_surfaces`).
+
+    Examples
+    --------
+    >>> from aeroservo.config import load_case
+    >>> from aeroservo.design.spec import parse_spec
+    >>> from aeroservo.workflows.stages import selected_surface
+    >>> law = {"structure": "static-output"}
+    >>> selected_surface(load_case("luton1991"), parse_spec({**law, "control_surface": "all"}))
+    'aileron'
+    >>> selected_surface(load_case("luton1991"), parse_spec(law)) is None
+    True
+    """
+    chosen = getattr(spec, "control_surface", None)
+    if chosen is None or commanded_surfaces(case, spec) is not None:
+        return None
+    if isinstance(chosen, str) and chosen != "all":
+        return chosen
+    names = list(case.surface_names)
+    picked = [n for n in names if chosen == "all" or n in chosen]
+    if not picked:
+        raise CaseError(f"control_surface = {chosen!r}: not a surface; allowed: {names}")
+    return picked[0]
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class DesignPlants:
     """Stage 3: the linear models and the full-order design plants at the design speeds.
@@ -590,9 +617,9 @@ def _linear_model(case, spec, v, guess):
         # leave the model's range: start 0.5 deg lower (as the flutter sweep does)
         lower = trim.trim_kwargs(guess - math.radians(0.5))
         model = linearize(case, speed_m_s=float(v), **lower)
-    surface = getattr(spec, "control_surface", None)
     if commanded_surfaces(case, spec) is not None:
         return model  # a law on every surface: one input per surface, in the case's order
+    surface = selected_surface(case, spec)
     # every surface's steady gains kept before the others' columns go (design.authority)
     return model if surface is None else keep_static_gains(model).for_surface(surface)
 
@@ -1183,7 +1210,7 @@ def _on_wing(case, spec, law, actuator):
     names = tuple(case.surface_names)
     if len(names) <= 1 or commanded_surfaces(case, spec) is not None:
         return law, actuator
-    surface = spec.control_surface
+    surface = selected_surface(case, spec)
     bank = SurfaceActuators(names, tuple(actuator if n == surface else Actuator() for n in names))
     return OnSurface(law, surface, names), bank
 

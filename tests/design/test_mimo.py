@@ -254,3 +254,29 @@ def test_a_two_surface_law_warm_starts_from_its_own_record(n_states):
     assert np.allclose(warm_theta(record, structure, [70.0, 110.0]), theta, atol=1e-12)
     # a one-surface record does not start a two-surface law (nor the other way round)
     assert warm_theta(record, dataclasses.replace(structure, n_inputs=1), [70.0]) is None
+
+
+def test_the_workflow_reads_control_surface_as_one_surface_or_several():
+    from aeroservo.config import load_case
+    from aeroservo.workflows.stages import commanded_surfaces, plant_options, selected_surface
+
+    one, two = load_case("luton1991"), load_case("luton1991-two-surface")
+    law = {"structure": "static-output"}
+    for chosen, case, several, single in (
+        ("all", two, ("flap", "aileron"), None),
+        (["aileron"], two, None, "aileron"),
+        ("flap", two, None, "flap"),
+        ("all", one, None, "aileron"),  # one surface: the single-input design of before
+        (None, one, None, None),
+    ):
+        spec = parse_spec({**law, "control_surface": chosen})
+        assert commanded_surfaces(case, spec) == several
+        assert selected_surface(case, spec) == single
+    options = plant_options(two, parse_spec({**law, "control_surface": "all"}))
+    assert options.actuator().names == ("flap", "aileron")
+    assert plant_options(one, parse_spec({**law, "control_surface": "all"})).surfaces is None
+    with pytest.raises(CaseError, match=r"^control_surface: the wing has the surfaces"):
+        commanded_surfaces(two, parse_spec(law))
+    with pytest.raises(CaseError, match="lqg"):
+        lqg = {"structure": "lqg", "sensors": ["twist_rate_rad_s"], "sensor_noise_rms": [0.01]}
+        commanded_surfaces(two, parse_spec({**lqg, "control_surface": "all"}))
