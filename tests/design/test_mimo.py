@@ -280,3 +280,22 @@ def test_the_workflow_reads_control_surface_as_one_surface_or_several():
     with pytest.raises(CaseError, match="lqg"):
         lqg = {"structure": "lqg", "sensors": ["twist_rate_rad_s"], "sensor_noise_rms": [0.01]}
         commanded_surfaces(two, parse_spec({**lqg, "control_surface": "all"}))
+
+
+def test_a_two_surface_compensator_improves_on_the_static_gain_matrix_it_starts_from(
+    sections, designs
+):
+    # a static gain matrix is the compensator with B_c = C_c = 0: started there, the
+    # fixed-order synthesis (n_u x n_y D_c, n_u x N C_c) can only lower the objective
+    _, _, two = sections
+    static = designs[2]
+    structure = ControllerStructure(two.sensors, (0.2, 0.2), n_states=1, n_inputs=2)
+    start = np.concatenate([[-0.05], np.zeros(2), np.zeros(2), static.theta])
+    best = synthesize(
+        [two], structure, n_starts=1, seed=0, decay_rate_1_s=SIGMA, initial_theta=start
+    )
+    assert best.converged
+    assert best.objective <= static.objective * (1.0 + 1e-9)
+    Ad, Bd, Cd, Dd = best.controller(0.0, DT)
+    assert Cd.shape == (2, 1) and Dd.shape == (2, 2)
+    assert certify(two, (Ad, Bd, Cd, Dd)).stable
