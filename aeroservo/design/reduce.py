@@ -46,6 +46,7 @@ import slycot
 
 from aeroservo.design.plant import DesignPlant
 from aeroservo.errors import CaseError, SolverError
+from aeroservo.lti.krylov import chain_krylov_prereduction
 
 __all__ = [
     "ControllerReduction",
@@ -54,6 +55,18 @@ __all__ = [
     "reduce_controller",
     "reduce_plant",
 ]
+
+#: Plants of at least this many states are first projected onto a rational Krylov space
+#: (:func:`aeroservo.lti.krylov.chain_krylov_prereduction`) and the projection is balanced
+#: and truncated: a dense ``AB09MD`` of the full plant costs ``O(n^3)`` (more than 20 CPU
+#: minutes for Goland's 5718-state plant at 124 m/s). The default lattice of the thesis
+#: wing (about 1170 states) stays below it: its reductions are dense, as they always were.
+PREREDUCE_MIN_STATES = 2000
+#: The projection's largest error on its test grid, relative to the plant's peak gain:
+#: a hundredth of the smallest ``hankel_tol`` the presets use (1e-3), so the projection
+#: adds little to the truncation's bound (which is relative to the Hankel norm, itself at
+#: least the peak gain).
+PREREDUCE_TOL = 1e-5
 
 
 @dataclasses.dataclass(frozen=True, eq=False, kw_only=True)
@@ -109,9 +122,14 @@ class DesignReduction(_HankelBound):
     """
 
     plant: DesignPlant
+    #: the rational Krylov pre-reduction's measurements (``KrylovPrereduction.to_json()``)
+    #: when the full plant was projected first (``PREREDUCE_MIN_STATES`` states or more),
+    #: else None (the dense reduction of the full plant)
+    prereduction: dict | None = None
 
     def to_json(self) -> dict:
-        """Orders, bound and Hankel norm of the reduction, and its wall time [s].
+        """Orders, bound and Hankel norm of the reduction, and its wall time [s]
+        (``prereduction`` too when the plant was projected first).
 
         Examples
         --------
@@ -123,7 +141,8 @@ class DesignReduction(_HankelBound):
         >>> record["full_order"], "seconds" in record
         (3, True)
         """
-        return {**self._bound_json(), "seconds": self.seconds}
+        extra = {} if self.prereduction is None else {"prereduction": self.prereduction}
+        return {**self._bound_json(), "seconds": self.seconds, **extra}
 
 
 def order_for_bound(hsv, tol: float, n_unstable: int = 0) -> int:
@@ -195,10 +214,16 @@ def reduce_plant(
         raise CaseError(f"hankel_tol = {hankel_tol!r}: must be a float in (0, 1)")
     t0 = time.perf_counter()
     sys = plant.system
-    n = sys.nstates
-    n_unstable = int(np.count_nonzero(np.abs(np.linalg.eigvals(sys.A)) >= 1.0))
-    first = min(n, max(int(order_guess), n_unstable))
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
+    pre = None
+    if sys.nstates >= PREREDUCE_MIN_STATES:
+        pre = chain_krylov_prereduction(A, B, C, D, float(sys.dt), tol=PREREDUCE_TOL)
+    if pre is not None:
+        A, B, C, n_unstable = pre.A, pre.B, pre.C, pre.n_unstable
+    else:
+        n_unstable = int(np.count_nonzero(np.abs(np.linalg.eigvals(A)) >= 1.0))
+    n = A.shape[0]
+    first = min(n, max(int(order_guess), n_unstable))
     Ar, Br, Cr, hsv = _ab09md(A, B, C, first)
     target = order_for_bound(hsv, hankel_tol, n_unstable)
     if target > Ar.shape[0] and Ar.shape[0] < n:
@@ -207,6 +232,8 @@ def reduce_plant(
         Ar, Br, Cr = _truncate_balanced(Ar, Br, Cr, n_unstable, target - n_unstable)
     r_s = Ar.shape[0] - n_unstable
     bound = 2.0 * float(np.sum(hsv[r_s:]))
+    if pre is not None:  # the projection's measured error on top of the truncation's bound
+        bound += pre.relative_error * pre.peak_gain
     reduced = dataclasses.replace(
         plant,
         system=ct.ss(
@@ -223,12 +250,13 @@ def reduce_plant(
     )
     return DesignReduction(
         plant=reduced,
-        full_order=n,
+        full_order=int(sys.nstates),
         order=Ar.shape[0],
         n_unstable=n_unstable,
         error_bound=bound,
         hankel_singular_values=np.asarray(hsv, dtype=float),
         seconds=time.perf_counter() - t0,
+        prereduction=None if pre is None else pre.to_json(),
     )
 
 
