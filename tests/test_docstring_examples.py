@@ -35,6 +35,7 @@ MODULES = (
     "aeroservo.cli.common",
     "aeroservo.design.authority",
     "aeroservo.design.certificate",
+    "aeroservo.design.gla",
     "aeroservo.design.lqg",
     "aeroservo.design.output_feedback",
     "aeroservo.design.plant",

@@ -13,7 +13,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    TypeAdapter,
+    ValidationError,
+    model_serializer,
+    model_validator,
+)
 
 from aeroservo import signals
 from aeroservo.errors import CaseError
@@ -25,6 +33,7 @@ __all__ = [
     "DesignSpec",
     "FixedOrderSpec",
     "FixedStructureSpec",
+    "GustLoadSpec",
     "LQGPoint",
     "LQGSpec",
     "StaticOutputSpec",
@@ -467,6 +476,71 @@ class Requirements(_Strict):
     closed_loop_flutter_ratio: float = Field(1.5, ge=0)
 
 
+#: Five gust gradients spanning CS 25.341(a)'s 9 to 107 m, evenly in log H [m] (the same as
+#: aeroservo.verify.ladder.CS25_GRADIENTS_M, which the design layer may not import).
+GUST_GRADIENTS_M = (9.0, 16.7, 31.0, 57.6, 107.0)
+
+
+class GustLoadSpec(_Strict):
+    """``[gust_loads]``: gust-load alleviation as a design objective with constraints
+    (aeroservo.design.gla; docs/design.md, "Gust-load alleviation").
+
+    The objective is the RMS root bending moment in von Karman turbulence (CS 25.341(b))
+    relative to the open loop's, at the design models of the gust band (speeds up to
+    ``up_to_flutter_ratio`` x the open-loop flutter speed); the constraints bound the tip
+    twist's RMS rise and each surface's deflection and rate at the design intensities, and
+    ask the reductions of the RMS and of the peak root bending moment in the CS 25.341(a)
+    1-cos gusts (the peak one checked on the linear loops, not in the NLP: a peak is not
+    smooth in the gains).
+
+    Examples
+    --------
+    >>> from aeroservo.design.spec import GustLoadSpec, parse_spec
+    >>> spec = parse_spec({"gust_loads": {"turbulence_scale_m": 500.0}})
+    >>> spec.gust_loads.turbulence_scale_m, spec.gust_loads.rms_rbm_reduction
+    (500.0, 0.25)
+    >>> GustLoadSpec(gradients_m=[5.0])
+    Traceback (most recent call last):
+    ...
+    pydantic_core._pydantic_core.ValidationError: 1 validation error for GustLoadSpec
+    ...
+    """
+
+    #: von Karman scale length L [m] (CS 25.341(b)(2): 762 m, 2500 ft)
+    turbulence_scale_m: float = Field(762.0, gt=0)
+    #: design turbulence intensity U_sigma [m/s TAS] (CS 25.341(b)(3): 27.43 m/s at sea
+    #: level, the flight profile factor 1): a surface's design deflection and rate are
+    #: U_sigma x their RMS per unit RMS gust (the A_bar of CS 25.341(b))
+    turbulence_intensity_m_s: float = Field(27.43, gt=0)
+    #: reference gust velocity U_ref of the 1-cos gusts, U_ds = U_ref (H / 107 m)^(1/6)
+    #: [m/s TAS, the flight profile factor included] (CS 25.341(a)(5): 17.07 m/s EAS at sea
+    #: level)
+    reference_gust_velocity_m_s: float = Field(17.07, gt=0)
+    #: 1-cos gust gradients H [m], 9 to 107 m
+    gradients_m: list[float] = list(GUST_GRADIENTS_M)
+    #: weight of the RMS root bending moment ratio (closed / open loop, squared) in the
+    #: synthesis objective, beside its H2 term; 0: constraints only
+    rms_rbm_weight: float = Field(1.0, ge=0)
+    #: required reduction of the RMS root bending moment in turbulence, 1 - closed / open
+    rms_rbm_reduction: float = Field(0.25, ge=0, lt=1)
+    #: required reduction of the peak root bending moment at the worst 1-cos gradient
+    peak_rbm_reduction: float = Field(0.15, ge=0, lt=1)
+    #: allowed rise of the RMS tip twist in turbulence, closed / open loop - 1
+    tip_twist_rms_rise: float = Field(0.10, ge=0)
+    #: each surface's design deflection and rate (turbulence at U_sigma, 1-cos at U_ds) at
+    #: most this fraction of its limits
+    surface_limit_fraction: float = Field(1.0, gt=0, le=1)
+    #: the gust band: design models at speeds up to this x the open-loop flutter speed
+    up_to_flutter_ratio: float = Field(1.0, gt=0)
+
+    @model_validator(mode="after")
+    def _gradients(self):
+        h = self.gradients_m
+        if not h or not all(math.isfinite(x) and 9.0 <= x <= 107.0 for x in h):
+            raise ValueError(f"gradients_m = {h}: one or more CS 25.341(a) gradients, 9 to 107 m")
+        return self
+
+
 def _check_sensors(sensors) -> None:
     allowed = (*signals.SENSOR_SIGNALS, signals.ROOT_BENDING_MOMENT)
     for s in sensors:
@@ -507,6 +581,9 @@ class DesignSpec(_Strict):
     #: the surface the law drives on a wing with several (its name in the case's
     #: [[control_surfaces]]); None: the wing's only surface
     control_surface: str | None = None
+    #: gust-load alleviation's objective and constraints (GLA22; aeroservo.design.gla);
+    #: None: no gust-load terms
+    gust_loads: GustLoadSpec | None = None
     #: verification speeds as ratios x the open-loop flutter speed (1.23, 1.54, 1.85: issue
     #: 8's 100, 125, 150 m/s on the thesis wing's 81.2 m/s), or explicit speeds [m/s]
     verification_flutter_ratios: list[float] = [1.23, 1.54, 1.85]
@@ -527,6 +604,15 @@ class DesignSpec(_Strict):
         if speeds is not None and (not speeds or min(speeds) <= 0):
             raise ValueError(f"verification_speeds_m_s = {speeds}: one or more speeds > 0 [m/s]")
         return self
+
+    @model_serializer(mode="wrap")
+    def _without_unset_gust_loads(self, handler):
+        # a spec without [gust_loads] dumps as before the field existed: the work folder's
+        # key (aeroservo.workflows.store) and the design records stay the same
+        data = handler(self)
+        if isinstance(data, dict) and self.gust_loads is None:
+            data.pop("gust_loads", None)
+        return data
 
     def verification_speeds(self, flutter_m_s: float) -> list[float]:
         """The verification speeds [m/s]: ``verification_speeds_m_s``, else the ratios x
