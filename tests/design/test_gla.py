@@ -276,3 +276,49 @@ def test_spec_without_gust_loads_dumps_as_before():
     assert spec.gust_loads.rms_rbm_reduction == 0.3
     with pytest.raises(CaseError, match="gust_loads"):
         parse_spec({"gust_loads": {"gradients_m": [200.0]}})
+
+
+def test_surface_rows_of_a_two_surface_loop_against_a_plain_simulation():
+    # a law on two surfaces (verify.surfaces.surface_closed_loop names each one's deflection):
+    # each surface's peak deflection and backward-difference rate in a 1-cos gust against
+    # control.forced_response of the same loop and numpy's diff of its deflection
+    from aeroservo.controllers import StateSpaceController
+    from aeroservo.verify.surfaces import surface_closed_loop
+
+    A = np.array([[0.99, 0.05], [-0.4, 0.98]])
+    B = np.array([[0.0, 0.0, 0.01], [0.02, 0.03, 0.1]])
+    C = np.array([[0.0, 1.0], [1.0, 0.0], [300.0, 20.0]])
+    names = [signals.TWIST_RATE, signals.TIP_TWIST, signals.ROOT_BENDING_MOMENT]
+    inputs = ["flap_deflection_rad", "aileron_deflection_rad", signals.GUST_VELOCITY]
+    plant = ct.ss(A, B, C, np.zeros((3, 3)), 0.01, inputs=inputs, outputs=names)
+    law = StateSpaceController(
+        np.zeros((0, 0)),
+        np.zeros((0, 1)),
+        np.zeros((2, 0)),
+        [[-0.3], [-0.5]],
+        [signals.TWIST_RATE],
+        outputs=("flap_command_rad", "aileron_command_rad"),
+    )
+    loop = surface_closed_loop(plant, law, speed_m_s=50.0)
+    V, H, U = 50.0, 20.0, 3.0
+    peak = one_minus_cosine_peaks(
+        loop,
+        [signals.ROOT_BENDING_MOMENT],
+        speed_m_s=V,
+        gradient_m=H,
+        gust_velocity_m_s=U,
+        settle_s=4.0,
+        surfaces=["flap", "aileron"],
+    )
+    n = int(math.ceil((2 * H / V + 4.0) / 0.01))
+    s = V * 0.01 * np.arange(n)
+    w = np.where(s <= 2 * H, 0.5 * U * (1 - np.cos(np.pi * s / H)), 0.0)
+    resp = ct.forced_response(loop[:, signals.GUST_VELOCITY], T=0.01 * np.arange(n), U=w)
+    out = list(loop.output_labels)
+    for name in ("flap", "aileron"):
+        beta = resp.outputs[out.index(f"{name}_deflection_rad")]
+        rate = np.diff(beta, prepend=0.0) / 0.01
+        assert peak[f"{name}_deflection_rad"] == pytest.approx(np.max(np.abs(beta)), rel=1e-12)
+        assert peak[f"{name}_rate_rad_s"] == pytest.approx(np.max(np.abs(rate)), rel=1e-12)
+    rbm = resp.outputs[out.index(signals.ROOT_BENDING_MOMENT)]
+    assert peak[signals.ROOT_BENDING_MOMENT] == pytest.approx(np.max(np.abs(rbm)), rel=1e-12)
