@@ -93,8 +93,8 @@ __all__ = [
 #: sqrt(pi) Gamma(5/6) / Gamma(1/3) = 1.3390.
 VON_KARMAN_A = 1.339
 #: ``(k, b1, b2, a1, a2, a3)`` of the third-order von Kármán filter (module notes), fitted
-#: minimax in log Phi over 1e-2 <= tau omega <= 1e4 (2.7 % larger than the optimum's 11.7 %
-#: worst error after rounding to 4 digits).
+#: minimax in log Phi over 1e-2 <= tau omega <= 1e4: worst |ln(Phi_filter / Phi)| 0.1171
+#: with these 4-digit values (0.1169 at the fit's optimum), the variance 1.0130 sigma^2.
 VON_KARMAN_FILTER = (1.124, 3.292e-2, 1.035e-3, 5.782e-4, 1.856e-2, 5.945e-1)
 #: The gradient of CS 25.341(a)(5)'s reference gust velocity [m].
 REFERENCE_GRADIENT_M = 107.0
