@@ -77,11 +77,13 @@ __all__ = [
     "VON_KARMAN_FILTER",
     "GustLoadConstraints",
     "GustLoadPrediction",
+    "GustLoadTerms",
     "design_gust_velocity_m_s",
     "discrete_lyapunov_symbolic",
     "gust_load_constraints",
     "gust_load_matrices",
     "gust_load_objective",
+    "gust_load_terms",
     "one_minus_cosine_peaks",
     "predict_gust_loads",
     "turbulence_rms",
@@ -980,3 +982,89 @@ def _toy_loop():
     )
     none = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1)))
     return plant, closed_loop_matrices(gust_load_matrices(plant), *none)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GustLoadTerms:
+    """The gust-load terms of a multi-model synthesis (:func:`gust_load_terms`).
+
+    Attributes
+    ----------
+    objective : casadi.MX or float
+        The mean over the models of :func:`gust_load_objective`.
+    g : casadi.MX or ndarray, shape (n_g,)
+        Every model's :func:`gust_load_constraints`, stacked.
+    lower, upper : ndarray, shape (n_g,)
+        ``-inf`` and the constraints' bounds: ``lower <= g <= upper``.
+    names : tuple of str
+        ``"<speed> m/s: <constraint>"`` per row.
+    """
+
+    objective: object
+    g: object
+    lower: np.ndarray
+    upper: np.ndarray
+    names: tuple
+
+
+def gust_load_terms(plants, structure, theta, spec=None) -> GustLoadTerms:
+    """The gust-load objective and constraints over the gust band's design plants.
+
+    For each plant the law ``structure.discrete(theta, speed, dt)`` (an
+    :class:`aeroservo.design.output_feedback.ControllerStructure`, or anything with that
+    method) closes :func:`gust_load_matrices`'s plant
+    (:func:`aeroservo.design.closed_loop.closed_loop_matrices`); the objective is the mean
+    of :func:`gust_load_objective`, the constraints every model's
+    :func:`gust_load_constraints`.
+
+    Parameters
+    ----------
+    plants : sequence of DesignPlant
+        The design plants of the gust band (each a white-gust plant weighing the root
+        bending moment and the tip twist, its speed known).
+    structure : ControllerStructure
+    theta : casadi.MX or ndarray, shape (n_params,)
+        The law's scaled parameters (symbolic for the NLP, numeric to evaluate).
+    spec : GustLoadSpec, optional
+
+    Returns
+    -------
+    GustLoadTerms
+
+    Examples
+    --------
+    The toy wing's plant at one speed under a zero twist-rate gain, numerically and as a
+    CasADi function of the gain:
+
+    >>> import casadi as ca, numpy as np
+    >>> from aeroservo.design.output_feedback import ControllerStructure
+    >>> plant, _ = _toy_loop()
+    >>> structure = ControllerStructure(plant.sensors, (0.05,))
+    >>> terms = gust_load_terms([plant], structure, np.zeros(1))
+    >>> round(float(terms.objective), 12), terms.names[1]
+    (1.0, '60 m/s: tip_twist_rms_ratio_squared')
+    >>> theta = ca.MX.sym("theta", 1)
+    >>> symbolic = gust_load_terms([plant], structure, theta)
+    >>> f = ca.Function("f", [theta], [symbolic.objective])
+    >>> round(float(f(0.0)), 12)
+    1.0
+    """
+    from aeroservo.design.closed_loop import closed_loop_matrices
+    from aeroservo.design.spec import GustLoadSpec
+
+    spec = GustLoadSpec() if spec is None else spec
+    plants = list(plants)
+    if not plants:
+        raise CaseError("gust loads: no design plant in the gust band; give at least one")
+    objective, parts, upper, names = 0.0, [], [], []
+    for plant in plants:
+        mats = gust_load_matrices(plant, spec.turbulence_scale_m)
+        loop = closed_loop_matrices(mats, *structure.discrete(theta, plant.speed_m_s, plant.dt_s))
+        objective = objective + gust_load_objective(loop, plant, spec)
+        c = gust_load_constraints(loop, plant, spec)
+        parts.append(c.g)
+        upper.append(c.upper)
+        names += [f"{plant.speed_m_s:g} m/s: {n}" for n in c.names]
+    g = ca.vertcat(*parts) if _is_casadi(*parts) else np.concatenate(parts)
+    up = np.concatenate(upper)
+    return GustLoadTerms(objective / len(plants), g, np.full(up.shape, -np.inf), up, tuple(names))

@@ -322,3 +322,48 @@ def test_surface_rows_of_a_two_surface_loop_against_a_plain_simulation():
         assert peak[f"{name}_rate_rad_s"] == pytest.approx(np.max(np.abs(rate)), rel=1e-12)
     rbm = resp.outputs[out.index(signals.ROOT_BENDING_MOMENT)]
     assert peak[signals.ROOT_BENDING_MOMENT] == pytest.approx(np.max(np.abs(rbm)), rel=1e-12)
+
+
+def test_ipopt_with_the_gust_terms_beats_a_constrained_grid(toy):
+    # the gust terms as an NLP over two models (a static two-gain law on the toy wing at 50
+    # and 70 m/s): IPOPT's optimum is feasible by the NumPy path and no worse than the best
+    # feasible point of an 11 x 11 grid of the box (NumPy path); the tip-twist limit binds
+    # (the optimum without it violates it), so the constraint rows are exercised
+    from aeroservo.design.gla import gust_load_terms
+
+    plants = [_plant(toy, v) for v in (50.0, 70.0)]
+    structure = ControllerStructure(plants[0].sensors, (0.05, 0.05))
+    theta = ca.MX.sym("theta", 2)
+
+    def solve(spec):
+        t = gust_load_terms(plants, structure, theta, spec)
+        nlp = {"x": theta, "f": t.objective, "g": t.g}
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+        s = ca.nlpsol("gla", "ipopt", nlp, opts)
+        r = s(x0=[0.0, 0.0], lbx=-1.0, ubx=1.0, lbg=t.lower, ubg=t.upper)
+        assert s.stats()["return_status"] == "Solve_Succeeded"
+        return np.array(r["x"]).ravel()
+
+    spec = GustLoadSpec(
+        rms_rbm_reduction=0.0, tip_twist_rms_rise=0.03, turbulence_intensity_m_s=5.0
+    )
+    x = solve(spec)
+    at_x = gust_load_terms(plants, structure, x, spec)
+    assert np.all(at_x.g <= at_x.upper + 1e-9)
+    best = math.inf
+    for th in (
+        np.array(np.meshgrid(np.linspace(-1, 1, 11), np.linspace(-1, 1, 11))).reshape(2, -1).T
+    ):
+        loops = [
+            closed_loop_matrices(p.matrices(), *structure.discrete(th, p.speed_m_s, p.dt_s))
+            for p in plants
+        ]
+        if any(np.max(np.abs(np.linalg.eigvals(lp[0]))) >= 1.0 for lp in loops):
+            continue
+        t = gust_load_terms(plants, structure, th, spec)
+        if np.all(t.g <= t.upper):
+            best = min(best, float(t.objective))
+    assert float(at_x.objective) <= best * (1.0 + 1e-9)
+    free = solve(spec.model_copy(update={"tip_twist_rms_rise": 10.0}))
+    at_free = gust_load_terms(plants, structure, free, spec)
+    assert np.any(at_free.g > at_free.upper)
