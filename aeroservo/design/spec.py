@@ -581,13 +581,13 @@ class DesignSpec(_Strict):
     #: the surface the law drives on a wing with several (its name in the case's
     #: [[control_surfaces]]); None: the wing's only surface
     control_surface: str | None = None
-    #: gust-load alleviation's objective and constraints (GLA22; aeroservo.design.gla);
-    #: None: no gust-load terms
-    gust_loads: GustLoadSpec | None = None
     #: verification speeds as ratios x the open-loop flutter speed (1.23, 1.54, 1.85: issue
     #: 8's 100, 125, 150 m/s on the thesis wing's 81.2 m/s), or explicit speeds [m/s]
     verification_flutter_ratios: list[float] = [1.23, 1.54, 1.85]
     verification_speeds_m_s: list[float] | None = None
+    #: gust-load alleviation's objective and constraints (GLA22; aeroservo.design.gla);
+    #: None: no gust-load terms
+    gust_loads: GustLoadSpec | None = None
 
     @model_validator(mode="after")
     def _sensors_known(self):
@@ -605,15 +605,6 @@ class DesignSpec(_Strict):
             raise ValueError(f"verification_speeds_m_s = {speeds}: one or more speeds > 0 [m/s]")
         return self
 
-    @model_serializer(mode="wrap")
-    def _without_unset_gust_loads(self, handler):
-        # a spec without [gust_loads] dumps as before the field existed: the work folder's
-        # key (aeroservo.workflows.store) and the design records stay the same
-        data = handler(self)
-        if isinstance(data, dict) and self.gust_loads is None:
-            data.pop("gust_loads", None)
-        return data
-
     def verification_speeds(self, flutter_m_s: float) -> list[float]:
         """The verification speeds [m/s]: ``verification_speeds_m_s``, else the ratios x
         ``flutter_m_s`` rounded to 0.1 m/s.
@@ -629,6 +620,15 @@ class DesignSpec(_Strict):
         if self.verification_speeds_m_s is not None:
             return [float(v) for v in self.verification_speeds_m_s]
         return [round(r * flutter_m_s, 1) for r in self.verification_flutter_ratios]
+
+    @model_serializer(mode="wrap")
+    def _without_unset_gust_loads(self, handler):
+        # a spec without [gust_loads] dumps as before the field existed: the work folder's
+        # key (aeroservo.workflows.store) and the design records stay the same
+        data = handler(self)
+        if isinstance(data, dict) and self.gust_loads is None:
+            data.pop("gust_loads", None)
+        return data
 
 
 class FixedStructureSpec(DesignSpec):
