@@ -161,6 +161,6 @@ def lattice_induced_velocity(
         return induced_velocity(points_m, soup, **core)
     v_wake, _ = wake_velocity(
         points_m, wake_points_m, wake_circulation, far_field, **core,
-        tail=tail, tail_direction=tail_direction, far_length_m=far_length_m,
+        tail=tail, tail_direction=tail_direction, far_length_m=far_length_m, error_bound=False,
     )  # fmt: skip
     return induced_velocity(points_m, bound_soup, **core) + v_wake

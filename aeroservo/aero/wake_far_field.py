@@ -68,6 +68,19 @@ the sum of these bounds over the blocks it expanded, point by point: a rigorous 
 bound of its difference from the exact kernel (pessimistic: it ignores the cancellation
 between segments; ``tests/aero/test_wake_far_field.py`` measures both).
 
+**Evaluation in batches** (issue 24). The points are listed along a Morton (Z-order) curve
+and taken 64 at a time; a batch walks the tree together, each point testing the opening
+criterion for itself, so the blocks expanded and the leaves summed are those of each point's
+own walk, in the same order (each point's velocity is the same sum of the same terms: the
+results change by round-off only, 2e-16 of the largest velocity at 16 x 32). What the batch
+buys is that a block's expansion, or a leaf's segments, is applied to all the points of the
+batch that reach it in one loop over the points, which vectorises (AVX2). The error bound
+costs a square root and three divisions per expansion: ``error_bound=False`` (the wake's
+convection, which does not read it) skips it. Measured on the full 16 x 32 developed wake
+(7 889 points, one thread, min of 7 interleaved calls, load 9): 101 ms per call before,
+71 ms with the bound, 64 ms without (docs/linear-models.md, "The 16 x 32 linearisation
+toward 8 s").
+
 The image system of a symmetric wing (``symmetric=True``) is handled as in
 :mod:`aeroservo.aero.biot_savart`: the image's velocity at P is the mirror of the wake's
 velocity at the mirror point.
@@ -125,9 +138,6 @@ AUTO_MIN_WAKE_RINGS = 5000
 
 _FOUR_PI_INV = 1.0 / (4.0 * math.pi)
 _TINY = 1.0e-300
-_STACK = 256
-#: Evaluation points per parallel task.
-_BLOCK_POINTS = 8
 #: Two-point Gauss-Legendre nodes on [0, 1] (weights 1/2): exact for cubics.
 _GAUSS = (0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0))
 
@@ -320,12 +330,15 @@ def _build_tree(verts, leaf_rings):
 
 
 @njit(cache=True)
-def _add_segment_moments(mu, ax, ay, az, bx, by, bz, g, exps, n_p):
-    """mu[j, k] += g int s^k dl_j over the segment a -> b (a, b relative to the centre)."""
+def _add_segment_moments(mu, ax, ay, az, bx, by, bz, g, exps, n_p, pw):
+    """mu[j, k] += g int s^k dl_j over the segment a -> b (a, b relative to the centre).
+
+    ``pw``: scratch of shape (3, 4) for the powers (allocated once by the caller: one
+    allocation per segment was a third of the tree's set-up).
+    """
     dx = bx - ax
     dy = by - ay
     dz = bz - az
-    pw = np.empty((3, 4))
     for gi in range(2):
         t = _GAUSS[gi]
         x = ax + t * dx
@@ -353,6 +366,7 @@ def _node_data(verts, box, child, off, seg, exps, shift, c_int, c_val, n_p, n_q)
     s_gl = np.zeros(n_nodes)  # sum |Gamma| L over the block's segments
     s_g = np.zeros(n_nodes)  # sum |Gamma| over the block's segments
     lmax = np.zeros(n_nodes)
+    pw = np.empty((3, 4))
     for i in range(n_nodes):
         r0, r1, k0, k1 = box[i, 0], box[i, 1], box[i, 2], box[i, 3]
         lo = np.full(3, np.inf)
@@ -387,7 +401,7 @@ def _node_data(verts, box, child, off, seg, exps, shift, c_int, c_val, n_p, n_q)
                 lmax[i] = max(lmax[i], length)
                 _add_segment_moments(
                     mu[i], seg[p, 0] - cx, seg[p, 1] - cy, seg[p, 2] - cz,
-                    seg[p, 3] - cx, seg[p, 4] - cy, seg[p, 5] - cz, g, exps, n_p,
+                    seg[p, 3] - cx, seg[p, 4] - cy, seg[p, 5] - cz, g, exps, n_p, pw,
                 )  # fmt: skip
         else:
             for c in range(2):
@@ -395,13 +409,18 @@ def _node_data(verts, box, child, off, seg, exps, shift, c_int, c_val, n_p, n_q)
                 tx = center[ch, 0] - cx
                 ty = center[ch, 1] - cy
                 tz = center[ch, 2] - cz
+                pw[0, 0] = pw[1, 0] = pw[2, 0] = 1.0
+                for e in range(1, 4):  # powers by products, not pow() calls
+                    pw[0, e] = pw[0, e - 1] * tx
+                    pw[1, e] = pw[1, e - 1] * ty
+                    pw[2, e] = pw[2, e - 1] * tz
                 for row in range(shift.shape[0]):
                     q, src = shift[row, 0], shift[row, 1]
                     f = (
                         shift[row, 5]
-                        * tx ** shift[row, 2]
-                        * ty ** shift[row, 3]
-                        * tz ** shift[row, 4]
+                        * pw[0, shift[row, 2]]
+                        * pw[1, shift[row, 3]]
+                        * pw[2, shift[row, 4]]
                     )
                     for j in range(3):
                         mu[i, j, q] += f * mu[ch, j, src]
@@ -467,97 +486,6 @@ def _leaf_segments(verts, gam, box, child, rc2):
 
 # ---------------------------------------------------------------------- evaluation
 @njit(fastmath=True, error_model="numpy", inline="always")
-def _direct(x, y, z, seg, lo, hi, smooth):
-    """Exact velocity at (x, y, z) of segments lo..hi-1 (thesis eq. 2.4, core of eq. 2.5)."""
-    ux = 0.0
-    uy = 0.0
-    uz = 0.0
-    for p in range(lo, hi):
-        r1x = x - seg[p, 0]
-        r1y = y - seg[p, 1]
-        r1z = z - seg[p, 2]
-        r2x = x - seg[p, 3]
-        r2y = y - seg[p, 4]
-        r2z = z - seg[p, 5]
-        cx = r1y * r2z - r1z * r2y
-        cy = r1z * r2x - r1x * r2z
-        cz = r1x * r2y - r1y * r2x
-        c2 = cx * cx + cy * cy + cz * cz
-        n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
-        n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
-        n12 = n1 * n2
-        f = (
-            seg[p, 6]
-            * _FOUR_PI_INV
-            * (n1 + n2)
-            / (n12 * (n12 + r1x * r2x + r1y * r2y + r1z * r2z) + _TINY)
-        )
-        core = seg[p, 7]
-        if smooth:
-            f = f * c2 / (c2 + core + _TINY)
-            f = f if c2 > 0.0 else 0.0
-        else:
-            f = f if c2 > core else 0.0
-        ux += f * cx
-        uy += f * cy
-        uz += f * cz
-    return ux, uy, uz
-
-
-@njit(fastmath=True, error_model="numpy", inline="always")
-def _far_velocity(rx, ry, rz, inv_r2, c, a):
-    """Velocity at R = (rx, ry, rz) from a block's coefficients ``c`` (n_q, 3); ``a``: scratch.
-
-    The recurrence of the module notes written out for ORDER = 3 (|k| <= 4, the order of
-    ``_EXPS``); ``tests/aero/test_wake_far_field.py`` checks it against the table-driven one.
-    """
-    a[0] = math.sqrt(inv_r2)
-    a[1] = (rx * a[0]) * inv_r2
-    a[2] = (ry * a[0]) * inv_r2
-    a[3] = (rz * a[0]) * inv_r2
-    a[4] = (3.0 * rx * a[1] - a[0]) * inv_r2 * 0.5
-    a[5] = (3.0 * (rx * a[2] + ry * a[1])) * inv_r2 * 0.5
-    a[6] = (3.0 * (rx * a[3] + rz * a[1])) * inv_r2 * 0.5
-    a[7] = (3.0 * ry * a[2] - a[0]) * inv_r2 * 0.5
-    a[8] = (3.0 * (ry * a[3] + rz * a[2])) * inv_r2 * 0.5
-    a[9] = (3.0 * rz * a[3] - a[0]) * inv_r2 * 0.5
-    a[10] = (5.0 * rx * a[4] - 2.0 * a[1]) * inv_r2 / 3.0
-    a[11] = (5.0 * (rx * a[5] + ry * a[4]) - 2.0 * a[2]) * inv_r2 / 3.0
-    a[12] = (5.0 * (rx * a[6] + rz * a[4]) - 2.0 * a[3]) * inv_r2 / 3.0
-    a[13] = (5.0 * (rx * a[7] + ry * a[5]) - 2.0 * a[1]) * inv_r2 / 3.0
-    a[14] = (5.0 * (rx * a[8] + ry * a[6] + rz * a[5])) * inv_r2 / 3.0
-    a[15] = (5.0 * (rx * a[9] + rz * a[6]) - 2.0 * a[1]) * inv_r2 / 3.0
-    a[16] = (5.0 * ry * a[7] - 2.0 * a[2]) * inv_r2 / 3.0
-    a[17] = (5.0 * (ry * a[8] + rz * a[7]) - 2.0 * a[3]) * inv_r2 / 3.0
-    a[18] = (5.0 * (ry * a[9] + rz * a[8]) - 2.0 * a[2]) * inv_r2 / 3.0
-    a[19] = (5.0 * rz * a[9] - 2.0 * a[3]) * inv_r2 / 3.0
-    a[20] = (7.0 * rx * a[10] - 3.0 * a[4]) * inv_r2 * 0.25
-    a[21] = (7.0 * (rx * a[11] + ry * a[10]) - 3.0 * a[5]) * inv_r2 * 0.25
-    a[22] = (7.0 * (rx * a[12] + rz * a[10]) - 3.0 * a[6]) * inv_r2 * 0.25
-    a[23] = (7.0 * (rx * a[13] + ry * a[11]) - 3.0 * (a[7] + a[4])) * inv_r2 * 0.25
-    a[24] = (7.0 * (rx * a[14] + ry * a[12] + rz * a[11]) - 3.0 * a[8]) * inv_r2 * 0.25
-    a[25] = (7.0 * (rx * a[15] + rz * a[12]) - 3.0 * (a[9] + a[4])) * inv_r2 * 0.25
-    a[26] = (7.0 * (rx * a[16] + ry * a[13]) - 3.0 * a[5]) * inv_r2 * 0.25
-    a[27] = (7.0 * (rx * a[17] + ry * a[14] + rz * a[13]) - 3.0 * a[6]) * inv_r2 * 0.25
-    a[28] = (7.0 * (rx * a[18] + ry * a[15] + rz * a[14]) - 3.0 * a[5]) * inv_r2 * 0.25
-    a[29] = (7.0 * (rx * a[19] + rz * a[15]) - 3.0 * a[6]) * inv_r2 * 0.25
-    a[30] = (7.0 * ry * a[16] - 3.0 * a[7]) * inv_r2 * 0.25
-    a[31] = (7.0 * (ry * a[17] + rz * a[16]) - 3.0 * a[8]) * inv_r2 * 0.25
-    a[32] = (7.0 * (ry * a[18] + rz * a[17]) - 3.0 * (a[9] + a[7])) * inv_r2 * 0.25
-    a[33] = (7.0 * (ry * a[19] + rz * a[18]) - 3.0 * a[8]) * inv_r2 * 0.25
-    a[34] = (7.0 * rz * a[19] - 3.0 * a[9]) * inv_r2 * 0.25
-
-    vx = 0.0
-    vy = 0.0
-    vz = 0.0
-    for q in range(1, a.shape[0]):
-        vx += c[q, 0] * a[q]
-        vy += c[q, 1] * a[q]
-        vz += c[q, 2] * a[q]
-    return vx, vy, vz
-
-
-@njit(fastmath=True, error_model="numpy", inline="always")
 def _far_bound(r2, inv_r2, inv_r, rho2, s_gl, s_g, lmax, core_h):
     """Bound of one expanded block's error (module notes), for ORDER = 3."""
     th = math.sqrt(rho2) * inv_r
@@ -569,69 +497,310 @@ def _far_bound(r2, inv_r2, inv_r, rho2, s_gl, s_g, lmax, core_h):
     return _FOUR_PI_INV * (trunc + core)
 
 
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _far_batch(m, far, c, f):
+    """Velocities at ``m`` points of one block's coefficients ``c`` (n_q, 3), into ``f``.
+
+    ``far[:, t]`` is (R_x, R_y, R_z, 1/|R|^2) of point t; component d of its velocity goes
+    to ``f[t + d * _BATCH_POINTS]``. The recurrence of the module notes for the ``a_k``
+    written out for ORDER = 3 (|k| <= 4, the order of ``_EXPS``; the tests check the
+    velocities against the exact kernel and the error bound), then ``v = sum_k c_k a_k``
+    (k >= 1), per point; the ``a_k`` are held in scalars so that the loop over the points
+    vectorises. The three components are stored at constant offsets of one
+    flat array: written to three rows of a 2-d array (or to three arrays), LLVM cannot
+    prove that the stores do not overlap and leaves the loop scalar (measured: 3x slower).
+    """
+    for t in range(m):
+        x = far[0, t]
+        y = far[1, t]
+        z = far[2, t]
+        s = far[3, t]
+        a0 = math.sqrt(s)
+        a1 = (x * a0) * s
+        a2 = (y * a0) * s
+        a3 = (z * a0) * s
+        a4 = (3.0 * x * a1 - a0) * s * 0.5
+        a5 = (3.0 * (x * a2 + y * a1)) * s * 0.5
+        a6 = (3.0 * (x * a3 + z * a1)) * s * 0.5
+        a7 = (3.0 * y * a2 - a0) * s * 0.5
+        a8 = (3.0 * (y * a3 + z * a2)) * s * 0.5
+        a9 = (3.0 * z * a3 - a0) * s * 0.5
+        a10 = (5.0 * x * a4 - 2.0 * a1) * s / 3.0
+        a11 = (5.0 * (x * a5 + y * a4) - 2.0 * a2) * s / 3.0
+        a12 = (5.0 * (x * a6 + z * a4) - 2.0 * a3) * s / 3.0
+        a13 = (5.0 * (x * a7 + y * a5) - 2.0 * a1) * s / 3.0
+        a14 = (5.0 * (x * a8 + y * a6 + z * a5)) * s / 3.0
+        a15 = (5.0 * (x * a9 + z * a6) - 2.0 * a1) * s / 3.0
+        a16 = (5.0 * y * a7 - 2.0 * a2) * s / 3.0
+        a17 = (5.0 * (y * a8 + z * a7) - 2.0 * a3) * s / 3.0
+        a18 = (5.0 * (y * a9 + z * a8) - 2.0 * a2) * s / 3.0
+        a19 = (5.0 * z * a9 - 2.0 * a3) * s / 3.0
+        a20 = (7.0 * x * a10 - 3.0 * a4) * s * 0.25
+        a21 = (7.0 * (x * a11 + y * a10) - 3.0 * a5) * s * 0.25
+        a22 = (7.0 * (x * a12 + z * a10) - 3.0 * a6) * s * 0.25
+        a23 = (7.0 * (x * a13 + y * a11) - 3.0 * (a7 + a4)) * s * 0.25
+        a24 = (7.0 * (x * a14 + y * a12 + z * a11) - 3.0 * a8) * s * 0.25
+        a25 = (7.0 * (x * a15 + z * a12) - 3.0 * (a9 + a4)) * s * 0.25
+        a26 = (7.0 * (x * a16 + y * a13) - 3.0 * a5) * s * 0.25
+        a27 = (7.0 * (x * a17 + y * a14 + z * a13) - 3.0 * a6) * s * 0.25
+        a28 = (7.0 * (x * a18 + y * a15 + z * a14) - 3.0 * a5) * s * 0.25
+        a29 = (7.0 * (x * a19 + z * a15) - 3.0 * a6) * s * 0.25
+        a30 = (7.0 * y * a16 - 3.0 * a7) * s * 0.25
+        a31 = (7.0 * (y * a17 + z * a16) - 3.0 * a8) * s * 0.25
+        a32 = (7.0 * (y * a18 + z * a17) - 3.0 * (a9 + a7)) * s * 0.25
+        a33 = (7.0 * (y * a19 + z * a18) - 3.0 * a8) * s * 0.25
+        a34 = (7.0 * z * a19 - 3.0 * a9) * s * 0.25
+        # the three components written out: a loop over them (one expression) leaves the
+        # loop over the points scalar (measured 3.7x slower)
+        f[t] = (
+            c[1, 0] * a1 + c[2, 0] * a2 + c[3, 0] * a3 + c[4, 0] * a4
+            + c[5, 0] * a5 + c[6, 0] * a6 + c[7, 0] * a7 + c[8, 0] * a8
+            + c[9, 0] * a9 + c[10, 0] * a10 + c[11, 0] * a11 + c[12, 0] * a12
+            + c[13, 0] * a13 + c[14, 0] * a14 + c[15, 0] * a15 + c[16, 0] * a16
+            + c[17, 0] * a17 + c[18, 0] * a18 + c[19, 0] * a19 + c[20, 0] * a20
+            + c[21, 0] * a21 + c[22, 0] * a22 + c[23, 0] * a23 + c[24, 0] * a24
+            + c[25, 0] * a25 + c[26, 0] * a26 + c[27, 0] * a27 + c[28, 0] * a28
+            + c[29, 0] * a29 + c[30, 0] * a30 + c[31, 0] * a31 + c[32, 0] * a32
+            + c[33, 0] * a33 + c[34, 0] * a34
+        )
+        f[t + _BATCH_POINTS] = (
+            c[1, 1] * a1 + c[2, 1] * a2 + c[3, 1] * a3 + c[4, 1] * a4
+            + c[5, 1] * a5 + c[6, 1] * a6 + c[7, 1] * a7 + c[8, 1] * a8
+            + c[9, 1] * a9 + c[10, 1] * a10 + c[11, 1] * a11 + c[12, 1] * a12
+            + c[13, 1] * a13 + c[14, 1] * a14 + c[15, 1] * a15 + c[16, 1] * a16
+            + c[17, 1] * a17 + c[18, 1] * a18 + c[19, 1] * a19 + c[20, 1] * a20
+            + c[21, 1] * a21 + c[22, 1] * a22 + c[23, 1] * a23 + c[24, 1] * a24
+            + c[25, 1] * a25 + c[26, 1] * a26 + c[27, 1] * a27 + c[28, 1] * a28
+            + c[29, 1] * a29 + c[30, 1] * a30 + c[31, 1] * a31 + c[32, 1] * a32
+            + c[33, 1] * a33 + c[34, 1] * a34
+        )
+        f[t + 2 * _BATCH_POINTS] = (
+            c[1, 2] * a1 + c[2, 2] * a2 + c[3, 2] * a3 + c[4, 2] * a4
+            + c[5, 2] * a5 + c[6, 2] * a6 + c[7, 2] * a7 + c[8, 2] * a8
+            + c[9, 2] * a9 + c[10, 2] * a10 + c[11, 2] * a11 + c[12, 2] * a12
+            + c[13, 2] * a13 + c[14, 2] * a14 + c[15, 2] * a15 + c[16, 2] * a16
+            + c[17, 2] * a17 + c[18, 2] * a18 + c[19, 2] * a19 + c[20, 2] * a20
+            + c[21, 2] * a21 + c[22, 2] * a22 + c[23, 2] * a23 + c[24, 2] * a24
+            + c[25, 2] * a25 + c[26, 2] * a26 + c[27, 2] * a27 + c[28, 2] * a28
+            + c[29, 2] * a29 + c[30, 2] * a30 + c[31, 2] * a31 + c[32, 2] * a32
+            + c[33, 2] * a33 + c[34, 2] * a34
+        )
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _direct_batch(m, p3, seg, lo, hi, smooth, f):
+    """Exact velocity of the segments lo..hi-1 at ``m`` points ``p3[:, :m]``, into ``f``.
+
+    Thesis eq. 2.4 with the core of eq. 2.5 (the formula of
+    :func:`aeroservo.aero.biot_savart.induced_velocity`), the segments' net circulations and
+    core thresholds from ``seg``; ``f`` as :func:`_far_batch`'s. Each point sums the
+    segments in order; the loop over the points (inside the loop over the segments)
+    vectorises.
+    """
+    for t in range(m):
+        f[t] = 0.0
+        f[t + _BATCH_POINTS] = 0.0
+        f[t + 2 * _BATCH_POINTS] = 0.0
+    for p in range(lo, hi):
+        ax, ay, az = seg[p, 0], seg[p, 1], seg[p, 2]
+        bx, by, bz = seg[p, 3], seg[p, 4], seg[p, 5]
+        g = seg[p, 6] * _FOUR_PI_INV
+        core = seg[p, 7]
+        for t in range(m):
+            r1x = p3[0, t] - ax
+            r1y = p3[1, t] - ay
+            r1z = p3[2, t] - az
+            r2x = p3[0, t] - bx
+            r2y = p3[1, t] - by
+            r2z = p3[2, t] - bz
+            cx = r1y * r2z - r1z * r2y
+            cy = r1z * r2x - r1x * r2z
+            cz = r1x * r2y - r1y * r2x
+            c2 = cx * cx + cy * cy + cz * cz
+            n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
+            n2 = math.sqrt(r2x * r2x + r2y * r2y + r2z * r2z)
+            n12 = n1 * n2
+            w = g * (n1 + n2) / (n12 * (n12 + r1x * r2x + r1y * r2y + r1z * r2z) + _TINY)
+            if smooth:
+                w = w * c2 / (c2 + core + _TINY)
+                w = w if c2 > 0.0 else 0.0
+            else:
+                w = w if c2 > core else 0.0
+            f[t] += w * cx
+            f[t + _BATCH_POINTS] += w * cy
+            f[t + 2 * _BATCH_POINTS] += w * cz
+
+
+#: Evaluation points per batch of :func:`_tree_velocity`: the batch descends the tree
+#: together, each point taking its own branch (the opening criterion is tested per point), so
+#: that a block's expansion or a leaf's segments are applied to all the points that reach
+#: it in one loop (vectorised over the points).
+_BATCH_POINTS = 64
+#: Stack entries of one batch's traversal (each holds the points still descending): a
+#: depth-first walk of a binary tree of depth d holds at most d + 1 (the tree has 2 n / 16
+#: blocks for n rings, so 64 allows any wake that fits in memory).
+_STACK_ENTRIES = 64
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _partition(m, p3, slots, cx, cy, cz, limit, theta2, far, far_slots):
+    """Split a stack entry's ``m`` points into the far ones and the ones that descend.
+
+    A point is far from the block when ``limit <= theta2 |R|^2`` (``limit`` the block's
+    radius squared; the test of the per-point walk); its ``R`` and ``1/|R|^2`` go to
+    ``far`` and its slot to ``far_slots``, the others are compacted in place at the front
+    of the entry (``p3``, ``slots``). Returns the numbers of far and descending points.
+    """
+    n_far = 0
+    n_near = 0
+    for t in range(m):
+        x = p3[0, t]
+        y = p3[1, t]
+        z = p3[2, t]
+        slot = slots[t]
+        rx = x - cx
+        ry = y - cy
+        rz = z - cz
+        r2 = rx * rx + ry * ry + rz * rz
+        # written to both lists, kept in one: no branch to mispredict (half the points go
+        # either way near a block's criterion); a descending point's entry is overwritten
+        # by the next one, as t >= n_near
+        far[0, n_far] = rx
+        far[1, n_far] = ry
+        far[2, n_far] = rz
+        far[3, n_far] = 1.0 / r2
+        far_slots[n_far] = slot
+        p3[0, n_near] = x
+        p3[1, n_near] = y
+        p3[2, n_near] = z
+        slots[n_near] = slot
+        is_far = 1 if limit <= theta2 * r2 else 0
+        n_far += is_far
+        n_near += 1 - is_far
+    return n_far, n_near
+
+
+@njit(fastmath=True, error_model="numpy", inline="always")
+def _scatter_add(m, slots, f, acc):
+    """``acc[slots[t]] += f[t + d * _BATCH_POINTS]``, d = 0, 1, 2, for t < m."""
+    for t in range(m):
+        s = slots[t]
+        acc[s, 0] += f[t]
+        acc[s, 1] += f[t + _BATCH_POINTS]
+        acc[s, 2] += f[t + 2 * _BATCH_POINTS]
+
+
 @njit(fastmath=True, error_model="numpy")
-def _tree_point(x, y, z, tree, theta2, core_h, smooth, a, stack):
-    """Velocity at one point of the whole tree, and the bound of its far-field error."""
+def _tree_batch(p3, tree, theta2, core_h, smooth, want_bound, acc, err):
+    """Velocity (and error bound) of the whole tree at the points ``p3`` (3, n), into acc, err.
+
+    The per-point walk of the module notes for all the batch's points at once: the same
+    blocks are expanded and the same leaves summed for each point, in the same order (a
+    depth-first walk, the second child first), so each point's velocity is the sum of
+    the same terms in the same order.
+    """
     center, rho2, coef, s_gl, s_g, lmax, child, off, seg = tree
-    ux = 0.0
-    uy = 0.0
-    uz = 0.0
-    err = 0.0
-    stack[0] = 0
+    n = p3.shape[1]
+    stack = np.empty((_STACK_ENTRIES, 3, n))
+    slots = np.empty((_STACK_ENTRIES, n), dtype=np.int64)
+    nodes = np.empty(_STACK_ENTRIES, dtype=np.int64)
+    counts = np.empty(_STACK_ENTRIES, dtype=np.int64)
+    far = np.empty((4, n))
+    far_slots = np.empty(n, dtype=np.int64)
+    f = np.empty(3 * _BATCH_POINTS)
+    for t in range(n):
+        for d in range(3):
+            stack[0, d, t] = p3[d, t]
+            acc[t, d] = 0.0
+        slots[0, t] = t
+        err[t] = 0.0
+    nodes[0] = 0
+    counts[0] = n
     top = 1
     while top > 0:
         top -= 1
-        node = stack[top]
-        rx = x - center[node, 0]
-        ry = y - center[node, 1]
-        rz = z - center[node, 2]
-        r2 = rx * rx + ry * ry + rz * rz
-        if rho2[node] <= theta2 * r2:
-            inv_r2 = 1.0 / r2
-            vx, vy, vz = _far_velocity(rx, ry, rz, inv_r2, coef[node], a)
-            ux += vx
-            uy += vy
-            uz += vz
-            err += _far_bound(
-                r2, inv_r2, a[0], rho2[node], s_gl[node], s_g[node], lmax[node], core_h
-            )
-        elif child[node, 0] < 0:
-            wx, wy, wz = _direct(x, y, z, seg, off[node], off[node + 1], smooth)
-            ux += wx
-            uy += wy
-            uz += wz
-        else:
-            stack[top] = child[node, 0]
-            stack[top + 1] = child[node, 1]
-            top += 2
-    return ux, uy, uz, err
+        node = nodes[top]
+        n_far, n_near = _partition(
+            counts[top], stack[top], slots[top], center[node, 0], center[node, 1],
+            center[node, 2], rho2[node], theta2, far, far_slots,
+        )  # fmt: skip
+        if n_far:
+            _far_batch(n_far, far, coef[node], f)
+            _scatter_add(n_far, far_slots, f, acc)
+            if want_bound:
+                for t in range(n_far):
+                    err[far_slots[t]] += _far_bound(
+                        1.0 / far[3, t], far[3, t], math.sqrt(far[3, t]), rho2[node],
+                        s_gl[node], s_g[node], lmax[node], core_h,
+                    )  # fmt: skip
+        if n_near == 0:
+            continue
+        if child[node, 0] < 0:
+            _direct_batch(n_near, stack[top], seg, off[node], off[node + 1], smooth, f)
+            _scatter_add(n_near, slots[top], f, acc)
+            continue
+        # both children get the descending points; the second child is walked first
+        stack[top + 1, :, :n_near] = stack[top, :, :n_near]
+        slots[top + 1, :n_near] = slots[top, :n_near]
+        nodes[top] = child[node, 0]
+        nodes[top + 1] = child[node, 1]
+        counts[top] = counts[top + 1] = n_near
+        top += 2
 
 
 @njit(parallel=True, fastmath=True, error_model="numpy", cache=True)
-def _tree_velocity(pts, tree, theta2, core_h, smooth, symmetric):
-    """Velocity and error bound at every point (parallel over blocks of points)."""
+def _tree_velocity(pts, order, tree, theta2, core_h, smooth, symmetric, want_bound):
+    """Velocity and error bound at every point (parallel over batches of points).
+
+    ``order`` lists the points so that consecutive ones lie close together (a batch then
+    descends the tree mostly together); the results are per point, whatever the order.
+    """
     n_p = pts.shape[0]
     out = np.zeros((n_p, 3))
     err = np.zeros(n_p)
-    n_blocks = (n_p + _BLOCK_POINTS - 1) // _BLOCK_POINTS
-    for blk in prange(n_blocks):
-        a = np.empty(_N_Q)
-        stack = np.empty(_STACK, dtype=np.int64)
-        for i in range(blk * _BLOCK_POINTS, min(n_p, (blk + 1) * _BLOCK_POINTS)):
-            x, y, z = pts[i, 0], pts[i, 1], pts[i, 2]
-            ux, uy, uz, e = _tree_point(x, y, z, tree, theta2, core_h, smooth, a, stack)
-            if symmetric:
-                # the image's velocity at P is the mirror of the wake's at the mirror point
-                wx, wy, wz, e2 = _tree_point(x, -y, z, tree, theta2, core_h, smooth, a, stack)
-                ux += wx
-                uy -= wy
-                uz += wz
-                e += e2
-            out[i, 0] = ux
-            out[i, 1] = uy
-            out[i, 2] = uz
-            err[i] = e
+    n_batches = (n_p + _BATCH_POINTS - 1) // _BATCH_POINTS
+    for b in prange(n_batches):
+        idx = order[b * _BATCH_POINTS : min(n_p, (b + 1) * _BATCH_POINTS)]
+        n = idx.shape[0]
+        p3 = np.empty((3, n))
+        for t in range(n):
+            for d in range(3):
+                p3[d, t] = pts[idx[t], d]
+        acc = np.empty((n, 3))
+        e = np.empty(n)
+        _tree_batch(p3, tree, theta2, core_h, smooth, want_bound, acc, e)
+        for t in range(n):
+            for d in range(3):
+                out[idx[t], d] = acc[t, d]
+            err[idx[t]] = e[t]
+        if symmetric:
+            # the image's velocity at P is the mirror of the wake's at the mirror point
+            for t in range(n):
+                p3[1, t] = -p3[1, t]
+            _tree_batch(p3, tree, theta2, core_h, smooth, want_bound, acc, e)
+            for t in range(n):
+                out[idx[t], 0] += acc[t, 0]
+                out[idx[t], 1] -= acc[t, 1]
+                out[idx[t], 2] += acc[t, 2]
+                err[idx[t]] += e[t]
     return out, err
+
+
+def _spatial_order(points: np.ndarray) -> np.ndarray:
+    """Indices of ``points`` along a Morton (Z-order) curve of their bounding box.
+
+    Consecutive points then lie close together in space, which is what makes a batch of
+    :func:`_tree_velocity` descend the tree together (wake points listed row by row are
+    a span apart within a row of the batch's size).
+    """
+    lo = points.min(axis=0)
+    extent = float(np.max(points.max(axis=0) - lo)) or 1.0
+    cells = np.minimum((points - lo) / extent * 1024.0, 1023.0).astype(np.int64)
+    # spread each coordinate's 10 bits to every third bit ("part1by2"), then interleave
+    for shift, mask in ((16, 0x030000FF), (8, 0x0300F00F), (4, 0x030C30C3), (2, 0x09249249)):
+        cells = (cells | (cells << shift)) & mask
+    code = cells[:, 0] | (cells[:, 1] << 1) | (cells[:, 2] << 2)
+    return np.argsort(code, kind="stable")
 
 
 _F1, _F2, _F3 = float64[::1], float64[:, ::1], float64[:, :, ::1]
@@ -645,7 +814,10 @@ KERNELS = {
     "build_tree": (_build_tree, ((_F3, int64),)),
     "leaf_segments": (_leaf_segments, ((_F3, _F2, _I2, _I2, float64),)),
     "node_data": (_node_data, ((_F3, _I2, _I2, _I1, _F2, _I2, _I2, _I2, _F1, int64, int64),)),
-    "tree_velocity": (_tree_velocity, ((_F2, _TREE, float64, float64, boolean, boolean),)),
+    "tree_velocity": (
+        _tree_velocity,
+        ((_F2, _I1, _TREE, float64, float64, boolean, boolean, boolean),),
+    ),
 }
 
 
@@ -661,7 +833,8 @@ def wake_velocity(
     tail: bool = False,
     tail_direction: np.ndarray | None = None,
     far_length_m: float = 0.0,
-) -> tuple[np.ndarray, np.ndarray]:
+    error_bound: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
     """Velocity induced at ``points`` by the vortex rings of a structured wake grid.
 
     Parameters
@@ -681,12 +854,16 @@ def wake_velocity(
         As in :func:`aeroservo.aero.uvlm.wake_segments`: with ``tail`` the last ring row
         continues ``far_length_m`` along ``tail_direction`` without a closing segment. That
         row (not a closed ring) is summed exactly, the others through the tree.
+    error_bound : bool
+        False skips the error bound (returned as None): the velocities are the same, and
+        the wake's convection (:func:`aeroservo.aero.wake.lattice_induced_velocity`) does
+        not read it.
 
     Returns
     -------
     velocity : ndarray, shape (n_points, 3)
         Induced velocity [m/s].
-    error_bound : ndarray, shape (n_points,)
+    error_bound : ndarray, shape (n_points,), or None
         Bound of the difference from the exact kernel at each point [m/s] (module notes).
     """
     if core_model not in CORE_MODELS:
@@ -726,13 +903,15 @@ def wake_velocity(
     tree = (center, rho2, coef, s_gl, s_g, lmax, child, off, seg)
     velocity, bound = _tree_velocity(
         pts,
+        _spatial_order(pts),
         tree,
         float(far_field.opening_angle) ** 2,
         math.sqrt(rc2),
         CORE_MODELS[core_model] == 1,
         bool(symmetric),
+        bool(error_bound),
     )
-    return velocity + extra, bound
+    return velocity + extra, (bound if error_bound else None)
 
 
 def _tail_soup(verts, gam, direction, far_length_m) -> LatticeSoup:

@@ -520,7 +520,10 @@ def linearize(
             curvature=curvature,
         )
 
-    with prof.stage("static_equilibrium"):
+    # OpenBLAS single-threaded from the static solve on: its Newton iterations factor many
+    # small influence matrices, which threaded OpenBLAS made 5x slower (CPU time) on the
+    # benchmark's 16 x 32 lattice, idle machine or not
+    with prof.stage("static_equilibrium"), _blas_single_thread():
         if trim_lift_N is not None:
             if not (isinstance(trim_lift_N, (int, float)) and math.isfinite(trim_lift_N)):
                 raise CaseError(f"trim_lift_N = {trim_lift_N!r}: must be a finite number [N]")

@@ -157,3 +157,48 @@ def test_wake_velocity_checks_its_arguments():
         wake_velocity(np.zeros((1, 3)), pts, np.zeros((3, 3)), FarField())
     with pytest.raises(FarFieldError):
         wake_velocity(np.zeros((1, 3)), pts, np.zeros((2, 3)), FarField(), core_model="soft")
+
+
+def test_batched_walk_on_a_random_wake_is_within_its_bound_and_each_point_is_its_own():
+    """The treecode evaluates its points in batches that descend the tree together.
+
+    On a random wake grid (jittered vertices, random circulations) and random points, each
+    point's velocity is within its bound of the exact per-segment sum, and does not depend
+    on the points evaluated with it: all at once, shuffled, and one point at a time (a batch
+    of one is the per-point walk) agree to round-off. ``error_bound=False`` returns the same
+    velocities.
+    """
+    rng = np.random.default_rng(24)
+    n_rows, n_edge = 14, 9
+    grid = np.stack(
+        np.meshgrid(np.arange(n_rows + 1) * 0.3, np.arange(n_edge + 1) * 0.5, [0.0], indexing="ij"),
+        axis=-1,
+    )[:, :, 0, :]
+    grid = grid + 0.05 * rng.standard_normal(grid.shape) + [0.0, 0.2, 0.0]
+    circ = rng.standard_normal((n_rows, n_edge))
+    far = grid.reshape(-1, 3).max(axis=0) + 1.0
+    points = np.concatenate([grid.reshape(-1, 3)[::2], rng.random((50, 3)) * far - [0.5, 0, 0.5]])
+    ff = FarField(opening_angle=0.5, leaf_rings=4, min_rings=1)
+    ref = reference(points, grid, circ, False, _Freestream(), "cutoff", True)
+    got, bound = wake_velocity(points, grid, circ, ff, "cutoff", CORE_M, True)
+    scale = np.abs(ref).max()
+    err = np.linalg.norm(got - ref, axis=1)
+    assert np.all(err <= bound + ROUND_OFF * scale)
+    assert np.count_nonzero(bound) > points.shape[0] // 2  # the tree did expand blocks
+    perm = rng.permutation(points.shape[0])
+    shuffled, _ = wake_velocity(points[perm], grid, circ, ff, "cutoff", CORE_M, True)
+    np.testing.assert_allclose(shuffled, got[perm], rtol=0.0, atol=1e-14 * scale)
+    alone = np.concatenate(
+        [wake_velocity(p[None], grid, circ, ff, "cutoff", CORE_M, True)[0] for p in points[::3]]
+    )
+    np.testing.assert_allclose(alone, got[::3], rtol=0.0, atol=1e-14 * scale)
+    quick, none = wake_velocity(points, grid, circ, ff, "cutoff", CORE_M, True, error_bound=False)
+    assert none is None
+    np.testing.assert_array_equal(quick, got)
+
+
+class _Freestream:
+    """What :func:`reference` reads of a model for a wake without a tail."""
+
+    freestream_direction = np.array([1.0, 0.0, 0.0])
+    far_length_m = 1.0
