@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 
 from aeroservo.aero.biot_savart import LatticeSoup, SegmentSoup, VortexGrid, induced_velocity
 from aeroservo.aero.influence import (
@@ -232,7 +233,7 @@ class UVLM:
             10**9 if math.isinf(fw) else int(math.ceil(fw * planform.root_chord_m / travel - 1e-9))
         )
         self._lu_cache: dict[str, tuple[bytes, tuple]] = {}
-        self._incidence: np.ndarray | None = None
+        self._incidence: scipy.sparse.csr_array | None = None
         #: Distance of the trailing edge's separation line behind the trailing edge [m];
         #: None: the thesis's quarter panel (see :data:`SHED_PLACEMENTS`).
         self.te_offset_m = (
@@ -467,7 +468,9 @@ class UVLM:
 
     def _segments(self, geom: BoundGeometry):
         if self._incidence is None:
-            self._incidence = bound_segments(geom.ring_vertices_m)[2]
+            # sparse (two entries per segment): the influence matrix's product and the
+            # soups' circulations read it
+            self._incidence = scipy.sparse.csr_array(bound_segments(geom.ring_vertices_m)[2])
         return (*bound_segment_ends(geom.ring_vertices_m), self._incidence)
 
     def bound_segment_soup(self, geom: BoundGeometry, g: np.ndarray) -> SegmentSoup:
