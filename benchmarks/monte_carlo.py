@@ -24,10 +24,18 @@ CS 25.629 widening), the design speeds on its grid, against the velocity-multipo
 requirements (``EnvelopeRequirements.from_spec``, what ``--envelope`` reads from a design
 record); ``--speeds-only`` certifies at the design speeds only (the previous check). The run
 adds ``points_per_sample`` (certified speeds: grid, refinements, bisections) and
-``cpu_s_per_point``.
+``cpu_s_per_point``; ``nominal_linearisations`` per sample (the nominal speeds a sample had
+to linearise itself: neither in its worker nor in the work folder's store) and the CPU of
+the samples that linearised nothing (``steady_sample_cpu_s_median``: what the 200-sample
+run costs per sample once the store holds the speeds the samples share), with the
+projection ``(steady median x 200 + the store's linearisations x their median) / workers``.
+``--work-dir`` keeps the samples and the nominal store (a fresh folder measures the
+store's filling too); ``--no-track`` certifies every point's eigenvalues by Arnoldi (the
+reference for the continuation's speed-up).
 
     OPENBLAS_NUM_THREADS=1 python benchmarks/monte_carlo.py [--samples 20] [--workers 2]
         [--probes 2] [--starts 1] [--coarse] [--envelope VMIN:VMAX | --speeds-only]
+        [--work-dir DIR] [--no-track]
 """
 
 from __future__ import annotations
@@ -113,6 +121,7 @@ def main() -> None:
     parser.add_argument("--work-dir", default=None)
     parser.add_argument("--envelope", default=None, help="VMIN:VMAX [m/s] of each sample")
     parser.add_argument("--speeds-only", action="store_true", help="the design speeds only")
+    parser.add_argument("--no-track", action="store_true", help="Arnoldi at every point")
     args = parser.parse_args()
 
     import aeroservo
@@ -120,7 +129,7 @@ def main() -> None:
     from aeroservo.design import load_spec
     from aeroservo.sweeps.executor import ExecutorOptions
     from aeroservo.verify.envelope import CS25_WIDENING, EnvelopeRequirements
-    from aeroservo.verify.monte_carlo import monte_carlo_clearance
+    from aeroservo.verify.monte_carlo import certify_envelope_sample, monte_carlo_clearance
     from aeroservo.verify.uncertainty import UncertaintyDeclaration
 
     load_before = os.getloadavg()
@@ -137,6 +146,17 @@ def main() -> None:
             if args.envelope
             else (min(speeds), round(CS25_WIDENING * max(speeds), 1))
         )
+    check = None
+    if envelope and args.no_track:
+        import functools
+
+        check = functools.partial(
+            certify_envelope_sample,
+            v_min_m_s=envelope[0],
+            v_max_m_s=envelope[1],
+            design_speeds_m_s=tuple(speeds),
+            track_spectrum=False,
+        )
     t0 = time.perf_counter()
     result = monte_carlo_clearance(
         case,
@@ -145,6 +165,7 @@ def main() -> None:
         n_samples=args.samples,
         speeds_m_s=speeds,
         envelope_m_s=envelope,
+        check=check,
         requirements=EnvelopeRequirements.from_spec(load_spec("velocity-multipoint")),
         executor=ExecutorOptions(workers=args.workers, dashboard=False),
         worst_case_starts=args.starts,
@@ -158,6 +179,14 @@ def main() -> None:
     search = sum(w["seconds"] for w in result.worst_case) / max(result.n_workers, 1)
     data = result.to_json()
     points = [len(s.get("points_m_s") or ()) for s in result.samples]
+    linearised = [int(s.get("nominal_linearisations", 0)) for s in result.samples]
+    steady = [c for c, k in zip(cpu, linearised, strict=True) if k == 0]
+    steady_median = statistics.median(steady) if steady else None
+    # a sample's CPU less what it spent linearising: (its CPU - steady median) / its count
+    per_linearisation = [
+        (c - steady_median) / k for c, k in zip(cpu, linearised, strict=True) if k and steady
+    ]
+    lin_cost = statistics.median(per_linearisation) if per_linearisation else None
     print(
         json.dumps(
             {
@@ -185,6 +214,17 @@ def main() -> None:
                         else None
                     ),
                     "sample_cpu_s": cpu,
+                    "nominal_linearisations": linearised,
+                    "track_spectrum": not args.no_track,
+                    "steady_sample_cpu_s_median": steady_median,
+                    "steady_samples": len(steady),
+                    "cpu_s_per_linearisation_estimate": lin_cost,
+                    "projected_200_samples_steady_s": (
+                        (steady_median * 200 + sum(linearised) * lin_cost)
+                        / max(result.n_workers, 1)
+                        if steady_median is not None and lin_cost is not None
+                        else None
+                    ),
                 },
                 "cleared_fraction": data["cleared_fraction"],
                 "confidence_interval": data["confidence_interval"],

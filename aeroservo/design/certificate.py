@@ -18,7 +18,13 @@ checked with exact numbers:
   :func:`inner_damping_bound` ``(r) = -ln r / hypot(ln r, pi)`` (0.035 at the demo's
   ``r`` = 0.898), the least damping any eigenvalue inside ``r`` can have: then no mode
   inside can hold the every-mode minimum, else the dense solve (``eigenvalue_method`` says
-  which). The selection itself is a ranking over its candidates (the wing chain's
+  which). Given a neighbouring loop's eigenvectors (``spectrum_start``: the envelope's
+  previous speed), the outer eigenpairs are first continued from them instead of Arnoldi
+  (Rayleigh-Ritz on their span, then Newton on the bordered system ``S(z) x = 0`` of the
+  copies-eliminated characteristic matrix, :meth:`aeroservo.lti.frequency.ChainResponse.eigenpair`)
+  and kept under the same two proofs (the gap, the argument-principle count equal to the
+  number found outside ``r``, each residual at rounding level), else Arnoldi
+  (``"tracked"`` or ``"arnoldi"``). The selection itself is a ranking over its candidates (the wing chain's
   ``structural_mode_mask``); that the modes it picks outside ``r`` among every eigenvalue
   are exactly those it picks among the outer ones, and that the flutter branch is among
   them, is checked on every benchmark wing (tests/design/test_certificate_selection.py),
@@ -160,8 +166,9 @@ class Certificate:
         ``gain_margin_low_db``, ``gain_margin_high_db``, ``phase_margin_deg``,
         ``disk_margin``, ``delay_margin_ms``.
     eigenvalue_method : str
-        ``"arnoldi"`` (the eigenvalues outside a circle, proven to hold every number above)
-        or ``"dense"`` (every eigenvalue); see the module notes.
+        ``"arnoldi"`` or ``"tracked"`` (the eigenvalues outside a circle, found by Arnoldi
+        or continued from a neighbouring loop's, proven to hold every number above) or
+        ``"dense"`` (every eigenvalue); see the module notes.
     eigenvalue_circle_radius : float
         Every closed-loop eigenvalue of larger modulus is in ``eigenvalues_z`` (0: all are).
     multiloop_disk_margin, multiloop_disk_gain_margin_db, multiloop_disk_phase_margin_deg : float
@@ -208,6 +215,9 @@ class Certificate:
     multiloop_disk_phase_margin_deg: float = math.nan
     multiloop_disk_margin_upper: float = math.nan
     multiloop_disk_frequency_rad_s: float = math.nan
+    #: ``(z, V)``: the closed-loop eigenpairs the eigenvalue part found (the start of a
+    #: neighbouring loop's tracking, ``certify(..., spectrum_start=)``); None unless asked
+    outer_pairs: tuple | None = None
 
     @property
     def gain_margin_db(self) -> float:
@@ -340,13 +350,17 @@ def _brackets(L, key):
     return np.flatnonzero(np.sign(k[:-1]) * np.sign(k[1:]) < 0)
 
 
-def loop_crossings(L_jw, omega, evaluate=None):
+def loop_crossings(L_jw, omega, evaluate=None, *, negative_axis_only: bool = False):
     """The loop's crossings of the negative real axis and of the unit circle.
 
     Each sign change of ``Im L`` or ``|L| - 1`` between grid points is refined by Brent's
     method on ``evaluate`` (to 1e-10 relative in omega; a change through a pole is
     dropped), or interpolated on the grid without it; the real ends (omega = 0 and the
-    Nyquist frequency, where ``L`` is real) are axis crossings of their own.
+    Nyquist frequency, where ``L`` is real) are axis crossings of their own. With
+    ``negative_axis_only`` a sign change of ``Im L`` between two points of the right
+    half-plane whose ``arg L`` differs by at most :data:`MAX_PHASE_STEP_RAD` is not refined:
+    ``L`` crosses the positive real axis there (the negative one is more than pi/4 of phase
+    away from both ends), which no margin reads.
 
     Parameters
     ----------
@@ -381,6 +395,8 @@ def loop_crossings(L_jw, omega, evaluate=None):
     for key in (_imag, _unit):
         found = []
         for i in _brackets(L, key):
+            if negative_axis_only and key is _imag and _positive_crossing(L[i], L[i + 1]):
+                continue
             if evaluate is None:
                 ka, kb = key(L[i : i + 2])
                 f = ka / (ka - kb)
@@ -394,6 +410,11 @@ def loop_crossings(L_jw, omega, evaluate=None):
         if abs(L[end].imag) <= 1e-6 * abs(L[end]):
             out[0].append((float(om[end]), complex(L[end])))
     return out[0], out[1]
+
+
+def _positive_crossing(a: complex, b: complex) -> bool:
+    """Both ends in the right half-plane, ``arg`` within :data:`MAX_PHASE_STEP_RAD`."""
+    return a.real > 0 and b.real > 0 and abs(np.angle(b / a)) <= MAX_PHASE_STEP_RAD
 
 
 def _phase_margin_deg(Lc: complex) -> float:
@@ -773,7 +794,9 @@ def analyse_loop(response, controller, *, n_frequencies: int = BASE_GRID_POINTS)
     def evaluate(x):
         return loop_response(response, controller, x)
 
-    gm_low, gm_high, pm, delay = _margins(*loop_crossings(L, om, evaluate))
+    gm_low, gm_high, pm, delay = _margins(
+        *loop_crossings(L, om, evaluate, negative_axis_only=True)
+    )
     alpha = _refine_extremum(lambda x: _disk_alpha(evaluate(np.array([x])))[0], om, _disk_alpha(L))
     peaks = _peaks(data, om, response, controller)
     multiloop = multiloop_disk_margin(
@@ -873,7 +896,9 @@ def sensor_loop_margins(analysis: LoopAnalysis, response, controller) -> list[di
             return -KG / (1.0 + L + KG)
 
         Lj = analysis.sensor_loops[:, j]
-        low, high, pm, delay = _margins(*loop_crossings(Lj, om, evaluate))
+        low, high, pm, delay = _margins(
+            *loop_crossings(Lj, om, evaluate, negative_axis_only=True)
+        )
         alpha = _refine_extremum(
             lambda x, e=evaluate: _disk_alpha(e(np.array([x])))[0], om, _disk_alpha(Lj)
         )
@@ -898,6 +923,7 @@ def certify(
     n_frequencies: int = BASE_GRID_POINTS,
     closed_loop_A=None,
     response: SchurResponse | ChainResponse | None = None,
+    spectrum_start=None,
 ) -> Certificate:
     """Exact eigenvalues, damping, margins, stability count and peaks of one closed loop
     (see the module notes; the frequency-domain part is :func:`analyse_loop`).
@@ -925,6 +951,13 @@ def certify(
     response : SchurResponse or ChainResponse, optional
         :func:`sensor_response` of ``plant`` when the caller already has it (it does not
         depend on the controller: one per plant serves every law certified on it).
+    spectrum_start : ndarray, shape (n_closed_loop_states, k), optional
+        Eigenvectors of a neighbouring closed loop (its certificate's ``outer_pairs[1]``,
+        e.g. the next speed's): the outer eigenvalues are continued from them (Rayleigh-Ritz
+        and Newton on the copies-eliminated characteristic matrix) and kept only when the
+        argument principle counts exactly those outside the circle, else found by Arnoldi as
+        without it (``eigenvalue_method`` says which); the certificate then keeps its own
+        ``outer_pairs`` for the next loop. An array with no columns: Arnoldi, the pairs kept.
 
     Returns
     -------
@@ -946,7 +979,9 @@ def certify(
         A_cl = closed_loop_matrices(plant.matrices(), *controller)[0]
     else:
         A_cl = np.asarray(closed_loop_A, dtype=float)
-    eig = _closed_loop_modes(A_cl, dt, plant.n_wing_states, select_modes, flutter_reference)
+    eig = _closed_loop_modes(
+        A_cl, dt, plant.n_wing_states, select_modes, flutter_reference, spectrum_start
+    )
     if response is None:
         response = sensor_response(plant)
     loop = analyse_loop(response, controller, n_frequencies=n_frequencies)
@@ -1006,7 +1041,12 @@ ARNOLDI_EIGENVALUES = 40
 COUNT_GRID_POINTS = 65
 
 
-def _outside_count(A, dt, radius, near):
+#: Phase evaluations at most of a count that checks continued eigenvalues (a circle placed
+#: next to an eigenvalue the continuation missed makes the phase steep: Arnoldi is cheaper).
+MAX_TRACKED_COUNT_POINTS = 600
+
+
+def _outside_count(A, dt, radius, near, max_points=None):
     """Eigenvalues of ``A`` outside ``|z| = radius`` by the argument principle, None when the
     phase is not resolved: ``A / radius`` scaled by ``diag(radius^depth)`` (a similarity:
     the copy rows stay exact copies) is the matrix whose characteristic phase
@@ -1039,24 +1079,20 @@ def _outside_count(A, dt, radius, near):
         if not bad.any():
             return _count(-np.sum(_wrap(np.diff(phase))) / math.pi)
         mids = 0.5 * (om[:-1] + om[1:])[bad]
+        if max_points is not None and om.size + mids.size > max_points:
+            return None
         order = np.argsort(np.concatenate([om, mids]), kind="stable")
         om = np.concatenate([om, mids])[order]
         phase = np.concatenate([phase, response.characteristic_phase(mids)])[order]
     return None
 
 
-def _outer_spectrum(A, dt, max_radius: float):
-    """``(z, V, r)``: every eigenvalue of ``A`` outside a circle ``|z| = r`` and its vector,
-    None when that is not verified. Arnoldi (ARPACK, sparse ``A``) gives the
-    :data:`ARNOLDI_EIGENVALUES` largest in modulus (a fixed start vector: the same answer
-    every run); ``r <= max_radius`` is placed in the widest relative gap of their moduli past
-    the first half, and the argument principle (:func:`_outside_count`) must count exactly
-    the ``j`` found outside it (so none is missing); each pair's residual must be at
-    rounding level."""
+def _arnoldi(A, k: int):
+    """The ``k`` eigenpairs of largest modulus by ARPACK (a fixed start vector: the same answer
+    every run); None when ARPACK fails."""
     n = A.shape[0]
-    k = min(ARNOLDI_EIGENVALUES, n - 2)
     try:
-        z, V = scipy.sparse.linalg.eigs(
+        return scipy.sparse.linalg.eigs(
             scipy.sparse.csr_matrix(A),
             k=k,
             ncv=min(3 * k, n - 1),
@@ -1066,11 +1102,82 @@ def _outer_spectrum(A, dt, max_radius: float):
         )
     except scipy.sparse.linalg.ArpackError:
         return None
+
+
+#: Two tracked eigenvalues closer than this (relative) are one found twice.
+TRACK_DISTINCT_RTOL = 1e-8
+
+
+def _tracked(A, dt, start):
+    """Eigenpairs of ``A`` continued from ``start`` (n, k): the Rayleigh-Ritz pairs of ``A`` on
+    the span of ``start`` (a neighbouring loop's outer eigenvectors), each refined by Newton's
+    method on the copies-eliminated ``S(z)`` (:meth:`ChainResponse.eigenpair`); conjugates
+    added, a value found twice kept once. None when nothing converged. Whether the pairs are
+    *all* the outer ones is not decided here: :func:`_outer_spectrum` counts them."""
+    n = A.shape[0]
+    Q = np.linalg.qr(np.asarray(start, dtype=complex))[0]
+    Asp = scipy.sparse.csr_matrix(A)
+    theta, Y = np.linalg.eig(Q.conj().T @ (Asp @ Q))
+    response = ChainResponse(A, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)), dt)
+    zs, vs = [], []
+    for th, y in zip(theta, (Q @ Y).T, strict=True):
+        if th.imag < -TRACK_DISTINCT_RTOL * abs(th):
+            continue  # its conjugate is continued
+        pair = response.eigenpair(th, y)
+        if pair is None:
+            continue
+        z, v = pair
+        if abs(z.imag) <= TRACK_DISTINCT_RTOL * abs(z):
+            z, v = complex(z.real), v.real.astype(complex) / np.linalg.norm(v.real)
+        if any(abs(z - w) <= TRACK_DISTINCT_RTOL * abs(z) for w in zs):
+            continue
+        zs.append(z)
+        vs.append(v)
+        if z.imag != 0.0:
+            zs.append(z.conjugate())
+            vs.append(v.conj())
+    if not zs:
+        return None
+    return np.array(zs), np.array(vs).T
+
+
+def _outer_spectrum(A, dt, max_radius: float, start=None):
+    """``(z, V, r, method, z_all, V_all)``: every eigenvalue of ``A`` outside a circle
+    ``|z| = r`` and its vector, None when that is not verified; ``z_all, V_all`` every pair
+    found (the start of the next loop's tracking).
+
+    The pairs: continued from ``start`` (a neighbouring loop's ``V_all``, :func:`_tracked`,
+    ``method = "tracked"``) when given, else (or when that is not verified) the
+    :data:`ARNOLDI_EIGENVALUES` largest in modulus by Arnoldi (``"arnoldi"``). Either way
+    ``r <= max_radius`` is placed in the widest relative gap of their moduli past the first
+    half, and the argument principle (:func:`_outside_count`) must count exactly the ``j``
+    found outside it (so none is missing: a pair tracked to the wrong eigenvalue, or an
+    eigenvalue that came from inside the circle, makes the count disagree), and each pair's
+    residual must be at rounding level."""
+    n = A.shape[0]
+    k = min(ARNOLDI_EIGENVALUES, n - 2)
+    if start is not None and np.shape(start)[0] == n and np.shape(start)[1] > 0:
+        found = _tracked(A, dt, start)
+        if found is not None:
+            verified = _verified(A, dt, max_radius, *found, max_points=MAX_TRACKED_COUNT_POINTS)
+            if verified is not None:
+                return (*verified, "tracked", *found)
+    found = _arnoldi(A, k)
+    if found is None:
+        return None
+    verified = _verified(A, dt, max_radius, *found)
+    return None if verified is None else (*verified, "arnoldi", *found)
+
+
+def _verified(A, dt, max_radius, z, V, max_points=None):
+    """``(z_out, V_out, r)`` of :func:`_outer_spectrum` from the pairs ``z, V``, or None."""
     order = np.argsort(-np.abs(z), kind="stable")
     z, V = z[order], V[:, order]
     m = np.abs(z)
+    if m.size < 2:
+        return None
     gaps = (m[:-1] - m[1:]) / np.maximum(m[:-1], 1e-300)
-    gaps[: k // 2] = 0.0
+    gaps[: m.size // 2] = 0.0
     gaps[np.sqrt(m[:-1] * m[1:]) > max_radius] = 0.0
     j = int(np.argmax(gaps))  # z[:j + 1] outside the circle
     if gaps[j] < 1e-3:
@@ -1079,7 +1186,7 @@ def _outer_spectrum(A, dt, max_radius: float):
     if np.any(residual > 1e-8 * np.linalg.norm(A, 1) * np.linalg.norm(V[:, : j + 1], axis=0)):
         return None
     radius = math.sqrt(m[j] * m[j + 1])
-    if _outside_count(A, dt, radius, z) != j + 1:
+    if _outside_count(A, dt, radius, z, max_points) != j + 1:
         return None
     return z[: j + 1], V[:, : j + 1], radius
 
@@ -1145,27 +1252,40 @@ def _modes(z, V, dt, n_wing, select_modes, flutter_reference) -> dict:
     }
 
 
-def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference) -> dict:
+def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference, start=None) -> dict:
     """The eigenvalue part of a certificate. A mostly shift-register loop of at least
     :data:`ARNOLDI_MIN_STATES` states: the eigenvalues outside a circle ``r``
-    (:func:`_outer_spectrum`, verified by the argument principle), kept when they provably
-    hold the answer: without a selector ``r <= exp(-0.2 pi)``, inside the default band's
-    disk ``|ln z| <= 0.2 pi``, so the band is complete; with one, the least damping of the
-    chosen modes must be at most :func:`inner_damping_bound` of ``r``. Otherwise (and for
-    every other loop) every eigenvalue, dense LAPACK. ``eigenvalue_method`` says which."""
-    need_vectors = select_modes is not None or flutter_reference is not None
+    (:func:`_outer_spectrum`: tracked from ``start`` or by Arnoldi, verified by the argument
+    principle), kept when they provably hold the answer: without a selector
+    ``r <= exp(-0.2 pi)``, inside the default band's disk ``|ln z| <= 0.2 pi``, so the band
+    is complete; with one, the least damping of the chosen modes must be at most
+    :func:`inner_damping_bound` of ``r``. Otherwise (and for every other loop) every
+    eigenvalue, dense LAPACK. ``eigenvalue_method`` says which. With ``start`` (an array,
+    possibly of no columns) ``outer_pairs`` holds the pairs found (the next loop's start;
+    the dense path's :data:`ARNOLDI_EIGENVALUES` of largest modulus), else None."""
+    track = start is not None
+    need_vectors = select_modes is not None or flutter_reference is not None or track
     n = A_cl.shape[0]
     if n >= ARNOLDI_MIN_STATES and copy_chains(A_cl)[0].size >= CHAIN_SHARE * n:
         max_radius = 1.0 if select_modes is not None else math.exp(-0.2 * math.pi)
-        outer = _outer_spectrum(A_cl, dt, max_radius)
+        outer = _outer_spectrum(A_cl, dt, max_radius, start)
         if outer is not None:
-            z, V, radius = outer
+            z, V, radius, method, z_all, V_all = outer
             modes = _modes(z, V, dt, n_wing, select_modes, flutter_reference)
             if select_modes is None or modes["min_damping_ratio"] <= inner_damping_bound(radius):
-                return dict(modes, eigenvalue_method="arnoldi", eigenvalue_circle_radius=radius)
+                return dict(
+                    modes,
+                    eigenvalue_method=method,
+                    eigenvalue_circle_radius=radius,
+                    outer_pairs=(z_all, V_all) if track else None,
+                )
     if need_vectors:
         z, V = np.linalg.eig(A_cl)
     else:
         z, V = np.linalg.eigvals(A_cl), None
     modes = _modes(z, V, dt, n_wing, select_modes, flutter_reference)
-    return dict(modes, eigenvalue_method="dense", eigenvalue_circle_radius=0.0)
+    pairs = None
+    if track:
+        top = np.argsort(-np.abs(z), kind="stable")[: min(ARNOLDI_EIGENVALUES, z.size)]
+        pairs = (z[top], V[:, top])
+    return dict(modes, eigenvalue_method="dense", eigenvalue_circle_radius=0.0, outer_pairs=pairs)

@@ -274,6 +274,10 @@ class ChainResponse:
         position[kept] = np.arange(kept.size)
         self.dt_s, self.D, self.n_states = float(dt_s), D, n
         self.n_copies = copies.size
+        # the eigenvector of A from a null vector of S(z) (:meth:`eigenpair`): the kept
+        # states' places, and each copy's head (its place among the kept) and depth
+        self._kept = kept
+        self._copies, self._copy_heads, self._copy_depths = copies, position[heads], depths
         self._App = A[np.ix_(kept, kept)]
         self._Bp = B[kept]
         self._Cp = C[:, kept]
@@ -343,6 +347,83 @@ class ChainResponse:
     def n_kept(self) -> int:
         """Order of ``S(z)`` (the states that are not copies)."""
         return int(self._App.shape[0])
+
+    def characteristic_matrices(self, z: complex) -> tuple[np.ndarray, np.ndarray]:
+        """``S(z)`` and ``dS/dz = I + sum_d d z^(-d-1) M_d`` at one point ``z`` (n_p, n_p)."""
+        z = complex(z)
+        S = self._matrices(np.array([z]))[0][0]
+        dS = np.eye(self.n_kept, dtype=complex)
+        if self._heads.size:
+            d = self._depths.astype(float)
+            w = -d * z ** (-d - 1.0)  # d/dz of z^-d
+            flat = dS.reshape(-1)
+            for at, cols, block in self._M_groups:
+                flat[at] -= block @ w[cols]
+        return S, dS
+
+    def full_vector(self, x_kept, z: complex) -> np.ndarray:
+        """The state vector of ``x`` on the kept states at ``z``: each copy ``z^-d`` times its
+        head (an eigenvector of ``A`` from a null vector of ``S(z)``), shape (n_states,)."""
+        x = np.asarray(x_kept, dtype=complex)
+        v = np.zeros(self.n_states, dtype=complex)
+        v[self._kept] = x
+        v[self._copies] = complex(z) ** (-self._copy_depths.astype(float)) * x[self._copy_heads]
+        return v
+
+    def eigenpair(self, z0: complex, v0, *, max_iterations: int = 30, rtol: float = 1e-13):
+        """The eigenpair of ``A`` next to ``(z0, v0)``: Newton's method on the bordered
+        system ``S(z) x = 0, u^H x = 1`` (``u`` the kept part of ``v0``; quadratic near a
+        simple eigenvalue, Ruhe's nonlinear inverse iteration), one LU of the ``n_p``-order
+        ``S(z)`` per step, no factorisation of ``A``.
+
+        Parameters
+        ----------
+        z0 : complex
+            Start, nonzero.
+        v0 : ndarray, shape (n_states,)
+            Start vector (e.g. a neighbouring system's eigenvector).
+        max_iterations : int
+        rtol : float
+            Stop when a step moves ``z`` less than this relative.
+
+        Returns
+        -------
+        (complex, ndarray (n_states,)) or None
+            The eigenvalue and its unit eigenvector; None when Newton did not converge.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> A = np.array([[0.5, 0.0, 0.2], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+        >>> r = ChainResponse(A, np.zeros((3, 1)), np.zeros((1, 3)), np.zeros((1, 1)), 0.1)
+        >>> z, v = r.eigenpair(0.8, np.ones(3))
+        >>> bool(np.linalg.norm(A @ v - z * v) < 1e-12), round(abs(z), 6)
+        (True, 0.807058)
+        """
+        x = np.asarray(v0, dtype=complex)[self._kept].copy()
+        z = complex(z0)
+        if not (np.linalg.norm(x) > 0 and z != 0 and np.isfinite(z)):
+            return None
+        u = x / np.vdot(x, x)
+        for _ in range(max_iterations):
+            S, dS = self.characteristic_matrices(z)
+            try:
+                y = np.linalg.solve(S, dS @ x)
+            except np.linalg.LinAlgError:  # z is an eigenvalue to working precision
+                break
+            g = np.vdot(u, y)
+            if not (np.isfinite(g) and g != 0):
+                return None
+            step = -1.0 / g
+            z, x = z + step, y / g
+            if not np.isfinite(z) or z == 0:
+                return None
+            if abs(step) <= rtol * abs(z):
+                break
+        else:
+            return None
+        v = self.full_vector(x, z)
+        return z, v / np.linalg.norm(v)
 
     def evaluate(self, omega_rad_s, with_phase: bool = True):
         """``(G(exp(j omega dt)) (n_omega, p, m), characteristic phase (n_omega,))``; the

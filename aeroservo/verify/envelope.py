@@ -39,6 +39,18 @@ chain's certificate chooses them (the structural share,
 ``q, qdot`` part; otherwise every eigenvalue of ``|s| <= 0.2 pi / dt`` in the upper
 half-plane (the certificate's generic choice), tracked by the wing states.
 
+Each point's outer closed-loop eigenvalues are continued from the nearest point already
+certified (``track_spectrum``, default on: :func:`aeroservo.design.certificate.certify`'s
+``spectrum_start``, Rayleigh-Ritz on the neighbour's eigenvectors and Newton on the
+copies-eliminated characteristic matrix: 0.08-0.09 CPU s against Arnoldi's 0.37-0.46 s
+at 1167 states, the argument-principle count, 0.09-0.13 s, either way); the result is kept only when the argument principle counts exactly the continued
+eigenvalues outside the circle, else the point's eigenvalues come from Arnoldi as without it.
+So every point has the full certificate, its eigenvalues proven either way; the per-point
+rows say which (``eigenvalue_method``). The start is the same loop at another speed of the
+same order, never another model's (a lattice whose step is fixed changes its wake rows with
+the speed: there only points of equal order continue). Fixed speeds closer than
+:data:`KNOT_RTOL` are one grid knot.
+
 Limits: the certificate is linear and at constant speed (a band switch's transient in a
 speed-varying flight is the march's; the schedule's time variation is not modelled), and a
 branch event narrower than :data:`MIN_SPACING_FRACTION` x V between two continuous points is
@@ -88,6 +100,10 @@ MAX_DAMPING_STEP = 0.005
 MAX_MARGIN_STEP_DB = 1.0
 #: At most this many points (grid and bisections).
 MAX_POINTS = 400
+#: Fixed speeds closer than this (relative) are one knot of the grid (a design point and a
+#: schedule point that differ in rounding, 129.944 and 129.94400000000002; a band edge's
+#: twin below it is 1e-9 away and stays).
+KNOT_RTOL = 1e-12
 
 
 @dataclasses.dataclass(frozen=True)
@@ -383,7 +399,10 @@ class EnvelopeCertificate:
             "failures": self.failures,
             "notes": list(self.notes),
             "points": [
-                {"role": p.role, "band": p.band} | p.certificate.to_json() for p in self.points
+                {"role": p.role, "band": p.band}
+                | p.certificate.to_json()
+                | {"eigenvalue_method": p.certificate.eigenvalue_method}
+                for p in self.points
             ],
         }
 
@@ -457,10 +476,10 @@ def default_envelope(spec, flutter_m_s: float, limit_m_s: float | None, design_s
 class _Points:
     """Certified points by speed: the model, the loop as flown, the certificate."""
 
-    def __init__(self, case, law, model_at, actuator, trim):
+    def __init__(self, case, law, model_at, actuator, trim, track: bool = True):
         from aeroservo.controllers import Actuator
 
-        self.case, self.law, self.trim = case, law, trim
+        self.case, self.law, self.trim, self.track = case, law, trim, track
         self.model_at = model_at if model_at is not None else self._linearise
         if actuator is None and case is not None:
             from aeroservo.verify.surfaces import primary_surface
@@ -527,9 +546,33 @@ class _Points:
 
         model, plant, controller, A_cl = self._loop(v)
         select, seen = _selector(model, self.case, v, plant.dt_s)
-        cert = certify(plant, controller, select_modes=select, closed_loop_A=A_cl)
+        cert = certify(
+            plant,
+            controller,
+            select_modes=select,
+            closed_loop_A=A_cl,
+            spectrum_start=self._spectrum_start(v, A_cl.shape[0]),
+        )
         modes, vectors, core = seen["track"]
         return EnvelopePoint(v, cert, self.band(v), modes, vectors, role, core)
+
+    def _spectrum_start(self, v: float, n: int) -> np.ndarray | None:
+        """The closed-loop eigenvectors of the nearest point already certified (of the same
+        order): the start the certificate continues its outer eigenvalues from (it proves
+        them by the argument principle, or finds them by Arnoldi). The sample's own loop at
+        another speed, never another model's. None when not tracking."""
+        if not self.track:
+            return None
+        near = [
+            p
+            for p in self.points.values()
+            if p.certificate.outer_pairs is not None
+            and p.certificate.outer_pairs[1].shape[0] == n
+        ]
+        if not near:
+            return np.zeros((n, 0), dtype=complex)
+        p = min(near, key=lambda p: abs(p.speed_m_s - v))
+        return p.certificate.outer_pairs[1]
 
     def frequency_response(self, v: float) -> dict:
         """The loop at the actuator at ``v`` on the certificate's refined frequency grid."""
@@ -622,7 +665,10 @@ def _split(a: EnvelopePoint, b: EnvelopePoint) -> bool:
 def _initial_grid(v_min, v_max, fixed) -> list[float]:
     """The fixed speeds and the ends, filled geometrically to at most
     :data:`MAX_SPACING_FRACTION` x V apart."""
-    knots = sorted({v_min, v_max, *(v for v in fixed if v_min <= v <= v_max)})
+    knots = []
+    for v in sorted({v_min, v_max, *(v for v in fixed if v_min <= v <= v_max)}):
+        if not knots or v - knots[-1] > KNOT_RTOL * v:  # one speed given twice in rounding
+            knots.append(v)
     grid = [knots[0]]
     for a, b in zip(knots[:-1], knots[1:], strict=True):
         n = max(1, math.ceil(math.log(b / a) / math.log1p(MAX_SPACING_FRACTION) - 1e-9))
@@ -691,6 +737,7 @@ def certify_envelope(
     speed_tol_m_s: float = 0.2,
     progress=None,
     loop_response: bool = True,
+    track_spectrum: bool = True,
 ) -> EnvelopeCertificate:
     """Certify a controller on full-order linear closed loops over ``[v_min, v_max]`` (see
     the module notes).
@@ -721,6 +768,12 @@ def certify_envelope(
     loop_response : bool
         Keep the loop at the actuator at the speed of the worst gain margin (for the
         report's Bode, Nyquist and Nichols; one more model there).
+    track_spectrum : bool
+        Continue each point's outer closed-loop eigenvalues from the nearest point already
+        certified (``certify(..., spectrum_start=)``: Rayleigh-Ritz and Newton, kept only
+        when the argument principle counts exactly them outside the circle, else Arnoldi as
+        without it); the per-point rows' ``eigenvalue_method`` says which (``tracked``,
+        ``arnoldi``, ``dense``). False: Arnoldi at every point.
 
     Returns
     -------
@@ -754,7 +807,7 @@ def certify_envelope(
     req = requirements or EnvelopeRequirements()
     if trim is None and case is not None:
         trim = Trim().for_case(case)
-    pts = _Points(case, controller, model_at, actuator, trim)
+    pts = _Points(case, controller, model_at, actuator, trim, track=track_spectrum)
     schedule, edges = law_speeds(controller)
     design = tuple(sorted(float(v) for v in design_speeds_m_s))
     below = [e * (1.0 - 1e-9) for e in edges]

@@ -421,6 +421,7 @@ def certify_envelope_sample(
     extra_delay_steps: int = 0,
     requirements=None,
     speed_tol_m_s: float = 0.2,
+    track_spectrum: bool = True,
 ) -> SampleCheck:
     """The envelope certificate (:func:`aeroservo.verify.envelope.certify_envelope`) of one
     sample: ``controller`` flown with ``extra_delay_steps`` on ``model_at``'s wing over
@@ -447,6 +448,10 @@ def certify_envelope_sample(
         The design record's (``envelope_defaults``); default: ``EnvelopeRequirements()``.
     speed_tol_m_s : float
         Bisection tolerance of the flutter speeds [m/s].
+    track_spectrum : bool
+        Each point's outer eigenvalues continued from its nearest certified neighbour's (the
+        sample's own loop; proven by the argument principle, else Arnoldi): see
+        :func:`~aeroservo.verify.envelope.certify_envelope`.
 
     Returns
     -------
@@ -489,6 +494,7 @@ def certify_envelope_sample(
         actuator=actuator,
         speed_tol_m_s=speed_tol_m_s,
         loop_response=False,
+        track_spectrum=track_spectrum,
     )
     values, where = _envelope_values(cert)
     _, score = requirement_score(values, req)
@@ -521,26 +527,46 @@ class NominalAero:
         The nominal wing.
     linearize_kwargs : dict
         The operating point (``alpha_rad`` or ``trim_lift_N``, as :func:`linearize`).
+    store : str or Path, optional
+        A folder that keeps every speed's part as a file (pickle, written atomically), shared
+        by the workers and the reruns of one Monte Carlo work folder: a speed any process
+        linearised is read back, not linearised again. The folder belongs to one nominal wing
+        and operating point (the work folder's stamp holds them).
     """
 
-    def __init__(self, case, linearize_kwargs: dict):
+    def __init__(self, case, linearize_kwargs: dict, store=None):
         self.case = case
         self.linearize_kwargs = dict(linearize_kwargs)
+        self.store = None if store is None else Path(store)
         self._parts = collections.OrderedDict()
         #: Linearisations done (a speed asked again is not linearised again).
         self.linearisations = 0
 
+    def _stored(self, key: float) -> Path | None:
+        return None if self.store is None else self.store / f"aero_{key!r}.pkl"
+
     def at(self, speed_m_s: float):
         """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed
-        (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used)."""
+        (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used, and every
+        one in ``store``)."""
+        import pickle
+
         from aeroservo.linear.linearize import linearize
         from aeroservo.linear.perturbed import aero_part
 
         key = float(speed_m_s)
         if key not in self._parts:
-            model = linearize(self.case, speed_m_s=key, **self.linearize_kwargs)
-            self._parts[key] = aero_part(model)
-            self.linearisations += 1
+            path = self._stored(key)
+            if path is not None and path.exists():
+                self._parts[key] = pickle.loads(path.read_bytes())
+            else:
+                model = linearize(self.case, speed_m_s=key, **self.linearize_kwargs)
+                self._parts[key] = aero_part(model)
+                self.linearisations += 1
+                if path is not None:
+                    data = pickle.dumps(self._parts[key], protocol=pickle.HIGHEST_PROTOCOL)
+                    path.parent.mkdir(parents=True, exist_ok=True)
+                    atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
             while len(self._parts) > MAX_KEPT_SPEEDS:
                 self._parts.popitem(last=False)
         self._parts.move_to_end(key)
@@ -581,14 +607,14 @@ class PerturbedModels:
 _NOMINAL: dict = {}
 
 
-def _nominal_for(case_toml: str, linearize_kwargs: dict) -> NominalAero:
-    key = (hashlib.sha256(case_toml.encode()).hexdigest(), json.dumps(linearize_kwargs))
+def _nominal_for(case_toml: str, linearize_kwargs: dict, store=None) -> NominalAero:
+    key = (hashlib.sha256(case_toml.encode()).hexdigest(), json.dumps(linearize_kwargs), store)
     if key not in _NOMINAL:
         from aeroservo.config import case_from_dict
 
         case = case_from_dict(tomllib.loads(case_toml), "Monte Carlo task")
         _NOMINAL.clear()  # one nominal wing per process at a time
-        _NOMINAL[key] = NominalAero(case, linearize_kwargs)
+        _NOMINAL[key] = NominalAero(case, linearize_kwargs, store=store)
     return _NOMINAL[key]
 
 
@@ -604,7 +630,7 @@ def _loop_actuator(case, parameters: dict):
 
 
 def _check_sample(task: dict, parameters: dict) -> SampleCheck:
-    nominal = _nominal_for(task["case_toml"], task["linearize_kwargs"])
+    nominal = _nominal_for(task["case_toml"], task["linearize_kwargs"], task.get("nominal_store"))
     structural = {k: v for k, v in parameters.items() if k in STRUCTURAL_PARAMETERS}
     model_at = PerturbedModels(nominal.case, structural, nominal, reuse=task["reuse"])
     delay = int(parameters.get("actuator_delay_steps", 0) + parameters.get("sensor_delay_steps", 0))
@@ -631,13 +657,16 @@ def run_sample(task: dict) -> dict:
     ----------
     task : dict
         ``index``, ``parameters``, ``case_toml``, ``linearize_kwargs``, ``controller``,
-        ``check``, ``requirements``, ``reuse``.
+        ``check``, ``requirements``, ``reuse``; optionally ``nominal_store`` (the folder of
+        :class:`NominalAero`'s parts shared by the workers).
 
     Returns
     -------
     dict
         ``index``, ``parameters``, the check's :meth:`SampleCheck.to_json`, ``seconds``
-        (wall) and ``cpu_seconds`` (this process's CPU time: the cost on a loaded machine).
+        (wall), ``cpu_seconds`` (this process's CPU time: the cost on a loaded machine) and
+        ``nominal_linearisations`` (the nominal speeds this sample had to linearise: neither
+        kept in the process nor in the store).
 
     Examples
     --------
@@ -648,7 +677,12 @@ def run_sample(task: dict) -> dict:
     from aeroservo.errors import AeroservoError
 
     t0, c0 = time.perf_counter(), time.process_time()
+    nominal, before = None, 0
     try:
+        nominal = _nominal_for(
+            task["case_toml"], task["linearize_kwargs"], task.get("nominal_store")
+        )
+        before = nominal.linearisations
         check = _check_sample(task, task["parameters"])
     except AeroservoError as exc:
         check = _failed(exc)
@@ -658,6 +692,7 @@ def run_sample(task: dict) -> dict:
         **check.to_json(),
         "seconds": time.perf_counter() - t0,
         "cpu_seconds": time.process_time() - c0,
+        "nominal_linearisations": 0 if nominal is None else nominal.linearisations - before,
     }
 
 
@@ -1041,6 +1076,8 @@ def monte_carlo_clearance(
     }
     draws = decl.sample(n_samples)
     folder, done = _work_folder(work_dir, _stamp(base, decl, n_samples))
+    # the nominal aerodynamics every worker reads and writes (the stamp holds case and point)
+    base["nominal_store"] = None if folder is None else str(folder / "nominal")
     say = progress or (lambda *_: None)
     todo = [dict(base, index=i, parameters=p) for i, p in enumerate(draws) if i not in done]
     t0 = time.perf_counter()
