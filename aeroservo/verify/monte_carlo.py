@@ -15,7 +15,9 @@ certificate over a speed range) can be passed as ``check=``.
 What a sample costs. A sample that varies only the structure and the air density reuses the
 nominal model's aerodynamics (:func:`aeroservo.linear.perturbed.reassemble`): a structural
 re-assembly per speed, not a linearisation; the nominal aerodynamics are linearised once per
-speed and per worker process and kept (:class:`NominalAero`). The loop parameters (actuator
+speed and per worker process and kept (:class:`NominalAero`; with ``work_dir`` also as files
+in its ``nominal/`` folder, so the workers and the reruns share them: a speed one process
+linearised is read back by the others). The loop parameters (actuator
 lag, delays) change the loop, not the wing model. ``reuse=False`` re-linearises every
 perturbed case instead (its own trim and step): the reference for the speed-up.
 
@@ -42,6 +44,7 @@ The cleared fraction's 95 % confidence interval is Wilson's score interval.
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -516,6 +519,11 @@ def _linearize_kwargs(case, linearize_kwargs) -> dict:
 #: Nominal aerodynamic parts a process keeps (least recently used dropped): the envelope's
 #: grid and the refinements the samples share; a sample's own bisection speeds age out.
 MAX_KEPT_SPEEDS = 64
+#: Seconds a process waits for another's linearisation of a speed it claimed in the store
+#: (a linearisation at the default lattice takes 1-4 s; a claim older than this is stale).
+CLAIM_WAIT_S = 300.0
+#: Seconds between two looks at a claimed speed's file.
+CLAIM_POLL_S = 0.1
 
 
 class NominalAero:
@@ -545,28 +553,60 @@ class NominalAero:
     def _stored(self, key: float) -> Path | None:
         return None if self.store is None else self.store / f"aero_{key!r}.pkl"
 
+    def _linearised(self, key: float):
+        from aeroservo.linear.linearize import linearize
+        from aeroservo.linear.perturbed import aero_part
+
+        part = aero_part(linearize(self.case, speed_m_s=key, **self.linearize_kwargs))
+        self.linearisations += 1
+        return part
+
+    def _shared(self, key: float, path: Path):
+        """The part from the store, or linearised and stored. A process that linearises a
+        speed first claims it (a ``.claim`` folder: ``mkdir`` is atomic and exclusive), so
+        two workers walking the same grid do not both linearise it: the other waits for the
+        file, at most :data:`CLAIM_WAIT_S` (a claim older than that, left by a killed
+        worker, is taken over)."""
+        import pickle
+
+        claim = path.with_suffix(".claim")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        deadline = time.monotonic() + CLAIM_WAIT_S
+        while not path.exists():
+            try:
+                claim.mkdir()
+            except FileExistsError:
+                try:
+                    stale = time.time() - claim.stat().st_mtime > CLAIM_WAIT_S
+                except FileNotFoundError:  # released just now
+                    continue
+                if stale:  # left by a killed worker: taken over
+                    with contextlib.suppress(OSError):
+                        claim.rmdir()
+                    continue
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(CLAIM_POLL_S)
+                continue
+            try:
+                part = self._linearised(key)
+                data = pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL)
+                atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+                return part
+            finally:
+                claim.rmdir()
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        return self._linearised(key)  # the claim's holder is gone: do it here
+
     def at(self, speed_m_s: float):
         """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed
         (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used, and every
         one in ``store``)."""
-        import pickle
-
-        from aeroservo.linear.linearize import linearize
-        from aeroservo.linear.perturbed import aero_part
-
         key = float(speed_m_s)
         if key not in self._parts:
             path = self._stored(key)
-            if path is not None and path.exists():
-                self._parts[key] = pickle.loads(path.read_bytes())
-            else:
-                model = linearize(self.case, speed_m_s=key, **self.linearize_kwargs)
-                self._parts[key] = aero_part(model)
-                self.linearisations += 1
-                if path is not None:
-                    data = pickle.dumps(self._parts[key], protocol=pickle.HIGHEST_PROTOCOL)
-                    path.parent.mkdir(parents=True, exist_ok=True)
-                    atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+            self._parts[key] = self._linearised(key) if path is None else self._shared(key, path)
             while len(self._parts) > MAX_KEPT_SPEEDS:
                 self._parts.popitem(last=False)
         self._parts.move_to_end(key)

@@ -161,7 +161,8 @@ def test_a_wrong_start_still_gives_the_dense_outer_eigenvalues(untrimmed):
 @pytest.mark.slow
 def test_nominal_store_is_read_back_by_another_process_bit_for_bit(untrimmed, tmp_path):
     """A second NominalAero on the same store (another worker, a rerun) reads the speed
-    instead of linearising it, and the re-assembled model is the first's bit for bit."""
+    instead of linearising it, and the re-assembled model is the first's bit for bit; a
+    stale claim on a speed is taken over."""
     from aeroservo.linear.perturbed import reassemble
     from aeroservo.verify.monte_carlo import NominalAero
     from aeroservo.verify.uncertainty import perturbed_case
@@ -175,3 +176,14 @@ def test_nominal_store_is_read_back_by_another_process_bit_for_bit(untrimmed, tm
     for M, N in zip(a.system.A, b.system.A, strict=True):
         assert np.array_equal(M, N)
     assert np.array_equal(np.asarray(a.system.B), np.asarray(b.system.B))
+    # a claim left by a killed worker (older than the wait) does not block the next one
+    import os
+
+    from aeroservo.verify.monte_carlo import CLAIM_WAIT_S
+
+    claim = tmp_path / "nominal" / f"aero_{95.0!r}.claim"
+    claim.mkdir()
+    old = claim.stat().st_mtime - 2 * CLAIM_WAIT_S
+    os.utime(claim, (old, old))
+    assert second.at(95.0).speed_m_s == 95.0 and second.linearisations == 1
+    assert (tmp_path / "nominal" / f"aero_{95.0!r}.pkl").exists() and not claim.exists()
