@@ -15,7 +15,9 @@ certificate over a speed range) can be passed as ``check=``.
 What a sample costs. A sample that varies only the structure and the air density reuses the
 nominal model's aerodynamics (:func:`aeroservo.linear.perturbed.reassemble`): a structural
 re-assembly per speed, not a linearisation; the nominal aerodynamics are linearised once per
-speed and per worker process and kept (:class:`NominalAero`). The loop parameters (actuator
+speed and per worker process and kept (:class:`NominalAero`; with ``work_dir`` also as files
+in its ``nominal/`` folder, so the workers and the reruns share them: a speed one process
+linearised is read back by the others). The loop parameters (actuator
 lag, delays) change the loop, not the wing model. ``reuse=False`` re-linearises every
 perturbed case instead (its own trim and step): the reference for the speed-up.
 
@@ -42,6 +44,7 @@ The cleared fraction's 95 % confidence interval is Wilson's score interval.
 from __future__ import annotations
 
 import collections
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -421,6 +424,7 @@ def certify_envelope_sample(
     extra_delay_steps: int = 0,
     requirements=None,
     speed_tol_m_s: float = 0.2,
+    track_spectrum: bool = True,
 ) -> SampleCheck:
     """The envelope certificate (:func:`aeroservo.verify.envelope.certify_envelope`) of one
     sample: ``controller`` flown with ``extra_delay_steps`` on ``model_at``'s wing over
@@ -447,6 +451,10 @@ def certify_envelope_sample(
         The design record's (``envelope_defaults``); default: ``EnvelopeRequirements()``.
     speed_tol_m_s : float
         Bisection tolerance of the flutter speeds [m/s].
+    track_spectrum : bool
+        Each point's outer eigenvalues continued from its nearest certified neighbour's (the
+        sample's own loop; proven by the argument principle, else Arnoldi): see
+        :func:`~aeroservo.verify.envelope.certify_envelope`.
 
     Returns
     -------
@@ -489,6 +497,7 @@ def certify_envelope_sample(
         actuator=actuator,
         speed_tol_m_s=speed_tol_m_s,
         loop_response=False,
+        track_spectrum=track_spectrum,
     )
     values, where = _envelope_values(cert)
     _, score = requirement_score(values, req)
@@ -510,6 +519,11 @@ def _linearize_kwargs(case, linearize_kwargs) -> dict:
 #: Nominal aerodynamic parts a process keeps (least recently used dropped): the envelope's
 #: grid and the refinements the samples share; a sample's own bisection speeds age out.
 MAX_KEPT_SPEEDS = 64
+#: Seconds a process waits for another's linearisation of a speed it claimed in the store
+#: (a linearisation at the default lattice takes 1-4 s; a claim older than this is stale).
+CLAIM_WAIT_S = 300.0
+#: Seconds between two looks at a claimed speed's file.
+CLAIM_POLL_S = 0.1
 
 
 class NominalAero:
@@ -521,26 +535,78 @@ class NominalAero:
         The nominal wing.
     linearize_kwargs : dict
         The operating point (``alpha_rad`` or ``trim_lift_N``, as :func:`linearize`).
+    store : str or Path, optional
+        A folder that keeps every speed's part as a file (pickle, written atomically), shared
+        by the workers and the reruns of one Monte Carlo work folder: a speed any process
+        linearised is read back, not linearised again. The folder belongs to one nominal wing
+        and operating point (the work folder's stamp holds them).
     """
 
-    def __init__(self, case, linearize_kwargs: dict):
+    def __init__(self, case, linearize_kwargs: dict, store=None):
         self.case = case
         self.linearize_kwargs = dict(linearize_kwargs)
+        self.store = None if store is None else Path(store)
         self._parts = collections.OrderedDict()
         #: Linearisations done (a speed asked again is not linearised again).
         self.linearisations = 0
 
-    def at(self, speed_m_s: float):
-        """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed
-        (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used)."""
+    def _stored(self, key: float) -> Path | None:
+        return None if self.store is None else self.store / f"aero_{key!r}.pkl"
+
+    def _linearised(self, key: float):
         from aeroservo.linear.linearize import linearize
         from aeroservo.linear.perturbed import aero_part
 
+        part = aero_part(linearize(self.case, speed_m_s=key, **self.linearize_kwargs))
+        self.linearisations += 1
+        return part
+
+    def _shared(self, key: float, path: Path):
+        """The part from the store, or linearised and stored. A process that linearises a
+        speed first claims it (a ``.claim`` folder: ``mkdir`` is atomic and exclusive), so
+        two workers walking the same grid do not both linearise it: the other waits for the
+        file, at most :data:`CLAIM_WAIT_S` (a claim older than that, left by a killed
+        worker, is taken over)."""
+        import pickle
+
+        claim = path.with_suffix(".claim")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        deadline = time.monotonic() + CLAIM_WAIT_S
+        while not path.exists():
+            try:
+                claim.mkdir()
+            except FileExistsError:
+                try:
+                    stale = time.time() - claim.stat().st_mtime > CLAIM_WAIT_S
+                except FileNotFoundError:  # released just now
+                    continue
+                if stale:  # left by a killed worker: taken over
+                    with contextlib.suppress(OSError):
+                        claim.rmdir()
+                    continue
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(CLAIM_POLL_S)
+                continue
+            try:
+                part = self._linearised(key)
+                data = pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL)
+                atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+                return part
+            finally:
+                claim.rmdir()
+        if path.exists():
+            return pickle.loads(path.read_bytes())
+        return self._linearised(key)  # the claim's holder is gone: do it here
+
+    def at(self, speed_m_s: float):
+        """:func:`aeroservo.linear.perturbed.aero_part` of the nominal model at the speed
+        (kept for the next sample: the :data:`MAX_KEPT_SPEEDS` most recently used, and every
+        one in ``store``)."""
         key = float(speed_m_s)
         if key not in self._parts:
-            model = linearize(self.case, speed_m_s=key, **self.linearize_kwargs)
-            self._parts[key] = aero_part(model)
-            self.linearisations += 1
+            path = self._stored(key)
+            self._parts[key] = self._linearised(key) if path is None else self._shared(key, path)
             while len(self._parts) > MAX_KEPT_SPEEDS:
                 self._parts.popitem(last=False)
         self._parts.move_to_end(key)
@@ -581,14 +647,14 @@ class PerturbedModels:
 _NOMINAL: dict = {}
 
 
-def _nominal_for(case_toml: str, linearize_kwargs: dict) -> NominalAero:
-    key = (hashlib.sha256(case_toml.encode()).hexdigest(), json.dumps(linearize_kwargs))
+def _nominal_for(case_toml: str, linearize_kwargs: dict, store=None) -> NominalAero:
+    key = (hashlib.sha256(case_toml.encode()).hexdigest(), json.dumps(linearize_kwargs), store)
     if key not in _NOMINAL:
         from aeroservo.config import case_from_dict
 
         case = case_from_dict(tomllib.loads(case_toml), "Monte Carlo task")
         _NOMINAL.clear()  # one nominal wing per process at a time
-        _NOMINAL[key] = NominalAero(case, linearize_kwargs)
+        _NOMINAL[key] = NominalAero(case, linearize_kwargs, store=store)
     return _NOMINAL[key]
 
 
@@ -604,7 +670,7 @@ def _loop_actuator(case, parameters: dict):
 
 
 def _check_sample(task: dict, parameters: dict) -> SampleCheck:
-    nominal = _nominal_for(task["case_toml"], task["linearize_kwargs"])
+    nominal = _nominal_for(task["case_toml"], task["linearize_kwargs"], task.get("nominal_store"))
     structural = {k: v for k, v in parameters.items() if k in STRUCTURAL_PARAMETERS}
     model_at = PerturbedModels(nominal.case, structural, nominal, reuse=task["reuse"])
     delay = int(parameters.get("actuator_delay_steps", 0) + parameters.get("sensor_delay_steps", 0))
@@ -631,13 +697,16 @@ def run_sample(task: dict) -> dict:
     ----------
     task : dict
         ``index``, ``parameters``, ``case_toml``, ``linearize_kwargs``, ``controller``,
-        ``check``, ``requirements``, ``reuse``.
+        ``check``, ``requirements``, ``reuse``; optionally ``nominal_store`` (the folder of
+        :class:`NominalAero`'s parts shared by the workers).
 
     Returns
     -------
     dict
         ``index``, ``parameters``, the check's :meth:`SampleCheck.to_json`, ``seconds``
-        (wall) and ``cpu_seconds`` (this process's CPU time: the cost on a loaded machine).
+        (wall), ``cpu_seconds`` (this process's CPU time: the cost on a loaded machine) and
+        ``nominal_linearisations`` (the nominal speeds this sample had to linearise: neither
+        kept in the process nor in the store).
 
     Examples
     --------
@@ -648,7 +717,12 @@ def run_sample(task: dict) -> dict:
     from aeroservo.errors import AeroservoError
 
     t0, c0 = time.perf_counter(), time.process_time()
+    nominal, before = None, 0
     try:
+        nominal = _nominal_for(
+            task["case_toml"], task["linearize_kwargs"], task.get("nominal_store")
+        )
+        before = nominal.linearisations
         check = _check_sample(task, task["parameters"])
     except AeroservoError as exc:
         check = _failed(exc)
@@ -658,6 +732,7 @@ def run_sample(task: dict) -> dict:
         **check.to_json(),
         "seconds": time.perf_counter() - t0,
         "cpu_seconds": time.process_time() - c0,
+        "nominal_linearisations": 0 if nominal is None else nominal.linearisations - before,
     }
 
 
@@ -1041,6 +1116,8 @@ def monte_carlo_clearance(
     }
     draws = decl.sample(n_samples)
     folder, done = _work_folder(work_dir, _stamp(base, decl, n_samples))
+    # the nominal aerodynamics every worker reads and writes (the stamp holds case and point)
+    base["nominal_store"] = None if folder is None else str(folder / "nominal")
     say = progress or (lambda *_: None)
     todo = [dict(base, index=i, parameters=p) for i, p in enumerate(draws) if i not in done]
     t0 = time.perf_counter()
