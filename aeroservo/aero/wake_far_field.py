@@ -551,7 +551,8 @@ def _far_batch(m, far, c, f):
         a33 = (7.0 * (y * a19 + z * a18) - 3.0 * a8) * s * 0.25
         a34 = (7.0 * z * a19 - 3.0 * a9) * s * 0.25
         # the three components written out: a loop over them (one expression) leaves the
-        # loop over the points scalar (measured 3.7x slower)
+        # loop over the points scalar (measured 3.7x slower); four terms a line, kept so
+        # fmt: off
         f[t] = (
             c[1, 0] * a1 + c[2, 0] * a2 + c[3, 0] * a3 + c[4, 0] * a4
             + c[5, 0] * a5 + c[6, 0] * a6 + c[7, 0] * a7 + c[8, 0] * a8
@@ -585,6 +586,7 @@ def _far_batch(m, far, c, f):
             + c[29, 2] * a29 + c[30, 2] * a30 + c[31, 2] * a31 + c[32, 2] * a32
             + c[33, 2] * a33 + c[34, 2] * a34
         )
+        # fmt: on
 
 
 @njit(fastmath=True, error_model="numpy", inline="always")

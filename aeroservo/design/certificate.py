@@ -24,11 +24,11 @@ checked with exact numbers:
   copies-eliminated characteristic matrix, :meth:`aeroservo.lti.frequency.ChainResponse.eigenpair`)
   and kept under the same two proofs (the gap, the argument-principle count equal to the
   number found outside ``r``, each residual at rounding level), else Arnoldi
-  (``"tracked"`` or ``"arnoldi"``). The selection itself is a ranking over its candidates (the wing chain's
-  ``structural_mode_mask``); that the modes it picks outside ``r`` among every eigenvalue
-  are exactly those it picks among the outer ones, and that the flutter branch is among
-  them, is checked on every benchmark wing (tests/design/test_certificate_selection.py),
-  not proven: the wing selector also admits deeply damped roots inside ``r`` (zeta 0.53 and
+  (``"tracked"`` or ``"arnoldi"``). The selection itself is a ranking over its candidates
+  (the wing chain's ``structural_mode_mask``); that the modes it picks outside ``r`` among
+  every eigenvalue are exactly those it picks among the outer ones, and that the flutter
+  branch is among them, is checked on every benchmark wing
+  (tests/design/test_certificate_selection.py), not proven: the wing selector also admits deeply damped roots inside ``r`` (zeta 0.53 and
   more; on Goland's coarse loop at 133 m/s one of zeta 0.99 overlaps the open-loop flutter
   mode more than the lightly damped branch does, and a dense certificate reads that root as
   the flutter branch), which the outer path leaves out by construction;
@@ -834,9 +834,7 @@ def analyse_loop(response, controller, *, n_frequencies: int = BASE_GRID_POINTS)
     def evaluate(x):
         return loop_response(response, controller, x)
 
-    gm_low, gm_high, pm, delay = _margins(
-        *loop_crossings(L, om, evaluate, negative_axis_only=True)
-    )
+    gm_low, gm_high, pm, delay = _margins(*loop_crossings(L, om, evaluate, negative_axis_only=True))
     alpha = _refine_extremum(lambda x: _disk_alpha(evaluate(np.array([x])))[0], om, _disk_alpha(L))
     peaks = _peaks(data, om, response, controller)
     multiloop = multiloop_disk_margin(
@@ -936,9 +934,7 @@ def sensor_loop_margins(analysis: LoopAnalysis, response, controller) -> list[di
             return -KG / (1.0 + L + KG)
 
         Lj = analysis.sensor_loops[:, j]
-        low, high, pm, delay = _margins(
-            *loop_crossings(Lj, om, evaluate, negative_axis_only=True)
-        )
+        low, high, pm, delay = _margins(*loop_crossings(Lj, om, evaluate, negative_axis_only=True))
         alpha = _refine_extremum(
             lambda x, e=evaluate: _disk_alpha(e(np.array([x])))[0], om, _disk_alpha(Lj)
         )

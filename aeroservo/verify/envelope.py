@@ -43,8 +43,9 @@ Each point's outer closed-loop eigenvalues are continued from the nearest point 
 certified (``track_spectrum``, default on: :func:`aeroservo.design.certificate.certify`'s
 ``spectrum_start``, Rayleigh-Ritz on the neighbour's eigenvectors and Newton on the
 copies-eliminated characteristic matrix: 0.08-0.09 CPU s against Arnoldi's 0.37-0.46 s
-at 1167 states, the argument-principle count, 0.09-0.13 s, either way); the result is kept only when the argument principle counts exactly the continued
-eigenvalues outside the circle, else the point's eigenvalues come from Arnoldi as without it.
+at 1167 states, the argument-principle count, 0.09-0.13 s, either way); the result is kept
+only when the argument principle counts exactly the continued eigenvalues outside the circle,
+else the point's eigenvalues come from Arnoldi as without it.
 So every point has the full certificate, its eigenvalues proven either way; the per-point
 rows say which (``eigenvalue_method``). The start is the same loop at another speed of the
 same order, never another model's (a lattice whose step is fixed changes its wake rows with
@@ -566,8 +567,7 @@ class _Points:
         near = [
             p
             for p in self.points.values()
-            if p.certificate.outer_pairs is not None
-            and p.certificate.outer_pairs[1].shape[0] == n
+            if p.certificate.outer_pairs is not None and p.certificate.outer_pairs[1].shape[0] == n
         ]
         if not near:
             return np.zeros((n, 0), dtype=complex)

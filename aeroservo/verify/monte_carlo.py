@@ -591,7 +591,7 @@ class NominalAero:
             try:
                 part = self._linearised(key)
                 data = pickle.dumps(part, protocol=pickle.HIGHEST_PROTOCOL)
-                atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+                atomic_write(path, lambda tmp, data=data: Path(tmp).write_bytes(data))
                 return part
             finally:
                 claim.rmdir()

@@ -109,7 +109,9 @@ def neighbour(untrimmed):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", [ON, OFF], ids=["stable", "built-to-fail"])
-def test_tracked_certificate_equals_the_arnoldi_one_and_dense_eigenvalues(untrimmed, neighbour, law):
+def test_tracked_certificate_equals_the_arnoldi_one_and_dense_eigenvalues(
+    untrimmed, neighbour, law
+):
     """At 94 m/s, tracked from the stable 92 m/s loop: the same numbers as the certificate
     that finds its eigenvalues by Arnoldi, and the outer eigenvalues those of the dense
     eigen-decomposition; the open loop (OFF, unstable there) comes out unstable with the
