@@ -28,8 +28,9 @@ checked with exact numbers:
   (the wing chain's ``structural_mode_mask``); that the modes it picks outside ``r`` among
   every eigenvalue are exactly those it picks among the outer ones, and that the flutter
   branch is among them, is checked on every benchmark wing
-  (tests/design/test_certificate_selection.py), not proven: the wing selector also admits deeply damped roots inside ``r`` (zeta 0.53 and
-  more; on Goland's coarse loop at 133 m/s one of zeta 0.99 overlaps the open-loop flutter
+  (tests/design/test_certificate_selection.py), not proven: the wing selector also admits
+  deeply damped roots inside ``r`` (zeta 0.53 and more; on Goland's coarse loop at 133 m/s
+  one of zeta 0.99 overlaps the open-loop flutter
   mode more than the lightly damped branch does, and a dense certificate reads that root as
   the flutter branch), which the outer path leaves out by construction;
 - the aeroelastic modes, chosen by a caller's selector on the wing part of the eigenvectors
