@@ -550,7 +550,8 @@ def _select_with_margins(plants, structure, records, margins, sigma, zeta):
         rec["gain_margin_db"], rec["phase_margin_deg"] = gm, pm
         if rec["objective"] < first_f:
             first, first_f = theta, rec["objective"]
-        if gm >= margins[0] and pm >= margins[1] and rec["objective"] < best_f:
+        gust_met = rec.get("gust_constraints_met", True)
+        if gm >= margins[0] and pm >= margins[1] and gust_met and rec["objective"] < best_f:
             best, best_f = theta, rec["objective"]
     if best is None and first is not None:
         best, best_f, evaluations = _margin_stage(
@@ -752,8 +753,11 @@ def _pad(plant, n):
     return [A2, rows(Bu), rows(Bw), cols(Cy), Dyu, Dyw, cols(Cz), Dzu, Dzw]
 
 
-def _build_nlp(plants, structure, sigma):
-    """The NLP: one shared model function called per model (see :func:`_model_function`)."""
+def _build_nlp(plants, structure, sigma, gust=None):
+    """The NLP: one shared model function called per model (see :func:`_model_function`);
+    with ``gust = (GustLoadSpec, gust-band plants)`` the gust-load objective added and its
+    constraints appended after the Lyapunov rows (:func:`aeroservo.design.gla.gust_load_terms`).
+    Returns ``(nlp, sizes, eps, n_pad, lbg, ubg)``."""
     n = max(p.system.nstates for p in plants)
     n_w = plants[0].matrices()[2].shape[1]
     n_z = plants[0].n_z
@@ -774,7 +778,15 @@ def _build_nlp(plants, structure, sigma):
         sizes.append(m)
         eps.append(e)
     nlp = {"x": ca.vertcat(*variables), "f": objective / len(plants), "g": ca.vertcat(*constraints)}
-    return nlp, sizes, eps, n
+    lbg = ubg = np.zeros(nlp["g"].shape[0])
+    if gust is not None:
+        from aeroservo.design.gla import gust_load_terms
+
+        terms = gust_load_terms(gust[1], structure, theta, gust[0])
+        nlp = {"x": nlp["x"], "f": nlp["f"] + terms.objective, "g": ca.vertcat(nlp["g"], terms.g)}
+        lbg = np.concatenate([lbg, terms.lower])
+        ubg = np.concatenate([ubg, terms.upper])
+    return nlp, sizes, eps, n, lbg, ubg
 
 
 def _initial_l(plants, structure, theta, sigma, eps, n):
@@ -821,6 +833,10 @@ class _Problem:
     sizes: list
     eps: list
     n_pad: int
+    lbg: np.ndarray | float = 0.0
+    ubg: np.ndarray | float = 0.0
+    #: ``(GustLoadSpec, gust-band plants)`` or None (see :func:`_build_nlp`)
+    gust: tuple | None = None
 
     def bounds(self):
         n_th = self.structure.n_params
@@ -851,7 +867,7 @@ def _run_start(solver, problem: _Problem, th0):
     eps, n_pad = problem.eps, problem.n_pad
     x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
     lbx, ubx = problem.bounds()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=0, ubg=0)
+    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
     stats = solver.stats()
     status = str(stats.get("return_status", ""))
     violation = problem.constraint_violation(sol["g"])
@@ -864,6 +880,8 @@ def _run_start(solver, problem: _Problem, th0):
     polished = None
     if zeta > 0:
         th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
+    gust = _gust_record(problem.gust, structure, th) if math.isfinite(f) else {}
+    f = f + gust.get("gust_objective", 0.0)
     record = {
         "theta0": np.asarray(th0).tolist(),
         "theta": th.tolist(),
@@ -876,8 +894,30 @@ def _run_start(solver, problem: _Problem, th0):
         "decay_theta": decay_th.tolist(),
         "damping_stage_evaluations": polished,
         "seconds": time.perf_counter() - ts,
+        **gust,
     }
     return record, th, f, decay_th, decay_f
+
+
+#: Added to a start's objective when it ranks (never reported) if it misses the gust-load
+#: constraints: far above any objective of a start that meets them.
+_GUST_INFEASIBLE_RANK = 1e12
+#: Slack of the gust-load constraints when a start's end point is judged (relative to each
+#: limit, and absolute for zero limits): IPOPT's own constraint tolerance is 1e-8.
+_GUST_SLACK = 1e-6
+
+
+def _gust_record(gust, structure, theta) -> dict:
+    """The gust-load objective at ``theta`` and whether its constraints hold (a start's
+    record; nothing without gust terms)."""
+    if gust is None:
+        return {}
+    from aeroservo.design.gla import gust_load_terms
+
+    terms = gust_load_terms(gust[1], structure, np.asarray(theta, dtype=float), gust[0])
+    g = np.asarray(terms.g, dtype=float).ravel()
+    met = bool(np.all(g <= terms.upper + _GUST_SLACK * np.maximum(np.abs(terms.upper), 1.0)))
+    return {"gust_objective": float(terms.objective), "gust_constraints_met": met}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -892,6 +932,7 @@ class _StartTask:
     max_iter: int
     theta0: np.ndarray
     index: int = 0
+    gust: tuple | None = None
 
 
 #: The NLP and solver of the synthesis a worker process last ran a start of, by key: built
@@ -903,8 +944,21 @@ _WORKER_SOLVER: dict = {}
 def _start_on_worker(task: _StartTask):
     """:func:`_run_start` of one start in a worker process (its NLP built there, once)."""
     if task.key not in _WORKER_SOLVER:
-        nlp, sizes, eps, n_pad = _build_nlp(task.plants, task.structure, task.sigma)
-        problem = _Problem(task.plants, task.structure, task.sigma, task.zeta, sizes, eps, n_pad)
+        nlp, sizes, eps, n_pad, lbg, ubg = _build_nlp(
+            task.plants, task.structure, task.sigma, task.gust
+        )
+        problem = _Problem(
+            task.plants,
+            task.structure,
+            task.sigma,
+            task.zeta,
+            sizes,
+            eps,
+            n_pad,
+            lbg,
+            ubg,
+            task.gust,
+        )
         _WORKER_SOLVER.clear()
         _WORKER_SOLVER[task.key] = (_ipopt(nlp, task.max_iter), problem)
     solver, problem = _WORKER_SOLVER[task.key]
@@ -919,7 +973,9 @@ def _kept_start(kept, i, th0):
     return result
 
 
-def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept=None):
+def _run_starts(
+    plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept=None, gust=None
+):
     """Every start's :func:`_run_start` result, in the starts' order: serially here with one
     solver, or one task per start on ``executor`` (an open session with ``map``). ``kept``
     (a mapping, e.g. a work folder's): start ``i``'s result is taken from it when it ran
@@ -935,9 +991,9 @@ def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor
             kept[i] = result
 
     if executor is None or getattr(executor, "serial", False):
-        nlp, sizes, eps, n_pad = _build_nlp(plants, structure, sigma)
+        nlp, sizes, eps, n_pad, lbg, ubg = _build_nlp(plants, structure, sigma, gust)
         solver = _ipopt(nlp, max_iter)
-        problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad)
+        problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad, lbg, ubg, gust)
         for i in todo:
             take(i, _run_start(solver, problem, starts_theta[i]))
         return results
@@ -945,7 +1001,7 @@ def _run_starts(plants, structure, sigma, zeta, max_iter, starts_theta, executor
 
     key = uuid.uuid4().hex
     tasks = [
-        _StartTask(key, list(plants), structure, sigma, zeta, max_iter, starts_theta[i], i)
+        _StartTask(key, list(plants), structure, sigma, zeta, max_iter, starts_theta[i], i, gust)
         for i in todo
     ]
     executor.map(_start_on_worker, tasks, on_result=lambda pair: take(*pair))
@@ -1150,6 +1206,7 @@ def synthesize(
     margins: tuple[float, float] | None = None,
     executor=None,
     kept_starts=None,
+    gust_loads=None,
 ) -> SynthesisResult:
     """Optimise a fixed structure over several design plants (see the module notes).
 
@@ -1190,6 +1247,15 @@ def synthesize(
         found there with the same initial parameters is not run again; each new start's
         result is stored there as it arrives (``kept_starts[i] = result``), so an
         interrupted synthesis loses only the starts still running.
+    gust_loads : (GustLoadSpec, sequence of DesignPlant), optional
+        Gust-load alleviation (issue 22): the spec's ``[gust_loads]`` and the gust band's
+        design plants (each weighing the root bending moment and the tip twist). The mean
+        gust-load objective over the band (:func:`aeroservo.design.gla.gust_load_terms`:
+        RMS root bending moment in von Karman turbulence against the open loop) is added to
+        the H2 objective and its constraints (tip-twist RMS rise, each surface's RMS
+        deflection and rate at the design intensity) go into the NLP; a start's record
+        carries ``gust_objective`` and ``gust_constraints_met``, and a start that misses the
+        constraints is returned only when no start meets them (its record says so).
 
     Returns
     -------
@@ -1245,17 +1311,20 @@ def synthesize(
         # design certifies it and says why; none that stabilises every model: an error
         return _infeasible_result(plants, structure, sigma, drawn, stabilisations, t0)
     runs = _run_starts(
-        plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept_starts
+        plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept_starts, gust_loads
     )
     records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
+    best_rank = math.inf
     for th0, (record, th, f, decay_th, decay_f) in zip(starts_theta, runs, strict=True):
         if stabilisations:
             record["stabilised"] = any(th0 is t for t in stabilised)
         records.append(record)
         if decay_f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
             fallback, fallback_f = decay_th, decay_f
-        if f < best_f:
-            best, best_f = th, f
+        # a start missing the gust-load constraints ranks after every start meeting them
+        rank = f if record.get("gust_constraints_met", True) else f + _GUST_INFEASIBLE_RANK
+        if rank < best_rank:
+            best, best_f, best_rank = th, f, rank
     damping_met = True
     if best is None and zeta > 0 and fallback is not None:
         # the damping ratio is out of reach of this structure: the decay-rate optimum is

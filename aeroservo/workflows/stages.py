@@ -910,6 +910,7 @@ def _(
         spec.requirements.gain_margin_db + spec.objective.gain_margin_allowance_db,
         spec.requirements.phase_margin_deg + spec.objective.phase_margin_allowance_deg,
     )
+    gust = _gust_band(spec, reductions, open_loop)
     say("synthesis", 0, 1)
     synthesis = synthesize(
         [r.plant for r in reductions.reductions],
@@ -922,9 +923,19 @@ def _(
         initial_theta=None if initial_theta is None else initial_theta(structure, speeds),
         executor=executor,
         kept_starts=kept_starts,
+        gust_loads=gust,
     )
     say("synthesis", 1, 1)
     notes = [f"synthesis objective {synthesis.objective:.4g}"]
+    if gust is not None:
+        band = ", ".join(f"{p.speed_m_s:.1f}" for p in gust[1])
+        notes.append(f"gust-load terms in the synthesis at {band} m/s (the gust band)")
+        if not any(r.get("gust_constraints_met") for r in synthesis.starts):
+            notes.append(
+                "no start meets the gust-load constraints (tip-twist rise, surfaces at the "
+                "design intensity; each start's record: gust_constraints_met): the best "
+                "start that misses them is certified instead"
+            )
     if synthesis.margins_met is False:
         notes.append(
             f"no start meets {margins[0]:g} dB / {margins[1]:g} deg on the reduced loops: the "
@@ -939,9 +950,34 @@ def _(
     return LawSynthesis(law, synthesis, list(reductions.reductions), [], tuple(notes))
 
 
+def _gust_band(spec, reductions, open_loop):
+    """``(GustLoadSpec, the reduced plants at or below up_to_flutter_ratio x V_f)`` of a spec
+    with ``[gust_loads]``, else None (every speed when no open-loop flutter was found)."""
+    gspec = getattr(spec, "gust_loads", None)
+    if gspec is None:
+        return None
+    plants = [r.plant for r in reductions.reductions]
+    v_f = getattr(open_loop, "speed_m_s", None)
+    top = math.inf if v_f is None else gspec.up_to_flutter_ratio * float(v_f)
+    band = [p for p in plants if p.speed_m_s <= top * (1.0 + 1e-12)]
+    if not band:
+        lowest = min(p.speed_m_s for p in plants)
+        raise CaseError(
+            f"gust_loads.up_to_flutter_ratio = {gspec.up_to_flutter_ratio!r}: no design speed "
+            f"at or below {top:.4g} m/s (the ratio x the open-loop flutter speed); allowed: "
+            f"a ratio that reaches the lowest design speed, {lowest:.4g} m/s"
+        )
+    return gspec, band
+
+
 @_synthesize.register
 def _(spec: LQGSpec, case, plants, reductions, open_loop, say, **parallel_kw) -> LawSynthesis:
     # one LQG per point (workflows.lqg_points): no starts to spread over workers
+    if getattr(spec, "gust_loads", None) is not None:
+        raise CaseError(
+            "gust_loads: the LQG path has no gust-load term yet; allowed: a fixed-structure "
+            "spec (structure = static or fixed-order) for [gust_loads]"
+        )
     law, results, reds, creds, notes = lqg_law(
         case,
         spec,
