@@ -66,3 +66,18 @@ def toy_wing(speed_m_s: float, flutter_speed_m_s: float = 90.0) -> ct.StateSpace
 @pytest.fixture
 def toy():
     return toy_wing
+
+
+def gust_plant(toy_wing_fn, speed_m_s: float = 60.0):
+    """The toy wing's design plant read by its bending velocity and twist rate, weighing the
+    tip twist and the root bending moment (the gust-load tests' plant)."""
+    from aeroservo.design.plant import design_plant
+
+    return design_plant(
+        toy_wing_fn(speed_m_s),
+        [signals.BENDING_VELOCITY, signals.TWIST_RATE],
+        {signals.TIP_TWIST: 0.0175, signals.ROOT_BENDING_MOMENT: 400.0},
+        max_deflection_rad=0.26,
+        max_rate_rad_s=3.5,
+        speed_m_s=speed_m_s,
+    )

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import scipy.integrate
 import scipy.linalg
+from conftest import gust_plant
 
 from aeroservo import signals
 from aeroservo.design.closed_loop import closed_loop_matrices
@@ -182,17 +183,6 @@ def test_discrete_lyapunov_symbolic_equals_scipy_to_round_off():
     )
 
 
-def _plant(toy_wing, speed_m_s=60.0):
-    return design_plant(
-        toy_wing(speed_m_s),
-        [signals.BENDING_VELOCITY, signals.TWIST_RATE],
-        {signals.TIP_TWIST: 0.0175, signals.ROOT_BENDING_MOMENT: 400.0},
-        max_deflection_rad=0.26,
-        max_rate_rad_s=3.5,
-        speed_m_s=speed_m_s,
-    )
-
-
 def _terms(plant, structure, theta):
     mats = gust_load_matrices(plant)
     loop = closed_loop_matrices(mats, *structure.discrete(theta, plant.speed_m_s, plant.dt_s))
@@ -204,7 +194,7 @@ def test_symbolic_objective_and_constraints_equal_numeric_and_gradient_matches_f
     # value against the NumPy path (SciPy's Lyapunov solver) to round-off, and the CasADi
     # gradient against central differences of the NumPy path (step 1e-6 of the unit box:
     # truncation ~1e-12, round-off ~1e-10 relative)
-    plant = _plant(toy)
+    plant = gust_plant(toy)
     structure = ControllerStructure(plant.sensors, (0.05, 0.05))
     theta = ca.MX.sym("theta", structure.n_params)
     f_sym, g_sym = _terms(plant, structure, theta)
@@ -331,7 +321,7 @@ def test_ipopt_with_the_gust_terms_beats_a_constrained_grid(toy):
     # (the optimum without it violates it), so the constraint rows are exercised
     from aeroservo.design.gla import gust_load_terms
 
-    plants = [_plant(toy, v) for v in (50.0, 70.0)]
+    plants = [gust_plant(toy, v) for v in (50.0, 70.0)]
     structure = ControllerStructure(plants[0].sensors, (0.05, 0.05))
     theta = ca.MX.sym("theta", 2)
 

@@ -10,27 +10,15 @@ at the plain law's parameters whenever those are feasible for it.
 from __future__ import annotations
 
 import numpy as np
+from conftest import gust_plant
 
-from aeroservo import signals
 from aeroservo.design.gla import gust_load_terms
 from aeroservo.design.output_feedback import (
     ControllerStructure,
     evaluate_objective,
     synthesize,
 )
-from aeroservo.design.plant import design_plant
 from aeroservo.design.spec import GustLoadSpec
-
-
-def _plant(toy_wing, speed_m_s):
-    return design_plant(
-        toy_wing(speed_m_s),
-        [signals.BENDING_VELOCITY, signals.TWIST_RATE],
-        {signals.TIP_TWIST: 0.0175, signals.ROOT_BENDING_MOMENT: 400.0},
-        max_deflection_rad=0.26,
-        max_rate_rad_s=3.5,
-        speed_m_s=speed_m_s,
-    )
 
 
 def _met(terms) -> bool:
@@ -44,7 +32,7 @@ def _combined(plants, structure, theta, spec) -> float:
 
 
 def test_synthesis_with_gust_terms_optimises_them_and_meets_their_limits(toy):
-    plants = [_plant(toy, v) for v in (50.0, 70.0)]
+    plants = [gust_plant(toy, v) for v in (50.0, 70.0)]
     structure = ControllerStructure(plants[0].sensors, (0.05, 0.05))
     # the gust term weighted so that it matters beside the H2 term (about 50 here), at a
     # strong intensity; no RBM target and a loose twist limit, then the aileron's RMS at the
@@ -91,7 +79,7 @@ def test_gust_band_is_the_speeds_below_the_ratio_and_an_empty_band_is_refused(to
     from aeroservo.errors import CaseError
     from aeroservo.workflows.stages import _gust_band
 
-    plants = [_plant(toy, v) for v in (50.0, 70.0, 110.0)]
+    plants = [gust_plant(toy, v) for v in (50.0, 70.0, 110.0)]
     reductions = types.SimpleNamespace(reductions=[types.SimpleNamespace(plant=p) for p in plants])
     open_loop = types.SimpleNamespace(speed_m_s=90.0)
     spec = types.SimpleNamespace(gust_loads=GustLoadSpec(up_to_flutter_ratio=1.0))
