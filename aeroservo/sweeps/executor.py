@@ -19,6 +19,17 @@ Thread pinning: every local worker process gets ``NUMBA_NUM_THREADS``,
 ``max(1, cores // workers)`` before it imports anything, so workers x threads <= cores (two
 workers with two numba threads each on two cores would oversubscribe). Workers of an external
 cluster are started by the user: set the same variables there (docs/sweeps.md).
+
+Quiet workers: a local cluster starts with :data:`QUIET_WORKER_CONFIG` (dask's statistical
+profiler off, the system and memory monitors polled every second instead of every 0.5 s and
+0.1 s, the event loop's blocked-loop check every 0.2 s instead of 0.02 s). Each of those runs
+on a worker's event-loop thread or a thread beside it while the task computes; with one task
+thread per core their polling is CPU taken from the tasks (measured on an idle worker: 3.9 %
+of a core per worker with dask's defaults; docs/verification.md, "Where a dask worker's CPU
+goes"). Memory protection is unchanged (the nanny still restarts a worker past
+``distributed.worker.memory.terminate``, within a second). The config is set around the
+cluster's start, so a caller's own ``dask.config.set`` of the same keys (outside) is
+overridden only for these keys.
 """
 
 from __future__ import annotations
@@ -34,6 +45,7 @@ from typing import Any
 from aeroservo.errors import CaseError
 
 __all__ = [
+    "QUIET_WORKER_CONFIG",
     "ExecutorInfo",
     "ExecutorOptions",
     "TaskSession",
@@ -49,6 +61,20 @@ THREAD_VARIABLES = (
     "OMP_NUM_THREADS",
     "MKL_NUM_THREADS",
 )
+
+
+#: dask settings of a local cluster's workers (module notes: what each costs a task).
+QUIET_WORKER_CONFIG = {
+    # the statistical profiler: a thread walking every thread's stack every 10 ms
+    "distributed.worker.profile.enabled": False,
+    # psutil polls (CPU, memory, network, disk) feeding the dashboard's plots
+    "distributed.admin.system-monitor.interval": "1s",
+    "distributed.admin.system-monitor.disk": False,
+    # the nanny's and the worker's memory checks (spill, pause, terminate)
+    "distributed.worker.memory.monitor-interval": "1s",
+    # the event loop's self-check for blocking (warnings only)
+    "distributed.admin.tick.interval": "200ms",
+}
 
 
 def available_cores() -> int:
@@ -164,7 +190,7 @@ def _client(options: ExecutorOptions) -> Iterator[tuple[Any, ExecutorInfo]]:
     # set in the nanny before it spawns each worker, so numba and BLAS read them at import
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **worker_env(n)}
     with (
-        dask.config.set({"distributed.nanny.pre-spawn-environ": environ}),
+        dask.config.set({**QUIET_WORKER_CONFIG, "distributed.nanny.pre-spawn-environ": environ}),
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
