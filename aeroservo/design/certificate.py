@@ -121,6 +121,7 @@ __all__ = [
     "EXTREMUM_XTOL",
     "MAX_PHASE_STEP_RAD",
     "MAX_REFINEMENTS",
+    "TANGENCY_BAND",
     "Certificate",
     "LoopAnalysis",
     "analyse_loop",
@@ -393,7 +394,10 @@ def loop_crossings(L_jw, omega, evaluate=None, *, negative_axis_only: bool = Fal
     ``negative_axis_only`` a sign change of ``Im L`` between two points of the right
     half-plane whose ``arg L`` differs by at most :data:`MAX_PHASE_STEP_RAD` is not refined:
     ``L`` crosses the positive real axis there (the negative one is more than pi/4 of phase
-    away from both ends), which no margin reads.
+    away from both ends), which no margin reads. A pair of unit-circle crossings between two
+    grid points (``|L|`` just touching 1 at a resonance, no sign change on the grid) is
+    looked for at every local extremum of ``|L|`` within :data:`TANGENCY_BAND` of 1
+    (:func:`_tangent_pairs`).
 
     Parameters
     ----------
@@ -438,11 +442,51 @@ def loop_crossings(L_jw, omega, evaluate=None, *, negative_axis_only: bool = Fal
                 hit = _root(key, single, float(om[i]), float(om[i + 1]))
                 if hit is not None:
                     found.append(hit)
+        if key is _unit and single is not None:
+            found += _tangent_pairs(L, om, single)
         out.append(found)
     for end in (0, -1):  # omega -> 0 and Nyquist: L is real there
         if abs(L[end].imag) <= 1e-6 * abs(L[end]):
             out[0].append((float(om[end]), complex(L[end])))
     return out[0], out[1]
+
+
+#: A grid point whose ``|L|`` is a local maximum below 1 but within this factor of it (or a
+#: local minimum above 1 within it) is refined to the extremum between its neighbours: a
+#: resonance sampled at most :data:`MAX_PHASE_STEP_RAD` of its pole's phase apart (the
+#: certificate's refined grid) has a grid point within pi/8 of its peak, where ``|L|`` is at
+#: least cos(pi/8) = 0.924 of the peak, so a peak above 1 shows on the grid above
+#: 1/1.082 (argued for an isolated resonance, the rest of ``L`` slowly varying; not proven).
+TANGENCY_BAND = 1.1
+
+
+def _tangent_pairs(L, om, single) -> list:
+    """The unit-circle crossings of ``L`` between grid points without a sign change of
+    ``|L| - 1`` on the grid: at each interior local maximum of ``|L|`` in ``[1/band, 1)``
+    (minimum in ``(1, band]``) the extremum between the neighbours is found (Brent,
+    :func:`_argmin`); where it lies on the other side of 1, the two crossings on either side
+    of it are root-found (:func:`_root`)."""
+    m = np.abs(np.asarray(L))
+    if m.size < 3:
+        return []
+    c, left, right = m[1:-1], m[:-2], m[2:]
+    peak = (c >= left) & (c >= right) & (c < 1.0) & (c * TANGENCY_BAND >= 1.0)
+    dip = (c <= left) & (c <= right) & (c > 1.0) & (c <= TANGENCY_BAND)
+    found = []
+    for i in np.flatnonzero(peak | dip) + 1:
+        sign = -1.0 if m[i] < 1.0 else 1.0  # minimise -|L| at a peak, |L| at a dip
+
+        def f(w, sign=sign):
+            return sign * (abs(single(w)) - 1.0)
+
+        lo, mid, hi = (float(om[k]) for k in (i - 1, i, i + 1))
+        x, fx = _argmin(f, lo, mid, hi, *(sign * (m[k] - 1.0) for k in (i - 1, i, i + 1)))
+        if fx < 0.0:  # the extremum is across 1: a crossing on each side of it
+            for a, b in ((lo, x), (x, hi)):
+                hit = _root(_unit, single, a, b)
+                if hit is not None:
+                    found.append(hit)
+    return found
 
 
 def _positive_crossing(a: complex, b: complex) -> bool:
@@ -725,11 +769,16 @@ def _parabolic_step(x, w, v, fx, fw, fv):
 
 
 def _minimum(f, a: float, x: float, b: float, fa: float, fx: float, fb: float) -> float:
-    """The minimum of ``f`` in the bracket ``a < x < b`` (``f(x) <= f(a), f(b)``, values
-    given): Brent's method (parabolic steps through the best three points, golden-section
-    steps when a parabola is not trusted) to :data:`EXTREMUM_XTOL` in omega. The
-    three known points seed the first parabola, so no evaluation is spent re-finding what
-    the grid already gave."""
+    """The minimum of ``f`` in the bracket ``a < x < b`` (:func:`_argmin`'s value)."""
+    return _argmin(f, a, x, b, fa, fx, fb)[1]
+
+
+def _argmin(f, a: float, x: float, b: float, fa: float, fx: float, fb: float):
+    """``(x, f(x))`` at the minimum of ``f`` in the bracket ``a < x < b`` (``f(x) <= f(a),
+    f(b)``, values given): Brent's method (parabolic steps through the best three points,
+    golden-section steps when a parabola is not trusted) to :data:`EXTREMUM_XTOL` in omega.
+    The three known points seed the first parabola, so no evaluation is spent re-finding
+    what the grid already gave."""
     w, fw, v, fv = (a, fa, b, fb) if fa <= fb else (b, fb, a, fa)
     d = e = b - a  # the last two steps: a first parabolic step is trusted
     for _ in range(200):
@@ -755,7 +804,7 @@ def _minimum(f, a: float, x: float, b: float, fa: float, fx: float, fb: float) -
                 v, fv, w, fw = w, fw, u, fu
             elif fu <= fv or v in (x, w):
                 v, fv = u, fu
-    return fx
+    return x, fx
 
 
 def _refine_extremum(f, om, values, *, n_best: int = 3):
