@@ -20,6 +20,17 @@ Thread pinning: every local worker process gets ``NUMBA_NUM_THREADS``,
 workers with two numba threads each on two cores would oversubscribe). Workers of an external
 cluster are started by the user: set the same variables there (docs/sweeps.md).
 
+Memory: dask's nanny sets ``MALLOC_TRIM_THRESHOLD_=65536`` in every worker (its
+``distributed.nanny.pre-spawn-environ``) so that freed memory goes back to the system; glibc
+then trims its heap after each free of a large block and, setting the threshold by hand,
+stops adapting its mmap threshold, so every large temporary array is mapped and zero-filled
+anew. A Monte Carlo sample's task thread took 2.7 million page faults and a third of its CPU
+in the kernel that way, and a sample cost about twice its CPU in a plain process
+(docs/verification.md, "Where a dask worker's CPU goes"). Local workers start without it
+(:data:`UNSET_WORKER_VARIABLES`), with glibc's default, adaptive thresholds, as a plain
+process has; a worker's resident memory then stays near its peak between tasks, which
+these tasks (tens of MB) can afford.
+
 Quiet workers: a local cluster starts with :data:`QUIET_WORKER_CONFIG` (dask's statistical
 profiler off, the system and memory monitors polled every second instead of every 0.5 s and
 0.1 s, the event loop's blocked-loop check every 0.2 s instead of 0.02 s). Each of those runs
@@ -46,6 +57,7 @@ from aeroservo.errors import CaseError
 
 __all__ = [
     "QUIET_WORKER_CONFIG",
+    "UNSET_WORKER_VARIABLES",
     "ExecutorInfo",
     "ExecutorOptions",
     "TaskSession",
@@ -75,6 +87,14 @@ QUIET_WORKER_CONFIG = {
     # the event loop's self-check for blocking (warnings only)
     "distributed.admin.tick.interval": "200ms",
 }
+
+
+#: Variables of dask's ``distributed.nanny.pre-spawn-environ`` a local worker starts without:
+#: ``MALLOC_TRIM_THRESHOLD_=65536`` makes glibc hand memory back to the system at every free
+#: above 64 kB, so each large temporary array of a task (the certificate's stacked
+#: characteristic matrices, 3-7 MB) is mapped and zero-filled again: 2.7 million page faults
+#: in one Monte Carlo sample's task thread (module notes).
+UNSET_WORKER_VARIABLES = ("MALLOC_TRIM_THRESHOLD_",)
 
 
 def available_cores() -> int:
@@ -167,6 +187,19 @@ def _dashboard_link(client) -> str | None:
 
 
 @contextlib.contextmanager
+def _without_variables(names) -> Iterator[None]:
+    """This process's environment without ``names`` while the cluster runs (its nanny spawns
+    and restarts the workers from it, and keeps what an earlier cluster's nanny set there:
+    dask's nanny writes its pre-spawn variables into ``os.environ`` and reads them back
+    before its config); restored after."""
+    saved = {name: os.environ.pop(name) for name in names if name in os.environ}
+    try:
+        yield
+    finally:
+        os.environ.update(saved)
+
+
+@contextlib.contextmanager
 def _client(options: ExecutorOptions) -> Iterator[tuple[Any, ExecutorInfo]]:
     # dask is imported only by the executors that use it: serial runs never pay for it
     from distributed import Client, LocalCluster
@@ -187,9 +220,13 @@ def _client(options: ExecutorOptions) -> Iterator[tuple[Any, ExecutorInfo]]:
 
     n = options.workers or available_cores()
     with_dashboard = options.dashboard and importlib.util.find_spec("bokeh") is not None
-    # set in the nanny before it spawns each worker, so numba and BLAS read them at import
+    # set in the nanny before it spawns each worker, so numba and BLAS read them at import;
+    # without dask's MALLOC_TRIM_THRESHOLD_ (module notes)
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **worker_env(n)}
+    for name in UNSET_WORKER_VARIABLES:
+        environ.pop(name, None)
     with (
+        _without_variables(UNSET_WORKER_VARIABLES),
         dask.config.set({**QUIET_WORKER_CONFIG, "distributed.nanny.pre-spawn-environ": environ}),
         LocalCluster(
             n_workers=n,
