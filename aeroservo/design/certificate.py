@@ -1322,6 +1322,16 @@ ARNOLDI_MIN_STATES = 300
 #: Eigenvalues asked of Arnoldi (the largest in modulus); the circle that separates them
 #: is placed in the widest relative gap of their moduli past the first half.
 ARNOLDI_EIGENVALUES = 40
+#: Arnoldi basis sizes over the eigenvalues asked, tried in turn. The wake's own
+#: eigenvalues crowd a ring just inside the structural modes (Goland at 268.9 m/s, 0.67 ms:
+#: 145 of 2737 outside |z| = 0.9, consecutive moduli 1e-4 apart), so a basis of 3 k stalls
+#: there (no convergence in 50 restarts; ARPACK's default of 10 n restarts ran for more
+#: than 16 min on the 5718-state loop); 6 k converged in 5 s. 3 k first: where it
+#: converges (luton1991's loops) the pairs are those of before.
+ARNOLDI_BASIS_FACTORS = (3, 6)
+#: Implicit restarts at most per basis size: a loop that converges with neither takes the
+#: dense path.
+ARNOLDI_MAX_RESTARTS = 100
 #: Points of the uniform grid (0 to Nyquist) on which the count starts; each interval is
 #: then halved while the phase moves more than :data:`MAX_PHASE_STEP_RAD` across it.
 COUNT_GRID_POINTS = 65
@@ -1377,17 +1387,21 @@ def _arnoldi(A, k: int):
     """The ``k`` eigenpairs of largest modulus by ARPACK (a fixed start vector: the same answer
     every run); None when ARPACK fails."""
     n = A.shape[0]
-    try:
-        return scipy.sparse.linalg.eigs(
-            scipy.sparse.csr_matrix(A),
-            k=k,
-            ncv=min(3 * k, n - 1),
-            which="LM",
-            tol=0.0,
-            v0=np.random.default_rng(0).standard_normal(n),
-        )
-    except scipy.sparse.linalg.ArpackError:
-        return None
+    As = scipy.sparse.csr_matrix(A)
+    for factor in ARNOLDI_BASIS_FACTORS:
+        try:
+            return scipy.sparse.linalg.eigs(
+                As,
+                k=k,
+                ncv=min(factor * k, n - 1),
+                which="LM",
+                tol=0.0,
+                maxiter=ARNOLDI_MAX_RESTARTS,
+                v0=np.random.default_rng(0).standard_normal(n),
+            )
+        except scipy.sparse.linalg.ArpackError:
+            continue
+    return None
 
 
 #: Two tracked eigenvalues closer than this (relative) are one found twice.
