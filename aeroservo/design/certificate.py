@@ -180,6 +180,16 @@ class Certificate:
         ``"dense"`` (every eigenvalue); see the module notes.
     eigenvalue_circle_radius : float
         Every closed-loop eigenvalue of larger modulus is in ``eigenvalues_z`` (0: all are).
+    min_damping_exact : bool
+        False when ``min_damping_ratio`` is a certified lower bound, not an eigenvalue's
+        damping: a loop too large for a dense solve (at least :data:`DENSE_MAX_STATES`
+        states), whose modes are chosen among the eigenvalues outside the circle only (a
+        rank-based selector may then choose more than it would among all) and whose
+        eigenvalues inside have at least :func:`inner_damping_bound` of its radius: the
+        smaller of the two. ``least_found_damping_ratio`` is the least damped mode chosen.
+    least_found_damping_ratio : float
+        The least damping ratio among the chosen modes found (equal to
+        ``min_damping_ratio`` when ``min_damping_exact``).
     multiloop_disk_margin, multiloop_disk_gain_margin_db, multiloop_disk_phase_margin_deg : float
         The balanced disk margin with the loop broken at every sensor at once, independent
         complex perturbations per channel (:func:`aeroservo.lti.multiloop.multiloop_disk_margin`:
@@ -228,6 +238,8 @@ class Certificate:
     sensor_margins: tuple = ()
     eigenvalue_method: str = "dense"
     eigenvalue_circle_radius: float = 0.0
+    min_damping_exact: bool = True
+    least_found_damping_ratio: float = math.nan
     multiloop_disk_margin: float = math.nan
     multiloop_disk_gain_margin_db: float = math.nan
     multiloop_disk_phase_margin_deg: float = math.nan
@@ -271,6 +283,8 @@ class Certificate:
             "stable": self.stable,
             "spectral_radius": self.spectral_radius,
             "min_damping_ratio": num(self.min_damping_ratio),
+            "min_damping_exact": bool(self.min_damping_exact),
+            "least_found_damping_ratio": num(self.least_found_damping_ratio),
             "flutter_branch_damping_ratio": num(self.flutter_branch_damping_ratio),
             "flutter_branch_frequency_rad_s": num(self.flutter_branch_frequency_rad_s),
             "gain_margin_db": num(self.gain_margin_db),
@@ -1329,6 +1343,21 @@ ARNOLDI_EIGENVALUES = 40
 #: than 16 min on the 5718-state loop); 6 k converged in 5 s. 3 k first: where it
 #: converges (luton1991's loops) the pairs are those of before.
 ARNOLDI_BASIS_FACTORS = (3, 6)
+#: Loops of at least this many states never take the dense path when the circle is found
+#: (a dense eigen-decomposition of Goland's 5718-state loop: 296 s for the eigenvalues
+#: alone at load 6); their least damping may then be a certified lower bound
+#: (:attr:`Certificate.min_damping_exact`).
+DENSE_MAX_STATES = 2500
+#: Their Arnoldi: the leading pairs converged within this many restarts, to this relative
+#: residual (then Newton polishes each to rounding). Goland at 124.2 m/s: 18 of 40 (every
+#: eigenvalue outside |z| = 0.98) in 9 s.
+LARGE_ARNOLDI_RESTARTS = 30
+LARGE_ARNOLDI_TOL = 1e-10
+#: The circle of a leading set lies this fraction inside its smallest modulus (and a gap
+#: between consecutive moduli must be at least this wide to hold a circle).
+LEADING_GAP = 1e-3
+#: Circles tried at most on a leading set (each one argument-principle count).
+LEADING_CANDIDATES = 3
 #: Implicit restarts at most per basis size: a loop that converges with neither takes the
 #: dense path.
 ARNOLDI_MAX_RESTARTS = 100
@@ -1404,6 +1433,43 @@ def _arnoldi(A, k: int):
     return None
 
 
+def _arnoldi_leading(A, dt, k: int):
+    """``(z, V, partial)``: the eigenpairs of largest modulus that ARPACK converges within
+    :data:`LARGE_ARNOLDI_RESTARTS` restarts of ``k`` asked (a leading set: ARPACK converges
+    the outermost first), each polished by Newton on the copies-eliminated ``S(z)``
+    (:meth:`ChainResponse.eigenpair`), ``partial`` when fewer than ``k`` converged; None
+    when fewer than two did. For loops too
+    large for a dense solve, where the wake's ring of eigenvalues just inside the structural
+    modes stalls a full convergence of ``k``."""
+    n = A.shape[0]
+    try:
+        z, V = scipy.sparse.linalg.eigs(
+            scipy.sparse.csr_matrix(A),
+            k=k,
+            ncv=min(3 * k, n - 1),
+            which="LM",
+            tol=LARGE_ARNOLDI_TOL,
+            maxiter=LARGE_ARNOLDI_RESTARTS,
+            v0=np.random.default_rng(0).standard_normal(n),
+        )
+    except scipy.sparse.linalg.ArpackNoConvergence as stalled:
+        z, V = stalled.eigenvalues, stalled.eigenvectors
+    except scipy.sparse.linalg.ArpackError:
+        return None
+    if z.size < 2:
+        return None
+    partial = z.size < k
+    response = ChainResponse(A, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)), dt)
+    zs, vs = [], []
+    for z0, v0 in zip(z, V.T, strict=True):
+        pair = response.eigenpair(z0, v0)
+        if pair is None or abs(pair[0] - z0) > 1e-6 * abs(z0):
+            return None  # Newton left the Ritz value: not a converged pair
+        zs.append(pair[0])
+        vs.append(pair[1])
+    return np.array(zs), np.array(vs).T, partial
+
+
 #: Two tracked eigenvalues closer than this (relative) are one found twice.
 TRACK_DISTINCT_RTOL = 1e-8
 
@@ -1462,6 +1528,12 @@ def _outer_spectrum(A, dt, max_radius: float, start=None):
             verified = _verified(A, dt, max_radius, *found, max_points=MAX_TRACKED_COUNT_POINTS)
             if verified is not None:
                 return (*verified, "tracked", *found)
+    if n >= DENSE_MAX_STATES:
+        found = _arnoldi_leading(A, dt, k)
+        if found is None:
+            return None
+        verified = _verified_leading(A, dt, max_radius, *found)
+        return None if verified is None else (*verified, "arnoldi", *found[:2])
     found = _arnoldi(A, k)
     if found is None:
         return None
@@ -1489,6 +1561,32 @@ def _verified(A, dt, max_radius, z, V, max_points=None):
     if _outside_count(A, dt, radius, z, max_points) != j + 1:
         return None
     return z[: j + 1], V[:, : j + 1], radius
+
+
+def _verified_leading(A, dt, max_radius, z, V, partial: bool):
+    """``(z_out, V_out, r)`` from the leading pairs of a large loop (:func:`_arnoldi_leading`),
+    or None. The circle is the smallest that the pairs can prove: :data:`LEADING_GAP` inside
+    the smallest modulus when ARPACK stopped short of ``k`` (the pairs are the outermost,
+    the next eigenvalue unknown), then each gap of at least that size between consecutive
+    moduli, smallest radius first; the first whose argument-principle count equals the pairs
+    outside it is taken (at most :data:`LEADING_CANDIDATES` counts)."""
+    order = np.argsort(-np.abs(z), kind="stable")
+    z, V = z[order], V[:, order]
+    m = np.abs(z)
+    gaps = (m[:-1] - m[1:]) / np.maximum(m[:-1], 1e-300)
+    candidates = [(j, math.sqrt(m[j] * m[j + 1])) for j in np.flatnonzero(gaps >= LEADING_GAP)]
+    candidates = candidates[::-1]
+    if partial:
+        candidates.insert(0, (m.size - 1, float(m[-1] * (1.0 - LEADING_GAP))))
+    candidates = [(j, r) for j, r in candidates if r <= max_radius][:LEADING_CANDIDATES]
+    scale = np.linalg.norm(A, 1)
+    for j, radius in candidates:
+        residual = np.linalg.norm(A @ V[:, : j + 1] - V[:, : j + 1] * z[: j + 1], axis=0)
+        if np.any(residual > 1e-8 * scale * np.linalg.norm(V[:, : j + 1], axis=0)):
+            continue
+        if _outside_count(A, dt, radius, z) == j + 1:
+            return z[: j + 1], V[:, : j + 1], radius
+    return None
 
 
 def inner_damping_bound(radius: float) -> float:
@@ -1572,9 +1670,17 @@ def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference, start=
         if outer is not None:
             z, V, radius, method, z_all, V_all = outer
             modes = _modes(z, V, dt, n_wing, select_modes, flutter_reference)
-            if select_modes is None or modes["min_damping_ratio"] <= inner_damping_bound(radius):
+            least, bound = modes["min_damping_ratio"], inner_damping_bound(radius)
+            large = n >= DENSE_MAX_STATES and select_modes is not None
+            # a large loop's selector sees only the outer pairs, so it may choose more than
+            # among all (a rank-based choice: "the n largest shares"): a lower bound then
+            exact = select_modes is None or (least <= bound and not large)
+            if exact or large:
                 return dict(
                     modes,
+                    min_damping_ratio=least if exact else float(np.nanmin([least, bound])),
+                    min_damping_exact=exact,
+                    least_found_damping_ratio=least,
                     eigenvalue_method=method,
                     eigenvalue_circle_radius=radius,
                     outer_pairs=(z_all, V_all) if track else None,
@@ -1588,4 +1694,11 @@ def _closed_loop_modes(A_cl, dt, n_wing, select_modes, flutter_reference, start=
     if track:
         top = np.argsort(-np.abs(z), kind="stable")[: min(ARNOLDI_EIGENVALUES, z.size)]
         pairs = (z[top], V[:, top])
-    return dict(modes, eigenvalue_method="dense", eigenvalue_circle_radius=0.0, outer_pairs=pairs)
+    return dict(
+        modes,
+        min_damping_exact=True,
+        least_found_damping_ratio=modes["min_damping_ratio"],
+        eigenvalue_method="dense",
+        eigenvalue_circle_radius=0.0,
+        outer_pairs=pairs,
+    )
