@@ -9,7 +9,9 @@ structural share, :func:`aeroservo.aeroelastic.velocity_locus.structural_mode_ma
 taken from a dense eigen-decomposition at the first scale (``k = 0``: the open loop with
 the actuator in it, the open-loop poles); ``k = 1`` is the design. At each further scale the
 branches are continued by their mode shapes (the assignment that maximises the modal
-assurance criterion with the previous scale's eigenvectors), so each column of
+assurance criterion with the previous scale's eigenvectors; on loops of at least
+:data:`CONTINUE_MIN_STATES` states each branch is first followed by Newton on the
+copies-eliminated characteristic matrix, kept when its mode shape holds), so each column of
 :attr:`aeroservo.report.RootLocusData.eigenvalues` is one branch even where a branch's
 structural share changes.
 """
@@ -111,6 +113,41 @@ def _continue(prev_s, prev_shapes, s_candidates, shapes) -> np.ndarray:
     return cols
 
 
+#: Loops of at least this many states continue their branches from one scale to the next by
+#: Newton on the copies-eliminated characteristic matrix instead of a dense eigen-
+#: decomposition per scale (Goland's loops at 0.67 ms: 2400-5700 states, one dense
+#: decomposition with vectors a minute or more); the first scale is dense either way.
+CONTINUE_MIN_STATES = 2500
+#: A continued branch keeps its mode: the MAC of its structural shape with the previous
+#: scale's at least this, else the scale is decomposed densely.
+CONTINUE_MIN_MAC = 0.9
+
+
+def _newton_branches(A, dt, z_prev, V_prev, prev_shapes, structural):
+    """``(s, shapes, (z, V))`` of the branches continued from ``(z_prev, V_prev)`` (the
+    previous scale's eigenpairs, full vectors) by Newton on ``S(z)``
+    (:meth:`aeroservo.lti.frequency.ChainResponse.eigenpair`), or None when one does not
+    converge, lands on another branch's eigenvalue or changes mode shape (MAC below
+    :data:`CONTINUE_MIN_MAC`)."""
+    from aeroservo.lti.frequency import ChainResponse
+
+    n = A.shape[0]
+    response = ChainResponse(A, np.zeros((n, 1)), np.zeros((1, n)), np.zeros((1, 1)), dt)
+    zs, vs = [], []
+    for z0, v0 in zip(z_prev, V_prev.T, strict=True):
+        pair = response.eigenpair(z0, v0)
+        if pair is None or any(abs(pair[0] - w) <= 1e-8 * abs(w) for w in zs):
+            return None
+        zs.append(pair[0])
+        vs.append(pair[1])
+    z, V = np.array(zs), np.array(vs).T
+    shapes = _shapes(V, structural)
+    mac = np.abs(np.sum(prev_shapes.conj() * shapes, axis=0))
+    if np.any(mac < CONTINUE_MIN_MAC):
+        return None
+    return np.log(z.astype(complex)) / dt, shapes, (z, V)
+
+
 def designed_loop_locus(
     model,
     controller,
@@ -165,12 +202,20 @@ def designed_loop_locus(
     dt = float(plant.dt)
     share_scale = circulation_scale or math.pi * speed_m_s
     rows: list[np.ndarray] = []
-    prev_shapes = None
+    prev_shapes = prev = None
     for scale in k:
         law = scaled_controller(controller, float(scale), speed_m_s=speed_m_s, dt_s=dt)
         loop = close_loop(plant, law, speed_m_s=speed_m_s, actuator=actuator)
-        values, vectors = np.linalg.eig(np.asarray(loop.A))
         structural = _structural_rows(loop.state_labels)
+        A = np.asarray(loop.A)
+        if prev is not None and A.shape[0] >= CONTINUE_MIN_STATES:
+            continued = _newton_branches(A, dt, *prev, prev_shapes, structural)
+            if continued is not None:
+                s, shapes, prev = continued
+                rows.append(s)
+                prev_shapes = shapes
+                continue
+        values, vectors = np.linalg.eig(A)
         # candidates: the modes of largest structural share (the open loop's n_q of them
         # are the aeroelastic modes; three times as many leave room for them to move)
         n_pick = model.n_q if not rows else 3 * model.n_q
@@ -180,12 +225,12 @@ def designed_loop_locus(
         shapes = _shapes(vectors[:, idx], structural)
         if prev_shapes is not None:  # continue the branches by mode shape and proximity
             cols = _continue(rows[-1], prev_shapes, s, shapes)
-            s, shapes = s[cols], shapes[:, cols]
         else:
-            order = np.argsort(np.abs(s), kind="stable")
-            s, shapes = s[order], shapes[:, order]
+            cols = np.argsort(np.abs(s), kind="stable")
+        s, shapes, idx = s[cols], shapes[:, cols], idx[cols]
         rows.append(s)
         prev_shapes = shapes
+        prev = (values[idx], vectors[:, idx])
     eig = np.vstack(rows)
     return RootLocusData(k, eig, dt_s=0.0, speed_m_s=float(speed_m_s))
 

@@ -71,3 +71,28 @@ def test_the_branches_are_continuous_in_the_scale(locus):
     assert np.all(step < 0.2 * np.abs(s[0, oscillatory])), step.max(axis=0)
     # the thesis law stabilises the torsion branch at 100 m/s (open-loop flutter ~92 m/s)
     assert np.max(s[0].real) > 0 and np.max(s[SCALES == 1.0].real) < 0
+
+
+def test_newton_continued_branches_equal_the_dense_ones(locus, monkeypatch):
+    """The large-loop path (each branch followed by Newton on S(z) from the previous scale)
+    forced on the coarse loop gives the dense locus, branch for branch: both are eigenvalues
+    of the same matrices (1e-8 in z: round-off of two solvers, |z| <= 1), and Newton must
+    follow the same mode the dense assignment picked."""
+    from aeroservo.verify import locus as locus_module
+
+    case, model, law, dense = locus
+    monkeypatch.setattr(locus_module, "CONTINUE_MIN_STATES", 0)
+    calls = []
+    eig = np.linalg.eig
+    monkeypatch.setattr(np.linalg, "eig", lambda a: calls.append(1) or eig(a))
+    newton = designed_loop_locus(
+        model,
+        law,
+        speed_m_s=100.0,
+        scales=SCALES,
+        circulation_scale=math.pi * 100.0 * case.geometry.root_chord_m,
+    )
+    dt = float(model.system.dt)
+    gap = np.abs(np.exp(newton.eigenvalues * dt) - np.exp(dense.eigenvalues * dt))
+    assert np.max(gap) < 1e-8, gap.max(axis=0)
+    assert len(calls) < SCALES.size // 2  # Newton carried most scales (dense: every one)
