@@ -126,6 +126,14 @@ MarchSchedulerOpt = opt.scheduler_option("the marches")
 NoScreenshotOpt = opt.option(bool, "--no-screenshot", "Do not run Chromium for the screenshot.")
 
 
+VerifyDurationOpt = opt.option(
+    float | None,
+    "--duration-s",
+    "Simulated time of each march [s]. Default: 4.5 periods of the wing's p-k flutter mode "
+    "(1.46 s on luton1991, 0.41 s on goland), 1.5 s when it finds no flutter.",
+)
+
+
 @opt.case_command
 def verify(
     case: opt.CaseRef,
@@ -134,7 +142,7 @@ def verify(
     speeds: VerifySpeedsOpt = None,
     alpha_deg: opt.FixedAlphaDegOpt = None,
     trim_lift_N: opt.TrimLiftPerSpeedOpt = None,
-    duration_s: opt.MarchDurationOpt = 1.5,
+    duration_s: VerifyDurationOpt = None,
     kick_deg: KickOpt = 0.2,
     gust_speed: GustSpeedOpt = None,
     gust_sigma: GustSigmaOpt = 1.0,
@@ -217,6 +225,8 @@ def verify(
             return
     if speeds is None:
         speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s") or _wing_speeds(wing))
+    if duration_s is None:
+        duration_s = _wing_duration_s(wing)
     if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
         raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
     values = _speeds(speeds, parse_speeds)
@@ -666,6 +676,25 @@ def _numbers(text: str, option: str) -> list[float]:
     if not values or not all(math.isfinite(v) for v in values):
         raise CaseError(f"{option} = {text!r}: give a comma list of numbers (e.g. 9,31,107)")
     return values
+
+
+#: The default march: this many periods of the wing's p-k flutter mode (1.46 s on
+#: luton1991, 19.3 rad/s; 0.41 s on Goland, 69.7 rad/s, whose 0.67 ms step makes each
+#: second of march 1480 steps), the damping fit's record on the mode the law acts on.
+DEFAULT_MARCH_FLUTTER_PERIODS = 4.5
+#: ... and this when the p-k estimate finds no flutter below divergence [s].
+FALLBACK_MARCH_DURATION_S = 1.5
+
+
+def _wing_duration_s(wing) -> float:
+    """``--duration-s`` when not given: :data:`DEFAULT_MARCH_FLUTTER_PERIODS` periods of the
+    wing's p-k flutter mode, else :data:`FALLBACK_MARCH_DURATION_S`."""
+    from aeroservo.workflows.envelope import wing_estimate
+
+    omega = wing_estimate(wing).pk_flutter_frequency_rad_s
+    if omega is None or not omega > 0:
+        return FALLBACK_MARCH_DURATION_S
+    return round(DEFAULT_MARCH_FLUTTER_PERIODS * 2.0 * math.pi / omega, 3)
 
 
 def _wing_speeds(wing) -> list[float]:
