@@ -221,6 +221,13 @@ def design_summary(result, profile, wall_s: float) -> dict:
         # what stands in the way: each IPOPT start's wall time [s], the models' orders
         "ipopt_start_s": [round(float(r.get("seconds", math.nan)), 2) for r in starts],
         "ipopt_iterations": [r.get("ipopt_iterations") for r in starts],
+        "ipopt_converged": [r.get("converged") for r in starts],
+        # the start returned and why (the synthesis's own account)
+        "synthesis_solver": {
+            k: v
+            for k, v in (getattr(result.synthesis, "solver", None) or {}).items()
+            if k != "stabilisation"
+        },
         "full_orders": [int(r.full_order) for r in result.reductions],
         "reduced_orders": [int(r.order) for r in result.reductions],
         "stages": profile.to_json(),

@@ -13,25 +13,35 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
 
 .. math::
 
-    \min_{\theta, L_i} \; \frac{1}{M} \sum_i \operatorname{tr}(C_{cl,i} P_i C_{cl,i}^T)
+    \min_{\theta} \; \frac{1}{M} \sum_i \operatorname{tr}(C_{cl,i} P_i C_{cl,i}^T)
         + \lVert D_{cl,i} \rVert_F^2
     \quad\text{s.t.}\quad
-    \bar A_i P_i \bar A_i^T - P_i + B_{cl,i} B_{cl,i}^T + \varepsilon I = 0,\;
-    P_i = L_i L_i^T,\; \bar A_i = A_{cl,i}(\theta) / \rho_i,\; |\theta| \le 1.
+    \bar A_i P_i \bar A_i^T - P_i + B_{cl,i} B_{cl,i}^T = 0,\;
+    \rho(\bar A_i) < 1,\; \bar A_i = A_{cl,i}(\theta) / \rho_i,\; |\theta| \le 1.
 
-- **Stability with margin.** If ``P = L L^T`` solves the equality with a positive definite
-  right-hand side, ``P`` is positive definite and ``bar A`` is Schur stable (Lyapunov's
-  theorem), i.e. every closed-loop eigenvalue has ``|z| < rho_i = exp(-sigma dt_i)``: a
-  decay rate of at least ``sigma`` [1/s] at every model. No eigenvalue of a nonsymmetric
-  matrix is needed (CasADi has none).
+- **Stability with margin.** ``bar A_i`` Schur stable is every closed-loop eigenvalue with
+  ``|z| < rho_i = exp(-sigma dt_i)``: a decay rate of at least ``sigma`` [1/s] at every
+  model. CasADi has no eigenvalues of nonsymmetric matrices, so the NLP is posed in the
+  parameters alone (issue 24): each model's Gramian ``P_i(theta)`` is *solved* inside the
+  CasADi graph (the Lyapunov operator's LU, exact first and second derivatives), so the
+  Lyapunov equality holds exactly at every iterate, and a guard (:class:`_DecayGuard`:
+  exact eigenvalues, ``inf`` outside the decay circle) makes IPOPT's line search cut back
+  any trial step that leaves the feasible set. The set of feasible ``theta`` and the
+  objective on it are those of the earlier form over ``(theta, L_i)`` with ``P_i = L_i
+  L_i^T`` (whose Gramian is unique for a stable loop), so its KKT points are the same
+  ``theta``; that form stopped at IPOPT's iteration limit on half the full preset's starts
+  (restoration phases: the Lyapunov rows' scales differ by 1e5 between models and a Newton
+  step in ``L`` near the decay circle leaves it), and its slack ``eps I`` biased the
+  objective (1.5-7 x at the wing's 90-130 m/s models). At the end point the decay rate is
+  also proved the Lyapunov way: ``P_i`` of the slackened equation (``+ eps I``) positive
+  definite, its residual recorded (``constraint_violation``, below 1).
 - **Objective.** ``P_i`` is the controllability Gramian of the loop with ``A_cl /
-  rho_i`` (plus ``epsilon I``), so the objective is the *shifted* H2 norm squared of the
+  rho_i``, so the objective is the *shifted* H2 norm squared of the
   gust (unit intensity) to the Bryson-scaled performance (tip twist, aileron deflection,
-  aileron rate): an upper bound of the ordinary H2 norm, equal to it as ``sigma -> 0``,
-  ``epsilon -> 0``. Control effort is part of it through the scaled aileron channels.
+  aileron rate): an upper bound of the ordinary H2 norm, equal to it as ``sigma -> 0``.
+  Control effort is part of it through the scaled aileron channels.
 - **Multi-start**: seeded uniform samples of the box, kept when every model's loop meets
-  the decay rate (exact eigenvalues of the reduced loops); each start initialises
-  ``L_i = chol(P_i)`` from SciPy's Lyapunov solution. IPOPT (MUMPS) with box bounds.
+  the decay rate (exact eigenvalues of the reduced loops). IPOPT (MUMPS) with box bounds.
 - **From any start** (issue 22 item 2): when the samples give fewer than ``n_starts``, the
   stabilisation phase (:func:`aeroservo.design.stabilise.stabilise`: the worst decay
   shortfall over the models minimised through a Kreisselmeier-Steinhauser surrogate with
@@ -44,10 +54,11 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
   (:func:`_damping_stage`; why not a Lyapunov form: there); unreachable, the decay-rate
   optimum is returned with ``damping_met = False``.
 - Every start's result is re-evaluated with NumPy/SciPy (exact eigenvalues, Lyapunov
-  solve); the best feasible one is returned.
+  solve); the best feasible one is returned, a start whose IPOPT solve converged before
+  one that did not (``solver["chosen"]`` says why).
 - **IPOPT's account** (issue 20 item 5): each start records its return status, iteration
-  count and constraint violation (the Lyapunov residual against the slack ``eps``: below 1
-  the solve's own Gramian proves the decay rate); ``SynthesisResult.converged``,
+  count and constraint violation (the end point's Lyapunov certificate against its slack
+  ``eps``: below 1 its Gramian proves the decay rate); ``SynthesisResult.converged``,
   ``.failure`` and ``.requirement_row()`` say whether the returned parameters come from a
   converged solve. A failed solve is reported, never a stop: an end point that misses the
   decay rate gives way to its (feasible) start, and when neither the samples nor the
@@ -103,9 +114,10 @@ __all__ = [
 ]
 
 SCHEDULES = {"none": 1, "linear": 2, "quadratic": 3}
-#: Positive-definite slack of the Lyapunov equality, relative to the largest entry of
-#: B B^T at the initial point: large enough to make the right-hand side definite, small
-#: enough (1e-6) not to move the objective beyond IPOPT's tolerance.
+#: Positive-definite slack of the Lyapunov certificate at a start's end point
+#: (:meth:`_Problem.constraint_violation`), relative to the largest entry of the model's
+#: B_w B_w^T: it makes the right-hand side definite. Not in the objective (relative to a
+#: state's own share it reached 1e5 on the wing's reduced models and quintupled it).
 _EPS_REL = 1e-6
 
 
@@ -331,9 +343,10 @@ class SynthesisResult:
         Of each reduced loop.
     starts : list of dict
         Per start: ``objective`` (None if infeasible), IPOPT's ``ipopt_status``,
-        ``ipopt_iterations`` and ``constraint_violation`` (the Lyapunov residual against its
-        slack: below 1 the solve's Gramian proves the decay rate), ``converged`` (a
-        converged status and a violation below 1), ``from_start`` (IPOPT's end point missed
+        ``ipopt_iterations`` and ``constraint_violation`` (the Lyapunov certificate's
+        residual against its slack at the end point, inf where its Gramian is not positive
+        definite: below 1 it proves the decay rate), ``converged`` (a converged status, a
+        violation below 1 and the end point kept), ``from_start`` (IPOPT's end point missed
         the decay rate: the start itself was kept), ``damping_stage_evaluations``,
         ``seconds``.
     seconds : float
@@ -345,8 +358,8 @@ class SynthesisResult:
         no start did, the best objective is returned); None without.
     solver : dict
         IPOPT's account of ``theta``: ``start`` (its index in ``starts``), ``status``,
-        ``iterations``, ``constraint_violation``, ``converged``, ``from_start``, and
-        ``converged_starts`` of ``starts``.
+        ``iterations``, ``constraint_violation``, ``converged``, ``from_start``,
+        ``converged_starts`` of ``starts``, and ``chosen`` (why that start: one line).
     """
 
     structure: ControllerStructure
@@ -541,18 +554,19 @@ def _select_with_margins(plants, structure, records, margins, sigma, zeta):
     reduced-loop margins recorded); when none does, the margin stage from the best start;
     ``(None, inf, False)`` when that misses them too."""
     responses = [sensor_response(p) for p in plants]
-    best, best_f, first, first_f = None, math.inf, None, math.inf
+    best, best_f, best_rank, first, first_rank = None, math.inf, None, None, None
     for rec in records:
-        if rec["objective"] is None:
+        rank = _rank(rec, rec["objective"])
+        if rank is None:
             continue
         theta = np.asarray(rec["theta"], dtype=float)
         gm, pm = _worst_margins(plants, structure, theta, responses)
         rec["gain_margin_db"], rec["phase_margin_deg"] = gm, pm
-        if rec["objective"] < first_f:
-            first, first_f = theta, rec["objective"]
-        gust_met = rec.get("gust_constraints_met", True)
-        if gm >= margins[0] and pm >= margins[1] and gust_met and rec["objective"] < best_f:
-            best, best_f = theta, rec["objective"]
+        if first_rank is None or rank[1:] < first_rank:  # the margin stage's start
+            first, first_rank = theta, rank[1:]
+        met = gm >= margins[0] and pm >= margins[1] and not rank[0]
+        if met and (best_rank is None or rank < best_rank):
+            best, best_f, best_rank = theta, rec["objective"], rank
     if best is None and first is not None:
         best, best_f, evaluations = _margin_stage(
             plants, structure, first, sigma, zeta, margins, responses
@@ -682,23 +696,24 @@ def _damping_stage(plants, structure, candidates, sigma, zeta):
     return th, value, int(res.nfev)
 
 
-def _lower(n):
-    """Row and column indices of the lower triangle in CasADi's (column-major) order."""
-    rows, cols = ca.Sparsity.lower(n).get_triplet()
-    return np.asarray(rows), np.asarray(cols)
-
-
 def _model_function(structure, n, n_w, n_z):
-    """One CasADi (SX) function for every model of order ``n``: the Lyapunov residual
-    (lower triangle) and the objective term from ``theta``, ``l`` and the model's data.
+    """One CasADi (MX) function for every model of order ``n``: the objective term
+    ``tr(C P C^T) + ||D||_F^2`` from ``theta`` and the model's data, the Gramian ``P`` of
+    ``A_cl / rho`` solved inside the graph (:func:`aeroservo.design.gla.
+    discrete_lyapunov_symbolic`: one LU of the Lyapunov operator, whose derivatives CasADi
+    knows, so IPOPT gets the exact gradient and Hessian).
 
     The models enter as *parameters*, so CasADi differentiates this graph once and reuses
     the derivatives for every model (building the derivatives of eight separate graphs took
-    3-6 minutes on the loaded machine)."""
+    3-6 minutes on the loaded machine); :data:`_MODEL_FUNCTIONS` keeps it for every later
+    synthesis of the same structure and sizes."""
+    key = (structure, n, n_w, n_z)
+    if key in _MODEL_FUNCTIONS:
+        return _MODEL_FUNCTIONS[key]
+    from aeroservo.design.gla import discrete_lyapunov_symbolic
+
     ny, nu = structure.n_y, structure.n_inputs
-    theta = ca.SX.sym("theta", structure.n_params)
-    sp = ca.Sparsity.lower(n)
-    l = ca.SX.sym("l", sp.nnz())
+    theta = ca.MX.sym("theta", structure.n_params)
     shapes = [
         (n, n),
         (n, nu),
@@ -710,28 +725,27 @@ def _model_function(structure, n, n_w, n_z):
         (n_z, nu),
         (n_z, n_w),
     ]
-    mats = [ca.SX.sym(f"m{i}", *shape) for i, shape in enumerate(shapes)]
-    rho, dt, e = ca.SX.sym("rho"), ca.SX.sym("dt"), ca.SX.sym("eps")
+    mats = [ca.MX.sym(f"m{i}", *shape) for i, shape in enumerate(shapes)]
+    rho, dt = ca.MX.sym("rho"), ca.MX.sym("dt")
     nb = SCHEDULES[structure.schedule] if structure.n_states == 0 else 1
-    phi = ca.SX.sym("phi", nb)
+    phi = ca.MX.sym("phi", nb)
     ctrl = structure.discrete(theta, 0.0, dt, phi=phi)
     A, B, C, D = closed_loop_matrices(mats, *ctrl)
-    m = A.shape[0]
-    if m != n:  # a dynamic compensator adds states: the Gramian is (n + N) square
-        sp = ca.Sparsity.lower(m)
-        l = ca.SX.sym("l", sp.nnz())
-    L = ca.SX(sp, l)
-    P = L @ L.T
-    Abar = A / rho
-    R = Abar @ P @ Abar.T - P + B @ B.T + e * ca.SX.eye(m)
-    g = R[sp.find()]
+    P = discrete_lyapunov_symbolic(A / rho, B @ B.T)
     f = ca.trace(C @ P @ C.T) + ca.sumsqr(D)
-    return ca.Function("model", [theta, l, *mats, rho, dt, e, phi], [g, f]), sp.nnz(), m
+    fn = ca.Function("model", [theta, *mats, rho, dt, phi], [f])
+    _MODEL_FUNCTIONS.clear()  # one structure at a time: a design keeps re-using it
+    _MODEL_FUNCTIONS[key] = fn
+    return fn
+
+
+#: The model function of the last structure and sizes (:func:`_model_function`).
+_MODEL_FUNCTIONS: dict = {}
 
 
 def _pad(plant, n):
     """The plant's matrices with ``n - order`` decoupled states (A = 0, B = 0, C = 0): the
-    transfer matrices are unchanged, the padded Gramian block is the slack ``eps I``."""
+    transfer matrices are unchanged, the padded Gramian block is zero."""
     mats = list(plant.matrices())
     k = mats[0].shape[0]
     if k == n:
@@ -753,53 +767,77 @@ def _pad(plant, n):
     return [A2, rows(Bu), rows(Bw), cols(Cy), Dyu, Dyw, cols(Cz), Dzu, Dzw]
 
 
+class _DecayGuard(ca.Callback):
+    """``0`` where every model's loop meets the decay rate on exact eigenvalues, ``inf``
+    elsewhere (zero derivatives): added to the objective, it makes IPOPT's line search cut
+    back any trial step that leaves the feasible set (an evaluation error), so every
+    iterate IPOPT accepts is a stable loop and its Gramian the objective's."""
+
+    def __init__(self, plants, structure, sigma):
+        ca.Callback.__init__(self)
+        self.plants, self.structure, self.sigma = list(plants), structure, sigma
+        self.construct("decay_guard", {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.structure.n_params, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(1, 1)
+
+    def eval(self, arg):
+        theta = np.asarray(arg[0], dtype=float).ravel()
+        met = _feasible(self.plants, self.structure, theta, self.sigma)
+        return [0.0 if met else math.inf]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        x, out = ca.MX.sym("x", self.structure.n_params), ca.MX.sym("out", 1)
+        return ca.Function(
+            name, [x, out], [ca.MX.zeros(1, self.structure.n_params)], inames, onames, opts
+        )
+
+
 def _build_nlp(plants, structure, sigma, gust=None):
-    """The NLP: one shared model function called per model (see :func:`_model_function`);
-    with ``gust = (GustLoadSpec, gust-band plants)`` the gust-load objective added and its
-    constraints appended after the Lyapunov rows (:func:`aeroservo.design.gla.gust_load_terms`).
-    Returns ``(nlp, sizes, eps, n_pad, lbg, ubg)``."""
+    """The NLP in the parameters alone: the mean of one shared model function per model
+    (see :func:`_model_function`; each model's Gramian solved inside it, so the Lyapunov
+    equality holds exactly at every iterate) plus the decay-rate guard
+    (:class:`_DecayGuard`); with ``gust = (GustLoadSpec, gust-band plants)`` the gust-load
+    objective added and its constraints as the NLP's ``g``
+    (:func:`aeroservo.design.gla.gust_load_terms`). Returns ``(nlp, sizes, eps, n_pad,
+    lbg, ubg, guard)``: ``sizes`` the loops' orders, ``eps`` the slack of the Lyapunov
+    certificate of each model (:meth:`_Problem.constraint_violation`)."""
     n = max(p.system.nstates for p in plants)
     n_w = plants[0].matrices()[2].shape[1]
     n_z = plants[0].n_z
-    fn, n_l, m = _model_function(structure, n, n_w, n_z)
+    fn = _model_function(structure, n, n_w, n_z)
     theta = ca.MX.sym("theta", structure.n_params)
-    variables, constraints, objective, sizes, eps = [theta], [], 0, [], []
-    for i, plant in enumerate(plants):
+    objective, sizes, eps = 0, [], []
+    for plant in plants:
         mats = _pad(plant, n)
-        l = ca.MX.sym(f"l{i}", n_l)
         rho = math.exp(-sigma * plant.dt_s)
         Bw = mats[2]
-        e = _EPS_REL * max(float(np.max(np.abs(Bw @ Bw.T))), 1e-12)
+        eps.append(_EPS_REL * max(float(np.max(np.abs(Bw @ Bw.T))), 1e-12))
         phi = structure.basis(plant.speed_m_s) if structure.n_states == 0 else np.ones(1)
-        g, f = fn(theta, l, *[ca.DM(M) for M in mats], rho, plant.dt_s, e, ca.DM(phi))
-        constraints.append(g)
-        objective = objective + f
-        variables.append(l)
-        sizes.append(m)
-        eps.append(e)
-    nlp = {"x": ca.vertcat(*variables), "f": objective / len(plants), "g": ca.vertcat(*constraints)}
-    lbg = ubg = np.zeros(nlp["g"].shape[0])
+        objective = objective + fn(theta, *[ca.DM(M) for M in mats], rho, plant.dt_s, phi)
+        sizes.append(plant.system.nstates + structure.n_states)
+    guard = _DecayGuard(plants, structure, sigma)
+    nlp = {"x": theta, "f": objective / len(plants) + guard(theta)}
+    lbg = ubg = np.zeros(0)
     if gust is not None:
         from aeroservo.design.gla import gust_load_terms
 
         terms = gust_load_terms(gust[1], structure, theta, gust[0])
-        nlp = {"x": nlp["x"], "f": nlp["f"] + terms.objective, "g": ca.vertcat(nlp["g"], terms.g)}
-        lbg = np.concatenate([lbg, terms.lower])
-        ubg = np.concatenate([ubg, terms.upper])
-    return nlp, sizes, eps, n, lbg, ubg
-
-
-def _initial_l(plants, structure, theta, sigma, eps, n):
-    out = []
-    for plant, e in zip(plants, eps, strict=True):
-        ctrl = structure.discrete(theta, plant.speed_m_s, plant.dt_s)
-        A, B, _, _ = closed_loop_matrices(_pad(plant, n), *ctrl)
-        rho = math.exp(-sigma * plant.dt_s)
-        P = scipy.linalg.solve_discrete_lyapunov(A / rho, B @ B.T + e * np.eye(A.shape[0]))
-        P = 0.5 * (P + P.T)
-        L = np.linalg.cholesky(P + 1e-14 * np.max(np.abs(P)) * np.eye(P.shape[0]))
-        out.append(L[_lower(L.shape[0])])
-    return np.concatenate(out)
+        nlp = {"x": theta, "f": nlp["f"] + terms.objective, "g": terms.g}
+        lbg, ubg = np.asarray(terms.lower), np.asarray(terms.upper)
+    return nlp, sizes, eps, n, lbg, ubg, guard
 
 
 #: IPOPT's return statuses of a converged solve (``Solved_To_Acceptable_Level``: within
@@ -816,6 +854,9 @@ def _ipopt(nlp, max_iter):
             "ipopt.print_level": 0,
             "ipopt.sb": "yes",
             "print_time": False,
+            # a trial step out of the feasible set is an evaluation error IPOPT cuts back
+            # (the guard's inf), not a warning worth printing
+            "show_eval_warnings": False,
             "ipopt.max_iter": int(max_iter),
             "ipopt.tol": 1e-8,
         },
@@ -837,23 +878,33 @@ class _Problem:
     ubg: np.ndarray | float = 0.0
     #: ``(GustLoadSpec, gust-band plants)`` or None (see :func:`_build_nlp`)
     gust: tuple | None = None
+    #: the NLP's decay-rate guard (a CasADi callback: kept alive with the solver)
+    guard: object = None
 
     def bounds(self):
         n_th = self.structure.n_params
-        n_l = sum(k * (k + 1) // 2 for k in self.sizes)
-        lbx = np.concatenate([-np.ones(n_th), -np.inf * np.ones(n_l)])
-        return lbx, np.concatenate([np.ones(n_th), np.inf * np.ones(n_l)])
+        return -np.ones(n_th), np.ones(n_th)
 
-    def constraint_violation(self, g) -> float:
-        """The Lyapunov residual ``R`` of the solve against its slack, ``max_i n_i
-        max|R_i| / eps_i`` (below 1: ``B B^T + eps I + R`` stays positive definite, since
-        ``||R||_2 <= n max|R_ij|``, so the solve's Gramian still proves the decay rate)."""
-        g = np.abs(np.asarray(g, dtype=float).ravel())
-        worst, i = 0.0, 0
-        for m, e in zip(self.sizes, self.eps, strict=True):
-            k = m * (m + 1) // 2
-            worst = max(worst, m * float(np.max(g[i : i + k], initial=0.0)) / e)
-            i += k
+    def constraint_violation(self, theta) -> float:
+        """The Lyapunov certificate of the decay rate at ``theta``: ``P_i`` solved with the
+        slack, ``bar A_i P_i bar A_i^T - P_i + B_i B_i^T + eps_i I = 0`` (SciPy), and its
+        residual ``R_i`` against the slack, ``max_i n_i max|R_i| / eps_i``; ``inf`` where a
+        ``P_i`` is not positive definite. Below 1, ``B B^T + eps I + R`` is positive
+        definite (``||R||_2 <= n max|R_ij|``), so ``P_i > 0`` proves the decay rate by
+        Lyapunov's theorem, independently of the eigenvalues the guard reads."""
+        worst = 0.0
+        for plant, e in zip(self.plants, self.eps, strict=True):
+            A, B, _, _ = _loop(plant, self.structure, theta)
+            Abar = A / math.exp(-self.sigma * plant.dt_s)
+            Q = B @ B.T + e * np.eye(A.shape[0])
+            P = scipy.linalg.solve_discrete_lyapunov(Abar, Q)
+            P = 0.5 * (P + P.T)
+            try:
+                np.linalg.cholesky(P)
+            except np.linalg.LinAlgError:
+                return math.inf
+            R = Abar @ P @ Abar.T - P + Q
+            worst = max(worst, A.shape[0] * float(np.max(np.abs(R))) / e)
         return worst
 
 
@@ -864,18 +915,20 @@ def _run_start(solver, problem: _Problem, th0):
     reported, never the reason a design stops."""
     plants, structure, sigma, zeta = problem.plants, problem.structure, problem.sigma, problem.zeta
     ts = time.perf_counter()
-    eps, n_pad = problem.eps, problem.n_pad
-    x0 = np.concatenate([th0, _initial_l(plants, structure, th0, sigma, eps, n_pad)])
     lbx, ubx = problem.bounds()
-    sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
+    x0 = np.clip(np.asarray(th0, dtype=float), lbx, ubx)
+    if problem.gust is None:
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx)
+    else:
+        sol = solver(x0=x0, lbx=lbx, ubx=ubx, lbg=problem.lbg, ubg=problem.ubg)
     stats = solver.stats()
     status = str(stats.get("return_status", ""))
-    violation = problem.constraint_violation(sol["g"])
     th = np.clip(np.asarray(sol["x"]).ravel()[: structure.n_params], -1, 1)
     f = evaluate_objective(plants, structure, th, sigma)
     from_start = not math.isfinite(f)
     if from_start:
         th, f = np.asarray(th0, dtype=float), evaluate_objective(plants, structure, th0, sigma)
+    violation = problem.constraint_violation(th)
     decay_th, decay_f = th, f
     polished = None
     if zeta > 0:
@@ -889,7 +942,7 @@ def _run_start(solver, problem: _Problem, th0):
         "ipopt_status": status,
         "ipopt_iterations": int(stats.get("iter_count", -1)),
         "constraint_violation": violation,
-        "converged": status in _CONVERGED and violation < 1.0,
+        "converged": status in _CONVERGED and violation < 1.0 and not from_start,
         "from_start": from_start,
         "decay_theta": decay_th.tolist(),
         "damping_stage_evaluations": polished,
@@ -899,9 +952,16 @@ def _run_start(solver, problem: _Problem, th0):
     return record, th, f, decay_th, decay_f
 
 
-#: Added to a start's objective when it ranks (never reported) if it misses the gust-load
-#: constraints: far above any objective of a start that meets them.
-_GUST_INFEASIBLE_RANK = 1e12
+def _rank(record, objective):
+    """A start's place in the choice (lower first; None: infeasible, never chosen): a start
+    meeting the gust-load constraints before one missing them, then a start whose IPOPT
+    solve converged (a certified KKT point of the decay-rate problem) before one that did
+    not, then the objective."""
+    if objective is None or not math.isfinite(objective):
+        return None
+    return (not record.get("gust_constraints_met", True), not record["converged"], objective)
+
+
 #: Slack of the gust-load constraints when a start's end point is judged (relative to each
 #: limit, and absolute for zero limits): IPOPT's own constraint tolerance is 1e-8.
 _GUST_SLACK = 1e-6
@@ -944,7 +1004,7 @@ _WORKER_SOLVER: dict = {}
 def _start_on_worker(task: _StartTask):
     """:func:`_run_start` of one start in a worker process (its NLP built there, once)."""
     if task.key not in _WORKER_SOLVER:
-        nlp, sizes, eps, n_pad, lbg, ubg = _build_nlp(
+        nlp, sizes, eps, n_pad, lbg, ubg, guard = _build_nlp(
             task.plants, task.structure, task.sigma, task.gust
         )
         problem = _Problem(
@@ -958,6 +1018,7 @@ def _start_on_worker(task: _StartTask):
             lbg,
             ubg,
             task.gust,
+            guard,
         )
         _WORKER_SOLVER.clear()
         _WORKER_SOLVER[task.key] = (_ipopt(nlp, task.max_iter), problem)
@@ -991,9 +1052,9 @@ def _run_starts(
             kept[i] = result
 
     if executor is None or getattr(executor, "serial", False):
-        nlp, sizes, eps, n_pad, lbg, ubg = _build_nlp(plants, structure, sigma, gust)
+        nlp, sizes, eps, n_pad, lbg, ubg, guard = _build_nlp(plants, structure, sigma, gust)
         solver = _ipopt(nlp, max_iter)
-        problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad, lbg, ubg, gust)
+        problem = _Problem(plants, structure, sigma, zeta, sizes, eps, n_pad, lbg, ubg, gust, guard)
         for i in todo:
             take(i, _run_start(solver, problem, starts_theta[i]))
         return results
@@ -1008,19 +1069,22 @@ def _run_starts(
     return results
 
 
-def _solver_summary(records, theta, stabilisations=()) -> dict:
+def _solver_summary(records, theta, stabilisations=(), margins_met=None, damping_met=True):
     """IPOPT's account of the returned parameters: the start they came from (its status,
-    iterations, constraint violation) and how many starts converged."""
+    iterations, constraint violation), how many starts converged, and why that start was
+    chosen (``chosen``)."""
     ipopt = [r for r in records if "ipopt_status" in r]
     source = None
     for k, rec in enumerate(ipopt):
         kept = (rec["theta"], rec["decay_theta"])
         if theta is not None and any(np.array_equal(np.asarray(t), theta) for t in kept):
             source = k
-    if source is None and theta is not None:
-        # a margin stage moved the best start: it began from the best objective's start
-        finite = [(r["objective"], k) for k, r in enumerate(ipopt) if r["objective"] is not None]
-        source = min(finite)[1] if finite else None
+    moved = source is None and theta is not None
+    if moved:
+        # a margin stage moved the best start: it began from the best-ranked start
+        ranked = [(_rank(r, r["objective"]), k) for k, r in enumerate(ipopt)]
+        ranked = [(rank[1:], k) for rank, k in ranked if rank is not None]
+        source = min(ranked)[1] if ranked else None
     rec = ipopt[source] if source is not None else {}
     return {
         "start": source,
@@ -1031,8 +1095,31 @@ def _solver_summary(records, theta, stabilisations=()) -> dict:
         "from_start": bool(rec.get("from_start", False)),
         "converged_starts": sum(bool(r["converged"]) for r in ipopt),
         "starts": len(ipopt),
+        "chosen": _why_chosen(ipopt, rec, moved, margins_met, damping_met),
         **({"stabilisation": [r.to_json() for r in stabilisations]} if stabilisations else {}),
     }
+
+
+def _why_chosen(ipopt, rec, moved, margins_met, damping_met) -> str:
+    """One line: why the returned start was chosen among ``ipopt`` (the starts' records)."""
+    if not rec:
+        return "no start"
+    feasible = [r for r in ipopt if r["objective"] is not None]
+    converged = [r for r in feasible if r["converged"]]
+    pool = (
+        f"the {len(converged)} converged of {len(feasible)} feasible starts"
+        if rec["converged"]
+        else f"the {len(feasible)} feasible starts (none converged)"
+    )
+    if not damping_met:
+        return "no start reaches the damping ratio: the lowest decay-rate-only objective"
+    if moved:
+        return f"the margin stage from the best of {pool} (no start met the margins)"
+    if margins_met:
+        return f"the lowest objective among {pool} meeting the margins"
+    if margins_met is False:
+        return f"no start meets the margins: the lowest objective among {pool}"
+    return f"the lowest objective among {pool}"
 
 
 def _draw_starts(plants, structure, sigma, zeta, n_starts, seed, initial_theta, max_samples):
@@ -1314,16 +1401,15 @@ def synthesize(
         plants, structure, sigma, zeta, max_iter, starts_theta, executor, kept_starts, gust_loads
     )
     records, best, best_f, fallback, fallback_f = [], None, math.inf, None, math.inf
-    best_rank = math.inf
+    best_rank = None
     for th0, (record, th, f, decay_th, decay_f) in zip(starts_theta, runs, strict=True):
         if stabilisations:
             record["stabilised"] = any(th0 is t for t in stabilised)
         records.append(record)
         if decay_f < fallback_f:  # the decay-rate optimum, if no start reaches the damping
             fallback, fallback_f = decay_th, decay_f
-        # a start missing the gust-load constraints ranks after every start meeting them
-        rank = f if record.get("gust_constraints_met", True) else f + _GUST_INFEASIBLE_RANK
-        if rank < best_rank:
+        rank = _rank(record, f)
+        if rank is not None and (best_rank is None or rank < best_rank):
             best, best_f, best_rank = th, f, rank
     damping_met = True
     if best is None and zeta > 0 and fallback is not None:
@@ -1353,5 +1439,5 @@ def synthesize(
         seconds=time.perf_counter() - t0,
         damping_met=damping_met,
         margins_met=margins_met,
-        solver=_solver_summary(records, best, stabilisations),
+        solver=_solver_summary(records, best, stabilisations, margins_met, damping_met),
     )
