@@ -931,7 +931,10 @@ def _run_start(solver, problem: _Problem, th0):
     violation = problem.constraint_violation(th)
     decay_th, decay_f = th, f
     polished = None
-    if zeta > 0:
+    converged = status in _CONVERGED and violation < 1.0 and not from_start
+    if zeta > 0 and not (converged and _feasible(plants, structure, th, sigma, zeta)):
+        # (a converged KKT point already inside the damping region is a local optimum of
+        # the damping-constrained problem too: the region's constraint is not active)
         th, f, polished = _damping_stage(plants, structure, (th, th0), sigma, zeta)
     gust = _gust_record(problem.gust, structure, th) if math.isfinite(f) else {}
     f = f + gust.get("gust_objective", 0.0)
@@ -942,7 +945,7 @@ def _run_start(solver, problem: _Problem, th0):
         "ipopt_status": status,
         "ipopt_iterations": int(stats.get("iter_count", -1)),
         "constraint_violation": violation,
-        "converged": status in _CONVERGED and violation < 1.0 and not from_start,
+        "converged": converged,
         "from_start": from_start,
         "decay_theta": decay_th.tolist(),
         "damping_stage_evaluations": polished,
