@@ -89,7 +89,7 @@ def test_each_inputs_gain_margin_is_where_the_marchs_loop_goes_unstable(design):
         for row, m in enumerate(cert.input_margins):
             for side, sign in (("gain_margin_low_db", -1.0), ("gain_margin_high_db", 1.0)):
                 db = m[side]
-                if not math.isfinite(db) or abs(db) > 40.0:  # none, or beyond any use
+                if not math.isfinite(db) or abs(db) > 60.0:  # none, or past 1000 x the gain
                     continue
                 k = 10.0 ** (db / 20.0)
                 inside = _radius(model, _scaled(design.law, row, k * (1 - sign * GAIN_STEP)), speed)
@@ -98,7 +98,9 @@ def test_each_inputs_gain_margin_is_where_the_marchs_loop_goes_unstable(design):
                 )
                 assert inside < 1.0 < outside, (speed, m["surface"], side, inside, outside)
                 checked += 1
-    assert checked >= 1  # above flutter the flap's lower margin at least
+    # the converged law (issue 24) keeps each loop stable with either surface alone (no
+    # lower margin) and has upper margins of 40-48 dB: every one of those is checked
+    assert checked >= 1
 
 
 def test_one_kick_above_flutter_decays_with_both_surfaces_inside_their_limits(
