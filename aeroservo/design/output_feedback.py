@@ -26,13 +26,14 @@ Problem, for models ``i = 1..M`` (design plants, reduced), parameters ``theta`` 
   CasADi graph (the Lyapunov operator's LU, exact first and second derivatives), so the
   Lyapunov equality holds exactly at every iterate, and a guard (:class:`_DecayGuard`:
   exact eigenvalues, ``inf`` outside the decay circle) makes IPOPT's line search cut back
-  any trial step that leaves the feasible set. The set of feasible ``theta`` and the
-  objective on it are those of the earlier form over ``(theta, L_i)`` with ``P_i = L_i
-  L_i^T`` (whose Gramian is unique for a stable loop), so its KKT points are the same
-  ``theta``; that form stopped at IPOPT's iteration limit on half the full preset's starts
-  (restoration phases: the Lyapunov rows' scales differ by 1e5 between models and a Newton
-  step in ``L`` near the decay circle leaves it), and its slack ``eps I`` biased the
-  objective (1.5-7 x at the wing's 90-130 m/s models). At the end point the decay rate is
+  any trial step that leaves the feasible set. The feasible ``theta`` are those of the
+  earlier form over ``(theta, L_i)`` with ``P_i = L_i L_i^T`` (a stable loop's Gramian is
+  unique), and the objective is the one it meant without its slack ``eps I``, so the KKT
+  points in ``theta`` are the same as that form's would be with ``eps -> 0``; that form
+  stopped at IPOPT's iteration limit on half the full preset's starts (restoration phases:
+  the Lyapunov rows' scales differ by 1e5 between models and a Newton step in ``L`` near
+  the decay circle leaves it), and its slack biased the objective (1.5-7 x at the wing's
+  90-130 m/s models). At the end point the decay rate is
   also proved the Lyapunov way: ``P_i`` of the slackened equation (``+ eps I``) positive
   definite, its residual recorded (``constraint_violation``, below 1).
 - **Objective.** ``P_i`` is the controllability Gramian of the loop with ``A_cl /
@@ -116,8 +117,8 @@ __all__ = [
 SCHEDULES = {"none": 1, "linear": 2, "quadratic": 3}
 #: Positive-definite slack of the Lyapunov certificate at a start's end point
 #: (:meth:`_Problem.constraint_violation`), relative to the largest entry of the model's
-#: B_w B_w^T: it makes the right-hand side definite. Not in the objective (relative to a
-#: state's own share it reached 1e5 on the wing's reduced models and quintupled it).
+#: B_w B_w^T: it makes the right-hand side definite. Not in the objective (on the wing's
+#: reduced models it multiplied the 90-130 m/s terms by 1.5-7).
 _EPS_REL = 1e-6
 
 
