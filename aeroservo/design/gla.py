@@ -421,6 +421,11 @@ class GustLoadPrediction:
         spec's targets and limits (:class:`aeroservo.design.spec.GustLoadSpec`).
     spec : dict
         The :class:`~aeroservo.design.spec.GustLoadSpec` the checks used.
+    saturation : dict
+        Per surface ``deflection_demand_ratio`` and ``rate_demand_ratio``: the largest demand
+        at the full design intensity (turbulence at ``U_sigma``, 1-cos at ``U_ds``) over the
+        limit; above 1 the surface saturates there (reported, not a check unless
+        ``surface_gust_fraction`` is 1).
     """
 
     speed_m_s: float
@@ -430,6 +435,7 @@ class GustLoadPrediction:
     worst_gradient_m: float
     checks: tuple
     spec: dict
+    saturation: dict = dataclasses.field(default_factory=dict)
 
     @property
     def failures(self) -> list[str]:
@@ -464,6 +470,7 @@ class GustLoadPrediction:
             "turbulence": dict(self.turbulence),
             "checks": [dict(c) for c in self.checks],
             "spec": dict(self.spec),
+            "saturation": {k: dict(v) for k, v in self.saturation.items()},
         }
 
 
@@ -552,35 +559,50 @@ def _checks(rows, turb, worst, spec, limits) -> list:
             "<=",
         ),
     ]
-    frac = spec.surface_limit_fraction
+    frac, g = spec.surface_limit_fraction, spec.surface_gust_fraction
+    at = "" if g == 1.0 else f"{g:g} "
     for name, lim in limits.items():
         d, r = frac * lim["max_deflection_deg"], frac * lim["max_rate_deg_s"]
         out += [
             _check(
-                f"{name} deflection at U_sigma, turbulence [deg]",
-                turb["design_deflection_deg"][name],
+                f"{name} deflection at {at}U_sigma, turbulence [deg]",
+                g * turb["design_deflection_deg"][name],
                 d,
                 "<=",
             ),
             _check(
-                f"{name} rate at U_sigma, turbulence [deg/s]",
-                turb["design_rate_deg_s"][name],
+                f"{name} rate at {at}U_sigma, turbulence [deg/s]",
+                g * turb["design_rate_deg_s"][name],
                 r,
                 "<=",
             ),
             _check(
-                f"{name} deflection, 1-cos gusts [deg]",
-                max(x["max_deflection_deg"][name] for x in rows),
+                f"{name} deflection, 1-cos gusts at {at}U_ds [deg]",
+                g * max(x["max_deflection_deg"][name] for x in rows),
                 d,
                 "<=",
             ),
             _check(
-                f"{name} rate, 1-cos gusts [deg/s]",
-                max(x["max_rate_deg_s"][name] for x in rows),
+                f"{name} rate, 1-cos gusts at {at}U_ds [deg/s]",
+                g * max(x["max_rate_deg_s"][name] for x in rows),
                 r,
                 "<=",
             ),
         ]
+    return out
+
+
+def _saturation(rows, turb, limits) -> dict:
+    """Per surface, the largest demand at the full design intensity over its limit
+    (deflection and rate; turbulence at U_sigma, 1-cos at U_ds): > 1 saturates there."""
+    out = {}
+    for name, lim in limits.items():
+        d = max(turb["design_deflection_deg"][name], *(x["max_deflection_deg"][name] for x in rows))
+        r = max(turb["design_rate_deg_s"][name], *(x["max_rate_deg_s"][name] for x in rows))
+        out[name] = {
+            "deflection_demand_ratio": d / lim["max_deflection_deg"],
+            "rate_demand_ratio": r / lim["max_rate_deg_s"],
+        }
     return out
 
 
@@ -658,6 +680,7 @@ def predict_gust_loads(
         worst_gradient_m=float(worst),
         checks=tuple(_checks(rows, turb, worst, spec, limits)),
         spec=spec.model_dump(),
+        saturation=_saturation(rows, turb, limits),
     )
 
 
@@ -915,8 +938,9 @@ def gust_load_constraints(loop, plant, spec=None) -> GustLoadConstraints:
 
     - ``(RMS_rbm,cl / RMS_rbm,ol)^2 <= (1 - rms_rbm_reduction)^2``;
     - ``(RMS_twist,cl / RMS_twist,ol)^2 <= (1 + tip_twist_rms_rise)^2``;
-    - per surface deflection and rate row, ``(U_sigma RMS / limit)^2 <=
-      surface_limit_fraction^2`` (``RMS`` per unit ``sigma``, the limit its Bryson scale).
+    - per surface deflection and rate row, ``(f U_sigma RMS / limit)^2 <=
+      surface_limit_fraction^2`` (``RMS`` per unit ``sigma``, the limit its Bryson scale,
+      ``f`` the spec's ``surface_gust_fraction``: the intensity the surface rows are judged at).
 
     The peak root bending moment in the 1-cos gusts is not among them (a peak over time is
     not smooth in the gains): :func:`predict_gust_loads` checks it on the result.
@@ -950,7 +974,7 @@ def gust_load_constraints(loop, plant, spec=None) -> GustLoadConstraints:
     rows = _performance_rows(plant)
     ref = _open_loop_variances(gust_load_matrices(plant, spec.turbulence_scale_m))
     var = _variances(*loop)
-    u2 = spec.turbulence_intensity_m_s**2
+    u2 = (spec.surface_gust_fraction * spec.turbulence_intensity_m_s) ** 2
     parts = [
         var[rows["rbm"]] / float(ref[rows["rbm"]]),
         var[rows["twist"]] / float(ref[rows["twist"]]),

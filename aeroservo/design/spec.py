@@ -528,9 +528,15 @@ class GustLoadSpec(_Strict):
     peak_rbm_reduction: float = Field(0.15, ge=0, lt=1)
     #: allowed rise of the RMS tip twist in turbulence, closed / open loop - 1
     tip_twist_rms_rise: float = Field(0.10, ge=0)
-    #: each surface's design deflection and rate (turbulence at U_sigma, 1-cos at U_ds) at
-    #: most this fraction of its limits
+    #: each surface's deflection and rate (turbulence at surface_gust_fraction x U_sigma,
+    #: 1-cos at surface_gust_fraction x U_ds) at most this fraction of its limits
     surface_limit_fraction: float = Field(1.0, gt=0, le=1)
+    #: the gust intensity the surface-limit checks and constraints are judged at, as a
+    #: fraction of the design intensities U_sigma and U_ds (1: the CS 25.341 limit-load
+    #: gusts themselves; a wing whose linear range ends below them states the fraction its
+    #: verification flies, docs/design.md "Which intensity the surface limits use"); the
+    #: saturation at the full design intensity is reported beside the rows
+    surface_gust_fraction: float = Field(1.0, gt=0, le=1)
     #: the gust band: design models at speeds up to this x the open-loop flutter speed
     up_to_flutter_ratio: float = Field(1.0, gt=0)
 
@@ -881,7 +887,7 @@ def list_spec_presets() -> list[str]:
     --------
     >>> from aeroservo.design.spec import list_spec_presets
     >>> list_spec_presets()
-    ['lqg-accelerometers', 'static-two-sensor', 'velocity-multipoint']
+    ['gla-two-surface', 'lqg-accelerometers', 'static-two-sensor', 'velocity-multipoint']
     """
     return sorted(p.stem for p in _PRESETS.glob("*.toml"))
 

@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from aeroservo import signals
 from aeroservo.verify.results import GUST_SIGNALS
 from aeroservo.verify.stats import rms
 
@@ -52,20 +53,32 @@ def _root_rows(roots, dt_s: float, **extra) -> list[dict]:
     return sorted(rows, key=lambda d: (d["frequency_rad_s"] is None, d["frequency_rad_s"] or 0))
 
 
-def _statespace_roots(A, B, C, D, dt_s: float, sensors) -> tuple[list, list]:
-    """Poles of ``A`` and, per sensor, the transmission zeros of its channel to the first
-    output (python-control's zeros of the channel's minimal realisation: a mode the channel
-    does not reach is no zero of it)."""
+def _statespace_roots(A, B, C, D, dt_s: float, sensors, outputs=()) -> tuple[list, list]:
+    """Poles of ``A`` and, per sensor, the transmission zeros of its channel to each output
+    (python-control's zeros of the channel's minimal realisation: a mode the channel does
+    not reach is no zero of it); with several outputs each row's ``sensor`` reads
+    ``"<sensor> -> <output>"``."""
     import control as ct
 
     n = A.shape[0]
     if n == 0:
         return [], []
     zeros = []
-    for j, sensor in enumerate(sensors):
-        channel = ct.ss(A, B[:, j : j + 1], C[:1], D[:1, j : j + 1], dt_s if dt_s > 0 else 0)
-        zeros += _root_rows(channel.minreal().zeros(), dt_s, sensor=sensor)
+    several = len(outputs) > 1
+    for i in range(C.shape[0] if several else 1):
+        for j, sensor in enumerate(sensors):
+            channel = ct.ss(
+                A, B[:, j : j + 1], C[i : i + 1], D[i : i + 1, j : j + 1], dt_s if dt_s > 0 else 0
+            )
+            label = f"{sensor} -> {outputs[i]}" if several else sensor
+            zeros += _root_rows(channel.minreal().zeros(), dt_s, sensor=label)
     return _root_rows(np.linalg.eigvals(A), dt_s), zeros
+
+
+def _output_units(outputs) -> dict:
+    """Units of commanded signals outside the vocabulary: a surface's command
+    (``<surface>_command_rad``) is in rad."""
+    return {o: "rad" for o in outputs if o.endswith("_command_rad") and o not in signals.UNITS}
 
 
 def controller_summary(controller, file_name: str = ""):
@@ -87,6 +100,8 @@ def controller_summary(controller, file_name: str = ""):
     d = controller.to_dict()
     kind = d["kind"]
     sensors = tuple(d["sensors"])
+    outputs = tuple(d.get("outputs") or (signals.AILERON_COMMAND,))
+    named = {"outputs": outputs, "units": _output_units(outputs)}
     if kind == "speed_bands":
         return ControllerSummary(
             kind,
@@ -100,12 +115,17 @@ def controller_summary(controller, file_name: str = ""):
         A, B, C, D = (np.atleast_2d(np.asarray(ss[k], dtype=float)) for k in "ABCD")
         dt = float(ss.get("dt_s", 0.0))
         n = A.shape[0] if A.size else 0
+        if n == 0 and dt == 0.0:  # a static gain matrix (a law on several surfaces)
+            return ControllerSummary(
+                "static", sensors, gains=D.reshape(len(outputs), -1), file_name=file_name, **named
+            )
         poles, zeros = _statespace_roots(
-            A.reshape(n, n), B.reshape(n, -1), C.reshape(-1, n), D, dt, sensors
+            A.reshape(n, n), B.reshape(n, -1), C.reshape(-1, n), D, dt, sensors, outputs
         )
         return ControllerSummary(
             kind,
             sensors,
+            **named,
             A=A,
             B=np.asarray(ss["B"], dtype=float),
             C=np.asarray(ss["C"], dtype=float),
@@ -432,27 +452,32 @@ def design_sections(design) -> dict:
         measured = r.get("measured")
         measured = measured if isinstance(measured, (int, float)) else math.nan
         sense = "<=" if ("spectral radius" in r["name"] or "peak" in r["name"]) else ">="
-        unit = (
-            "dB"
-            if "db" in r["name"].lower()
-            else "deg"
-            if "deg" in r["name"]
-            else "steps"
-            if "steps" in r["name"]
-            else "1"
-        )
+        where = f"design, worst over {speeds.size} design speeds (full-order models)"
+        if r["name"].startswith("gust loads at "):  # design.gla's prediction: its own sense
+            sense, where = r["sense"], "design, linear prediction on the full-order loop"
         rows.append(
             requirement(
                 r["name"],
                 achieved=measured,
                 required=float(r["required"]),
-                unit=unit,
+                unit=_row_unit(r["name"]),
                 sense=sense,
-                where=f"design, worst over {speeds.size} design speeds (full-order models)",
+                where=where,
             )
         )
     out["extra_requirements"] = tuple(rows)
     return out
+
+
+def _row_unit(name: str) -> str:
+    """The unit a design requirement's name implies (``[deg/s]``, ``[deg]``, dB, steps)."""
+    if name.endswith("[deg/s]"):
+        return "deg/s"
+    if "db" in name.lower():
+        return "dB"
+    if "deg" in name:
+        return "deg"
+    return "steps" if "steps" in name else "1"
 
 
 def synthesis_starts(synthesis) -> tuple:

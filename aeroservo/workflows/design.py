@@ -62,8 +62,10 @@ from aeroservo.workflows.stages import (
     closed_loop_flutter,
     design_plants,
     design_speeds,
+    gust_requirement_rows,
     open_executor,
     open_loop_flutter,
+    predict_design_gust_loads,
     reduce_design_plants,
     requirement_rows,
     synthesize_law,
@@ -135,7 +137,12 @@ class DesignResult:
         ``PASS``, or ``FAIL (names)`` and one line per failed requirement saying why, as far
         as the aileron's modal authority and phase tell
         (:func:`aeroservo.design.authority.design_verdict`); the synthesis's own row (IPOPT
-        converged) is among ``requirements`` for a fixed structure.
+        converged) is among ``requirements`` for a fixed structure, and with ``[gust_loads]``
+        every check of ``gust_loads`` (``gust loads at V m/s: ...``).
+    gust_loads : list of GustLoadPrediction
+        A spec with ``[gust_loads]``: the linear prediction of the CS 25.341 gust loads of
+        the law on the full-order model at each design speed of the gust band
+        (:func:`aeroservo.workflows.stages.predict_design_gust_loads`); JSON ``gust_loads``.
     """
 
     spec: DesignSpec
@@ -162,6 +169,7 @@ class DesignResult:
     verification_speeds_m_s: tuple = ()
     envelope_notes: tuple = ()
     verdict: str = ""
+    gust_loads: list = dataclasses.field(default_factory=list)
 
     def authority_at(self, speed_m_s: float, rtol: float = 0.02):
         """The :class:`~aeroservo.design.authority.QuasiStaticAuthority` of the design speed
@@ -204,6 +212,8 @@ class DesignResult:
             "speed_limit_m_s",
             "envelope_notes",
         )
+        if self.gust_loads:  # the linear gust-load prediction (a spec with [gust_loads])
+            keys = (*keys, "gust_loads")
         return {"spec": self.spec.model_dump(), "results": {k: payload[k] for k in keys}}
 
     def to_json(self) -> dict:
@@ -255,6 +265,7 @@ class DesignResult:
             ],
             "quasi_static_authority": [a.to_json() for a in self.authority],
             "surface_authority": [a.to_json() for a in self.surface_authority],
+            "gust_loads": [p.to_json() for p in self.gust_loads],
             "requirements": self.requirements,
             "all_met": all(r["passed"] for r in self.requirements),
             "verdict": self.verdict,
@@ -726,6 +737,10 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         limit_m_s=envelope.limit_m_s,
         executor=run.executor,
     )
+    run.stage = "gust loads"
+    gust = predict_design_gust_loads(
+        case, spec, synthesis.law, plants, open_loop, progress=progress
+    )
     run.stage = "requirements"
     cuts = [c for c in (*speeds.cuts, verify_cut, closed.cut) if c]
     envelope_notes = (*envelope.notes, *cuts)
@@ -737,18 +752,11 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     rows = requirement_rows(spec, certification, open_loop, closed)
     if hasattr(synthesis.result, "requirement_row"):  # fixed structures: IPOPT's own status
         rows.append(synthesis.result.requirement_row())
+    rows += gust_requirement_rows(gust)
     bounds = getattr(spec, "gain_bounds", None)
     reasons = explain_shortfalls(rows, certification.certificates, plants.plants, bounds)
-    times = {
-        "feasibility_s": envelope.seconds,
-        "open_loop_flutter_s": open_loop.seconds,
-        "linearise_s": plants.seconds,
-        "reduce_s": reductions.seconds,
-        "synthesis_s": synthesis.seconds,
-        "certificate_s": certification.seconds,
-        "closed_loop_flutter_s": closed.seconds,
-        "total_s": time.perf_counter() - t0,
-    }
+    stages = (envelope, open_loop, plants, reductions, synthesis, certification, closed, gust)
+    times = _stage_seconds(stages, time.perf_counter() - t0)
     return DesignResult(
         spec=spec,
         open_loop_flutter_speed_m_s=float(open_loop.speed_m_s),
@@ -784,7 +792,26 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
             for m, v in zip(plants.models, plants.speeds_m_s, strict=True)
         ],
         surface_authority=several,
+        gust_loads=list(gust.predictions),
     )
+
+
+def _stage_seconds(stages, total_s: float) -> dict:
+    """The stages' wall times [s] (``gust_loads_s`` only when the gust loads were predicted)."""
+    names = (
+        "feasibility_s",
+        "open_loop_flutter_s",
+        "linearise_s",
+        "reduce_s",
+        "synthesis_s",
+        "certificate_s",
+        "closed_loop_flutter_s",
+        "gust_loads_s",
+    )
+    times = {n: st.seconds for n, st in zip(names, stages, strict=True)}
+    if not stages[-1].predictions:
+        del times["gust_loads_s"]
+    return {**times, "total_s": total_s}
 
 
 def _synthesis(run: _Stages, case, spec, plants, reductions, open_loop, progress):

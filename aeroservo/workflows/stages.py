@@ -68,14 +68,17 @@ __all__ = [
     "OpenLoopFlutter",
     "PlantOptions",
     "PlantReductions",
+    "GustPredictions",
     "certify_law",
     "closed_loop_flutter",
     "design_plants",
     "design_speeds",
+    "gust_requirement_rows",
     "open_executor",
     "open_loop_flutter",
     "parallel",
     "plant_options",
+    "predict_design_gust_loads",
     "reduce_design_plants",
     "requirement_rows",
     "synthesize_law",
@@ -953,12 +956,15 @@ def _(
 def _gust_band(spec, reductions, open_loop):
     """``(GustLoadSpec, the reduced plants at or below up_to_flutter_ratio x V_f)`` of a spec
     with ``[gust_loads]``, else None (every speed when no open-loop flutter was found)."""
+    return _band_of(spec, [r.plant for r in reductions.reductions], open_loop)
+
+
+def _band_of(spec, plants, open_loop):
+    """:func:`_gust_band` of the design plants ``plants``."""
     gspec = getattr(spec, "gust_loads", None)
     if gspec is None:
         return None
-    plants = [r.plant for r in reductions.reductions]
-    v_f = getattr(open_loop, "speed_m_s", None)
-    top = math.inf if v_f is None else gspec.up_to_flutter_ratio * float(v_f)
+    top = _gust_band_top(gspec, open_loop)
     band = [p for p in plants if p.speed_m_s <= top * (1.0 + 1e-12)]
     if not band:
         lowest = min(p.speed_m_s for p in plants)
@@ -968,6 +974,13 @@ def _gust_band(spec, reductions, open_loop):
             f"a ratio that reaches the lowest design speed, {lowest:.4g} m/s"
         )
     return gspec, band
+
+
+def _gust_band_top(gspec, open_loop) -> float:
+    """The top of the gust band [m/s]: ``up_to_flutter_ratio`` x the open-loop flutter
+    speed (infinite when none was found)."""
+    v_f = getattr(open_loop, "speed_m_s", None)
+    return math.inf if v_f is None else gspec.up_to_flutter_ratio * float(v_f)
 
 
 @_synthesize.register
@@ -1040,6 +1053,7 @@ def synthesize_law(
     :func:`aeroservo.design.synthesize` in tests/design/test_output_feedback.py.)
     """
     t0 = time.perf_counter()
+    first = _SurfaceStart(initial_theta, spec, reductions, open_loop, executor)
     out = _synthesize(
         spec,
         case,
@@ -1048,10 +1062,77 @@ def synthesize_law(
         open_loop,
         progress or _quiet,
         executor=executor,
-        initial_theta=initial_theta,
+        initial_theta=first,
         kept_starts=kept_starts,
     )
-    return dataclasses.replace(out, seconds=time.perf_counter() - t0)
+    return dataclasses.replace(
+        out, notes=(*first.notes, *out.notes), seconds=time.perf_counter() - t0
+    )
+
+
+def _one_surface_plant(plant, k: int):
+    """The several-surface design plant with only its ``k``-th command: the other commands'
+    columns dropped (their actuators stay, at rest: uncontrollable, unexcited states)."""
+    keep = [j for j in range(plant.system.ninputs) if j == k or j >= plant.n_u]
+    one = plant.system[:, keep]  # python-control keeps the labels and the step
+    return dataclasses.replace(plant, system=one, controls=(plant.controls[k],))
+
+
+def _embed_theta(theta, structure, k: int) -> np.ndarray:
+    """A one-input law's scaled parameters as ``structure``'s (``n_inputs`` surfaces): the
+    same law on surface ``k``, zero gains on the others (the rows are surface by surface)."""
+    theta = np.asarray(theta, dtype=float).ravel()
+    N, ny, nu = structure.n_states, structure.n_y, structure.n_inputs
+    if N == 0:
+        rows = theta.reshape(-1, 1, ny)
+        out = np.zeros((rows.shape[0], nu, ny))
+        out[:, k : k + 1] = rows
+        return out.ravel()
+    a, b = theta[: N * N], theta[N * N : N * N + N * ny]
+    C, D = np.zeros((nu, N)), np.zeros((nu, ny))
+    C[k] = theta[N * N + N * ny : N * N + N * ny + N]
+    D[k] = theta[N * N + N * ny + N :]
+    return np.concatenate([a, b, C.ravel(), D.ravel()])
+
+
+class _SurfaceStart:
+    """The first IPOPT start of a fixed structure: the work folder's warm start when it has
+    one, else, on several surfaces, the one-surface optimum on the primary surface (the
+    aileron, else the first) embedded with zero gains on the others (measured on the coarse
+    two-surface wing: 36 IPOPT iterations to the same optimum against 438 from the box's
+    seeded samples, docs/design.md "Several surfaces"). Called as ``initial_theta``."""
+
+    def __init__(self, warm, spec, reductions, open_loop, executor):
+        self.warm, self.spec, self.reductions = warm, spec, reductions
+        self.open_loop, self.executor = open_loop, executor
+        self.notes: tuple = ()
+
+    def __call__(self, structure, speeds_m_s):
+        theta = None if self.warm is None else self.warm(structure, speeds_m_s)
+        if theta is not None or structure.n_inputs == 1:
+            return theta
+        controls = self.reductions.reductions[0].plant.controls
+        names = [c[: -len("_command_rad")] for c in controls]
+        k = names.index("aileron") if "aileron" in names else 0
+        t0 = time.perf_counter()
+        one = [_one_surface_plant(r.plant, k) for r in self.reductions.reductions]
+        gust = _band_of(self.spec, one, self.open_loop)
+        result = synthesize(
+            one,
+            dataclasses.replace(structure, n_inputs=1),
+            decay_rate_1_s=self.spec.objective.decay_rate_1_s,
+            damping_ratio=self.spec.objective.damping_ratio,
+            n_starts=self.spec.objective.n_starts,
+            seed=self.spec.objective.seed,
+            executor=self.executor,
+            gust_loads=gust,
+        )
+        self.notes = (
+            f"first start of the {structure.n_inputs}-surface synthesis: the {names[k]}-only "
+            f"optimum (objective {result.objective:.4g}, converged {result.converged}, "
+            f"{time.perf_counter() - t0:.1f} s), zero gains on the other surfaces",
+        )
+        return _embed_theta(result.theta, structure, k)
 
 
 def _fixed_law(spec, structure, synthesis, speeds, controls=(signals.AILERON_COMMAND,)):
@@ -1492,3 +1573,142 @@ def requirement_rows(
             }
         )
     return out
+
+
+# ------------------------------------------------------------ the gust-load prediction
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GustPredictions:
+    """Stage 8 (a spec with ``[gust_loads]``): the linear prediction of the CS 25.341 gust
+    loads of the designed law on the full-order model at each design speed of the gust band.
+
+    Attributes
+    ----------
+    predictions : list of GustLoadPrediction
+        One per gust-band design speed (:func:`aeroservo.design.gla.predict_gust_loads`).
+    seconds : float
+        Wall time [s].
+    """
+
+    predictions: list = dataclasses.field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _limits_of(actuator) -> dict:
+    """``{surface: (max deflection [rad], max rate [rad/s])}`` of the loop's actuator (one
+    :class:`Actuator` is the aileron)."""
+    if isinstance(actuator, SurfaceActuators):
+        pairs = zip(actuator.names, actuator.actuators, strict=True)
+        return {n: (float(a.max_deflection_rad), float(a.max_rate_rad_s)) for n, a in pairs}
+    return {"aileron": (float(actuator.max_deflection_rad), float(actuator.max_rate_rad_s))}
+
+
+def predict_design_gust_loads(
+    case,
+    spec: DesignSpec,
+    law,
+    plants: DesignPlants,
+    open_loop: OpenLoopFlutter,
+    *,
+    progress: ProgressCallback | None = None,
+) -> GustPredictions:
+    """The gust loads the law is predicted to meet, before any march: at every design speed
+    in the gust band (``gust_loads.up_to_flutter_ratio`` x the open-loop flutter speed), the
+    law flown on the full-order linear model as the certificate flies it
+    (:func:`aeroservo.controllers.close_loop`, the actuator in the loop) against the wing
+    model itself (its gust column, the surfaces at rest), by
+    :func:`aeroservo.design.gla.predict_gust_loads` with the spec's ``[gust_loads]``.
+
+    Parameters
+    ----------
+    case : WingCase
+    spec : DesignSpec
+        No ``[gust_loads]``: nothing is predicted.
+    law : aeroservo.controllers.Controller
+    plants : DesignPlants
+    open_loop : OpenLoopFlutter
+    progress : ProgressCallback, optional
+        ``progress("gust loads", done, n_speeds)``.
+
+    Returns
+    -------
+    GustPredictions
+
+    Examples
+    --------
+    A spec without ``[gust_loads]`` predicts nothing:
+
+    >>> from aeroservo.design.spec import parse_spec
+    >>> predict_design_gust_loads(None, parse_spec({}), None, None, None).predictions
+    []
+
+    (On a wing: tests/workflows/test_gla_record.py, checked against the linear march.)
+    """
+    from aeroservo.controllers import close_loop
+    from aeroservo.design.gla import predict_gust_loads
+
+    gspec = getattr(spec, "gust_loads", None)
+    if gspec is None:
+        return GustPredictions()
+    t0 = time.perf_counter()
+    say = progress or _quiet
+    top = _gust_band_top(gspec, open_loop)
+    actuator = plants.options.actuator()  # as the certificate flies the law (certify_law)
+    band = [
+        (float(v), m)
+        for v, m in zip(plants.speeds_m_s, plants.models, strict=True)
+        if v <= top * (1.0 + 1e-12)
+    ]
+    out = []
+    say("gust loads", 0, len(band))
+    for v, model in band:
+        loop = close_loop(model.system, law, speed_m_s=v, actuator=actuator)
+        out.append(
+            predict_gust_loads(
+                loop, model.system, speed_m_s=v, surface_limits=_limits_of(actuator), spec=gspec
+            )
+        )
+        say("gust loads", len(out), len(band))
+    return GustPredictions(out, time.perf_counter() - t0)
+
+
+def gust_requirement_rows(gust: GustPredictions) -> list[dict]:
+    """The gust-load checks of each prediction as requirement rows of the design's verdict
+    (named ``gust loads at V m/s: <check>``; the same keys as :func:`requirement_rows`).
+
+    Parameters
+    ----------
+    gust : GustPredictions
+
+    Returns
+    -------
+    list of dict
+        ``name``, ``required``, ``measured``, ``passed``, ``shortfall`` (None when met,
+        else how far the value is on the wrong side), ``sense``, ``reason``.
+
+    Examples
+    --------
+    >>> from types import SimpleNamespace
+    >>> p = SimpleNamespace(speed_m_s=65.0, checks=({"name": "RMS tip twist ratio",
+    ...     "value": 1.3, "required": 1.1, "sense": "<=", "passed": False},))
+    >>> row, = gust_requirement_rows(GustPredictions([p]))
+    >>> row["name"], row["passed"], round(row["shortfall"], 3)
+    ('gust loads at 65 m/s: RMS tip twist ratio', False, 0.2)
+    """
+    rows = []
+    for p in gust.predictions:
+        for c in p.checks:
+            value = float(c["value"])
+            rows.append(
+                {
+                    "name": f"gust loads at {p.speed_m_s:g} m/s: {c['name']}",
+                    "required": float(c["required"]),
+                    "measured": value if math.isfinite(value) else str(value),
+                    "passed": bool(c["passed"]),
+                    "shortfall": None if c["passed"] else abs(float(c["required"]) - value),
+                    "sense": c["sense"],
+                    "reason": "linear prediction on the full-order loop (design.gla)",
+                }
+            )
+    return rows
