@@ -81,6 +81,12 @@ TurbulenceSpeedsOpt = opt.option(
     "band (from the gust-loads speed to the law's first band edge, else to the open-loop "
     "flutter speed) and one in every further band up to the highest verification speed.",
 )
+LoadsFractionOpt = opt.option(
+    float,
+    "--gust-loads-fraction",
+    "Amplitude of --gust-loads-speed's 1-cos gusts as a fraction of each gradient's design "
+    "gust U_ds, in (0, 1] [-] (a design spec's gust_loads.surface_gust_fraction).",
+)
 TurbulenceScaleOpt = opt.option(
     float, "--turbulence-scale-m", "Von Karman scale length of the turbulence runs [m]."
 )
@@ -157,6 +163,7 @@ def verify(
     gust_ladder_fractions: LadderFractionsOpt = "0.01,0.03,0.1,0.3,1",
     gust_loads_speed: LoadsSpeedOpt = None,
     turbulence_speeds: TurbulenceSpeedsOpt = "auto",
+    gust_loads_fraction: LoadsFractionOpt = 1.0,
     turbulence_scale_m: TurbulenceScaleOpt = 762.0,
     turbulence_sigma_m_s: TurbulenceSigmaOpt = 1.0,
     turbulence_duration_s: TurbulenceDurationOpt = None,
@@ -267,6 +274,7 @@ def verify(
             scale_m=turbulence_scale_m,
             sigma_m_s=turbulence_sigma_m_s,
             duration_s=turbulence_duration_s,
+            fraction=gust_loads_fraction,
             design=controller_file,
         ),
         trim=kwargs,
@@ -276,10 +284,8 @@ def verify(
     )
     if ramp_range is not None:
         ramp = _speed_ramp(wing, law, out, ramp_range, kwargs, as_json)
-        extra["rows"] += ramp["rows"]
-        extra["notes"] += ramp["notes"]
-        extra["failures"] += ramp["failures"]
-        extra["figures"] += ramp["figures"]
+        for key in ("rows", "notes", "failures", "figures"):
+            extra[key] += ramp[key]
         extra["payload"] |= ramp["payload"]
     report = _extended_report(report, extra, controller_file, out)
     files = write_report(report, out, screenshot=not no_screenshot)
@@ -510,6 +516,7 @@ def _gust_loads(wing, law, out: Path, given: dict, trim_kw: dict, got: dict) -> 
             turbulence_sigma_m_s=float(loads_given["sigma_m_s"]),
             turbulence_scale_m=float(loads_given["scale_m"]),
             turbulence_duration_s=loads_given["duration_s"],
+            fraction=float(loads_given["fraction"]),
             executor=given["executor"],
             progress=progress,
             **trim_kw,

@@ -914,6 +914,12 @@ def _(
         spec.requirements.phase_margin_deg + spec.objective.phase_margin_allowance_deg,
     )
     gust = _gust_band(spec, reductions, open_loop)
+    if gust is not None:
+        # the margin stage (a penalised Nelder-Mead on the H2 objective) has no gust terms:
+        # it traded them away (measured on gla-two-surface, coarse: the RMS root-bending-
+        # moment ratio 0.90 of IPOPT's start -> 1.85); with [gust_loads] the margins are
+        # certified and judged, not targeted in the synthesis
+        margins = None
     say("synthesis", 0, 1)
     synthesis = synthesize(
         [r.plant for r in reductions.reductions],
@@ -939,6 +945,11 @@ def _(
                 "design intensity; each start's record: gust_constraints_met): the best "
                 "start that misses them is certified instead"
             )
+    if gust is not None:
+        notes.append(
+            "margins not targeted in the synthesis (its margin stage has no gust-load terms): "
+            "certified and judged on the full-order loops"
+        )
     if synthesis.margins_met is False:
         notes.append(
             f"no start meets {margins[0]:g} dB / {margins[1]:g} deg on the reduced loops: the "

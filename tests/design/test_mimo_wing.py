@@ -89,7 +89,9 @@ def test_each_inputs_gain_margin_is_where_the_marchs_loop_goes_unstable(design):
         for row, m in enumerate(cert.input_margins):
             for side, sign in (("gain_margin_low_db", -1.0), ("gain_margin_high_db", 1.0)):
                 db = m[side]
-                if not math.isfinite(db) or abs(db) > 40.0:  # none, or beyond any use
+                # none, or beyond any use (the aileron-only start's law: 41-48 dB upper
+                # margins and no lower one, both surfaces holding the wing alone)
+                if not math.isfinite(db) or abs(db) > 60.0:
                     continue
                 k = 10.0 ** (db / 20.0)
                 inside = _radius(model, _scaled(design.law, row, k * (1 - sign * GAIN_STEP)), speed)
@@ -98,7 +100,7 @@ def test_each_inputs_gain_margin_is_where_the_marchs_loop_goes_unstable(design):
                 )
                 assert inside < 1.0 < outside, (speed, m["surface"], side, inside, outside)
                 checked += 1
-    assert checked >= 1  # above flutter the flap's lower margin at least
+    assert checked >= 1  # at least one finite margin
 
 
 def test_one_kick_above_flutter_decays_with_both_surfaces_inside_their_limits(
