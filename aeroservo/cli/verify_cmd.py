@@ -85,7 +85,7 @@ LoadsFractionOpt = opt.option(
     float,
     "--gust-loads-fraction",
     "Amplitude of --gust-loads-speed's 1-cos gusts as a fraction of each gradient's design "
-    "gust U_ds, in (0, 1] [-] (a design spec's gust_loads.surface_gust_fraction).",
+    "gust U_ds, > 0 (1: the design gust; a design spec's gust_loads.surface_gust_fraction) [-].",
 )
 TurbulenceScaleOpt = opt.option(
     float, "--turbulence-scale-m", "Von Karman scale length of the turbulence runs [m]."

@@ -75,10 +75,19 @@ def _statespace_roots(A, B, C, D, dt_s: float, sensors, outputs=()) -> tuple[lis
     return _root_rows(np.linalg.eigvals(A), dt_s), zeros
 
 
-def _output_units(outputs) -> dict:
-    """Units of commanded signals outside the vocabulary: a surface's command
-    (``<surface>_command_rad``) is in rad."""
-    return {o: "rad" for o in outputs if o.endswith("_command_rad") and o not in signals.UNITS}
+#: Unit of a surface's own signal (``<surface>_command_rad``, ``_deflection_rad``,
+#: ``_rate_rad_s``) by its suffix: the vocabulary names the aileron's only.
+_SURFACE_UNITS = (("_command_rad", "rad"), ("_deflection_rad", "rad"), ("_rate_rad_s", "rad/s"))
+
+
+def _surface_units(names) -> dict:
+    """Units of the surfaces' signals among ``names`` that the vocabulary does not know."""
+    out = {}
+    for n in names:
+        unit = next((u for suffix, u in _SURFACE_UNITS if n.endswith(suffix)), None)
+        if unit is not None and signals.canonical(n) not in signals.UNITS:
+            out[n] = unit
+    return out
 
 
 def controller_summary(controller, file_name: str = ""):
@@ -101,7 +110,7 @@ def controller_summary(controller, file_name: str = ""):
     kind = d["kind"]
     sensors = tuple(d["sensors"])
     outputs = tuple(d.get("outputs") or (signals.AILERON_COMMAND,))
-    named = {"outputs": outputs, "units": _output_units(outputs)}
+    named = {"outputs": outputs, "units": _surface_units(outputs)}
     if kind == "speed_bands":
         return ControllerSummary(
             kind,
@@ -315,6 +324,7 @@ def verification_report(
                 time_s=r.time_s,
                 linear={k: v for k, v in r.linear.items()},
                 nonlinear={k: v for k, v in r.nonlinear.items() if k in r.linear},
+                units=_surface_units(r.linear),
                 disturbance=f"{r.disturbance} ({r.loop} loop)",
                 linear_damping_ratio=r.linear_damping_ratio,
                 nonlinear_damping_ratio=r.nonlinear_damping_ratio,

@@ -68,3 +68,42 @@ def test_a_two_output_compensator_has_its_zeros_per_channel():
     page = render_html(Report(title="two surfaces", controller=summary))
     assert "bending_velocity_m_s -&gt; flap_command_rad" in page
     assert "2 outputs" in page
+
+
+def test_a_verification_run_with_each_surfaces_histories_is_reported():
+    import dataclasses
+    import math
+
+    from aeroservo.verify.report import verification_report
+    from aeroservo.verify.results import VerificationResult, failed_run
+
+    t = np.linspace(0.0, 1.0, 11)
+    histories = {
+        "tip_twist_rad": 0.01 * np.cos(t),
+        "flap_deflection_rad": 0.002 * np.sin(t),
+        "aileron_deflection_rad": -0.003 * np.sin(t),
+        "flap_rate_rad_s": 0.002 * np.cos(t),
+    }
+    run = dataclasses.replace(
+        failed_run("kick_110mps_closed", 110.0, "not flown"),
+        time_s=t,
+        nonlinear=histories,
+        linear=histories,
+    )
+    result = VerificationResult(
+        "luton1991-two-surface",
+        {},
+        {},
+        np.array([110.0]),
+        (run,),
+        (),
+        {},
+        0.0,
+        aileron_limits=(math.radians(15.0), math.radians(200.0)),
+    )
+    (flown,) = verification_report(result).runs
+    # the flap's signals carry their units (the vocabulary names the aileron's only)
+    assert flown.units == {"flap_deflection_rad": "rad", "flap_rate_rad_s": "rad/s"}
+    np.testing.assert_array_equal(
+        flown.linear["flap_deflection_rad"], histories["flap_deflection_rad"]
+    )
