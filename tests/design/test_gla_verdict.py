@@ -72,3 +72,23 @@ def test_the_surface_rows_are_judged_at_the_stated_fraction_of_the_design_intens
     limit_deg = at_tenth.limits["aileron"]["max_deflection_deg"]
     full_turb = at_full["aileron deflection at U_sigma, turbulence [deg]"]["value"]
     assert demand >= full_turb / limit_deg * (1 - 1e-12)
+
+
+def test_the_clearance_report_reads_each_gust_row_with_its_own_sense_and_unit():
+    from types import SimpleNamespace
+
+    from aeroservo.verify.report import design_sections
+
+    spec = GustLoadSpec(gradients_m=[9.0, 107.0], surface_gust_fraction=0.1)
+    rows = gust_requirement_rows(GustPredictions([_prediction([0.02, 0.05], spec)]))
+    report_rows = design_sections(SimpleNamespace(requirements=rows))["extra_requirements"]
+    by = {r.name: r for r in report_rows}
+    for row in rows:
+        got = by[row["name"]]
+        assert got.sense == row["sense"] and got.required == row["required"]
+        assert got.passed == row["passed"]  # the report judges as the design did
+        unit = (
+            "deg/s" if row["name"].endswith("[deg/s]") else "deg" if "[deg]" in row["name"] else "1"
+        )
+        assert got.unit == unit
+        assert got.where == "design, linear prediction on the full-order loop"
