@@ -228,7 +228,12 @@ def structural_mode_mask(
     sq = np.sum(np.abs(vectors[q]) ** 2, axis=0)
     sc = np.sum(np.abs(vectors[circ] / circulation_scale) ** 2, axis=0)
     share = sq / np.maximum(sq + sc, 1e-300)
-    upper = values.imag >= -1e-12 * np.maximum(np.abs(values), 1.0)
+    # a mode moves the generalised coordinates themselves: a vector that lives only in the
+    # march's history copies (``q_hist*``: a pure delay, z = 0, as Goland's 5700-state loops
+    # have by the thousand) has a share of 1 without being one
+    own = np.array([lab.startswith("q_") and not lab.startswith("q_hist") for lab in labels])
+    moves = np.sum(np.abs(vectors[own]) ** 2, axis=0) > 1e-24 * np.maximum(sq, 1e-300)
+    upper = (values.imag >= -1e-12 * np.maximum(np.abs(values), 1.0)) & moves
     candidates = np.flatnonzero(upper)
     chosen = candidates[np.argsort(-share[candidates], kind="stable")[:n_modes]]
     mask = np.zeros(values.size, dtype=bool)
