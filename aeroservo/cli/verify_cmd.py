@@ -232,10 +232,7 @@ def verify(
             return
     if speeds is None:
         speeds = ",".join(f"{v:g}" for v in design.get("speeds_m_s") or _wing_speeds(wing))
-    if duration_s is None:
-        duration_s = _wing_duration_s(wing)
-    if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
-        raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
+    duration_s = _march_duration_s(duration_s, wing)
     values = _speeds(speeds, parse_speeds)
     scales = _scales(locus_scales)
     executor = executor_options(workers, scheduler)
@@ -691,6 +688,15 @@ def _numbers(text: str, option: str) -> list[float]:
 DEFAULT_MARCH_FLUTTER_PERIODS = 4.5
 #: ... and this when the p-k estimate finds no flutter below divergence [s].
 FALLBACK_MARCH_DURATION_S = 1.5
+
+
+def _march_duration_s(duration_s, wing) -> float:
+    """``--duration-s`` checked, or the wing's default (:func:`_wing_duration_s`)."""
+    if duration_s is None:
+        duration_s = _wing_duration_s(wing)
+    if not (math.isfinite(duration_s) and 0 < duration_s <= 60):
+        raise CaseError(f"--duration-s = {duration_s!r}: allowed 0 < duration <= 60 s")
+    return duration_s
 
 
 def _wing_duration_s(wing) -> float:
