@@ -20,18 +20,21 @@ from aeroservo.verify import designed_loop_locus, thesis_velocity_law
 SCALES = np.round(np.linspace(0.0, 1.5, 16), 12)
 
 
-@pytest.fixture(scope="module")
-def locus(coarse_model_100):
-    case, model = coarse_model_100
-    law = thesis_velocity_law(case, -5.0, 50.0, [100.0])
-    rl = designed_loop_locus(
+def _locus_at_100(case, model, law):
+    return designed_loop_locus(
         model,
         law,
         speed_m_s=100.0,
         scales=SCALES,
         circulation_scale=math.pi * 100.0 * case.geometry.root_chord_m,
     )
-    return case, model, law, rl
+
+
+@pytest.fixture(scope="module")
+def locus(coarse_model_100):
+    case, model = coarse_model_100
+    law = thesis_velocity_law(case, -5.0, 50.0, [100.0])
+    return case, model, law, _locus_at_100(case, model, law)
 
 
 @pytest.mark.slow
@@ -85,13 +88,7 @@ def test_newton_continued_branches_equal_the_dense_ones(locus, monkeypatch):
     calls = []
     eig = np.linalg.eig
     monkeypatch.setattr(np.linalg, "eig", lambda a: calls.append(1) or eig(a))
-    newton = designed_loop_locus(
-        model,
-        law,
-        speed_m_s=100.0,
-        scales=SCALES,
-        circulation_scale=math.pi * 100.0 * case.geometry.root_chord_m,
-    )
+    newton = _locus_at_100(case, model, law)
     dt = float(model.system.dt)
     gap = np.abs(np.exp(newton.eigenvalues * dt) - np.exp(dense.eigenvalues * dt))
     assert np.max(gap) < 1e-8, gap.max(axis=0)
