@@ -714,7 +714,10 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
     gust_m_s = design_gust_velocity_m_s(QUASI_STATIC_GRADIENT_M, case.flight.air_density_kg_m3)
     several = case_authority(case, plants.models, plants.speeds_m_s, design_gust_m_s=gust_m_s)
     run.stage = "reduction"
-    reductions = reduce_design_plants(spec, plants, progress=progress, executor=run.executor)
+    reductions = run.kept_or(  # kept: Goland's 8 Krylov reductions took 402 s of a rerun
+        "reductions",
+        lambda: reduce_design_plants(spec, plants, progress=progress, executor=run.executor),
+    )
     run.stage = "synthesis"
     spec, auto_points = resolve_auto_points(case, spec, plants, open_loop)
     spec, relative = resolve_relative_synthesis(

@@ -105,6 +105,7 @@ def test_a_late_failure_names_its_stage_and_keeps_what_came_before(failed_then_r
     assert failed["stage"] == "certificate" and "injected" in failed["error"]
     # the models, the open-loop point and the law (as a readable controller file) are kept
     assert "open_loop" in failed["kept"] and "synthesis" in failed["kept"]
+    assert "reductions" in failed["kept"]
     assert sum(k.startswith("model_") for k in failed["kept"]) == 3
     law = read_controller_file(work / "law.json")
     assert len(law.controller.sensors) == 2
@@ -116,6 +117,7 @@ def test_the_rerun_resumes_within_the_cut_envelope(failed_then_resumed, coarse_c
     # resumed: no open-loop sweep, no synthesis; the models read back
     stages = {c[0] for c in calls}
     assert "open-loop flutter" not in stages and "synthesis" not in stages
+    assert "reduction" not in stages  # the reduced plants read back too
     assert any(n.startswith("resumed from") for n in result.envelope_notes)
     v_f = result.open_loop_flutter_speed_m_s
     v_div = divergence_speed_m_s(AeroelasticSystem(coarse_case, speed_m_s=50.0, alpha_rad=0.0))
