@@ -211,7 +211,7 @@ def verify(
         (samples, uncertainty),
         (gust_ladder_speed, gust_ladder_gradients, gust_ladder_fractions),
         (gust_loads_speed, turbulence_speeds, turbulence_scale_m, turbulence_sigma_m_s),
-        turbulence_duration_s,
+        (turbulence_duration_s, gust_loads_fraction),
     )
     wing = case.load()
     design = _design_defaults(controller_file)  # the design's speeds, trim, closed-loop flutter
@@ -624,10 +624,12 @@ def _speed_ramp(wing, law, out: Path, ramp_range: tuple, trim: dict, as_json: bo
     }
 
 
-def _check_robustness_options(mc: tuple, ladder: tuple, loads: tuple, duration_s) -> None:
-    """The Monte Carlo's, the gust ladder's and the gust loads' options, before any march: a
-    one-line error naming the option (samples >= 0, speeds and lengths > 0 and finite,
+def _check_robustness_options(mc: tuple, ladder: tuple, loads: tuple, extra: tuple) -> None:
+    """The Monte Carlo's, the gust ladder's and the gust loads' options (``extra``: the
+    turbulence duration and the gust loads' fraction), before any march: a one-line error
+    naming the option (samples >= 0, speeds, lengths and fractions > 0 and finite,
     gradients 9-107 m)."""
+    duration_s, fraction = extra
     samples, uncertainty = mc
     if samples < 0:
         raise CaseError(f"--samples = {samples}: must be >= 0")
@@ -646,8 +648,13 @@ def _check_robustness_options(mc: tuple, ladder: tuple, loads: tuple, duration_s
     if text not in ("auto", "", "none"):
         if not all(v > 0 for v in _numbers(turbulence_text, "--turbulence-speeds")):
             raise CaseError(f"--turbulence-speeds = {turbulence_text!r}: speeds must be > 0 [m/s]")
-    names = ("--turbulence-scale-m", "--turbulence-sigma-m-s", "--turbulence-duration-s")
-    for name, value in zip(names, (scale_m, sigma_m_s, duration_s), strict=True):
+    names = (
+        "--turbulence-scale-m",
+        "--turbulence-sigma-m-s",
+        "--turbulence-duration-s",
+        "--gust-loads-fraction",
+    )
+    for name, value in zip(names, (scale_m, sigma_m_s, duration_s, fraction), strict=True):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise CaseError(f"{name} = {value!r}: must be > 0 and finite")
 

@@ -83,6 +83,10 @@ def test_verify_with_monte_carlo_and_gust_ladder(tmp_path, capsys, coarse_case, 
             "--turbulence-speeds = '60,-1'",
         ),
         (["--gust-loads-speed", "65", "--turbulence-scale-m", "0"], "--turbulence-scale-m = 0"),
+        (
+            ["--gust-loads-speed", "65", "--gust-loads-fraction", "-0.1"],
+            "--gust-loads-fraction = -0.1",
+        ),
     ],
 )
 def test_bad_robustness_options_exit_2(tmp_path, capsys, extra, message):
@@ -93,3 +97,18 @@ def test_bad_robustness_options_exit_2(tmp_path, capsys, extra, message):
     )
     err = capsys.readouterr().err
     assert status == 2 and message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(("omega_rad_s", "expected_s"), [(2.0 * math.pi, 4.5), (None, 1.5)])
+def test_the_default_march_is_four_and_a_half_flutter_periods(monkeypatch, omega_rad_s, expected_s):
+    """``--duration-s`` left out: 4.5 periods of the wing's p-k flutter mode (a 1 Hz mode:
+    4.5 s), 1.5 s when the estimate finds no flutter."""
+    from types import SimpleNamespace
+
+    from aeroservo.cli import verify_cmd
+    from aeroservo.workflows import envelope
+
+    estimate = SimpleNamespace(pk_flutter_frequency_rad_s=omega_rad_s)
+    monkeypatch.setattr(envelope, "wing_estimate", lambda wing: estimate)
+    assert verify_cmd._march_duration_s(None, object()) == pytest.approx(expected_s)
+    assert verify_cmd._march_duration_s(0.8, object()) == 0.8  # given: kept
