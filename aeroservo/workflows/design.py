@@ -780,6 +780,7 @@ def _design(case, spec, run: _Stages, progress, linear_models) -> DesignResult:
         notes=(
             *envelope_notes,
             *authority_notes(several),
+            *_damping_bound_notes(certification.certificates),
             *auto_points,
             *relative,
             *run.warm.note(synthesis),
@@ -815,6 +816,25 @@ def _stage_seconds(stages, total_s: float) -> dict:
     if not stages[-1].predictions:
         del times["gust_loads_s"]
     return {**times, "total_s": total_s}
+
+
+def _damping_bound_notes(certificates) -> tuple:
+    """A note naming the design speeds whose least damping is a certified lower bound, not an
+    eigenvalue's (loops too large for a dense solve: ``Certificate.min_damping_exact``)."""
+    bound = [c for c in certificates if not getattr(c, "min_damping_exact", True)]
+    if not bound:
+        return ()
+    at = ", ".join(
+        f"{c.speed_m_s:.1f} m/s (>= {c.min_damping_ratio:.4g}; least found "
+        f"{c.least_found_damping_ratio:.4g})"
+        for c in bound
+    )
+    return (
+        "min_damping_ratio is a certified lower bound at "
+        f"{at}: the loops are too large for a dense eigen-decomposition, so their modes were "
+        "chosen among the eigenvalues outside a proven circle and the requirement is judged "
+        "on the bound",
+    )
 
 
 def _synthesis(run: _Stages, case, spec, plants, reductions, open_loop, progress):

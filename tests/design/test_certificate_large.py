@@ -105,3 +105,22 @@ def test_small_loop_keeps_the_exact_path(dense):
     s = np.log(z_all[_near_a_mode(z_all, V_all)]) / DT_S
     assert modes["min_damping_exact"]
     assert modes["min_damping_ratio"] == pytest.approx(np.min(-s.real / np.abs(s)), rel=1e-9)
+
+
+def test_the_design_notes_name_the_speeds_judged_on_a_bound():
+    """A design whose certificate reports a lower bound says so, per speed; an exact one
+    adds nothing."""
+    from types import SimpleNamespace
+
+    from aeroservo.workflows.design import _damping_bound_notes
+
+    bound = SimpleNamespace(
+        speed_m_s=124.2,
+        min_damping_exact=False,
+        min_damping_ratio=0.0025,
+        least_found_damping_ratio=0.0031,
+    )
+    exact = SimpleNamespace(speed_m_s=130.0, min_damping_exact=True)
+    (note,) = _damping_bound_notes([bound, exact])
+    assert "124.2 m/s (>= 0.0025; least found 0.0031)" in note and "130.0" not in note
+    assert _damping_bound_notes([exact]) == ()
